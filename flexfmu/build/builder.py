@@ -1,0 +1,296 @@
+"""`flexfmu build`: FMU definitions in fmus/ -> self-contained FMI 2.0 co-simulation FMUs.
+
+For each definition the pipeline
+  1. stages the definition and the runtime part of the library under names unique to this build
+     (`<definition>_<key>.py`, package `flexfmu_<key>`), so that two FMUs, or two versions of one,
+     never share a module in one Python process;
+  2. lets pythonfmu package them (it adds its own files and its binary);
+  3. completes modelDescription.xml (units, descriptions, output dependencies, InitialUnknowns);
+  4. puts the loader shim (shim.c, compiled with gcc) in front of pythonfmu's binary, so that hosts
+     that link nothing of Python load the FMU, and mends a use-after-free at exit in that binary
+     (elf_patch.py);
+  5. records the build interpreter's site directories, so that a bare host finds numpy & co.
+The key is a hash of everything that goes in; an FMU whose key is unchanged is not rebuilt.
+"""
+from __future__ import annotations
+
+import ast
+import contextlib
+import fcntl
+import hashlib
+import io
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import sysconfig
+import tempfile
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Iterator
+
+from .. import __version__
+from . import elf_patch, model_description
+
+LIBRARY = Path(__file__).resolve().parent.parent
+PROJECT = LIBRARY.parent
+DEFAULT_FMUS = PROJECT / "fmus"
+DEFAULT_OUT = PROJECT / "build" / "fmus"
+SHIM = Path(__file__).resolve().parent / "shim.c"
+BUILD_FORMAT = 1  # bump when the pipeline changes what it writes
+RUNTIME_PARTS = ("__init__.py", "variables.py", "model.py", "models", "fmi")
+RUNTIME_DEPENDENCIES = ("numpy", "scipy", "control")
+HOST_FILE = "flexfmu_host.json"
+BUILD_FILE = "flexfmu_build.json"
+REAL_BINARY = "libpythonfmu-export.so"
+
+
+class BuildError(Exception):
+    """An FMU definition could not be built; the message says which and why."""
+
+
+@dataclass(frozen=True)
+class Definition:
+    """One FMU definition: a file in fmus/ with one `ModelSlave` subclass."""
+
+    path: Path
+    name: str  # the slave class name: modelIdentifier and FMU file name
+
+    def fmu_path(self, out_dir: Path) -> Path:
+        return out_dir / f"{self.name}.fmu"
+
+
+def find_definitions(fmus_dir: Path = DEFAULT_FMUS) -> list[Definition]:
+    """Every definition in `fmus_dir`, sorted by name."""
+    if not fmus_dir.is_dir():
+        raise BuildError(f"{fmus_dir}: no such directory of FMU definitions")
+    found = []
+    for path in sorted(fmus_dir.glob("*.py")):
+        if path.name.startswith("_"):
+            continue
+        tree = ast.parse(path.read_text(), filename=str(path))
+        classes = [n.name for n in tree.body if isinstance(n, ast.ClassDef)
+                   and any(ast.unparse(b).endswith("ModelSlave") for b in n.bases)]
+        if len(classes) != 1:
+            raise BuildError(f"{path}: an FMU definition holds exactly one ModelSlave subclass; found {classes}")
+        found.append(Definition(path, classes[0]))
+    return found
+
+
+def select(definitions: list[Definition], names: list[str]) -> list[Definition]:
+    """The definitions named by class name or file stem (case-insensitive); all when `names` is empty."""
+    if not names:
+        return definitions
+    by_name = {}
+    for d in definitions:
+        by_name[d.name.lower()] = d
+        by_name[d.path.stem.lower()] = d
+    unknown = [n for n in names if n.lower() not in by_name]
+    if unknown:
+        known = ", ".join(d.name for d in definitions)
+        raise BuildError(f"no FMU definition named {', '.join(unknown)}; known: {known}")
+    return list(dict.fromkeys(by_name[n.lower()] for n in names))
+
+
+def _runtime_files() -> list[Path]:
+    files = []
+    for part in RUNTIME_PARTS:
+        p = LIBRARY / part
+        files.extend(sorted(p.rglob("*.py")) if p.is_dir() else [p])
+    return files
+
+
+def libpython() -> Path:
+    """The shared libpython of this interpreter, which the shim loads in hosts without Python."""
+    name = sysconfig.get_config_var("INSTSONAME") or sysconfig.get_config_var("LDLIBRARY")
+    path = Path(sysconfig.get_config_var("LIBDIR") or "") / (name or "")
+    if not sysconfig.get_config_var("Py_ENABLE_SHARED") or not path.is_file():
+        raise BuildError(f"this Python ({sys.executable}) has no shared libpython ({path}); FMUs need one "
+                         "to load in hosts without Python: use a Python built with --enable-shared")
+    return path
+
+
+def _pythonfmu_version() -> str:
+    from pythonfmu import __version__ as v
+
+    return v
+
+
+def build_key(definition: Definition) -> str:
+    """Hash of everything that goes into the FMU."""
+    h = hashlib.sha256()
+    for tag in (str(BUILD_FORMAT), __version__, sys.version, _pythonfmu_version(), str(libpython())):
+        h.update(tag.encode() + b"\0")
+    for path in [definition.path, SHIM, Path(elf_patch.__file__), *_runtime_files()]:
+        h.update(str(path.relative_to(PROJECT) if path.is_relative_to(PROJECT) else path.name).encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:12]
+
+
+def is_current(definition: Definition, out_dir: Path) -> bool:
+    """True when the FMU exists and was built from exactly the present sources."""
+    fmu = definition.fmu_path(out_dir)
+    if not fmu.is_file():
+        return False
+    try:
+        with zipfile.ZipFile(fmu) as z:
+            recorded = json.loads(z.read(f"resources/{BUILD_FILE}"))["key"]
+    except (KeyError, ValueError, zipfile.BadZipFile):
+        return False
+    return recorded == build_key(definition)
+
+
+@contextlib.contextmanager
+def _locked(out_dir: Path) -> Iterator[None]:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with open(out_dir / ".build.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
+
+
+def build_fmus(names: list[str] | None = None, out_dir: Path | str = DEFAULT_OUT,
+               fmus_dir: Path | str = DEFAULT_FMUS, force: bool = False,
+               progress: Callable[[str], None] | None = None) -> list[Path]:
+    """Build the named FMU definitions (all when none named); return the FMU paths.
+
+    Only FMUs whose sources changed are rebuilt, unless `force`.
+    """
+    out_dir, fmus_dir = Path(out_dir), Path(fmus_dir)
+    chosen = select(find_definitions(fmus_dir), list(names or []))
+    say = progress or (lambda msg: None)
+    paths = []
+    with _locked(out_dir):
+        shim_binary: Path | None = None
+        for d in chosen:
+            fmu = d.fmu_path(out_dir)
+            if not force and is_current(d, out_dir):
+                say(f"{d.name}: up to date ({fmu})")
+            else:
+                if shim_binary is None:
+                    shim_binary = _compile_shim(out_dir)
+                say(f"{d.name}: building from {d.path}")
+                _build_one(d, fmu, shim_binary)
+                say(f"{d.name}: wrote {fmu}")
+            paths.append(fmu)
+    return paths
+
+
+def _compile_shim(out_dir: Path) -> Path:
+    import fmpy
+
+    headers = Path(fmpy.__file__).parent / "c-code"
+    target = out_dir / ".shim" / "shim.so"
+    target.parent.mkdir(parents=True, exist_ok=True)
+    cmd = ["gcc", "-shared", "-fPIC", "-O2", "-Wall", "-Werror", f"-I{headers}",
+           f'-DFLEXFMU_LIBPYTHON="{libpython()}"', "-o", str(target), str(SHIM), "-ldl", "-lpthread"]
+    try:
+        subprocess.run(cmd, check=True, capture_output=True, text=True)
+    except FileNotFoundError:
+        raise BuildError("gcc was not found: the loader shim of every FMU is compiled with gcc; install it") from None
+    except subprocess.CalledProcessError as e:
+        raise BuildError(f"compiling {SHIM} failed:\n{e.stderr}") from None
+    return target
+
+
+_IMPORT = re.compile(r"^(\s*)(from|import)\s+flexfmu(?=[\s.])", re.MULTILINE)
+
+
+def _prologue(package: str) -> str:
+    return f'''# Generated by flexfmu build: when the host Python lacks the runtime dependencies (a C host
+# starts a bare interpreter), use the site directories of the Python this FMU was built with.
+def _flexfmu_find_dependencies():
+    import importlib.util, json, os, site, sys
+    if all(importlib.util.find_spec(m) is not None for m in {RUNTIME_DEPENDENCIES!r}):
+        return
+    with open(os.path.join(os.path.dirname(os.path.abspath(__file__)), {HOST_FILE!r})) as f:
+        site_dirs = json.load(f)["site_dirs"]
+    for d in reversed(site_dirs):
+        if d not in sys.path:
+            sys.path.insert(0, d)
+    for d in site_dirs:
+        site.addsitedir(d)
+
+
+_flexfmu_find_dependencies()
+del _flexfmu_find_dependencies
+# flexfmu runtime package of this FMU: {package}
+'''
+
+
+def _stage(definition: Definition, key: str, stage: Path) -> Path:
+    package = f"flexfmu_{key}"
+    lib = stage / package
+    for path in _runtime_files():
+        target = lib / path.relative_to(LIBRARY)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(path, target)
+    source = definition.path.read_text()
+    if "__future__" in source:
+        raise BuildError(f"{definition.path}: FMU definitions may not use __future__ imports")
+    rewritten = _IMPORT.sub(lambda m: f"{m.group(1)}{m.group(2)} {package}", source)
+    script = stage / f"{definition.path.stem}_{key}.py"
+    script.write_text(_prologue(package) + rewritten)
+    host = {
+        "python": sys.executable,
+        "python_version": sys.version,
+        "libpython": str(libpython()),
+        "site_dirs": [p for p in sys.path if p and Path(p).is_dir() and Path(p).name in ("site-packages", "dist-packages")],
+    }
+    (stage / HOST_FILE).write_text(json.dumps(host, indent=2))
+    return script
+
+
+def _model_class(definition: Definition) -> type:
+    """Import the definition against the installed library to read its model's declarations."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(f"_flexfmu_definition_{definition.path.stem}", definition.path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return getattr(module, definition.name).model_class
+
+
+def _build_one(definition: Definition, fmu: Path, shim_binary: Path) -> None:
+    from pythonfmu.builder import FmuBuilder
+
+    key = build_key(definition)
+    model_class = _model_class(definition)
+    with tempfile.TemporaryDirectory(prefix="flexfmu_build_") as tmp:
+        stage = Path(tmp) / "stage"
+        stage.mkdir()
+        script = _stage(definition, key, stage)
+        saved_path, saved_modules = list(sys.path), set(sys.modules)
+        saved_bytecode = sys.dont_write_bytecode
+        sys.dont_write_bytecode = True
+        try:
+            with contextlib.redirect_stdout(io.StringIO()):
+                raw = FmuBuilder.build_FMU(script, dest=Path(tmp) / "raw", project_files=[stage / f"flexfmu_{key}", stage / HOST_FILE],
+                                           canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+        except Exception as e:
+            raise BuildError(f"{definition.path}: pythonfmu could not package it: {type(e).__name__}: {e}") from e
+        finally:
+            sys.path[:] = saved_path
+            for m in set(sys.modules) - saved_modules:
+                del sys.modules[m]
+            sys.dont_write_bytecode = saved_bytecode
+        description = (model_class.__doc__ or definition.name).strip().splitlines()[0]
+        partial = fmu.with_suffix(".fmu.part")
+        with zipfile.ZipFile(raw) as src, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as dst:
+            for item in src.infolist():
+                data = src.read(item)
+                if item.filename == "modelDescription.xml":
+                    data = model_description.complete(data, model_class.variables, description)
+                elif item.filename == f"binaries/linux64/{definition.name}.so":
+                    dst.writestr(f"binaries/linux64/{REAL_BINARY}", elf_patch.patch_exit_finalizer(data))
+                    data = shim_binary.read_bytes()
+                dst.writestr(item.filename, data)
+            dst.writestr(f"resources/{BUILD_FILE}", json.dumps({
+                "key": key, "flexfmu": __version__, "pythonfmu": _pythonfmu_version(),
+                "definition": definition.path.name, "package": f"flexfmu_{key}"}, indent=2))
+        os.replace(partial, fmu)

@@ -1,0 +1,136 @@
+"""`ModelSlave`: a pythonfmu slave over one flexfmu `Model`.
+
+A definition in fmus/ is only `class Sensor(ModelSlave): model_class = models.Sensor`. This class
+registers the model's variables, calls the model's life cycle, keeps direct-feedthrough outputs
+current when inputs change, saves and restores the model's complete state, and turns an exception
+in a step into an error message with the instance name, the exception type and its text, and an
+fmi2Discard status (after which the importer may still terminate and free the instance).
+"""
+from __future__ import annotations
+
+import pickle
+import traceback
+from typing import Any, ClassVar
+
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
+from pythonfmu.enums import Fmi2Status
+
+from .. import __version__
+from ..model import Model
+
+_FMI_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
+_CONVERT = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
+
+
+class ModelSlave(Fmi2Slave):
+    """FMI 2.0 co-simulation slave over the model class named by `model_class`."""
+
+    model_class: ClassVar[type[Model]]
+    author = "flexfmu"
+    license = "MIT"
+    version = __version__
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        cls = type(self).model_class
+        self.modelName = type(self).__name__
+        self.description = (cls.__doc__ or cls.__name__).strip().splitlines()[0]
+        self.model = cls()
+        if hasattr(self.model, "resource_dir"):
+            self.model.resource_dir = self.resources
+        self._time = 0.0
+        self._start_time = 0.0
+        self._stale = True  # outputs do not yet reflect the latest inputs or time
+        self._has_feedthrough = any(v.depends_on for v in cls.variables)
+        for v in cls.variables:
+            self.register_variable(self._fmi_variable(v), nested=False)
+
+    def _fmi_variable(self, v: Any) -> Any:
+        convert = _CONVERT[v.type_name]
+        model = self.model
+        causality = getattr(Fmi2Causality, v.causality)
+        variability = getattr(Fmi2Variability, v.variability)
+        if v.causality == "output":
+            def getter(name: str = v.name) -> Any:
+                self._refresh()
+                return getattr(model, name)
+        else:
+            def getter(name: str = v.name) -> Any:
+                return getattr(model, name)
+
+        def setter(value: Any, name: str = v.name) -> None:
+            setattr(model, name, convert(value))
+            self._stale = True
+
+        start = v.start if v.causality != "output" else None
+        return _FMI_TYPES[v.type_name](v.name, start=start, causality=causality, variability=variability,
+                                       description=v.description, getter=getter,
+                                       setter=None if v.causality == "output" else setter)
+
+    # -- life cycle --------------------------------------------------------------------------------
+    def setup_experiment(self, start_time: float, stop_time: float | None = None,
+                         tolerance: float | None = None) -> None:
+        self._start_time = self._time = float(start_time)
+
+    def enter_initialization_mode(self) -> None:
+        self._initializing = True
+        self._stale = True
+
+    def exit_initialization_mode(self) -> None:
+        self._run("initialize", self.model.initialize, self._start_time)
+        self._initializing = False
+        self._stale = False
+
+    def _refresh(self) -> None:
+        if not self._stale:
+            return
+        if getattr(self, "_initializing", False):
+            self._run("initialize", self.model.initialize, self._start_time)
+        elif self._has_feedthrough:
+            self._run("update_outputs", self.model.update_outputs, self._time)
+        self._stale = False
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        try:
+            self._time = current_time
+            self._refresh()
+            self.model.step(current_time, step_size)
+            self._time = current_time + step_size
+            self._stale = True
+            return True
+        except Exception as exc:  # reported, then fmi2Discard: the importer stops and frees us
+            self._report(exc, "do_step", current_time)
+            return False
+
+    def _run(self, what: str, fn: Any, *args: Any) -> None:
+        try:
+            fn(*args)
+        except Exception as exc:
+            self._report(exc, what, self._time)
+            raise
+
+    def _report(self, exc: Exception, what: str, time: float) -> None:
+        where = traceback.extract_tb(exc.__traceback__)[-1]
+        self.log(f"{self.instance_name}: {type(exc).__name__} in {what} at t={time:.9g} s: {exc} "
+                 f"({where.filename.rsplit('/', 1)[-1]}:{where.lineno})", Fmi2Status.error)
+
+    # -- complete state ----------------------------------------------------------------------------
+    def _get_fmu_state(self) -> bytes:  # type: ignore[override]
+        slave = {"time": self._time, "start": self._start_time, "stale": self._stale,
+                 "initializing": getattr(self, "_initializing", False)}
+        return pickle.dumps({"model": self.model.get_state(), "slave": slave}, protocol=4)
+
+    def _set_fmu_state(self, state: bytes) -> None:  # type: ignore[override]
+        data = pickle.loads(state)
+        self.model.set_state(data["model"])
+        s = data["slave"]
+        self._time, self._start_time, self._stale, self._initializing = (
+            s["time"], s["start"], s["stale"], s["initializing"])
+
+    @staticmethod
+    def _fmu_state_to_bytes(state: bytes) -> bytes:  # type: ignore[override]
+        return bytes(state)
+
+    @staticmethod
+    def _fmu_state_from_bytes(state: bytes) -> bytes:  # type: ignore[override]
+        return bytes(state)

@@ -1,0 +1,58 @@
+"""Base class of flexfmu's plain-Python models (no FMI in here)."""
+from __future__ import annotations
+
+import copy
+from typing import Any, ClassVar
+
+from .variables import Variable, check_interface
+
+
+class Model:
+    """A time-stepped model with declared parameters, inputs and outputs.
+
+    Interface variables are plain attributes named after their `Variable`. The life cycle is:
+    set parameters and inputs, `initialize(start_time)` (also computes the initial outputs),
+    then repeatedly set inputs and `step(time, step_size)`. Inputs are held constant over a step.
+    Models whose outputs have direct feedthrough implement `update_outputs(time)`, which
+    recomputes those outputs from the current inputs at `time` without advancing.
+
+    `get_state`/`set_state` cover everything the instance holds (buffers, filter states, random
+    generators), so that saving and restoring a state reproduces a run exactly.
+    """
+
+    variables: ClassVar[tuple[Variable, ...]] = ()
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        check_interface(cls.__name__, cls.variables)
+
+    def __init__(self) -> None:
+        for v in self.variables:
+            setattr(self, v.name, v.start)
+
+    def initialize(self, start_time: float) -> None:
+        """Prepare for stepping from `start_time` with the current parameters and inputs."""
+
+    def update_outputs(self, time: float) -> None:
+        """Recompute direct-feedthrough outputs from the current inputs at `time`."""
+
+    def step(self, time: float, step_size: float) -> None:
+        """Advance from `time` to `time + step_size` with the inputs held."""
+        raise NotImplementedError
+
+    def get_state(self) -> dict[str, Any]:
+        """A deep copy of everything this instance holds."""
+        return copy.deepcopy(self.__dict__)
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore a state returned by `get_state`."""
+        self.__dict__.clear()
+        self.__dict__.update(copy.deepcopy(state))
+
+    @classmethod
+    def variable(cls, name: str) -> Variable:
+        """The declaration of variable `name`."""
+        for v in cls.variables:
+            if v.name == name:
+                return v
+        raise KeyError(f"{cls.__name__} has no variable {name!r}")
