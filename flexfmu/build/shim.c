@@ -8,8 +8,8 @@
  *      and the interpreter is started (and never finalized, see load_real);
  *   2. loads libpythonfmu-export.so from this file's directory and forwards every FMI 2.0 call to it.
  * It also makes errors visible: messages of status Warning and worse always reach the importer's
- * logger (pythonfmu drops them unless logging is on), passed as "%s" so that a '%' in a message
- * is printed as it is, and with a category even where pythonfmu gives none.
+ * logger (pythonfmu drops them unless logging is on), with every '%' escaped so that a printf-style
+ * logger prints the message as it is, and with a category even where pythonfmu gives none.
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
@@ -93,8 +93,22 @@ static void shim_logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2S
                                       "logStatusFatal", "logAll"};
         category = (status >= 0 && status <= 5) ? names[status] : "logAll";
     }
-    w->callbacks.logger(w->callbacks.componentEnvironment, instance, status, category, "%s",
-                        message ? message : "");
+    /* The importer's logger takes a printf format. Pass the message as a format with no arguments
+     * and every '%' doubled: printf-style loggers print it as it is, and loggers that cannot read
+     * variadic arguments (ctypes-based ones such as fmpy's) still get the whole text. */
+    const char *text = message ? message : "";
+    size_t n = strlen(text), extra = 0;
+    for (size_t i = 0; i < n; i++) extra += text[i] == '%';
+    char *escaped = malloc(n + extra + 1);
+    if (escaped == NULL) return;
+    char *out = escaped;
+    for (size_t i = 0; i < n; i++) {
+        *out++ = text[i];
+        if (text[i] == '%') *out++ = '%';
+    }
+    *out = '\0';
+    w->callbacks.logger(w->callbacks.componentEnvironment, instance, status, category, escaped);
+    free(escaped);
 }
 
 static Wrapper *find_wrapper(fmi2Component c) {

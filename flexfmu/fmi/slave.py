@@ -18,6 +18,20 @@ from pythonfmu.enums import Fmi2Status
 from .. import __version__
 from ..model import Model
 
+# pythonfmu 0.7.0's binary, to find the slave class, runs the FMU's entry module once more in the
+# module's own dict, and then releases that dict once more than it took it (Py_DECREF on the
+# borrowed result of PyModule_GetDict). Unless someone holds a spare reference, the dict of the
+# entry module is freed at the first instantiation while still in use, and the next instantiation
+# finds no class or crashes. The builder therefore ends every entry module with a call of
+# `hold_module_dict(globals())`, which runs exactly as often as pythonfmu releases the dict.
+_DICT_REFS_FOR_PYTHONFMU: list[dict] = []
+
+
+def hold_module_dict(namespace: dict) -> None:
+    """Keep one reference to an FMU entry module's dict on behalf of pythonfmu (see above)."""
+    _DICT_REFS_FOR_PYTHONFMU.append(namespace)
+
+
 _FMI_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 _CONVERT = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
 

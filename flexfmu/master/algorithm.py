@@ -1,0 +1,169 @@
+"""The fixed-step, multi-rate co-simulation algorithm (libcosim's fixed_step_algorithm, in spirit).
+
+Time is an integer count n of base ticks. A component whose step is k ticks is due at every n that
+k divides. At tick n the algorithm, over the due components,
+  1. reads the outputs that depend on no input (they already hold their value at t_n),
+  2. in Gauss-Seidel order (sources of direct-feedthrough outputs first) sets each component's
+     inputs from the latest values and then reads its direct-feedthrough outputs, which therefore
+     reflect inputs of the same tick,
+  3. steps every due component from t_n over its own step.
+Between its steps a component's outputs and inputs are held. With the Jacobi option every output is
+read before any input is set, so feedthrough values arrive one tick late.
+The algorithm moves values and steps components; it records nothing and reads no scenario.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable, Sequence
+
+from . import graph
+from .component import Component
+from .errors import ComponentFailure
+from .system import Ref, SystemDescription, Value
+
+
+@dataclass
+class _Group:
+    """Variables of one type of one component, moved in one FMI call."""
+
+    vrs: list[int]
+    slots: list[int]
+    call: Callable[..., Any]
+    factors: list[float] = field(default_factory=list)  # inputs only
+    offsets: list[float] = field(default_factory=list)
+    transformed: bool = False
+    check_finite: bool = False
+
+
+@dataclass
+class _Plan:
+    component: Component
+    decimation: int
+    step: float
+    independent: list[_Group]
+    dependent: list[_Group]
+    inputs: list[_Group]
+
+
+class FixedStepAlgorithm:
+    def __init__(self, system: SystemDescription, components: dict[str, Component]):
+        self.system = system
+        self.components = components
+        self.base_step = system.base_step
+        self.start = system.start_time
+        self.jacobi = system.algorithm == "jacobi"
+        # one slot per output; unconnected inputs keep the FMU's own value and get no slot
+        self.slot_of: dict[Ref, int] = {}
+        for name, spec in system.components.items():
+            for out in spec.info.outputs():
+                self.slot_of[(name, out)] = len(self.slot_of)
+        self.values: list[Value] = [0.0] * len(self.slot_of)
+        order = graph.feedthrough_order(system.components, system.connections)
+        self.plans = [self._plan(name) for name in order]
+
+    # -- set-up --------------------------------------------------------------------------------------
+    def _plan(self, name: str) -> _Plan:
+        spec = self.system.components[name]
+        comp = self.components[name]
+        info = spec.info
+        indep: dict[str, tuple[list[int], list[int]]] = {}
+        dep: dict[str, tuple[list[int], list[int]]] = {}
+        for out in info.outputs():
+            v = info.variables[out]
+            if v.type == "String":
+                continue
+            vrs, slots = (dep if info.depends(out) else indep).setdefault(v.type, ([], []))
+            vrs.append(v.vr)
+            slots.append(self.slot_of[(name, out)])
+        ins: dict[str, _Group] = {}
+        for cn in self.system.connections:
+            if cn.target[0] != name:
+                continue
+            v = info.variables[cn.target[1]]
+            g = ins.get(v.type)
+            if g is None:
+                g = ins[v.type] = _Group([], [], comp.setter(v.type))
+            g.vrs.append(v.vr)
+            g.slots.append(self.slot_of[cn.source])
+            g.factors.append(cn.factor)
+            g.offsets.append(cn.offset)
+            g.transformed = g.transformed or (cn.factor, cn.offset) != (1.0, 0.0)
+
+        def groups(d: dict[str, tuple[list[int], list[int]]]) -> list[_Group]:
+            return [_Group(vrs, slots, comp.getter(t), check_finite=t == "Real") for t, (vrs, slots) in d.items()]
+
+        return _Plan(comp, self.system.decimation(name), float(spec.step), groups(indep), groups(dep), list(ins.values()))
+
+    # -- value transfer --------------------------------------------------------------------------------
+    def _read(self, plan: _Plan, groups: list[_Group]) -> None:
+        values = self.values
+        for g in groups:
+            got = g.call(g.vrs)
+            if g.check_finite:
+                for slot, x in zip(g.slots, got):
+                    if not math.isfinite(x):
+                        name = next(var for (c, var), s in self.slot_of.items() if s == slot)
+                        raise ComponentFailure(plan.component.name, "fmi2GetReal", plan.component.time, "NaN/Inf",
+                                               f"output {name!r} is {x}")
+                    values[slot] = x
+            else:
+                for slot, x in zip(g.slots, got):
+                    values[slot] = x
+
+    def _write(self, plan: _Plan) -> None:
+        values = self.values
+        for g in plan.inputs:
+            if g.transformed:
+                g.call(g.vrs, [values[s] * f + o for s, f, o in zip(g.slots, g.factors, g.offsets)])
+            else:
+                g.call(g.vrs, [values[s] for s in g.slots])
+
+    def _exchange(self, due: Sequence[_Plan]) -> None:
+        if self.jacobi:
+            for p in due:
+                self._read(p, p.independent)
+                self._read(p, p.dependent)
+            for p in due:
+                self._write(p)
+        else:
+            for p in due:
+                self._read(p, p.independent)
+            for p in due:
+                self._write(p)
+                self._read(p, p.dependent)
+
+    # -- the algorithm's contract: initialize, do_step, finish -------------------------------------------
+    def time_of(self, n: int) -> float:
+        """t_n, computed exactly from the tick count (no drift, no accumulated rounding)."""
+        return self.start + float(n * self.base_step)
+
+    def initialize(self) -> None:
+        """In initialization mode, let initial outputs reach their inputs, then leave it."""
+        for _ in range(len(self.plans) + 1):  # Gauss-Seidel order settles in one pass; loops are rejected
+            before = list(self.values)
+            for p in self.plans:
+                self._write(p)
+                self._read(p, p.independent)
+                self._read(p, p.dependent)
+            if self.values == before:
+                break
+        for p in self.plans:
+            p.component.exit_initialization()
+
+    def do_step(self, n: int) -> list[_Plan]:
+        """Move values at tick n and step the due components; returns them."""
+        due = [p for p in self.plans if n % p.decimation == 0]
+        self._exchange(due)
+        t = self.time_of(n)
+        for p in due:
+            p.component.do_step(t, p.step)
+        return due
+
+    def finish(self, n: int) -> None:
+        """Move values at the final tick without stepping, so that the last instant can be recorded."""
+        self._exchange([p for p in self.plans if n % p.decimation == 0])
+
+    def write(self, target: Ref, value: Value) -> None:
+        """Set a variable now (used by manipulators at step start)."""
+        self.components[target[0]].set_values({target[1]: value})

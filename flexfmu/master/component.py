@@ -1,0 +1,136 @@
+"""One running FMU instance, through fmpy's FMU2Slave, with the FMI 2.0 status rules applied.
+
+Every call that returns Discard, Error or Fatal raises ComponentFailure with the component, the
+call, the time and the FMU's last error message. `release()` then ends the instance as the standard
+allows: fmi2Terminate only if no call returned Error or Fatal, fmi2FreeInstance only if none
+returned Fatal.
+"""
+from __future__ import annotations
+
+import logging
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+from fmpy import extract
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
+from fmpy import calloc, free
+
+from .errors import ComponentFailure
+from .system import ComponentSpec, Value
+
+log = logging.getLogger("flexfmu")
+_STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
+_LEVEL = [logging.DEBUG, logging.WARNING, logging.WARNING, logging.ERROR, logging.CRITICAL, logging.INFO]
+
+
+class Component:
+    """A live instance of a component of the system."""
+
+    def __init__(self, spec: ComponentSpec, workdir: Path, logging_on: bool = False):
+        self.spec = spec
+        self.name = spec.name
+        self.info = spec.info
+        self._workdir = workdir
+        self._logging_on = logging_on
+        self._slave: FMU2Slave | None = None
+        self._worst = 0  # worst status returned so far
+        self._messages: list[str] = []
+        self.time = 0.0
+
+    # -- logging -------------------------------------------------------------------------------------
+    def _logger(self, env: Any, instance: bytes, status: int, category: bytes, message: bytes) -> None:
+        text = (message or b"").decode("utf-8", "replace").replace("%%", "%")
+        if status >= 2:
+            self._messages.append(text)
+        log.log(_LEVEL[status] if 0 <= status < len(_LEVEL) else logging.ERROR,
+                "[%s] %s: %s", self.name, (category or b"").decode(errors="replace"), text)
+
+    def last_message(self) -> str:
+        return self._messages[-1] if self._messages else "(the FMU gave no message)"
+
+    # -- calls -----------------------------------------------------------------------------------------
+    def _call(self, what: str, fn: Callable[..., Any], *args: Any) -> Any:
+        try:
+            return fn(*args)
+        except FMICallException as e:
+            self._worst = max(self._worst, e.status)
+            raise ComponentFailure(self.name, what, self.time, _STATUS[e.status] if e.status < 6 else str(e.status),
+                                   self.last_message()) from None
+        except ComponentFailure:
+            raise
+        except Exception as e:  # fmpy raises plain exceptions, e.g. when instantiation fails
+            self._worst = max(self._worst, 3)
+            raise ComponentFailure(self.name, what, self.time, "Error", f"{e}; {self.last_message()}") from None
+
+    def instantiate(self, start_time: float, stop_time: float) -> None:
+        info = self.info
+        unzipped = self._workdir / self.name
+        extract(str(info.path), str(unzipped))
+        self._slave = FMU2Slave(guid=info.guid, unzipDirectory=str(unzipped),
+                                modelIdentifier=info.model_identifier, instanceName=self.name)
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(self._logger)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self._callbacks = cb  # keep the ctypes callbacks alive
+        self.time = start_time
+        self._call("fmi2Instantiate", self._slave.instantiate, False, cb, self._logging_on)
+        self._call("fmi2SetupExperiment", self._slave.setupExperiment, None, start_time, stop_time)
+        self._call("fmi2EnterInitializationMode", self._slave.enterInitializationMode)
+
+    def exit_initialization(self) -> None:
+        self._call("fmi2ExitInitializationMode", self._slave.exitInitializationMode)
+
+    def set_values(self, values: dict[str, Value]) -> None:
+        by_type: dict[str, tuple[list[int], list[Any]]] = {}
+        for name, value in values.items():
+            v = self.info.variables[name]
+            vrs, vals = by_type.setdefault(v.type, ([], []))
+            vrs.append(v.vr)
+            vals.append(value)
+        for t, (vrs, vals) in by_type.items():
+            self.setter(t)(vrs, vals)
+
+    def getter(self, type_name: str) -> Callable[[Sequence[int]], list[Any]]:
+        fn = {"Real": self._slave.getReal, "Integer": self._slave.getInteger, "Enumeration": self._slave.getInteger,
+              "Boolean": self._slave.getBoolean, "String": self._slave.getString}[type_name]
+        call = f"fmi2Get{'Integer' if type_name == 'Enumeration' else type_name}"
+        return lambda vrs: self._call(call, fn, vrs)
+
+    def setter(self, type_name: str) -> Callable[[Sequence[int], Sequence[Any]], None]:
+        fn = {"Real": self._slave.setReal, "Integer": self._slave.setInteger, "Enumeration": self._slave.setInteger,
+              "Boolean": self._slave.setBoolean, "String": self._slave.setString}[type_name]
+        call = f"fmi2Set{'Integer' if type_name == 'Enumeration' else type_name}"
+        if type_name == "String":
+            return lambda vrs, vals: self._call(call, fn, vrs, [str(v) for v in vals])
+        return lambda vrs, vals: self._call(call, fn, vrs, vals)
+
+    def do_step(self, time: float, step: float) -> None:
+        self.time = time
+        self._call("fmi2DoStep", self._slave.doStep, time, step)
+
+    # -- the end -------------------------------------------------------------------------------------
+    def release(self) -> None:
+        """Terminate (unless a call returned Error or Fatal) and free (unless Fatal). Never raises."""
+        if self._slave is None:
+            return
+        slave, self._slave = self._slave, None
+        try:
+            if self._worst < 3:
+                slave.terminate()
+        except Exception as e:
+            log.warning("[%s] fmi2Terminate failed: %s", self.name, e)
+        try:
+            if self._worst < 4:
+                slave.freeInstance()
+        except Exception as e:
+            log.warning("[%s] fmi2FreeInstance failed: %s", self.name, e)
+        shutil.rmtree(self._workdir / self.name, ignore_errors=True)
+
+
+def new_workdir() -> Path:
+    return Path(tempfile.mkdtemp(prefix="flexfmu_run_"))

@@ -1,0 +1,49 @@
+"""An execution: the step loop. Manipulators write at step start, the algorithm moves values and
+steps components, observers read what was moved."""
+from __future__ import annotations
+
+from typing import Callable, Sequence
+
+from .algorithm import FixedStepAlgorithm
+from .manipulators import Manipulator
+from .observers import Observer
+
+
+class Execution:
+    def __init__(self, algorithm: FixedStepAlgorithm, recorded_slots: Sequence[int],
+                 observers: Sequence[Observer], manipulators: Sequence[Manipulator]):
+        self.algorithm = algorithm
+        self.observers = list(observers)
+        self.manipulators = list(manipulators)
+        self._slots = list(recorded_slots)
+        self.n = 0
+
+    @property
+    def time(self) -> float:
+        return self.algorithm.time_of(self.n)
+
+    def _record(self) -> None:
+        values = self.algorithm.values
+        row = [values[s] for s in self._slots]
+        for o in self.observers:
+            o.step_complete(self.time, row)
+
+    def step(self) -> None:
+        t = self.time
+        for m in self.manipulators:
+            m.step_commencing(t, self.algorithm.write)
+        if self.algorithm.do_step(self.n):
+            self._record()
+        self.n += 1
+
+    def simulate_until(self, n_end: int, progress: Callable[[float], None] | None = None) -> None:
+        """Step to tick `n_end`, then record the final instant."""
+        every = max(1, n_end // 200)
+        while self.n < n_end:
+            self.step()
+            if progress is not None and self.n % every == 0:
+                progress(self.n / n_end)
+        for m in self.manipulators:
+            m.step_commencing(self.time, self.algorithm.write)
+        self.algorithm.finish(n_end)
+        self._record()

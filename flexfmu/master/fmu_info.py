@@ -1,0 +1,73 @@
+"""What the master needs to know of an FMU, read once from its modelDescription.xml with fmpy."""
+from __future__ import annotations
+
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+from fmpy import read_model_description
+
+
+@dataclass(frozen=True)
+class VariableInfo:
+    name: str
+    vr: int
+    type: str  # Real, Integer, Boolean, String, Enumeration
+    causality: str
+    variability: str
+    start: str | None
+    unit: str
+    description: str
+
+
+@dataclass(frozen=True)
+class FmuInfo:
+    """The interface of one FMU.
+
+    `output_dependencies[name]` lists the inputs an output depends on directly; None means the FMU
+    declares nothing, which FMI reads as "depends on every input".
+    """
+
+    path: Path
+    model_identifier: str
+    guid: str
+    variables: dict[str, VariableInfo]
+    output_dependencies: dict[str, tuple[str, ...] | None]
+    default_step: float | None
+    can_get_set_state: bool
+    ours: bool
+
+    @classmethod
+    def read(cls, path: Path) -> "FmuInfo":
+        md = read_model_description(str(path), validate=False)
+        if md.fmiVersion != "2.0":
+            raise ValueError(f"FMI version {md.fmiVersion}: only FMI 2.0 is supported")
+        if md.coSimulation is None:
+            raise ValueError("the FMU has no CoSimulation interface")
+        variables = {}
+        for v in md.modelVariables:
+            unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None) or ""
+            variables[v.name] = VariableInfo(v.name, v.valueReference, v.type, v.causality, v.variability,
+                                             None if v.start is None else str(v.start), unit,
+                                             v.description or "")
+        inputs = tuple(n for n, v in variables.items() if v.causality == "input")
+        deps: dict[str, tuple[str, ...] | None] = {n: None for n, v in variables.items() if v.causality == "output"}
+        for u in md.outputs:
+            if u.dependencies is not None:
+                deps[u.variable.name] = tuple(d.name for d in u.dependencies if d.name in inputs)
+        with zipfile.ZipFile(path) as z:
+            ours = "resources/flexfmu_build.json" in z.namelist()
+        step = md.defaultExperiment.stepSize if md.defaultExperiment is not None else None
+        return cls(path, md.coSimulation.modelIdentifier, md.guid, variables, deps,
+                   float(step) if step else None, bool(md.coSimulation.canGetAndSetFMUstate), ours)
+
+    def inputs(self) -> list[str]:
+        return [n for n, v in self.variables.items() if v.causality == "input"]
+
+    def outputs(self) -> list[str]:
+        return [n for n, v in self.variables.items() if v.causality == "output"]
+
+    def depends(self, output: str) -> tuple[str, ...]:
+        """The inputs that `output` depends on directly (all inputs when undeclared)."""
+        d = self.output_dependencies[output]
+        return tuple(self.inputs()) if d is None else d

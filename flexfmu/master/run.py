@@ -1,0 +1,99 @@
+"""`run_system`: load (or take) a system description, execute it, return the result.
+
+A component failure stops the run: every FMU is released as the FMI status rules allow, every row
+recorded so far is kept (CSV and in memory), and the failure is raised (`check=True`) or returned
+in `Result.failure`.
+"""
+from __future__ import annotations
+
+import math
+import shutil
+from pathlib import Path
+from typing import Any, Callable, Mapping, Sequence
+
+from .algorithm import FixedStepAlgorithm
+from .component import Component, new_workdir
+from .errors import ComponentFailure, InputError, Problem
+from .execution import Execution
+from .manipulators import ScenarioManipulator
+from .observers import CsvObserver, MemoryObserver, Observer
+from .result import Result
+from .ssp import load_system
+from .system import SystemDescription
+
+
+def recordable(system: SystemDescription) -> list[str]:
+    """Every numeric output, as 'component.variable'."""
+    return [f"{n}.{o}" for n, s in system.components.items() for o in s.info.outputs()
+            if s.info.variables[o].type != "String"]
+
+
+def run_system(system: str | Path | SystemDescription, *, stop_time: float | None = None,
+               parameters: Mapping[str, Any] | None = None, seed: int | None = None,
+               outputs: Sequence[str] | None = None, csv: str | Path | None = None, check: bool = True,
+               progress: Callable[[float], None] | None = None, logging_on: bool = False) -> Result:
+    """Run a system and return its recorded outputs.
+
+    `system` is a path to an .ssd or .ssp, or a description from `load_system` (then `stop_time`,
+    `parameters` and `seed` must be given to `load_system` instead). `outputs` limits what is
+    recorded ('component.variable'); `csv` also writes the rows to a file as the run goes.
+    """
+    if isinstance(system, SystemDescription):
+        if stop_time is not None or parameters or seed is not None:
+            raise TypeError("pass stop_time, parameters and seed to load_system for a loaded description")
+        desc = system
+    else:
+        desc = load_system(system, stop_time=stop_time, parameters=parameters, seed=seed)
+    return execute(desc, outputs=outputs, csv=csv, check=check, progress=progress, logging_on=logging_on)
+
+
+def execute(desc: SystemDescription, *, outputs: Sequence[str] | None = None, csv: str | Path | None = None,
+            check: bool = True, progress: Callable[[float], None] | None = None,
+            logging_on: bool = False, observers: Sequence[Observer] = ()) -> Result:
+    available = recordable(desc)
+    names = list(outputs) if outputs else available
+    unknown = [n for n in names if n not in available]
+    if unknown:
+        raise InputError(Problem(str(desc.path), "outputs", f"not outputs of the system: {', '.join(unknown)}",
+                                 f"record some of: {', '.join(available)}"))
+    memory = MemoryObserver()
+    all_observers: list[Observer] = [memory, *observers] + ([CsvObserver(Path(csv))] if csv else [])
+    workdir = new_workdir()
+    components = {n: Component(s, workdir, logging_on) for n, s in desc.components.items()}
+    failure: ComponentFailure | None = None
+    for o in all_observers:
+        o.setup(names)
+    try:
+        for name, comp in components.items():
+            comp.instantiate(desc.start_time, desc.stop_time)
+            comp.set_values(desc.components[name].parameters)
+        algorithm = FixedStepAlgorithm(desc, components)
+        algorithm.initialize()
+        slots = [algorithm.slot_of[tuple(n.split(".", 1))] for n in names]
+        execution = Execution(algorithm, slots, all_observers, [ScenarioManipulator(desc.events)])
+        n_end = round((desc.stop_time - desc.start_time) / float(desc.base_step))
+        if not math.isclose(algorithm.time_of(n_end), desc.stop_time, rel_tol=0, abs_tol=1e-9):
+            n_end = math.ceil((desc.stop_time - desc.start_time) / float(desc.base_step))
+        execution.simulate_until(n_end, progress)
+    except ComponentFailure as e:
+        failure = e
+    except KeyboardInterrupt:
+        failure = ComponentFailure("master", "run", components and max(c.time for c in components.values()),
+                                   "Interrupted", "the run was interrupted")
+        raise
+    finally:
+        for comp in components.values():
+            comp.release()
+        for o in all_observers:
+            o.finish(failure)
+        shutil.rmtree(workdir, ignore_errors=True)
+    time, signals = memory.arrays()
+    units = {}
+    for n in names:
+        comp, var = n.split(".", 1)
+        units[n] = desc.components[comp].info.variables[var].unit
+    result = Result(desc.name, time, signals, units, failure, Path(csv) if csv else None, desc.warnings)
+    if failure is not None and check:
+        failure.result = result  # type: ignore[attr-defined]
+        raise failure
+    return result

@@ -1,0 +1,398 @@
+"""Parse an SSP 1.0 system (.ssd file or .ssp archive) into a validated `SystemDescription`.
+
+The XML is checked against the SSP 1.0 schemas that fmpy ships (fmpy.ssp.ssd.validate_tree) and
+parameter files are read with fmpy.ssp.ssd.read_ssv. The rest is read here, because fmpy 0.3.32
+reads only .ssp archives, drops the elements' line numbers, never applies ParameterBindings and
+looks LinearTransformation up in the wrong namespace.
+
+flexfmu reads two annotations of type "org.flexfmu" (namespace FLEXFMU_NS):
+  - on the System:    <fx:Master baseStep="1/3000" defaultStep="0.002" algorithm="gauss-seidel"/>
+                      <fx:Events><fx:Set time="2.2" variable="arm.pendulum_release" value="1"/></fx:Events>
+  - on a Component:   <fx:Stepping stepSize="1/60"/>
+Steps are decimal numbers or fractions ("1/60"). Without baseStep, the base tick is the largest
+step that divides every component's step.
+"""
+from __future__ import annotations
+
+import math
+import tempfile
+import urllib.parse
+import zipfile
+import zlib
+from fractions import Fraction
+from pathlib import Path
+from typing import Any, Mapping
+
+from lxml import etree
+
+from . import checks
+from .errors import InputError, Problem
+from .fmu_info import FmuInfo
+from .system import ComponentSpec, ConnectionSpec, Event, SystemDescription, Value
+
+NS = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+    "fx": "https://flexfmu.org/ssp/1",
+}
+FLEXFMU_NS = NS["fx"]
+ANNOTATION_TYPE = "org.flexfmu"
+FMU_MIME = "application/x-fmu-sharedlibrary"
+
+
+class _Collector:
+    """Gathers every problem so that the user sees them all at once."""
+
+    def __init__(self, file: Path):
+        self.file = str(file)
+        self.problems: list[Problem] = []
+        self.warnings: list[str] = []
+
+    def add(self, element: str, problem: str, fix: str) -> None:
+        self.problems.append(Problem(self.file, element, problem, fix))
+
+    def warn(self, element: str, message: str) -> None:
+        self.warnings.append(f"{self.file}: {element}: {message}")
+
+    def raise_if_any(self) -> None:
+        if self.problems:
+            raise InputError(self.problems)
+
+
+def parse_step(text: str) -> Fraction:
+    """'0.002' or '1/60' -> an exact fraction of a second."""
+    text = text.strip()
+    value = Fraction(text) if "/" in text else Fraction(text).limit_denominator(10**9)
+    if value <= 0:
+        raise ValueError(f"step {text!r} must be positive")
+    return value
+
+
+def convert(value: Any, type_name: str) -> Value:
+    """A parameter value given as text or a Python value, as the Python type of an FMI type."""
+    if type_name == "Real":
+        x = float(value)
+        if not math.isfinite(x):
+            raise ValueError(f"{value!r} is not a finite number")
+        return x
+    if type_name in ("Integer", "Enumeration"):
+        if isinstance(value, float) and not value.is_integer():
+            raise ValueError(f"{value!r} is not an integer")
+        return int(value) if not isinstance(value, str) else int(value.strip())
+    if type_name == "Boolean":
+        if isinstance(value, str):
+            v = value.strip().lower()
+            if v not in ("true", "false", "1", "0"):
+                raise ValueError(f"{value!r} is not a Boolean (true, false, 1 or 0)")
+            return v in ("true", "1")
+        return bool(value)
+    return str(value)
+
+
+def component_seed(seed: int, component: str) -> int:
+    """A reproducible seed for `component`, distinct across components, from the run's `seed`."""
+    import numpy as np
+
+    state = np.random.SeedSequence(seed, spawn_key=(zlib.crc32(component.encode()),)).generate_state(1)
+    return int(state[0] & 0x7FFFFFFF)
+
+
+def _where(el: etree._Element, what: str) -> str:
+    return f"{what} (line {el.sourceline})"
+
+
+def _open(path: Path, c: _Collector) -> tuple[Path, etree._ElementTree]:
+    """The .ssd to read (extracting an .ssp archive) and its parsed tree."""
+    if not path.exists():
+        c.add("file", "no such file", "give the path of an .ssd file or an .ssp archive")
+        c.raise_if_any()
+    if path.suffix == ".ssp":
+        try:
+            with zipfile.ZipFile(path) as z:
+                if "SystemStructure.ssd" not in z.namelist():
+                    c.add("archive", "no SystemStructure.ssd at the top of the archive",
+                          "put the system description at SystemStructure.ssd")
+                    c.raise_if_any()
+                target = Path(tempfile.mkdtemp(prefix=f"flexfmu_{path.stem}_"))
+                z.extractall(target)
+        except zipfile.BadZipFile:
+            c.add("archive", "not a zip archive", "an .ssp file is a zip archive holding SystemStructure.ssd")
+            c.raise_if_any()
+        path = target / "SystemStructure.ssd"
+    try:
+        tree = etree.parse(str(path))
+    except etree.XMLSyntaxError as e:
+        c.add(f"line {e.lineno}", f"malformed XML: {e.msg}", "correct the XML syntax at that line")
+        c.raise_if_any()
+    return path, tree
+
+
+def _schema(tree: etree._ElementTree, c: _Collector) -> None:
+    from fmpy.ssp.ssd import validate_tree
+
+    try:
+        validate_tree(tree.getroot(), "SystemStructureDescription.xsd")
+    except Exception as e:  # fmpy raises a plain Exception listing the schema errors
+        for line in str(e).splitlines()[1:] or [str(e)]:
+            c.add("schema", line.strip(), "make the element conform to the SSP 1.0 schema")
+
+
+def _annotation(el: etree._Element, child: str) -> etree._Element | None:
+    for a in el.findall("ssd:Annotations/ssc:Annotation", NS) + el.findall("ssc:Annotations/ssc:Annotation", NS):
+        if a.get("type") == ANNOTATION_TYPE:
+            found = a.find(f"fx:{child}", NS)
+            if found is not None:
+                return found
+    return None
+
+
+def _resolve_source(source: str, base: Path) -> Path:
+    if source.startswith("file:"):
+        parsed = urllib.parse.urlparse(source)
+        p = Path(urllib.parse.unquote(parsed.path))
+    else:
+        p = Path(urllib.parse.unquote(source))
+    return p if p.is_absolute() else (base / p)
+
+
+def _ensure_built(path: Path) -> None:
+    """Build `path` first when it names one of this project's FMUs that is missing or stale."""
+    from ..build import builder
+
+    try:
+        resolved = path.resolve()
+        if resolved.parent != builder.DEFAULT_OUT.resolve():
+            return
+        names = {d.name: d for d in builder.find_definitions()}
+    except builder.BuildError:
+        return
+    if resolved.stem in names and not builder.is_current(names[resolved.stem], builder.DEFAULT_OUT):
+        builder.build_fmus([resolved.stem])
+
+
+def _parameter_set(pset: etree._Element) -> list[tuple[str, str, etree._Element]]:
+    """(name, value text, element) of each parameter of an inline ssv:ParameterSet."""
+    out = []
+    for p in pset.findall("ssv:Parameters/ssv:Parameter", NS):
+        for kind in ("Real", "Integer", "Boolean", "String", "Enumeration"):
+            v = p.find(f"ssv:{kind}", NS)
+            if v is not None:
+                out.append((p.get("name"), v.get("value") if kind != "Enumeration" else v.get("value"), p))
+                break
+    return out
+
+
+def _bindings(el: etree._Element, base: Path, c: _Collector, what: str) -> list[tuple[str, str, str]]:
+    """(name with prefix removed, value text, where) of every binding of an element."""
+    from fmpy.ssp.ssd import read_ssv
+
+    values = []
+    for b in el.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS):
+        prefix = b.get("prefix") or ""
+        where = _where(b, f"ParameterBinding of {what}")
+        entries: list[tuple[str, str, str]] = []
+        source = b.get("source")
+        if source:
+            path = _resolve_source(source, base)
+            if not path.is_file():
+                c.add(where, f"parameter file {path} does not exist", "correct the source attribute")
+                continue
+            try:
+                pset = read_ssv(str(path))
+            except Exception as e:
+                c.add(where, f"parameter file {path} is not a valid SSV file: {e}", "fix the .ssv file")
+                continue
+            entries += [(p.name, p.value, f"{path}: parameter {p.name!r}") for p in pset.parameters]
+        for pset in b.findall("ssd:ParameterValues/ssv:ParameterSet", NS):
+            entries += [(n, v, _where(p, f"Parameter {n!r} of {what}")) for n, v, p in _parameter_set(pset)]
+        for name, value, w in entries:
+            if prefix and not name.startswith(prefix):
+                c.add(w, f"name does not start with the binding's prefix {prefix!r}", "use the prefix or drop it")
+                continue
+            values.append((name[len(prefix):], value, w))
+    return values
+
+
+def load_system(path: str | Path, *, stop_time: float | None = None,
+                parameters: Mapping[str, Any] | None = None, seed: int | None = None,
+                build: bool = True) -> SystemDescription:
+    """Read, check and return the system at `path`. Raises InputError listing every problem.
+
+    `parameters` maps "component.variable" to a value for a parameter or an unconnected input;
+    `seed` derives a distinct seed for every component that has a `seed` parameter.
+    Nothing is instantiated; FMUs of this project that are missing or stale are built when `build`.
+    """
+    path = Path(path)
+    c = _Collector(path)
+    ssd_path, tree = _open(path, c)
+    _schema(tree, c)
+    c.raise_if_any()
+    root = tree.getroot()
+    base = ssd_path.parent
+    system = root.find("ssd:System", NS)
+    name = system.get("name") or path.stem
+
+    # -- experiment and master settings ------------------------------------------------------------
+    start, stop = 0.0, None
+    de = root.find("ssd:DefaultExperiment", NS)
+    if de is not None:
+        start = float(de.get("startTime", 0.0))
+        stop = float(de.get("stopTime")) if de.get("stopTime") is not None else None
+    if stop_time is not None:
+        stop = float(stop_time)
+    if stop is None:
+        c.add("DefaultExperiment", "no stop time", "add stopTime to <ssd:DefaultExperiment> or pass --stop-time")
+    elif not stop > start:
+        c.add(_where(de, "DefaultExperiment") if de is not None and stop_time is None else "stop time",
+              f"stop time {stop} is not after start time {start}", "give a stop time greater than the start time")
+    master = _annotation(system, "Master")
+    base_step = default_step = None
+    algorithm = "gauss-seidel"
+    if master is not None:
+        w = _where(master, "flexfmu Master annotation")
+        for attr in ("baseStep", "defaultStep"):
+            if master.get(attr) is not None:
+                try:
+                    value = parse_step(master.get(attr))
+                except (ValueError, ZeroDivisionError) as e:
+                    c.add(w, f"{attr}: {e}", "give a positive number or fraction such as 0.002 or 1/60")
+                    continue
+                if attr == "baseStep":
+                    base_step = value
+                else:
+                    default_step = value
+        algorithm = master.get("algorithm", algorithm)
+        if algorithm not in ("gauss-seidel", "jacobi"):
+            c.add(w, f"algorithm {algorithm!r} is unknown", "use gauss-seidel or jacobi")
+
+    # -- components ----------------------------------------------------------------------------------
+    components: dict[str, ComponentSpec] = {}
+    raw_bindings: dict[str, list[tuple[str, str, str]]] = {}
+    for el in system.findall("ssd:Elements/*", NS):
+        tag = etree.QName(el).localname
+        w = _where(el, f"{tag} {el.get('name')!r}")
+        if tag != "Component":
+            c.add(w, f"{tag} elements are not supported", "flatten the system into FMU components")
+            continue
+        cname = el.get("name")
+        if cname in components or cname in raw_bindings:
+            c.add(w, "a component of this name exists already", "give every component a unique name")
+            continue
+        if (el.get("type") or FMU_MIME) != FMU_MIME:
+            c.add(w, f"type {el.get('type')!r} is not an FMU", f"use type {FMU_MIME!r}")
+            continue
+        source = _resolve_source(el.get("source"), base)
+        if build:
+            _ensure_built(source)
+        if not source.is_file():
+            c.add(w, f"FMU file {source} does not exist",
+                  "correct the source attribute (relative to the .ssd), or run 'flexfmu build'")
+            continue
+        try:
+            info = FmuInfo.read(source)
+        except Exception as e:
+            c.add(w, f"{source} is not a usable FMI 2.0 co-simulation FMU: {e}", "use an FMI 2.0 co-simulation FMU")
+            continue
+        step = default_step or (Fraction(info.default_step).limit_denominator(10**9) if info.default_step else None)
+        stepping = _annotation(el, "Stepping")
+        if stepping is not None and stepping.get("stepSize"):
+            try:
+                step = parse_step(stepping.get("stepSize"))
+            except (ValueError, ZeroDivisionError) as e:
+                c.add(_where(stepping, f"Stepping of {cname!r}"), str(e), "give a positive step such as 0.002 or 1/60")
+                continue
+        if step is None:
+            c.add(w, "no communication step", "add <fx:Stepping stepSize=.../> to the component or "
+                  "defaultStep to the system's <fx:Master/>")
+            continue
+        checks.connectors(el, info, w, c, NS)
+        raw_bindings[cname] = _bindings(el, base, c, f"{cname!r}")
+        components[cname] = ComponentSpec(cname, source, info, step, {}, w)
+
+    for name_, value, w in _bindings(system, base, c, "the system"):
+        comp, _, var = name_.partition(".")
+        if comp not in components:
+            c.add(w, f"{name_!r} names no component", "name parameters of system bindings 'component.variable'")
+            continue
+        raw_bindings[comp].append((var, value, w))
+
+    # -- connections ---------------------------------------------------------------------------------
+    connections = []
+    for el in system.findall("ssd:Connections/ssd:Connection", NS):
+        src = (el.get("startElement"), el.get("startConnector"))
+        dst = (el.get("endElement"), el.get("endConnector"))
+        w = _where(el, f"Connection {src[0]}.{src[1]} -> {dst[0]}.{dst[1]}")
+        lt = el.find("ssc:LinearTransformation", NS)
+        if lt is None:
+            lt = el.find("ssd:LinearTransformation", NS)
+        factor = float(lt.get("factor", 1.0)) if lt is not None else 1.0
+        offset = float(lt.get("offset", 0.0)) if lt is not None else 0.0
+        connections.append(ConnectionSpec(src, dst, factor, offset, w))
+
+    # -- events ------------------------------------------------------------------------------------------
+    events = []
+    ev = _annotation(system, "Events")
+    if ev is not None:
+        for s in ev.findall("fx:Set", NS):
+            w = _where(s, "flexfmu event")
+            comp, _, var = (s.get("variable") or "").partition(".")
+            try:
+                events.append(Event(float(s.get("time")), (comp, var), s.get("value"), w))
+            except (TypeError, ValueError):
+                c.add(w, "time is missing or not a number", "give time=\"seconds\" on every <fx:Set/>")
+
+    checks.connections(components, connections, c)
+    c.raise_if_any()
+
+    # -- parameters: bindings, then --seed, then explicit values (which win) --------------------------------
+    connected = {cn.target for cn in connections}
+    settings: dict[str, dict[str, tuple[Any, str]]] = {n: {} for n in components}
+    for comp, entries in raw_bindings.items():
+        for var, value, w in entries:
+            settings[comp][var] = (value, w)
+    if seed is not None:
+        for comp, spec in components.items():
+            v = spec.info.variables.get("seed")
+            if v is not None and v.causality == "parameter" and v.type == "Integer":
+                settings[comp]["seed"] = (component_seed(int(seed), comp), f"--seed {seed}")
+    for key, value in (parameters or {}).items():
+        comp, _, var = key.partition(".")
+        w = f"setting {key}={value}"
+        if comp not in components or not var:
+            c.add(w, f"{comp!r} is not a component of the system",
+                  f"name one of: {', '.join(components)} as COMPONENT.VARIABLE")
+            continue
+        settings[comp][var] = (value, w)
+    for comp, entries in settings.items():
+        spec = components[comp]
+        for var, (value, w) in entries.items():
+            typed = checks.setting(spec, var, value, w, (comp, var) in connected, c)
+            if typed is not None:
+                spec.parameters[var] = typed
+
+    # -- the step grid -----------------------------------------------------------------------------------
+    steps = {n: s.step for n, s in components.items()}
+    if base_step is None and steps:
+        base_step = Fraction(math.gcd(*(s.numerator for s in steps.values())),
+                             math.lcm(*(s.denominator for s in steps.values())))
+    for n, s in steps.items():
+        if base_step and (s / base_step).denominator != 1:
+            c.add(components[n].where, f"step {s} s is not a multiple of the base step {base_step} s",
+                  "make every component step an integer multiple of baseStep")
+
+    typed_events = []
+    for e in events:
+        spec = components.get(e.target[0])
+        if spec is None:
+            c.add(e.where, f"{e.target[0]!r} is not a component", "name the target as component.variable")
+            continue
+        typed = checks.event_target(spec, e, e.target in connected, c)
+        if typed is not None:
+            typed_events.append(Event(e.time, e.target, typed, e.where))
+    for inp in checks.unconnected_inputs(components, connections):
+        c.warn(components[inp[0]].where, f"input {inp[1]!r} is not connected: its start value is used")
+    c.raise_if_any()
+    checks.algebraic_loops(components, connections, path)
+    return SystemDescription(path, name, start, float(stop), base_step or Fraction(1), components, connections,
+                             sorted(typed_events, key=lambda e: e.time), c.warnings, algorithm)

@@ -1,0 +1,67 @@
+"""A validated description of a co-simulation system, parsed once and then only read.
+
+Times of the step grid are exact fractions of a second: every component steps on an integer
+number of base ticks, so a 60 Hz and a 500 Hz component share a grid (tick 1/3000 s) that never
+drifts.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from fractions import Fraction
+from pathlib import Path
+from typing import Union
+
+from .fmu_info import FmuInfo
+
+Value = Union[float, int, bool, str]
+Ref = tuple[str, str]  # (component, variable)
+
+
+@dataclass(frozen=True)
+class ComponentSpec:
+    name: str
+    source: Path
+    info: FmuInfo
+    step: Fraction  # communication step, s
+    parameters: dict[str, Value]  # parameters and unconnected-input start values to set
+    where: str  # "Component 'arm' (line 12)", for messages
+
+
+@dataclass(frozen=True)
+class ConnectionSpec:
+    source: Ref
+    target: Ref
+    factor: float = 1.0
+    offset: float = 0.0
+    where: str = ""
+
+
+@dataclass(frozen=True)
+class Event:
+    """At `time`, write `value` to `target` (a tunable parameter or an unconnected input)."""
+
+    time: float
+    target: Ref
+    value: Value
+    where: str = ""
+
+
+@dataclass
+class SystemDescription:
+    path: Path
+    name: str
+    start_time: float
+    stop_time: float
+    base_step: Fraction
+    components: dict[str, ComponentSpec]
+    connections: list[ConnectionSpec]
+    events: list[Event] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    algorithm: str = "gauss-seidel"  # or "jacobi"
+
+    def decimation(self, component: str) -> int:
+        """Base ticks per communication step of `component`."""
+        return int(self.components[component].step / self.base_step)
+
+    def connected_inputs(self) -> set[Ref]:
+        return {c.target for c in self.connections}
