@@ -1,0 +1,170 @@
+"""The `flexfmu` command: build, info, validate, run."""
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+import time
+from pathlib import Path
+from typing import Callable, Sequence
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+def _progress_printer(stream=sys.stderr) -> Callable[[float], None] | None:
+    if not stream.isatty():
+        return None
+    last = [0.0]
+
+    def show(fraction: float) -> None:
+        now = time.monotonic()
+        if now - last[0] < 0.2 and fraction < 1:
+            return
+        last[0] = now
+        bar = "#" * int(30 * fraction)
+        stream.write(f"\r  [{bar:<30}] {100 * fraction:5.1f}%")
+        if fraction >= 1:
+            stream.write("\n")
+        stream.flush()
+
+    return show
+
+
+def _parse_sets(items: Sequence[str]) -> dict[str, str]:
+    from .master.errors import InputError, Problem
+
+    out = {}
+    for item in items:
+        key, eq, value = item.partition("=")
+        if not eq or "." not in key:
+            raise InputError(Problem("command line", f"--set {item}", "not of the form COMPONENT.VARIABLE=VALUE",
+                                     "write e.g. --set arm.tip_mass=2.93"))
+        out[key.strip()] = value.strip()
+    return out
+
+
+def cmd_build(args: argparse.Namespace) -> int:
+    from .build.builder import DEFAULT_OUT, build_fmus
+
+    build_fmus(args.names, out_dir=args.out or DEFAULT_OUT, force=args.force, progress=print)
+    return EXIT_OK
+
+
+def cmd_info(args: argparse.Namespace) -> int:
+    from .master.fmu_info import FmuInfo
+
+    info = FmuInfo.read(Path(args.fmu))
+    print(f"{info.path}: {info.model_identifier} (FMI 2.0 co-simulation, guid {info.guid})")
+    rows = [("name", "causality", "variability", "type", "start", "unit", "depends on", "description")]
+    for v in info.variables.values():
+        deps = ""
+        if v.causality == "output":
+            d = info.output_dependencies[v.name]
+            deps = "(all inputs)" if d is None else (" ".join(d) or "-")
+        rows.append((v.name, v.causality, v.variability, v.type, v.start or "", v.unit, deps, v.description))
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]) - 1)]
+    for r in rows:
+        print("  ".join(c.ljust(w) for c, w in zip(r, widths)) + "  " + r[-1])
+    return EXIT_OK
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    from .master import graph
+    from .master.ssp import load_system
+
+    desc = load_system(args.system, stop_time=args.stop_time, parameters=_parse_sets(args.set), seed=args.seed)
+    for w in desc.warnings:
+        print(f"warning: {w}")
+    order = graph.feedthrough_order(desc.components, desc.connections)
+    print(f"{desc.path}: system {desc.name!r} is valid: {len(desc.components)} components, "
+          f"{len(desc.connections)} connections, {len(desc.events)} events, "
+          f"t = {desc.start_time:g} .. {desc.stop_time:g} s, base step {desc.base_step} s, {desc.algorithm}")
+    for name in order:
+        spec = desc.components[name]
+        print(f"  {name:<20} {spec.info.model_identifier:<28} step {spec.step} s ({desc.decimation(name)} ticks)")
+    return EXIT_OK
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from .master.run import execute
+    from .master.ssp import load_system
+
+    desc = load_system(args.system, stop_time=args.stop_time, parameters=_parse_sets(args.set), seed=args.seed)
+    for w in desc.warnings:
+        logging.getLogger("flexfmu").warning(w)
+    print(f"running {desc.name} ({len(desc.components)} components) to t = {desc.stop_time:g} s")
+    started = time.perf_counter()
+    result = execute(desc, outputs=args.signal or None, csv=args.output, check=False,
+                     progress=_progress_printer(), logging_on=args.log_level == "debug")
+    wall = time.perf_counter() - started
+    simulated = (result.time[-1] - desc.start_time) if len(result.time) else 0.0
+    speed = f", {simulated / wall:.1f}x real time" if wall > 0 else ""
+    print(f"simulated {simulated:g} s in {wall:.2f} s{speed}; {len(result.time)} rows")
+    if args.output:
+        print(f"wrote {args.output}")
+    if args.plot:
+        from .plot import plot_result
+
+        print(f"wrote {plot_result(result, args.plot, args.signal or None)}")
+    if result.failure is not None:
+        print(f"FAILED: {result.failure}", file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_OK
+
+
+def _system_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("system", help="system description: an .ssd file or an .ssp archive")
+    p.add_argument("--stop-time", type=float, help="stop time (s), overriding the DefaultExperiment")
+    p.add_argument("--set", action="append", default=[], metavar="COMPONENT.VARIABLE=VALUE",
+                   help="set a parameter or an unconnected input (repeatable)")
+    p.add_argument("--seed", type=int, help="derive a distinct, reproducible seed for every component with a seed")
+
+
+def make_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="flexfmu", description="FMI co-simulation of flexible-link arms")
+    parser.add_argument("--log-level", default="warning", choices=["debug", "info", "warning", "error"],
+                        help="what to log, FMU messages included (debug also turns FMU logging on)")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("build", help="build the FMUs defined in fmus/ (only those that changed)")
+    p.add_argument("names", nargs="*", help="FMU names or definition files (default: all)")
+    p.add_argument("--out", type=Path, help="output directory (default: build/fmus)")
+    p.add_argument("--force", action="store_true", help="rebuild even when up to date")
+    p.set_defaults(func=cmd_build)
+
+    p = sub.add_parser("info", help="list the variables of an FMU")
+    p.add_argument("fmu")
+    p.set_defaults(func=cmd_info)
+
+    p = sub.add_parser("validate", help="check a system without running it")
+    _system_arguments(p)
+    p.set_defaults(func=cmd_validate)
+
+    p = sub.add_parser("run", help="run a system")
+    _system_arguments(p)
+    p.add_argument("--output", type=Path, help="CSV file of the recorded signals")
+    p.add_argument("--plot", type=Path, help="PNG plot of the recorded signals, one axis per unit")
+    p.add_argument("--signal", action="append", default=[], metavar="COMPONENT.VARIABLE",
+                   help="record (and plot) only these outputs (repeatable)")
+    p.set_defaults(func=cmd_run)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from .build.builder import BuildError
+    from .master.errors import InputError
+
+    args = make_parser().parse_args(argv)
+    logging.basicConfig(level=getattr(logging, args.log_level.upper()), format="%(levelname)s %(message)s")
+    try:
+        return args.func(args)
+    except (InputError, BuildError, KeyError) as e:
+        print(f"error: {e.args[0] if isinstance(e, KeyError) else e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except (FileNotFoundError, ValueError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())

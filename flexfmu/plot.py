@@ -1,0 +1,40 @@
+"""Plots of a run: the chosen signals, one axis per unit."""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+from .master.result import Result
+
+
+def plot_result(result: Result, path: str | Path, signals: Sequence[str] | None = None,
+                title: str | None = None) -> Path:
+    """Write a PNG of `signals` (default: every recorded signal) against time, one axis per unit."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(signals) if signals else list(result.signals)
+    missing = [n for n in names if n not in result.signals]
+    if missing:
+        raise KeyError(f"cannot plot {', '.join(missing)}: not recorded (recorded: {', '.join(result.signals)})")
+    by_unit: dict[str, list[str]] = {}
+    for n in names:
+        by_unit.setdefault(result.units.get(n) or "", []).append(n)
+    fig, axes = plt.subplots(len(by_unit), 1, sharex=True, figsize=(9, 2.6 * len(by_unit) + 0.6), squeeze=False)
+    for ax, (unit, group) in zip(axes[:, 0], by_unit.items()):
+        for n in group:
+            ax.step(result.time, result[n], where="post", label=n, linewidth=1.1)
+        ax.set_ylabel(unit or "(no unit)")
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    axes[-1, 0].set_xlabel("time (s)")
+    status = "" if result.ok else f"  [FAILED at t={result.failure.time:.4g} s]"
+    fig.suptitle((title or result.system) + status)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

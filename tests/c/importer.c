@@ -1,0 +1,70 @@
+/* A minimal FMI 2.0 co-simulation importer that links nothing of Python (tests/test_c_host.py).
+   usage: importer FMU_DIR MODEL_IDENTIFIER GUID STEP N_STEPS VR_OUT[,VR_OUT...] [SETTING ...]
+   A SETTING is VR=REAL, or sVR=TEXT for a String; settings are made in initialization mode.
+   Prints "time,output..." after initialization and after every step; log messages go to stderr. */
+#include <dlfcn.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include "fmi2Functions.h"
+
+static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
+                   fmi2String category, fmi2String message, ...) {
+    va_list args; va_start(args, message);
+    fprintf(stderr, "[%s][%d][%s] ", name, (int)status, category);
+    vfprintf(stderr, message, args); fputc('\n', stderr); va_end(args);
+}
+
+#define LOAD(T, name) T name = (T)dlsym(lib, #name); if (!name) { fprintf(stderr, "missing %s\n", #name); return 3; }
+
+int main(int argc, char **argv) {
+    if (argc < 7) { fprintf(stderr, "usage\n"); return 2; }
+    char path[4096];
+    snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", argv[1], argv[2]);
+    void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    if (!lib) { fprintf(stderr, "dlopen failed: %s\n", dlerror()); return 3; }
+    LOAD(fmi2InstantiateTYPE *, fmi2Instantiate)
+    LOAD(fmi2SetupExperimentTYPE *, fmi2SetupExperiment)
+    LOAD(fmi2EnterInitializationModeTYPE *, fmi2EnterInitializationMode)
+    LOAD(fmi2ExitInitializationModeTYPE *, fmi2ExitInitializationMode)
+    LOAD(fmi2DoStepTYPE *, fmi2DoStep)
+    LOAD(fmi2GetRealTYPE *, fmi2GetReal)
+    LOAD(fmi2SetRealTYPE *, fmi2SetReal)
+    LOAD(fmi2SetStringTYPE *, fmi2SetString)
+    LOAD(fmi2TerminateTYPE *, fmi2Terminate)
+    LOAD(fmi2FreeInstanceTYPE *, fmi2FreeInstance)
+    char uri[4200];
+    snprintf(uri, sizeof uri, "file://%s/resources", argv[1]);
+    fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
+    fmi2Component c = fmi2Instantiate("c_importer", fmi2CoSimulation, argv[3], uri, &cb, fmi2False, fmi2True);
+    if (!c) { fprintf(stderr, "instantiate failed\n"); return 4; }
+    double h = atof(argv[4]); int n = atoi(argv[5]);
+    fmi2ValueReference out[64]; int nout = 0;
+    for (char *tok = strtok(argv[6], ","); tok && nout < 64; tok = strtok(NULL, ",")) out[nout++] = (fmi2ValueReference)atoi(tok);
+    if (fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) > fmi2Warning) return 5;
+    if (fmi2EnterInitializationMode(c) > fmi2Warning) return 5;
+    for (int i = 7; i < argc; i++) {
+        char *eq = strchr(argv[i], '='); if (!eq) return 2;
+        if (argv[i][0] == 's') {
+            fmi2ValueReference vr = (fmi2ValueReference)atoi(argv[i] + 1);
+            fmi2String text = eq + 1;
+            if (fmi2SetString(c, &vr, 1, &text) > fmi2Warning) return 5;
+        } else {
+            fmi2ValueReference vr = (fmi2ValueReference)atoi(argv[i]);
+            fmi2Real v = atof(eq + 1);
+            if (fmi2SetReal(c, &vr, 1, &v) > fmi2Warning) return 5;
+        }
+    }
+    if (fmi2ExitInitializationMode(c) > fmi2Warning) return 5;
+    fmi2Real y[64];
+    for (int k = 0; k <= n; k++) {
+        if (fmi2GetReal(c, out, nout, y) > fmi2Warning) return 6;
+        printf("%.17g", k * h);
+        for (int j = 0; j < nout; j++) printf(",%.17g", y[j]);
+        printf("\n");
+        if (k < n && fmi2DoStep(c, k * h, h, fmi2True) > fmi2Warning) return 7;
+    }
+    fmi2Terminate(c); fmi2FreeInstance(c);
+    return 0;
+}

@@ -1,0 +1,73 @@
+"""Drive one FMU through fmpy's FMU2Slave directly, the way tests/c/importer.c does."""
+from __future__ import annotations
+
+import contextlib
+import math
+from pathlib import Path
+from typing import Any, Iterator
+
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+# Settings that give each FMU of fmus/ a non-trivial state and output (delay lines, noise,
+# interpolated tables). An FMU without an entry runs with its defaults.
+INTERESTING = {
+    "Sensor": {"delay": 0.03, "noise_std": 0.1, "sample_period": 0.01, "quantization": 0.001,
+               "seed": 7, "true_value": 0.25},
+    "Scenario": {"table": "0 0 1; 0.1 1 1; 0.2 -1 2", "interpolation": "linear,hold,hold,hold"},
+}
+
+
+@contextlib.contextmanager
+def instance(fmu: Path, settings: dict[str, Any] | None = None, logger=None, name: str = "probe") -> Iterator[Any]:
+    """An initialized instance with `settings` applied; yields (slave, model description)."""
+    md = read_model_description(str(fmu))
+    unzipped = extract(str(fmu))
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
+                      instanceName=name)
+    callbacks = None
+    if logger is not None:
+        from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+        from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
+        from fmpy import calloc, free
+
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    slave.instantiate(callbacks=callbacks)
+    try:
+        slave.setupExperiment(startTime=0.0)
+        slave.enterInitializationMode()
+        variables = {v.name: v for v in md.modelVariables}
+        for key, value in (settings or {}).items():
+            v = variables[key]
+            {"Real": slave.setReal, "Integer": slave.setInteger, "Boolean": slave.setBoolean,
+             "String": slave.setString}[v.type]([v.valueReference], [value])
+        slave.exitInitializationMode()
+        yield slave, md
+    finally:
+        slave.terminate()
+        slave.freeInstance()
+
+
+def real_outputs(md: Any) -> list[Any]:
+    return [v for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
+
+
+def real_inputs(md: Any) -> list[Any]:
+    return [v for v in md.modelVariables if v.causality == "input" and v.type == "Real"]
+
+
+def step_and_read(slave: Any, md: Any, t0: float, step: float, n: int, drive_inputs: bool = True) -> list[list[float]]:
+    """n steps from t0; inputs (if driven) follow sin(7 t); returns the outputs after each step."""
+    outs = [v.valueReference for v in real_outputs(md)]
+    ins = [v.valueReference for v in real_inputs(md)]
+    rows = []
+    for k in range(n):
+        t = t0 + k * step
+        if drive_inputs and ins:
+            slave.setReal(ins, [math.sin(7 * t)] * len(ins))
+        slave.doStep(t, step)
+        rows.append(list(slave.getReal(outs)) if outs else [])
+    return rows

@@ -1,0 +1,206 @@
+"""The FMU build: standard-clean, complete model descriptions, incremental, self-contained,
+complete state, visible errors, no cross-talk between FMUs in one process."""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+import zipfile
+from pathlib import Path
+
+import pytest
+from fmpy import read_model_description
+from fmpy.validation import validate_fmu
+
+from flexfmu.build import builder
+from fmu_driver import INTERESTING, instance, step_and_read
+
+DEFINITIONS = [d.name for d in builder.find_definitions()]
+
+
+@pytest.mark.parametrize("name", DEFINITIONS)
+def test_every_fmu_passes_fmpy_validate(project_fmus, name):
+    assert validate_fmu(str(project_fmus[name])) == []
+
+
+@pytest.mark.parametrize("name", DEFINITIONS)
+def test_model_description_declares_units_descriptions_and_dependencies(project_fmus, name):
+    md = read_model_description(str(project_fmus[name]))
+    assert md.description
+    assert all(v.description for v in md.modelVariables)
+    declared = builder._model_class(next(d for d in builder.find_definitions() if d.name == name)).variables
+    by_name = {v.name: v for v in md.modelVariables}
+    for var in declared:
+        assert (by_name[var.name].unit or "") == (var.unit if var.start.__class__ is float else "")
+    outputs = {u.variable.name: u for u in md.outputs}
+    initial = {u.variable.name: u for u in md.initialUnknowns}
+    for var in declared:
+        if var.causality == "output":
+            assert sorted(d.name for d in outputs[var.name].dependencies) == sorted(var.depends_on)
+            assert var.name in initial
+
+
+def test_sensor_declares_its_feedthrough_and_units(project_fmus):
+    md = read_model_description(str(project_fmus["Sensor"]))
+    out = {u.variable.name: [d.name for d in u.dependencies] for u in md.outputs}
+    assert out == {"measured_value": ["true_value"]}
+    units = {v.name: v.unit for v in md.modelVariables}
+    assert units["delay"] == "s" and units["sample_period"] == "s"
+    assert {u.name for u in md.unitDefinitions} == {"s"}
+
+
+def test_build_is_incremental(tmp_path):
+    fmus = tmp_path / "fmus"
+    shutil.copytree(builder.DEFAULT_FMUS, fmus)
+    out = tmp_path / "out"
+    messages: list[str] = []
+    builder.build_fmus(["Sensor"], out_dir=out, fmus_dir=fmus, progress=messages.append)
+    fmu = out / "Sensor.fmu"
+    stamp = fmu.stat().st_mtime_ns
+    builder.build_fmus(["sensor"], out_dir=out, fmus_dir=fmus, progress=messages.append)
+    assert fmu.stat().st_mtime_ns == stamp
+    assert messages[-1].startswith("Sensor: up to date")
+    (fmus / "sensor.py").write_text((fmus / "sensor.py").read_text() + "\n# changed\n")
+    builder.build_fmus(["Sensor"], out_dir=out, fmus_dir=fmus, progress=messages.append)
+    assert messages[-1].startswith("Sensor: wrote")
+    with zipfile.ZipFile(fmu) as z:
+        key = json.loads(z.read("resources/flexfmu_build.json"))["key"]
+    assert key == builder.build_key(builder.select(builder.find_definitions(fmus), ["Sensor"])[0])
+
+
+def test_unknown_definition_is_named_in_the_error():
+    with pytest.raises(builder.BuildError, match="no FMU definition named Nope; known: Scenario, Sensor"):
+        builder.build_fmus(["Nope"])
+
+
+BLOCK_FLEXFMU = """
+import sys, importlib.abc
+class Block(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name == "flexfmu" or name.startswith("flexfmu."):
+            raise ImportError("flexfmu is blocked in this process")
+sys.meta_path.insert(0, Block())
+"""
+
+
+def test_fmu_runs_where_flexfmu_is_not_importable(project_fmus):
+    script = BLOCK_FLEXFMU + textwrap.dedent(f"""
+        from fmpy import simulate_fmu
+        r = simulate_fmu({str(project_fmus['Sensor'])!r}, stop_time=0.1, step_size=0.01,
+                         start_values={{'true_value': 1.234, 'quantization': 0.1}})
+        print(r['measured_value'][-1])
+    """)
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True)
+    assert float(out.stdout) == pytest.approx(1.2)
+    with zipfile.ZipFile(project_fmus["Sensor"]) as z:
+        sources = [z.read(n).decode() for n in z.namelist() if n.endswith(".py") and "flexfmu_" in n]
+    assert sources and not any("from flexfmu " in s or "import flexfmu\n" in s for s in sources)
+
+
+@pytest.mark.parametrize("name", DEFINITIONS)
+def test_state_round_trips_exactly(project_fmus, name):
+    with instance(project_fmus[name], INTERESTING.get(name)) as (slave, md):
+        step_and_read(slave, md, 0.0, 0.002, 40)
+        state = slave.getFMUstate()
+        first = step_and_read(slave, md, 0.08, 0.002, 30)
+        slave.setFMUstate(state)
+        again = step_and_read(slave, md, 0.08, 0.002, 30)
+        serialized = slave.serializeFMUstate(state)
+        slave.freeFMUstate(state)
+        step_and_read(slave, md, 0.14, 0.002, 10)
+        restored = slave.deSerializeFMUstate(serialized)
+        slave.setFMUstate(restored)
+        third = step_and_read(slave, md, 0.08, 0.002, 30)
+        slave.freeFMUstate(restored)
+    assert first == again == third
+    assert any(row != first[0] for row in first), "the outputs should move, or the test shows nothing"
+
+
+def test_exception_in_a_step_reaches_the_importers_log(test_fmus):
+    messages = []
+
+    def logger(env, instance_name, status, category, message):
+        messages.append((instance_name.decode(), status, message.decode()))
+
+    with instance(test_fmus["Faulty"], {"fail_at": 0.005}, logger=logger, name="faulty_1") as (slave, md):
+        slave.doStep(0.0, 0.005)
+        with pytest.raises(Exception, match="discard"):
+            slave.doStep(0.005, 0.01)
+    errors = [m for m in messages if m[1] == 3]
+    assert errors, messages
+    name, _, text = errors[0]
+    assert name == "faulty_1"
+    assert "faulty_1: ValueError in do_step at t=0.005 s" in text
+    assert "deliberate failure: 100%% broken" in text  # '%' escaped for printf-style loggers
+
+
+PROBE = """
+from flexfmu import fmi
+from flexfmu.model import Model
+from flexfmu.variables import Variable
+
+
+class ProbeModel(Model):
+    \"\"\"Gain of {gain}.\"\"\"
+    variables = (Variable("u", "input", 1.0, "", "Input"),
+                 Variable("y", "output", 0.0, "", "Output"))
+
+    def initialize(self, start_time):
+        self.y = {gain} * self.u
+
+    def step(self, time, step_size):
+        self.y = {gain} * self.u
+
+
+class Probe(fmi.ModelSlave):
+    model_class = ProbeModel
+"""
+
+LOAD_BOTH = """
+import sys
+from fmpy import simulate_fmu
+for path in sys.argv[1:]:
+    print(simulate_fmu(path, stop_time=0.02, step_size=0.01)['y'][-1])
+"""
+
+
+def _outputs_in_one_process(*fmus: Path) -> list[float]:
+    out = subprocess.run([sys.executable, "-c", LOAD_BOTH, *map(str, fmus)], capture_output=True, text=True,
+                         check=True)
+    return [float(x) for x in out.stdout.split()]
+
+
+def test_two_fmus_whose_modules_share_a_name_do_not_cross_talk(tmp_path):
+    fmus = {}
+    for gain in (2, 3):
+        src = tmp_path / f"defs{gain}"
+        src.mkdir()
+        (src / "probe.py").write_text(PROBE.format(gain=gain))
+        fmus[gain] = builder.build_fmus(out_dir=tmp_path / f"out{gain}", fmus_dir=src)[0]
+    assert _outputs_in_one_process(fmus[2], fmus[3]) == [2.0, 3.0]
+    assert _outputs_in_one_process(fmus[3], fmus[2]) == [3.0, 2.0]
+
+
+def test_two_versions_of_the_library_do_not_cross_talk(tmp_path, project_fmus, monkeypatch):
+    library = tmp_path / "lib" / "flexfmu"
+    shutil.copytree(builder.LIBRARY, library, ignore=shutil.ignore_patterns("__pycache__"))
+    sensor = library / "models" / "sensor.py"
+    sensor.write_text(sensor.read_text().replace("y = self.gain * u + self.offset + noise",
+                                                 "y = self.gain * u + self.offset + noise + 10.0"))
+    monkeypatch.setattr(builder, "LIBRARY", library)
+    other = builder.build_fmus(["Sensor"], out_dir=tmp_path / "out")[0]
+    ours = project_fmus["Sensor"]
+    script = """
+import sys
+from fmpy import simulate_fmu
+for path in sys.argv[1:]:
+    print(simulate_fmu(path, stop_time=0.02, step_size=0.01, start_values={'true_value': 1.0})['measured_value'][-1])
+"""
+    for order in ((ours, other), (other, ours)):
+        out = subprocess.run([sys.executable, "-c", script, *map(str, order)], capture_output=True, text=True,
+                             check=True)
+        values = dict(zip(order, map(float, out.stdout.split())))
+        assert values == {ours: 1.0, other: 11.0}
