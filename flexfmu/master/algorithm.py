@@ -133,7 +133,7 @@ class FixedStepAlgorithm:
                 self._write(p)
                 self._read(p, p.dependent)
 
-    # -- the algorithm's contract: initialize, do_step, finish -------------------------------------------
+    # -- the algorithm's contract: initialize, then transfer and step tick by tick ------------------------
     def time_of(self, n: int) -> float:
         """t_n, computed exactly from the tick count (no drift, no accumulated rounding)."""
         return self.start + float(n * self.base_step)
@@ -151,18 +151,17 @@ class FixedStepAlgorithm:
         for p in self.plans:
             p.component.exit_initialization()
 
-    def do_step(self, n: int) -> list[_Plan]:
-        """Move values at tick n and step the due components; returns them."""
+    def transfer(self, n: int) -> list[_Plan]:
+        """Move the values of tick n among the components due at n; returns those components."""
         due = [p for p in self.plans if n % p.decimation == 0]
         self._exchange(due)
+        return due
+
+    def step(self, n: int, due: Sequence[_Plan]) -> None:
+        """Step the components `due` at tick n over their own communication steps."""
         t = self.time_of(n)
         for p in due:
             p.component.do_step(t, p.step)
-        return due
-
-    def finish(self, n: int) -> None:
-        """Move values at the final tick without stepping, so that the last instant can be recorded."""
-        self._exchange([p for p in self.plans if n % p.decimation == 0])
 
     def write(self, target: Ref, value: Value) -> None:
         """Set a variable now (used by manipulators at step start)."""

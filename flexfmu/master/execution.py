@@ -1,5 +1,6 @@
-"""An execution: the step loop. Manipulators write at step start, the algorithm moves values and
-steps components, observers read what was moved."""
+"""An execution: the step loop. Manipulators write at step start, the algorithm moves values,
+observers read what was moved (the values of t_n), then the algorithm steps the components.
+A step that fails therefore leaves the row of its start time recorded."""
 from __future__ import annotations
 
 from typing import Callable, Sequence
@@ -29,11 +30,13 @@ class Execution:
             o.step_complete(self.time, row)
 
     def step(self) -> None:
-        t = self.time
+        """One tick: manipulators write, values move, observers record t_n, due components step."""
         for m in self.manipulators:
-            m.step_commencing(t, self.algorithm.write)
-        if self.algorithm.do_step(self.n):
+            m.step_commencing(self.time, self.algorithm.write)
+        due = self.algorithm.transfer(self.n)
+        if due:
             self._record()
+        self.algorithm.step(self.n, due)
         self.n += 1
 
     def simulate_until(self, n_end: int, progress: Callable[[float], None] | None = None) -> None:
@@ -45,5 +48,5 @@ class Execution:
                 progress(self.n / n_end)
         for m in self.manipulators:
             m.step_commencing(self.time, self.algorithm.write)
-        self.algorithm.finish(n_end)
+        self.algorithm.transfer(n_end)
         self._record()

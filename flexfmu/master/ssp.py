@@ -168,7 +168,7 @@ def _ensure_built(path: Path) -> None:
     except builder.BuildError:
         return
     if resolved.stem in names and not builder.is_current(names[resolved.stem], builder.DEFAULT_OUT):
-        builder.build_fmus([resolved.stem])
+        builder.build_fmus([resolved.stem], out_dir=builder.DEFAULT_OUT)
 
 
 def _parameter_set(pset: etree._Element) -> list[tuple[str, str, etree._Element]]:

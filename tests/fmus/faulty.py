@@ -12,6 +12,7 @@ class FaultyModel(Model):
         Variable("fail_at", "parameter", 1e9, "s", "Time from which a step raises ValueError"),
         Variable("nan_at", "parameter", 1e9, "s", "Time from which the output is NaN"),
         Variable("u", "input", 0.0, "", "Input"),
+        Variable("mode", "input", 0, "", "An Integer input (for type checks); unused"),
         Variable("y", "output", 0.0, "", "gain * u, one step late"),
     )
 

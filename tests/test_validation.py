@@ -1,0 +1,108 @@
+"""Bad input: every case gets a message naming the file, the element and the fix, exit status 2,
+and no FMU is instantiated."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+import ssd
+from flexfmu import load_system
+from flexfmu.cli import main
+from flexfmu.master import component as component_module
+from flexfmu.master.errors import InputError
+
+
+@pytest.fixture
+def instantiated(monkeypatch):
+    names: list[str] = []
+
+    def refuse(self, *args):
+        names.append(self.name)
+        raise AssertionError("an FMU was instantiated for bad input")
+
+    monkeypatch.setattr(component_module.Component, "instantiate", refuse)
+    return names
+
+
+def base(tmp_path: Path, fmus: dict, test_fmus: dict, connections=("src.signal_1->sensor.true_value",),
+         annotations: str = "", stop: float = 1.0, start: float = 0.0, sensor_step: str = "0.002",
+         **sensor) -> Path:
+    return ssd.write(tmp_path / "system.ssd", [
+        ssd.component("src", fmus["Scenario"], "0.002"),
+        ssd.component("sensor", fmus["Sensor"], sensor_step, **sensor),
+        ssd.component("faulty", test_fmus["Faulty"], "0.002"),
+    ], list(connections) + ["src.signal_2->faulty.u"], stop=stop, start=start, system_annotations=annotations)
+
+
+CASES = {
+    "malformed XML": (lambda p, f, t: p.write_text(p.read_text().replace("</ssd:Elements>", "</ssd:Elemnts>")),
+                      "malformed XML"),
+    "unknown FMU file": (lambda p, f, t: p.write_text(p.read_text().replace("Sensor.fmu", "Sensr.fmu")),
+                         "Sensr.fmu does not exist"),
+    "unknown variable": (dict(connections=("src.signal_1->sensor.true_valu",)),
+                         "component 'sensor' has no variable 'true_valu'"),
+    "connection from an input": (dict(connections=("sensor.true_value->faulty.mode",)),
+                                 "sensor.true_value is an input; a connection runs from an output into an input"),
+    "connection into an output": (dict(connections=("src.signal_1->sensor.measured_value",)),
+                                  "sensor.measured_value is an output"),
+    "type mismatch": (dict(connections=("src.signal_1->sensor.true_value", "src.signal_3->faulty.mode")),
+                      "type mismatch: Real output into Integer input"),
+    "input fed twice": (dict(connections=("src.signal_1->sensor.true_value", "src.signal_3->sensor.true_value")),
+                        "input sensor.true_value is fed by two connections"),
+    "step off the tick": (dict(annotations='<fx:Master baseStep="0.002"/>', sensor_step="0.003"),
+                          "step 3/1000 s is not a multiple of the base step 1/500 s"),
+    "stop before start": (dict(start=2.0, stop=1.0), "stop time 1.0 is not after start time 2.0"),
+    "binding to an output": (dict(measured_value=1.0), "sensor.measured_value is an output, not a parameter"),
+    "binding of the wrong type": (dict(seed="many"), "value 'many' for Integer sensor.seed"),
+    "algebraic loop": (dict(connections=("sensor.measured_value->sensor.true_value",)),
+                       "algebraic loop: sensor.measured_value -> sensor.true_value -> sensor.measured_value"),
+    "event on a connected input": (dict(annotations='<fx:Events><fx:Set time="0.5" variable="sensor.true_value" '
+                                                    'value="1"/></fx:Events>'),
+                                   "events write unconnected inputs and tunable parameters only"),
+}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_bad_input_is_named_with_its_fix_and_exits_2(tmp_path, project_fmus, test_fmus, instantiated, capsys, case):
+    change, expected = CASES[case]
+    if callable(change):
+        path = base(tmp_path, project_fmus, test_fmus)
+        change(path, project_fmus, test_fmus)
+    else:
+        path = base(tmp_path, project_fmus, test_fmus, **change)
+    assert main(["run", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert expected in err
+    assert str(path) in err and "Fix:" in err
+    assert instantiated == []
+
+
+def test_every_problem_is_reported_at_once(tmp_path, project_fmus, test_fmus):
+    path = base(tmp_path, project_fmus, test_fmus, connections=("src.nope->sensor.true_value",
+                                                                "src.signal_1->sensor.nope"))
+    with pytest.raises(InputError) as info:
+        load_system(path)
+    assert len(info.value.problems) == 2
+    assert all("(line " in p.element for p in info.value.problems)
+
+
+def test_unconnected_input_is_a_warning_and_uses_its_start_value(tmp_path, project_fmus, test_fmus, capsys):
+    path = base(tmp_path, project_fmus, test_fmus, connections=())
+    assert main(["validate", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "input 'true_value' is not connected: its start value is used" in out
+    assert "input 'mode' is not connected" in out
+
+
+def test_set_on_the_command_line_is_checked(tmp_path, project_fmus, test_fmus, instantiated, capsys):
+    path = base(tmp_path, project_fmus, test_fmus)
+    assert main(["run", str(path), "--set", "sensor.delay"]) == 2
+    assert "not of the form COMPONENT.VARIABLE=VALUE" in capsys.readouterr().err
+    assert main(["run", str(path), "--set", "arm.tip_mass=2"]) == 2
+    assert "'arm' is not a component of the system" in capsys.readouterr().err
+
+
+def test_missing_system_file(tmp_path, capsys):
+    assert main(["validate", str(tmp_path / "none.ssd")]) == 2
+    assert "none.ssd: file: no such file" in capsys.readouterr().err
