@@ -34,6 +34,11 @@ class _Group:
     offsets: list[float] = field(default_factory=list)
     transformed: bool = False
     check_finite: bool = False
+    span: slice | None = None  # the slots, when they are one contiguous run (one slice assignment)
+
+    def __post_init__(self) -> None:
+        if self.slots and self.slots == list(range(self.slots[0], self.slots[0] + len(self.slots))):
+            self.span = slice(self.slots[0], self.slots[0] + len(self.slots))
 
 
 @dataclass
@@ -44,13 +49,14 @@ class _Plan:
     independent: list[_Group]
     dependent: list[_Group]
     inputs: list[_Group]
+    do_step: Callable[[float, float], Any]
 
 
 class FixedStepAlgorithm:
     def __init__(self, system: SystemDescription, components: dict[str, Component]):
         self.system = system
         self.components = components
-        self.base_step = system.base_step
+        self._tick_num, self._tick_den = system.base_step.numerator, system.base_step.denominator
         self.start = system.start_time
         self.jacobi = system.algorithm == "jacobi"
         # one slot per output; unconnected inputs keep the FMU's own value and get no slot
@@ -61,6 +67,9 @@ class FixedStepAlgorithm:
         self.values: list[Value] = [0.0] * len(self.slot_of)
         order = graph.feedthrough_order(system.components, system.connections)
         self.plans = [self._plan(name) for name in order]
+        # which components are due repeats with the least common multiple of the decimations
+        self._cycle = math.lcm(*(p.decimation for p in self.plans)) if self.plans else 1
+        self._due: dict[int, list[_Plan]] = {}
 
     # -- set-up --------------------------------------------------------------------------------------
     def _plan(self, name: str) -> _Plan:
@@ -93,23 +102,27 @@ class FixedStepAlgorithm:
         def groups(d: dict[str, tuple[list[int], list[int]]]) -> list[_Group]:
             return [_Group(vrs, slots, comp.getter(t), check_finite=t == "Real") for t, (vrs, slots) in d.items()]
 
-        return _Plan(comp, self.system.decimation(name), float(spec.step), groups(indep), groups(dep), list(ins.values()))
+        return _Plan(comp, self.system.decimation(name), float(spec.step), groups(indep), groups(dep),
+                     list(ins.values()), comp.stepper())
 
     # -- value transfer --------------------------------------------------------------------------------
-    def _read(self, plan: _Plan, groups: list[_Group]) -> None:
+    def _read(self, groups: list[_Group]) -> None:
         values = self.values
         for g in groups:
             got = g.call(g.vrs)
-            if g.check_finite:
-                for slot, x in zip(g.slots, got):
-                    if not math.isfinite(x):
-                        name = next(var for (c, var), s in self.slot_of.items() if s == slot)
-                        raise ComponentFailure(plan.component.name, "fmi2GetReal", plan.component.time, "NaN/Inf",
-                                               f"output {name!r} is {x}")
-                    values[slot] = x
+            if g.check_finite and not all(map(math.isfinite, got)):
+                self._not_finite(g, got)
+            if g.span is not None:
+                values[g.span] = got
             else:
                 for slot, x in zip(g.slots, got):
                     values[slot] = x
+
+    def _not_finite(self, g: _Group, got: Sequence[float]) -> None:
+        slot, x = next((s, x) for s, x in zip(g.slots, got) if not math.isfinite(x))
+        (component, variable), = [ref for ref, s in self.slot_of.items() if s == slot]
+        raise ComponentFailure(component, "fmi2GetReal", self.components[component].time, "NaN/Inf",
+                               f"output {variable!r} is {x}")
 
     def _write(self, plan: _Plan) -> None:
         values = self.values
@@ -120,32 +133,35 @@ class FixedStepAlgorithm:
                 g.call(g.vrs, [values[s] for s in g.slots])
 
     def _exchange(self, due: Sequence[_Plan]) -> None:
-        if self.jacobi:
-            for p in due:
-                self._read(p, p.independent)
-                self._read(p, p.dependent)
-            for p in due:
-                self._write(p)
-        else:
-            for p in due:
-                self._read(p, p.independent)
-            for p in due:
-                self._write(p)
-                self._read(p, p.dependent)
+        p = None
+        try:
+            if self.jacobi:
+                for p in due:
+                    self._read(p.independent)
+                    self._read(p.dependent)
+                for p in due:
+                    self._write(p)
+            else:
+                for p in due:
+                    self._read(p.independent)
+                for p in due:
+                    self._write(p)
+                    self._read(p.dependent)
+        except ComponentFailure:
+            raise
+        except Exception as e:  # an FMI call returned Discard, Error or Fatal, or fmpy failed
+            raise p.component.failure(e) from None
 
     # -- the algorithm's contract: initialize, then transfer and step tick by tick ------------------------
     def time_of(self, n: int) -> float:
-        """t_n, computed exactly from the tick count (no drift, no accumulated rounding)."""
-        return self.start + float(n * self.base_step)
+        """t_n from the tick count: n * base step is rounded once (integer arithmetic), never accumulated."""
+        return self.start + (n * self._tick_num) / self._tick_den
 
     def initialize(self) -> None:
         """In initialization mode, let initial outputs reach their inputs, then leave it."""
         for _ in range(len(self.plans) + 1):  # Gauss-Seidel order settles in one pass; loops are rejected
             before = list(self.values)
-            for p in self.plans:
-                self._write(p)
-                self._read(p, p.independent)
-                self._read(p, p.dependent)
+            self._exchange(self.plans)
             if self.values == before:
                 break
         for p in self.plans:
@@ -153,7 +169,12 @@ class FixedStepAlgorithm:
 
     def transfer(self, n: int) -> list[_Plan]:
         """Move the values of tick n among the components due at n; returns those components."""
-        due = [p for p in self.plans if n % p.decimation == 0]
+        phase = n % self._cycle
+        due = self._due.get(phase)
+        if due is None:
+            due = [p for p in self.plans if n % p.decimation == 0]
+            if len(self._due) < 100_000:
+                self._due[phase] = due
         self._exchange(due)
         return due
 
@@ -161,7 +182,11 @@ class FixedStepAlgorithm:
         """Step the components `due` at tick n over their own communication steps."""
         t = self.time_of(n)
         for p in due:
-            p.component.do_step(t, p.step)
+            p.component.time = t
+            try:
+                p.do_step(t, p.step)
+            except Exception as e:
+                raise p.component.failure(e) from None
 
     def write(self, target: Ref, value: Value) -> None:
         """Set a variable now (used by manipulators at step start)."""

@@ -56,15 +56,8 @@ class Component:
     def _call(self, what: str, fn: Callable[..., Any], *args: Any) -> Any:
         try:
             return fn(*args)
-        except FMICallException as e:
-            self._worst = max(self._worst, e.status)
-            raise ComponentFailure(self.name, what, self.time, _STATUS[e.status] if e.status < 6 else str(e.status),
-                                   self.last_message()) from None
-        except ComponentFailure:
-            raise
-        except Exception as e:  # fmpy raises plain exceptions, e.g. when instantiation fails
-            self._worst = max(self._worst, 3)
-            raise ComponentFailure(self.name, what, self.time, "Error", f"{e}; {self.last_message()}") from None
+        except Exception as e:  # fmpy raises FMICallException, or a plain Exception (e.g. instantiate)
+            raise self.failure(e, what) from None
 
     def instantiate(self, start_time: float, stop_time: float) -> None:
         info = self.info
@@ -85,7 +78,32 @@ class Component:
     def exit_initialization(self) -> None:
         self._call("fmi2ExitInitializationMode", self._slave.exitInitializationMode)
 
+    # The algorithm calls these on its hot path, unwrapped, and turns what they raise into a
+    # ComponentFailure with `failure`.
+    def getter(self, type_name: str) -> Callable[[Sequence[int]], list[Any]]:
+        s = self._slave
+        return {"Real": s.getReal, "Integer": s.getInteger, "Enumeration": s.getInteger,
+                "Boolean": s.getBoolean, "String": s.getString}[type_name]
+
+    def setter(self, type_name: str) -> Callable[[Sequence[int], Sequence[Any]], None]:
+        s = self._slave
+        return {"Real": s.setReal, "Integer": s.setInteger, "Enumeration": s.setInteger,
+                "Boolean": s.setBoolean, "String": s.setString}[type_name]
+
+    def stepper(self) -> Callable[[float, float], Any]:
+        return self._slave.doStep
+
+    def failure(self, error: Exception, call: str = "FMI call") -> ComponentFailure:
+        """The ComponentFailure for an exception raised by one of this component's FMI calls."""
+        if isinstance(error, FMICallException):
+            self._worst = max(self._worst, error.status)
+            status = _STATUS[error.status] if 0 <= error.status < len(_STATUS) else str(error.status)
+            return ComponentFailure(self.name, error.function, self.time, status, self.last_message())
+        self._worst = max(self._worst, 3)
+        return ComponentFailure(self.name, call, self.time, "Error", f"{error}; {self.last_message()}")
+
     def set_values(self, values: dict[str, Value]) -> None:
+        """Set variables by name (parameters, start values, events); not on the hot path."""
         by_type: dict[str, tuple[list[int], list[Any]]] = {}
         for name, value in values.items():
             v = self.info.variables[name]
@@ -93,25 +111,7 @@ class Component:
             vrs.append(v.vr)
             vals.append(value)
         for t, (vrs, vals) in by_type.items():
-            self.setter(t)(vrs, vals)
-
-    def getter(self, type_name: str) -> Callable[[Sequence[int]], list[Any]]:
-        fn = {"Real": self._slave.getReal, "Integer": self._slave.getInteger, "Enumeration": self._slave.getInteger,
-              "Boolean": self._slave.getBoolean, "String": self._slave.getString}[type_name]
-        call = f"fmi2Get{'Integer' if type_name == 'Enumeration' else type_name}"
-        return lambda vrs: self._call(call, fn, vrs)
-
-    def setter(self, type_name: str) -> Callable[[Sequence[int], Sequence[Any]], None]:
-        fn = {"Real": self._slave.setReal, "Integer": self._slave.setInteger, "Enumeration": self._slave.setInteger,
-              "Boolean": self._slave.setBoolean, "String": self._slave.setString}[type_name]
-        call = f"fmi2Set{'Integer' if type_name == 'Enumeration' else type_name}"
-        if type_name == "String":
-            return lambda vrs, vals: self._call(call, fn, vrs, [str(v) for v in vals])
-        return lambda vrs, vals: self._call(call, fn, vrs, vals)
-
-    def do_step(self, time: float, step: float) -> None:
-        self.time = time
-        self._call("fmi2DoStep", self._slave.doStep, time, step)
+            self._call(f"fmi2Set{'Integer' if t == 'Enumeration' else t}", self.setter(t), vrs, vals)
 
     # -- the end -------------------------------------------------------------------------------------
     def release(self) -> None:

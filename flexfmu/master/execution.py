@@ -23,19 +23,20 @@ class Execution:
     def time(self) -> float:
         return self.algorithm.time_of(self.n)
 
-    def _record(self) -> None:
+    def _record(self, t: float) -> None:
         values = self.algorithm.values
         row = [values[s] for s in self._slots]
         for o in self.observers:
-            o.step_complete(self.time, row)
+            o.step_complete(t, row)
 
     def step(self) -> None:
         """One tick: manipulators write, values move, observers record t_n, due components step."""
+        t = self.time
         for m in self.manipulators:
-            m.step_commencing(self.time, self.algorithm.write)
+            m.step_commencing(t, self.algorithm.write)
         due = self.algorithm.transfer(self.n)
         if due:
-            self._record()
+            self._record(t)
         self.algorithm.step(self.n, due)
         self.n += 1
 
@@ -49,4 +50,4 @@ class Execution:
         for m in self.manipulators:
             m.step_commencing(self.time, self.algorithm.write)
         self.algorithm.transfer(n_end)
-        self._record()
+        self._record(self.time)

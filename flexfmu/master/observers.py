@@ -34,7 +34,7 @@ class MemoryObserver(Observer):
 
     def step_complete(self, time: float, values: Sequence[Value]) -> None:
         self.times.append(time)
-        self.rows.append([float(v) for v in values])
+        self.rows.append(values)  # a fresh row each tick (Execution builds it); converted in arrays()
 
     def arrays(self) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         data = np.array(self.rows, dtype=float).reshape(len(self.rows), len(self.names))
