@@ -112,6 +112,24 @@ def cmd_run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_report(args: argparse.Namespace) -> int:
+    if args.paper == "paper-b":
+        from .reports.paper_b import NOISE_LEVELS, report
+
+        levels = tuple(args.levels.split(",")) if args.levels else tuple(NOISE_LEVELS)
+        unknown = [lv for lv in levels if lv not in NOISE_LEVELS]
+        if unknown:
+            print(f"error: unknown noise level {', '.join(unknown)}; give some of {', '.join(NOISE_LEVELS)}",
+                  file=sys.stderr)
+            return EXIT_BAD_INPUT
+        path = report(args.out, seeds=args.seeds, workers=args.workers, levels=levels, horizon=args.horizon,
+                      cutoff_seeds=args.cutoff_seeds)
+        print(f"wrote {path}")
+        return EXIT_OK
+    print(f"error: no report {args.paper!r}", file=sys.stderr)
+    return EXIT_BAD_INPUT
+
+
 def _system_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("system", help="system description: an .ssd file or an .ssp archive")
     p.add_argument("--stop-time", type=float, help="stop time (s), overriding the DefaultExperiment")
@@ -147,6 +165,16 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--signal", action="append", default=[], metavar="COMPONENT.VARIABLE",
                    help="record (and plot) only these outputs (repeatable)")
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("report", help="rebuild a paper's tables and figures from co-simulation")
+    p.add_argument("paper", choices=["paper-b"])
+    p.add_argument("--out", type=Path, required=True, help="directory for report.md, figures and JSON")
+    p.add_argument("--seeds", type=int, default=20, help="noise seeds per case (default 20)")
+    p.add_argument("--workers", type=int, help="worker processes (default: one per core)")
+    p.add_argument("--levels", help="noise levels, comma separated (default: low,default,high)")
+    p.add_argument("--horizon", type=float, default=5.0, help="simulated seconds per run (default 5)")
+    p.add_argument("--cutoff-seeds", type=int, default=5, help="seeds per cut-off of the Fig. 7 sweep")
+    p.set_defaults(func=cmd_report)
     return parser
 
 

@@ -1,0 +1,98 @@
+"""GravityArm: the single flexible link of paper B moving in a vertical plane (eqs 1-2).
+
+    m l^2 θt'' + ν θt' + m g l cos θt = Γ + τ_tip,      Γ = c (θm − θt)
+
+θm is the motor angle at the base. The master holds inputs over a communication step; a held θm
+would make Γ jump at every sample (an error of c θm' Ts, a tenth of Γ at 2 ms), so within a step
+θm is extrapolated with the motor rate input: θm(t) = θm + θm' (t − t_k). θt is the tip angle, Γ the coupling torque the strain gauges measure, τ_tip an external torque at the
+tip (the hit of experiment 3). The tip mass is the parameter `tip_mass` plus the input
+`added_mass` (an object grasped, > 0, or released, < 0). Angles are measured from the horizontal.
+Within a step the ODE is integrated with `substeps` classical Runge-Kutta steps. At the start the
+link rests in static equilibrium, c (θm − θt) = m g l cos θt, solved by Newton's method.
+Table 1 of the paper: l = 1.045 m, c = 2498.2 N.m/rad, ν = 0.2 N.m.s/rad.
+"""
+from __future__ import annotations
+
+import math
+
+from ..model import Model
+from ..variables import Variable
+
+
+class GravityArm(Model):
+    """Single flexible link with a tip mass, moving under gravity (paper B, eqs 1-2)."""
+
+    variables = (
+        Variable("tip_mass", "parameter", 1.690, "kg", "Tip (payload) mass m at the start"),
+        Variable("link_length", "parameter", 1.045, "m", "Link length l"),
+        Variable("stiffness", "parameter", 2498.2, "N.m/rad", "Rotational stiffness c of the link"),
+        Variable("damping", "parameter", 0.2, "N.m.s/rad", "Viscous damping ν of the tip motion"),
+        Variable("gravity", "parameter", 9.81, "m/s2", "Acceleration of gravity g"),
+        Variable("substeps", "parameter", 4, "", "Runge-Kutta steps per communication step"),
+        Variable("motor_angle", "input", math.pi / 2, "rad", "Motor angle θm at the base of the link"),
+        Variable("motor_rate", "input", 0.0, "rad/s", "Motor rate θm', to extrapolate θm within a step"),
+        Variable("added_mass", "input", 0.0, "kg", "Mass added to the tip mass (grasped > 0, released < 0)"),
+        Variable("tip_torque", "input", 0.0, "N.m", "External torque applied at the tip"),
+        Variable("tip_angle", "output", 0.0, "rad", "Tip angle θt"),
+        Variable("tip_rate", "output", 0.0, "rad/s", "Tip angular rate θt'"),
+        Variable("coupling_torque", "output", 0.0, "N.m", "Coupling torque Γ = c (θm − θt) at the base",
+                 depends_on=("motor_angle",)),
+        Variable("actual_tip_mass", "output", 0.0, "kg", "The tip mass in effect (for evaluation only)",
+                 depends_on=("added_mass",)),
+    )
+
+    def mass(self) -> float:
+        return self.tip_mass + self.added_mass
+
+    def initialize(self, start_time: float) -> None:
+        for name in ("link_length", "stiffness"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"parameter {name!r} = {getattr(self, name)!r}: must be > 0")
+        if not self.mass() > 0:
+            raise ValueError(f"tip mass {self.mass()!r} kg (tip_mass + added_mass) must be > 0")
+        if int(self.substeps) < 1:
+            raise ValueError(f"parameter 'substeps' = {self.substeps}: must be >= 1")
+        self.tip_angle = self.static_tip_angle(self.motor_angle)
+        self.tip_rate = 0.0
+        self.update_outputs(start_time)
+
+    def static_tip_angle(self, motor_angle: float) -> float:
+        """θt with c (θm − θt) = m g l cos θt."""
+        c, w = self.stiffness, self.mass() * self.gravity * self.link_length
+        theta = motor_angle
+        for _ in range(50):
+            f = c * (motor_angle - theta) - w * math.cos(theta)
+            df = -c + w * math.sin(theta)
+            step = f / df
+            theta -= step
+            if abs(step) < 1e-15:
+                break
+        return theta
+
+    def _acceleration(self, s: float, theta: float, rate: float) -> float:
+        """Tip acceleration s seconds into the step."""
+        m, l = self.mass(), self.link_length
+        gamma = self.stiffness * (self.motor_angle + self.motor_rate * s - theta)
+        return (gamma + self.tip_torque - self.damping * rate - m * self.gravity * l * math.cos(theta)) / (m * l * l)
+
+    def update_outputs(self, time: float) -> None:
+        self.coupling_torque = self.stiffness * (self.motor_angle - self.tip_angle)
+        self.actual_tip_mass = self.mass()
+
+    def step(self, time: float, step_size: float) -> None:
+        if not self.mass() > 0:
+            raise ValueError(f"tip mass {self.mass()!r} kg (tip_mass + added_mass) must be > 0")
+        n = int(self.substeps)
+        h = step_size / n
+        x, v = self.tip_angle, self.tip_rate
+        acc = self._acceleration
+        for i in range(n):
+            s = i * h
+            k1x, k1v = v, acc(s, x, v)
+            k2x, k2v = v + 0.5 * h * k1v, acc(s + 0.5 * h, x + 0.5 * h * k1x, v + 0.5 * h * k1v)
+            k3x, k3v = v + 0.5 * h * k2v, acc(s + 0.5 * h, x + 0.5 * h * k2x, v + 0.5 * h * k2v)
+            k4x, k4v = v + h * k3v, acc(s + h, x + h * k3x, v + h * k3v)
+            x += h / 6 * (k1x + 2 * k2x + 2 * k3x + k4x)
+            v += h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+        self.tip_angle, self.tip_rate = x, v
+        self.update_outputs(time + step_size)

@@ -1,0 +1,257 @@
+"""On-line identifiers of the tip mass of paper B, from the motor angle θm and coupling torque Γ.
+
+Both estimate the tip angle as θt = θm − Γ/c (eq. 3), independent of the mass, and both have
+direct feedthrough: the estimate read at a sample instant already includes that sample.
+
+AlgebraicMassIdentifier (section 3): the time-varying filters of eq. 10, with time τ counted from
+the last reset, give q, β, ξ, η with q = m (l² β + g l ξ) + ν η (eq. 8), free of derivatives and
+initial conditions. The integrals are taken by the trapezoidal rule at the sample time. With
+φ = [l² β + g l ξ, η], A[k] = A[k−1] + φφᵀ Ts and B[k] = B[k−1] + φ q Ts (eq. 15) give
+[m, ν] = A⁻¹ B (eq. 16). While A is singular (the first samples) the estimate is held; while only
+m is identifiable (the arm at rest: β = η = 0), m = b1/a11. The convergence test of eqs 17-18
+(σ/|E| ≤ Δ over the last M estimates) raises `converged`; with `resetting` on it also holds that
+estimate as `mass_estimate` and restarts the filters so that the next payload change is tracked.
+The filters grow like τ⁴ and A like τ⁹; they restart at the latest after `max_window` seconds,
+so a run of hours never overflows.
+
+LeastSquaresMassIdentifier (section 4.5): recursive least squares on eq. 19,
+Γ = m (l² θt'' + g l cos θt) + ν θt' (the paper's eq. 19 drops the l of the gravity term; eq. 1
+has it), with θt' and θt'' by backward differences at the sample time, optionally with every term
+low-pass filtered by a second-order Butterworth filter of cut-off `cutoff_frequency` (eq. 20;
+scipy.signal.butter, bilinear transform). 0 means no filter.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+
+from ..model import Model
+from ..variables import Variable
+
+_COND_LIMIT = 1e10  # beyond this condition number of A, ν is taken as unidentifiable
+
+
+def _solve(a11: float, a12: float, a22: float, b1: float, b2: float) -> tuple[float, float] | None:
+    """[m, ν] from the 2x2 normal equations, or (m, 0) when only m is identifiable, or None."""
+    if not a11 > 0:
+        return None
+    det = a11 * a22 - a12 * a12
+    trace = a11 + a22
+    if det > 0 and trace * trace / det < _COND_LIMIT:
+        return (a22 * b1 - a12 * b2) / det, (a11 * b2 - a12 * b1) / det
+    return b1 / a11, 0.0
+
+
+_COMMON = (
+    Variable("link_length", "parameter", 1.045, "m", "Link length l"),
+    Variable("stiffness", "parameter", 2498.2, "N.m/rad", "Rotational stiffness c of the link"),
+    Variable("gravity", "parameter", 9.81, "m/s2", "Acceleration of gravity g"),
+    Variable("sample_time", "parameter", 0.002, "s", "Sample time Ts; the component must step at it"),
+    Variable("initial_estimate", "parameter", 0.0, "kg", "Estimate shown until the data identify the mass"),
+    Variable("motor_angle", "input", 0.0, "rad", "Measured motor angle θm (encoder)"),
+    Variable("coupling_torque", "input", 0.0, "N.m", "Measured coupling torque Γ (strain gauges)"),
+)
+_FEED = ("motor_angle", "coupling_torque")
+
+
+class AlgebraicMassIdentifier(Model):
+    """Algebraic on-line identifier of the tip mass (paper B, eqs 3, 10, 15-18)."""
+
+    variables = (
+        *_COMMON,
+        Variable("delta", "parameter", 0.015, "", "Convergence tolerance Δ on σ/|E| (eq. 18)"),
+        Variable("window", "parameter", 150, "", "Samples M of the moving average and deviation (eq. 17)"),
+        Variable("resetting", "parameter", False, "", "Hold the estimate and restart the filters on convergence"),
+        Variable("max_window", "parameter", 20.0, "s", "Longest time between restarts of the filters"),
+        Variable("mass_estimate", "output", 0.0, "kg", "Tip mass estimate", depends_on=_FEED),
+        Variable("running_estimate", "output", 0.0, "kg", "Estimate of the current filter window",
+                 depends_on=_FEED),
+        Variable("damping_estimate", "output", 0.0, "N.m.s/rad", "Estimate of the viscous damping ν",
+                 depends_on=_FEED),
+        Variable("converged", "output", False, "", "The convergence test has been met (eqs 17-18)",
+                 depends_on=_FEED),
+        Variable("convergence_count", "output", 0, "", "How often the convergence test has been met",
+                 depends_on=_FEED),
+        Variable("time_since_reset", "output", 0.0, "s", "Time τ since the filters last restarted",
+                 depends_on=_FEED),
+    )
+
+    def initialize(self, start_time: float) -> None:
+        for name in ("link_length", "stiffness", "sample_time", "max_window"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"parameter {name!r} = {getattr(self, name)!r}: must be > 0")
+        if int(self.window) < 2 or not self.delta > 0:
+            raise ValueError("parameters 'window' (>= 2) and 'delta' (> 0) define the convergence test")
+        self._held = self.initial_estimate
+        self._count = 0
+        self._restart()
+        self._pending = None
+        self.update_outputs(start_time)
+
+    def _restart(self) -> None:
+        # committed state: samples since reset, z1..z8, last filter inputs, A, B, last estimates
+        self._state = {"k": 0, "z": [0.0] * 8, "g": None, "A": (0.0, 0.0, 0.0), "B": (0.0, 0.0),
+                       "est": (self._held, 0.0)}
+        self._history: deque[float] = deque(maxlen=int(self.window))
+
+    def _advance(self, theta_m: float, gamma: float) -> dict:
+        """The state after taking the sample (θm, Γ) at τ = k Ts, from the committed state."""
+        s = self._state
+        ts, l, grav = self.sample_time, self.link_length, self.gravity
+        k = s["k"]
+        tau = k * ts
+        theta = theta_m - gamma / self.stiffness  # eq. 3
+        g = (tau * tau * gamma, theta, tau * theta, tau * tau * theta, tau * tau * math.cos(theta))
+        z = list(s["z"])
+        if s["g"] is not None:
+            g0 = s["g"]
+            h = 0.5 * ts
+            z2 = z[1] + h * (g0[0] + g[0])
+            z[0] += h * (z[1] + z2)
+            z[1] = z2
+            z4 = z[3] + h * (2 * g0[1] + 2 * g[1])
+            z[2] += h * ((z[3] - 4 * g0[2]) + (z4 - 4 * g[2]))
+            z[3] = z4
+            z6 = z[5] + h * (g0[4] + g[4])
+            z[4] += h * (z[5] + z6)
+            z[5] = z6
+            z8 = z[7] + h * (-2 * g0[2] - 2 * g[2])
+            z[6] += h * ((z[7] + g0[3]) + (z8 + g[3]))
+            z[7] = z8
+        q, beta, xi, eta = z[0], z[2] + g[3], z[4], z[6]
+        p1, p2 = l * l * beta + grav * l * xi, eta
+        a11, a12, a22 = s["A"]
+        b1, b2 = s["B"]
+        a11, a12, a22 = a11 + p1 * p1 * ts, a12 + p1 * p2 * ts, a22 + p2 * p2 * ts
+        b1, b2 = b1 + p1 * q * ts, b2 + p2 * q * ts
+        solved = _solve(a11, a12, a22, b1, b2)
+        est = solved if solved is not None and all(map(math.isfinite, solved)) else s["est"]
+        return {"k": k + 1, "z": z, "g": g, "A": (a11, a12, a22), "B": (b1, b2), "est": est, "tau": tau}
+
+    def _sample(self, time: float) -> dict:
+        key = (time, self.motor_angle, self.coupling_torque)
+        if self._pending is None or self._pending[0] != key:
+            self._pending = (key, self._advance(self.motor_angle, self.coupling_torque))
+        return self._pending[1]
+
+    def _converges(self, history: deque, estimate: float) -> bool:
+        values = list(history) + [estimate]
+        if len(values) < int(self.window):
+            return False
+        values = values[-int(self.window):]
+        mean = sum(values) / len(values)
+        sigma = math.sqrt(sum((v - mean) ** 2 for v in values) / len(values))
+        return mean != 0 and sigma / abs(mean) <= self.delta
+
+    def update_outputs(self, time: float) -> None:
+        new = self._sample(time)
+        m, nu = new["est"]
+        converged_now = new["k"] > 2 and self._converges(self._history, m)
+        self.running_estimate, self.damping_estimate = m, nu
+        self.time_since_reset = new["tau"]
+        self.convergence_count = self._count + int(converged_now)
+        self.converged = self.convergence_count > 0
+        if self.resetting and self.convergence_count > 0:
+            self.mass_estimate = m if converged_now else self._held
+        else:
+            self.mass_estimate = m
+
+    def step(self, time: float, step_size: float) -> None:
+        self.update_outputs(time)
+        new = self._pending[1]
+        m = new["est"][0]
+        converged_now = self.convergence_count > self._count
+        self._pending = None
+        if converged_now:
+            self._count += 1
+            self._held = m
+            if self.resetting:
+                self._restart()
+                return
+        self._state = new
+        self._history.append(m)
+        if new["tau"] + self.sample_time > self.max_window:
+            if not self._count:
+                self._held = m
+            self._restart()
+
+
+class LeastSquaresMassIdentifier(Model):
+    """Recursive least squares on eq. 19 with numerical derivatives, optionally prefiltered (eq. 20)."""
+
+    variables = (
+        *_COMMON,
+        Variable("cutoff_frequency", "parameter", 0.0, "Hz", "Cut-off of the Butterworth prefilter; 0: none"),
+        Variable("mass_estimate", "output", 0.0, "kg", "Tip mass estimate", depends_on=_FEED),
+        Variable("damping_estimate", "output", 0.0, "N.m.s/rad", "Estimate of the viscous damping ν",
+                 depends_on=_FEED),
+    )
+
+    def initialize(self, start_time: float) -> None:
+        if not self.sample_time > 0 or not self.stiffness > 0:
+            raise ValueError("parameters 'sample_time' and 'stiffness' must be > 0")
+        nyquist = 0.5 / self.sample_time
+        if not 0 <= self.cutoff_frequency < nyquist:
+            raise ValueError(f"parameter 'cutoff_frequency' = {self.cutoff_frequency!r} Hz: give 0 (no filter) "
+                             f"or a value below the Nyquist frequency {nyquist:g} Hz")
+        if self.cutoff_frequency > 0:
+            from scipy.signal import butter
+
+            b, a = butter(2, self.cutoff_frequency, fs=1.0 / self.sample_time)
+            self._b, self._a = tuple(map(float, b)), tuple(map(float, a))
+        else:
+            self._b = self._a = None
+        self._state = {"thetas": (), "filt": None, "R": (0.0, 0.0, 0.0), "r": (0.0, 0.0),
+                       "est": (self.initial_estimate, 0.0)}
+        self._pending = None
+        self.update_outputs(start_time)
+
+    def _filter(self, state: tuple | None, x: tuple[float, float, float]) -> tuple[tuple, tuple]:
+        """One sample of the biquad on each of the three signals; returns (outputs, new state)."""
+        if self._b is None:
+            return x, state
+        b0, b1, b2 = self._b
+        _, a1, a2 = self._a
+        if state is None:  # start as if each signal had been constant before
+            gain = (b0 + b1 + b2) / (1 + a1 + a2)
+            state = tuple((xi, xi, gain * xi, gain * xi) for xi in x)
+        out, new = [], []
+        for xi, (x1, x2, y1, y2) in zip(x, state):
+            y = b0 * xi + b1 * x1 + b2 * x2 - a1 * y1 - a2 * y2
+            out.append(y)
+            new.append((xi, x1, y, y1))
+        return tuple(out), tuple(new)
+
+    def _advance(self, theta_m: float, gamma: float) -> dict:
+        s = self._state
+        theta = theta_m - gamma / self.stiffness
+        thetas = (s["thetas"] + (theta,))[-3:]
+        new = dict(s, thetas=thetas)
+        if len(thetas) < 3:
+            return new
+        ts, l = self.sample_time, self.link_length
+        rate = (thetas[2] - thetas[1]) / ts
+        acc = (thetas[2] - 2 * thetas[1] + thetas[0]) / (ts * ts)
+        (y, p1, p2), new["filt"] = self._filter(s["filt"], (gamma, l * l * acc + self.gravity * l * math.cos(theta),
+                                                            rate))
+        r11, r12, r22 = s["R"]
+        q1, q2 = s["r"]
+        new["R"] = (r11 + p1 * p1, r12 + p1 * p2, r22 + p2 * p2)
+        new["r"] = (q1 + p1 * y, q2 + p2 * y)
+        solved = _solve(*new["R"], *new["r"])
+        if solved is not None and all(map(math.isfinite, solved)):
+            new["est"] = solved
+        return new
+
+    def update_outputs(self, time: float) -> None:
+        key = (time, self.motor_angle, self.coupling_torque)
+        if self._pending is None or self._pending[0] != key:
+            self._pending = (key, self._advance(self.motor_angle, self.coupling_torque))
+        self.mass_estimate, self.damping_estimate = self._pending[1]["est"]
+
+    def step(self, time: float, step_size: float) -> None:
+        self.update_outputs(time)
+        self._state = self._pending[1]
+        self._pending = None

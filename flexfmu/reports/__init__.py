@@ -1,0 +1,1 @@
+"""Reports that rebuild the papers' tables and figures from co-simulation."""

@@ -1,0 +1,171 @@
+"""Paper B: the flexible link under gravity, its motor, trajectories and the tip-mass identifiers."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from flexfmu import run_system
+from flexfmu.models import AlgebraicMassIdentifier, GravityArm, LeastSquaresMassIdentifier, MotorServo, Trajectory
+from flexfmu.reports.paper_b import convergence_time
+
+SYSTEMS = Path(__file__).parent.parent / "systems" / "paper_b"
+MASSES = (1.150, 1.690, 2.930)
+C, L, G = 2498.2, 1.045, 9.81
+
+
+@pytest.mark.parametrize("mass", MASSES)
+def test_static_deflection_under_gravity(mass):
+    arm = GravityArm()
+    arm.tip_mass, arm.motor_angle = mass, math.radians(45)
+    arm.initialize(0.0)
+    deflection = arm.motor_angle - arm.tip_angle
+    assert deflection == pytest.approx(mass * G * L * math.cos(arm.tip_angle) / C, rel=1e-12)
+    assert deflection > 0.003  # 3.3 to 8.5 mrad for the three payloads: about one encoder step (6.1 mrad)
+    for k in range(500):  # and it stays there
+        arm.step(k * 0.002, 0.002)
+    assert arm.motor_angle - arm.tip_angle == pytest.approx(deflection, abs=1e-12)
+
+
+def test_arm_integration_matches_a_fine_reference():
+    arm = GravityArm()
+    arm.tip_mass = 1.69
+
+    def motor(t):
+        return math.radians(60) + 0.3 * math.sin(5 * t), 1.5 * math.cos(5 * t)
+
+    arm.motor_angle, arm.motor_rate = motor(0.0)
+    arm.initialize(0.0)
+    x0 = [arm.tip_angle, 0.0]
+    h, n = 0.002, 500
+    ours = []
+    for k in range(n):
+        arm.motor_angle, arm.motor_rate = motor(k * h)
+        arm.step(k * h, h)
+        ours.append(arm.tip_angle)
+
+    def held_rate(t, y):  # the arm's own input model: θm extrapolated with the rate of the step start
+        k = math.floor(t / h + 1e-9)
+        a, r = motor(k * h)
+        m = 1.69
+        gamma = C * (a + r * (t - k * h) - y[0])
+        return [y[1], (gamma - 0.2 * y[1] - m * G * L * math.cos(y[0])) / (m * L * L)]
+
+    ref = solve_ivp(held_rate, (0, n * h), x0, t_eval=np.arange(1, n + 1) * h, rtol=1e-11, atol=1e-12,
+                    max_step=h / 8).y[0]
+    assert np.max(np.abs(np.array(ours) - ref)) < 1e-6
+    assert np.ptp(ref) > 0.3
+
+
+def blocked_and_hit(mass: float, **extra):
+    return run_system(SYSTEMS / "experiment3.ssd", stop_time=2.0,
+                      parameters={"arm.tip_mass": mass, "strain_gauge.noise_std": 0.0, **extra},
+                      outputs=["arm.tip_angle", "arm.coupling_torque", "motor.motor_angle",
+                               "algebraic.mass_estimate", "least_squares.mass_estimate"])
+
+
+@pytest.mark.parametrize("mass", MASSES)
+def test_link_frequency_at_the_horizontal_is_sqrt_c_over_m_l2(mass):
+    r = blocked_and_hit(mass)
+    after = r.time > 0.25
+    t, y = r.time[after], r["arm.tip_angle"][after]
+    y = y - np.mean(y)
+    rising = np.nonzero((y[:-1] < 0) & (y[1:] >= 0))[0]
+    crossings = t[rising] - y[rising] * (t[rising + 1] - t[rising]) / (y[rising + 1] - y[rising])
+    measured = (len(crossings) - 1) / (crossings[-1] - crossings[0])
+    assert measured == pytest.approx(math.sqrt(C / (mass * L * L)) / (2 * math.pi), rel=0.005)
+    assert np.all(r["motor.motor_angle"] == 0.0)  # blocked exactly
+
+
+def noise_free(system: str, mass: float, stop: float = 2.0):
+    return run_system(SYSTEMS / system, stop_time=stop, parameters={
+        "arm.tip_mass": mass, "encoder.quantization": 0.0, "strain_gauge.noise_std": 0.0,
+        "strain_gauge.offset": 0.0}, outputs=["algebraic.mass_estimate", "least_squares.mass_estimate"])
+
+
+@pytest.mark.parametrize("mass", MASSES)
+def test_algebraic_identifier_recovers_the_mass_from_noise_free_data_by_0_3_s(mass):
+    r = noise_free("experiment1.ssd", mass)
+    assert convergence_time(r.time, r["algebraic.mass_estimate"], mass, 0.005) <= 0.3
+
+
+def test_least_squares_recovers_the_mass_only_without_quantization():
+    clean = noise_free("experiment1.ssd", 1.69)
+    assert convergence_time(clean.time, clean["least_squares.mass_estimate"], 1.69, 0.01) < 1.5
+    quantized = run_system(SYSTEMS / "experiment1.ssd", stop_time=2.0, parameters={"strain_gauge.noise_std": 0.0},
+                           outputs=["least_squares.mass_estimate"])
+    # q / Ts² ≈ 1500 rad/s² of noise in the second derivative: the regressor noise biases it to ~0
+    assert abs(quantized.at("least_squares.mass_estimate", 2.0)) < 0.2 * 1.69
+
+
+def test_pick_and_place_mass_step_is_tracked_within_5_percent_in_under_1_5_s():
+    r = run_system(SYSTEMS / "pick_and_place.ssd", seed=4,
+                   outputs=["arm.actual_tip_mass", "algebraic.mass_estimate", "algebraic.convergence_count"])
+    change = r.time[np.argmax(r["arm.actual_tip_mass"] > 2.0)]
+    assert change == pytest.approx(3.0)
+    before = r.time < change
+    assert convergence_time(r.time[before], r["algebraic.mass_estimate"][before], 1.69, 0.05) < change
+    after = ~before
+    t_track = convergence_time(r.time[after], r["algebraic.mass_estimate"][after], 2.93, 0.05) - change
+    assert t_track < 1.5
+    assert r["algebraic.convergence_count"][-1] >= 3  # it reset and converged again
+
+
+def test_algebraic_identifier_stays_finite_for_600_s_with_and_without_resetting():
+    rng = np.random.default_rng(0)
+    for resetting in (True, False):
+        idf = AlgebraicMassIdentifier()
+        idf.resetting = resetting
+        idf.initialize(0.0)
+        worst = 0.0
+        for k in range(300_000):
+            t = k * 0.002
+            theta = math.radians(45) + 0.05 * math.sin(3 * t)  # a tip motion and the torque eq. 1 asks for
+            gamma = 1.69 * (L * L * -0.45 * math.sin(3 * t) + G * L * math.cos(theta)) + 0.2 * 0.15 * math.cos(3 * t)
+            idf.motor_angle = theta + gamma / C
+            idf.coupling_torque = gamma + rng.normal(0, 0.05)
+            idf.update_outputs(t)
+            worst = max(worst, abs(idf.mass_estimate), idf.time_since_reset)
+            idf.step(t, 0.002)
+        assert math.isfinite(worst) and idf.time_since_reset <= idf.max_window
+        assert idf.mass_estimate == pytest.approx(1.69, rel=0.05)
+
+
+def test_trajectory_types():
+    tr = Trajectory()
+    tr.initialize(0.0)
+    assert tr.command_at(0.0)[0] == pytest.approx(math.pi / 2)
+    assert tr.command_at(1.0)[0] == pytest.approx(math.pi / 2 - math.pi / 4 * (4 / 8 - 3 / 16))
+    assert tr.command_at(2.5)[0] == pytest.approx(math.pi / 4)
+    tr.experiment = 2
+    assert [tr.command_at(t)[0] for t in (0.0, 2.0, 4.0)] == pytest.approx([math.pi / 2, math.pi / 4, math.pi / 2])
+    tr.experiment = 3
+    assert tr.command_at(0.205) == (0.0, 2.0) and tr.command_at(0.25) == (0.0, 0.0)
+
+
+def test_motor_servo_tracks_under_load_and_blocks_exactly():
+    mot = MotorServo()
+    mot.angle_command, mot.load_torque = 1.0, 20.0
+    mot.initialize(0.0)
+    mot.angle_command = 1.1
+    for k in range(1000):
+        mot.step(k * 0.002, 0.002)
+    assert mot.motor_angle == pytest.approx(1.1, abs=1e-4)
+    mot.blocked = True
+    mot.initialize(0.0)
+    mot.step(0.0, 0.002)
+    assert mot.motor_angle == 0.0
+
+
+def test_identifiers_reject_bad_parameters():
+    idf = LeastSquaresMassIdentifier()
+    idf.cutoff_frequency = 300.0
+    with pytest.raises(ValueError, match="Nyquist frequency 250 Hz"):
+        idf.initialize(0.0)
+    alg = AlgebraicMassIdentifier()
+    alg.window = 1
+    with pytest.raises(ValueError, match="window"):
+        alg.initialize(0.0)
