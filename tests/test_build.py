@@ -72,7 +72,7 @@ def test_build_is_incremental(tmp_path):
 
 
 def test_unknown_definition_is_named_in_the_error():
-    with pytest.raises(builder.BuildError, match="no FMU definition named Nope; known: Scenario, Sensor"):
+    with pytest.raises(builder.BuildError, match="no FMU definition named Nope; known: AlgebraicMassIdentifier, "):
         builder.build_fmus(["Nope"])
 
 
