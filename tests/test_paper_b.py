@@ -169,3 +169,21 @@ def test_identifiers_reject_bad_parameters():
     alg.window = 1
     with pytest.raises(ValueError, match="window"):
         alg.initialize(0.0)
+
+
+def test_report_writes_tables_figures_and_json(tmp_path):
+    import json
+
+    from flexfmu.cli import main
+
+    assert main(["report", "paper-b", "--out", str(tmp_path), "--seeds", "1", "--levels", "default",
+                 "--horizon", "2.5", "--cutoff-seeds", "1", "--workers", "2"]) == 0
+    text = (tmp_path / "report.md").read_text()
+    assert "## Table 2: algebraic identifier, noise default" in text
+    assert "| 1.690 kg, paper | 0.33 s | 0.61 s | 1.27 s |" in text  # the paper's numbers beside ours
+    assert "## Table 3" in text and "## Targets" in text
+    for fig in ("fig7_cutoff.png", "fig8_experiment1.png", "fig9_experiment2.png", "fig10_experiment3.png"):
+        assert (tmp_path / fig).read_bytes()[:4] == b"\x89PNG"
+    data = json.loads((tmp_path / "paper_b.json").read_text())
+    assert len(data["targets"]) == 9 and not data["errors"]
+    assert len(data["runs"]) == 9 + 9 + 6

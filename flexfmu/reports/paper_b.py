@@ -12,7 +12,6 @@ import json
 import math
 import os
 import sys
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
@@ -89,27 +88,34 @@ def run_case(case: Case) -> dict[str, Any]:
     return out
 
 
+def _run_safely(case: Case) -> dict[str, Any]:
+    try:
+        return run_case(case)
+    except Exception as e:  # recorded with the case; the report goes on
+        return {"case": case.__dict__, "error": f"{type(e).__name__}: {e}"}
+
+
 def run_all(cases: list[Case], workers: int, progress: Callable[[int, int, int], None]) -> list[dict]:
-    """Every case in a process pool (FMUs hold an interpreter and native state: one run per process at a time)."""
-    results, failed = [], 0
+    """Every case, in worker processes when workers > 1 (FMUs hold an interpreter and native state,
+    so runs never share a process's FMU instances); workers are replaced every 50 runs so that
+    memory stays flat."""
+    results: list[dict] = []
     if workers <= 1:
-        for i, case in enumerate(cases, 1):
-            try:
-                results.append(run_case(case))
-            except Exception as e:  # recorded, the report goes on
-                failed += 1
-                results.append({"case": case.__dict__, "error": f"{type(e).__name__}: {e}"})
-            progress(i, len(cases), failed)
-        return results
-    with ProcessPoolExecutor(max_workers=workers, max_tasks_per_child=50) as pool:
-        futures = {pool.submit(run_case, c): c for c in cases}
-        for i, f in enumerate(as_completed(futures), 1):
-            try:
-                results.append(f.result())
-            except Exception as e:
-                failed += 1
-                results.append({"case": futures[f].__dict__, "error": f"{type(e).__name__}: {e}"})
-            progress(i, len(cases), failed)
+        outcomes = map(_run_safely, cases)
+        pool = None
+    else:
+        import multiprocessing
+
+        pool = multiprocessing.get_context("spawn").Pool(workers, maxtasksperchild=50)
+        outcomes = pool.imap_unordered(_run_safely, cases)
+    try:
+        for r in outcomes:
+            results.append(r)
+            progress(len(results), len(cases), sum("error" in x for x in results))
+    finally:
+        if pool is not None:
+            pool.terminate()
+            pool.join()
     return results
 
 
@@ -129,8 +135,10 @@ def _stats(values: list[float]) -> dict[str, float]:
     a = np.array(values, dtype=float)
     if a.size == 0:
         return {"median": math.nan, "q25": math.nan, "q75": math.nan, "n": 0}
-    return {"median": float(np.median(a)), "q25": float(np.percentile(a, 25)),
-            "q75": float(np.percentile(a, 75)), "n": int(a.size)}
+    with np.errstate(invalid="ignore"):  # '> 5 s' is inf; percentiles between two infs are inf
+        q25, med, q75 = (float(np.percentile(a, p, method="lower" if p < 50 else "higher" if p > 50 else "linear"))
+                         for p in (25, 50, 75))
+    return {"median": med if not math.isnan(med) else math.inf, "q25": q25, "q75": q75, "n": int(a.size)}
 
 
 def _fmt(x: float | None) -> str:
