@@ -139,26 +139,32 @@ def _system_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def make_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="flexfmu", description="FMI co-simulation of flexible-link arms")
-    parser.add_argument("--log-level", default="warning", choices=["debug", "info", "warning", "error"],
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--log-level", default=argparse.SUPPRESS, choices=["debug", "info", "warning", "error"],
                         help="what to log, FMU messages included (debug also turns FMU logging on)")
+    parser = argparse.ArgumentParser(prog="flexfmu", description="FMI co-simulation of flexible-link arms",
+                                     parents=[common])
+    parser.set_defaults(log_level="warning")
     sub = parser.add_subparsers(dest="command", required=True)
 
-    p = sub.add_parser("build", help="build the FMUs defined in fmus/ (only those that changed)")
+    def add(name: str, **kwargs: object) -> argparse.ArgumentParser:  # every subcommand takes --log-level too
+        return sub.add_parser(name, parents=[common], **kwargs)
+
+    p = add("build", help="build the FMUs defined in fmus/ (only those that changed)")
     p.add_argument("names", nargs="*", help="FMU names or definition files (default: all)")
     p.add_argument("--out", type=Path, help="output directory (default: build/fmus)")
     p.add_argument("--force", action="store_true", help="rebuild even when up to date")
     p.set_defaults(func=cmd_build)
 
-    p = sub.add_parser("info", help="list the variables of an FMU")
+    p = add("info", help="list the variables of an FMU")
     p.add_argument("fmu")
     p.set_defaults(func=cmd_info)
 
-    p = sub.add_parser("validate", help="check a system without running it")
+    p = add("validate", help="check a system without running it")
     _system_arguments(p)
     p.set_defaults(func=cmd_validate)
 
-    p = sub.add_parser("run", help="run a system")
+    p = add("run", help="run a system")
     _system_arguments(p)
     p.add_argument("--output", type=Path, help="CSV file of the recorded signals")
     p.add_argument("--plot", type=Path, help="PNG plot of the recorded signals, one axis per unit")
@@ -166,7 +172,7 @@ def make_parser() -> argparse.ArgumentParser:
                    help="record (and plot) only these outputs (repeatable)")
     p.set_defaults(func=cmd_run)
 
-    p = sub.add_parser("report", help="rebuild a paper's tables and figures from co-simulation")
+    p = add("report", help="rebuild a paper's tables and figures from co-simulation")
     p.add_argument("paper", choices=["paper-b"])
     p.add_argument("--out", type=Path, required=True, help="directory for report.md, figures and JSON")
     p.add_argument("--seeds", type=int, default=20, help="noise seeds per case (default 20)")

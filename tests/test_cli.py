@@ -37,3 +37,8 @@ def test_validate_prints_the_step_grid(project_fmus, capsys):
 def test_build_reports_up_to_date(project_fmus, capsys):
     assert main(["build", "Sensor"]) == 0
     assert "Sensor: up to date" in capsys.readouterr().out
+
+
+def test_log_level_is_accepted_before_and_after_the_command(project_fmus):
+    assert main(["--log-level", "error", "validate", str(DEMO)]) == 0
+    assert main(["validate", str(DEMO), "--log-level", "debug"]) == 0
