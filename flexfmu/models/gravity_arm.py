@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 
+from ..integrate import rk4
 from ..model import Model
 from ..variables import Variable
 
@@ -69,11 +70,13 @@ class GravityArm(Model):
                 break
         return theta
 
-    def _acceleration(self, s: float, theta: float, rate: float) -> float:
-        """Tip acceleration s seconds into the step."""
+    def _derivatives(self, s: float, x: tuple[float, float]) -> tuple[float, float]:
+        """(θt', θt'') s seconds into the step."""
+        theta, rate = x
         m, l = self.mass(), self.link_length
         gamma = self.stiffness * (self.motor_angle + self.motor_rate * s - theta)
-        return (gamma + self.tip_torque - self.damping * rate - m * self.gravity * l * math.cos(theta)) / (m * l * l)
+        acc = (gamma + self.tip_torque - self.damping * rate - m * self.gravity * l * math.cos(theta)) / (m * l * l)
+        return rate, acc
 
     def update_outputs(self, time: float) -> None:
         self.coupling_torque = self.stiffness * (self.motor_angle - self.tip_angle)
@@ -82,17 +85,6 @@ class GravityArm(Model):
     def step(self, time: float, step_size: float) -> None:
         if not self.mass() > 0:
             raise ValueError(f"tip mass {self.mass()!r} kg (tip_mass + added_mass) must be > 0")
-        n = int(self.substeps)
-        h = step_size / n
-        x, v = self.tip_angle, self.tip_rate
-        acc = self._acceleration
-        for i in range(n):
-            s = i * h
-            k1x, k1v = v, acc(s, x, v)
-            k2x, k2v = v + 0.5 * h * k1v, acc(s + 0.5 * h, x + 0.5 * h * k1x, v + 0.5 * h * k1v)
-            k3x, k3v = v + 0.5 * h * k2v, acc(s + 0.5 * h, x + 0.5 * h * k2x, v + 0.5 * h * k2v)
-            k4x, k4v = v + h * k3v, acc(s + h, x + h * k3x, v + h * k3v)
-            x += h / 6 * (k1x + 2 * k2x + 2 * k3x + k4x)
-            v += h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
-        self.tip_angle, self.tip_rate = x, v
+        self.tip_angle, self.tip_rate = rk4(self._derivatives, (self.tip_angle, self.tip_rate), step_size,
+                                            int(self.substeps))
         self.update_outputs(time + step_size)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 
+from ..integrate import rk4
 from ..model import Model
 from ..variables import Variable
 
@@ -57,7 +58,8 @@ class MotorServo(Model):
         tau = self.kp * (self.angle_command - angle) + self.ki * integral - self.kd * rate
         return max(-self.torque_limit, min(self.torque_limit, tau))
 
-    def _derivatives(self, angle: float, rate: float, integral: float) -> tuple[float, float, float]:
+    def _derivatives(self, s: float, x: tuple[float, float, float]) -> tuple[float, float, float]:
+        angle, rate, integral = x
         tau = self._torque(angle, rate, integral)
         acc = (tau - self.viscous_friction * rate - self.load_torque) / self.inertia()
         error = self.angle_command - angle
@@ -68,15 +70,6 @@ class MotorServo(Model):
         if self.blocked:
             self.motor_angle, self.motor_rate, self.drive_torque = self.blocked_angle, 0.0, self.load_torque
             return
-        n = int(self.substeps)
-        h = step_size / n
-        x = (self.motor_angle, self.motor_rate, self._integral)
-        f = self._derivatives
-        for _ in range(n):
-            k1 = f(*x)
-            k2 = f(*(xi + 0.5 * h * ki for xi, ki in zip(x, k1)))
-            k3 = f(*(xi + 0.5 * h * ki for xi, ki in zip(x, k2)))
-            k4 = f(*(xi + h * ki for xi, ki in zip(x, k3)))
-            x = tuple(xi + h / 6 * (a + 2 * b + 2 * c + d) for xi, a, b, c, d in zip(x, k1, k2, k3, k4))
+        x = rk4(self._derivatives, (self.motor_angle, self.motor_rate, self._integral), step_size, int(self.substeps))
         self.motor_angle, self.motor_rate, self._integral = x
         self.drive_torque = self._torque(*x)
