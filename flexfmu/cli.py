@@ -112,6 +112,34 @@ def cmd_run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _parse_grid(items: Sequence[str]) -> dict[str, list[str]]:
+    from .master.errors import InputError, Problem
+
+    grid = {}
+    for item in items:
+        key, eq, values = item.partition("=")
+        if not eq or "." not in key or not values:
+            raise InputError(Problem("command line", f"--grid {item}", "not of the form COMPONENT.VARIABLE=V1,V2,...",
+                                     "write e.g. --grid arm.tip_mass=1.15,1.69,2.93"))
+        grid[key.strip()] = [v.strip() for v in values.split(",")]
+    return grid
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from .sweeps import parse_metric, sweep
+
+    try:
+        metrics = dict(parse_metric(m) for m in args.metric)
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    result = sweep(args.system, _parse_grid(args.grid), args.seeds, out=args.out, metrics=metrics,
+                   stop_time=args.stop_time, workers=args.workers, scheduler=args.scheduler)
+    print(f"{len(result.rows)} runs ({result.skipped} already done, {result.ran} run, {len(result.failed)} failed); "
+          f"index: {result.out / 'index.csv'}")
+    return EXIT_FAILED if result.failed else EXIT_OK
+
+
 def cmd_report(args: argparse.Namespace) -> int:
     if args.paper == "paper-b":
         from .reports.paper_b import NOISE_LEVELS, report
@@ -171,6 +199,19 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--signal", action="append", default=[], metavar="COMPONENT.VARIABLE",
                    help="record (and plot) only these outputs (repeatable)")
     p.set_defaults(func=cmd_run)
+
+    p = add("sweep", help="run a system over a parameter grid and noise seeds, resumably")
+    p.add_argument("system", help="system description: an .ssd file or an .ssp archive")
+    p.add_argument("--grid", action="append", default=[], metavar="COMPONENT.VARIABLE=V1,V2,...",
+                   help="values of one parameter (repeatable; the sweep runs their cartesian product)")
+    p.add_argument("--seeds", type=int, default=1, help="noise seeds 0..N-1 per grid point (default 1)")
+    p.add_argument("--stop-time", type=float, help="stop time (s), overriding the DefaultExperiment")
+    p.add_argument("--metric", action="append", default=[], metavar="KIND:COMPONENT.VARIABLE",
+                   help="a column of the index: final, max, min, mean or rms of a signal (repeatable)")
+    p.add_argument("--out", type=Path, required=True, help="directory for index.csv and runs/")
+    p.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask scheduler instead")
+    p.set_defaults(func=cmd_sweep)
 
     p = add("report", help="rebuild a paper's tables and figures from co-simulation")
     p.add_argument("paper", choices=["paper-b"])

@@ -3,7 +3,7 @@ import flexfmu
 
 
 def test_exported_members():
-    assert flexfmu.__all__ == ["__version__", "build_fmus", "run_system", "load_system", "Result"]
+    assert flexfmu.__all__ == ["__version__", "build_fmus", "run_system", "load_system", "Result", "sweep"]
     for name in flexfmu.__all__:
         assert getattr(flexfmu, name) is not None
 

@@ -1,0 +1,254 @@
+"""Sweeps: one system over the cartesian product of a parameter grid and noise seeds.
+
+Every run is a co-simulation in a worker process (FMUs hold an interpreter and native state, so an
+instance is never shared between runs in flight), locally in a process pool whose workers are
+replaced every `recycle` runs, or on an existing Dask cluster (`scheduler="tcp://host:port"`; the
+workers need the project installed at the same paths).
+
+On disk, in `out`:
+  runs/<run>.npz   time and every recorded signal of one run (numpy.load), with its parameters,
+  index.csv        one row per run in plan order: run, status, seed, the grid's parameters, the
+                   metrics, the error of a failed run (readable by numpy, pandas or a spreadsheet).
+A run's name is a hash of the system's files, its FMUs, the parameters, the seed, the stop time and
+the project version. Running the same sweep again skips the runs that completed and redoes the
+failed and missing ones; a run that fails is recorded and the sweep goes on; the index is rewritten
+after every run, so an interrupted sweep keeps every finished run.
+"""
+from __future__ import annotations
+
+import csv
+import hashlib
+import itertools
+import json
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterable, Mapping, Sequence
+
+import numpy as np
+
+from . import __version__
+
+Metric = Callable[[Any, Mapping[str, Any]], float]
+
+
+@dataclass(frozen=True)
+class SignalMetric:
+    """A picklable metric of one recorded signal: final, max, min, mean or rms."""
+
+    kind: str
+    signal: str
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("final", "max", "min", "mean", "rms"):
+            raise ValueError(f"metric kind {self.kind!r}: use final, max, min, mean or rms")
+
+    def __call__(self, result: Any, params: Mapping[str, Any]) -> float:
+        x = np.asarray(result[self.signal], dtype=float)
+        if x.size == 0:
+            return math.nan
+        return float({"final": lambda: x[-1], "max": x.max, "min": x.min, "mean": x.mean,
+                      "rms": lambda: np.sqrt(np.mean(x * x))}[self.kind]())
+
+
+def parse_metric(text: str) -> tuple[str, Metric]:
+    """'final:arm.tip_angle' -> ('final:arm.tip_angle', SignalMetric)."""
+    kind, sep, signal = text.partition(":")
+    if not sep or not signal:
+        raise ValueError(f"metric {text!r}: write KIND:COMPONENT.VARIABLE, e.g. final:arm.tip_angle")
+    return text, SignalMetric(kind, signal)
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    system: str
+    parameters: dict[str, Any]
+    seed: int | None
+    stop_time: float | None
+    outputs: tuple[str, ...] | None
+    metrics: dict[str, Metric]
+    out: str
+    run: str
+
+
+@dataclass
+class SweepResult:
+    out: Path
+    rows: list[dict[str, Any]] = field(default_factory=list)
+    ran: int = 0
+    skipped: int = 0
+
+    @property
+    def failed(self) -> list[dict[str, Any]]:
+        return [r for r in self.rows if r["status"] != "ok"]
+
+
+def _hash_files(paths: Iterable[Path]) -> str:
+    h = hashlib.sha256()
+    for p in sorted(set(paths)):
+        h.update(str(p.name).encode() + b"\0" + p.read_bytes())
+    return h.hexdigest()
+
+
+def plan(system: str | Path, grid: Mapping[str, Sequence[Any]], seeds: int | Sequence[int],
+         stop_time: float | None = None) -> tuple[list[tuple[dict[str, Any], int | None, str]], str]:
+    """The runs (parameters, seed, run name) of a sweep, checked against the system before anything runs."""
+    from .master.ssp import load_system
+
+    system = Path(system)
+    seed_list = list(range(seeds)) if isinstance(seeds, int) else list(seeds)
+    names = list(grid)
+    combos = [dict(zip(names, values)) for values in itertools.product(*(grid[n] for n in names))] or [{}]
+    desc = load_system(system, stop_time=stop_time, parameters=combos[0], seed=seed_list[0] if seed_list else None)
+    for combo in combos[1:]:  # every grid point must be valid: bad input never half-runs
+        load_system(system, stop_time=stop_time, parameters=combo, build=False)
+    files = [system, *system.parent.glob("*.ssv"), *(c.source for c in desc.components.values())]
+    base = _hash_files(files) + __version__ + repr(stop_time)
+    runs = []
+    for combo, seed in itertools.product(combos, seed_list or [None]):
+        key = hashlib.sha256((base + json.dumps(combo, sort_keys=True, default=str) + repr(seed)).encode())
+        runs.append((combo, seed, key.hexdigest()[:16]))
+    return runs, desc.name
+
+
+def _rss_kb() -> int:
+    try:
+        with open("/proc/self/status") as f:
+            return next(int(line.split()[1]) for line in f if line.startswith("VmRSS:"))
+    except (OSError, StopIteration):
+        return -1
+
+
+def execute_run(spec: RunSpec) -> dict[str, Any]:
+    """Run one point of the sweep (in a worker) and store its signals; never raises."""
+    from .master.run import run_system
+
+    started = time.perf_counter()
+    out = {"run": spec.run, "status": "ok", "error": "", "metrics": {}}
+    try:
+        result = run_system(spec.system, stop_time=spec.stop_time, parameters=spec.parameters, seed=spec.seed,
+                            outputs=list(spec.outputs) if spec.outputs else None, check=False)
+        if result.failure is not None:
+            out["status"], out["error"] = "failed", str(result.failure)
+        for name, metric in spec.metrics.items():
+            try:
+                out["metrics"][name] = float(metric(result, spec.parameters))
+            except Exception as e:
+                out["metrics"][name] = math.nan
+                out["status"], out["error"] = "failed", f"metric {name}: {type(e).__name__}: {e}"
+        runs = Path(spec.out) / "runs"
+        runs.mkdir(parents=True, exist_ok=True)
+        partial = runs / f"{spec.run}.part.npz"
+        np.savez_compressed(partial, time=result.time, parameters=json.dumps(spec.parameters, default=str),
+                            seed=-1 if spec.seed is None else spec.seed,
+                            **{f"signal:{n}": v for n, v in result.signals.items()})
+        os.replace(partial, runs / f"{spec.run}.npz")
+    except Exception as e:  # bad input reaches here only if the system changed since planning
+        out["status"], out["error"] = "failed", f"{type(e).__name__}: {e}"
+    out["wall_s"] = time.perf_counter() - started
+    out["rss_kb"] = _rss_kb()
+    return out
+
+
+def _write_index(path: Path, rows: list[dict[str, Any]], params: list[str], metrics: list[str]) -> None:
+    partial = path.with_suffix(".part")
+    with open(partial, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["run", "status", "seed", *params, *metrics, "error"])
+        for r in rows:
+            w.writerow([r["run"], r["status"], "" if r["seed"] is None else r["seed"],
+                        *(r["parameters"].get(p, "") for p in params),
+                        *(repr(r["metrics"].get(m, math.nan)) for m in metrics), r["error"]])
+    os.replace(partial, path)
+
+
+def read_index(out: str | Path) -> list[dict[str, str]]:
+    path = Path(out) / "index.csv"
+    if not path.is_file():
+        return []
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def _progress(done: int, total: int, failed: int, started: float) -> None:
+    elapsed = time.monotonic() - started
+    eta = elapsed / done * (total - done) if done else math.nan
+    bar = "#" * int(30 * done / max(total, 1))
+    sys.stderr.write(f"\r  [{bar:<30}] {done}/{total} runs, {failed} failed, "
+                     f"{'?' if math.isnan(eta) else f'{eta:.0f} s'} left ")
+    if done == total:
+        sys.stderr.write("\n")
+    sys.stderr.flush()
+
+
+def _outcomes(specs: list[RunSpec], workers: int, scheduler: str | None, recycle: int) -> Iterable[dict[str, Any]]:
+    if scheduler:
+        from distributed import Client, as_completed
+
+        with Client(scheduler) as client:
+            futures = client.map(execute_run, specs, pure=False)
+            for f in as_completed(futures):
+                yield f.result()
+        return
+    if workers <= 1 and recycle <= 0:
+        yield from map(execute_run, specs)
+        return
+    import multiprocessing
+
+    pool = multiprocessing.get_context("spawn").Pool(max(workers, 1), maxtasksperchild=recycle or None)
+    try:
+        yield from pool.imap_unordered(execute_run, specs)
+    finally:
+        pool.terminate()
+        pool.join()
+
+
+def sweep(system: str | Path, grid: Mapping[str, Sequence[Any]] | None = None, seeds: int | Sequence[int] = 1, *,
+          out: str | Path, metrics: Mapping[str, Metric] | None = None, stop_time: float | None = None,
+          outputs: Sequence[str] | None = None, workers: int | None = None, scheduler: str | None = None,
+          recycle: int = 50, progress: bool = True,
+          on_result: Callable[[dict[str, Any]], None] | None = None) -> SweepResult:
+    """Run `system` over grid × seeds; see the module's documentation for what is stored where."""
+    grid = dict(grid or {})
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    metrics = dict(metrics or {})
+    runs, _ = plan(system, grid, seeds, stop_time)
+    params, metric_names = list(grid), list(metrics)
+    previous = {r["run"]: r for r in read_index(out)}
+    rows: dict[str, dict[str, Any]] = {}
+    todo = []
+    for combo, seed, run in runs:
+        old = previous.get(run)
+        if old is not None and old["status"] == "ok" and (out / "runs" / f"{run}.npz").is_file():
+            rows[run] = {"run": run, "status": "ok", "seed": seed, "parameters": combo, "error": "",
+                         "metrics": {m: float(old[m]) if old.get(m) not in (None, "") else math.nan
+                                     for m in metric_names}}
+        else:
+            rows[run] = {"run": run, "status": "pending", "seed": seed, "parameters": combo, "error": "", "metrics": {}}
+            todo.append(RunSpec(str(Path(system).resolve()), combo, seed, stop_time,
+                                tuple(outputs) if outputs else None, metrics, str(out.resolve()), run))
+    result = SweepResult(out, skipped=len(runs) - len(todo))
+    order = [run for _, _, run in runs]
+    index = out / "index.csv"
+    _write_index(index, [rows[r] for r in order], params, metric_names)
+    started, failed = time.monotonic(), 0
+    workers = workers or os.cpu_count() or 1
+    try:
+        for done, outcome in enumerate(_outcomes(todo, workers, scheduler, recycle), 1):
+            row = rows[outcome["run"]]
+            row.update(status=outcome["status"], error=outcome["error"], metrics=outcome["metrics"])
+            failed += outcome["status"] != "ok"
+            result.ran += 1
+            _write_index(index, [rows[r] for r in order], params, metric_names)
+            if on_result is not None:
+                on_result(outcome)
+            if progress:
+                _progress(done, len(todo), failed, started)
+    finally:
+        _write_index(index, [rows[r] for r in order], params, metric_names)
+    result.rows = [rows[r] for r in order]
+    return result

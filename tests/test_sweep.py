@@ -1,0 +1,115 @@
+"""Sweeps: grid by seeds on local workers and on a Dask LocalCluster, resumable, failures kept."""
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ssd
+from flexfmu import sweep
+from flexfmu.master.errors import InputError
+from flexfmu.sweeps import SignalMetric, parse_metric, read_index
+
+METRICS = {"max_vision": SignalMetric("max", "vision.measured_value"),
+           "final_ramp": SignalMetric("final", "ramp.signal_1")}
+
+
+def system(tmp_path: Path, fmus: dict, test_fmus: dict | None = None) -> Path:
+    comps = [ssd.component("ramp", fmus["Scenario"], "0.01", table="0 0; 1 1", interpolation="linear"),
+             ssd.component("vision", fmus["Sensor"], "0.01", delay=0.0)]
+    conns = ["ramp.signal_1->vision.true_value"]
+    if test_fmus:
+        comps.append(ssd.component("faulty", test_fmus["Faulty"], "0.01"))
+        conns.append("ramp.signal_1->faulty.u")
+    return ssd.write(tmp_path / "sweep.ssd", comps, conns, stop=0.5)
+
+
+def test_local_sweep_runs_the_grid_by_seeds_and_stores_every_run(tmp_path, project_fmus):
+    out = tmp_path / "out"
+    r = sweep(system(tmp_path, project_fmus), {"vision.gain": [1.0, 2.0], "vision.noise_std": [0.0, 0.01]}, 3,
+              out=out, metrics=METRICS, workers=2, progress=False)
+    assert len(r.rows) == 12 and r.ran == 12 and not r.failed
+    index = read_index(out)
+    assert [row["vision.gain"] for row in index] == ["1.0"] * 6 + ["2.0"] * 6
+    for row in index:
+        data = np.load(out / "runs" / f"{row['run']}.npz")
+        assert data["time"][-1] == pytest.approx(0.5)
+        gain, noise = float(row["vision.gain"]), float(row["vision.noise_std"])
+        vision = data["signal:vision.measured_value"]
+        assert float(row["max_vision"]) == pytest.approx(vision.max())
+        if noise == 0:
+            assert vision.max() == pytest.approx(gain * 0.5)
+    noisy = [row["max_vision"] for row in index if row["vision.noise_std"] == "0.01" and row["vision.gain"] == "1.0"]
+    assert len(set(noisy)) == 3  # three seeds, three noises
+
+
+def test_sweep_resumes_skipping_completed_runs_and_redoing_missing_ones(tmp_path, project_fmus):
+    path, out = system(tmp_path, project_fmus), tmp_path / "out"
+    first = sweep(path, {"vision.gain": [1.0, 2.0]}, 2, out=out, metrics=METRICS, workers=1, progress=False)
+    again = sweep(path, {"vision.gain": [1.0, 2.0]}, 2, out=out, metrics=METRICS, workers=1, progress=False)
+    assert (again.ran, again.skipped) == (0, 4)
+    assert [r["metrics"] for r in again.rows] == [r["metrics"] for r in first.rows]
+    (out / "runs" / f"{first.rows[1]['run']}.npz").unlink()
+    third = sweep(path, {"vision.gain": [1.0, 2.0]}, 2, out=out, metrics=METRICS, workers=1, progress=False)
+    assert (third.ran, third.skipped) == (1, 3)
+
+
+def test_failed_runs_are_recorded_and_the_sweep_goes_on(tmp_path, project_fmus, test_fmus):
+    path, out = system(tmp_path, project_fmus, test_fmus), tmp_path / "out"
+    r = sweep(path, {"faulty.fail_at": [0.2, 10.0]}, 2, out=out, metrics=METRICS, workers=2, progress=False)
+    status = {(row["parameters"]["faulty.fail_at"], row["seed"]): row["status"] for row in r.rows}
+    assert status == {(0.2, 0): "failed", (0.2, 1): "failed", (10.0, 0): "ok", (10.0, 1): "ok"}
+    failed = [row for row in read_index(out) if row["status"] == "failed"]
+    assert all("100% broken" in row["error"] for row in failed)
+    data = np.load(out / "runs" / f"{r.failed[0]['run']}.npz")  # rows up to the failure are kept
+    assert data["time"][-1] == pytest.approx(0.2)
+    again = sweep(path, {"faulty.fail_at": [0.2, 10.0]}, 2, out=out, metrics=METRICS, workers=1, progress=False)
+    assert (again.ran, again.skipped) == (2, 2)  # only the failed ones are redone
+
+
+def test_interrupted_sweep_keeps_finished_runs(tmp_path, project_fmus):
+    path, out = system(tmp_path, project_fmus), tmp_path / "out"
+    seen = []
+
+    def interrupt(outcome):
+        seen.append(outcome)
+        if len(seen) == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        sweep(path, {"vision.gain": [1.0, 2.0, 3.0]}, 1, out=out, workers=1, progress=False, on_result=interrupt)
+    assert [row["status"] for row in read_index(out)].count("ok") == 2
+    resumed = sweep(path, {"vision.gain": [1.0, 2.0, 3.0]}, 1, out=out, workers=1, progress=False)
+    assert (resumed.ran, resumed.skipped) == (1, 2)
+
+
+def test_bad_grid_value_is_refused_before_anything_runs(tmp_path, project_fmus):
+    with pytest.raises(InputError, match="vision.seed"):
+        sweep(system(tmp_path, project_fmus), {"vision.seed": [1, "two"]}, 1, out=tmp_path / "out", progress=False)
+    assert not (tmp_path / "out" / "runs").exists()
+
+
+def test_metric_specifications():
+    assert parse_metric("rms:arm.tip_angle")[1] == SignalMetric("rms", "arm.tip_angle")
+    with pytest.raises(ValueError, match="KIND:COMPONENT.VARIABLE"):
+        parse_metric("arm.tip_angle")
+    with pytest.raises(ValueError, match="use final, max, min, mean or rms"):
+        SignalMetric("median", "x.y")
+
+
+def test_dask_local_cluster_gives_the_same_index_as_local_workers(tmp_path, project_fmus):
+    distributed = pytest.importorskip("distributed")
+    path = system(tmp_path, project_fmus)
+    grid = {"vision.noise_std": [0.0, 0.01]}
+    local = sweep(path, grid, 2, out=tmp_path / "local", metrics=METRICS, workers=2, progress=False)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None) as cluster:
+        remote = sweep(path, grid, 2, out=tmp_path / "dask", metrics=METRICS, scheduler=cluster.scheduler_address,
+                       progress=False)
+    assert remote.ran == 4
+    with open(tmp_path / "local" / "index.csv") as a, open(tmp_path / "dask" / "index.csv") as b:
+        assert list(csv.reader(a)) == list(csv.reader(b))
+    assert all(math.isfinite(r["metrics"]["max_vision"]) for r in remote.rows)
