@@ -2,7 +2,8 @@
 
 Nine cases (experiment types 1-3 by the masses 1.150, 1.690, 2.930 kg) run over noise seeds at the
 strain-gauge noise levels low, default and high; each run has the three identifiers side by side
-on the same measurements. A convergence time is the time from which the estimate stays in the
+on the same measurements. The runs go through flexfmu.sweep, so every run's signals are kept under
+OUT/runs/ and a second report reuses the runs that completed. A convergence time is the time from which the estimate stays in the
 band for the rest of the run ("reach and stay", as Table 2 defines it); the run lasts 5 s, so a
 band not reached for good by then reads "> 5 s", as in the paper.
 """
@@ -11,7 +12,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
@@ -52,79 +52,76 @@ def convergence_time(time: np.ndarray, estimate: np.ndarray, mass: float, band: 
 
 
 @dataclass(frozen=True)
-class Case:
-    experiment: int
-    mass: float
-    seed: int
-    noise: str = "default"
-    encoder: str = "1024"
-    cutoff: float = 10.0
-    horizon: float = HORIZON
-    keep_signals: bool = False
+class ConvergenceTime:
+    """Sweep metric: the convergence time of one identifier into one band (true mass from the run's parameters)."""
+
+    identifier: str
+    band: float
+
+    def __call__(self, result: Any, params: dict[str, Any]) -> float:
+        return convergence_time(result.time, result[f"{self.identifier}.mass_estimate"], float(params["arm.tip_mass"]),
+                                self.band)
 
 
-def run_case(case: Case) -> dict[str, Any]:
-    """One co-simulation; its convergence times (and, if asked, its estimate signals)."""
-    from ..master.run import run_system
+@dataclass(frozen=True)
+class FirstConvergence:
+    """Sweep metric: time of the algebraic identifier's first convergence (eqs 17-18), or its error then (%)."""
 
-    outputs = [f"{i}.mass_estimate" for i in IDENTIFIERS] + ["algebraic.convergence_count"]
-    r = run_system(SYSTEMS / f"experiment{case.experiment}.ssd", stop_time=case.horizon, seed=case.seed, parameters={
-        "arm.tip_mass": case.mass, "strain_gauge.noise_std": NOISE_LEVELS[case.noise],
-        "encoder.quantization": ENCODERS[case.encoder], "filtered_least_squares.cutoff_frequency": case.cutoff,
-    }, outputs=outputs)
-    out: dict[str, Any] = {"case": case.__dict__, "times": {}}
-    for ident in IDENTIFIERS:
-        est = r[f"{ident}.mass_estimate"]
-        out["times"][ident] = [convergence_time(r.time, est, case.mass, b) for b in BANDS]
-    count = r["algebraic.convergence_count"]
-    first = int(np.argmax(count > 0)) if np.any(count > 0) else None
-    if first is not None:
-        m = r["algebraic.mass_estimate"][first]
-        out["reset"] = {"time": float(r.time[first]), "error_percent": float(100 * abs(m - case.mass) / case.mass)}
-    else:
-        out["reset"] = {"time": math.inf, "error_percent": math.nan}
-    if case.keep_signals:
-        out["signals"] = {"time": r.time.tolist(), **{i: r[f"{i}.mass_estimate"].tolist() for i in IDENTIFIERS}}
-    return out
+    what: str  # "time" or "error_percent"
+
+    def __call__(self, result: Any, params: dict[str, Any]) -> float:
+        count = result["algebraic.convergence_count"]
+        if not np.any(count > 0):
+            return math.inf if self.what == "time" else math.nan
+        first = int(np.argmax(count > 0))
+        if self.what == "time":
+            return float(result.time[first])
+        mass = float(params["arm.tip_mass"])
+        return float(100 * abs(result["algebraic.mass_estimate"][first] - mass) / mass)
 
 
-def _run_safely(case: Case) -> dict[str, Any]:
-    try:
-        return run_case(case)
-    except Exception as e:  # recorded with the case; the report goes on
-        return {"case": case.__dict__, "error": f"{type(e).__name__}: {e}"}
+METRICS: dict[str, Any] = {f"{i}:{int(100 * b)}": ConvergenceTime(i, b) for i in IDENTIFIERS for b in BANDS}
+METRICS.update({"reset:time": FirstConvergence("time"), "reset:error_percent": FirstConvergence("error_percent")})
+OUTPUTS = tuple(f"{i}.mass_estimate" for i in IDENTIFIERS) + ("algebraic.convergence_count",)
 
 
-def run_all(cases: list[Case], workers: int, progress: Callable[[int, int, int], None]) -> list[dict]:
-    """Every case, in worker processes when workers > 1 (FMUs hold an interpreter and native state,
-    so runs never share a process's FMU instances); workers are replaced every 50 runs so that
-    memory stays flat."""
-    results: list[dict] = []
-    if workers <= 1:
-        outcomes = map(_run_safely, cases)
-        pool = None
-    else:
-        import multiprocessing
+def run_sweeps(out: Path, seeds: int, workers: int, levels: tuple[str, ...], horizon: float,
+               cutoff_seeds: int) -> list[dict]:
+    """The report's runs, through flexfmu.sweep (resumable: a second report reuses finished runs)."""
+    from ..sweeps import sweep
 
-        pool = multiprocessing.get_context("spawn").Pool(workers, maxtasksperchild=50)
-        outcomes = pool.imap_unordered(_run_safely, cases)
-    try:
-        for r in outcomes:
-            results.append(r)
-            progress(len(results), len(cases), sum("error" in x for x in results))
-    finally:
-        if pool is not None:
-            pool.terminate()
-            pool.join()
+    plans = []  # (name, system, grid, seeds, case fields that the grid does not carry)
+    for e in EXPERIMENTS:
+        plans.append((f"experiment{e}", e, {"arm.tip_mass": MASSES,
+                                            "strain_gauge.noise_std": [NOISE_LEVELS[lv] for lv in levels],
+                                            "encoder.quantization": [ENCODERS["1024"]]}, seeds))
+        plans.append((f"experiment{e}_4096", e, {"arm.tip_mass": MASSES,
+                                                 "strain_gauge.noise_std": [NOISE_LEVELS["default"]],
+                                                 "encoder.quantization": [ENCODERS["4096"]]}, seeds))
+    plans.append(("cutoff", 1, {"arm.tip_mass": [2.930], "strain_gauge.noise_std": [NOISE_LEVELS["default"]],
+                                "encoder.quantization": [ENCODERS["1024"]],
+                                "filtered_least_squares.cutoff_frequency": [c for c in CUTOFFS if c != 10.0]},
+                  cutoff_seeds))
+    level_of = {v: k for k, v in NOISE_LEVELS.items()}
+    encoder_of = {v: k for k, v in ENCODERS.items()}
+    results = []
+    for name, e, grid, n in plans:
+        print(f"  {name}: {math.prod(len(v) for v in grid.values()) * n} runs")
+        sw = sweep(SYSTEMS / f"experiment{e}.ssd", grid, n, out=out / "runs" / name, metrics=METRICS,
+                   stop_time=horizon, outputs=OUTPUTS, workers=workers)
+        for row in sw.rows:
+            p, m = row["parameters"], row["metrics"]
+            case = {"experiment": e, "mass": p["arm.tip_mass"], "seed": row["seed"],
+                    "noise": level_of[p["strain_gauge.noise_std"]], "encoder": encoder_of[p["encoder.quantization"]],
+                    "cutoff": p.get("filtered_least_squares.cutoff_frequency", 10.0), "run": row["run"],
+                    "store": str(sw.out / "runs" / f"{row['run']}.npz")}
+            if row["status"] != "ok":
+                results.append({"case": case, "error": row["error"]})
+                continue
+            results.append({"case": case,
+                            "times": {i: [m[f"{i}:{int(100 * b)}"] for b in BANDS] for i in IDENTIFIERS},
+                            "reset": {"time": m["reset:time"], "error_percent": m["reset:error_percent"]}})
     return results
-
-
-def _progress_bar(done: int, total: int, failed: int) -> None:
-    bar = "#" * int(30 * done / total)
-    sys.stderr.write(f"\r  runs [{bar:<30}] {done}/{total}" + (f", {failed} failed" if failed else ""))
-    if done == total:
-        sys.stderr.write("\n")
-    sys.stderr.flush()
 
 
 def _select(results: list[dict], **match: Any) -> list[dict]:
@@ -214,11 +211,13 @@ def _plot_estimates(results: list[dict], out: Path) -> list[str]:
         fig, axes = plt.subplots(3, 1, sharex=True, figsize=(8, 8))
         for ax, ident in zip(axes, IDENTIFIERS):
             for m in MASSES:
-                runs = [r for r in _select(results, experiment=e, mass=m) if "signals" in r]
+                runs = [r for r in _select(results, experiment=e, mass=m, noise="default", encoder="1024",
+                                           cutoff=10.0) if r["case"]["seed"] == 0]
                 if not runs:
                     continue
-                s = runs[0]["signals"]
-                line, = ax.plot(s["time"], s[ident], linewidth=1, label=f"estimate, {m:.2f} kg")
+                data = np.load(runs[0]["case"]["store"])
+                line, = ax.plot(data["time"], data[f"signal:{ident}.mass_estimate"], linewidth=1,
+                                label=f"estimate, {m:.2f} kg")
                 ax.axhline(m, color=line.get_color(), linestyle="--", linewidth=0.8)
             ax.set_ylim(-0.5, 4.5)
             ax.set_ylabel("tip mass (kg)")
@@ -279,14 +278,7 @@ def report(out: Path, seeds: int = 20, workers: int | None = None, levels: tuple
     out.mkdir(parents=True, exist_ok=True)
     build_fmus()  # once, before the workers start
     workers = workers or os.cpu_count() or 1
-    cases = [Case(e, m, s, noise, "1024", 10.0, horizon, keep_signals=(s == 0 and noise == "default"))
-             for noise in levels for e in EXPERIMENTS for m in MASSES for s in range(seeds)]
-    cases += [Case(e, m, s, "default", "4096", 10.0, horizon) for e in EXPERIMENTS for m in MASSES
-              for s in range(seeds)]
-    cases += [Case(1, 2.930, s, "default", "1024", c, horizon) for c in CUTOFFS if c != 10.0
-              for s in range(cutoff_seeds)]
-    print(f"paper B report: {len(cases)} co-simulations on {workers} worker(s)")
-    results = run_all(cases, workers, _progress_bar)
+    results = run_sweeps(out, seeds, workers, levels, horizon, cutoff_seeds)
     errors = [r for r in results if "error" in r]
 
     summaries = {level: summarise(results, level) for level in levels}
@@ -301,7 +293,8 @@ def report(out: Path, seeds: int = 20, workers: int | None = None, levels: tuple
     goal = targets(main)
 
     md = ["# Paper B rebuilt: tip-mass identification of a flexible link under gravity", "",
-          f"{len(results)} co-simulations ({len(errors)} failed), {seeds} noise seeds per case, horizon "
+          f"{len(results)} co-simulations ({len(errors)} failed; every run's signals under runs/), "
+          f"{seeds} noise seeds per case, horizon "
           f"{horizon:g} s. Cells: median convergence time over seeds (interquartile range). A convergence "
           "time is when the estimate reaches its band around the true mass and stays in it to the end of the "
           "run; '> 5 s' means it did not. Encoder 1024 pulses/rev counted once per pulse (6.14 mrad); strain "
@@ -334,5 +327,5 @@ def report(out: Path, seeds: int = 20, workers: int | None = None, levels: tuple
     (out / "report.md").write_text("\n".join(md))
     (out / "paper_b.json").write_text(json.dumps(_json_safe({
         "summaries": summaries, "targets": goal, "cutoff_sweep": sweep, "errors": errors,
-        "runs": [{k: v for k, v in r.items() if k != "signals"} for r in results]}), indent=1))
+        "runs": results}), indent=1))
     return out / "report.md"
