@@ -94,7 +94,8 @@ class AlgebraicMassIdentifier(Model):
         # committed state: samples since reset, z1..z8, last filter inputs, A, B, last estimates
         self._state = {"k": 0, "z": [0.0] * 8, "g": None, "A": (0.0, 0.0, 0.0), "B": (0.0, 0.0),
                        "est": (self._held, 0.0)}
-        self._history: deque[float] = deque(maxlen=int(self.window))
+        self._history: deque[float] = deque()  # the last window - 1 committed estimates
+        self._sums = [0.0, 0.0]  # their sum and sum of squares
 
     def _advance(self, theta_m: float, gamma: float) -> dict:
         """The state after taking the sample (θm, Γ) at τ = k Ts, from the committed state."""
@@ -136,19 +137,29 @@ class AlgebraicMassIdentifier(Model):
             self._pending = (key, self._advance(self.motor_angle, self.coupling_torque))
         return self._pending[1]
 
-    def _converges(self, history: deque, estimate: float) -> bool:
-        values = list(history) + [estimate]
-        if len(values) < int(self.window):
+    def _converges(self, estimate: float) -> bool:
+        """Eqs 17-18 over the committed estimates and `estimate`: σ/|E| <= Δ over the last M."""
+        n = int(self.window)
+        if len(self._history) < n - 1:
             return False
-        values = values[-int(self.window):]
-        mean = sum(values) / len(values)
-        sigma = math.sqrt(sum((v - mean) ** 2 for v in values) / len(values))
-        return mean != 0 and sigma / abs(mean) <= self.delta
+        total, squares = self._sums[0] + estimate, self._sums[1] + estimate * estimate
+        mean = total / n
+        variance = max(squares / n - mean * mean, 0.0)
+        return mean != 0 and math.sqrt(variance) / abs(mean) <= self.delta
+
+    def _remember(self, estimate: float) -> None:
+        self._history.append(estimate)
+        self._sums[0] += estimate
+        self._sums[1] += estimate * estimate
+        if len(self._history) > int(self.window) - 1:
+            old = self._history.popleft()
+            self._sums[0] -= old
+            self._sums[1] -= old * old
 
     def update_outputs(self, time: float) -> None:
         new = self._sample(time)
         m, nu = new["est"]
-        converged_now = new["k"] > 2 and self._converges(self._history, m)
+        converged_now = new["k"] > 2 and self._converges(m)
         self.running_estimate, self.damping_estimate = m, nu
         self.time_since_reset = new["tau"]
         self.convergence_count = self._count + int(converged_now)
@@ -171,7 +182,7 @@ class AlgebraicMassIdentifier(Model):
                 self._restart()
                 return
         self._state = new
-        self._history.append(m)
+        self._remember(m)
         if new["tau"] + self.sample_time > self.max_window:
             if not self._count:
                 self._held = m
