@@ -89,8 +89,10 @@ def fit_arm(p: ArmProperties = ArmProperties(), target: tuple[float, ...] = TARG
     return trial(fit.x)
 
 
-# fit_arm(ArmProperties()) gives these (flexfmu/models/flexible_arm.py; tests/test_paper_a.py checks them)
-DEFAULT_ARM = ArmProperties(hub_inertia=0.069, pad_mass=0.334, pad_inertia=0.0135)
+# fit_arm(ArmProperties()) gives these: hub 0.06964 kg.m2, pad 0.2819 kg (bob 0.0423 kg), pad inertia
+# 0.01350 kg.m2; locked modes 1.400 / 3.400 / 8.700 Hz (tests/test_paper_a.py refits and compares).
+DEFAULT_ARM = ArmProperties(hub_inertia=0.0696419368995101, pad_mass=0.2819133901958874,
+                            pad_inertia=0.01349611365082217)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,1 @@
+"""Controller designs (frequency-shaped LQG) for paper A, built on python-control."""

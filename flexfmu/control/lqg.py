@@ -1,0 +1,265 @@
+"""Frequency-shaped LQG designs for paper A's arm (section 3 and Appendix B), with python-control.
+
+Sampling at T = 1/60 s. The vision system's payload position and orientation reach the controller
+two samples late (a 30 ms delay: a frame taken at kT arrives at kT + 30 ms, first used at
+(k+2)T); the hub rate arrives at once. The estimator's model carries those delay states.
+
+The control weighting R(jω) rises above 5 Hz (Fig. 7): the cost weights u_f = P(s) u with the lead
+P(s) = ((s/ω1 + 1)/(s/ω2 + 1))², ω1 = 2π 5 Hz, ω2 = 2π 20 Hz, realised by filter states driven by
+u; the LQR of the plant augmented with them has a cross weight N (control.dlqr with N).
+The controlled outputs are those of eq. 11 (payload position, orientation, orientation rate),
+and for the dynamic designs of eq. 12 (adding the pendulum angle and rate); the weights start from
+Bryson's rule as in Appendix B and were tuned on the closed-loop roots and step responses.
+A constant-gain Kalman filter (control.dlqe) estimates the plant and delay states from the
+process noise on the hub torque (and, for dynamic designs, a lateral force on the bob, without
+which the filter leaves the pendulum pole lightly damped) and the sensor noise.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import control
+import numpy as np
+from scipy.linalg import expm, solve_discrete_are
+
+from ..models.pendulum_arm import plant_matrices
+
+SAMPLE_TIME = 1 / 60
+VISION_DELAY_SAMPLES = 2
+
+
+@dataclass(frozen=True)
+class Weights:
+    """Bryson-style weights: the largest acceptable value of each controlled output, and so on."""
+
+    payload_position: float = 0.15      # m
+    payload_orientation: float = 0.6    # rad
+    orientation_rate: float = 0.15      # rad/s
+    pendulum_angle: float = 0.05        # rad (dynamic designs)
+    pendulum_rate: float = 0.1          # rad/s (dynamic designs)
+    torque: float = 0.5                 # N.m, the weight of the shaped control
+    shaping_corner_hz: float = 5.0
+    shaping_roll_hz: float = 20.0
+    torque_noise: float = 0.05          # N.m, process noise
+    bob_force_noise: float = 0.3        # N, process noise on the bob, of dynamic designs
+    position_noise: float = 0.001       # m, vision
+    orientation_noise: float = 0.005    # rad, vision
+    rate_noise: float = 0.002           # rad/s, hub rate sensor
+
+
+@dataclass
+class Design:
+    """One controller of the bank: estimator and regulator matrices, and what they were built for."""
+
+    length: float | None          # pendulum length of the model, None for the rigid design
+    Ad: np.ndarray                # estimator model: plant and delay states
+    Bd: np.ndarray
+    Cm: np.ndarray                # measured outputs [position, orientation, hub rate] of the estimator state
+    L: np.ndarray                 # Kalman gain of the measurement update (current estimator)
+    K: np.ndarray                 # regulator gain on [plant states, filter states]
+    Af: np.ndarray                # shaping filter
+    Bf: np.ndarray
+    n_plant: int                  # plant states (modal coordinates and rates)
+    reference: np.ndarray         # plant state per metre of commanded payload position
+    coordinates: list[str] = field(default_factory=list)  # names of the plant states, to map designs
+
+    @property
+    def n_estimator(self) -> int:
+        return self.Ad.shape[0]
+
+
+def _c2d(A: np.ndarray, B: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray]:
+    n, m = B.shape
+    Z = np.zeros((n + m, n + m))
+    Z[:n, :n], Z[:n, n:] = A, B
+    E = expm(Z * T)
+    return E[:n, :n], E[:n, n:]
+
+
+def shaping_filter(w: Weights, T: float = SAMPLE_TIME) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Discrete realisation (Af, Bf, Cf, Df) of P(s) = ((s/ω1 + 1)/(s/ω2 + 1))²."""
+    w1, w2 = 2 * math.pi * w.shaping_corner_hz, 2 * math.pi * w.shaping_roll_hz
+    lead = control.tf([1 / w1, 1], [1 / w2, 1])
+    P = control.ss(lead * lead)
+    Pd = control.c2d(P, T, method="tustin")
+    return np.asarray(Pd.A), np.asarray(Pd.B), np.asarray(Pd.C), np.asarray(Pd.D)
+
+
+def design(length: float | None, w: Weights = Weights(), T: float = SAMPLE_TIME) -> Design:
+    """The rigid design (length None: pendulum locked) or the dynamic design for a pendulum of `length`."""
+    free = length is not None
+    plant = plant_matrices(length if free else 0.07, free)
+    A, B = plant.first_order()
+    Cy, names = plant.outputs()
+    row = {n: Cy[i] for i, n in enumerate(names)}
+    n = A.shape[0]
+    Ad, Bd = _c2d(A, B, T)
+    bu = Bd[:, :1]
+
+    # regulator: plant + shaping filter, cross-weighted (eq. 5 in the time domain)
+    Af, Bf, Cf, Df = shaping_filter(w, T)
+    nf = Af.shape[0]
+    rate_row = np.zeros(n)
+    m = len(plant.modal.tip)
+    rate_row[n // 2:n // 2 + m] = plant.modal.slope  # payload orientation rate
+    controlled = [row["payload_position"], row["payload_orientation"], rate_row]
+    scales = [w.payload_position, w.payload_orientation, w.orientation_rate]
+    if free:
+        controlled += [row["pendulum_angle"], row["pendulum_rate"]]
+        scales += [w.pendulum_angle, w.pendulum_rate]
+    Cc = np.array(controlled)
+    Q = np.diag([1 / s ** 2 for s in scales])
+    r = 1 / w.torque ** 2
+    AX = np.block([[Ad, np.zeros((n, nf))], [np.zeros((nf, n)), Af]])
+    BX = np.vstack([bu, Bf])
+    QX = np.block([[Cc.T @ Q @ Cc, np.zeros((n, nf))], [np.zeros((nf, n)), r * Cf.T @ Cf]])
+    RX = r * Df.T @ Df
+    NX = np.vstack([np.zeros((n, 1)), r * Cf.T @ Df])
+    K, _, _ = control.dlqr(AX, BX, (QX + QX.T) / 2, RX, NX)
+
+    # estimator: plant + two samples of vision delay
+    nd = 2 * VISION_DELAY_SAMPLES
+    Cv = np.array([row["payload_position"], row["payload_orientation"]])
+    Ae = np.zeros((n + nd, n + nd))
+    Ae[:n, :n] = Ad
+    Ae[n:n + 2, :n] = Cv
+    Ae[n + 2:n + 4, n:n + 2] = np.eye(2)
+    Be = np.vstack([bu, np.zeros((nd, 1))])
+    if free:  # a force on the bob: the pendulum itself is disturbed, so the filter follows it
+        _, bb = _c2d(A, plant.bob_force()[:, None], T)
+        G = np.vstack([np.column_stack([bu, bb]), np.zeros((nd, 2))])
+    else:
+        G = np.vstack([bu, np.zeros((nd, 1))])
+    Qn = np.diag([w.torque_noise ** 2] + ([w.bob_force_noise ** 2] if free else []))
+    Cm = np.zeros((3, n + nd))
+    Cm[0:2, n + 2:n + 4] = np.eye(2)
+    Cm[2, :n] = row["hub_rate"]
+    Rn = np.diag([w.position_noise ** 2, w.orientation_noise ** 2, w.rate_noise ** 2])
+    # The current estimator (a measurement update of the prediction, so that u[k] uses y[k]) has the
+    # gain P C' (C P C' + R)^-1 with P the prediction covariance of the filter's Riccati equation.
+    # (control.dlqe returns the predictor's gain A P C' (...)^-1 and rejects G Qn G' when rounding
+    # leaves it a hair from symmetric, so the equation is solved here with scipy.)
+    GQG = G @ Qn @ G.T
+    P = solve_discrete_are(Ae.T, Cm.T, (GQG + GQG.T) / 2, Rn)
+    L = P @ Cm.T @ np.linalg.inv(Cm @ P @ Cm.T + Rn)
+
+    reference = np.zeros(n)
+    reference[0] = 1 / plant.modal.tip[0]  # the rigid rotation that puts the payload 1 m over
+    coordinates = [f"q{i}" for i in range(m)] + (["phi"] if free else [])
+    coordinates += [f"d{c}" for c in coordinates]
+    return Design(length, Ae, Be, Cm, np.asarray(L), np.asarray(K), Af, Bf, n, reference, coordinates)
+
+
+@dataclass
+class ClosedLoop:
+    """z[k+1] = M z[k] + b r of design and plant, with z = [plant, delay line, estimate, filter]."""
+
+    M: np.ndarray
+    b: np.ndarray
+    payload_position: np.ndarray  # row of z
+    torque: np.ndarray            # u[k] = torque @ z[k] + torque_ref * r
+    torque_ref: float
+    pendulum_angle: np.ndarray | None
+
+    def poles(self, T: float = SAMPLE_TIME) -> np.ndarray:
+        """Continuous-time equivalents s = ln(z)/T of the closed-loop poles."""
+        z = np.linalg.eigvals(self.M)
+        z = z[np.abs(z) > 1e-9]
+        return np.log(z.astype(complex)) / T
+
+    def step(self, r: float, steps: int) -> tuple[np.ndarray, np.ndarray]:
+        """Payload position and torque after a step of the reference to r at k = 0."""
+        z = np.zeros(self.M.shape[0])
+        y, u = np.empty(steps), np.empty(steps)
+        for k in range(steps):
+            y[k] = self.payload_position @ z
+            u[k] = self.torque @ z + self.torque_ref * r
+            z = self.M @ z + self.b * r
+        return y, u
+
+
+def closed_loop(d: Design, plant_length: float | None, T: float = SAMPLE_TIME) -> ClosedLoop:
+    """Design `d` controlling the plant with the pendulum of `plant_length` (None: locked), delays included."""
+    free = plant_length is not None
+    plant = plant_matrices(plant_length if free else 0.07, free)
+    A, B = plant.first_order()
+    Cy, names = plant.outputs()
+    row = {n: Cy[i] for i, n in enumerate(names)}
+    Ap, Bp = _c2d(A, B[:, :1], T)
+    n = Ap.shape[0]
+    Cv = np.array([row["payload_position"], row["payload_orientation"]])
+    ne, nf = d.n_estimator, d.Af.shape[0]
+    Kx, Kf = d.K[0, :d.n_plant], d.K[0, d.n_plant:]
+    size = n + 4 + ne + nf
+    ix, id1, id2, ie, iff = 0, n, n + 2, n + 4, n + 4 + ne
+    sel = np.zeros(size)  # u[k] = sel @ z[k] + ref * r
+    sel[ie:ie + d.n_plant] = -Kx
+    sel[iff:iff + nf] = -Kf
+    ref = float(Kx @ d.reference)
+    M = np.zeros((size, size))
+    b = np.zeros(size)
+    M[ix:ix + n, ix:ix + n] = Ap
+    M[ix:ix + n] += np.outer(Bp[:, 0], sel)
+    b[ix:ix + n] += Bp[:, 0] * ref
+    M[id1:id1 + 2, ix:ix + n] = Cv
+    M[id2:id2 + 2, id1:id1 + 2] = np.eye(2)
+    # the measurement at k+1 from the state at k, then the current estimator's update
+    Y = np.zeros((3, size))
+    Y[0:2, id1:id1 + 2] = np.eye(2)
+    Y[2] = row["hub_rate"] @ M[ix:ix + n]
+    yb = np.array([0.0, 0.0, row["hub_rate"] @ b[ix:ix + n]])
+    IL = np.eye(ne) - d.L @ d.Cm
+    pred = np.zeros((ne, size))
+    pred[:, ie:ie + ne] = d.Ad
+    pred += np.outer(d.Bd[:, 0], sel)
+    M[ie:ie + ne] = IL @ pred + d.L @ Y
+    b[ie:ie + ne] = IL @ (d.Bd[:, 0] * ref) + d.L @ yb
+    M[iff:iff + nf, iff:iff + nf] = d.Af
+    M[iff:iff + nf] += np.outer(d.Bf[:, 0], sel)
+    b[iff:iff + nf] = d.Bf[:, 0] * ref
+    out = np.zeros(size)
+    out[ix:ix + n] = row["payload_position"]
+    phi = None
+    if free:
+        phi = np.zeros(size)
+        phi[ix:ix + n] = row["pendulum_angle"]
+    return ClosedLoop(M, b, out, sel, ref, phi)
+
+
+def closed_loop_poles(d: Design, plant_length: float | None, T: float = SAMPLE_TIME) -> np.ndarray:
+    return closed_loop(d, plant_length, T).poles(T)
+
+
+def open_loop_pendulum_hz(length: float) -> float:
+    """Frequency (Hz) of the free plant's pendulum mode: the coupled pendulum frequency, 5-9 % above
+    sqrt(g/l)/2π because the pivot moves. It is the free plant's mode that the locked plant lacks."""
+    def hz(free: bool) -> np.ndarray:
+        A, _ = plant_matrices(length, free).first_order()
+        w = np.linalg.eigvals(A)
+        return np.sort(w.imag[w.imag > 1e-6]) / (2 * math.pi)
+
+    free, locked = hz(True), hz(False)
+    gap = [np.min(np.abs(locked - f)) / f for f in free]
+    return float(free[int(np.argmax(gap))])
+
+
+def pendulum_root(cl: ClosedLoop, length: float, T: float = SAMPLE_TIME) -> complex:
+    """The pendulum-dominated closed-loop pole (continuous-time equivalent): among the poles within a
+    factor 1.6 of the open-loop pendulum frequency, the one whose mode moves the true pendulum angle
+    most per unit of mode."""
+    if cl.pendulum_angle is None:
+        raise ValueError("the plant of this closed loop has no free pendulum")
+    f0 = open_loop_pendulum_hz(length)
+    z, v = np.linalg.eig(cl.M)
+    s = np.log(z.astype(complex)) / T
+    f = s.imag / (2 * math.pi)
+    keep = (f > f0 / 1.6) & (f < f0 * 1.6)
+    share = np.abs(cl.pendulum_angle @ v) / np.linalg.norm(v, axis=0)
+    return complex(s[int(np.argmax(np.where(keep, share, -1.0)))])
+
+
+def step_metrics(time: np.ndarray, y: np.ndarray, final: float) -> dict[str, float]:
+    """Overshoot (%) and 10-90 % rise time (s) of a step response towards `final`."""
+    rise = time[np.argmax(y >= 0.9 * final)] - time[np.argmax(y >= 0.1 * final)]
+    return {"overshoot_percent": float(100 * max(0.0, (np.max(y) - final) / final)), "rise_time": float(rise)}

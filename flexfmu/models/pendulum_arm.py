@@ -1,0 +1,255 @@
+"""PendulumArm: paper A's very flexible arm on the air bearing, with a pendulum on its payload pad.
+
+The arm is the modal truncation of the fitted finite-element model (flexible_arm.py): the rigid
+rotation about the hub and five flexible modes, with modal damping `modal_damping`. The pendulum
+hangs from the pad: its bob (mass `bob_fraction` of the pad mass) swings with the pad's lateral
+motion Yp at angle φ,
+
+    m_b l² φ'' + m_b l cos φ Yp'' + c_φ φ' + m_b g l sin φ = 0,
+
+and loads the pad through the same coupling (with the bob's centripetal term m_b l sin φ φ'²).
+c_φ gives the free pendulum the damping ratio `pendulum_damping` at sqrt(g/l). Locked, the bob
+rides on the pad. While locked the pendulum is held at `release_angle`; when `pendulum_release`
+rises above 0.5 it is let go from there with zero rate (the drop). With `pendulum_locked` false it
+is free from the start at `release_angle`.
+
+Stepping: the linear part (arm, pad, linearized pendulum, held inputs) is advanced exactly by
+matrix exponentials; the pendulum's nonlinearity (the difference between the exact accelerations,
+from the full mass matrix M(φ), and the linear ones) is integrated with the integrating-factor
+(Lawson) fourth-order Runge-Kutta method on substeps of at most `max_substep`. With the pendulum
+locked the model is linear and one exponential covers the whole step.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import expm
+
+from ..model import Model
+from ..variables import Variable
+from .flexible_arm import DEFAULT_ARM, ArmProperties, ModalModel, modal_model
+
+GRAVITY = 9.81
+MODES = 6  # the rigid rotation and five flexible modes
+
+
+@dataclass(frozen=True)
+class PlantMatrices:
+    """Second-order form M x'' + C x' + K x = F u of the arm (and the pendulum when free).
+
+    Coordinates: the modal coordinates q (and φ when free); inputs u = [hub torque, tip force].
+    """
+
+    M: np.ndarray
+    C: np.ndarray
+    K: np.ndarray
+    F: np.ndarray
+    modal: ModalModel
+    free: bool
+    bob_mass: float
+    length: float
+
+    def first_order(self) -> tuple[np.ndarray, np.ndarray]:
+        """A, B of x' = A x + B u with x = [coordinates, rates]."""
+        n = self.M.shape[0]
+        Minv = np.linalg.inv(self.M)
+        A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ self.K, -Minv @ self.C]])
+        B = np.vstack([np.zeros((n, self.F.shape[1])), Minv @ self.F])
+        return A, B
+
+    def bob_force(self) -> np.ndarray:
+        """First-order input column of a lateral force on the bob (the pad's, when locked)."""
+        n = self.M.shape[0]
+        f = np.zeros(n)
+        f[:len(self.modal.tip)] = self.modal.tip
+        if self.free:
+            f[-1] = self.length
+        return np.concatenate([np.zeros(n), np.linalg.solve(self.M, f)])
+
+    def outputs(self) -> tuple[np.ndarray, list[str]]:
+        """C of y = C x for payload position, payload orientation, hub angle, hub rate (and φ, φ')."""
+        n = self.M.shape[0]
+        m = len(self.modal.tip)
+        rows, names = [], []
+
+        def row(coeff: np.ndarray, rate: bool) -> np.ndarray:
+            r = np.zeros(2 * n)
+            r[(n if rate else 0):(n if rate else 0) + m] = coeff
+            return r
+
+        rows += [row(self.modal.tip, False), row(self.modal.slope, False), row(self.modal.hub, False),
+                 row(self.modal.hub, True)]
+        names += ["payload_position", "payload_orientation", "hub_angle", "hub_rate"]
+        if self.free:
+            for rate, name in ((False, "pendulum_angle"), (True, "pendulum_rate")):
+                r = np.zeros(2 * n)
+                r[(n if rate else 0) + m] = 1.0
+                rows.append(r)
+                names.append(name)
+        return np.array(rows), names
+
+
+def plant_matrices(length: float, free: bool, arm: ArmProperties = DEFAULT_ARM, modal_damping: float = 0.01,
+                   pendulum_damping: float = 0.005, modes: int = MODES) -> PlantMatrices:
+    """The linearized arm with the pendulum of `length` free or locked."""
+    mm = modal_model(arm, modes)
+    t, h = mm.tip, mm.hub
+    mb = arm.bob_mass
+    m = len(t)
+    Kq = np.diag(mm.frequencies ** 2)
+    Cq = np.diag(2 * modal_damping * mm.frequencies)
+    Fq = np.column_stack([h, t])
+    Mq = np.eye(m) + mb * np.outer(t, t)
+    if not free:
+        return PlantMatrices(Mq, Cq, Kq, Fq, mm, False, mb, length)
+    wp = math.sqrt(GRAVITY / length)
+    M = np.zeros((m + 1, m + 1))
+    M[:m, :m] = Mq
+    M[:m, m] = M[m, :m] = mb * length * t
+    M[m, m] = mb * length ** 2
+    K = np.zeros_like(M)
+    K[:m, :m] = Kq
+    K[m, m] = mb * GRAVITY * length
+    C = np.zeros_like(M)
+    C[:m, :m] = Cq
+    C[m, m] = 2 * pendulum_damping * mb * length ** 2 * wp
+    F = np.vstack([Fq, np.zeros((1, 2))])
+    return PlantMatrices(M, C, K, F, mm, True, mb, length)
+
+
+def _augmented_exponential(A: np.ndarray, B: np.ndarray, h: float) -> np.ndarray:
+    n, k = B.shape
+    Aa = np.zeros((n + k, n + k))
+    Aa[:n, :n], Aa[:n, n:] = A, B
+    return expm(Aa * h)
+
+
+class PendulumArm(Model):
+    """Very flexible single-link arm with a pendulum payload on an air bearing (paper A)."""
+
+    variables = (
+        Variable("pendulum_length", "parameter", 0.07, "m", "Pendulum length l (1.5 to 2.5 Hz: 0.11 to 0.04 m)"),
+        Variable("pendulum_locked", "parameter", True, "", "The pendulum starts locked (a rigid payload)"),
+        Variable("release_angle", "parameter", math.pi / 4, "rad",
+                 "Angle at which the locked pendulum is held and from which it is let go"),
+        Variable("modal_damping", "parameter", 0.01, "", "Damping ratio of the arm's flexible modes"),
+        Variable("pendulum_damping", "parameter", 0.005, "", "Damping ratio of the free pendulum"),
+        Variable("max_substep", "parameter", 0.0045, "s", "Longest integration substep while the pendulum swings"),
+        Variable("hub_torque", "input", 0.0, "N.m", "Torque of the hub motor"),
+        Variable("tip_force", "input", 0.0, "N", "Lateral force on the payload pad (a disturbance)"),
+        Variable("pendulum_release", "input", 0.0, "", "Lets the locked pendulum go when above 0.5"),
+        Variable("payload_position", "output", 0.0, "m", "Payload position Yp: lateral position of the pad"),
+        Variable("payload_orientation", "output", 0.0, "rad", "Payload (pad) orientation"),
+        Variable("hub_angle", "output", 0.0, "rad", "Hub angle"),
+        Variable("hub_rate", "output", 0.0, "rad/s", "Hub rate"),
+        Variable("pendulum_angle", "output", 0.0, "rad", "Pendulum angle φ (for plots only)"),
+    )
+
+    def initialize(self, start_time: float) -> None:
+        if not self.pendulum_length > 0:
+            raise ValueError(f"parameter 'pendulum_length' = {self.pendulum_length!r} m: must be > 0")
+        if not self.max_substep > 0:
+            raise ValueError(f"parameter 'max_substep' = {self.max_substep!r} s: must be > 0")
+        kwargs = dict(modal_damping=self.modal_damping, pendulum_damping=self.pendulum_damping)
+        self._locked_plant = plant_matrices(self.pendulum_length, False, **kwargs)
+        self._free_plant = plant_matrices(self.pendulum_length, True, **kwargs)
+        self._m = len(self._locked_plant.modal.tip)
+        self._tip = self._locked_plant.modal.tip
+        self._Mqinv = np.linalg.inv(self._locked_plant.M)  # the arm block, with the bob on the pad
+        self._tip_Mq = self._tip @ self._Mqinv
+        self._tip_Mq_tip = float(self._tip_Mq @ self._tip)
+        self._M0inv = np.linalg.inv(self._free_plant.M)
+        self._free = not self.pendulum_locked
+        n = self._m + (1 if self._free else 0)
+        self._x = np.zeros(2 * n)
+        if self._free:
+            self._x[self._m] = self.release_angle
+        self._cache: dict = {}
+        self._set_outputs()
+
+    # -- the nonlinear remainder of the free pendulum -------------------------------------------------
+    def _remainder(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Exact minus linear accelerations of the free system at state x (zero at φ = 0 rest).
+
+        The exact mass matrix differs from the linear one only in the coupling b = m_b l cos φ t, so
+        it is solved by block elimination with the arm block's inverse computed once.
+        """
+        p = self._free_plant
+        m, n = self._m, self._m + 1
+        pos, vel = x[:n], x[n:]
+        phi, dphi = pos[m], vel[m]
+        mb, l = p.bob_mass, p.length
+        force = p.F @ u - p.C @ vel - p.K @ pos
+        linear = self._M0inv @ force
+        force[m] += mb * GRAVITY * l * (phi - math.sin(phi))
+        force[:m] += mb * l * math.sin(phi) * dphi * dphi * self._tip
+        b = mb * l * math.cos(phi)
+        fq = force[:m]
+        accel_phi = (force[m] - b * (self._tip_Mq @ fq)) / (mb * l * l - b * b * self._tip_Mq_tip)
+        exact = np.empty(n)
+        exact[:m] = self._Mqinv @ (fq - b * accel_phi * self._tip)
+        exact[m] = accel_phi
+        return exact - linear
+
+    def _exponentials(self, free: bool, h: float) -> tuple[np.ndarray, np.ndarray]:
+        key = (free, round(h, 12))
+        if key not in self._cache:
+            A, B = (self._free_plant if free else self._locked_plant).first_order()
+            self._cache[key] = (_augmented_exponential(A, B, h), _augmented_exponential(A, B, h / 2))
+        return self._cache[key]
+
+    def _advance(self, h: float) -> None:
+        u = np.array([self.hub_torque, self.tip_force])
+        z = np.concatenate([self._x, u])
+        size = len(self._x)
+        if not self._free:
+            E, _ = self._exponentials(False, h)
+            self._x = (E @ z)[:size]
+            return
+        substeps = max(1, math.ceil(h / self.max_substep - 1e-9))
+        hs = h / substeps
+        E, Eh = self._exponentials(True, hs)
+        half = size // 2
+
+        def N(state: np.ndarray) -> np.ndarray:
+            out = np.zeros_like(state)
+            out[half:size] = self._remainder(state[:size], u)
+            return out
+
+        for _ in range(substeps):
+            k1 = N(z)
+            a = Eh @ (z + 0.5 * hs * k1)
+            k2 = N(a)
+            b = Eh @ z + 0.5 * hs * k2
+            k3 = N(b)
+            c = E @ z + hs * (Eh @ k3)
+            k4 = N(c)
+            z = E @ z + hs / 6 * (E @ k1 + 2 * (Eh @ (k2 + k3)) + k4)
+        self._x = z[:size]
+
+    def _release(self) -> None:
+        m = self._m
+        q, dq = self._x[:m], self._x[m:]
+        self._x = np.concatenate([q, [self.release_angle], dq, [0.0]])
+        self._free = True
+
+    def _set_outputs(self) -> None:
+        m = self._m
+        n = m + (1 if self._free else 0)
+        q, dq = self._x[:m], self._x[n:n + m]
+        modal = self._locked_plant.modal
+        self.payload_position = float(modal.tip @ q)
+        self.payload_orientation = float(modal.slope @ q)
+        self.hub_angle = float(modal.hub @ q)
+        self.hub_rate = float(modal.hub @ dq)
+        self.pendulum_angle = float(self._x[m]) if self._free else self.release_angle
+
+    def step(self, time: float, step_size: float) -> None:
+        if not self._free and self.pendulum_release > 0.5:
+            self._release()
+        self._advance(step_size)
+        if not np.all(np.isfinite(self._x)):
+            raise FloatingPointError(f"the arm's state diverged at t={time + step_size:.6g} s")
+        self._set_outputs()
