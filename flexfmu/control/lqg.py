@@ -36,13 +36,13 @@ class Weights:
     payload_position: float = 0.15      # m
     payload_orientation: float = 0.6    # rad
     orientation_rate: float = 0.15      # rad/s
-    pendulum_angle: float = 0.05        # rad (dynamic designs)
-    pendulum_rate: float = 0.1          # rad/s (dynamic designs)
+    pendulum_angle: float = 0.2         # rad (dynamic designs)
+    pendulum_rate: float = 0.4          # rad/s (dynamic designs)
     torque: float = 0.5                 # N.m, the weight of the shaped control
     shaping_corner_hz: float = 5.0
     shaping_roll_hz: float = 20.0
     torque_noise: float = 0.05          # N.m, process noise
-    bob_force_noise: float = 0.3        # N, process noise on the bob, of dynamic designs
+    bob_force_noise: float = 0.02       # N, process noise on the bob, of dynamic designs
     position_noise: float = 0.001       # m, vision
     orientation_noise: float = 0.005    # rad, vision
     rate_noise: float = 0.002           # rad/s, hub rate sensor
@@ -84,6 +84,28 @@ def shaping_filter(w: Weights, T: float = SAMPLE_TIME) -> tuple[np.ndarray, np.n
     P = control.ss(lead * lead)
     Pd = control.c2d(P, T, method="tustin")
     return np.asarray(Pd.A), np.asarray(Pd.B), np.asarray(Pd.C), np.asarray(Pd.D)
+
+
+def _filter_riccati(A: np.ndarray, C: np.ndarray, W: np.ndarray, V: np.ndarray) -> np.ndarray:
+    """Prediction covariance P of the stationary Kalman filter for x' = A x + w, y = C x + v.
+
+    scipy's solver first; its QZ reordering fails for some plants (the delay line's zero eigenvalues
+    and the rigid mode's unit one), and then the Riccati recursion is iterated to its fixed point.
+    """
+    for balanced in (True, False):
+        try:
+            return solve_discrete_are(A.T, C.T, W, V, balanced=balanced)
+        except (ValueError, np.linalg.LinAlgError):
+            pass
+    P = W.copy()
+    for _ in range(200_000):
+        S = C @ P @ C.T + V
+        nxt = A @ (P - P @ C.T @ np.linalg.solve(S, C @ P)) @ A.T + W
+        nxt = (nxt + nxt.T) / 2
+        if np.max(np.abs(nxt - P)) <= 1e-13 * max(1.0, np.max(np.abs(P))):
+            return nxt
+        P = nxt
+    raise ValueError("the Kalman filter's Riccati equation did not converge")
 
 
 def design(length: float | None, w: Weights = Weights(), T: float = SAMPLE_TIME) -> Design:
@@ -141,7 +163,7 @@ def design(length: float | None, w: Weights = Weights(), T: float = SAMPLE_TIME)
     # (control.dlqe returns the predictor's gain A P C' (...)^-1 and rejects G Qn G' when rounding
     # leaves it a hair from symmetric, so the equation is solved here with scipy.)
     GQG = G @ Qn @ G.T
-    P = solve_discrete_are(Ae.T, Cm.T, (GQG + GQG.T) / 2, Rn)
+    P = _filter_riccati(Ae, Cm, (GQG + GQG.T) / 2, Rn)
     L = P @ Cm.T @ np.linalg.inv(Cm @ P @ Cm.T + Rn)
 
     reference = np.zeros(n)
@@ -167,6 +189,19 @@ class ClosedLoop:
         z = np.linalg.eigvals(self.M)
         z = z[np.abs(z) > 1e-9]
         return np.log(z.astype(complex)) / T
+
+    def noise_torque_rms(self, d: "Design", noise: np.ndarray, steps: int = 3000, seed: int = 0) -> float:
+        """RMS hub torque driven by white sensor noise of standard deviations `noise` (position,
+        orientation, hub rate), by simulation of the loop."""
+        rng = np.random.default_rng(seed)
+        ie = self.M.shape[0] - d.n_estimator - d.Af.shape[0]
+        z = np.zeros(self.M.shape[0])
+        u = np.empty(steps)
+        for k in range(steps):
+            u[k] = self.torque @ z
+            z = self.M @ z
+            z[ie:ie + d.n_estimator] += d.L @ (rng.normal(size=3) * noise)
+        return float(np.sqrt(np.mean(u[steps // 5:] ** 2)))
 
     def step(self, r: float, steps: int) -> tuple[np.ndarray, np.ndarray]:
         """Payload position and torque after a step of the reference to r at k = 0."""

@@ -1,10 +1,12 @@
 """Plain-Python models of flexfmu's components; each is wrapped by one FMU definition in fmus/."""
 from .gravity_arm import GravityArm
+from .lqg_controller import LqgController
 from .mass_identifiers import AlgebraicMassIdentifier, LeastSquaresMassIdentifier
 from .motor_servo import MotorServo
+from .pendulum_arm import PendulumArm
 from .scenario import Scenario
 from .sensor import Sensor
 from .trajectory import Trajectory
 
-__all__ = ["AlgebraicMassIdentifier", "GravityArm", "LeastSquaresMassIdentifier", "MotorServo", "Scenario",
-           "Sensor", "Trajectory"]
+__all__ = ["AlgebraicMassIdentifier", "GravityArm", "LeastSquaresMassIdentifier", "LqgController", "MotorServo",
+           "PendulumArm", "Scenario", "Sensor", "Trajectory"]

@@ -1,0 +1,131 @@
+"""LqgController: paper A's frequency-shaped LQG end-point controller, a bank of designs (rigid and
+dynamic over pendulum lengths) selected by an input, switching without a bump.
+
+Each sample (T = 1/60 s) the current estimator updates the prediction with the measurements of the
+same instant (vision: payload position and orientation, two samples old by the 30 ms delay; hub
+rate: fresh), and the hub torque is u = −Kx (x̂ − x_ref r) − Kf x_f with x_f the shaping-filter
+state (flexfmu/control/lqg.py). `design_length` picks the design: 0 (or less) the rigid design,
+otherwise the dynamic design whose pendulum length is nearest. On a change the estimate carries
+over coordinate by coordinate (the pendulum's start at zero), and the difference between the old
+and the new design's torque at that instant decays with time constant `bump_time_constant`.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..model import Model
+from ..variables import Variable
+
+SAMPLE_TIME = 1 / 60
+_FEED = ("payload_position_measured", "payload_orientation_measured", "hub_rate_measured", "reference",
+         "design_length")
+# sqrt(g/l) from 1.5 to 2.5 Hz in steps of 0.125 Hz
+DEFAULT_LENGTHS = ",".join(f"{9.81 / (2 * math.pi * (1.5 + 0.125 * i)) ** 2:.5f}" for i in range(9))
+
+
+class LqgController(Model):
+    """Frequency-shaped LQG end-point controller with a bank of rigid and dynamic designs (paper A)."""
+
+    variables = (
+        Variable("design_lengths", "parameter", DEFAULT_LENGTHS,
+                 description="Pendulum lengths (m) of the dynamic designs, comma separated"),
+        Variable("bump_time_constant", "parameter", 0.3, "s", "Decay of the torque difference at a design switch"),
+        Variable("position_weight", "parameter", 0.15, "m",
+                 "Bryson weight of the payload position: smaller is a faster, stiffer design"),
+        Variable("payload_position_measured", "input", 0.0, "m", "Vision: payload position (delayed)"),
+        Variable("payload_orientation_measured", "input", 0.0, "rad", "Vision: payload orientation (delayed)"),
+        Variable("hub_rate_measured", "input", 0.0, "rad/s", "Hub rate sensor"),
+        Variable("reference", "input", 0.0, "m", "Commanded payload position"),
+        Variable("design_length", "input", 0.0, "m", "Pendulum length to design for; 0 selects the rigid design"),
+        Variable("hub_torque", "output", 0.0, "N.m", "Hub motor torque command", depends_on=_FEED),
+        Variable("active_design_length", "output", 0.0, "m", "Pendulum length of the active design (0: rigid)",
+                 depends_on=_FEED),
+    )
+
+    def initialize(self, start_time: float) -> None:
+        from ..control.lqg import Weights, design
+
+        try:
+            lengths = [float(x) for x in self.design_lengths.split(",") if x.strip()]
+        except ValueError:
+            raise ValueError(f"parameter 'design_lengths' = {self.design_lengths!r}: give lengths in m, "
+                             "comma separated") from None
+        if any(not x > 0 for x in lengths):
+            raise ValueError("parameter 'design_lengths': every length must be > 0")
+        if not self.position_weight > 0:
+            raise ValueError(f"parameter 'position_weight' = {self.position_weight!r} m: must be > 0")
+        weights = Weights(payload_position=self.position_weight)
+        self._bank = {0.0: design(None, weights)}
+        for length in lengths:
+            self._bank[length] = design(length, weights)
+        self._active = self._select(self.design_length)
+        d = self._bank[self._active]
+        self._xpred = np.zeros(d.n_estimator)   # prediction for the current sample
+        self._xf = np.zeros(d.Af.shape[0])
+        self._bump = 0.0
+        self._pending = None
+        self.update_outputs(start_time)
+
+    def _select(self, length: float) -> float:
+        if not length > 0:
+            return 0.0
+        dynamic = [x for x in self._bank if x > 0]
+        return min(dynamic, key=lambda x: abs(x - length)) if dynamic else 0.0
+
+    @staticmethod
+    def _carry(old, new, x: np.ndarray) -> np.ndarray:
+        """An estimator state of design `old` in the coordinates of design `new`."""
+        index = {name: i for i, name in enumerate(old.coordinates)}
+        y = np.zeros(new.n_estimator)
+        for j, name in enumerate(new.coordinates):
+            if name in index:
+                y[j] = x[index[name]]
+        y[new.n_plant:] = x[old.n_plant:]  # the vision delay line
+        return y
+
+    def _torque(self, d, xhat: np.ndarray) -> float:
+        Kx, Kf = d.K[0, :d.n_plant], d.K[0, d.n_plant:]
+        return float(-Kx @ (xhat[:d.n_plant] - d.reference * self.reference) - Kf @ self._xf)
+
+    def _compute(self) -> dict:
+        y = np.array([self.payload_position_measured, self.payload_orientation_measured, self.hub_rate_measured])
+        active, xpred, bump = self._active, self._xpred, self._bump
+        d = self._bank[active]
+        wanted = self._select(self.design_length)
+        if wanted != active:
+            xhat_old = xpred + d.L @ (y - d.Cm @ xpred)
+            before = self._torque(d, xhat_old) + bump
+            new = self._bank[wanted]
+            xpred = self._carry(d, new, xpred)
+            d, active = new, wanted
+            xhat = xpred + d.L @ (y - d.Cm @ xpred)
+            bump = before - self._torque(d, xhat)
+        else:
+            xhat = xpred + d.L @ (y - d.Cm @ xpred)
+        u = self._torque(d, xhat) + bump
+        return {"active": active, "xhat": xhat, "u": u, "bump": bump}
+
+    def update_outputs(self, time: float) -> None:
+        key = (time, self.payload_position_measured, self.payload_orientation_measured, self.hub_rate_measured,
+               self.reference, self.design_length)
+        if self._pending is None or self._pending[0] != key:
+            self._pending = (key, self._compute())
+        now = self._pending[1]
+        self.hub_torque = now["u"]
+        self.active_design_length = now["active"]
+
+    def step(self, time: float, step_size: float) -> None:
+        if abs(step_size - SAMPLE_TIME) > 1e-9:
+            raise ValueError(f"the controller is designed for T = 1/60 s; it was stepped with {step_size:.6g} s "
+                             "(give it stepSize=\"1/60\")")
+        self.update_outputs(time)
+        now = self._pending[1]
+        self._pending = None
+        d = self._bank[now["active"]]
+        self._active = now["active"]
+        self._xpred = d.Ad @ now["xhat"] + d.Bd[:, 0] * now["u"]
+        self._xf = d.Af @ self._xf + d.Bf[:, 0] * now["u"]
+        self._bump = now["bump"] * math.exp(-SAMPLE_TIME / self.bump_time_constant) \
+            if self.bump_time_constant > 0 else 0.0
