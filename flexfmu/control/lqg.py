@@ -287,6 +287,8 @@ def pendulum_root(cl: ClosedLoop, length: float, T: float = SAMPLE_TIME) -> comp
         raise ValueError("the plant of this closed loop has no free pendulum")
     f0 = open_loop_pendulum_hz(length)
     z, v = np.linalg.eig(cl.M)
+    nonzero = np.abs(z) > 1e-9  # the delay line contributes poles at z = 0
+    z, v = z[nonzero], v[:, nonzero]
     s = np.log(z.astype(complex)) / T
     f = s.imag / (2 * math.pi)
     keep = (f > f0 / 1.6) & (f < f0 * 1.6)

@@ -1,0 +1,169 @@
+"""Paper A: the flexible arm with a pendulum payload, the vision delay, the frequency-shaped LQG."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.signal import detrend, find_peaks
+
+import ssd
+from flexfmu import run_system
+from flexfmu.control.lqg import (Weights, closed_loop, design, open_loop_pendulum_hz, pendulum_root,
+                                 step_metrics)
+from flexfmu.models.flexible_arm import DEFAULT_ARM, TARGET_HZ, fit_arm, locked_frequencies
+
+SYSTEMS = Path(__file__).parent.parent / "systems" / "paper_a"
+
+
+def length(hz: float) -> float:
+    return 9.81 / (2 * math.pi * hz) ** 2
+
+
+def test_fit_reaches_the_locked_modes_and_matches_the_defaults():
+    fitted = fit_arm()
+    assert locked_frequencies(fitted) == pytest.approx(TARGET_HZ, rel=1e-6)
+    assert fitted.hub_inertia == pytest.approx(DEFAULT_ARM.hub_inertia, rel=1e-6)
+    assert fitted.pad_mass == pytest.approx(DEFAULT_ARM.pad_mass, rel=1e-6)
+    assert fitted.pad_inertia == pytest.approx(DEFAULT_ARM.pad_inertia, rel=1e-6)
+
+
+def spectrum_peaks(time: np.ndarray, y: np.ndarray, dt: float) -> list[float]:
+    y = detrend(y)
+    Y = np.abs(np.fft.rfft(y * np.hanning(len(y))))
+    f = np.fft.rfftfreq(len(y), dt)
+    peaks, _ = find_peaks(np.log(Y + 1e-300), prominence=2)
+    out = []
+    for i in peaks:  # parabolic interpolation of the log spectrum
+        a, b, c = np.log(Y[i - 1:i + 2])
+        out.append(f[i] + 0.5 * (a - c) / (a - 2 * b + c) * (f[1] - f[0]))
+    return out
+
+
+def impulse_response(tmp_path: Path, fmus: dict, **arm) -> tuple[np.ndarray, np.ndarray]:
+    path = ssd.write(tmp_path / "impulse.ssd", [
+        # a small kick: the free pendulum's cubic terms would add intermodulation lines (3 f1, 2 f1 + f2, ...)
+        ssd.component("kick", fmus["Scenario"], "1/60",
+                      table="0 0; 0.5 0; 0.5 0.01; 0.5333333333 0.01; 0.5333333333 0"),
+        ssd.component("arm", fmus["PendulumArm"], "1/60", **arm),
+    ], ["kick.signal_1->arm.hub_torque"], stop=40.0)
+    r = run_system(path, outputs=["arm.payload_position"])
+    keep = r.time > 1.0
+    return r.time[keep], r["arm.payload_position"][keep]
+
+
+def test_modal_frequencies_identified_from_the_fmus_impulse_response(tmp_path, project_fmus):
+    t, y = impulse_response(tmp_path, project_fmus, pendulum_locked=True, release_angle=0.0)
+    peaks = [f for f in spectrum_peaks(t, y, 1 / 60) if f < 15]
+    assert len(peaks) == 3
+    assert peaks == pytest.approx(TARGET_HZ, rel=0.02)
+
+
+@pytest.mark.parametrize("hz", [1.5, 2.0, 2.5])
+def test_free_pendulum_adds_one_mode_between_1_5_and_2_7_hz(tmp_path, project_fmus, hz):
+    t, y = impulse_response(tmp_path, project_fmus, pendulum_locked=False, release_angle=0.0,
+                            pendulum_length=length(hz))
+    peaks = [f for f in spectrum_peaks(t, y, 1 / 60) if f < 15]
+    assert len(peaks) == 4
+    extra = [f for f in peaks if min(abs(f - g) / g for g in TARGET_HZ) > 0.05]
+    assert len(extra) == 1 and 1.5 <= extra[0] <= 2.7
+    assert extra[0] == pytest.approx(open_loop_pendulum_hz(length(hz)), rel=0.01)
+    assert 1.05 < extra[0] / hz < 1.09  # the coupled mode sits above sqrt(g/l): the pivot moves
+    others = sorted(set(peaks) - set(extra))
+    assert others == pytest.approx(TARGET_HZ, rel=0.03)  # the arm's modes move only slightly
+
+
+def test_vision_delay_is_exactly_30_ms(project_fmus):
+    r = run_system(SYSTEMS / "step_rigid.ssd", stop_time=3.0, parameters={"vision_position.noise_std": 0.0},
+                   outputs=["arm.payload_position", "vision_position.measured_value"])
+    t, true, seen = r.time, r["arm.payload_position"], r["vision_position.measured_value"]
+    assert np.all(np.isclose(np.diff(t), 1 / 300))  # recorded on every tick of the vision sensor
+    moving = t > 1.2
+    for ti, yi in zip(t[moving], seen[moving]):
+        sample = math.floor((ti - 0.03) * 60 + 1e-6) / 60  # the latest frame that has arrived
+        assert yi == true[np.argmin(np.abs(t - sample))]
+
+
+def test_rigid_design_is_stable_on_the_rigid_plant_with_the_delay():
+    poles = closed_loop(design(None), None).poles()
+    assert np.max(poles.real) < -0.1
+
+
+@pytest.mark.parametrize("system", ["step_rigid", "step_dynamic"])
+def test_step_response_of_the_payload_position(project_fmus, system):
+    r = run_system(SYSTEMS / f"{system}.ssd", outputs=["arm.payload_position", "controller.hub_torque"])
+    after = r.time >= 1.0
+    m = step_metrics(r.time[after] - 1.0, r["arm.payload_position"][after], 0.1)
+    assert m["overshoot_percent"] <= 5.0
+    assert 1.5 <= m["rise_time"] <= 2.5
+    assert abs(r.at("arm.payload_position", 8.0) - 0.1) < 0.003
+
+
+@pytest.mark.parametrize("hz", [1.5, 2.0, 2.5])
+def test_dynamic_design_damps_the_pendulum_at_least_5_percent(hz):
+    cl = closed_loop(design(length(hz)), length(hz))
+    root = pendulum_root(cl, length(hz))
+    assert -root.real / abs(root) >= 0.05
+    assert np.max(cl.poles().real) < 0
+
+
+def test_released_pendulum_is_damped_within_5_degrees_in_3_s(project_fmus):
+    r = run_system(SYSTEMS / "pendulum_release.ssd", outputs=["arm.pendulum_angle", "arm.payload_position"])
+    phi = np.degrees(np.abs(r["arm.pendulum_angle"]))
+    after = r.time > 1.0
+    last_out = r.time[after][phi[after] > 5][-1]
+    assert last_out - 1.0 <= 3.0
+    assert np.max(np.abs(r["arm.payload_position"][r.time > 4.0])) < 0.005
+
+
+def test_rigid_design_leaves_a_free_pendulum_lightly_damped():
+    d = design(None)
+    for hz in (2.5, 2.0, 1.5, 1.0):
+        root = pendulum_root(closed_loop(d, length(hz)), length(hz))
+        assert 0 < -root.real / abs(root) < 0.03
+
+
+def test_faster_rigid_design_goes_unstable_near_1_hz():
+    fast = design(None, Weights(payload_position=0.03))
+    assert np.max(closed_loop(fast, length(2.0)).poles().real) < 0
+    assert np.max(closed_loop(fast, length(0.9)).poles().real) > 0
+
+
+def test_design_switch_is_bumpless(tmp_path, project_fmus):
+    """Rigid design first, the dynamic one from 2 s on (as a supervisor would switch it)."""
+    text = (SYSTEMS / "pendulum_release.ssd").read_text().replace("../../build", str(SYSTEMS.parent.parent / "build"))
+    text = text.replace('  </ssd:System>', '    <ssd:Annotations><ssc:Annotation type="org.flexfmu"><fx:Events>'
+                        '<fx:Set time="2.0" variable="controller.design_length" value="0.0621"/></fx:Events>'
+                        '</ssc:Annotation></ssd:Annotations>\n  </ssd:System>')
+    for name in ("vision_position", "vision_orientation", "hub_rate_sensor"):
+        text = text.replace(f'source="{name}.ssv"', f'source="{SYSTEMS / (name + ".ssv")}"')
+    path = tmp_path / "switch.ssd"
+    path.write_text(text)
+    def torque_steps(bump_time_constant: float) -> tuple[float, float, float]:
+        s = run_system(path, stop_time=3.0, parameters={"controller.design_length": 0.0,
+                                                        "controller.bump_time_constant": bump_time_constant},
+                       outputs=["controller.hub_torque", "controller.active_design_length"])
+        switched = int(np.argmax(s["controller.active_design_length"] > 0))
+        assert s.time[switched] == pytest.approx(2.0)
+        assert s["controller.active_design_length"][switched] == pytest.approx(0.06212)
+        frames = np.isclose(s.time * 60, np.round(s.time * 60), atol=1e-6)  # the controller's samples
+        t, u = s.time[frames], s["controller.hub_torque"][frames]
+        k = int(np.argmin(np.abs(t - 2.0)))
+        usual = np.abs(np.diff(u[(t > 1.5) & (t < 2.0 - 1e-9)])).max()
+        return abs(u[k] - u[k - 1]), np.abs(np.diff(u[k - 1:k + 3])).max(), usual
+
+    at_switch, after, usual = torque_steps(0.3)
+    assert at_switch <= 1.5 * usual  # the switching sample moves no more than the usual sample-to-sample
+    _, after_without, _ = torque_steps(0.0)  # without the decaying difference the new design's torque jumps
+    assert after < 0.7 * after_without
+
+
+def test_rigid_controller_with_a_free_pendulum_near_1_hz_diverges_as_predicted(project_fmus):
+    r = run_system(SYSTEMS / "rigid_controller_free_pendulum.ssd", outputs=["arm.pendulum_angle"])
+    t, phi = r.time, r["arm.pendulum_angle"]
+    early, late = np.abs(phi[(t > 2) & (t < 7)]).max(), np.abs(phi[(t > 25) & (t < 30)]).max()
+    assert late > 3 * early
+    measured = math.log(late / early) / 23.0
+    predicted = pendulum_root(closed_loop(design(None, Weights(payload_position=0.03)), length(0.9)), length(0.9)).real
+    assert measured == pytest.approx(predicted, rel=0.3)
