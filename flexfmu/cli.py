@@ -154,6 +154,11 @@ def cmd_report(args: argparse.Namespace) -> int:
                       cutoff_seeds=args.cutoff_seeds)
         print(f"wrote {path}")
         return EXIT_OK
+    if args.paper == "paper-a-lqg":
+        from .reports.paper_a_lqg import report as report_a
+
+        print(f"wrote {report_a(args.out)}")
+        return EXIT_OK
     print(f"error: no report {args.paper!r}", file=sys.stderr)
     return EXIT_BAD_INPUT
 
@@ -214,7 +219,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_sweep)
 
     p = add("report", help="rebuild a paper's tables and figures from co-simulation")
-    p.add_argument("paper", choices=["paper-b"])
+    p.add_argument("paper", choices=["paper-a-lqg", "paper-b"])
     p.add_argument("--out", type=Path, required=True, help="directory for report.md, figures and JSON")
     p.add_argument("--seeds", type=int, default=20, help="noise seeds per case (default 20)")
     p.add_argument("--workers", type=int, help="worker processes (default: one per core)")

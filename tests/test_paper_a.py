@@ -167,3 +167,21 @@ def test_rigid_controller_with_a_free_pendulum_near_1_hz_diverges_as_predicted(p
     measured = math.log(late / early) / 23.0
     predicted = pendulum_root(closed_loop(design(None, Weights(payload_position=0.03)), length(0.9)), length(0.9)).real
     assert measured == pytest.approx(predicted, rel=0.3)
+
+
+def test_lqg_report_writes_figures_tables_and_json(tmp_path, project_fmus):
+    import json
+
+    from flexfmu.cli import main
+
+    assert main(["report", "paper-a-lqg", "--out", str(tmp_path)]) == 0
+    text = (tmp_path / "report.md").read_text()
+    for heading in ("## Fig. 8", "## Fig. 9", "## Fig. 10", "## Mismatch"):
+        assert heading in text
+    for fig in ("fig8_step.png", "fig9_release.png", "fig10_locus.png"):
+        assert (tmp_path / fig).read_bytes()[:4] == b"\x89PNG"
+    data = json.loads((tmp_path / "paper_a_lqg.json").read_text())
+    assert data["step"]["step_rigid"]["overshoot_percent"] <= 5
+    assert data["release"]["closed_loop_pendulum_damping"] >= 0.05
+    assert data["release"]["open_loop_within_5_deg_s"] > 10 * data["release"]["within_5_deg_after_release_s"]
+    assert data["divergence"]["amplitude_25_30_s_deg"] > 3 * data["divergence"]["amplitude_2_7_s_deg"]

@@ -1,0 +1,85 @@
+"""Paper A speed: the pendulum-release system (PendulumArm, three Sensors, LqgController, Scenario)
+against real time (target >= 100x) and against the same models stepped in a plain Python/numpy loop
+at the same rates (target: co-simulation at most 2x the loop).
+
+Run: python benchmarks/paper_a_speed.py [--stop-time 8] [--repeat 3]
+"""
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from flexfmu import build_fmus, load_system, run_system
+from flexfmu.models import LqgController, PendulumArm, Scenario, Sensor
+
+SYSTEM = Path(__file__).resolve().parent.parent / "systems" / "paper_a" / "pendulum_release.ssd"
+
+
+def plain_loop(stop: float) -> float:
+    """The models of the system, wired by hand: 1/300 s ticks, arm/controller/hub sensor every 5th."""
+    desc = load_system(SYSTEM)
+    models = {"scenario": Scenario(), "arm": PendulumArm(), "vision_position": Sensor(),
+              "vision_orientation": Sensor(), "hub_rate_sensor": Sensor(), "controller": LqgController()}
+    for name, model in models.items():
+        for k, v in desc.components[name].parameters.items():
+            setattr(model, k, v)
+    sc, arm, vp, vo, hr, ct = models.values()
+    for m in (sc, arm):
+        m.initialize(0.0)
+    for s, src in ((vp, arm.payload_position), (vo, arm.payload_orientation), (hr, arm.hub_rate)):
+        s.true_value = src
+        s.initialize(0.0)
+    ct.initialize(0.0)
+    fine, coarse = 1 / 300, 1 / 60
+    n = round(stop / fine)
+    started = time.perf_counter()
+    for k in range(n):
+        t = k * fine
+        slow = k % 5 == 0
+        vp.true_value, vo.true_value = arm.payload_position, arm.payload_orientation
+        vp.update_outputs(t)
+        vo.update_outputs(t)
+        if slow:
+            hr.true_value = arm.hub_rate
+            hr.update_outputs(t)
+            ct.payload_position_measured, ct.payload_orientation_measured = vp.measured_value, vo.measured_value
+            ct.hub_rate_measured, ct.reference = hr.measured_value, sc.signal_1
+            ct.update_outputs(t)
+            arm.hub_torque, arm.pendulum_release = ct.hub_torque, sc.signal_2
+            for m in (sc, hr, ct, arm):
+                m.step(t, coarse)
+        vp.step(t, fine)
+        vo.step(t, fine)
+    return time.perf_counter() - started
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--stop-time", type=float, default=8.0)
+    parser.add_argument("--repeat", type=int, default=3)
+    args = parser.parse_args()
+    build_fmus()
+    run_system(SYSTEM, stop_time=0.1)
+
+    def best(stop: float) -> float:
+        walls = []
+        for _ in range(args.repeat):
+            started = time.perf_counter()
+            run_system(SYSTEM, stop_time=stop)
+            walls.append(time.perf_counter() - started)
+        return min(walls)
+
+    cosim = best(args.stop_time)
+    setup = best(1 / 300)  # parse, check, instantiate, design the controller bank, one tick
+    stepping = cosim - setup
+    loop = min(plain_loop(args.stop_time) for _ in range(args.repeat))
+    print(f"pendulum release, {args.stop_time:g} s simulated:")
+    print(f"  co-simulation, whole run {cosim:.2f} s ({args.stop_time / cosim:.0f}x real time); set-up {setup:.2f} s; "
+          f"stepping {stepping:.2f} s ({args.stop_time / stepping:.0f}x real time; target >= 100x)")
+    print(f"  plain model loop (models only, no FMI) {loop:.2f} s ({args.stop_time / loop:.0f}x real time)")
+    print(f"  co-simulation stepping / plain loop = {stepping / loop:.2f} (target <= 2)")
+
+
+if __name__ == "__main__":
+    main()

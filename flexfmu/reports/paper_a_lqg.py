@@ -1,0 +1,247 @@
+"""`flexfmu report paper-a-lqg`: paper A's Figs 8 to 10 and the mismatch result, from the models'
+linear algebra and from co-simulation of the FMUs (systems/paper_a)."""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..control.lqg import (SAMPLE_TIME, Weights, closed_loop, design, open_loop_pendulum_hz, pendulum_root,
+                           step_metrics)
+
+SYSTEMS = Path(__file__).resolve().parent.parent.parent / "systems" / "paper_a"
+LOCUS_HZ = tuple(round(2.5 - 0.05 * i, 2) for i in range(31))  # 2.5 .. 1.0 Hz, then beyond for the margin
+EXTRA_HZ = (0.9, 0.8, 0.7, 0.65, 0.6, 0.55, 0.5)
+FAST = Weights(payload_position=0.03)
+
+
+def length(hz: float) -> float:
+    return 9.81 / (2 * math.pi * hz) ** 2
+
+
+def _zeta(s: complex) -> float:
+    return float(-s.real / abs(s))
+
+
+def locus(weights: Weights, frequencies: tuple[float, ...]) -> list[dict[str, float]]:
+    d = design(None, weights)
+    rows = []
+    for hz in frequencies:
+        cl = closed_loop(d, length(hz))
+        root = pendulum_root(cl, length(hz))
+        rows.append({"pendulum_hz": hz, "coupled_hz": open_loop_pendulum_hz(length(hz)),
+                     "root_real": root.real, "root_imag": root.imag, "root_hz": root.imag / (2 * math.pi),
+                     "damping": _zeta(root), "stable": bool(np.max(cl.poles().real) < 0)})
+    return rows
+
+
+def mismatch(design_hz: float, factors: np.ndarray) -> list[dict[str, float]]:
+    d = design(length(design_hz))
+    rows = []
+    for f in factors:
+        plant = length(design_hz * f)
+        cl = closed_loop(d, plant)
+        rows.append({"plant_over_design": float(f), "stable": bool(np.max(cl.poles().real) < 0),
+                     "max_real": float(np.max(cl.poles().real)), "pendulum_damping": _zeta(pendulum_root(cl, plant))})
+    return rows
+
+
+def _run(name: str, **parameters: Any):
+    from ..master.run import run_system
+
+    return run_system(SYSTEMS / f"{name}.ssd", parameters=parameters or None)
+
+
+def _open_loop_release(out: Path) -> tuple[float, Any]:
+    """The pendulum released from 45 deg with no control: time to stay within 5 deg."""
+    from ..build.builder import DEFAULT_OUT
+    from ..master.run import run_system
+
+    text = f'''<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription version="1.0" name="open_loop_release"
+    xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
+    xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
+    xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+    xmlns:fx="https://flexfmu.org/ssp/1">
+  <ssd:System name="open_loop_release">
+    <ssd:Elements>
+      <ssd:Component name="arm" source="{DEFAULT_OUT / 'PendulumArm.fmu'}">
+        <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>
+          <ssv:ParameterSet version="1.0" name="arm"><ssv:Parameters>
+            <ssv:Parameter name="pendulum_locked"><ssv:Boolean value="false"/></ssv:Parameter>
+            <ssv:Parameter name="pendulum_length"><ssv:Real value="{length(2.0)!r}"/></ssv:Parameter>
+          </ssv:Parameters></ssv:ParameterSet>
+        </ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>
+        <ssd:Annotations><ssc:Annotation type="org.flexfmu"><fx:Stepping stepSize="1/60"/></ssc:Annotation></ssd:Annotations>
+      </ssd:Component>
+    </ssd:Elements>
+  </ssd:System>
+  <ssd:DefaultExperiment startTime="0" stopTime="90"/>
+</ssd:SystemStructureDescription>
+'''
+    path = out / "open_loop_release.ssd"
+    path.write_text(text)
+    r = run_system(path, outputs=["arm.pendulum_angle"])
+    phi = np.degrees(np.abs(r["arm.pendulum_angle"]))
+    return float(r.time[phi > 5][-1]) if np.any(phi > 5) else 0.0, r
+
+
+def report(out: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..build.builder import build_fmus
+
+    out.mkdir(parents=True, exist_ok=True)
+    build_fmus()
+    data: dict[str, Any] = {}
+
+    # Fig. 8: step responses
+    fig, axes = plt.subplots(2, 1, sharex=True, figsize=(8, 6))
+    data["step"] = {}
+    for name, label, style in (("step_rigid", "rigid payload, rigid design", "-"),
+                               ("step_dynamic", "free pendulum (2.0 Hz), dynamic design", "--")):
+        r = _run(name)
+        after = r.time >= 1.0
+        m = step_metrics(r.time[after] - 1.0, r["arm.payload_position"][after], 0.1)
+        m["final_error_mm"] = 1000 * abs(r.at("arm.payload_position", r.time[-1]) - 0.1)
+        m["peak_torque"] = float(np.max(np.abs(r["controller.hub_torque"])))
+        data["step"][name] = m
+        axes[0].plot(r.time, 100 * r["arm.payload_position"], style, label=label)
+        axes[1].step(r.time, r["controller.hub_torque"], style, where="post", label=label)
+    axes[0].set_ylabel("payload position (cm)")
+    axes[1].set_ylabel("hub torque (N.m)")
+    axes[1].set_xlabel("time (s)")
+    axes[0].legend(fontsize=8)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.suptitle("Fig. 8: 10 cm step of the payload position (co-simulation, 30 ms vision delay)")
+    fig.tight_layout()
+    fig.savefig(out / "fig8_step.png", dpi=100)
+    plt.close(fig)
+
+    # Fig. 9: pendulum release
+    r = _run("pendulum_release")
+    phi = np.degrees(np.abs(r["arm.pendulum_angle"]))
+    after = r.time > 1.0
+    settle = float(r.time[after][phi[after] > 5][-1] - 1.0) if np.any(phi[after] > 5) else 0.0
+    cl = closed_loop(design(length(2.0)), length(2.0))
+    root = pendulum_root(cl, length(2.0))
+    open_settle, open_run = _open_loop_release(out)
+    data["release"] = {"within_5_deg_after_release_s": settle, "closed_loop_pendulum_damping": _zeta(root),
+                       "closed_loop_pendulum_hz": root.imag / (2 * math.pi), "open_loop_within_5_deg_s": open_settle,
+                       "payload_peak_mm": float(1000 * np.max(np.abs(r["arm.payload_position"])))}
+    fig, axes = plt.subplots(2, 1, figsize=(8, 6))
+    axes[0].plot(r.time, np.degrees(r["arm.pendulum_angle"]), label="dynamic design")
+    axes[0].axhspan(-5, 5, color="grey", alpha=0.2)
+    axes[0].set_ylabel("pendulum angle (deg)")
+    axes[0].set_title(f"closed loop: within 5 deg {settle:.2f} s after the release; "
+                      f"pendulum root damping {100 * _zeta(root):.1f} %", fontsize=9)
+    axes[1].plot(open_run.time, np.degrees(open_run["arm.pendulum_angle"]), color="tab:red")
+    axes[1].axhspan(-5, 5, color="grey", alpha=0.2)
+    axes[1].set_ylabel("pendulum angle (deg)")
+    axes[1].set_xlabel("time (s)")
+    axes[1].set_title(f"open loop: within 5 deg after {open_settle:.0f} s", fontsize=9)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.suptitle("Fig. 9: pendulum (2.0 Hz) released from 45 deg")
+    fig.tight_layout()
+    fig.savefig(out / "fig9_release.png", dpi=100)
+    plt.close(fig)
+
+    # Fig. 10: roots of the rigid designs against the pendulum frequency
+    data["locus"] = {"default": locus(Weights(), LOCUS_HZ + EXTRA_HZ), "fast": locus(FAST, LOCUS_HZ + EXTRA_HZ)}
+    fig, ax = plt.subplots(figsize=(7, 6))
+    for key, label, marker in (("default", "rigid design (rise 2 s)", "o"), ("fast", "faster rigid design", "s")):
+        rows = [x for x in data["locus"][key] if x["pendulum_hz"] >= 1.0]
+        ax.plot([x["root_real"] for x in rows], [x["root_imag"] / (2 * math.pi) for x in rows], marker + "-",
+                markersize=3, label=f"{label}: pendulum root, 2.5 -> 1.0 Hz")
+        for d in (design(None, Weights() if key == "default" else FAST),):
+            p = closed_loop(d, None).poles()
+            p = p[(p.imag > 0) & (p.imag < 2 * math.pi * 4)]
+            ax.plot(p.real, p.imag / (2 * math.pi), "x", markersize=8, label=f"{label}: rigid payload roots")
+    ax.axvline(0, color="k", linewidth=0.8)
+    ax.set_xlabel("real part (1/s)")
+    ax.set_ylabel("frequency (Hz)")
+    ax.set_xlim(-1.5, 0.3)
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    ax.set_title("Fig. 10: closed-loop roots of the rigid designs with a free pendulum")
+    fig.tight_layout()
+    fig.savefig(out / "fig10_locus.png", dpi=100)
+    plt.close(fig)
+    r = _run("rigid_controller_free_pendulum")
+    t, phi = r.time, r["arm.pendulum_angle"]
+    early, late = np.abs(phi[(t > 2) & (t < 7)]).max(), np.abs(phi[(t > 25) & (t < 30)]).max()
+    data["divergence"] = {"pendulum_hz": 0.9, "amplitude_2_7_s_deg": math.degrees(early),
+                          "amplitude_25_30_s_deg": math.degrees(late), "measured_growth_rate": math.log(late / early) / 23,
+                          "predicted_growth_rate": next(x["root_real"] for x in data["locus"]["fast"]
+                                                        if x["pendulum_hz"] == 0.9)}
+
+    # mismatch
+    factors = np.round(np.arange(0.5, 1.51, 0.05), 2)
+    data["mismatch"] = {str(hz): mismatch(hz, factors) for hz in (1.5, 2.0, 2.5)}
+
+    def stable_range(rows: list[dict]) -> str:
+        ok = [x["plant_over_design"] for x in rows if x["stable"]]
+        return f"{min(ok):.2f} .. {max(ok):.2f}" if ok else "none"
+
+    def first_unstable(rows: list[dict]) -> str:
+        bad = [x["pendulum_hz"] for x in rows if not x["stable"]]
+        return f"{max(bad):.2f} Hz" if bad else "none down to 0.5 Hz"
+
+    md = ["# Paper A rebuilt: frequency-shaped LQG end-point control", "",
+          "Co-simulation of systems/paper_a (PendulumArm, vision sensors at 60 Hz with 30 ms delay, hub rate sensor, "
+          "LqgController at 60 Hz) and the linear algebra of the same models (flexfmu/control/lqg.py).", "",
+          "## Fig. 8: step of the payload position", "", "| case | overshoot | rise time 10-90 % | final error | "
+          "peak torque |", "|---|---|---|---|---|"]
+    for name, m in data["step"].items():
+        md.append(f"| {name} | {m['overshoot_percent']:.1f} % | {m['rise_time']:.2f} s | {m['final_error_mm']:.2f} mm | "
+                  f"{m['peak_torque']:.3f} N.m |")
+    md += ["", "Paper: negligible overshoot, a two-second rise time, robust to the 30 ms delay.", "",
+           "![fig8](fig8_step.png)", "", "## Fig. 9: pendulum released from 45 deg", "",
+           f"- closed loop (dynamic design): within 5 deg {data['release']['within_5_deg_after_release_s']:.2f} s after "
+           f"the release; pendulum root damping {100 * data['release']['closed_loop_pendulum_damping']:.1f} % at "
+           f"{data['release']['closed_loop_pendulum_hz']:.2f} Hz; payload within "
+           f"{data['release']['payload_peak_mm']:.1f} mm",
+           f"- open loop: within 5 deg after {data['release']['open_loop_within_5_deg_s']:.0f} s",
+           "- paper: damping 5 % (from below 0.5 %), damped in about 3 s against about a minute open loop", "",
+           "![fig9](fig9_release.png)", "", "## Fig. 10: the rigid design with a free pendulum", "",
+           "| pendulum sqrt(g/l) | coupled open loop | default: pendulum root | damping | stable | "
+           "fast: pendulum root | damping | stable |", "|---|---|---|---|---|---|---|---|"]
+    for a, b in zip(data["locus"]["default"], data["locus"]["fast"]):
+        if a["pendulum_hz"] in (2.5, 2.0, 1.5, 1.25, 1.1, 1.0, 0.9, 0.8, 0.7, 0.6):
+            md.append(f"| {a['pendulum_hz']:.2f} Hz | {a['coupled_hz']:.2f} Hz | {a['root_hz']:.2f} Hz | "
+                      f"{100 * a['damping']:.2f} % | {'yes' if a['stable'] else 'no'} | {b['root_hz']:.2f} Hz | "
+                      f"{100 * b['damping']:.2f} % | {'yes' if b['stable'] else 'no'} |")
+    md += ["", "(Below about 0.8 Hz the pendulum root meets the rigid-body roots and the pole picked as the "
+           "pendulum's can be another; the stable column is the whole closed loop.)", "",
+           f"The rigid design whose step rises in 2 s (position weight 0.15 m) leaves the pendulum root lightly "
+           f"damped over 2.5 to 1.0 Hz, as the paper found, but stays stable down to a first unstable pendulum "
+           f"frequency of {first_unstable(data['locus']['default'])}: its closed-loop rigid-body roots sit near "
+           "0.5-0.75 Hz, and the pendulum root turns unstable only when its frequency comes down to them. The faster "
+           "variant (position weight 0.03 m, rise 0.6 s) has its rigid roots higher and goes unstable at "
+           f"{first_unstable(data['locus']['fast'])}, near 1 Hz as in the paper. Co-simulation of the faster design "
+           f"with a 0.9 Hz pendulum (systems/paper_a/rigid_controller_free_pendulum.ssd) diverges: amplitude "
+           f"{data['divergence']['amplitude_2_7_s_deg']:.1f} deg at 2-7 s, "
+           f"{data['divergence']['amplitude_25_30_s_deg']:.1f} deg at 25-30 s, growth rate "
+           f"{data['divergence']['measured_growth_rate']:.3f} 1/s against {data['divergence']['predicted_growth_rate']:.3f} "
+           "1/s predicted.", "", "![fig10](fig10_locus.png)", "",
+           "## Mismatch: a dynamic design on a pendulum of another frequency", "",
+           "| design | stable for plant/design frequency | damping at 0.9 | at 1.1 |", "|---|---|---|---|"]
+    for hz, rows in data["mismatch"].items():
+        at = {x["plant_over_design"]: x for x in rows}
+        md.append(f"| {hz} Hz | {stable_range(rows)} | {100 * at[0.9]['pendulum_damping']:.1f} % | "
+                  f"{100 * at[1.1]['pendulum_damping']:.1f} % |")
+    md += ["", "Paper: a dynamic design whose pendulum frequency is 10 % off goes unstable. These designs are more "
+           "robust: the Kalman filter is disturbed at the bob, so it keeps tracking a pendulum that is off its "
+           "model, and the regulator's pendulum weight is moderate (0.2 rad), so the loop does not lean on an "
+           "exact pendulum model; the stable range above is the measured margin.", ""]
+    (out / "report.md").write_text("\n".join(md))
+    (out / "paper_a_lqg.json").write_text(json.dumps(data, indent=1, default=float))
+    return out / "report.md"
