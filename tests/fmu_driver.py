@@ -15,7 +15,11 @@ INTERESTING = {
     "Sensor": {"delay": 0.03, "noise_std": 0.1, "sample_period": 0.01, "quantization": 0.001,
                "seed": 7, "true_value": 0.25},
     "Scenario": {"table": "0 0 1; 0.1 1 1; 0.2 -1 2", "interpolation": "linear,hold,hold,hold"},
+    "PendulumArm": {"pendulum_locked": False, "release_angle": 0.5},
+    "LqgController": {"design_lengths": "0.0621", "design_length": 0.0621},
 }
+# Communication steps for FMUs that accept only their own (the others take any).
+STEP_SIZE = {"LqgController": 1 / 60}
 
 
 @contextlib.contextmanager

@@ -16,7 +16,7 @@ from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 from flexfmu.build import builder
-from fmu_driver import INTERESTING, instance, step_and_read
+from fmu_driver import INTERESTING, STEP_SIZE, instance, step_and_read
 
 DEFINITIONS = [d.name for d in builder.find_definitions()]
 
@@ -102,18 +102,19 @@ def test_fmu_runs_where_flexfmu_is_not_importable(project_fmus):
 
 @pytest.mark.parametrize("name", DEFINITIONS)
 def test_state_round_trips_exactly(project_fmus, name):
+    h = STEP_SIZE.get(name, 0.002)
     with instance(project_fmus[name], INTERESTING.get(name)) as (slave, md):
-        step_and_read(slave, md, 0.0, 0.002, 40)
+        step_and_read(slave, md, 0.0, h, 40)
         state = slave.getFMUstate()
-        first = step_and_read(slave, md, 0.08, 0.002, 30)
+        first = step_and_read(slave, md, 40 * h, h, 30)
         slave.setFMUstate(state)
-        again = step_and_read(slave, md, 0.08, 0.002, 30)
+        again = step_and_read(slave, md, 40 * h, h, 30)
         serialized = slave.serializeFMUstate(state)
         slave.freeFMUstate(state)
-        step_and_read(slave, md, 0.14, 0.002, 10)
+        step_and_read(slave, md, 70 * h, h, 10)
         restored = slave.deSerializeFMUstate(serialized)
         slave.setFMUstate(restored)
-        third = step_and_read(slave, md, 0.08, 0.002, 30)
+        third = step_and_read(slave, md, 40 * h, h, 30)
         slave.freeFMUstate(restored)
     assert first == again == third
     assert any(row != first[0] for row in first), "the outputs should move, or the test shows nothing"
