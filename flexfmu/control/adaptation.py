@@ -1,0 +1,52 @@
+"""The self-tuning regulator's model knowledge (paper A, section 4): the critical region of the
+s-plane and the map from a critical pole to a pendulum length (eq. 13), both from the closed loop
+of the rigid design with the free pendulum (flexfmu/control/lqg.py)."""
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import numpy as np
+
+from .lqg import Weights, closed_loop, design, pendulum_root
+from .region import REGION_F_MAX, REGION_F_MIN, REGION_ZETA_MAX, REGION_ZETA_MIN  # noqa: F401 (re-exported)
+
+PENDULUM_RANGE_HZ = (1.5, 2.5)  # sqrt(g/l) of the pendulums the experiment can set
+
+
+
+def length_of(hz: float) -> float:
+    return 9.81 / (2 * math.pi * hz) ** 2
+
+
+@lru_cache(maxsize=4)
+def rigid_design_roots(position_weight: float = Weights().payload_position, points: int = 41) -> np.ndarray:
+    """(sqrt(g/l) Hz, length m, root Hz, root damping) of the rigid design's pendulum root, from 1.3
+    to 2.7 Hz."""
+    d = design(None, Weights(payload_position=position_weight))
+    rows = []
+    for hz in np.linspace(1.3, 2.7, points):
+        L = length_of(hz)
+        r = pendulum_root(closed_loop(d, L), L)
+        rows.append((hz, L, r.imag / (2 * math.pi), -r.real / abs(r)))
+    return np.array(rows)
+
+
+def critical_region(position_weight: float = Weights().payload_position, margin_hz: float = 0.2,
+                    zeta_margin: float = 0.03) -> tuple[float, float, float, float]:
+    """(f_min, f_max, ζ_min, ζ_max): the rigid design's pendulum roots over PENDULUM_RANGE_HZ with
+    margins, stopping short of the arm's closed-loop modes (the second one sits near 3.2 Hz)."""
+    roots = rigid_design_roots(position_weight)
+    inside = roots[(roots[:, 0] >= PENDULUM_RANGE_HZ[0]) & (roots[:, 0] <= PENDULUM_RANGE_HZ[1])]
+    locked = closed_loop(design(None, Weights(payload_position=position_weight)), None).poles()
+    arm = locked[(locked.imag > 0) & (-locked.real / np.abs(locked) < 0.1)].imag / (2 * math.pi)
+    f_min = inside[:, 2].min() - margin_hz
+    f_max = min(inside[:, 2].max() + margin_hz, arm[arm > inside[:, 2].max()].min() - 0.15)
+    return (round(float(f_min), 2), round(float(f_max), 2), -0.05, round(float(inside[:, 3].max() + zeta_margin), 2))
+
+
+def length_from_pole(frequency_hz: float, position_weight: float = Weights().payload_position) -> float:
+    """Eq. 13 inverted: the pendulum length whose rigid-design root has this frequency."""
+    roots = rigid_design_roots(position_weight)
+    order = np.argsort(roots[:, 2])
+    return float(np.interp(frequency_hz, roots[order, 2], roots[order, 1]))

@@ -1,0 +1,96 @@
+"""ESPRIT subspace identification of the excited poles of a sampled system (paper A, Appendix C).
+
+From a window of N samples of inputs u and outputs y (means removed):
+  1. block Hankel matrices U and Y with `rows` block rows and N − rows + 1 columns;
+  2. Y projected onto the orthogonal complement of U's row space, Y U⊥ (the part of the outputs that
+     the inputs do not explain: the free response of the excited modes);
+  3. its singular values; the order n is the number of them above the noise floor (`order_by_floor`)
+     or before the largest gap (`order_by_gap`);
+  4. the first n left singular vectors span the extended observability matrix; its shift invariance
+     P1 A = P2 (P without its last / first block row) is solved by total least squares for A;
+  5. the eigenvalues of A, mapped to the s-plane, s = ln(z)/T.
+For a closed loop, u is the commanded reference, not the hub torque: the torque depends on past
+outputs through the feedback, and projecting it out would remove the free response itself.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def hankel(signal: np.ndarray, rows: int) -> np.ndarray:
+    """Block Hankel matrix of a (samples, channels) signal with `rows` block rows."""
+    samples, channels = signal.shape
+    cols = samples - rows + 1
+    H = np.empty((rows * channels, cols))
+    for i in range(rows):
+        H[i * channels:(i + 1) * channels] = signal[i:i + cols].T
+    return H
+
+
+def project_out(Y: np.ndarray, U: np.ndarray) -> np.ndarray:
+    """Y Π⊥ with Π⊥ the projection onto the orthogonal complement of U's row space."""
+    if U.size == 0 or not np.any(U):
+        return Y
+    Q, _ = np.linalg.qr(U.T)  # orthonormal basis of U's row space
+    return Y - (Y @ Q) @ Q.T
+
+
+def order_by_floor(s: np.ndarray, floor_factor: float = 4.0, max_order: int = 12) -> int:
+    """Singular values above `floor_factor` times the noise floor (the median of the lower half)."""
+    floor = np.median(s[len(s) // 2:]) if len(s) > 1 else 0.0
+    return int(min(np.count_nonzero(s > floor_factor * floor), max_order))
+
+
+def order_by_gap(s: np.ndarray, max_order: int = 12, min_ratio: float = 3.0) -> int:
+    """The order before the largest ratio of consecutive singular values (0 if no gap reaches min_ratio)."""
+    top = s[:max_order + 1]
+    ratios = top[:-1] / np.maximum(top[1:], 1e-300)
+    k = int(np.argmax(ratios))
+    return k + 1 if ratios[k] >= min_ratio else 0
+
+
+def shift_invariance(P: np.ndarray, channels: int) -> np.ndarray:
+    """A from P1 A = P2 by total least squares."""
+    P1, P2 = P[:-channels], P[channels:]
+    n = P.shape[1]
+    _, _, Vt = np.linalg.svd(np.hstack([P1, P2]), full_matrices=False)
+    V = Vt.T
+    V12, V22 = V[:n, n:], V[n:, n:]
+    return -V12 @ np.linalg.inv(V22)
+
+
+@dataclass
+class EspritResult:
+    singular_values: np.ndarray
+    order: int
+    poles: np.ndarray  # s-plane, one of each conjugate pair (imag >= 0)
+
+    def in_region(self, f_min: float, f_max: float, zeta_max: float, zeta_min: float = -1.0) -> np.ndarray:
+        f = self.poles.imag / (2 * math.pi)
+        zeta = -self.poles.real / np.maximum(np.abs(self.poles), 1e-12)
+        return self.poles[(f >= f_min) & (f <= f_max) & (zeta <= zeta_max) & (zeta >= zeta_min)]
+
+
+def esprit(y: np.ndarray, u: np.ndarray | None, sample_time: float, rows: int = 20, rule: str = "floor",
+           floor_factor: float = 4.0, max_order: int = 12) -> EspritResult:
+    """The excited poles of the window (y: samples x outputs, u: samples x inputs or None)."""
+    y = np.asarray(y, dtype=float)
+    y = y - y.mean(axis=0)
+    Y = hankel(y, rows)
+    if u is not None and np.ptp(u) > 0:
+        uu = np.asarray(u, dtype=float)
+        Yp = project_out(Y, hankel(uu - uu.mean(axis=0), rows))
+    else:
+        Yp = Y
+    P, s, _ = np.linalg.svd(Yp, full_matrices=False)
+    n = order_by_floor(s, floor_factor, max_order) if rule == "floor" else order_by_gap(s, max_order)
+    if n == 0:
+        return EspritResult(s, 0, np.zeros(0, dtype=complex))
+    A = shift_invariance(P[:, :n], y.shape[1])
+    z = np.linalg.eigvals(A)
+    z = z[np.abs(z) > 1e-12]
+    poles = np.log(z.astype(complex)) / sample_time
+    return EspritResult(s, n, poles[poles.imag >= 0])

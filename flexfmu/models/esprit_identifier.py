@@ -1,0 +1,89 @@
+"""EspritIdentifier: detects a lightly damped pole in the critical region of the s-plane from the
+closed-loop signals (paper A, section 4 and Appendix C; flexfmu/control/esprit.py).
+
+It keeps the last `window` samples (2 s at 60 Hz) of the commanded reference (the exogenous input)
+and of the measured payload position, payload orientation and hub rate (each scaled by its RMS in
+the window), and every `update_every` samples (10 Hz) runs ESPRIT on them. A pole whose frequency
+and damping lie in the critical region raises `detected`; `critical_frequency` and
+`critical_damping` give the least damped such pole.
+"""
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+
+from ..control import region as adaptation
+from ..model import Model
+from ..variables import Variable
+
+N_SINGULAR = 6
+
+
+class EspritIdentifier(Model):
+    """ESPRIT subspace identifier of the excited closed-loop poles, with critical-region detection."""
+
+    variables = (
+        Variable("window", "parameter", 120, "", "Samples in the window (120: 2 s at 60 Hz)"),
+        Variable("update_every", "parameter", 6, "", "Samples between updates (6: 10 Hz at 60 Hz)"),
+        Variable("block_rows", "parameter", 20, "", "Block rows of the Hankel matrices"),
+        Variable("order_rule", "parameter", "floor", description="'floor' (noise floor) or 'gap' (largest gap)"),
+        Variable("floor_factor", "parameter", 4.0, "", "Singular values above this many noise floors count"),
+        Variable("region_f_min", "parameter", adaptation.REGION_F_MIN, "Hz", "Critical region: lowest frequency"),
+        Variable("region_f_max", "parameter", adaptation.REGION_F_MAX, "Hz", "Critical region: highest frequency"),
+        Variable("region_zeta_min", "parameter", adaptation.REGION_ZETA_MIN, "", "Critical region: lowest damping"),
+        Variable("region_zeta_max", "parameter", adaptation.REGION_ZETA_MAX, "", "Critical region: highest damping"),
+        Variable("sample_time", "parameter", 1 / 60, "s", "Sample time; the component must step at it"),
+        Variable("reference", "input", 0.0, "m", "Commanded payload position (the exogenous input)"),
+        Variable("payload_position_measured", "input", 0.0, "m", "Vision: payload position"),
+        Variable("payload_orientation_measured", "input", 0.0, "rad", "Vision: payload orientation"),
+        Variable("hub_rate_measured", "input", 0.0, "rad/s", "Hub rate sensor"),
+        Variable("order", "output", 0, "", "Order of the excited dynamics in the last window"),
+        Variable("critical_frequency", "output", 0.0, "Hz", "Frequency of the pole found in the critical region"),
+        Variable("critical_damping", "output", 0.0, "", "Damping ratio of the pole found in the critical region"),
+        Variable("detected", "output", False, "", "A pole lies in the critical region"),
+        Variable("updates", "output", 0, "", "Updates so far"),
+        *(Variable(f"singular_value_{i}", "output", 0.0, "", f"Singular value {i} of Y U-perp (Fig. 15)")
+          for i in range(1, N_SINGULAR + 1)),
+    )
+
+    def initialize(self, start_time: float) -> None:
+        if int(self.window) < 3 * int(self.block_rows) or int(self.block_rows) < 2:
+            raise ValueError("parameters 'window' and 'block_rows': need block_rows >= 2 and window >= 3 block_rows")
+        if self.order_rule not in ("floor", "gap"):
+            raise ValueError(f"parameter 'order_rule' = {self.order_rule!r}: give 'floor' or 'gap'")
+        if not self.region_f_min < self.region_f_max or not self.region_zeta_min < self.region_zeta_max:
+            raise ValueError("the critical region is empty: give region_f_min < region_f_max and "
+                             "region_zeta_min < region_zeta_max")
+        self._samples: deque[tuple[float, float, float, float]] = deque(maxlen=int(self.window))
+        self._count = 0
+
+    def _update(self) -> None:
+        from ..control.esprit import esprit
+
+        data = np.array(self._samples)
+        u, y = data[:, :1], data[:, 1:]
+        rms = np.sqrt(np.mean((y - y.mean(axis=0)) ** 2, axis=0))
+        y = y[:, rms > 0] / rms[rms > 0]
+        if y.shape[1] == 0:
+            return
+        r = esprit(y, u, self.sample_time, int(self.block_rows), self.order_rule, self.floor_factor)
+        self.order = int(r.order)
+        for i in range(N_SINGULAR):
+            setattr(self, f"singular_value_{i + 1}", float(r.singular_values[i]) if i < len(r.singular_values) else 0.0)
+        found = r.in_region(self.region_f_min, self.region_f_max, self.region_zeta_max, self.region_zeta_min)
+        self.detected = bool(len(found))
+        if len(found):
+            pole = min(found, key=lambda p: -p.real / abs(p))
+            self.critical_frequency = float(pole.imag / (2 * np.pi))
+            self.critical_damping = float(-pole.real / abs(pole))
+        self.updates += 1
+
+    def step(self, time: float, step_size: float) -> None:
+        if abs(step_size - self.sample_time) > 1e-9:
+            raise ValueError(f"ESPRIT samples at {self.sample_time:.6g} s; it was stepped with {step_size:.6g} s")
+        self._samples.append((self.reference, self.payload_position_measured, self.payload_orientation_measured,
+                              self.hub_rate_measured))
+        self._count += 1
+        if len(self._samples) == int(self.window) and self._count % int(self.update_every) == 0:
+            self._update()

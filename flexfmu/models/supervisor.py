@@ -1,0 +1,57 @@
+"""Supervisor: the self-tuning regulator's decision (paper A, section 4).
+
+It starts with the rigid design (pendulum_length_estimate 0). When ESPRIT detects a pole in the
+critical region in `persistence` consecutive updates, all within `tolerance` of their mean
+frequency, it maps that frequency to a pendulum length through the closed loop of the rigid design
+(eq. 13, an interpolation table from flexfmu/control/adaptation.py) and raises `adapted`; the
+controller then switches to the design for that length. Nothing in the region, nothing changes.
+"""
+from __future__ import annotations
+
+from collections import deque
+
+from ..model import Model
+from ..variables import Variable
+
+
+class Supervisor(Model):
+    """Detection persistence and gain scheduling of the self-tuning regulator."""
+
+    variables = (
+        Variable("persistence", "parameter", 5, "", "Consecutive detections needed to adapt (0.5 s at 10 Hz)"),
+        Variable("tolerance", "parameter", 0.05, "", "Largest relative spread of the detected frequencies"),
+        Variable("position_weight", "parameter", 0.15, "m", "Position weight of the rigid design (for eq. 13)"),
+        Variable("detected", "input", False, "", "ESPRIT: a pole lies in the critical region"),
+        Variable("critical_frequency", "input", 0.0, "Hz", "ESPRIT: frequency of that pole"),
+        Variable("updates", "input", 0, "", "ESPRIT: updates so far"),
+        Variable("adapted", "output", False, "", "The controller has been scheduled for a pendulum"),
+        Variable("pendulum_length_estimate", "output", 0.0, "m", "Identified pendulum length (0: rigid payload)"),
+        Variable("identified_frequency", "output", 0.0, "Hz", "Mean frequency of the detections that adapted"),
+    )
+
+    def initialize(self, start_time: float) -> None:
+        from ..control.adaptation import length_from_pole
+
+        if int(self.persistence) < 1 or not self.tolerance > 0:
+            raise ValueError("parameters 'persistence' (>= 1) and 'tolerance' (> 0) define the adaptation rule")
+        length_from_pole(2.0, self.position_weight)  # build the eq. 13 table now, not mid-run
+        self._seen = 0
+        self._recent: deque[float] = deque(maxlen=int(self.persistence))
+
+    def step(self, time: float, step_size: float) -> None:
+        from ..control.adaptation import length_from_pole
+
+        if self.updates == self._seen or self.adapted:
+            return
+        self._seen = self.updates
+        if not self.detected:
+            self._recent.clear()
+            return
+        self._recent.append(self.critical_frequency)
+        if len(self._recent) < int(self.persistence):
+            return
+        mean = sum(self._recent) / len(self._recent)
+        if max(abs(f - mean) for f in self._recent) <= self.tolerance * mean:
+            self.adapted = True
+            self.identified_frequency = mean
+            self.pendulum_length_estimate = length_from_pole(mean, self.position_weight)

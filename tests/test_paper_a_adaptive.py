@@ -1,0 +1,87 @@
+"""Paper A's self-tuning regulator: ESPRIT, the critical region, the supervisor and its systems."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flexfmu import run_system
+from flexfmu.control import adaptation
+from flexfmu.control.esprit import esprit
+
+SYSTEMS = Path(__file__).parent.parent / "systems" / "paper_a"
+T = 1 / 60
+
+
+def two_modes(noise: float, seed: int = 0) -> np.ndarray:
+    t = np.arange(120) * T
+    rng = np.random.default_rng(seed)
+
+    def mode(f, z, a, ph):
+        w = 2 * math.pi * f
+        return a * np.exp(-z * w * t) * np.cos(w * math.sqrt(1 - z * z) * t + ph)
+
+    y = np.column_stack([mode(2.0, 0.01, 1, 0) + mode(0.6, 0.2, 2, 1), mode(2.0, 0.01, 0.5, 1) + mode(0.6, 0.2, 1, 0),
+                         mode(2.0, 0.01, 0.3, 2)])
+    return y + rng.normal(0, noise, y.shape)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_esprit_recovers_frequency_and_damping_from_noisy_data(seed):
+    r = esprit(two_modes(0.01, seed), None, T)
+    light = r.in_region(1.5, 2.5, 0.05)
+    assert len(light) == 1
+    assert light[0].imag / (2 * math.pi) == pytest.approx(2.0, rel=0.01)
+    assert -light[0].real / abs(light[0]) == pytest.approx(0.01, abs=0.005)
+
+
+@pytest.mark.parametrize("rule", ["gap", "floor"])
+@pytest.mark.parametrize("noise", [0.003, 0.01, 0.03])
+def test_order_selection_finds_the_two_modes(noise, rule):
+    """Two modes are order 4; removing the window's mean adds a constant (a real pole at s = 0),
+    which may rightly count as a fifth state."""
+    r = esprit(two_modes(noise), None, T, rule=rule)
+    assert r.order in (4, 5)
+    oscillatory = r.poles[r.poles.imag > 0.5]
+    assert sorted(np.round(oscillatory.imag / (2 * math.pi), 1)) == [0.6, 2.0]
+
+
+def test_critical_region_constants_are_derived_from_the_model():
+    assert adaptation.critical_region() == (adaptation.REGION_F_MIN, adaptation.REGION_F_MAX,
+                                            adaptation.REGION_ZETA_MIN, adaptation.REGION_ZETA_MAX)
+
+
+def test_eq_13_table_maps_the_rigid_design_root_back_to_the_length():
+    for row in adaptation.rigid_design_roots()[5:-5:7]:
+        assert adaptation.length_from_pole(row[2]) == pytest.approx(row[1], rel=1e-3)
+
+
+OUTPUTS = ["arm.pendulum_angle", "arm.payload_position", "supervisor.adapted", "supervisor.pendulum_length_estimate",
+           "supervisor.identified_frequency", "esprit.detected"]
+
+
+def test_no_adaptation_on_the_rigid_payload_under_an_impulse(project_fmus):
+    r = run_system(SYSTEMS / "adaptive_disturbance.ssd", stop_time=4.0, outputs=OUTPUTS)
+    assert not np.any(r["supervisor.adapted"])
+    assert np.max(np.abs(r["arm.payload_position"])) > 0.002  # the impulse did move the payload
+
+
+def test_hanging_pendulum_is_left_alone_until_an_impulse_excites_it(project_fmus):
+    r = run_system(SYSTEMS / "adaptive_disturbance.ssd", outputs=OUTPUTS)
+    t = r.time
+    adapted = t[np.argmax(r["supervisor.adapted"] > 0)] if np.any(r["supervisor.adapted"]) else math.inf
+    assert 7.0 < adapted < 11.0  # not after the first impulse, nor at the release; after the second one
+    assert r["supervisor.identified_frequency"][-1] == pytest.approx(2.117, rel=0.03)  # small swing: accurate
+
+
+def test_drop_is_detected_identified_and_damped(project_fmus):
+    r = run_system(SYSTEMS / "adaptive_drop.ssd", outputs=OUTPUTS)
+    t = r.time
+    adapted = t[np.argmax(r["supervisor.adapted"] > 0)]
+    assert adapted - 2.2 < 2.0
+    length = r["supervisor.pendulum_length_estimate"][-1]
+    assert math.sqrt(9.81 / length) / (2 * math.pi) == pytest.approx(2.0, rel=0.1)
+    phi = np.degrees(np.abs(r["arm.pendulum_angle"]))
+    assert t[phi > 5][-1] - adapted < 3.5
