@@ -100,6 +100,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     simulated = (result.time[-1] - desc.start_time) if len(result.time) else 0.0
     speed = f", {simulated / wall:.1f}x real time" if wall > 0 else ""
     print(f"simulated {simulated:g} s in {wall:.2f} s{speed}; {len(result.time)} rows")
+    _print_summary(desc, result, args.settle, finals=bool(args.signal))
     if args.output:
         print(f"wrote {args.output}")
     if args.plot:
@@ -154,6 +155,11 @@ def cmd_report(args: argparse.Namespace) -> int:
                       cutoff_seeds=args.cutoff_seeds)
         print(f"wrote {path}")
         return EXIT_OK
+    if args.paper == "paper-a-adaptive":
+        from .reports.paper_a_adaptive import report as report_adaptive
+
+        print(f"wrote {report_adaptive(args.out, seeds=args.seeds if args.seeds != 20 else 10, workers=args.workers)}")
+        return EXIT_OK
     if args.paper == "paper-a-lqg":
         from .reports.paper_a_lqg import report as report_a
 
@@ -161,6 +167,29 @@ def cmd_report(args: argparse.Namespace) -> int:
         return EXIT_OK
     print(f"error: no report {args.paper!r}", file=sys.stderr)
     return EXIT_BAD_INPUT
+
+
+def _print_summary(desc, result, settle: Sequence[str], finals: bool) -> None:
+    """When each Boolean output first turned true, final values of the others (when the signals
+    were chosen), and settling times."""
+    import numpy as np
+
+    for name, values in result.signals.items():
+        comp, var = name.split(".", 1)
+        v = desc.components[comp].info.variables[var]
+        if v.type == "Boolean":
+            on = np.nonzero(values > 0.5)[0]
+            print(f"  {name}: " + (f"first true at {result.time[on[0]]:.3f} s" if len(on) else "never true"))
+        elif finals and len(values):
+            print(f"  {name}: final {values[-1]:.6g} {v.unit}".rstrip())
+    for item in settle:
+        name, _, bound = item.partition("=")
+        if name not in result.signals:
+            print(f"  --settle {item}: {name!r} was not recorded")
+            continue
+        outside = np.nonzero(np.abs(result.signals[name]) > float(bound))[0]
+        when = 0.0 if not len(outside) else (result.time[outside[-1] + 1] if outside[-1] + 1 < len(result.time) else None)
+        print(f"  {name}: " + (f"within ±{bound} from {when:.3f} s on" if when is not None else f"not within ±{bound} by the end"))
 
 
 def _system_arguments(p: argparse.ArgumentParser) -> None:
@@ -203,6 +232,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", type=Path, help="PNG plot of the recorded signals, one axis per unit")
     p.add_argument("--signal", action="append", default=[], metavar="COMPONENT.VARIABLE",
                    help="record (and plot) only these outputs (repeatable)")
+    p.add_argument("--settle", action="append", default=[], metavar="COMPONENT.VARIABLE=BOUND",
+                   help="report from when |signal| stays within BOUND (repeatable)")
     p.set_defaults(func=cmd_run)
 
     p = add("sweep", help="run a system over a parameter grid and noise seeds, resumably")
@@ -219,9 +250,9 @@ def make_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_sweep)
 
     p = add("report", help="rebuild a paper's tables and figures from co-simulation")
-    p.add_argument("paper", choices=["paper-a-lqg", "paper-b"])
+    p.add_argument("paper", choices=["paper-a-adaptive", "paper-a-lqg", "paper-b"])
     p.add_argument("--out", type=Path, required=True, help="directory for report.md, figures and JSON")
-    p.add_argument("--seeds", type=int, default=20, help="noise seeds per case (default 20)")
+    p.add_argument("--seeds", type=int, default=20, help="noise seeds per case (default 20; paper-a-adaptive 10)")
     p.add_argument("--workers", type=int, help="worker processes (default: one per core)")
     p.add_argument("--levels", help="noise levels, comma separated (default: low,default,high)")
     p.add_argument("--horizon", type=float, default=5.0, help="simulated seconds per run (default 5)")

@@ -85,3 +85,31 @@ def test_drop_is_detected_identified_and_damped(project_fmus):
     assert math.sqrt(9.81 / length) / (2 * math.pi) == pytest.approx(2.0, rel=0.1)
     phi = np.degrees(np.abs(r["arm.pendulum_angle"]))
     assert t[phi > 5][-1] - adapted < 3.5
+
+
+def test_main_job_prints_detection_identification_and_settling(tmp_path, project_fmus, capsys):
+    from flexfmu.cli import main
+
+    assert main(["run", str(SYSTEMS / "adaptive_drop.ssd"), "--output", str(tmp_path / "r.csv"), "--plot",
+                 str(tmp_path / "r.png"), "--signal", "arm.pendulum_angle", "--signal", "esprit.detected",
+                 "--signal", "supervisor.adapted", "--signal", "supervisor.pendulum_length_estimate",
+                 "--settle", "arm.pendulum_angle=0.0873"]) == 0
+    out = capsys.readouterr().out
+    assert "esprit.detected: first true at" in out and "supervisor.adapted: first true at" in out
+    assert "supervisor.pendulum_length_estimate: final 0.0" in out
+    assert "arm.pendulum_angle: within ±0.0873 from" in out
+    assert (tmp_path / "r.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_adaptive_report_over_frequencies_and_seeds(tmp_path, project_fmus):
+    import json
+
+    from flexfmu.cli import main
+
+    assert main(["report", "paper-a-adaptive", "--out", str(tmp_path), "--seeds", "1", "--workers", "2"]) == 0
+    data = json.loads((tmp_path / "paper_a_adaptive.json").read_text())
+    assert set(data["frequencies"]) == {"1.5", "1.75", "2.0", "2.25", "2.5"}
+    assert data["disturbance"] == {"runs": 1, "false_adaptations": 0}
+    assert all(s["adapted"]["median"] == 1.0 for s in data["frequencies"].values())
+    for fig in ("fig15_singular_values.png", "fig16_drop.png", "fig17_disturbance.png"):
+        assert (tmp_path / fig).read_bytes()[:4] == b"\x89PNG"

@@ -1,0 +1,179 @@
+"""`flexfmu report paper-a-adaptive`: the self-tuning regulator over pendulum frequencies and noise
+seeds (paper A, Figs 15-18), through flexfmu.sweep."""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+SYSTEMS = Path(__file__).resolve().parent.parent.parent / "systems" / "paper_a"
+FREQUENCIES = (1.5, 1.75, 2.0, 2.25, 2.5)
+RELEASE = 2.2
+OUTPUTS = ("arm.pendulum_angle", "arm.payload_position", "supervisor.adapted", "supervisor.pendulum_length_estimate",
+           "esprit.detected", "esprit.critical_frequency") + tuple(f"esprit.singular_value_{i}" for i in range(1, 7))
+
+
+def length_of(hz: float) -> float:
+    return 9.81 / (2 * math.pi * hz) ** 2
+
+
+def hz_of(length: float) -> float:
+    return math.sqrt(9.81 / length) / (2 * math.pi) if length > 0 else math.nan
+
+
+@dataclass(frozen=True)
+class DropMetric:
+    """One number of an adaptive-drop run (see `names`)."""
+
+    name: str
+    names = ("detection_delay", "adaptation_delay", "frequency_error_percent", "within_5_deg_after_swap",
+             "payload_error_mm", "adapted")
+
+    def __call__(self, result: Any, params: dict[str, Any]) -> float:
+        t = result.time
+        after = t >= RELEASE
+        detected = result["esprit.detected"] > 0
+        adapted = result["supervisor.adapted"] > 0
+        t_adapt = t[np.argmax(adapted)] if adapted.any() else math.inf
+        if self.name == "detection_delay":
+            return float(t[after][np.argmax(detected[after])] - RELEASE) if detected[after].any() else math.inf
+        if self.name == "adaptation_delay":
+            return float(t_adapt - RELEASE)
+        if self.name == "adapted":
+            return float(adapted.any())
+        if self.name == "frequency_error_percent":
+            est = result["supervisor.pendulum_length_estimate"][-1]
+            true = float(params["arm.pendulum_length"])
+            return float(100 * (hz_of(est) - hz_of(true)) / hz_of(true)) if est > 0 else math.nan
+        if self.name == "within_5_deg_after_swap":
+            phi = np.degrees(np.abs(result["arm.pendulum_angle"]))
+            out = t[phi > 5]
+            return float(out[-1] - t_adapt) if len(out) and math.isfinite(t_adapt) else math.inf
+        if self.name == "payload_error_mm":
+            return float(1000 * np.max(np.abs(result["arm.payload_position"][t >= t[-1] - 2.0])))
+        raise ValueError(self.name)
+
+
+@dataclass(frozen=True)
+class FalseAdaptation:
+    """1 if the supervisor adapted before the pendulum was excited (disturbance test: before 7 s)."""
+
+    def __call__(self, result: Any, params: dict[str, Any]) -> float:
+        adapted = result["supervisor.adapted"] > 0
+        return float(adapted.any() and result.time[np.argmax(adapted)] < 7.0)
+
+
+def report(out: Path, seeds: int = 10, workers: int | None = None) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..build.builder import build_fmus
+    from ..sweeps import sweep
+
+    out.mkdir(parents=True, exist_ok=True)
+    build_fmus()
+    metrics = {n: DropMetric(n) for n in DropMetric.names}
+    drops = sweep(SYSTEMS / "adaptive_drop.ssd", {"arm.pendulum_length": [length_of(f) for f in FREQUENCIES]}, seeds,
+                  out=out / "runs" / "drop", metrics=metrics, outputs=OUTPUTS, workers=workers)
+    dist = sweep(SYSTEMS / "adaptive_disturbance.ssd", {}, seeds, out=out / "runs" / "disturbance",
+                 metrics={"false_adaptation": FalseAdaptation()}, outputs=OUTPUTS, workers=workers)
+    table, data = [], {"frequencies": {}, "disturbance": {}}
+    for f in FREQUENCIES:
+        rows = [r for r in drops.rows if r["status"] == "ok" and abs(r["parameters"]["arm.pendulum_length"] - length_of(f)) < 1e-12]
+        stats = {}
+        for n in DropMetric.names:
+            v = np.array([r["metrics"][n] for r in rows], dtype=float)
+            stats[n] = {"median": float(np.median(v)) if len(v) else math.nan,
+                        "worst": float(np.max(np.abs(v))) if len(v) else math.nan}
+        data["frequencies"][str(f)] = stats
+        table.append((f, stats, len(rows)))
+    false = [r["metrics"]["false_adaptation"] for r in dist.rows if r["status"] == "ok"]
+    data["disturbance"] = {"runs": len(false), "false_adaptations": int(sum(false))}
+
+    # figures: one drop (2.0 Hz, seed 0), its singular values (Fig. 15) and the disturbance test (Fig. 17)
+    figures = []
+    pick = next(r for r in drops.rows if r["seed"] == 0 and abs(r["parameters"]["arm.pendulum_length"] - length_of(2.0)) < 1e-12)
+    d = np.load(drops.out / "runs" / f"{pick['run']}.npz")
+    fig, axes = plt.subplots(3, 1, sharex=True, figsize=(8, 8))
+    axes[0].plot(d["time"], np.degrees(d["signal:arm.pendulum_angle"]))
+    axes[0].axhspan(-5, 5, color="grey", alpha=0.2)
+    axes[0].set_ylabel("pendulum (deg)")
+    axes[1].plot(d["time"], 1000 * d["signal:arm.payload_position"])
+    axes[1].set_ylabel("payload (mm)")
+    axes[2].step(d["time"], d["signal:esprit.critical_frequency"], where="post", label="critical pole (Hz)")
+    axes[2].step(d["time"], d["signal:esprit.detected"], where="post", label="detected")
+    axes[2].step(d["time"], d["signal:supervisor.adapted"], where="post", label="adapted")
+    axes[2].legend(fontsize=8)
+    axes[2].set_xlabel("time (s)")
+    for ax in axes:
+        ax.axvline(RELEASE, color="k", linewidth=0.6)
+        ax.grid(alpha=0.3)
+    fig.suptitle("Fig. 16: pendulum drop (2.0 Hz) under the self-tuning regulator")
+    fig.tight_layout()
+    fig.savefig(out / "fig16_drop.png", dpi=100)
+    plt.close(fig)
+    figures.append("fig16_drop.png")
+    fig, ax = plt.subplots(figsize=(6, 4))
+    k = int(np.argmax(d["signal:esprit.detected"] > 0))
+    sv = [d[f"signal:esprit.singular_value_{i}"][k] for i in range(1, 7)]
+    before = [d[f"signal:esprit.singular_value_{i}"][int(np.argmin(np.abs(d["time"] - 2.0)))] for i in range(1, 7)]
+    ax.semilogy(range(1, 7), sv, "o-", label=f"first detection, t = {d['time'][k]:.1f} s")
+    ax.semilogy(range(1, 7), before, "x--", label="before the release, t = 2.0 s")
+    ax.set_xlabel("singular value number")
+    ax.set_ylabel("singular value of Y U-perp")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    ax.set_title("Fig. 15: singular values")
+    fig.tight_layout()
+    fig.savefig(out / "fig15_singular_values.png", dpi=100)
+    plt.close(fig)
+    figures.append("fig15_singular_values.png")
+    drow = next(r for r in dist.rows if r["seed"] == 0)
+    d = np.load(dist.out / "runs" / f"{drow['run']}.npz")
+    fig, axes = plt.subplots(2, 1, sharex=True, figsize=(8, 6))
+    axes[0].plot(d["time"], np.degrees(d["signal:arm.pendulum_angle"]))
+    axes[0].set_ylabel("pendulum (deg)")
+    axes[1].plot(d["time"], 1000 * d["signal:arm.payload_position"], label="payload (mm)")
+    axes[1].step(d["time"], 10 * d["signal:supervisor.adapted"], where="post", label="adapted (x10)")
+    axes[1].legend(fontsize=8)
+    axes[1].set_xlabel("time (s)")
+    for ax, t0 in zip(axes, (1, 1)):
+        for t in (1.0, 4.0, 7.0):
+            ax.axvline(t, color="k", linewidth=0.6)
+        ax.grid(alpha=0.3)
+    fig.suptitle("Fig. 17: impulse (locked), release hanging still (4 s), impulse (7 s)")
+    fig.tight_layout()
+    fig.savefig(out / "fig17_disturbance.png", dpi=100)
+    plt.close(fig)
+    figures.append("fig17_disturbance.png")
+
+    def cell(s: dict, scale: float = 1.0, unit: str = "s") -> str:
+        return f"{s['median'] * scale:.2f} {unit} (worst {s['worst'] * scale:.2f})"
+
+    md = ["# Paper A rebuilt: the self-tuning regulator", "",
+          f"adaptive_drop over pendulum frequencies (sqrt(g/l)) x {seeds} noise seeds; adaptive_disturbance over "
+          f"{seeds} seeds. Median (worst over seeds). Targets: detection at most 1.5 s after the release, identified "
+          "frequency within 3 %, pendulum within 5 deg at most 3 s after the swap, payload within 2 mm, no false "
+          "adaptation.", "",
+          "| pendulum | runs | detection | adaptation | frequency error | within 5 deg after swap | payload error |",
+          "|---|---|---|---|---|---|---|"]
+    for f, s, n in table:
+        md.append(f"| {f:.2f} Hz | {n} | {cell(s['detection_delay'])} | {cell(s['adaptation_delay'])} | "
+                  f"{s['frequency_error_percent']['median']:+.1f} % (worst {s['frequency_error_percent']['worst']:.1f}) | "
+                  f"{cell(s['within_5_deg_after_swap'])} | {cell(s['payload_error_mm'], unit='mm')} |")
+    md += ["", f"Disturbance test: {data['disturbance']['false_adaptations']} false adaptations in "
+           f"{data['disturbance']['runs']} runs.", "",
+           "The identified frequency is low after a 45 deg drop: a large swing runs slower than the linear "
+           "pendulum (about 4 % at 45 deg), and the regulator adapts within the first swings. After a small "
+           "excitation (the disturbance test's second impulse) it is within 1 %. The dynamic designs tolerate the "
+           "error (stable from 0.75 to 1.5 times their frequency, report paper-a-lqg).", "",
+           *[f"![{f}]({f})" for f in figures], ""]
+    (out / "report.md").write_text("\n".join(md))
+    (out / "paper_a_adaptive.json").write_text(json.dumps(data, indent=1, default=float))
+    return out / "report.md"
