@@ -15,6 +15,8 @@ import numpy as np
 from flexfmu import build_fmus, run_system
 from flexfmu.control.esprit import esprit
 
+from _timing import best_wall
+
 SYSTEM = Path(__file__).resolve().parent.parent / "systems" / "paper_a" / "adaptive_drop.ssd"
 
 
@@ -36,12 +38,8 @@ def main() -> None:
     print(f"ESPRIT, 120 samples x 3 outputs + 1 input, 20 block rows: {1000 * per:.2f} ms per update (target <= 1 ms)")
     build_fmus()
     run_system(SYSTEM, stop_time=0.1)
-    walls = []
-    for _ in range(3):
-        started = time.perf_counter()
-        run_system(SYSTEM)
-        walls.append(time.perf_counter() - started)
-    print(f"adaptive drop, 10 s simulated: {min(walls):.2f} s, {10 / min(walls):.1f}x real time (target >= 100x)")
+    wall = best_wall(lambda: run_system(SYSTEM), 3)
+    print(f"adaptive drop, 10 s simulated: {wall:.2f} s, {10 / wall:.1f}x real time (target >= 100x)")
 
 
 if __name__ == "__main__":

@@ -8,7 +8,6 @@ Run: python benchmarks/master_overhead.py [--stop-time 8] [--repeat 3]
 from __future__ import annotations
 
 import argparse
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -16,10 +15,11 @@ from pathlib import Path
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
-import ssd  # noqa: E402
+from flexfmu.master import ssd_writer as ssd
 
-from flexfmu import build_fmus, run_system  # noqa: E402
+from flexfmu import build_fmus, run_system
+
+from _timing import best_wall
 
 TABLE = "0 0; 10 10"
 
@@ -66,10 +66,6 @@ def hand_written(fmus: dict[str, Path], stop: float, step: float) -> float:
     return elapsed
 
 
-def master(path: Path, stop: float) -> float:
-    started = time.perf_counter()
-    run_system(path, stop_time=stop)
-    return time.perf_counter() - started
 
 
 def main() -> None:
@@ -85,10 +81,10 @@ def main() -> None:
             ssd.component("first", fmus["Sensor"], str(step)),
             ssd.component("second", fmus["Sensor"], str(step)),
         ], ["ramp.signal_1->first.true_value", "first.measured_value->second.true_value"], stop=args.stop_time)
-        master(path, 0.1)  # warm-up: imports, FMU extraction
+        run_system(path, stop_time=0.1)  # warm-up: imports, FMU extraction
         loop = min(hand_written(fmus, args.stop_time, step) for _ in range(args.repeat))
-        full = min(master(path, args.stop_time) for _ in range(args.repeat))
-        setup = min(master(path, step) for _ in range(args.repeat))  # parse, check, instantiate, one tick
+        full = best_wall(lambda: run_system(path, stop_time=args.stop_time), args.repeat)
+        setup = best_wall(lambda: run_system(path, stop_time=step), args.repeat)  # parse, check, instantiate, one tick
     per = 3 * round(args.stop_time / step)
     stepping = full - setup
     print(f"component-ticks per run: {per}")

@@ -13,6 +13,8 @@ from pathlib import Path
 from flexfmu import build_fmus, load_system, run_system
 from flexfmu.models import LqgController, PendulumArm, Scenario, Sensor
 
+from _timing import best_wall
+
 SYSTEM = Path(__file__).resolve().parent.parent / "systems" / "paper_a" / "pendulum_release.ssd"
 
 
@@ -62,16 +64,9 @@ def main() -> None:
     build_fmus()
     run_system(SYSTEM, stop_time=0.1)
 
-    def best(stop: float) -> float:
-        walls = []
-        for _ in range(args.repeat):
-            started = time.perf_counter()
-            run_system(SYSTEM, stop_time=stop)
-            walls.append(time.perf_counter() - started)
-        return min(walls)
-
-    cosim = best(args.stop_time)
-    setup = best(1 / 300)  # parse, check, instantiate, design the controller bank, one tick
+    cosim = best_wall(lambda: run_system(SYSTEM, stop_time=args.stop_time), args.repeat)
+    setup = best_wall(lambda: run_system(SYSTEM, stop_time=1 / 300), args.repeat)  # parse, check, instantiate,
+    # design the controller bank, one tick
     stepping = cosim - setup
     loop = min(plain_loop(args.stop_time) for _ in range(args.repeat))
     print(f"pendulum release, {args.stop_time:g} s simulated:")

@@ -13,6 +13,8 @@ from pathlib import Path
 from flexfmu import build_fmus, run_system
 from flexfmu.models import AlgebraicMassIdentifier
 
+from _timing import best_wall
+
 SYSTEM = Path(__file__).resolve().parent.parent / "systems" / "paper_b" / "experiment1.ssd"
 
 
@@ -38,12 +40,7 @@ def main() -> None:
     per = min(identifier_per_sample(args.samples) for _ in range(args.repeat))
     print(f"algebraic identifier, plain Python model: {1e6 * per:.1f} us per sample (target <= 20 us)")
     run_system(SYSTEM, stop_time=0.1)  # warm-up
-    walls = []
-    for _ in range(args.repeat):
-        started = time.perf_counter()
-        run_system(SYSTEM, stop_time=5.0, seed=1)
-        walls.append(time.perf_counter() - started)
-    wall = min(walls)
+    wall = best_wall(lambda: run_system(SYSTEM, stop_time=5.0, seed=1), args.repeat)
     print(f"experiment 1 (8 FMUs, 2 ms, 5 s simulated): {wall:.2f} s wall, {5.0 / wall:.1f}x real time "
           f"(target >= 20x); {1e6 * wall / (2500 * 8):.0f} us per component per tick")
 

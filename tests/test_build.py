@@ -3,7 +3,6 @@ complete state, visible errors, no cross-talk between FMUs in one process."""
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import subprocess
 import sys

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
-import ssd
+from flexfmu.master import ssd_writer as ssd
 from flexfmu import run_system
 
 VARIABLES = [  # name, causality, variability, start, value reference in foreign_sensor.c

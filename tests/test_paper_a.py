@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.signal import detrend, find_peaks
 
-import ssd
+from flexfmu.master import ssd_writer as ssd
 from flexfmu import run_system
 from flexfmu.control.lqg import (Weights, closed_loop, design, open_loop_pendulum_hz, pendulum_root,
                                  step_metrics)

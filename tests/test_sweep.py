@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import ssd
+from flexfmu.master import ssd_writer as ssd
 from flexfmu import sweep
 from flexfmu.master.errors import InputError
 from flexfmu.sweeps import SignalMetric, parse_metric, read_index
@@ -109,7 +109,7 @@ def test_dask_local_cluster_gives_the_same_index_as_local_workers(tmp_path, proj
                                   dashboard_address=None) as cluster:
         remote = sweep(path, grid, 2, out=tmp_path / "dask", metrics=METRICS, scheduler=cluster.scheduler_address,
                        progress=False)
-    assert remote.ran == 4
+    assert remote.ran == local.ran == 4
     with open(tmp_path / "local" / "index.csv") as a, open(tmp_path / "dask" / "index.csv") as b:
         assert list(csv.reader(a)) == list(csv.reader(b))
     assert all(math.isfinite(r["metrics"]["max_vision"]) for r in remote.rows)

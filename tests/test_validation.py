@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-import ssd
+from flexfmu.master import ssd_writer as ssd
 from flexfmu import load_system
 from flexfmu.cli import main
 from flexfmu.master import component as component_module

@@ -25,7 +25,6 @@ from __future__ import annotations
 import math
 from collections import deque
 
-import numpy as np
 
 from ..model import Model
 from ..variables import Variable

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from ..control.lqg import (SAMPLE_TIME, Weights, closed_loop, design, open_loop_pendulum_hz, pendulum_root,
+from ..control.lqg import (Weights, closed_loop, design, open_loop_pendulum_hz, pendulum_root,
                            step_metrics)
 
 SYSTEMS = Path(__file__).resolve().parent.parent.parent / "systems" / "paper_a"
@@ -58,32 +58,12 @@ def _run(name: str, **parameters: Any):
 def _open_loop_release(out: Path) -> tuple[float, Any]:
     """The pendulum released from 45 deg with no control: time to stay within 5 deg."""
     from ..build.builder import DEFAULT_OUT
+    from ..master import ssd_writer
     from ..master.run import run_system
 
-    text = f'''<?xml version="1.0" encoding="UTF-8"?>
-<ssd:SystemStructureDescription version="1.0" name="open_loop_release"
-    xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
-    xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
-    xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"
-    xmlns:fx="https://flexfmu.org/ssp/1">
-  <ssd:System name="open_loop_release">
-    <ssd:Elements>
-      <ssd:Component name="arm" source="{DEFAULT_OUT / 'PendulumArm.fmu'}">
-        <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>
-          <ssv:ParameterSet version="1.0" name="arm"><ssv:Parameters>
-            <ssv:Parameter name="pendulum_locked"><ssv:Boolean value="false"/></ssv:Parameter>
-            <ssv:Parameter name="pendulum_length"><ssv:Real value="{length(2.0)!r}"/></ssv:Parameter>
-          </ssv:Parameters></ssv:ParameterSet>
-        </ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>
-        <ssd:Annotations><ssc:Annotation type="org.flexfmu"><fx:Stepping stepSize="1/60"/></ssc:Annotation></ssd:Annotations>
-      </ssd:Component>
-    </ssd:Elements>
-  </ssd:System>
-  <ssd:DefaultExperiment startTime="0" stopTime="90"/>
-</ssd:SystemStructureDescription>
-'''
-    path = out / "open_loop_release.ssd"
-    path.write_text(text)
+    path = ssd_writer.write(out / "open_loop_release.ssd", [ssd_writer.component(
+        "arm", DEFAULT_OUT / "PendulumArm.fmu", "1/60", pendulum_locked=False, pendulum_length=length(2.0))],
+        stop=90.0, name="open_loop_release")
     r = run_system(path, outputs=["arm.pendulum_angle"])
     phi = np.degrees(np.abs(r["arm.pendulum_angle"]))
     return float(r.time[phi > 5][-1]) if np.any(phi > 5) else 0.0, r

@@ -1,4 +1,4 @@
-"""Write small SSP system descriptions for tests."""
+"""Write small SSP system descriptions (tests, reports and benchmarks build systems with it)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -25,6 +25,7 @@ def _value(v: Any) -> str:
 
 
 def component(name: str, fmu: Path, step: str, **params: Any) -> str:
+    """A Component element with inline parameter values and a flexfmu stepping annotation."""
     binding = ""
     if params:
         ps = "".join(f'<ssv:Parameter name="{k}">{_value(v)}</ssv:Parameter>' for k, v in params.items())
@@ -37,12 +38,14 @@ def component(name: str, fmu: Path, step: str, **params: Any) -> str:
 
 
 def connection(src: str, dst: str) -> str:
+    """A Connection element from 'component.output' to 'component.input'."""
     (a, b), (c, d) = src.split("."), dst.split(".")
     return f'      <ssd:Connection startElement="{a}" startConnector="{b}" endElement="{c}" endConnector="{d}"/>\n'
 
 
 def write(path: Path, components: Sequence[str], connections: Sequence[str] = (), stop: float = 1.0,
           start: float = 0.0, system_annotations: str = "", name: str = "test") -> Path:
+    """Write an .ssd of `components` and `connections` ('a.out->b.in') to `path`."""
     text = HEAD.format(name=name) + "    <ssd:Elements>\n" + "".join(components) + "    </ssd:Elements>\n"
     if connections:
         text += "    <ssd:Connections>\n" + "".join(connection(*c.split("->")) for c in connections) + \
