@@ -17,9 +17,11 @@ INTERESTING = {
     "Scenario": {"table": "0 0 1; 0.1 1 1; 0.2 -1 2", "interpolation": "linear,hold,hold,hold"},
     "PendulumArm": {"pendulum_locked": False, "release_angle": 0.5},
     "LqgController": {"design_lengths": "0.0621", "design_length": 0.0621},
+    "EspritIdentifier": {"window": 36, "block_rows": 6, "update_every": 3},
+    "Supervisor": {"persistence": 45, "tolerance": 10.0},
 }
 # Communication steps for FMUs that accept only their own (the others take any).
-STEP_SIZE = {"LqgController": 1 / 60}
+STEP_SIZE = {"LqgController": 1 / 60, "EspritIdentifier": 1 / 60}
 
 
 @contextlib.contextmanager
@@ -64,12 +66,19 @@ def real_inputs(md: Any) -> list[Any]:
 
 
 def step_and_read(slave: Any, md: Any, t0: float, step: float, n: int, drive_inputs: bool = True) -> list[list[float]]:
-    """n steps from t0; inputs (if driven) follow sin(7 t); returns the outputs after each step."""
+    """n steps from t0; Real inputs (if driven) follow sin(7 t), Integer inputs count the steps and
+    Boolean inputs are true; returns the Real outputs after each step."""
     outs = [v.valueReference for v in real_outputs(md)]
     ins = [v.valueReference for v in real_inputs(md)]
+    ints = [v.valueReference for v in md.modelVariables if v.causality == "input" and v.type == "Integer"]
+    bools = [v.valueReference for v in md.modelVariables if v.causality == "input" and v.type == "Boolean"]
     rows = []
     for k in range(n):
         t = t0 + k * step
+        if drive_inputs and ints:
+            slave.setInteger(ints, [round(t / step)] * len(ints))
+        if drive_inputs and bools:
+            slave.setBoolean(bools, [True] * len(bools))
         if drive_inputs and ins:
             slave.setReal(ins, [math.sin(7 * t)] * len(ins))
         slave.doStep(t, step)

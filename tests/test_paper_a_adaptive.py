@@ -113,3 +113,8 @@ def test_adaptive_report_over_frequencies_and_seeds(tmp_path, project_fmus):
     assert all(s["adapted"]["median"] == 1.0 for s in data["frequencies"].values())
     for fig in ("fig15_singular_values.png", "fig16_drop.png", "fig17_disturbance.png"):
         assert (tmp_path / fig).read_bytes()[:4] == b"\x89PNG"
+
+
+def test_order_is_capped_so_that_few_block_rows_still_solve():
+    r = esprit(np.random.default_rng(1).normal(size=(36, 3)), None, T, rows=6, floor_factor=0.1)
+    assert r.order == (6 - 1) * 3 // 2

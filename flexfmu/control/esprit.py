@@ -86,6 +86,8 @@ def esprit(y: np.ndarray, u: np.ndarray | None, sample_time: float, rows: int = 
     else:
         Yp = Y
     P, s, _ = np.linalg.svd(Yp, full_matrices=False)
+    # total least squares needs [P1 P2] to have at least 2n rows: P1 has rows - 1 block rows
+    max_order = min(max_order, (rows - 1) * y.shape[1] // 2)
     n = order_by_floor(s, floor_factor, max_order) if rule == "floor" else order_by_gap(s, max_order)
     if n == 0:
         return EspritResult(s, 0, np.zeros(0, dtype=complex))
