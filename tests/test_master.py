@@ -197,3 +197,12 @@ def test_missing_project_fmu_is_built_before_the_run(tmp_path, project_fmus, mon
     r = run_system(path, stop_time=0.05)
     assert (out / "Sensor.fmu").is_file() and len(r.time) == 6
     shutil.rmtree(out)
+
+
+def test_second_run_in_one_process_can_import_what_the_first_did_not(tmp_path, project_fmus):
+    """An FMU's lazily imported module must still be found in a later run of the same process (the
+    ESPRIT identifier imports its algorithm at its first update, 2 s into a run)."""
+    system = Path(__file__).parent.parent / "systems" / "paper_a" / "adaptive_drop.ssd"
+    run_system(system, stop_time=0.1)
+    r = run_system(system, stop_time=2.5, outputs=["esprit.updates"])
+    assert r["esprit.updates"][-1] >= 1

@@ -7,6 +7,7 @@ returned Fatal.
 """
 from __future__ import annotations
 
+import atexit
 import logging
 import shutil
 import tempfile
@@ -23,6 +24,27 @@ from .errors import ComponentFailure
 from .system import ComponentSpec, Value
 
 log = logging.getLogger("flexfmu")
+
+# Each FMU file is unzipped once per process and kept until the process ends: the Python code an
+# FMU runs stays imported (under its build's package name) after a run ends, and a module it
+# imports later, in another run, must still find its files.
+_UNZIPPED: dict[tuple[str, int, int], Path] = {}
+_UNZIP_ROOT: Path | None = None
+
+
+def unzipped(fmu: Path) -> Path:
+    """The process-wide extraction of `fmu` (one per file version)."""
+    global _UNZIP_ROOT
+    st = fmu.stat()
+    key = (str(fmu.resolve()), st.st_mtime_ns, st.st_size)
+    if key not in _UNZIPPED:
+        if _UNZIP_ROOT is None:
+            _UNZIP_ROOT = Path(tempfile.mkdtemp(prefix="flexfmu_fmus_"))
+            atexit.register(shutil.rmtree, _UNZIP_ROOT, True)
+        target = _UNZIP_ROOT / f"{len(_UNZIPPED)}_{fmu.stem}"
+        extract(str(fmu), str(target))
+        _UNZIPPED[key] = target
+    return _UNZIPPED[key]
 _STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
 _LEVEL = [logging.DEBUG, logging.WARNING, logging.WARNING, logging.ERROR, logging.CRITICAL, logging.INFO]
 
@@ -30,11 +52,10 @@ _LEVEL = [logging.DEBUG, logging.WARNING, logging.WARNING, logging.ERROR, loggin
 class Component:
     """A live instance of a component of the system."""
 
-    def __init__(self, spec: ComponentSpec, workdir: Path, logging_on: bool = False):
+    def __init__(self, spec: ComponentSpec, logging_on: bool = False):
         self.spec = spec
         self.name = spec.name
         self.info = spec.info
-        self._workdir = workdir
         self._logging_on = logging_on
         self._slave: FMU2Slave | None = None
         self._worst = 0  # worst status returned so far
@@ -61,9 +82,7 @@ class Component:
 
     def instantiate(self, start_time: float, stop_time: float) -> None:
         info = self.info
-        unzipped = self._workdir / self.name
-        extract(str(info.path), str(unzipped))
-        self._slave = FMU2Slave(guid=info.guid, unzipDirectory=str(unzipped),
+        self._slave = FMU2Slave(guid=info.guid, unzipDirectory=str(unzipped(info.path)),
                                 modelIdentifier=info.model_identifier, instanceName=self.name)
         cb = fmi2CallbackFunctions()
         cb.logger = fmi2CallbackLoggerTYPE(self._logger)
@@ -129,8 +148,3 @@ class Component:
                 slave.freeInstance()
         except Exception as e:
             log.warning("[%s] fmi2FreeInstance failed: %s", self.name, e)
-        shutil.rmtree(self._workdir / self.name, ignore_errors=True)
-
-
-def new_workdir() -> Path:
-    return Path(tempfile.mkdtemp(prefix="flexfmu_run_"))

@@ -7,12 +7,11 @@ in `Result.failure`.
 from __future__ import annotations
 
 import math
-import shutil
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
 from .algorithm import FixedStepAlgorithm
-from .component import Component, new_workdir
+from .component import Component
 from .errors import ComponentFailure, InputError, Problem
 from .execution import Execution
 from .manipulators import ScenarioManipulator
@@ -58,8 +57,7 @@ def execute(desc: SystemDescription, *, outputs: Sequence[str] | None = None, cs
                                  f"record some of: {', '.join(available)}"))
     memory = MemoryObserver()
     all_observers: list[Observer] = [memory, *observers] + ([CsvObserver(Path(csv))] if csv else [])
-    workdir = new_workdir()
-    components = {n: Component(s, workdir, logging_on) for n, s in desc.components.items()}
+    components = {n: Component(s, logging_on) for n, s in desc.components.items()}
     failure: ComponentFailure | None = None
     for o in all_observers:
         o.setup(names)
@@ -86,7 +84,6 @@ def execute(desc: SystemDescription, *, outputs: Sequence[str] | None = None, cs
             comp.release()
         for o in all_observers:
             o.finish(failure)
-        shutil.rmtree(workdir, ignore_errors=True)
     time, signals = memory.arrays()
     units = {}
     for n in names:
