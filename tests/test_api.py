@@ -10,8 +10,10 @@ def test_exported_members():
 
 def test_runtime_library_uses_relative_imports_only():
     """FMUs carry the library under another package name, so it must never import itself by name."""
+    import re
+
     from flexfmu.build import builder
 
+    absolute = re.compile(r"^\s*(from|import)\s+flexfmu\b", re.MULTILINE)
     for path in builder._runtime_files():
-        text = path.read_text()
-        assert "from flexfmu" not in text and "import flexfmu" not in text, path
+        assert not absolute.search(path.read_text()), path
