@@ -1,5 +1,5 @@
 """Sweep throughput with 1 and 2 workers (target parallel efficiency >= 80 %) and memory over 1000
-runs through one worker process without recycling (target: flat within 10 %).
+runs through one process, without and with worker recycling (target: flat within 10 %).
 
 Run: python benchmarks/sweep_scaling.py [--runs 40] [--memory-runs 1000]
 """
@@ -34,14 +34,15 @@ def main() -> None:
         one, two = throughput(1, args.runs, tmp), throughput(2, args.runs, tmp)
         print(f"throughput, {args.runs} runs of 1 s: 1 worker {one:.2f} runs/s, 2 workers {two:.2f} runs/s; "
               f"parallel efficiency {100 * two / (2 * one):.0f} % (target >= 80 %)")
-        rss: list[int] = []
-        started = time.perf_counter()
-        sweep(DEMO, {}, args.memory_runs, out=tmp / "memory", workers=1, recycle=0, stop_time=0.2, progress=False,
-              on_result=lambda outcome: rss.append(outcome["rss_kb"]))
-        wall = time.perf_counter() - started
-        head, tail = statistics.median(rss[10:60]), statistics.median(rss[-50:])
-        print(f"memory over {len(rss)} runs in one process ({wall:.0f} s): median RSS runs 10-60 {head / 1024:.1f} MiB, "
-              f"last 50 {tail / 1024:.1f} MiB, growth {100 * (tail - head) / head:+.1f} % (target within 10 %)")
+        for label, recycle, workers in (("one process, no recycling", 0, 1), ("one worker recycled every 50 runs", 50, 1)):
+            rss: list[int] = []
+            started = time.perf_counter()
+            sweep(DEMO, {}, args.memory_runs, out=tmp / f"memory{recycle}", workers=workers, recycle=recycle,
+                  stop_time=0.2, progress=False, on_result=lambda outcome: rss.append(outcome["rss_kb"]))
+            wall = time.perf_counter() - started
+            head, tail = statistics.median(rss[10:60]), statistics.median(rss[-50:])
+            print(f"memory over {len(rss)} runs, {label} ({wall:.0f} s): median RSS of runs 10-60 {head / 1024:.1f} MiB, "
+                  f"of the last 50 {tail / 1024:.1f} MiB, growth {100 * (tail - head) / head:+.1f} % (target within 10 %)")
 
 
 if __name__ == "__main__":
