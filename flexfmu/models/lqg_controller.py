@@ -12,6 +12,7 @@ and the new design's torque at that instant decays with time constant `bump_time
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 
@@ -23,6 +24,20 @@ _FEED = ("payload_position_measured", "payload_orientation_measured", "hub_rate_
          "design_length")
 # sqrt(g/l) from 1.5 to 2.5 Hz in steps of 0.125 Hz
 DEFAULT_LENGTHS = ",".join(f"{9.81 / (2 * math.pi * (1.5 + 0.125 * i)) ** 2:.5f}" for i in range(9))
+
+
+@lru_cache(maxsize=8)
+def _bank(lengths: tuple[float, ...], position_weight: float) -> dict:
+    """The rigid design (key 0) and the dynamic designs, built once per process and parameter set:
+    initialization may ask for them several times (initial values are settled iteratively), and a
+    sweep worker runs many systems. The designs are only read."""
+    from ..control.lqg import Weights, design
+
+    weights = Weights(payload_position=position_weight)
+    bank = {0.0: design(None, weights)}
+    for length in lengths:
+        bank[length] = design(length, weights)
+    return bank
 
 
 class LqgController(Model):
@@ -45,8 +60,6 @@ class LqgController(Model):
     )
 
     def initialize(self, start_time: float) -> None:
-        from ..control.lqg import Weights, design
-
         try:
             lengths = [float(x) for x in self.design_lengths.split(",") if x.strip()]
         except ValueError:
@@ -56,10 +69,7 @@ class LqgController(Model):
             raise ValueError("parameter 'design_lengths': every length must be > 0")
         if not self.position_weight > 0:
             raise ValueError(f"parameter 'position_weight' = {self.position_weight!r} m: must be > 0")
-        weights = Weights(payload_position=self.position_weight)
-        self._bank = {0.0: design(None, weights)}
-        for length in lengths:
-            self._bank[length] = design(length, weights)
+        self._bank = _bank(tuple(lengths), float(self.position_weight))
         self._active = self._select(self.design_length)
         d = self._bank[self._active]
         self._xpred = np.zeros(d.n_estimator)   # prediction for the current sample
