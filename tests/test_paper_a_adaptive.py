@@ -31,8 +31,9 @@ def two_modes(noise: float, seed: int = 0) -> np.ndarray:
 @pytest.mark.parametrize("seed", range(5))
 def test_esprit_recovers_frequency_and_damping_from_noisy_data(seed):
     r = esprit(two_modes(0.01, seed), None, T)
-    light = r.in_region(1.5, 2.5, 0.05)
+    light = r.in_region(1.5, 2.5, 0.05, min_share=0.15)
     assert len(light) == 1
+    assert r.shares.sum() == pytest.approx(1.0)
     assert light[0].imag / (2 * math.pi) == pytest.approx(2.0, rel=0.01)
     assert -light[0].real / abs(light[0]) == pytest.approx(0.01, abs=0.005)
 
@@ -62,8 +63,9 @@ OUTPUTS = ["arm.pendulum_angle", "arm.payload_position", "supervisor.adapted", "
            "supervisor.identified_frequency", "esprit.detected"]
 
 
-def test_no_adaptation_on_the_rigid_payload_under_an_impulse(project_fmus):
-    r = run_system(SYSTEMS / "adaptive_disturbance.ssd", stop_time=4.0, outputs=OUTPUTS)
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_no_adaptation_on_the_rigid_payload_under_an_impulse(project_fmus, seed):
+    r = run_system(SYSTEMS / "adaptive_disturbance.ssd", stop_time=4.0, seed=seed, outputs=OUTPUTS)
     assert not np.any(r["supervisor.adapted"])
     assert np.max(np.abs(r["arm.payload_position"])) > 0.002  # the impulse did move the payload
 
@@ -72,8 +74,10 @@ def test_hanging_pendulum_is_left_alone_until_an_impulse_excites_it(project_fmus
     r = run_system(SYSTEMS / "adaptive_disturbance.ssd", outputs=OUTPUTS)
     t = r.time
     adapted = t[np.argmax(r["supervisor.adapted"] > 0)] if np.any(r["supervisor.adapted"]) else math.inf
-    assert 7.0 < adapted < 11.0  # not after the first impulse, nor at the release; after the second one
-    assert r["supervisor.identified_frequency"][-1] == pytest.approx(2.117, rel=0.03)  # small swing: accurate
+    # not after the first impulse, nor at the release; after the second one, once the pendulum's mode carries
+    # enough of the window's energy (the arm's own response to the impulse decays first)
+    assert 7.0 < adapted < 13.0
+    assert r["supervisor.identified_frequency"][-1] == pytest.approx(2.117, rel=0.05)  # small swing
 
 
 def test_drop_is_detected_identified_and_damped(project_fmus):

@@ -67,11 +67,25 @@ class EspritResult:
     singular_values: np.ndarray
     order: int
     poles: np.ndarray  # s-plane, one of each conjugate pair (imag >= 0)
+    shares: np.ndarray = None  # fraction of the window's (projected) energy carried by each pole's mode
 
-    def in_region(self, f_min: float, f_max: float, zeta_max: float, zeta_min: float = -1.0) -> np.ndarray:
+    def in_region(self, f_min: float, f_max: float, zeta_max: float, zeta_min: float = -1.0,
+                  min_share: float = 0.0) -> np.ndarray:
         f = self.poles.imag / (2 * math.pi)
         zeta = -self.poles.real / np.maximum(np.abs(self.poles), 1e-12)
-        return self.poles[(f >= f_min) & (f <= f_max) & (zeta <= zeta_max) & (zeta >= zeta_min)]
+        shares = self.shares if self.shares is not None else np.ones(len(self.poles))
+        keep = (f >= f_min) & (f <= f_max) & (zeta <= zeta_max) & (zeta >= zeta_min) & (shares >= min_share)
+        return self.poles[keep]
+
+
+def mode_shares(P: np.ndarray, s: np.ndarray, Vt: np.ndarray, A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenvalues of A and the share of the window's energy each mode carries: the data's rank-n
+    part P S Vᵀ split into rank-one modal parts (P t_k)(z_k), z = T⁻¹ S Vᵀ."""
+    z, T = np.linalg.eig(A)
+    X = s[:, None] * Vt
+    Z = np.linalg.solve(T, X)
+    energy = np.linalg.norm(P @ T, axis=0) ** 2 * np.linalg.norm(Z, axis=1) ** 2
+    return z, energy / energy.sum()
 
 
 def esprit(y: np.ndarray, u: np.ndarray | None, sample_time: float, rows: int = 20, rule: str = "floor",
@@ -85,14 +99,18 @@ def esprit(y: np.ndarray, u: np.ndarray | None, sample_time: float, rows: int = 
         Yp = project_out(Y, hankel(uu - uu.mean(axis=0), rows))
     else:
         Yp = Y
-    P, s, _ = np.linalg.svd(Yp, full_matrices=False)
+    P, s, Vt = np.linalg.svd(Yp, full_matrices=False)
     # total least squares needs [P1 P2] to have at least 2n rows: P1 has rows - 1 block rows
     max_order = min(max_order, (rows - 1) * y.shape[1] // 2)
     n = order_by_floor(s, floor_factor, max_order) if rule == "floor" else order_by_gap(s, max_order)
     if n == 0:
         return EspritResult(s, 0, np.zeros(0, dtype=complex))
     A = shift_invariance(P[:, :n], y.shape[1])
-    z = np.linalg.eigvals(A)
-    z = z[np.abs(z) > 1e-12]
-    poles = np.log(z.astype(complex)) / sample_time
-    return EspritResult(s, n, poles[poles.imag >= 0])
+    z, share = mode_shares(P[:, :n], s[:n], Vt[:n], A)
+    keep = np.abs(z) > 1e-12
+    poles = np.log(z[keep].astype(complex)) / sample_time
+    share = share[keep]
+    upper = poles.imag >= 0
+    # a conjugate pair's energy is split between its two members
+    pair = np.where(poles.imag[upper] > 1e-9, 2.0, 1.0)
+    return EspritResult(s, n, poles[upper], share[upper] * pair)

@@ -4,8 +4,10 @@ closed-loop signals (paper A, section 4 and Appendix C; flexfmu/control/esprit.p
 It keeps the last `window` samples (2 s at 60 Hz) of the commanded reference (the exogenous input)
 and of the measured payload position, payload orientation and hub rate (each scaled by its RMS in
 the window), and every `update_every` samples (10 Hz) runs ESPRIT on them. A pole whose frequency
-and damping lie in the critical region raises `detected`; `critical_frequency` and
-`critical_damping` give the least damped such pole.
+and damping lie in the critical region, and whose mode carries at least `min_share` of the
+window's energy, raises `detected`; `critical_frequency` and `critical_damping` give the least
+damped such pole. The share test keeps the spurious poles that a noise-floor order fit places in
+the region (they carry a few per cent) from counting after large disturbances.
 """
 from __future__ import annotations
 
@@ -29,6 +31,8 @@ class EspritIdentifier(Model):
         Variable("block_rows", "parameter", 20, "", "Block rows of the Hankel matrices"),
         Variable("order_rule", "parameter", "floor", description="'floor' (noise floor) or 'gap' (largest gap)"),
         Variable("floor_factor", "parameter", 4.0, "", "Singular values above this many noise floors count"),
+        Variable("min_share", "parameter", 0.15, "",
+                 "Least share of the window's energy a critical pole's mode must carry to count"),
         Variable("region_f_min", "parameter", adaptation.REGION_F_MIN, "Hz", "Critical region: lowest frequency"),
         Variable("region_f_max", "parameter", adaptation.REGION_F_MAX, "Hz", "Critical region: highest frequency"),
         Variable("region_zeta_min", "parameter", adaptation.REGION_ZETA_MIN, "", "Critical region: lowest damping"),
@@ -71,7 +75,8 @@ class EspritIdentifier(Model):
         self.order = int(r.order)
         for i in range(N_SINGULAR):
             setattr(self, f"singular_value_{i + 1}", float(r.singular_values[i]) if i < len(r.singular_values) else 0.0)
-        found = r.in_region(self.region_f_min, self.region_f_max, self.region_zeta_max, self.region_zeta_min)
+        found = r.in_region(self.region_f_min, self.region_f_max, self.region_zeta_max, self.region_zeta_min,
+                            self.min_share)
         self.detected = bool(len(found))
         if len(found):
             pole = min(found, key=lambda p: -p.real / abs(p))
