@@ -45,6 +45,8 @@ def unzipped(fmu: Path) -> Path:
         extract(str(fmu), str(target))
         _UNZIPPED[key] = target
     return _UNZIPPED[key]
+
+
 _STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
 _LEVEL = [logging.DEBUG, logging.WARNING, logging.WARNING, logging.ERROR, logging.CRITICAL, logging.INFO]
 
