@@ -122,3 +122,19 @@ def test_adaptive_report_over_frequencies_and_seeds(tmp_path, project_fmus):
 def test_order_is_capped_so_that_few_block_rows_still_solve():
     r = esprit(np.random.default_rng(1).normal(size=(36, 3)), None, T, rows=6, floor_factor=0.1)
     assert r.order == (6 - 1) * 3 // 2
+
+
+def test_esprit_measures_a_modes_amplitude_at_the_window_end():
+    r = esprit(two_modes(0.001), None, T)
+    k = int(np.argmin(np.abs(r.poles.imag / (2 * math.pi) - 2.0)))
+    # channel 0 carries the 2 Hz mode with amplitude 1 at t = 0, damped 1 %: at the last sample
+    expected = math.exp(-0.01 * 2 * math.pi * 2.0 * 119 * T)
+    assert r.amplitudes[k] == pytest.approx(expected, rel=0.03)
+
+
+def test_a_large_swing_maps_to_a_shorter_pendulum():
+    f = adaptation.rigid_design_roots()[20, 2]
+    linear = adaptation.length_from_pole(f)
+    swinging = adaptation.length_from_pole(f, payload_amplitude=0.004)  # about 35 deg at 2 Hz
+    assert swinging < linear
+    assert math.sqrt(linear / swinging) == pytest.approx(1 / (1 - 0.6 ** 2 / 16), rel=0.03)

@@ -21,14 +21,18 @@ def length_of(hz: float) -> float:
 
 @lru_cache(maxsize=4)
 def rigid_design_roots(position_weight: float = Weights().payload_position, points: int = 41) -> np.ndarray:
-    """(sqrt(g/l) Hz, length m, root Hz, root damping) of the rigid design's pendulum root, from 1.3
-    to 2.7 Hz."""
+    """(sqrt(g/l) Hz, length m, root Hz, root damping, |Yp/φ| of the root's mode) of the rigid
+    design's pendulum root, from 1.3 to 2.7 Hz."""
     d = design(None, Weights(payload_position=position_weight))
     rows = []
     for hz in np.linspace(1.3, 2.7, points):
         L = length_of(hz)
-        r = pendulum_root(closed_loop(d, L), L)
-        rows.append((hz, L, r.imag / (2 * math.pi), -r.real / abs(r)))
+        cl = closed_loop(d, L)
+        r = pendulum_root(cl, L)
+        z, v = np.linalg.eig(cl.M)
+        mode = v[:, int(np.argmin(np.abs(z - np.exp(r / 60))))]
+        ratio = abs(cl.payload_position @ mode) / abs(cl.pendulum_angle @ mode)
+        rows.append((hz, L, r.imag / (2 * math.pi), -r.real / abs(r), ratio))
     return np.array(rows)
 
 
@@ -45,8 +49,17 @@ def critical_region(position_weight: float = Weights().payload_position, margin_
     return (round(float(f_min), 2), round(float(f_max), 2), -0.05, round(float(inside[:, 3].max() + zeta_margin), 2))
 
 
-def length_from_pole(frequency_hz: float, position_weight: float = Weights().payload_position) -> float:
-    """Eq. 13 inverted: the pendulum length whose rigid-design root has this frequency."""
+def length_from_pole(frequency_hz: float, position_weight: float = Weights().payload_position,
+                     payload_amplitude: float = 0.0) -> float:
+    """Eq. 13 inverted: the pendulum length whose rigid-design root has this frequency.
+
+    A large swing runs slower than the linear pendulum, by about θ²/16 at amplitude θ. Given the
+    mode's amplitude in the payload position, θ is taken from the mode's |Yp/φ| in the model and
+    the observed frequency raised by that factor before the table is read."""
     roots = rigid_design_roots(position_weight)
     order = np.argsort(roots[:, 2])
-    return float(np.interp(frequency_hz, roots[order, 2], roots[order, 1]))
+    f, lengths, ratios = roots[order, 2], roots[order, 1], roots[order, 4]
+    if payload_amplitude > 0:
+        theta = min(payload_amplitude / float(np.interp(frequency_hz, f, ratios)), math.radians(60))
+        frequency_hz /= 1 - theta * theta / 16
+    return float(np.interp(frequency_hz, f, lengths))

@@ -68,6 +68,7 @@ class EspritResult:
     order: int
     poles: np.ndarray  # s-plane, one of each conjugate pair (imag >= 0)
     shares: np.ndarray = None  # fraction of the window's (projected) energy carried by each pole's mode
+    amplitudes: np.ndarray = None  # each mode's amplitude in output channel 0 at the window's end
 
     def in_region(self, f_min: float, f_max: float, zeta_max: float, zeta_min: float = -1.0,
                   min_share: float = 0.0) -> np.ndarray:
@@ -78,14 +79,20 @@ class EspritResult:
         return self.poles[keep]
 
 
-def mode_shares(P: np.ndarray, s: np.ndarray, Vt: np.ndarray, A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Eigenvalues of A and the share of the window's energy each mode carries: the data's rank-n
-    part P S Vᵀ split into rank-one modal parts (P t_k)(z_k), z = T⁻¹ S Vᵀ."""
+def mode_shares(P: np.ndarray, s: np.ndarray, Vt: np.ndarray, A: np.ndarray, channels: int
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Eigenvalues of A, the share of the window's energy each mode carries, and each mode's
+    amplitude in the first output channel at the window's last sample: the data's rank-n part
+    P S Vᵀ split into rank-one modal parts (P t_k)(z_k), z = T⁻¹ S Vᵀ. The last sample is the last
+    block row of the last column; a real oscillation is a conjugate pair, so its amplitude is twice
+    the part's modulus."""
     z, T = np.linalg.eig(A)
     X = s[:, None] * Vt
     Z = np.linalg.solve(T, X)
-    energy = np.linalg.norm(P @ T, axis=0) ** 2 * np.linalg.norm(Z, axis=1) ** 2
-    return z, energy / energy.sum()
+    PT = P @ T
+    energy = np.linalg.norm(PT, axis=0) ** 2 * np.linalg.norm(Z, axis=1) ** 2
+    amplitude = 2 * np.abs(PT[-channels] * Z[:, -1])
+    return z, energy / energy.sum(), amplitude
 
 
 def esprit(y: np.ndarray, u: np.ndarray | None, sample_time: float, rows: int = 20, rule: str = "floor",
@@ -106,11 +113,11 @@ def esprit(y: np.ndarray, u: np.ndarray | None, sample_time: float, rows: int = 
     if n == 0:
         return EspritResult(s, 0, np.zeros(0, dtype=complex))
     A = shift_invariance(P[:, :n], y.shape[1])
-    z, share = mode_shares(P[:, :n], s[:n], Vt[:n], A)
+    z, share, amplitude = mode_shares(P[:, :n], s[:n], Vt[:n], A, y.shape[1])
     keep = np.abs(z) > 1e-12
     poles = np.log(z[keep].astype(complex)) / sample_time
-    share = share[keep]
+    share, amplitude = share[keep], amplitude[keep]
     upper = poles.imag >= 0
     # a conjugate pair's energy is split between its two members
     pair = np.where(poles.imag[upper] > 1e-9, 2.0, 1.0)
-    return EspritResult(s, n, poles[upper], share[upper] * pair)
+    return EspritResult(s, n, poles[upper], share[upper] * pair, amplitude[upper])

@@ -45,6 +45,8 @@ class EspritIdentifier(Model):
         Variable("order", "output", 0, "", "Order of the excited dynamics in the last window"),
         Variable("critical_frequency", "output", 0.0, "Hz", "Frequency of the pole found in the critical region"),
         Variable("critical_damping", "output", 0.0, "", "Damping ratio of the pole found in the critical region"),
+        Variable("critical_amplitude", "output", 0.0, "m",
+                 "Amplitude of that pole's mode in the measured payload position at the window's end"),
         Variable("detected", "output", False, "", "A pole lies in the critical region"),
         Variable("updates", "output", 0, "", "Updates so far"),
         *(Variable(f"singular_value_{i}", "output", 0.0, "", f"Singular value {i} of Y U-perp (Fig. 15)")
@@ -82,6 +84,8 @@ class EspritIdentifier(Model):
             pole = min(found, key=lambda p: -p.real / abs(p))
             self.critical_frequency = float(pole.imag / (2 * np.pi))
             self.critical_damping = float(-pole.real / abs(pole))
+            k = int(np.argmin(np.abs(r.poles - pole)))
+            self.critical_amplitude = float(r.amplitudes[k] * rms[0]) if rms[0] > 0 else 0.0
         self.updates += 1
 
     def step(self, time: float, step_size: float) -> None:

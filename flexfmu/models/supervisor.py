@@ -2,9 +2,11 @@
 
 It starts with the rigid design (pendulum_length_estimate 0). When ESPRIT detects a pole in the
 critical region in `persistence` consecutive updates, all within `tolerance` of their mean
-frequency, it maps that frequency to a pendulum length through the closed loop of the rigid design
-(eq. 13, an interpolation table from flexfmu/control/adaptation.py) and raises `adapted`; the
-controller then switches to the design for that length. Nothing in the region, nothing changes.
+frequency, it maps their mean frequency to a pendulum length through the closed loop of the rigid
+design (eq. 13, an interpolation table from
+flexfmu/control/adaptation.py), correcting for the slower swing of a large amplitude, and raises
+`adapted`; the controller then switches to the design for that length. Nothing in the region,
+nothing changes.
 """
 from __future__ import annotations
 
@@ -23,6 +25,7 @@ class Supervisor(Model):
         Variable("position_weight", "parameter", 0.15, "m", "Position weight of the rigid design (for eq. 13)"),
         Variable("detected", "input", False, "", "ESPRIT: a pole lies in the critical region"),
         Variable("critical_frequency", "input", 0.0, "Hz", "ESPRIT: frequency of that pole"),
+        Variable("critical_amplitude", "input", 0.0, "m", "ESPRIT: its mode's amplitude in the payload position"),
         Variable("updates", "input", 0, "", "ESPRIT: updates so far"),
         Variable("adapted", "output", False, "", "The controller has been scheduled for a pendulum"),
         Variable("pendulum_length_estimate", "output", 0.0, "m", "Identified pendulum length (0: rigid payload)"),
@@ -54,4 +57,5 @@ class Supervisor(Model):
         if max(abs(f - mean) for f in self._recent) <= self.tolerance * mean:
             self.adapted = True
             self.identified_frequency = mean
-            self.pendulum_length_estimate = length_from_pole(mean, self.position_weight)
+            self.pendulum_length_estimate = length_from_pole(self.identified_frequency, self.position_weight,
+                                                             self.critical_amplitude)
