@@ -93,13 +93,24 @@ def cmd_run(args: argparse.Namespace) -> int:
     for w in desc.warnings:
         logging.getLogger("flexfmu").warning(w)
     print(f"running {desc.name} ({len(desc.components)} components) to t = {desc.stop_time:g} s")
+    pacers = []
+    if args.realtime is not None:
+        from .master.observers import RealTimePacer
+
+        pacers = [RealTimePacer(args.realtime)]
     started = time.perf_counter()
     result = execute(desc, outputs=args.signal or None, csv=args.output, check=False,
-                     progress=_progress_printer(), logging_on=args.log_level == "debug")
+                     progress=None if pacers else _progress_printer(), logging_on=args.log_level == "debug",
+                     observers=pacers)
     wall = time.perf_counter() - started
     simulated = (result.time[-1] - desc.start_time) if len(result.time) else 0.0
     speed = f", {simulated / wall:.1f}x real time" if wall > 0 else ""
     print(f"simulated {simulated:g} s in {wall:.2f} s{speed}; {len(result.time)} rows")
+    for pacer in pacers:
+        p = pacer.summary()
+        print(f"paced at {args.realtime:g}x real time: {p['instants']} instants, {p['overruns']} overruns "
+              f"(late by more than {1000 * pacer.tolerance:g} ms), lateness median {1000 * p['median_lateness_s']:.2f} ms, "
+              f"99 % {1000 * p['p99_lateness_s']:.2f} ms, max {1000 * p['max_lateness_s']:.2f} ms")
     _print_summary(desc, result, args.settle, finals=bool(args.signal))
     if args.output:
         print(f"wrote {args.output}")
@@ -139,6 +150,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     print(f"{len(result.rows)} runs ({result.skipped} already done, {result.ran} run, {len(result.failed)} failed); "
           f"index: {result.out / 'index.csv'}")
     return EXIT_FAILED if result.failed else EXIT_OK
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    from .master.export import export_ssp
+
+    print(f"wrote {export_ssp(args.system, args.ssp)}")
+    return EXIT_OK
 
 
 def cmd_report(args: argparse.Namespace) -> int:
@@ -232,6 +250,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", type=Path, help="PNG plot of the recorded signals, one axis per unit")
     p.add_argument("--signal", action="append", default=[], metavar="COMPONENT.VARIABLE",
                    help="record (and plot) only these outputs (repeatable)")
+    p.add_argument("--realtime", type=float, nargs="?", const=1.0, metavar="FACTOR",
+                   help="pace simulated time to wall time (FACTOR times as fast; default 1) and report overruns")
     p.add_argument("--settle", action="append", default=[], metavar="COMPONENT.VARIABLE=BOUND",
                    help="report from when |signal| stays within BOUND (repeatable)")
     p.set_defaults(func=cmd_run)
@@ -248,6 +268,11 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask scheduler instead")
     p.set_defaults(func=cmd_sweep)
+
+    p = add("export", help="export a system for other tools")
+    p.add_argument("system", help="system description (.ssd)")
+    p.add_argument("--ssp", type=Path, required=True, help="write an SSP 1.0 archive with its FMUs and parameter sets")
+    p.set_defaults(func=cmd_export)
 
     p = add("report", help="rebuild a paper's tables and figures from co-simulation")
     p.add_argument("paper", choices=["paper-a-adaptive", "paper-a-lqg", "paper-b"])

@@ -72,3 +72,37 @@ class CsvObserver(Observer):
             self._file.write(f"# FAILED at t={failure.time:.9g} s: {failure}\n".replace("\n", " ").rstrip() + "\n")
         self._file.close()
         self._file = None
+
+
+class RealTimePacer(Observer):
+    """Holds the run to wall time: simulated time advances `factor` times as fast as the clock.
+
+    At each recorded instant it waits until the wall clock reaches it; an instant reached late by
+    more than `tolerance` seconds is an overrun. `summary()` gives the lateness statistics."""
+
+    def __init__(self, factor: float = 1.0, tolerance: float = 0.002):
+        if not factor > 0:
+            raise ValueError(f"real-time factor {factor!r}: must be > 0")
+        self.factor, self.tolerance = factor, tolerance
+        self._t0: float | None = None
+        self._wall0 = 0.0
+        self.lateness: list[float] = []
+
+    def step_complete(self, time: float, values: Sequence[Value]) -> None:
+        import time as clock
+
+        if self._t0 is None:
+            self._t0, self._wall0 = time, clock.perf_counter()
+            return
+        target = self._wall0 + (time - self._t0) / self.factor
+        now = clock.perf_counter()
+        if now < target:
+            clock.sleep(target - now)
+            now = clock.perf_counter()
+        self.lateness.append(now - target)
+
+    def summary(self) -> dict[str, float]:
+        late = np.array(self.lateness) if self.lateness else np.zeros(1)
+        return {"instants": len(self.lateness), "overruns": int(np.count_nonzero(late > self.tolerance)),
+                "max_lateness_s": float(late.max()), "p99_lateness_s": float(np.percentile(late, 99)),
+                "median_lateness_s": float(np.median(late))}

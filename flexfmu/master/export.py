@@ -1,0 +1,68 @@
+"""`flexfmu export SYSTEM --ssp OUT.ssp`: a system and everything it references as one SSP 1.0 archive.
+
+The archive holds SystemStructure.ssd (the system's own description, its FMU and parameter-set
+sources rewritten to resources/), the FMUs and the .ssv files under resources/. It is checked before
+it is written: our parser loads it, and fmpy.ssp.ssd.read_ssd reads it against the SSP schema.
+"""
+from __future__ import annotations
+
+import os
+import zipfile
+from pathlib import Path
+
+from lxml import etree
+
+from .errors import InputError, Problem
+from .ssp import NS, _resolve_source, load_system
+
+
+def export_ssp(system: str | Path, out: str | Path) -> Path:
+    system, out = Path(system), Path(out)
+    load_system(system)  # valid, and its FMUs built, before anything is written
+    tree = etree.parse(str(system))
+    files: dict[Path, str] = {}  # source file -> name in the archive
+
+    def archived(path: Path) -> str:
+        path = path.resolve()
+        if path not in files:
+            name, k = path.name, 1
+            while f"resources/{name}" in files.values():
+                name, k = f"{path.stem}_{k}{path.suffix}", k + 1
+            files[path] = f"resources/{name}"
+        return files[path]
+
+    for comp in tree.getroot().iter(f"{{{NS['ssd']}}}Component"):
+        comp.set("source", archived(_resolve_source(comp.get("source"), system.parent)))
+    for binding in tree.getroot().iter(f"{{{NS['ssd']}}}ParameterBinding"):
+        if binding.get("source"):
+            binding.set("source", archived(_resolve_source(binding.get("source"), system.parent)))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    partial = out.with_suffix(".ssp.part")
+    with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("SystemStructure.ssd", etree.tostring(tree, xml_declaration=True, encoding="UTF-8"))
+        for path, name in files.items():
+            z.write(path, name)
+    try:
+        from fmpy.ssp.ssd import read_ssd
+
+        read_ssd(str(partial))  # fmpy reads it and checks it against the SSP 1.0 schema
+        _load_copy(partial)     # and so does our own parser
+    except InputError:
+        partial.unlink(missing_ok=True)
+        raise
+    except Exception as e:
+        partial.unlink(missing_ok=True)
+        raise InputError(Problem(str(out), "archive", f"fmpy cannot read the exported archive: {e}",
+                                 "report this: the export should produce a valid SSP 1.0 archive")) from None
+    os.replace(partial, out)
+    return out
+
+
+def _load_copy(partial: Path) -> None:
+    """load_system recognises archives by their .ssp suffix: check a copy under that name."""
+    copy = partial.with_name(partial.name.replace(".part", ".check.ssp"))
+    copy.write_bytes(partial.read_bytes())
+    try:
+        load_system(copy, build=False)
+    finally:
+        copy.unlink(missing_ok=True)
