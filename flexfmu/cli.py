@@ -152,6 +152,16 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return EXIT_FAILED if result.failed else EXIT_OK
 
 
+def cmd_device(args: argparse.Namespace) -> int:
+    from .gateway.device import serve
+
+    try:
+        serve(args.model, args.port, args.address)
+    except KeyboardInterrupt:
+        pass
+    return EXIT_OK
+
+
 def cmd_export(args: argparse.Namespace) -> int:
     from .master.export import export_ssp
 
@@ -268,6 +278,12 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask scheduler instead")
     p.set_defaults(func=cmd_sweep)
+
+    p = add("device", help="serve a model over UDP for a UdpGateway FMU, as a rig would")
+    p.add_argument("model", help="model name, e.g. sensor")
+    p.add_argument("--port", type=int, required=True)
+    p.add_argument("--address", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
+    p.set_defaults(func=cmd_device)
 
     p = add("export", help="export a system for other tools")
     p.add_argument("system", help="system description (.ssd)")

@@ -73,7 +73,13 @@ class Component:
                 "[%s] %s: %s", self.name, (category or b"").decode(errors="replace"), text)
 
     def last_message(self) -> str:
-        return self._messages[-1] if self._messages else "(the FMU gave no message)"
+        if not self._messages:
+            return "(the FMU gave no message)"
+        *earlier, last = self._messages
+        # pythonfmu follows the model's own report of an exception with a generic line: keep both
+        if last.startswith("Fatal py exception encountered") and earlier:
+            return f"{earlier[-1]} [{last.splitlines()[0]}]"
+        return last
 
     # -- calls -----------------------------------------------------------------------------------------
     def _call(self, what: str, fn: Callable[..., Any], *args: Any) -> Any:

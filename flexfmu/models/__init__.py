@@ -9,6 +9,7 @@ from .scenario import Scenario
 from .sensor import Sensor
 from .supervisor import Supervisor
 from .trajectory import Trajectory
+from .udp_gateway import UdpGateway
 
 __all__ = ["AlgebraicMassIdentifier", "EspritIdentifier", "GravityArm", "LeastSquaresMassIdentifier", "LqgController", "MotorServo",
-           "PendulumArm", "Scenario", "Sensor", "Supervisor", "Trajectory"]
+           "PendulumArm", "Scenario", "Sensor", "Supervisor", "Trajectory", "UdpGateway"]

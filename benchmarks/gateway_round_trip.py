@@ -1,0 +1,58 @@
+"""What hardware in the loop costs per step: a UdpGateway model stepping a `flexfmu device sensor`
+over loopback UDP (two round trips per step: OUTPUTS and STEP), against the Sensor model stepped
+directly in the same loop. Prints microseconds per step and the ratio.
+
+    python benchmarks/gateway_round_trip.py
+"""
+from __future__ import annotations
+
+import socket
+import subprocess
+import sys
+
+from _timing import best_wall
+
+from flexfmu.models import Sensor, UdpGateway
+
+STEPS, H = 5000, 0.002
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def loop(model, input_name: str) -> None:
+    t = 0.0
+    for k in range(STEPS):
+        setattr(model, input_name, k * 1e-3)
+        model.update_outputs(t)
+        model.step(t, H)
+        t += H
+
+
+def main() -> None:
+    port = free_port()
+    device = subprocess.Popen([sys.executable, "-m", "flexfmu.cli", "device", "sensor", "--port", str(port)],
+                              stdout=subprocess.PIPE, text=True)
+    try:
+        device.stdout.readline()  # bound
+        gateway = UdpGateway()
+        gateway.device_port = port
+        gateway.initialize(0.0)
+        through_udp = best_wall(lambda: loop(gateway, "u_1"), 3) / STEPS
+        lost = gateway.lost
+    finally:
+        device.terminate()
+        device.wait(timeout=5)
+    sensor = Sensor()
+    sensor.initialize(0.0)
+    direct = best_wall(lambda: loop(sensor, "true_value"), 3) / STEPS
+    print(f"gateway + device over loopback UDP: {through_udp * 1e6:7.1f} us per step (lost {lost})")
+    print(f"Sensor model stepped directly:       {direct * 1e6:7.1f} us per step")
+    print(f"ratio {through_udp / direct:.0f}x; per round trip {through_udp / 2 * 1e6:.1f} us")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,139 @@
+"""UdpGateway: stands in for any component by exchanging its inputs and outputs over UDP with an
+outside process: a hardware rig, or `flexfmu device` serving one of our models.
+
+Generic signals: inputs u_1..u_4 go to the device, outputs y_1..y_4 come back (the device maps them
+to its own variables in order). At initialization the gateway sends `device_parameters` (INIT) and
+takes the device's initial outputs. Reading the outputs after new inputs asks the device for the
+outputs at that instant (OUTPUTS), so a device with direct feedthrough keeps it; a step sends the
+held inputs and the step (STEP). Saving the gateway's state asks the device to keep its own
+(SAVE) and restoring returns to it (RESTORE). The datagrams are in flexfmu/gateway/protocol.py.
+
+A reply that does not arrive within `timeout` is counted in `lost` and handled by `policy`: "hold"
+keeps the last outputs and goes on; "discard" fails the step (fmi2Discard). Replies to older
+requests are dropped. Nothing waits longer than `timeout` per request: the run never hangs.
+"""
+from __future__ import annotations
+
+import socket
+from typing import Any
+
+from ..gateway import protocol
+from ..model import Model
+from ..variables import Variable
+
+N = 4
+_INPUTS = tuple(f"u_{i}" for i in range(1, N + 1))
+
+
+class DeviceTimeout(RuntimeError):
+    """The device did not answer in time."""
+
+
+class UdpGateway(Model):
+    """Exchanges four inputs and four outputs with a device over UDP (hardware in the loop)."""
+
+    variables = (
+        Variable("device_address", "parameter", "127.0.0.1", description="IP address of the device"),
+        Variable("device_port", "parameter", 50600, "", "UDP port of the device"),
+        Variable("timeout", "parameter", 0.05, "s", "Longest wait for a reply"),
+        Variable("policy", "parameter", "hold", description="On a lost reply: 'hold' the outputs or 'discard' the step"),
+        Variable("device_parameters", "parameter", "", description="'name=value;...' sent to the device at start"),
+        *(Variable(f"u_{i}", "input", 0.0, "", f"Signal {i} to the device") for i in range(1, N + 1)),
+        *(Variable(f"y_{i}", "output", 0.0, "", f"Signal {i} from the device", depends_on=_INPUTS)
+          for i in range(1, N + 1)),
+        Variable("lost", "output", 0, "", "Replies lost or late so far", depends_on=_INPUTS),
+    )
+
+    def initialize(self, start_time: float) -> None:
+        if self.policy not in ("hold", "discard"):
+            raise ValueError(f"parameter 'policy' = {self.policy!r}: give 'hold' or 'discard'")
+        if not self.timeout > 0:
+            raise ValueError(f"parameter 'timeout' = {self.timeout!r} s: must be > 0")
+        if getattr(self, "_sock", None) is None:
+            self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            self._sock.bind(("0.0.0.0", 0))
+        self._sock.settimeout(self.timeout)
+        self._seq = 0
+        self._failed = False
+        self._answered: tuple | None = None
+        reply = self._ask(protocol.Datagram(protocol.INIT, 0, start_time, text=self.device_parameters))
+        if reply is None:
+            raise DeviceTimeout(f"no device answered at {self.device_address}:{self.device_port} within "
+                                f"{self.timeout:g} s: start it first (e.g. flexfmu device sensor --port "
+                                f"{self.device_port})")
+        self._take(reply)
+
+    def _ask(self, request: protocol.Datagram) -> protocol.Datagram | None:
+        self._seq += 1
+        request = protocol.Datagram(request.kind, self._seq, request.time, request.value, request.values, request.text)
+        self._sock.sendto(request.encode(), (self.device_address, int(self.device_port)))
+        while True:
+            try:
+                data, _ = self._sock.recvfrom(65536)
+            except (socket.timeout, ConnectionRefusedError):
+                return None
+            try:
+                reply = protocol.decode(data)
+            except ValueError:
+                continue
+            if reply.seq == self._seq:
+                if reply.kind == protocol.ERROR:
+                    raise RuntimeError(f"the device at {self.device_address}:{self.device_port} refused: {reply.text}")
+                return reply
+            # a late reply to an earlier request: dropped, and we keep waiting for ours
+
+    def _take(self, reply: protocol.Datagram) -> None:
+        for i, v in enumerate(reply.values[:N], start=1):
+            setattr(self, f"y_{i}", float(v))
+
+    def _inputs(self) -> tuple[float, ...]:
+        return tuple(float(getattr(self, n)) for n in _INPUTS)
+
+    def _lose(self, what: str, time: float) -> None:
+        self.lost += 1
+        if self.policy == "discard":
+            raise DeviceTimeout(f"the device at {self.device_address}:{self.device_port} did not answer the {what} "
+                                f"at t={time:.6g} s within {self.timeout:g} s (policy 'discard')")
+
+    def update_outputs(self, time: float) -> None:
+        key = (time, self._inputs())
+        if self._answered == key:
+            return
+        self._answered = key
+        reply = self._ask(protocol.Datagram(protocol.OUTPUTS, 0, time, values=key[1]))
+        if reply is None:
+            self.lost += 1
+            self._failed = self.policy == "discard"
+        else:
+            self._take(reply)
+
+    def step(self, time: float, step_size: float) -> None:
+        self.update_outputs(time)
+        if self._failed:
+            self._failed = False
+            raise DeviceTimeout(f"the device at {self.device_address}:{self.device_port} did not answer at "
+                                f"t={time:.6g} s within {self.timeout:g} s (policy 'discard')")
+        if self._ask(protocol.Datagram(protocol.STEP, 0, time, step_size, self._inputs())) is None:
+            self._lose("step", time)
+        self._answered = None
+
+    def get_state(self) -> dict[str, Any]:
+        # the socket is the gateway's link, not its state; the device keeps its own state under a token
+        reply = self._ask(protocol.Datagram(protocol.SAVE, 0))
+        if reply is None:
+            raise DeviceTimeout(f"the device at {self.device_address}:{self.device_port} did not save its state")
+        sock = self.__dict__.pop("_sock", None)
+        try:
+            state = super().get_state()
+        finally:
+            self._sock = sock
+        state["_device_token"] = reply.values[0]
+        return state
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        sock = getattr(self, "_sock", None)
+        seq = getattr(self, "_seq", 0)
+        super().set_state(state)
+        self._sock, self._seq = sock, max(seq, self._seq)
+        if self._ask(protocol.Datagram(protocol.RESTORE, 0, value=state["_device_token"])) is None:
+            raise DeviceTimeout(f"the device at {self.device_address}:{self.device_port} did not restore its state")
