@@ -163,9 +163,14 @@ def cmd_device(args: argparse.Namespace) -> int:
 
 
 def cmd_export(args: argparse.Namespace) -> int:
-    from .master.export import export_ssp
+    if args.ssp:
+        from .master.export import export_ssp
 
-    print(f"wrote {export_ssp(args.system, args.ssp)}")
+        print(f"wrote {export_ssp(args.system, args.ssp)}")
+    else:
+        from .master.container_export import export_fmu
+
+        print(f"wrote {export_fmu(args.system, args.fmu, args.output or None)}")
     return EXIT_OK
 
 
@@ -287,7 +292,12 @@ def make_parser() -> argparse.ArgumentParser:
 
     p = add("export", help="export a system for other tools")
     p.add_argument("system", help="system description (.ssd)")
-    p.add_argument("--ssp", type=Path, required=True, help="write an SSP 1.0 archive with its FMUs and parameter sets")
+    target = p.add_mutually_exclusive_group(required=True)
+    target.add_argument("--ssp", type=Path, help="write an SSP 1.0 archive with its FMUs and parameter sets")
+    target.add_argument("--fmu", type=Path, help="write the whole system as one FMI 2.0 co-simulation FMU "
+                        "(single-rate systems; fmpy's container_fmu)")
+    p.add_argument("--output", action="append", metavar="C.V",
+                   help="with --fmu: an output of the exported FMU (repeat; default every Real output)")
     p.set_defaults(func=cmd_export)
 
     p = add("report", help="rebuild a paper's tables and figures from co-simulation")

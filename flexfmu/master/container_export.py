@@ -1,0 +1,143 @@
+"""`flexfmu export SYSTEM --fmu OUT.fmu`: the whole system as one FMI 2.0 co-simulation FMU, run by
+fmpy's container_fmu binary (nested FMUs under resources/<component>/, wiring in container.json).
+
+The container steps every component with one fixed step and moves connected values at its own step
+boundaries, so it is offered only for single-rate systems without scaled connections or events;
+others are refused with the reason. Two faults of fmpy 0.3.32's container writer are avoided by writing the
+configuration here: connection types must be FMI 3 names ("Float64", not "Real"), and value
+reference 0 is the container's time, so variables[i] of container.json is value reference i + 1.
+Start values in container.json must be strings.
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+import uuid
+import zipfile
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+import fmpy
+
+from .errors import InputError, Problem
+from .ssp import load_system
+
+_JSON_TYPE = {"Real": "Float64", "Integer": "Int32", "Enumeration": "Int32", "Boolean": "Boolean",
+              "String": "String"}
+_BINARY = Path(fmpy.__file__).parent / "container_fmu" / "binaries" / "x86_64-linux" / "container_fmu.so"
+
+
+def export_fmu(system: str | Path, out: str | Path, outputs: list[str] | None = None) -> Path:
+    """Write OUT.fmu; `outputs` ('component.variable') default to every Real output of the system."""
+    system, out = Path(system), Path(out)
+    desc = load_system(system)
+    problems = _single_rate_problems(desc, system)
+    if problems:
+        raise InputError(problems)
+    comps = list(desc.components.values())
+    index = {c.name: i for i, c in enumerate(comps)}
+    if outputs is None:
+        outputs = [f"{c.name}.{v.name}" for c in comps for v in c.info.variables.values()
+                   if v.causality == "output" and v.type == "Real"]
+    variables: list[tuple[str, str, str, str | None, tuple[int, int]]] = []  # name, type, causality, start, map
+    for c in comps:
+        for name, value in c.parameters.items():
+            v = c.info.variables[name]
+            start = str(value).lower() if isinstance(value, bool) else repr(value) if isinstance(value, float) else str(value)
+            variables.append((f"{c.name}.{name}", v.type, "parameter", start, (index[c.name], v.vr)))
+    for ref in outputs:
+        comp, _, name = ref.partition(".")
+        if comp not in index or name not in desc.components[comp].info.variables:
+            raise InputError(Problem(str(system), f"output {ref!r}", "no such component variable",
+                                     "give component.variable of an output (flexfmu info FMU lists them)"))
+        v = desc.components[comp].info.variables[name]
+        variables.append((ref, v.type, "output", None, (index[comp], v.vr)))
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="flexfmu_container_") as tmp:
+        root = Path(tmp)
+        guid = "{" + str(uuid.uuid4()) + "}"
+        for c in comps:
+            with zipfile.ZipFile(c.info.path) as z:
+                z.extractall(root / "resources" / c.name)
+        (root / "binaries" / "linux64").mkdir(parents=True)
+        shutil.copyfile(_BINARY, root / "binaries" / "linux64" / "container_fmu.so")
+        (root / "resources" / "container.json").write_text(json.dumps(_configuration(desc, comps, index, variables, guid),
+                                                                       indent=1))
+        (root / "modelDescription.xml").write_text(_model_description(desc, variables, guid))
+        partial = out.with_suffix(".fmu.part")
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
+            for path in sorted(root.rglob("*")):
+                if path.is_file():
+                    z.write(path, path.relative_to(root).as_posix())
+    from fmpy.validation import validate_fmu
+
+    errors = validate_fmu(str(partial))
+    if errors:
+        partial.unlink(missing_ok=True)
+        raise InputError(Problem(str(out), "modelDescription.xml", "; ".join(errors),
+                                 "report this: the container export should be standard-clean"))
+    os.replace(partial, out)
+    return out
+
+
+def _single_rate_problems(desc, system: Path) -> list[Problem]:
+    problems = []
+    steps = {c.step for c in desc.components.values()}
+    if len(steps) > 1:
+        rates = ", ".join(f"{c.name} {float(c.step):g} s" for c in desc.components.values())
+        problems.append(Problem(str(system), "Stepping", f"components step at different rates ({rates}); a container "
+                                "FMU couples all of them with one fixed step",
+                                "give every component the same stepSize, or export with --ssp"))
+    for c in desc.connections:
+        if (c.factor, c.offset) != (1.0, 0.0):
+            problems.append(Problem(str(system), c.where or "Connection", "a scaled connection (LinearTransformation) "
+                                    "cannot be expressed in a container FMU", "scale inside a component, or use --ssp"))
+    if desc.events:
+        problems.append(Problem(str(system), desc.events[0].where or "events", "scenario events cannot be "
+                                "expressed in a container FMU", "put them in a Scenario component, or use --ssp"))
+    return problems
+
+
+def _configuration(desc, comps, index, variables, guid) -> dict:
+    return {
+        "containerVersion": "0.1.0", "instantiationToken": guid, "fixedStepSize": float(next(iter(
+            desc.components.values())).step), "parallelDoStep": False,
+        "components": [{"fmiMajorVersion": "2", "name": c.name, "instantiationToken": c.info.guid,
+                        "modelIdentifier": c.info.model_identifier, "path": c.name} for c in comps],
+        # variables[i] is value reference i + 1 (0 is time)
+        "variables": [{"variableType": _JSON_TYPE[t], "mappings": [list(m)], **({"start": [s]} if s is not None else {})}
+                      for _, t, _, s, m in variables],
+        "connections": [{
+            "variableType": _JSON_TYPE[desc.components[c.source[0]].info.variables[c.source[1]].type],
+            "srcComponent": index[c.source[0]], "dstComponent": index[c.target[0]],
+            "srcValueReferences": [desc.components[c.source[0]].info.variables[c.source[1]].vr],
+            "dstValueReferences": [desc.components[c.target[0]].info.variables[c.target[1]].vr],
+            "size": 1} for c in desc.connections],
+    }
+
+
+def _model_description(desc, variables, guid) -> str:
+    rows = ['<ScalarVariable name="time" valueReference="0" causality="independent" variability="continuous">'
+            '<Real/></ScalarVariable>']
+    outputs = []
+    for i, (name, t, causality, start, _) in enumerate(variables, start=1):
+        fmi_type = "Integer" if t == "Enumeration" else t
+        if causality == "parameter":
+            rows.append(f'<ScalarVariable name={quoteattr(name)} valueReference="{i}" causality="parameter" '
+                        f'variability="fixed" initial="exact"><{fmi_type} start={quoteattr(start)}/></ScalarVariable>')
+        else:
+            rows.append(f'<ScalarVariable name={quoteattr(name)} valueReference="{i}" causality="output" '
+                        f'variability="{"continuous" if fmi_type == "Real" else "discrete"}"><{fmi_type}/></ScalarVariable>')
+            outputs.append(i + 1)  # ModelVariables index (1-based; time is 1)
+    unknowns = "".join(f'<Unknown index="{k}"/>' for k in outputs)
+    step = float(next(iter(desc.components.values())).step)
+    return (f'<?xml version="1.0" encoding="UTF-8"?>\n<fmiModelDescription fmiVersion="2.0" modelName={quoteattr(desc.name)} '
+            f'guid="{guid}" generationTool="flexfmu export --fmu (fmpy container_fmu)" variableNamingConvention="structured">\n'
+            f'<CoSimulation modelIdentifier="container_fmu" canHandleVariableCommunicationStepSize="true"/>\n'
+            f'<DefaultExperiment startTime="{desc.start_time!r}" stopTime="{desc.stop_time!r}" stepSize="{step!r}"/>\n'
+            f'<ModelVariables>\n' + "\n".join(rows) + '\n</ModelVariables>\n'
+            f'<ModelStructure><Outputs>{unknowns}</Outputs><InitialUnknowns>{unknowns}</InitialUnknowns></ModelStructure>\n'
+            '</fmiModelDescription>\n')

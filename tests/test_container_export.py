@@ -1,0 +1,75 @@
+"""`flexfmu export --fmu`: a whole single-rate system as one FMI 2.0 FMU (fmpy's container_fmu)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import fmpy
+import numpy as np
+import pytest
+from fmpy import read_model_description
+from fmpy.validation import validate_fmu
+
+from flexfmu import run_system
+from flexfmu.cli import main
+from flexfmu.master.container_export import export_fmu
+from flexfmu.master.errors import InputError
+from test_c_host import STEPS, reference, run_in_c
+
+SYSTEMS = Path(__file__).parent.parent / "systems"
+PAPER_B = SYSTEMS / "paper_b" / "experiment1.ssd"
+
+
+@pytest.fixture(scope="module")
+def paper_b_fmu(tmp_path_factory, project_fmus) -> Path:
+    return export_fmu(PAPER_B, tmp_path_factory.mktemp("container") / "experiment1.fmu")
+
+
+def test_container_is_standard_clean_and_runs_like_the_master(paper_b_fmu):
+    assert validate_fmu(str(paper_b_fmu)) == []
+    container = fmpy.simulate_fmu(str(paper_b_fmu), stop_time=2.0, output_interval=0.002)
+    master = run_system(PAPER_B, stop_time=2.0)
+    np.testing.assert_allclose(container["time"], master.time, atol=1e-12)
+    names = container.dtype.names[1:]
+    assert "algebraic.mass_estimate" in names and "arm.tip_angle" in names
+    for name in names:  # measured over 5 s: 3.3e-12 at most (floating-point order), signals up to 240
+        np.testing.assert_allclose(container[name], master[name], rtol=0, atol=1e-9, err_msg=name)
+    assert np.ptp(master["algebraic.mass_estimate"]) > 0.5  # the identifier does move
+
+
+def test_container_runs_in_the_c_host(c_importer, paper_b_fmu):
+    done = run_in_c(c_importer, paper_b_fmu, {}, 0.002)
+    assert done.returncode == 0, done.stderr
+    rows = np.array([[float(x) for x in line.split(",")] for line in done.stdout.split()])
+    assert rows.shape[0] == STEPS + 1
+    np.testing.assert_allclose(rows, np.array(reference(paper_b_fmu, {}, 0.002)), atol=1e-12)
+
+
+def test_multi_rate_system_is_refused_and_nothing_written(tmp_path, project_fmus):
+    out = tmp_path / "step_rigid.fmu"
+    with pytest.raises(InputError, match=r"step_rigid.ssd: Stepping: components step at different rates .*"
+                                         r"Fix: give every component the same stepSize, or export with --ssp"):
+        export_fmu(SYSTEMS / "paper_a" / "step_rigid.ssd", out)
+    assert not out.exists() and not list(tmp_path.iterdir())
+
+
+def test_unknown_output_is_named(tmp_path, project_fmus):
+    with pytest.raises(InputError, match=r"output 'arm.no_such': no such component variable"):
+        export_fmu(PAPER_B, tmp_path / "e1.fmu", outputs=["arm.no_such"])
+
+
+def test_export_fmu_command_with_chosen_outputs(tmp_path, project_fmus, capsys):
+    out = tmp_path / "e1.fmu"
+    assert main(["export", str(PAPER_B), "--fmu", str(out), "--output", "arm.tip_angle",
+                 "--output", "algebraic.mass_estimate"]) == 0
+    assert f"wrote {out}" in capsys.readouterr().out
+    md = read_model_description(str(out))
+    assert [v.name for v in md.modelVariables if v.causality == "output"] == ["arm.tip_angle", "algebraic.mass_estimate"]
+    assert any(v.causality == "parameter" and v.name.startswith("encoder.") for v in md.modelVariables)
+
+
+def test_container_parameters_reach_the_nested_fmus(paper_b_fmu):
+    heavier = fmpy.simulate_fmu(str(paper_b_fmu), stop_time=1.0, output_interval=0.002,
+                                start_values={"arm.tip_mass": 2.5})
+    master = run_system(PAPER_B, stop_time=1.0, parameters={"arm.tip_mass": 2.5})
+    np.testing.assert_allclose(heavier["arm.actual_tip_mass"], 2.5)
+    np.testing.assert_allclose(heavier["algebraic.mass_estimate"], master["algebraic.mass_estimate"], atol=1e-9)
