@@ -170,7 +170,7 @@ def cmd_export(args: argparse.Namespace) -> int:
     else:
         from .master.container_export import export_fmu
 
-        print(f"wrote {export_fmu(args.system, args.fmu, args.output or None)}")
+        print(f"wrote {export_fmu(args.system, args.fmu, args.output or None, args.input or ())}")
     return EXIT_OK
 
 
@@ -298,6 +298,8 @@ def make_parser() -> argparse.ArgumentParser:
                         "(single-rate systems; fmpy's container_fmu)")
     p.add_argument("--output", action="append", metavar="C.V",
                    help="with --fmu: an output of the exported FMU (repeat; default every Real output)")
+    p.add_argument("--input", action="append", metavar="C.V",
+                   help="with --fmu: an unconnected input of a component, exposed as an input (repeat)")
     p.set_defaults(func=cmd_export)
 
     p = add("report", help="rebuild a paper's tables and figures from co-simulation")

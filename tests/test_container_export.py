@@ -12,6 +12,7 @@ from fmpy.validation import validate_fmu
 from flexfmu import run_system
 from flexfmu.cli import main
 from flexfmu.master.container_export import export_fmu
+from flexfmu.master import ssd_writer as ssd
 from flexfmu.master.errors import InputError
 from test_c_host import STEPS, reference, run_in_c
 
@@ -73,3 +74,27 @@ def test_container_parameters_reach_the_nested_fmus(paper_b_fmu):
     master = run_system(PAPER_B, stop_time=1.0, parameters={"arm.tip_mass": 2.5})
     np.testing.assert_allclose(heavier["arm.actual_tip_mass"], 2.5)
     np.testing.assert_allclose(heavier["algebraic.mass_estimate"], master["algebraic.mass_estimate"], atol=1e-9)
+
+
+def sensor_only(tmp_path: Path, fmus: dict) -> Path:
+    return ssd.write(tmp_path / "vision.ssd", [ssd.component("vision", fmus["Sensor"], "0.002", delay=0.03,
+                                                             sample_period=0.01, quantization=0.001)], stop=1.0)
+
+
+def test_exposed_input_drives_the_nested_component(tmp_path, project_fmus):
+    out = export_fmu(sensor_only(tmp_path, project_fmus), tmp_path / "vision.fmu", ["vision.measured_value"],
+                     ["vision.true_value"])
+    assert validate_fmu(str(out)) == []
+    signal = np.array([(0.0, 0.0), (0.3, 0.0), (0.3, 0.5), (1.0, 0.5)],
+                      dtype=[("time", float), ("vision.true_value", float)])
+    container = fmpy.simulate_fmu(str(out), stop_time=1.0, output_interval=0.002, input=signal)
+    alone = fmpy.simulate_fmu(str(project_fmus["Sensor"]), stop_time=1.0, output_interval=0.002,
+                              input=signal.astype([("time", float), ("true_value", float)]),
+                              start_values={"delay": 0.03, "sample_period": 0.01, "quantization": 0.001})
+    np.testing.assert_array_equal(container["vision.measured_value"], alone["measured_value"])
+    assert container["vision.measured_value"][-1] == 0.5
+
+
+def test_connected_input_cannot_be_exposed(tmp_path, project_fmus):
+    with pytest.raises(InputError, match=r"input 'arm.motor_angle': is connected inside the system"):
+        export_fmu(PAPER_B, tmp_path / "e1.fmu", inputs=["arm.motor_angle"])

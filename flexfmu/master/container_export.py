@@ -29,8 +29,10 @@ _JSON_TYPE = {"Real": "Float64", "Integer": "Int32", "Enumeration": "Int32", "Bo
 _BINARY = Path(fmpy.__file__).parent / "container_fmu" / "binaries" / "x86_64-linux" / "container_fmu.so"
 
 
-def export_fmu(system: str | Path, out: str | Path, outputs: list[str] | None = None) -> Path:
-    """Write OUT.fmu; `outputs` ('component.variable') default to every Real output of the system."""
+def export_fmu(system: str | Path, out: str | Path, outputs: list[str] | None = None,
+               inputs: list[str] = ()) -> Path:
+    """Write OUT.fmu; `outputs` ('component.variable') default to every Real output of the system;
+    `inputs` are unconnected inputs of components, exposed as the container's inputs."""
     system, out = Path(system), Path(out)
     desc = load_system(system)
     problems = _single_rate_problems(desc, system)
@@ -45,8 +47,21 @@ def export_fmu(system: str | Path, out: str | Path, outputs: list[str] | None = 
     for c in comps:
         for name, value in c.parameters.items():
             v = c.info.variables[name]
-            start = str(value).lower() if isinstance(value, bool) else repr(value) if isinstance(value, float) else str(value)
-            variables.append((f"{c.name}.{name}", v.type, "parameter", start, (index[c.name], v.vr)))
+            if f"{c.name}.{name}" in inputs:
+                continue  # exposed as an input below, starting from this value
+            variables.append((f"{c.name}.{name}", v.type, "parameter", _text(value), (index[c.name], v.vr)))
+    connected = desc.connected_inputs()
+    for ref in inputs:
+        comp, _, name = ref.partition(".")
+        v = desc.components[comp].info.variables.get(name) if comp in index else None
+        if v is None or v.causality != "input":
+            raise InputError(Problem(str(system), f"input {ref!r}", "no such component input",
+                                     "give component.variable of an input (flexfmu info FMU lists them)"))
+        if (comp, name) in connected:
+            raise InputError(Problem(str(system), f"input {ref!r}", "is connected inside the system",
+                                     "expose only unconnected inputs, or remove the connection"))
+        start = desc.components[comp].parameters.get(name, v.start if v.start is not None else "0")
+        variables.append((ref, v.type, "input", _text(start), (index[comp], v.vr)))
     for ref in outputs:
         comp, _, name = ref.partition(".")
         if comp not in index or name not in desc.components[comp].info.variables:
@@ -81,6 +96,11 @@ def export_fmu(system: str | Path, out: str | Path, outputs: list[str] | None = 
                                  "report this: the container export should be standard-clean"))
     os.replace(partial, out)
     return out
+
+
+def _text(value) -> str:
+    """A start value as container.json and modelDescription.xml want it."""
+    return str(value).lower() if isinstance(value, bool) else repr(value) if isinstance(value, float) else str(value)
 
 
 def _single_rate_problems(desc, system: Path) -> list[Problem]:
@@ -128,6 +148,10 @@ def _model_description(desc, variables, guid) -> str:
         if causality == "parameter":
             rows.append(f'<ScalarVariable name={quoteattr(name)} valueReference="{i}" causality="parameter" '
                         f'variability="fixed" initial="exact"><{fmi_type} start={quoteattr(start)}/></ScalarVariable>')
+        elif causality == "input":
+            rows.append(f'<ScalarVariable name={quoteattr(name)} valueReference="{i}" causality="input" '
+                        f'variability="{"continuous" if fmi_type == "Real" else "discrete"}">'
+                        f'<{fmi_type} start={quoteattr(start)}/></ScalarVariable>')
         else:
             rows.append(f'<ScalarVariable name={quoteattr(name)} valueReference="{i}" causality="output" '
                         f'variability="{"continuous" if fmi_type == "Real" else "discrete"}"><{fmi_type}/></ScalarVariable>')
