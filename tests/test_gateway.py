@@ -141,3 +141,26 @@ def test_datagrams_round_trip_and_garbage_is_rejected():
 def test_unknown_device_model_is_named():
     with pytest.raises(ValueError, match="no model 'laser'; give one of: .*Sensor"):
         serve("laser", free_port(), requests=1)
+
+
+def test_signal_lists_choose_the_device_variables():
+    from flexfmu.gateway.device import Device
+
+    arm = Device("gravity_arm")
+    init = protocol.Datagram(protocol.INIT, 1, 0.0, text="tip_mass=1.69\nmotor_angle\nactual_tip_mass,tip_angle")
+    mass, tip_at_rest = arm.handle(init).values  # actual_tip_mass, then tip_angle, as asked
+    assert mass == 1.69
+    t, moved = 0.0, tip_at_rest
+    for k in range(20):  # u_1 is the motor angle: the hub turns 0.1 rad and the tip follows
+        moved = arm.handle(protocol.Datagram(protocol.STEP, 2 + k, t, 0.002, (tip_at_rest + 0.1,))).values[1]
+        t += 0.002
+    assert moved - tip_at_rest > 0.02
+    with pytest.raises(ValueError, match=r"GravityArm has no output 'tip_position'; its outputs: tip_angle"):
+        arm.handle(protocol.Datagram(protocol.INIT, 3, 0.0, text="\n\ntip_position"))
+
+
+def test_too_many_signals_are_refused():
+    gw = UdpGateway()
+    gw.output_signals = "a,b,c,d,e"
+    with pytest.raises(ValueError, match="parameter 'output_signals' = 'a,b,c,d,e': at most 4 signals"):
+        gw.initialize(0.0)

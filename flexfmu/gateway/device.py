@@ -22,11 +22,22 @@ def _model_class(name: str) -> type[Model]:
 class Device:
     def __init__(self, model: str):
         self.cls = _model_class(model)
-        self.inputs = [v for v in self.cls.variables if v.causality == "input"]
-        self.outputs = [v for v in self.cls.variables if v.causality == "output" and v.type_name == "Real"]
+        self.inputs, self.outputs = self._declared("input"), self._declared("output")
         self.model: Model | None = None
         self.saved: dict[int, dict[str, Any]] = {}
         self.time = 0.0
+
+    def _declared(self, causality: str) -> list:
+        return [v for v in self.cls.variables if v.causality == causality and
+                (causality == "input" or v.type_name == "Real")]
+
+    def _signals(self, names: str, causality: str) -> list:
+        known = {v.name: v for v in self._declared(causality)}
+        chosen = [x.strip() for x in names.split(",") if x.strip()]
+        for name in chosen:
+            if name not in known:
+                raise ValueError(f"{self.cls.__name__} has no {causality} {name!r}; its {causality}s: {', '.join(known)}")
+        return [known[n] for n in chosen]
 
     def _set_inputs(self, values: tuple[float, ...]) -> None:
         for v, x in zip(self.inputs, values):
@@ -37,8 +48,11 @@ class Device:
 
     def handle(self, d: protocol.Datagram) -> protocol.Datagram:
         if d.kind == protocol.INIT:
+            parameters, inputs, outputs = (d.text.split("\n") + ["", ""])[:3]
+            self.inputs = self._signals(inputs, "input") if inputs.strip() else self._declared("input")
+            self.outputs = self._signals(outputs, "output") if outputs.strip() else self._declared("output")
             self.model = self.cls()
-            for item in filter(None, (x.strip() for x in d.text.split(";"))):
+            for item in filter(None, (x.strip() for x in parameters.split(";"))):
                 name, _, value = item.partition("=")
                 v = self.cls.variable(name.strip())
                 setattr(self.model, v.name, v.start.__class__(value) if not isinstance(v.start, bool)

@@ -10,8 +10,10 @@ Every datagram is little-endian:
     count   uint16    number of float64 values that follow
     values  float64[count]
 
-INIT carries the device parameters as UTF-8 "name=value;..." text instead of values (count is its
-length in bytes). OUTPUTS carries the inputs at `time` and asks for the outputs then; STEP carries
+INIT carries UTF-8 text instead of values (count is its length in bytes): the device parameters
+"name=value;...", then on a second line the device inputs that the values of OUTPUTS and STEP stand
+for, and on a third the device outputs wanted in REPLY, each comma-separated (empty: the device's
+own order). OUTPUTS carries the inputs at `time` and asks for the outputs then; STEP carries
 the inputs held over [time, time + value] and asks the device to advance. REPLY carries the outputs
 (after INIT and STEP: those at the new instant; after SAVE: the state token); ERROR carries a UTF-8
 message. SAVE asks the device to keep its state and name it; RESTORE(token) returns to it.

@@ -1,8 +1,8 @@
 """UdpGateway: stands in for any component by exchanging its inputs and outputs over UDP with an
 outside process: a hardware rig, or `flexfmu device` serving one of our models.
 
-Generic signals: inputs u_1..u_4 go to the device, outputs y_1..y_4 come back (the device maps them
-to its own variables in order). At initialization the gateway sends `device_parameters` (INIT) and
+Generic signals: inputs u_1..u_4 go to the device, outputs y_1..y_4 come back; `input_signals` and
+`output_signals` name the device's variables they stand for (empty: the device's own order). At initialization the gateway sends `device_parameters` (INIT) and
 takes the device's initial outputs. Reading the outputs after new inputs asks the device for the
 outputs at that instant (OUTPUTS), so a device with direct feedthrough keeps it; a step sends the
 held inputs and the step (STEP). Saving the gateway's state asks the device to keep its own
@@ -38,6 +38,8 @@ class UdpGateway(Model):
         Variable("timeout", "parameter", 0.05, "s", "Longest wait for a reply"),
         Variable("policy", "parameter", "hold", description="On a lost reply: 'hold' the outputs or 'discard' the step"),
         Variable("device_parameters", "parameter", "", description="'name=value;...' sent to the device at start"),
+        Variable("input_signals", "parameter", "", description="device inputs fed by u_1.., comma-separated ('' = the device's order)"),
+        Variable("output_signals", "parameter", "", description="device outputs returned in y_1.., comma-separated ('' = the device's order)"),
         *(Variable(f"u_{i}", "input", 0.0, "", f"Signal {i} to the device") for i in range(1, N + 1)),
         *(Variable(f"y_{i}", "output", 0.0, "", f"Signal {i} from the device", depends_on=_INPUTS)
           for i in range(1, N + 1)),
@@ -49,6 +51,9 @@ class UdpGateway(Model):
             raise ValueError(f"parameter 'policy' = {self.policy!r}: give 'hold' or 'discard'")
         if not self.timeout > 0:
             raise ValueError(f"parameter 'timeout' = {self.timeout!r} s: must be > 0")
+        for name in ("input_signals", "output_signals"):
+            if len([x for x in getattr(self, name).split(",") if x.strip()]) > N:
+                raise ValueError(f"parameter {name!r} = {getattr(self, name)!r}: at most {N} signals")
         if getattr(self, "_sock", None) is None:
             self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
             self._sock.bind(("0.0.0.0", 0))
@@ -56,7 +61,8 @@ class UdpGateway(Model):
         self._seq = 0
         self._failed = False
         self._answered: tuple | None = None
-        reply = self._ask(protocol.Datagram(protocol.INIT, 0, start_time, text=self.device_parameters))
+        reply = self._ask(protocol.Datagram(protocol.INIT, 0, start_time,
+                                                text="\n".join((self.device_parameters, self.input_signals, self.output_signals))))
         if reply is None:
             raise DeviceTimeout(f"no device answered at {self.device_address}:{self.device_port} within "
                                 f"{self.timeout:g} s: start it first (e.g. flexfmu device sensor --port "
