@@ -1,20 +1,34 @@
-"""Plots of a run: the chosen signals, one axis per unit."""
+"""Plots of a run (the chosen signals, one axis per unit) and the figure helpers the reports share."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Sequence
 
 from .master.result import Result
 
 
-def plot_result(result: Result, path: str | Path, signals: Sequence[str] | None = None,
-                title: str | None = None) -> Path:
-    """Write a PNG of `signals` (default: every recorded signal) against time, one axis per unit."""
+def pyplot() -> Any:
+    """matplotlib.pyplot on the file-only Agg backend (imported on first use: plotting is optional)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    return plt
+
+
+def save_figure(fig: Any, out: Path, name: str, dpi: int = 100) -> str:
+    """Lay out `fig`, write it to out/name, close it; returns `name` for the report's list of figures."""
+    fig.tight_layout()
+    fig.savefig(out / name, dpi=dpi)
+    pyplot().close(fig)
+    return name
+
+
+def plot_result(result: Result, path: str | Path, signals: Sequence[str] | None = None,
+                title: str | None = None) -> Path:
+    """Write a PNG of `signals` (default: every recorded signal) against time, one axis per unit."""
+    plt = pyplot()
     names = list(signals) if signals else list(result.signals)
     missing = [n for n in names if n not in result.signals]
     if missing:
@@ -32,9 +46,7 @@ def plot_result(result: Result, path: str | Path, signals: Sequence[str] | None 
     axes[-1, 0].set_xlabel("time (s)")
     status = "" if result.ok else f"  [FAILED at t={result.failure.time:.4g} s]"
     fig.suptitle((title or result.system) + status)
-    fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path.parent, path.name, dpi=110)
     return path

@@ -10,6 +10,8 @@ from typing import Any
 
 import numpy as np
 
+from ..plot import pyplot, save_figure
+
 SYSTEMS = Path(__file__).resolve().parent.parent.parent / "systems" / "paper_a"
 FREQUENCIES = (1.5, 1.75, 2.0, 2.25, 2.5)
 RELEASE = 2.2
@@ -68,10 +70,7 @@ class FalseAdaptation:
 
 
 def report(out: Path, seeds: int = 10, workers: int | None = None) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     from ..build.builder import build_fmus
     from ..sweeps import sweep
@@ -115,10 +114,7 @@ def report(out: Path, seeds: int = 10, workers: int | None = None) -> Path:
         ax.axvline(RELEASE, color="k", linewidth=0.6)
         ax.grid(alpha=0.3)
     fig.suptitle("Fig. 16: pendulum drop (2.0 Hz) under the self-tuning regulator")
-    fig.tight_layout()
-    fig.savefig(out / "fig16_drop.png", dpi=100)
-    plt.close(fig)
-    figures.append("fig16_drop.png")
+    figures.append(save_figure(fig, out, "fig16_drop.png"))
     fig, ax = plt.subplots(figsize=(6, 4))
     k = int(np.argmax(d["signal:esprit.detected"] > 0))
     sv = [d[f"signal:esprit.singular_value_{i}"][k] for i in range(1, 7)]
@@ -130,10 +126,7 @@ def report(out: Path, seeds: int = 10, workers: int | None = None) -> Path:
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     ax.set_title("Fig. 15: singular values")
-    fig.tight_layout()
-    fig.savefig(out / "fig15_singular_values.png", dpi=100)
-    plt.close(fig)
-    figures.append("fig15_singular_values.png")
+    figures.append(save_figure(fig, out, "fig15_singular_values.png"))
     drow = next(r for r in dist.rows if r["seed"] == 0)
     d = np.load(dist.out / "runs" / f"{drow['run']}.npz")
     fig, axes = plt.subplots(2, 1, sharex=True, figsize=(8, 6))
@@ -143,15 +136,12 @@ def report(out: Path, seeds: int = 10, workers: int | None = None) -> Path:
     axes[1].step(d["time"], 10 * d["signal:supervisor.adapted"], where="post", label="adapted (x10)")
     axes[1].legend(fontsize=8)
     axes[1].set_xlabel("time (s)")
-    for ax, t0 in zip(axes, (1, 1)):
+    for ax in axes:
         for t in (1.0, 4.0, 7.0):
             ax.axvline(t, color="k", linewidth=0.6)
         ax.grid(alpha=0.3)
     fig.suptitle("Fig. 17: impulse (locked), release hanging still (4 s), impulse (7 s)")
-    fig.tight_layout()
-    fig.savefig(out / "fig17_disturbance.png", dpi=100)
-    plt.close(fig)
-    figures.append("fig17_disturbance.png")
+    figures.append(save_figure(fig, out, "fig17_disturbance.png"))
 
     def cell(s: dict, scale: float = 1.0, unit: str = "s") -> str:
         return f"{s['median'] * scale:.2f} {unit} (worst {s['worst'] * scale:.2f})"

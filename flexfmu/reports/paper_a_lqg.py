@@ -11,6 +11,7 @@ import numpy as np
 
 from ..control.lqg import (Weights, closed_loop, design, open_loop_pendulum_hz, pendulum_root,
                            step_metrics)
+from ..plot import pyplot, save_figure
 
 SYSTEMS = Path(__file__).resolve().parent.parent.parent / "systems" / "paper_a"
 LOCUS_HZ = tuple(round(2.5 - 0.05 * i, 2) for i in range(31))  # 2.5 .. 1.0 Hz, then beyond for the margin
@@ -70,10 +71,7 @@ def _open_loop_release(out: Path) -> tuple[float, Any]:
 
 
 def report(out: Path) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     from ..build.builder import build_fmus
 
@@ -101,9 +99,7 @@ def report(out: Path) -> Path:
     for ax in axes:
         ax.grid(alpha=0.3)
     fig.suptitle("Fig. 8: 10 cm step of the payload position (co-simulation, 30 ms vision delay)")
-    fig.tight_layout()
-    fig.savefig(out / "fig8_step.png", dpi=100)
-    plt.close(fig)
+    save_figure(fig, out, "fig8_step.png")
 
     # Fig. 9: pendulum release
     r = _run("pendulum_release")
@@ -130,9 +126,7 @@ def report(out: Path) -> Path:
     for ax in axes:
         ax.grid(alpha=0.3)
     fig.suptitle("Fig. 9: pendulum (2.0 Hz) released from 45 deg")
-    fig.tight_layout()
-    fig.savefig(out / "fig9_release.png", dpi=100)
-    plt.close(fig)
+    save_figure(fig, out, "fig9_release.png")
 
     # Fig. 10: roots of the rigid designs against the pendulum frequency
     data["locus"] = {"default": locus(Weights(), LOCUS_HZ + EXTRA_HZ), "fast": locus(FAST, LOCUS_HZ + EXTRA_HZ)}
@@ -152,9 +146,7 @@ def report(out: Path) -> Path:
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     ax.set_title("Fig. 10: closed-loop roots of the rigid designs with a free pendulum")
-    fig.tight_layout()
-    fig.savefig(out / "fig10_locus.png", dpi=100)
-    plt.close(fig)
+    save_figure(fig, out, "fig10_locus.png")
     r = _run("rigid_controller_free_pendulum")
     t, phi = r.time, r["arm.pendulum_angle"]
     early, late = np.abs(phi[(t > 2) & (t < 7)]).max(), np.abs(phi[(t > 25) & (t < 30)]).max()

@@ -18,6 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from ..plot import pyplot, save_figure
+
 SYSTEMS = Path(__file__).resolve().parent.parent.parent / "systems" / "paper_b"
 MASSES = (1.150, 1.690, 2.930)
 EXPERIMENTS = (1, 2, 3)
@@ -199,10 +201,7 @@ def targets(summary: dict) -> list[dict[str, Any]]:
 
 
 def _plot_estimates(results: list[dict], out: Path) -> list[str]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     names = []
     titles = {"algebraic": "algebraic identifier", "least_squares": "least squares",
@@ -226,19 +225,12 @@ def _plot_estimates(results: list[dict], out: Path) -> list[str]:
         axes[0].legend(fontsize=7, loc="lower right")
         axes[-1].set_xlabel("time (s)")
         fig.suptitle(f"Fig. {fig_no}: experiment type {e}, default noise, 1024-pulse encoder")
-        fig.tight_layout()
-        name = f"fig{fig_no}_experiment{e}.png"
-        fig.savefig(out / name, dpi=100)
-        plt.close(fig)
-        names.append(name)
+        names.append(save_figure(fig, out, f"fig{fig_no}_experiment{e}.png"))
     return names
 
 
 def _plot_cutoff(sweep: dict[float, list[dict[str, float]]], reference: dict[str, Any], out: Path) -> str:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     fig, ax = plt.subplots(figsize=(7, 4))
     cut = sorted(sweep)
@@ -254,10 +246,7 @@ def _plot_cutoff(sweep: dict[float, list[dict[str, float]]], reference: dict[str
     ax.set_title("Fig. 7: convergence time against cut-off, 2.93 kg, experiment type 1")
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(out / "fig7_cutoff.png", dpi=100)
-    plt.close(fig)
-    return "fig7_cutoff.png"
+    return save_figure(fig, out, "fig7_cutoff.png")
 
 
 def _json_safe(x: Any) -> Any:
