@@ -6,21 +6,12 @@ directly in the same loop. Prints microseconds per step and the ratio.
 """
 from __future__ import annotations
 
-import socket
-import subprocess
-import sys
-
 from _timing import best_wall
 
+from flexfmu.gateway.device import free_port, spawn, stop
 from flexfmu.models import Sensor, UdpGateway
 
 STEPS, H = 5000, 0.002
-
-
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def loop(model, input_name: str) -> None:
@@ -34,18 +25,15 @@ def loop(model, input_name: str) -> None:
 
 def main() -> None:
     port = free_port()
-    device = subprocess.Popen([sys.executable, "-m", "flexfmu.cli", "device", "sensor", "--port", str(port)],
-                              stdout=subprocess.PIPE, text=True)
+    device = spawn("sensor", port)
     try:
-        device.stdout.readline()  # bound
         gateway = UdpGateway()
         gateway.device_port = port
         gateway.initialize(0.0)
         through_udp = best_wall(lambda: loop(gateway, "u_1"), 3) / STEPS
         lost = gateway.lost
     finally:
-        device.terminate()
-        device.wait(timeout=5)
+        stop(device)
     sensor = Sensor()
     sensor.initialize(0.0)
     direct = best_wall(lambda: loop(sensor, "true_value"), 3) / STEPS

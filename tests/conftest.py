@@ -2,13 +2,13 @@
 from __future__ import annotations
 
 import subprocess
-import sys
 from pathlib import Path
 
 import fmpy
 import pytest
 
 from flexfmu.build import builder
+from flexfmu.gateway import device
 
 TESTS = Path(__file__).parent
 PROJECT = TESTS.parent
@@ -44,28 +44,8 @@ DEVICE_PORT = 50600  # the UdpGateway FMU's default device_port, so generic test
 def sensor_device():
     """`flexfmu device sensor` on 127.0.0.1:50600 for the whole session: every generic test of the
     FMUs in fmus/ then runs the UdpGateway against it. Always stopped at the end."""
-    proc = start_device("sensor", DEVICE_PORT)
+    proc = device.spawn("sensor", DEVICE_PORT)
     try:
         yield proc
     finally:
-        stop_device(proc)
-
-
-def start_device(model: str, port: int) -> subprocess.Popen:
-    proc = subprocess.Popen([sys.executable, "-m", "flexfmu.cli", "device", model, "--port", str(port)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    line = proc.stdout.readline()  # printed once the socket is bound
-    if not line.startswith("serving"):
-        stop_device(proc)
-        raise RuntimeError(f"`flexfmu device {model} --port {port}` did not start (is the port taken?): "
-                           f"{line}{proc.stderr.read()}")
-    return proc
-
-
-def stop_device(proc: subprocess.Popen) -> None:
-    proc.terminate()
-    try:
-        proc.wait(timeout=5)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait()
+        device.stop(proc)

@@ -8,10 +8,9 @@ import threading
 import numpy as np
 import pytest
 
-from conftest import start_device, stop_device
 from flexfmu import run_system
 from flexfmu.gateway import protocol
-from flexfmu.gateway.device import serve
+from flexfmu.gateway.device import free_port, serve, spawn, stop
 from flexfmu.master import ssd_writer as ssd
 from flexfmu.master.errors import ComponentFailure
 from flexfmu.models import UdpGateway
@@ -19,12 +18,6 @@ from flexfmu.models.udp_gateway import DeviceTimeout
 
 VISION = dict(sample_period=1 / 60, delay=0.03, quantization=0.001, offset=0.0005)
 COMMAND = dict(table="0 0; 0.5 0; 0.5 0.3; 1.5 0.3; 2.5 -0.1", interpolation="linear")
-
-
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def vision_system(tmp_path, fmus, port: int | None, stop: float = 3.0, **gateway) -> object:
@@ -67,11 +60,11 @@ def limited_device():
 
 def test_gateway_and_device_give_the_sensor_fmu_signal_bit_for_bit(tmp_path, project_fmus):
     port = free_port()
-    device = start_device("sensor", port)
+    device = spawn("sensor", port)
     try:
         through_udp = run_system(vision_system(tmp_path, project_fmus, port))
     finally:
-        stop_device(device)
+        stop(device)
     direct = run_system(vision_system(tmp_path, project_fmus, None))
     np.testing.assert_array_equal(through_udp.time, direct.time)
     np.testing.assert_array_equal(through_udp["vision.y_1"], direct["vision.measured_value"])

@@ -4,6 +4,7 @@ declaration order. Each client (address and port) gets its own model instance; I
 from __future__ import annotations
 
 import socket
+import subprocess
 import sys
 from typing import Any
 
@@ -110,3 +111,32 @@ def serve(model: str, port: int, address: str = "127.0.0.1", requests: int | Non
             served += 1
     finally:
         sock.close()
+
+
+def free_port(address: str = "127.0.0.1") -> int:
+    """A UDP port nothing is bound to right now."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind((address, 0))
+        return s.getsockname()[1]
+
+
+def spawn(model: str, port: int, address: str = "127.0.0.1") -> subprocess.Popen:
+    """`flexfmu device MODEL --port PORT` as a child process, returned once its socket is bound."""
+    proc = subprocess.Popen([sys.executable, "-m", "flexfmu.cli", "device", model, "--port", str(port),
+                             "--address", address], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    line = proc.stdout.readline()  # printed once the socket is bound
+    if not line.startswith("serving"):
+        stop(proc)
+        raise RuntimeError(f"`flexfmu device {model} --port {port}` did not start (is the port taken?): "
+                           f"{line}{proc.stderr.read()}")
+    return proc
+
+
+def stop(proc: subprocess.Popen) -> None:
+    """End a spawned device (terminate, then kill if it does not go within 5 s)."""
+    proc.terminate()
+    try:
+        proc.wait(timeout=5)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()

@@ -79,9 +79,10 @@ def export_fmu(system: str | Path, out: str | Path, outputs: list[str] | None = 
                 z.extractall(root / "resources" / c.name)
         (root / "binaries" / "linux64").mkdir(parents=True)
         shutil.copyfile(_BINARY, root / "binaries" / "linux64" / "container_fmu.so")
-        (root / "resources" / "container.json").write_text(json.dumps(_configuration(desc, comps, index, variables, guid),
-                                                                       indent=1))
-        (root / "modelDescription.xml").write_text(_model_description(desc, variables, guid))
+        step = float(comps[0].step)  # one rate: checked above
+        (root / "resources" / "container.json").write_text(
+            json.dumps(_configuration(desc, index, variables, guid, step), indent=1))
+        (root / "modelDescription.xml").write_text(_model_description(desc, variables, guid, step))
         partial = out.with_suffix(".fmu.part")
         with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
             for path in sorted(root.rglob("*")):
@@ -121,25 +122,26 @@ def _single_rate_problems(desc, system: Path) -> list[Problem]:
     return problems
 
 
-def _configuration(desc, comps, index, variables, guid) -> dict:
+def _configuration(desc, index, variables, guid, step: float) -> dict:
+    def end(ref):  # (component, variable) -> its VariableInfo
+        return desc.components[ref[0]].info.variables[ref[1]]
+
     return {
-        "containerVersion": "0.1.0", "instantiationToken": guid, "fixedStepSize": float(next(iter(
-            desc.components.values())).step), "parallelDoStep": False,
+        "containerVersion": "0.1.0", "instantiationToken": guid, "fixedStepSize": step, "parallelDoStep": False,
         "components": [{"fmiMajorVersion": "2", "name": c.name, "instantiationToken": c.info.guid,
-                        "modelIdentifier": c.info.model_identifier, "path": c.name} for c in comps],
+                        "modelIdentifier": c.info.model_identifier, "path": c.name} for c in desc.components.values()],
         # variables[i] is value reference i + 1 (0 is time)
         "variables": [{"variableType": _JSON_TYPE[t], "mappings": [list(m)], **({"start": [s]} if s is not None else {})}
                       for _, t, _, s, m in variables],
         "connections": [{
-            "variableType": _JSON_TYPE[desc.components[c.source[0]].info.variables[c.source[1]].type],
+            "variableType": _JSON_TYPE[end(c.source).type],
             "srcComponent": index[c.source[0]], "dstComponent": index[c.target[0]],
-            "srcValueReferences": [desc.components[c.source[0]].info.variables[c.source[1]].vr],
-            "dstValueReferences": [desc.components[c.target[0]].info.variables[c.target[1]].vr],
+            "srcValueReferences": [end(c.source).vr], "dstValueReferences": [end(c.target).vr],
             "size": 1} for c in desc.connections],
     }
 
 
-def _model_description(desc, variables, guid) -> str:
+def _model_description(desc, variables, guid, step: float) -> str:
     rows = ['<ScalarVariable name="time" valueReference="0" causality="independent" variability="continuous">'
             '<Real/></ScalarVariable>']
     outputs = []
@@ -157,7 +159,6 @@ def _model_description(desc, variables, guid) -> str:
                         f'variability="{"continuous" if fmi_type == "Real" else "discrete"}"><{fmi_type}/></ScalarVariable>')
             outputs.append(i + 1)  # ModelVariables index (1-based; time is 1)
     unknowns = "".join(f'<Unknown index="{k}"/>' for k in outputs)
-    step = float(next(iter(desc.components.values())).step)
     return (f'<?xml version="1.0" encoding="UTF-8"?>\n<fmiModelDescription fmiVersion="2.0" modelName={quoteattr(desc.name)} '
             f'guid="{guid}" generationTool="flexfmu export --fmu (fmpy container_fmu)" variableNamingConvention="structured">\n'
             f'<CoSimulation modelIdentifier="container_fmu" canHandleVariableCommunicationStepSize="true"/>\n'

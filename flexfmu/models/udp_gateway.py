@@ -59,7 +59,7 @@ class UdpGateway(Model):
             self._sock.bind(("0.0.0.0", 0))
         self._sock.settimeout(self.timeout)
         self._seq = 0
-        self._failed = False
+        self._failure: DeviceTimeout | None = None
         self._answered: tuple | None = None
         reply = self._ask(protocol.Datagram(protocol.INIT, 0, start_time,
                                                 text="\n".join((self.device_parameters, self.input_signals, self.output_signals))))
@@ -95,11 +95,13 @@ class UdpGateway(Model):
     def _inputs(self) -> tuple[float, ...]:
         return tuple(float(getattr(self, n)) for n in _INPUTS)
 
-    def _lose(self, what: str, time: float) -> None:
+    def _lost(self, what: str, time: float) -> DeviceTimeout | None:
+        """Count a lost reply; under 'discard' return the error that fails the step."""
         self.lost += 1
-        if self.policy == "discard":
-            raise DeviceTimeout(f"the device at {self.device_address}:{self.device_port} did not answer the {what} "
-                                f"at t={time:.6g} s within {self.timeout:g} s (policy 'discard')")
+        if self.policy == "hold":
+            return None
+        return DeviceTimeout(f"the device at {self.device_address}:{self.device_port} did not answer the {what} "
+                             f"at t={time:.6g} s within {self.timeout:g} s (policy 'discard')")
 
     def update_outputs(self, time: float) -> None:
         key = (time, self._inputs())
@@ -108,19 +110,17 @@ class UdpGateway(Model):
         self._answered = key
         reply = self._ask(protocol.Datagram(protocol.OUTPUTS, 0, time, values=key[1]))
         if reply is None:
-            self.lost += 1
-            self._failed = self.policy == "discard"
+            self._failure = self._lost("request for outputs", time)  # raised by the step: a get cannot discard
         else:
             self._take(reply)
 
     def step(self, time: float, step_size: float) -> None:
         self.update_outputs(time)
-        if self._failed:
-            self._failed = False
-            raise DeviceTimeout(f"the device at {self.device_address}:{self.device_port} did not answer at "
-                                f"t={time:.6g} s within {self.timeout:g} s (policy 'discard')")
-        if self._ask(protocol.Datagram(protocol.STEP, 0, time, step_size, self._inputs())) is None:
-            self._lose("step", time)
+        failure, self._failure = self._failure, None
+        if failure is None and self._ask(protocol.Datagram(protocol.STEP, 0, time, step_size, self._inputs())) is None:
+            failure = self._lost("step", time)
+        if failure is not None:
+            raise failure
         self._answered = None
 
     def get_state(self) -> dict[str, Any]:
