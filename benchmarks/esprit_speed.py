@@ -1,5 +1,6 @@
-"""ESPRIT time per update (target <= 1 ms) on a 2 s window at 60 Hz of four signals, and the
-adaptive drop system against real time (target >= 100x).
+"""ESPRIT time per update (target <= 1 ms): the EspritIdentifier model with its defaults (2 s
+window at 60 Hz of three outputs and one input, 30 block rows, order up to 20, noise scaling of the
+channels), and the adaptive drop system against real time (target >= 100x).
 
 Run: python benchmarks/esprit_speed.py [--updates 200]
 """
@@ -13,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from flexfmu import build_fmus, run_system
-from flexfmu.control.esprit import esprit
+from flexfmu.models import EspritIdentifier
 
 from _timing import best_wall
 
@@ -25,17 +26,23 @@ def main() -> None:
     parser.add_argument("--updates", type=int, default=200)
     args = parser.parse_args()
     rng = np.random.default_rng(0)
-    t = np.arange(120) / 60
-    y = np.column_stack([np.exp(-0.1 * t) * np.cos(2 * math.pi * 2.1 * t + k) + rng.normal(0, 0.01, t.size)
-                         for k in range(3)])
-    u = np.zeros((t.size, 1))
-    u[60:] = 1.0
-    esprit(y, u, 1 / 60)
+    model = EspritIdentifier()
+    model.initialize(0.0)
+    for k in range(model.window):
+        t = k / 60
+        swing = [math.exp(-0.1 * t) * math.cos(2 * math.pi * 2.1 * t + i) for i in range(3)]
+        model.reference = 1.0 if k >= 60 else 0.0
+        model.payload_position_measured, model.payload_orientation_measured, model.hub_rate_measured = (
+            0.01 * swing[0] + rng.normal(0, 0.001), 0.05 * swing[1] + rng.normal(0, 0.005),
+            0.5 * swing[2] + rng.normal(0, 0.002))
+        model.step(t, 1 / 60)
+    model._update()
     started = time.perf_counter()
     for _ in range(args.updates):
-        esprit(y, u, 1 / 60)
+        model._update()
     per = (time.perf_counter() - started) / args.updates
-    print(f"ESPRIT, 120 samples x 3 outputs + 1 input, 20 block rows: {1000 * per:.2f} ms per update (target <= 1 ms)")
+    print(f"EspritIdentifier update, {model.window} samples x 3 outputs + 1 input, {model.block_rows} block rows, "
+          f"order {model.order} (max {model.max_order}): {1000 * per:.2f} ms per update (target <= 1 ms)")
     build_fmus()
     run_system(SYSTEM, stop_time=0.1)
     wall = best_wall(lambda: run_system(SYSTEM), 3)

@@ -82,8 +82,10 @@ def test_no_device_stops_at_initialization_with_how_to_start_one(tmp_path, proje
 
 def test_hold_policy_keeps_the_last_outputs_and_counts_lost_replies(limited_device):
     port = limited_device(1 + 2 * 10)  # INIT, then OUTPUTS + STEP for ten steps
+    # a generous timeout: with 50 ms this failed once in a full, loaded test run and passed alone (the five lost
+    # steps now wait 2.5 s)
     gw = UdpGateway()
-    gw.device_port, gw.timeout, gw.device_parameters = port, 0.05, "noise_std=0;sample_period=0"
+    gw.device_port, gw.timeout, gw.device_parameters = port, 0.25, "noise_std=0;sample_period=0"
     gw.initialize(0.0)
     t, h = 0.0, 0.01
     for k in range(15):

@@ -83,12 +83,14 @@ def test_hanging_pendulum_is_left_alone_until_an_impulse_excites_it(project_fmus
 def test_drop_is_detected_identified_and_damped(project_fmus):
     r = run_system(SYSTEMS / "adaptive_drop.ssd", outputs=OUTPUTS)
     t = r.time
+    detected = t[(t >= 2.2) & (r["esprit.detected"] > 0)][0]
+    assert detected - 2.2 <= 1.5  # the issue's target
     adapted = t[np.argmax(r["supervisor.adapted"] > 0)]
-    assert adapted - 2.2 < 2.0
+    assert adapted - 2.2 < 2.5
     length = r["supervisor.pendulum_length_estimate"][-1]
-    assert math.sqrt(9.81 / length) / (2 * math.pi) == pytest.approx(2.0, rel=0.1)
+    assert math.sqrt(9.81 / length) / (2 * math.pi) == pytest.approx(2.0, rel=0.04)  # target 3 %; seeds scatter
     phi = np.degrees(np.abs(r["arm.pendulum_angle"]))
-    assert t[phi > 5][-1] - adapted < 3.5
+    assert t[phi > 5][-1] - adapted < 3.0
 
 
 def test_main_job_prints_detection_identification_and_settling(tmp_path, project_fmus, capsys):
@@ -133,8 +135,58 @@ def test_esprit_measures_a_modes_amplitude_at_the_window_end():
 
 
 def test_a_large_swing_maps_to_a_shorter_pendulum():
+    from flexfmu.control.swing import slowdown_coefficient
+
+    c = slowdown_coefficient()
     f = adaptation.rigid_design_roots()[20, 2]
     linear = adaptation.length_from_pole(f)
     swinging = adaptation.length_from_pole(f, payload_amplitude=0.004)  # about 35 deg at 2 Hz
     assert swinging < linear
-    assert math.sqrt(linear / swinging) == pytest.approx(1 / (1 - 0.6 ** 2 / 16), rel=0.03)
+    theta = 0.004 / adaptation.rigid_design_roots()[20, 4]
+    # the length goes as 1/f^2 near the root: the observed frequency was raised by 1/(1 - c theta^2)
+    assert math.sqrt(linear / swinging) == pytest.approx(1 / (1 - c * theta ** 2), rel=0.01)
+
+
+def test_swing_slowdown_is_measured_on_the_nonlinear_models():
+    """On the pad the swing slows more than a pendulum from a fixed point (1/16); the one coefficient
+    fits every cycle of every pendulum to within 0.3 % of frequency."""
+    from flexfmu.control import swing
+
+    c = swing.slowdown_coefficient()
+    assert 1 / 16 < c < 0.12
+    roots = adaptation.rigid_design_roots()
+    for hz in swing.FREQUENCIES_HZ:
+        linear = float(np.interp(hz, roots[:, 0], roots[:, 2]))
+        measured = swing.cycles(*swing._swing(adaptation.length_of(hz), math.pi / 4, 0.15, 3.0))
+        assert len(measured) >= 3
+        for f, amplitude in measured:
+            assert math.radians(25) < amplitude < math.radians(45)
+            assert f == pytest.approx(linear * (1 - c * amplitude ** 2), rel=0.003)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_noise_level_is_measured_under_the_signal(seed):
+    from flexfmu.control.esprit import noise_std
+
+    t = np.arange(120) * T
+    rng = np.random.default_rng(seed)
+    sigma = np.array([0.001, 0.005, 0.002])
+    clean = np.column_stack([0.05 * np.sin(2 * math.pi * 2.5 * t), 0.2 * np.cos(2 * math.pi * 1.5 * t), 0.1 * t])
+    estimate = noise_std(clean + rng.normal(0, 1, clean.shape) * sigma)
+    assert estimate == pytest.approx(sigma, rel=0.25)
+
+
+def test_supervisor_identifies_only_from_steady_detections():
+    """Growing poles (the window holds the swing's onset) neither count nor break the persistence."""
+    from flexfmu.models import Supervisor
+
+    s = Supervisor()
+    s.initialize(0.0)
+    history = [(True, 1.80, -0.20)] * 4 + [(True, 2.10, -0.01)] * 3 + [(True, 1.9, -0.08)] + [(True, 2.12, 0.005)] * 2
+    for k, (detected, f, zeta) in enumerate(history, start=1):
+        s.detected, s.critical_frequency, s.critical_damping, s.updates = detected, f, zeta, k
+        s.step(k * 0.1, 1 / 60)
+        if k < len(history):
+            assert not s.adapted
+    assert s.adapted
+    assert s.identified_frequency == pytest.approx((3 * 2.10 + 2 * 2.12) / 5)

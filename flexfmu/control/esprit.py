@@ -4,7 +4,7 @@ From a window of N samples of inputs u and outputs y (means removed):
   1. block Hankel matrices U and Y with `rows` block rows and N − rows + 1 columns;
   2. Y projected onto the orthogonal complement of U's row space, Y U⊥ (the part of the outputs that
      the inputs do not explain: the free response of the excited modes);
-  3. its singular values; the order n is the number of them above the noise floor (`order_by_floor`)
+  3. its singular values (from the eigenvalues of Y U⊥ (Y U⊥)ᵀ); the order n is the number of them above the noise floor (`order_by_floor`)
      or before the largest gap (`order_by_gap`);
   4. the first n left singular vectors span the extended observability matrix; its shift invariance
      P1 A = P2 (P without its last / first block row) is solved by total least squares for A;
@@ -18,6 +18,17 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
+
+def noise_std(signal: np.ndarray, differences: int = 3) -> np.ndarray:
+    """Per-channel standard deviation of the white measurement noise in a (samples, channels) window.
+
+    The k-th difference of white noise of deviation σ has deviation σ √C(2k, k) (√20 for k = 3),
+    while it shrinks a mode of frequency f by (2 sin(πfT))^k, 0.018 for 2.5 Hz at 60 Hz: the RMS of
+    the third differences, scaled, measures the noise and hardly the signal (a 2.5 Hz swing 50 times
+    the noise adds about 1 %; over 120 samples the estimate scatters by about 9 %)."""
+    dk = np.diff(np.asarray(signal, dtype=float), differences, axis=0)
+    return np.sqrt(np.mean(dk * dk, axis=0) / math.comb(2 * differences, differences))
 
 
 def hankel(signal: np.ndarray, rows: int) -> np.ndarray:
@@ -52,12 +63,24 @@ def order_by_gap(s: np.ndarray, max_order: int = 12, min_ratio: float = 3.0) -> 
     return k + 1 if ratios[k] >= min_ratio else 0
 
 
+def left_singular(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Left singular vectors and singular values of M (descending), from the eigenvalues of M Mᵀ.
+
+    Half the time of an SVD for the Hankel matrices here (90 x 91), and precise enough: the
+    singular values that matter lie within a few decades of the largest, and squaring them stays
+    far from the rounding floor."""
+    w, V = np.linalg.eigh(M @ M.T)
+    k = min(M.shape)  # a wide matrix's rank: the remaining eigenvalues are zero
+    return V[:, ::-1][:, :k], np.sqrt(np.maximum(w[::-1][:k], 0.0))
+
+
 def shift_invariance(P: np.ndarray, channels: int) -> np.ndarray:
     """A from P1 A = P2 by total least squares."""
     P1, P2 = P[:-channels], P[channels:]
     n = P.shape[1]
-    _, _, Vt = np.linalg.svd(np.hstack([P1, P2]), full_matrices=False)
-    V = Vt.T
+    C = np.hstack([P1, P2])
+    _, V = np.linalg.eigh(C.T @ C)  # right singular vectors of [P1 P2], ascending
+    V = V[:, ::-1]
     V12, V22 = V[:n, n:], V[n:, n:]
     return -V12 @ np.linalg.inv(V22)
 
@@ -106,14 +129,15 @@ def esprit(y: np.ndarray, u: np.ndarray | None, sample_time: float, rows: int = 
         Yp = project_out(Y, hankel(uu - uu.mean(axis=0), rows))
     else:
         Yp = Y
-    P, s, Vt = np.linalg.svd(Yp, full_matrices=False)
+    P, s = left_singular(Yp)
     # total least squares needs [P1 P2] to have at least 2n rows: P1 has rows - 1 block rows
     max_order = min(max_order, (rows - 1) * y.shape[1] // 2)
     n = order_by_floor(s, floor_factor, max_order) if rule == "floor" else order_by_gap(s, max_order)
     if n == 0:
         return EspritResult(s, 0, np.zeros(0, dtype=complex))
     A = shift_invariance(P[:, :n], y.shape[1])
-    z, share, amplitude = mode_shares(P[:, :n], s[:n], Vt[:n], A, y.shape[1])
+    Vt = (P[:, :n].T @ Yp) / np.maximum(s[:n, None], 1e-300)  # the first n right singular vectors
+    z, share, amplitude = mode_shares(P[:, :n], s[:n], Vt, A, y.shape[1])
     keep = np.abs(z) > 1e-12
     poles = np.log(z[keep].astype(complex)) / sample_time
     share, amplitude = share[keep], amplitude[keep]

@@ -2,12 +2,16 @@
 closed-loop signals (paper A, section 4 and Appendix C; flexfmu/control/esprit.py).
 
 It keeps the last `window` samples (2 s at 60 Hz) of the commanded reference (the exogenous input)
-and of the measured payload position, payload orientation and hub rate (each scaled by its RMS in
-the window), and every `update_every` samples (10 Hz) runs ESPRIT on them. A pole whose frequency
-and damping lie in the critical region, and whose mode carries at least `min_share` of the
-window's energy, raises `detected`; `critical_frequency` and `critical_damping` give the least
-damped such pole. The share test keeps the spurious poles that a noise-floor order fit places in
-the region (they carry a few per cent) from counting after large disturbances.
+and of the measured payload position, payload orientation and hub rate, and every `update_every`
+samples (10 Hz) runs ESPRIT on them. Each output channel is divided by its own noise level,
+estimated from the window (`channel_scaling` 'noise'), so that the noise is alike in every channel,
+as the noise floor of the singular values assumes; 'rms' divides by the channel's RMS instead (the
+sensor with the least signal then brings the most noise). A pole whose frequency and damping lie in
+the critical region, and whose mode carries at least `min_share` of the window's energy, raises
+`detected`; `critical_frequency` and `critical_damping` give the least damped such pole. The share
+test keeps the spurious poles that a noise-floor order fit places in the region (they carry a few
+per cent) from counting after large disturbances. The region reaches down to negative damping: a
+window that holds the onset of a swing (the release, an impulse) fits it as a growing mode.
 """
 from __future__ import annotations
 
@@ -28,7 +32,10 @@ class EspritIdentifier(Model):
     variables = (
         Variable("window", "parameter", 120, "", "Samples in the window (120: 2 s at 60 Hz)"),
         Variable("update_every", "parameter", 6, "", "Samples between updates (6: 10 Hz at 60 Hz)"),
-        Variable("block_rows", "parameter", 20, "", "Block rows of the Hankel matrices"),
+        Variable("block_rows", "parameter", 30, "", "Block rows of the Hankel matrices"),
+        Variable("max_order", "parameter", 20, "", "Largest model order the noise floor may give"),
+        Variable("channel_scaling", "parameter", "noise",
+                 description="'noise': each output over its noise level in the window; 'rms': over its RMS"),
         Variable("order_rule", "parameter", "floor", description="'floor' (noise floor) or 'gap' (largest gap)"),
         Variable("floor_factor", "parameter", 4.0, "", "Singular values above this many noise floors count"),
         Variable("min_share", "parameter", 0.15, "",
@@ -56,6 +63,10 @@ class EspritIdentifier(Model):
     def initialize(self, start_time: float) -> None:
         if int(self.window) < 3 * int(self.block_rows) or int(self.block_rows) < 2:
             raise ValueError("parameters 'window' and 'block_rows': need block_rows >= 2 and window >= 3 block_rows")
+        if self.channel_scaling not in ("noise", "rms"):
+            raise ValueError(f"parameter 'channel_scaling' = {self.channel_scaling!r}: give 'noise' or 'rms'")
+        if int(self.max_order) < 1:
+            raise ValueError(f"parameter 'max_order' = {self.max_order!r}: give at least 1")
         if self.order_rule not in ("floor", "gap"):
             raise ValueError(f"parameter 'order_rule' = {self.order_rule!r}: give 'floor' or 'gap'")
         if not self.region_f_min < self.region_f_max or not self.region_zeta_min < self.region_zeta_max:
@@ -64,16 +75,28 @@ class EspritIdentifier(Model):
         self._samples: deque[tuple[float, float, float, float]] = deque(maxlen=int(self.window))
         self._count = 0
 
+    def _channel_scale(self, y: np.ndarray) -> np.ndarray:
+        """What each output channel is divided by (0: the channel is constant and left out)."""
+        from ..control.esprit import noise_std
+
+        rms = np.sqrt(np.mean((y - y.mean(axis=0)) ** 2, axis=0))
+        if self.channel_scaling == "rms":
+            return rms
+        noise = noise_std(y)
+        # a noise-free or coarsely quantized channel shows no noise: its RMS stands in
+        return np.where(noise > 1e-9 * np.maximum(rms, 1e-300), noise, rms)
+
     def _update(self) -> None:
         from ..control.esprit import esprit
 
         data = np.array(self._samples)
         u, y = data[:, :1], data[:, 1:]
-        rms = np.sqrt(np.mean((y - y.mean(axis=0)) ** 2, axis=0))
-        y = y[:, rms > 0] / rms[rms > 0]
+        scale = self._channel_scale(y)
+        y = y[:, scale > 0] / scale[scale > 0]
         if y.shape[1] == 0:
             return
-        r = esprit(y, u, self.sample_time, int(self.block_rows), self.order_rule, self.floor_factor)
+        r = esprit(y, u, self.sample_time, int(self.block_rows), self.order_rule, self.floor_factor,
+                   int(self.max_order))
         self.order = int(r.order)
         for i in range(N_SINGULAR):
             setattr(self, f"singular_value_{i + 1}", float(r.singular_values[i]) if i < len(r.singular_values) else 0.0)
@@ -85,7 +108,7 @@ class EspritIdentifier(Model):
             self.critical_frequency = float(pole.imag / (2 * np.pi))
             self.critical_damping = float(-pole.real / abs(pole))
             k = int(np.argmin(np.abs(r.poles - pole)))
-            self.critical_amplitude = float(r.amplitudes[k] * rms[0]) if rms[0] > 0 else 0.0
+            self.critical_amplitude = float(r.amplitudes[k] * scale[0]) if scale[0] > 0 else 0.0
         self.updates += 1
 
     def step(self, time: float, step_size: float) -> None:

@@ -1,17 +1,21 @@
 """Supervisor: the self-tuning regulator's decision (paper A, section 4).
 
-It starts with the rigid design (pendulum_length_estimate 0). When ESPRIT detects a pole in the
-critical region in `persistence` consecutive updates, all within `tolerance` of their mean
+It starts with the rigid design (pendulum_length_estimate 0). When ESPRIT detects a steady pole in
+the critical region in `persistence` consecutive updates, all within `tolerance` of their mean
 frequency, it maps their mean frequency to a pendulum length through the closed loop of the rigid
 design (eq. 13, an interpolation table from
-flexfmu/control/adaptation.py), correcting for the slower swing of a large amplitude, and raises
+flexfmu/control/adaptation.py), correcting for the slower swing of a large amplitude
+(flexfmu/control/swing.py), and raises
 `adapted`; the controller then switches to the design for that length. Nothing in the region,
-nothing changes.
+nothing changes. A detection damped less than `steady_damping` (a growing pole: the window holds the
+onset of the swing, and its frequency is still settling) neither counts towards the persistence nor
+breaks it.
 """
 from __future__ import annotations
 
 from collections import deque
 
+from ..control.region import STEADY_DAMPING
 from ..model import Model
 from ..variables import Variable
 
@@ -22,9 +26,12 @@ class Supervisor(Model):
     variables = (
         Variable("persistence", "parameter", 5, "", "Consecutive detections needed to adapt (0.5 s at 10 Hz)"),
         Variable("tolerance", "parameter", 0.05, "", "Largest relative spread of the detected frequencies"),
+        Variable("steady_damping", "parameter", STEADY_DAMPING, "",
+                 "Detections damped less than this (growing: a swing's onset) are not identified from"),
         Variable("position_weight", "parameter", 0.15, "m", "Position weight of the rigid design (for eq. 13)"),
         Variable("detected", "input", False, "", "ESPRIT: a pole lies in the critical region"),
         Variable("critical_frequency", "input", 0.0, "Hz", "ESPRIT: frequency of that pole"),
+        Variable("critical_damping", "input", 0.0, "", "ESPRIT: damping ratio of that pole"),
         Variable("critical_amplitude", "input", 0.0, "m", "ESPRIT: its mode's amplitude in the payload position"),
         Variable("updates", "input", 0, "", "ESPRIT: updates so far"),
         Variable("adapted", "output", False, "", "The controller has been scheduled for a pendulum"),
@@ -37,7 +44,8 @@ class Supervisor(Model):
 
         if int(self.persistence) < 1 or not self.tolerance > 0:
             raise ValueError("parameters 'persistence' (>= 1) and 'tolerance' (> 0) define the adaptation rule")
-        length_from_pole(2.0, self.position_weight)  # build the eq. 13 table now, not mid-run
+        length_from_pole(2.0, self.position_weight, 0.004)  # build the eq. 13 table and the swing
+        # correction now, not mid-run
         self._seen = 0
         self._recent: deque[float] = deque(maxlen=int(self.persistence))
 
@@ -49,6 +57,8 @@ class Supervisor(Model):
         self._seen = self.updates
         if not self.detected:
             self._recent.clear()
+            return
+        if self.critical_damping < self.steady_damping:
             return
         self._recent.append(self.critical_frequency)
         if len(self._recent) < int(self.persistence):

@@ -1,0 +1,94 @@
+"""How much slower a large swing runs than the linear pendulum root, under the rigid design.
+
+ESPRIT sees the pendulum swinging at tens of degrees, and a large swing is slower than the linear
+closed loop of eq. 13: for a pendulum hanging from a fixed point by 1 − θ²/16 at amplitude θ, and
+on the pad, which moves with it, by more. Here the coefficient c of f(θ) = f_linear (1 − c θ²) is
+measured on the nonlinear models themselves (PendulumArm, the vision and hub-rate Sensors without
+noise, the rigid LqgController; the paper's rates and 30 ms vision delay): the pendulum is let go at
+`release_angle` for pendulums of 1.5, 2.0 and 2.5 Hz, and c is fitted by least squares to every
+swing cycle's frequency (between upward zero crossings of the pendulum angle) against its amplitude.
+It is the model's knowledge, like eq. 13: on hardware it carries the model's error.
+"""
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import numpy as np
+
+FREQUENCIES_HZ = (1.5, 2.0, 2.5)
+
+
+def _swing(length: float, release_angle: float, position_weight: float, duration: float
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """Times (s) and pendulum angles (rad) at 60 Hz of a free swing under the rigid design."""
+    from ..models.lqg_controller import LqgController
+    from ..models.pendulum_arm import PendulumArm
+    from ..models.sensor import Sensor
+
+    arm = PendulumArm()
+    arm.pendulum_length, arm.release_angle, arm.pendulum_locked = length, release_angle, False
+    controller = LqgController()
+    # only the rigid design runs (design_length stays 0); one dynamic design is the least the bank holds
+    controller.position_weight, controller.design_lengths = position_weight, "0.0621"
+    sensors = [Sensor(), Sensor(), Sensor()]
+    for sensor, delay in zip(sensors, (0.03, 0.03, 0.0)):
+        sensor.sample_period, sensor.delay = 1 / 60, delay
+
+    def measured() -> tuple[float, float, float]:
+        return arm.payload_position, arm.payload_orientation, arm.hub_rate
+
+    arm.initialize(0.0)
+    for sensor, value in zip(sensors, measured()):
+        sensor.true_value = value
+        sensor.initialize(0.0)
+    controller.initialize(0.0)
+    fine, ticks = 1 / 300, 5  # the sensors' 1/300 s, five per control sample
+    times, angles = [], []
+    for k in range(round(duration / fine)):
+        t = k * fine
+        for sensor, value in zip(sensors, measured()):
+            sensor.true_value = value
+            sensor.update_outputs(t)
+        if k % ticks == 0:
+            (controller.payload_position_measured, controller.payload_orientation_measured,
+             controller.hub_rate_measured) = (s.measured_value for s in sensors)
+            controller.update_outputs(t)
+            arm.hub_torque = controller.hub_torque
+            arm.step(t, ticks * fine)
+            controller.step(t, ticks * fine)
+            times.append(t + ticks * fine)
+            angles.append(arm.pendulum_angle)
+        for sensor in sensors:
+            sensor.step(t, fine)
+    return np.array(times), np.array(angles)
+
+
+def cycles(times: np.ndarray, angles: np.ndarray) -> list[tuple[float, float]]:
+    """(frequency Hz, amplitude rad) of each full cycle between upward zero crossings."""
+    rising = np.flatnonzero((angles[:-1] < 0) & (angles[1:] >= 0))
+    crossings = times[rising] + (times[rising + 1] - times[rising]) * -angles[rising] / (
+        angles[rising + 1] - angles[rising])
+    out = []
+    for a, b in zip(crossings[:-1], crossings[1:]):
+        inside = (times >= a) & (times < b)
+        out.append((1 / (b - a), float(np.max(np.abs(angles[inside])))))
+    return out
+
+
+@lru_cache(maxsize=4)
+def slowdown_coefficient(position_weight: float = 0.15, release_angle: float = math.pi / 4,
+                         duration: float = 4.0) -> float:
+    """c in f(θ) = f_linear (1 − c θ²) for the rigid design's pendulum root (see the module)."""
+    from .adaptation import length_of, rigid_design_roots
+
+    roots = rigid_design_roots(position_weight)
+    x, y = [], []
+    for hz in FREQUENCIES_HZ:
+        length = length_of(hz)
+        linear = float(np.interp(hz, roots[:, 0], roots[:, 2]))
+        for f, amplitude in cycles(*_swing(length, release_angle, position_weight, duration)):
+            x.append(amplitude ** 2)
+            y.append(1 - f / linear)
+    x, y = np.array(x), np.array(y)
+    return float(x @ y / (x @ x))
