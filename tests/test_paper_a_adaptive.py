@@ -117,6 +117,9 @@ def test_adaptive_report_over_frequencies_and_seeds(tmp_path, project_fmus):
     assert set(data["frequencies"]) == {"1.5", "1.75", "2.0", "2.25", "2.5"}
     assert data["disturbance"] == {"runs": 1, "false_adaptations": 0}
     assert all(s["adapted"]["median"] == 1.0 for s in data["frequencies"].values())
+    assert set(data["reference"]) == set(data["frequencies"])
+    # without sensor noise the design for the true pendulum settles the payload well within 2 mm
+    assert all(s["payload_error_mm"]["median"] < 1.0 for s in data["reference_noise_free"].values())
     for fig in ("fig15_singular_values.png", "fig16_drop.png", "fig17_disturbance.png"):
         assert (tmp_path / fig).read_bytes()[:4] == b"\x89PNG"
 

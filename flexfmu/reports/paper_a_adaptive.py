@@ -61,6 +61,58 @@ class DropMetric:
 
 
 @dataclass(frozen=True)
+class ReferenceMetric:
+    """The dynamic design for the true pendulum from the start (no identification): what the
+    adaptive run could reach at best. `payload_error_mm` as in DropMetric; `within_5_deg_after_release`."""
+
+    name: str
+    names = ("within_5_deg_after_release", "payload_error_mm")
+
+    def __call__(self, result: Any, params: dict[str, Any]) -> float:
+        t = result.time
+        if self.name == "within_5_deg_after_release":
+            out = t[np.degrees(np.abs(result["arm.pendulum_angle"])) > 5]
+            return float(out[-1] - RELEASE) if len(out) else 0.0
+        if self.name == "payload_error_mm":
+            return float(1000 * np.max(np.abs(result["arm.payload_position"][t >= t[-1] - 2.0])))
+        raise ValueError(self.name)
+
+
+SENSORS = ("vision_position", "vision_orientation", "hub_rate_sensor")
+
+
+def reference_runs(out: Path, seeds: int, workers: int | None, noise: bool = True
+                   ) -> dict[float, dict[str, dict[str, float]]]:
+    """ReferenceMetric over FREQUENCIES x seeds: pendulum_release.ssd released at RELEASE with the
+    controller fixed on the design for the true length, as long as the adaptive drop; with
+    `noise` False the sensors are noise-free (and one seed is enough)."""
+    from ..sweeps import sweep
+
+    stats = {}
+    for f in FREQUENCIES:
+        length = length_of(f)
+        grid = {"arm.pendulum_length": [length], "controller.design_length": [length],
+                "scenario.table": [f"0 0 0; {RELEASE} 0 0; {RELEASE} 0 1"]}
+        if not noise:
+            grid.update({f"{sensor}.noise_std": [0.0] for sensor in SENSORS})
+        runs = sweep(SYSTEMS / "pendulum_release.ssd", grid, seeds if noise else 1,
+                     out=out / "runs" / f"reference_{f}" if noise else out / "runs" / f"reference_{f}_noise_free",
+                     metrics={n: ReferenceMetric(n) for n in ReferenceMetric.names}, stop_time=10.0,
+                     outputs=("arm.pendulum_angle", "arm.payload_position"), workers=workers)
+        stats[f] = _stats([r for r in runs.rows if r["status"] == "ok"], ReferenceMetric.names)
+    return stats
+
+
+def _stats(rows: list[dict], names: tuple[str, ...]) -> dict[str, dict[str, float]]:
+    stats = {}
+    for n in names:
+        v = np.array([r["metrics"][n] for r in rows], dtype=float)
+        stats[n] = {"median": float(np.median(v)) if len(v) else math.nan,
+                    "worst": float(np.max(np.abs(v))) if len(v) else math.nan}
+    return stats
+
+
+@dataclass(frozen=True)
 class FalseAdaptation:
     """1 if the supervisor adapted before the pendulum was excited (disturbance test: before 7 s)."""
 
@@ -82,14 +134,13 @@ def report(out: Path, seeds: int = 10, workers: int | None = None) -> Path:
                   out=out / "runs" / "drop", metrics=metrics, outputs=OUTPUTS, workers=workers)
     dist = sweep(SYSTEMS / "adaptive_disturbance.ssd", {}, seeds, out=out / "runs" / "disturbance",
                  metrics={"false_adaptation": FalseAdaptation()}, outputs=OUTPUTS, workers=workers)
-    table, data = [], {"frequencies": {}, "disturbance": {}}
+    reference = reference_runs(out, seeds, workers)
+    noise_free = reference_runs(out, seeds, workers, noise=False)
+    table, data = [], {"frequencies": {}, "disturbance": {}, "reference": {str(f): v for f, v in reference.items()},
+                       "reference_noise_free": {str(f): v for f, v in noise_free.items()}}
     for f in FREQUENCIES:
         rows = [r for r in drops.rows if r["status"] == "ok" and abs(r["parameters"]["arm.pendulum_length"] - length_of(f)) < 1e-12]
-        stats = {}
-        for n in DropMetric.names:
-            v = np.array([r["metrics"][n] for r in rows], dtype=float)
-            stats[n] = {"median": float(np.median(v)) if len(v) else math.nan,
-                        "worst": float(np.max(np.abs(v))) if len(v) else math.nan}
+        stats = _stats(rows, DropMetric.names)
         data["frequencies"][str(f)] = stats
         table.append((f, stats, len(rows)))
     false = [r["metrics"]["false_adaptation"] for r in dist.rows if r["status"] == "ok"]
@@ -151,18 +202,28 @@ def report(out: Path, seeds: int = 10, workers: int | None = None) -> Path:
           f"{seeds} seeds. Median (worst over seeds). Targets: detection at most 1.5 s after the release, identified "
           "frequency within 3 %, pendulum within 5 deg at most 3 s after the swap, payload within 2 mm, no false "
           "adaptation.", "",
-          "| pendulum | runs | detection | adaptation | frequency error | within 5 deg after swap | payload error |",
-          "|---|---|---|---|---|---|---|"]
+          "The last three columns are the reference: the dynamic design for the true pendulum from the start "
+          "(pendulum_release, released at the same time, same seeds), what adaptation could reach at best, and "
+          "its payload error without sensor noise (one run).", "",
+          "| pendulum | runs | detection | adaptation | frequency error | within 5 deg after swap | payload error | "
+          "reference: within 5 deg after release | reference: payload error | reference, no sensor noise: "
+          "payload error |",
+          "|---|---|---|---|---|---|---|---|---|---|"]
     for f, s, n in table:
+        ref = reference[f]
         md.append(f"| {f:.2f} Hz | {n} | {cell(s['detection_delay'])} | {cell(s['adaptation_delay'])} | "
                   f"{s['frequency_error_percent']['median']:+.1f} % (worst {s['frequency_error_percent']['worst']:.1f}) | "
-                  f"{cell(s['within_5_deg_after_swap'])} | {cell(s['payload_error_mm'], unit='mm')} |")
+                  f"{cell(s['within_5_deg_after_swap'])} | {cell(s['payload_error_mm'], unit='mm')} | "
+                  f"{cell(ref['within_5_deg_after_release'])} | {cell(ref['payload_error_mm'], unit='mm')} | "
+                  f"{noise_free[f]['payload_error_mm']['median']:.2f} mm |")
     md += ["", f"Disturbance test: {data['disturbance']['false_adaptations']} false adaptations in "
            f"{data['disturbance']['runs']} runs.", "",
-           "The identified frequency is low after a 45 deg drop: a large swing runs slower than the linear "
-           "pendulum (about 4 % at 45 deg), and the regulator adapts within the first swings. After a small "
-           "excitation (the disturbance test's second impulse) it is within 1 %. The dynamic designs tolerate the "
-           "error (stable from 0.75 to 1.5 times their frequency, report paper-a-lqg).", "",
+           "Detection and adaptation delays are after the release; 'within 5 deg' is the last time the pendulum is "
+           "outside 5 deg, after the swap; the payload error is the largest payload position in the run's last 2 s. "
+           "A 45 deg swing runs slower than the linear closed loop, by c theta^2 with c measured on the nonlinear "
+           "models (flexfmu/control/swing.py); the supervisor corrects for it from the mode's amplitude. Compare "
+           "the payload error with the references: where the design known from the start does no better, the "
+           "payload error is the closed loop's response to the sensor noise, not the identifier's doing.", "",
            *[f"![{f}]({f})" for f in figures], ""]
     (out / "report.md").write_text("\n".join(md))
     (out / "paper_a_adaptive.json").write_text(json.dumps(data, indent=1, default=float))
