@@ -118,9 +118,10 @@ def mode_shares(P: np.ndarray, s: np.ndarray, Vt: np.ndarray, A: np.ndarray, cha
     return z, energy / energy.sum(), amplitude
 
 
-def esprit(y: np.ndarray, u: np.ndarray | None, sample_time: float, rows: int = 20, rule: str = "floor",
-           floor_factor: float = 4.0, max_order: int = 12) -> EspritResult:
-    """The excited poles of the window (y: samples x outputs, u: samples x inputs or None)."""
+def esprit(y: np.ndarray, u: np.ndarray | None, sample_time: float, rows: int = 30, rule: str = "floor",
+           floor_factor: float = 4.0, max_order: int = 20) -> EspritResult:
+    """The excited poles of the window (y: samples x outputs, u: samples x inputs or None). The
+    defaults are the EspritIdentifier's (for 120 samples of three outputs at 60 Hz)."""
     y = np.asarray(y, dtype=float)
     y = y - y.mean(axis=0)
     Y = hankel(y, rows)
