@@ -95,6 +95,21 @@ def test_drop_is_detected_identified_and_damped(project_fmus):
     assert t[phi > 5][-1] - adapted < 3.0
 
 
+def test_drop_during_a_slew_is_detected_and_damped_before_the_slew_ends(project_fmus):
+    """Fig. 18: the pendulum is let go at 1 s as a 60 cm slew begins (to 5 s)."""
+    r = run_system(SYSTEMS / "adaptive_drop_slew.ssd", outputs=OUTPUTS + ["arm.hub_angle"])
+    t = r.time
+    detected = t[(t >= 1.0) & (r["esprit.detected"] > 0)][0]
+    adapted = t[np.argmax(r["supervisor.adapted"] > 0)]
+    assert detected - 1.0 <= 1.5 and adapted < 5.0  # identified while slewing
+    length = r["supervisor.pendulum_length_estimate"][-1]
+    assert math.sqrt(9.81 / length) / (2 * math.pi) == pytest.approx(2.0, rel=0.04)
+    phi = np.degrees(np.abs(r["arm.pendulum_angle"]))
+    assert t[phi > 5][-1] < 6.0
+    assert r["arm.payload_position"][-1] == pytest.approx(0.6, abs=0.01)
+    assert np.degrees(np.ptp(r["arm.hub_angle"])) > 25  # 60 cm at the 1.2 m arm's tip
+
+
 def test_main_job_prints_detection_identification_and_settling(tmp_path, project_fmus, capsys):
     from flexfmu.cli import main
 
