@@ -1,6 +1,8 @@
 """ESPRIT time per update (target <= 1 ms): the EspritIdentifier model with its defaults (2 s
 window at 60 Hz of three outputs and one input, 30 block rows, order up to 20, noise scaling of the
-channels), and the adaptive drop system against real time (target >= 100x).
+channels; and, for the trade-off, the earlier 20 rows and order up to 12: faster, and 4-9 % off in
+identified frequency where the defaults are 0.3-1.6 %), and the adaptive drop system against real
+time (target >= 100x).
 
 Run: python benchmarks/esprit_speed.py [--updates 200]
 """
@@ -21,12 +23,11 @@ from _timing import best_wall
 SYSTEM = Path(__file__).resolve().parent.parent / "systems" / "paper_a" / "adaptive_drop.ssd"
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--updates", type=int, default=200)
-    args = parser.parse_args()
+def update_time(rows: int, max_order: int, updates: int) -> tuple[float, EspritIdentifier]:
+    """Seconds per update of an EspritIdentifier holding a window of a noisy 2.1 Hz swing."""
     rng = np.random.default_rng(0)
     model = EspritIdentifier()
+    model.block_rows, model.max_order = rows, max_order
     model.initialize(0.0)
     for k in range(model.window):
         t = k / 60
@@ -38,11 +39,19 @@ def main() -> None:
         model.step(t, 1 / 60)
     model._update()
     started = time.perf_counter()
-    for _ in range(args.updates):
+    for _ in range(updates):
         model._update()
-    per = (time.perf_counter() - started) / args.updates
-    print(f"EspritIdentifier update, {model.window} samples x 3 outputs + 1 input, {model.block_rows} block rows, "
-          f"order {model.order} (max {model.max_order}): {1000 * per:.2f} ms per update (target <= 1 ms)")
+    return (time.perf_counter() - started) / updates, model
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--updates", type=int, default=200)
+    args = parser.parse_args()
+    for rows, max_order in ((30, 20), (20, 12)):  # the defaults; the earlier, faster and less accurate choice
+        per, model = update_time(rows, max_order, args.updates)
+        print(f"EspritIdentifier update, {model.window} samples x 3 outputs + 1 input, {rows} block rows, "
+              f"order {model.order} (max {max_order}): {1000 * per:.2f} ms per update (target <= 1 ms)")
     build_fmus()
     run_system(SYSTEM, stop_time=0.1)
     wall = best_wall(lambda: run_system(SYSTEM), 3)
