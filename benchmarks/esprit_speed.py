@@ -1,7 +1,7 @@
 """ESPRIT time per update (target <= 1 ms): the EspritIdentifier model with its defaults (2 s
 window at 60 Hz of three outputs and one input, 30 block rows, order up to 20, noise scaling of the
 channels; and, for the trade-off, the earlier 20 rows and order up to 12: faster, but on recorded
-drop windows, 6 seeds x 5 pendulums, its identified frequency was 2.7-7.8 % low (median) where the
+drop windows, 10 seeds x 5 pendulums, its identified frequency was 2.7-7.8 % low (median) where the
 defaults gave 0.3-1.6 %), and the adaptive drop system against real time (target >= 100x).
 
 Run: python benchmarks/esprit_speed.py [--updates 200]
