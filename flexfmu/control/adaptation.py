@@ -9,8 +9,7 @@ from functools import lru_cache
 import numpy as np
 
 from .lqg import Weights, closed_loop, design, pendulum_root
-from .region import (REGION_F_MAX, REGION_F_MIN, REGION_ZETA_MAX, REGION_ZETA_MIN,  # noqa: F401 (re-exported)
-                     STEADY_DAMPING)
+from .region import REGION_F_MAX, REGION_F_MIN, REGION_ZETA_MAX, REGION_ZETA_MIN  # noqa: F401 (re-exported)
 
 PENDULUM_RANGE_HZ = (1.5, 2.5)  # sqrt(g/l) of the pendulums the experiment can set
 
@@ -65,7 +64,7 @@ def length_from_pole(frequency_hz: float, position_weight: float = Weights().pay
     """Eq. 13 inverted: the pendulum length whose rigid-design root has this frequency.
 
     A large swing runs slower than the linear closed loop, by c θ² at amplitude θ with c measured
-    on the nonlinear models (flexfmu/control/swing.py; about 0.087, against 1/16 for a pendulum
+    on the nonlinear models (flexfmu/control/swing.py; about 0.086, against 1/16 for a pendulum
     hanging from a fixed point). Given the mode's amplitude in the payload position, θ is taken from
     the mode's |Yp/φ| in the model and the observed frequency raised by that factor before the
     table is read."""

@@ -83,7 +83,7 @@ class EspritIdentifier(Model):
         if self.channel_scaling == "rms":
             return rms
         noise = noise_std(y)
-        # a noise-free or coarsely quantized channel shows no noise: its RMS stands in
+        # a noise-free channel no rougher than a parabola has zero third differences: its RMS stands in
         return np.where(noise > 1e-9 * np.maximum(rms, 1e-300), noise, rms)
 
     def _update(self) -> None:
