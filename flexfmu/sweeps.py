@@ -1,5 +1,8 @@
 """Sweeps: one system over the cartesian product of a parameter grid and noise seeds.
 
+A grid is a mapping of parameter to values (their cartesian product), or a sequence of mappings,
+each one point (for parameters that vary together).
+
 Every run is a co-simulation in a worker process (FMUs hold an interpreter and native state, so an
 instance is never shared between runs in flight), locally in a process pool whose workers are
 replaced every `recycle` runs, or on an existing Dask cluster (`scheduler="tcp://host:port"`; the
@@ -33,6 +36,7 @@ import numpy as np
 from . import __version__
 
 Metric = Callable[[Any, Mapping[str, Any]], float]
+Grid = Mapping[str, Sequence[Any]] | Sequence[Mapping[str, Any]]
 
 
 @dataclass(frozen=True)
@@ -93,15 +97,23 @@ def _hash_files(paths: Iterable[Path]) -> str:
     return h.hexdigest()
 
 
-def plan(system: str | Path, grid: Mapping[str, Sequence[Any]], seeds: int | Sequence[int],
+def grid_points(grid: Grid) -> tuple[list[str], list[dict[str, Any]]]:
+    """The parameter names and the points of a grid (see the module's documentation)."""
+    if isinstance(grid, Mapping):
+        names = list(grid)
+        return names, [dict(zip(names, values)) for values in itertools.product(*(grid[n] for n in names))] or [{}]
+    points = [dict(point) for point in grid] or [{}]
+    return list(dict.fromkeys(name for point in points for name in point)), points
+
+
+def plan(system: str | Path, grid: Grid, seeds: int | Sequence[int],
          stop_time: float | None = None) -> tuple[list[tuple[dict[str, Any], int | None, str]], str]:
     """The runs (parameters, seed, run name) of a sweep, checked against the system before anything runs."""
     from .master.ssp import load_system
 
     system = Path(system)
     seed_list = list(range(seeds)) if isinstance(seeds, int) else list(seeds)
-    names = list(grid)
-    combos = [dict(zip(names, values)) for values in itertools.product(*(grid[n] for n in names))] or [{}]
+    _, combos = grid_points(grid)
     desc = load_system(system, stop_time=stop_time, parameters=combos[0], seed=seed_list[0] if seed_list else None)
     for combo in combos[1:]:  # every grid point must be valid: bad input never half-runs
         load_system(system, stop_time=stop_time, parameters=combo, build=False)
@@ -206,18 +218,18 @@ def _outcomes(specs: list[RunSpec], workers: int, scheduler: str | None, recycle
         pool.join()
 
 
-def sweep(system: str | Path, grid: Mapping[str, Sequence[Any]] | None = None, seeds: int | Sequence[int] = 1, *,
+def sweep(system: str | Path, grid: Grid | None = None, seeds: int | Sequence[int] = 1, *,
           out: str | Path, metrics: Mapping[str, Metric] | None = None, stop_time: float | None = None,
           outputs: Sequence[str] | None = None, workers: int | None = None, scheduler: str | None = None,
           recycle: int = 50, progress: bool = True,
           on_result: Callable[[dict[str, Any]], None] | None = None) -> SweepResult:
     """Run `system` over grid × seeds; see the module's documentation for what is stored where."""
-    grid = dict(grid or {})
+    grid = grid or {}
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     metrics = dict(metrics or {})
     runs, _ = plan(system, grid, seeds, stop_time)
-    params, metric_names = list(grid), list(metrics)
+    params, metric_names = grid_points(grid)[0], list(metrics)
     previous = {r["run"]: r for r in read_index(out)}
     rows: dict[str, dict[str, Any]] = {}
     todo = []

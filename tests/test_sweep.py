@@ -46,6 +46,23 @@ def test_local_sweep_runs_the_grid_by_seeds_and_stores_every_run(tmp_path, proje
     assert len(set(noisy)) == 3  # three seeds, three noises
 
 
+def test_a_grid_of_points_varies_parameters_together(tmp_path, project_fmus):
+    """A sequence of mappings is the points themselves, not a product: two points, two seeds, four
+    runs; the same point named as a one-value product is the same run (same name, reused)."""
+    path, out = system(tmp_path, project_fmus), tmp_path / "out"
+    points = [{"vision.gain": 1.0, "vision.offset": 0.0}, {"vision.gain": 2.0, "vision.offset": 0.5}]
+    r = sweep(path, points, 2, out=out, metrics=METRICS, workers=1, progress=False)
+    assert len(r.rows) == 4 and not r.failed
+    index = read_index(out)
+    assert [(row["vision.gain"], row["vision.offset"]) for row in index] == [("1.0", "0.0")] * 2 + [("2.0", "0.5")] * 2
+    for row in index:
+        top = np.load(out / "runs" / f"{row['run']}.npz")["signal:vision.measured_value"].max()
+        assert top == pytest.approx(float(row["vision.gain"]) * 0.5 + float(row["vision.offset"]))
+    again = sweep(path, {"vision.gain": [2.0], "vision.offset": [0.5]}, 2, out=out, metrics=METRICS, workers=1,
+                  progress=False)
+    assert (again.ran, again.skipped) == (0, 2)
+
+
 def test_sweep_resumes_skipping_completed_runs_and_redoing_missing_ones(tmp_path, project_fmus):
     path, out = system(tmp_path, project_fmus), tmp_path / "out"
     first = sweep(path, {"vision.gain": [1.0, 2.0]}, 2, out=out, metrics=METRICS, workers=1, progress=False)

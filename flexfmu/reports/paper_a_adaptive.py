@@ -85,22 +85,20 @@ def reference_runs(out: Path, seeds: int, workers: int | None, noise: bool = Tru
                    ) -> dict[float, dict[str, dict[str, float]]]:
     """ReferenceMetric over FREQUENCIES x seeds: pendulum_release.ssd released at RELEASE with the
     controller fixed on the design for the true length, as long as the adaptive drop; with
-    `noise` False the sensors are noise-free (and one seed is enough)."""
+    `noise` False the sensors are noise-free (and one seed is enough). One sweep, its points the
+    frequencies (pendulum and design length vary together)."""
     from ..sweeps import sweep
 
-    stats = {}
-    for f in FREQUENCIES:
-        length = length_of(f)
-        grid = {"arm.pendulum_length": [length], "controller.design_length": [length],
-                "scenario.table": [f"0 0 0; {RELEASE} 0 0; {RELEASE} 0 1"]}
-        if not noise:
-            grid.update({f"{sensor}.noise_std": [0.0] for sensor in SENSORS})
-        runs = sweep(SYSTEMS / "pendulum_release.ssd", grid, seeds if noise else 1,
-                     out=out / "runs" / f"reference_{f}" if noise else out / "runs" / f"reference_{f}_noise_free",
-                     metrics={n: ReferenceMetric(n) for n in ReferenceMetric.names}, stop_time=10.0,
-                     outputs=("arm.pendulum_angle", "arm.payload_position"), workers=workers)
-        stats[f] = _stats([r for r in runs.rows if r["status"] == "ok"], ReferenceMetric.names)
-    return stats
+    quiet = {f"{sensor}.noise_std": 0.0 for sensor in SENSORS} if not noise else {}
+    points = [{"arm.pendulum_length": length_of(f), "controller.design_length": length_of(f),
+               "scenario.table": f"0 0 0; {RELEASE} 0 0; {RELEASE} 0 1", **quiet} for f in FREQUENCIES]
+    runs = sweep(SYSTEMS / "pendulum_release.ssd", points, seeds if noise else 1,
+                 out=out / "runs" / ("reference" if noise else "reference_noise_free"),
+                 metrics={n: ReferenceMetric(n) for n in ReferenceMetric.names}, stop_time=10.0,
+                 outputs=("arm.pendulum_angle", "arm.payload_position"), workers=workers)
+    return {f: _stats([r for r in runs.rows if r["status"] == "ok"
+                       and abs(r["parameters"]["arm.pendulum_length"] - length_of(f)) < 1e-12], ReferenceMetric.names)
+            for f in FREQUENCIES}
 
 
 def _stats(rows: list[dict], names: tuple[str, ...]) -> dict[str, dict[str, float]]:
