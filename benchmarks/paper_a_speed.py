@@ -12,6 +12,7 @@ from pathlib import Path
 
 from flexfmu import build_fmus, load_system, run_system
 from flexfmu.models import LqgController, PendulumArm, Scenario, Sensor
+from flexfmu.models.pendulum_loop import PendulumLoop
 
 from _timing import best_wall
 
@@ -19,40 +20,18 @@ SYSTEM = Path(__file__).resolve().parent.parent / "systems" / "paper_a" / "pendu
 
 
 def plain_loop(stop: float) -> float:
-    """The models of the system, wired by hand: 1/300 s ticks, arm/controller/hub sensor every 5th."""
+    """The models of the system, wired by hand (flexfmu.models.pendulum_loop): seconds for `stop`."""
     desc = load_system(SYSTEM)
     models = {"scenario": Scenario(), "arm": PendulumArm(), "vision_position": Sensor(),
               "vision_orientation": Sensor(), "hub_rate_sensor": Sensor(), "controller": LqgController()}
     for name, model in models.items():
         for k, v in desc.components[name].parameters.items():
             setattr(model, k, v)
-    sc, arm, vp, vo, hr, ct = models.values()
-    for m in (sc, arm):
-        m.initialize(0.0)
-    for s, src in ((vp, arm.payload_position), (vo, arm.payload_orientation), (hr, arm.hub_rate)):
-        s.true_value = src
-        s.initialize(0.0)
-    ct.initialize(0.0)
-    fine, coarse = 1 / 300, 1 / 60
-    n = round(stop / fine)
+    loop = PendulumLoop(models["arm"], models["vision_position"], models["vision_orientation"],
+                        models["hub_rate_sensor"], models["controller"], models["scenario"])
+    loop.initialize()
     started = time.perf_counter()
-    for k in range(n):
-        t = k * fine
-        slow = k % 5 == 0
-        vp.true_value, vo.true_value = arm.payload_position, arm.payload_orientation
-        vp.update_outputs(t)
-        vo.update_outputs(t)
-        if slow:
-            hr.true_value = arm.hub_rate
-            hr.update_outputs(t)
-            ct.payload_position_measured, ct.payload_orientation_measured = vp.measured_value, vo.measured_value
-            ct.hub_rate_measured, ct.reference = hr.measured_value, sc.signal_1
-            ct.update_outputs(t)
-            arm.hub_torque, arm.pendulum_release = ct.hub_torque, sc.signal_2
-            for m in (sc, hr, ct, arm):
-                m.step(t, coarse)
-        vp.step(t, fine)
-        vo.step(t, fine)
+    loop.run(stop)
     return time.perf_counter() - started
 
 

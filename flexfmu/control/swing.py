@@ -22,9 +22,8 @@ FREQUENCIES_HZ = (1.5, 2.0, 2.5)
 def _swing(length: float, release_angle: float, position_weight: float, duration: float
            ) -> tuple[np.ndarray, np.ndarray]:
     """Times (s) and pendulum angles (rad) at 60 Hz of a free swing under the rigid design."""
-    from ..models.lqg_controller import LqgController
-    from ..models.pendulum_arm import PendulumArm
-    from ..models.sensor import Sensor
+    from ..models import LqgController, PendulumArm, Sensor
+    from ..models.pendulum_loop import PendulumLoop
 
     arm = PendulumArm()
     arm.pendulum_length, arm.release_angle, arm.pendulum_locked = length, release_angle, False
@@ -34,33 +33,15 @@ def _swing(length: float, release_angle: float, position_weight: float, duration
     sensors = [Sensor(), Sensor(), Sensor()]
     for sensor, delay in zip(sensors, (0.03, 0.03, 0.0)):
         sensor.sample_period, sensor.delay = 1 / 60, delay
-
-    def measured() -> tuple[float, float, float]:
-        return arm.payload_position, arm.payload_orientation, arm.hub_rate
-
-    arm.initialize(0.0)
-    for sensor, value in zip(sensors, measured()):
-        sensor.true_value = value
-        sensor.initialize(0.0)
-    controller.initialize(0.0)
-    fine, ticks = 1 / 300, 5  # the sensors' 1/300 s, five per control sample
+    loop = PendulumLoop(arm, *sensors, controller)
+    loop.initialize()
     times, angles = [], []
-    for k in range(round(duration / fine)):
-        t = k * fine
-        for sensor, value in zip(sensors, measured()):
-            sensor.true_value = value
-            sensor.update_outputs(t)
-        if k % ticks == 0:
-            (controller.payload_position_measured, controller.payload_orientation_measured,
-             controller.hub_rate_measured) = (s.measured_value for s in sensors)
-            controller.update_outputs(t)
-            arm.hub_torque = controller.hub_torque
-            arm.step(t, ticks * fine)
-            controller.step(t, ticks * fine)
-            times.append(t + ticks * fine)
-            angles.append(arm.pendulum_angle)
-        for sensor in sensors:
-            sensor.step(t, fine)
+
+    def record(t: float) -> None:
+        times.append(t)
+        angles.append(arm.pendulum_angle)
+
+    loop.run(duration, record)
     return np.array(times), np.array(angles)
 
 
