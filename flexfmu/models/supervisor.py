@@ -40,12 +40,14 @@ class Supervisor(Model):
     )
 
     def initialize(self, start_time: float) -> None:
-        from ..control.adaptation import length_from_pole
+        from ..control.adaptation import rigid_design_roots
+        from ..control.swing import slowdown_coefficient
 
         if int(self.persistence) < 1 or not self.tolerance > 0:
             raise ValueError("parameters 'persistence' (>= 1) and 'tolerance' (> 0) define the adaptation rule")
-        length_from_pole(2.0, self.position_weight, 0.004)  # build the eq. 13 table and the swing
-        # correction now, not mid-run
+        # the eq. 13 table and the swing correction (cached per process), now and not mid-run
+        rigid_design_roots(self.position_weight)
+        slowdown_coefficient(self.position_weight)
         self._seen = 0
         self._recent: deque[float] = deque(maxlen=int(self.persistence))
 
