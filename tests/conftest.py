@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import subprocess
+import sys
 from pathlib import Path
 
 import fmpy
@@ -12,6 +13,8 @@ from flexfmu.gateway import device
 
 TESTS = Path(__file__).parent
 PROJECT = TESTS.parent
+ORDINARY_PATH = "/usr/bin:/bin"
+VERSION = f"python{sys.version_info.major}.{sys.version_info.minor}"
 
 
 @pytest.fixture(scope="session")
@@ -35,6 +38,39 @@ def c_importer(tmp_path_factory) -> Path:
     subprocess.run(["gcc", "-O1", "-Wall", "-Werror", f"-I{headers}", "-o", str(exe),
                     str(TESTS / "c" / "importer.c"), "-ldl"], check=True)
     return exe
+
+
+@pytest.fixture(scope="session")
+def decoy_python(tmp_path_factory) -> Path:
+    """A directory laid out like another installation of this Python version: bin/python3 and
+    bin/VERSION, and a lib/VERSION/os.py that raises, so that an interpreter that takes its
+    standard library from here fails at once and says so."""
+    root = tmp_path_factory.mktemp("decoy_python")
+    (root / "bin").mkdir()
+    for name in ("python3", VERSION):
+        exe = root / "bin" / name
+        exe.write_text("#!/bin/sh\necho decoy python >&2\nexit 99\n")
+        exe.chmod(0o755)
+    lib = root / "lib" / VERSION
+    (lib / "lib-dynload").mkdir(parents=True)
+    for module in ("os.py", "encodings/__init__.py", "site.py"):
+        (lib / module).parent.mkdir(parents=True, exist_ok=True)
+        (lib / module).write_text("raise ImportError('the decoy standard library was imported')\n")
+    return root
+
+
+@pytest.fixture(scope="session")
+def host_environments(decoy_python) -> dict[str, tuple[dict[str, str], Path | None]]:
+    """name -> (environment, working directory) in which a C host is started: 'bare' (empty),
+    'ordinary' (a PATH on which /usr/bin/python3 is another Python) and 'hostile' (the decoy first
+    on PATH and as the current directory, PYTHONHOME and PYTHONPATH pointing into it)."""
+    decoy = decoy_python
+    return {
+        "bare": ({}, None),
+        "ordinary": ({"PATH": ORDINARY_PATH, "HOME": str(Path.home()), "LANG": "C.UTF-8"}, None),
+        "hostile": ({"PATH": f"{decoy / 'bin'}:{ORDINARY_PATH}", "PYTHONHOME": str(decoy),
+                     "PYTHONPATH": str(decoy / "lib" / VERSION), "PYTHONNOUSERSITE": "", "LANG": "C.UTF-8"}, decoy),
+    }
 
 
 DEVICE_PORT = 50600  # the UdpGateway FMU's default device_port, so generic tests run it with defaults

@@ -1,7 +1,12 @@
-"""Our FMUs in a plain C host: no Python linked or preloaded, a bare environment."""
+"""Our FMUs in a plain C host (no Python linked or preloaded) started the ways real tools start it:
+an empty environment, an ordinary PATH on which /usr/bin/python3 is another Python (Debian's
+3.11 where installed), and a hostile one: a decoy python3 of the same minor version first on PATH
+whose standard library refuses to import, PYTHONHOME and PYTHONPATH pointing at it, and the decoy
+as the current directory. The shim must start the installation the FMU was built with each time."""
 from __future__ import annotations
 
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -9,12 +14,14 @@ import pytest
 from fmpy import extract, read_model_description
 
 from flexfmu.build import builder
+from conftest import ORDINARY_PATH
 from fmu_driver import INTERESTING, STEP_SIZE, instance
 
 STEP, STEPS = 0.01, 20
 
 
-def run_in_c(importer: Path, fmu: Path, settings: dict, step: float = STEP) -> subprocess.CompletedProcess:
+def run_in_c(importer: Path, fmu: Path, settings: dict, step: float = STEP, env: dict[str, str] | None = None,
+             cwd: Path | None = None) -> subprocess.CompletedProcess:
     md = read_model_description(str(fmu))
     variables = {v.name: v for v in md.modelVariables}
     outputs = [v for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
@@ -28,7 +35,7 @@ def run_in_c(importer: Path, fmu: Path, settings: dict, step: float = STEP) -> s
     unzipped = extract(str(fmu))
     return subprocess.run([str(importer), unzipped, md.coSimulation.modelIdentifier, md.guid, repr(step), str(STEPS),
                            ",".join(str(v.valueReference) for v in outputs), *args],
-                          env={}, capture_output=True, text=True, timeout=120)
+                          env={} if env is None else env, cwd=cwd, capture_output=True, text=True, timeout=120)
 
 
 def reference(fmu: Path, settings: dict, step: float = STEP) -> list[list[float]]:
@@ -43,11 +50,33 @@ def reference(fmu: Path, settings: dict, step: float = STEP) -> list[list[float]
     return rows
 
 
+def test_decoy_is_a_real_trap(host_environments):
+    """The hostile environment does break an interpreter that honours it (so the test below would
+    catch a shim that lets PATH or PYTHONHOME choose the installation)."""
+    env, cwd = host_environments["hostile"]
+    done = subprocess.run([sys.executable, "-c", "print('ok')"], env=env, cwd=cwd, capture_output=True, text=True)
+    assert done.returncode != 0
+    assert "ImportError: the decoy standard library was imported" in done.stderr
+
+
+def test_debian_python_on_the_ordinary_path_is_another_installation():
+    """Where /usr/bin/python3 exists (CI installs Debian's python3), the ordinary PATH really offers
+    another Python than the one the FMUs were built with."""
+    debian = Path("/usr/bin/python3")
+    if not debian.exists():
+        pytest.skip("no /usr/bin/python3 on this machine: the 'ordinary' host finds no other Python")
+    prefix = subprocess.run([str(debian), "-c", "import sys; print(sys.base_prefix)"], capture_output=True,
+                            text=True, env={"PATH": ORDINARY_PATH}).stdout.strip()
+    assert Path(prefix).resolve() != Path(sys.base_prefix).resolve()
+
+
+@pytest.mark.parametrize("host", ["bare", "ordinary", "hostile"])
 @pytest.mark.parametrize("name", [d.name for d in builder.find_definitions()])
-def test_fmu_runs_in_a_c_host_with_a_bare_environment(c_importer, project_fmus, name):
+def test_fmu_runs_in_a_c_host_started_as_tools_start_it(c_importer, project_fmus, host_environments, name, host):
     settings = {k: v for k, v in INTERESTING.get(name, {}).items() if isinstance(v, (float, str))}
     step = STEP_SIZE.get(name, STEP)
-    done = run_in_c(c_importer, project_fmus[name], settings, step)
+    env, cwd = host_environments[host]
+    done = run_in_c(c_importer, project_fmus[name], settings, step, env, cwd)
     assert done.returncode == 0, done.stderr
     rows = [[float(x) for x in line.split(",")] for line in done.stdout.split()]
     np.testing.assert_allclose(np.array(rows), np.array(reference(project_fmus[name], settings, step)), atol=1e-12)

@@ -37,8 +37,9 @@ def test_container_is_standard_clean_and_runs_like_the_master(paper_b_fmu):
     assert np.ptp(master["algebraic.mass_estimate"]) > 0.5  # the identifier does move
 
 
-def test_container_runs_in_the_c_host(c_importer, paper_b_fmu):
-    done = run_in_c(c_importer, paper_b_fmu, {}, 0.002)
+@pytest.mark.parametrize("host", ["bare", "ordinary", "hostile"])
+def test_container_runs_in_the_c_host(c_importer, paper_b_fmu, host_environments, host):
+    done = run_in_c(c_importer, paper_b_fmu, {}, 0.002, *host_environments[host])
     assert done.returncode == 0, done.stderr
     rows = np.array([[float(x) for x in line.split(",")] for line in done.stdout.split()])
     assert rows.shape[0] == STEPS + 1

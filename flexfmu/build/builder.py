@@ -40,7 +40,7 @@ PROJECT = LIBRARY.parent
 DEFAULT_FMUS = PROJECT / "fmus"
 DEFAULT_OUT = PROJECT / "build" / "fmus"
 SHIM = Path(__file__).resolve().parent / "shim.c"
-BUILD_FORMAT = 1  # bump when the pipeline changes what it writes
+BUILD_FORMAT = 2  # bump when the pipeline changes what it writes
 RUNTIME_PARTS = ("__init__.py", "variables.py", "model.py", "integrate.py", "models", "control", "gateway", "fmi")
 RUNTIME_DEPENDENCIES = ("numpy", "scipy", "control")
 HOST_FILE = "flexfmu_host.json"
@@ -113,6 +113,24 @@ def libpython() -> Path:
     return path
 
 
+def python_installation() -> tuple[Path, Path]:
+    """The prefix and the interpreter of the Python installation this one runs on (the base
+    installation, not a virtual environment): the shim pins the interpreter it starts to them."""
+    home = Path(sys.base_prefix)
+    version = f"python{sys.version_info.major}.{sys.version_info.minor}"
+    if not (home / "lib" / version / "os.py").is_file():
+        raise BuildError(f"the standard library of this Python is not at {home / 'lib' / version}: FMUs pin the "
+                         "interpreter they start to it; use a Python installed with a lib/pythonX.Y standard library")
+    executable = home / "bin" / version
+    if not executable.is_file():
+        executable = Path(getattr(sys, "_base_executable", sys.executable))
+    for path in (home, executable):
+        if any(c in str(path) for c in '"\\\n'):
+            raise BuildError(f"{path}: the Python installation's path holds a quote, backslash or newline; "
+                             "the loader shim cannot embed it: install Python under a plain path")
+    return home, executable
+
+
 def _pythonfmu_version() -> str:
     from pythonfmu import __version__ as v
 
@@ -122,7 +140,7 @@ def _pythonfmu_version() -> str:
 def build_key(definition: Definition) -> str:
     """Hash of everything that goes into the FMU."""
     h = hashlib.sha256()
-    for tag in (str(BUILD_FORMAT), __version__, sys.version, _pythonfmu_version(), str(libpython())):
+    for tag in (str(BUILD_FORMAT), __version__, sys.version, _pythonfmu_version(), str(libpython()), sys.base_prefix):
         h.update(tag.encode() + b"\0")
     for path in [definition.path, SHIM, Path(elf_patch.__file__), *_runtime_files()]:
         h.update(str(path.relative_to(PROJECT) if path.is_relative_to(PROJECT) else path.name).encode())
@@ -187,8 +205,10 @@ def _compile_shim(out_dir: Path) -> Path:
     headers = Path(fmpy.__file__).parent / "c-code"
     target = out_dir / ".shim" / "shim.so"
     target.parent.mkdir(parents=True, exist_ok=True)
-    cmd = ["gcc", "-shared", "-fPIC", "-O2", "-Wall", "-Werror", f"-I{headers}",
-           f'-DFLEXFMU_LIBPYTHON="{libpython()}"', "-o", str(target), str(SHIM), "-ldl", "-lpthread"]
+    home, executable = python_installation()
+    cmd = ["gcc", "-shared", "-fPIC", "-O2", "-Wall", "-Werror", f"-I{headers}", f"-I{sysconfig.get_paths()['include']}",
+           f'-DFLEXFMU_LIBPYTHON="{libpython()}"', f'-DFLEXFMU_PYTHON_HOME="{home}"',
+           f'-DFLEXFMU_PYTHON_EXECUTABLE="{executable}"', "-o", str(target), str(SHIM), "-ldl", "-lpthread"]
     try:
         subprocess.run(cmd, check=True, capture_output=True, text=True)
     except FileNotFoundError:

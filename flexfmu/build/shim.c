@@ -5,7 +5,11 @@
  *   1. makes the Python C API globally visible: if the host already has it (a Python process), it
  *      is used as it is; otherwise the libpython the FMU was built against (FLEXFMU_LIBPYTHON) is
  *      loaded with RTLD_GLOBAL, so that extension modules such as numpy resolve against it too,
- *      and the interpreter is started (and never finalized, see load_real);
+ *      and the interpreter is started (and never finalized, see load_real) pinned to the Python
+ *      installation the FMU was built with: an isolated configuration whose home is that
+ *      installation's prefix (FLEXFMU_PYTHON_HOME), so that neither the host's PATH (a python3 of
+ *      another installation first on it), its current directory, PYTHONHOME, PYTHONPATH nor a
+ *      user site directory decides which standard library is imported;
  *   2. loads libpythonfmu-export.so from this file's directory and forwards every FMI 2.0 call to it.
  * It also makes errors visible: messages of status Warning and worse always reach the importer's
  * logger (pythonfmu drops them unless logging is on), with every '%' escaped so that a printf-style
@@ -20,13 +24,55 @@
 
 #include "fmi2Functions.h"
 
-#ifndef FLEXFMU_LIBPYTHON
-#error "compile with -DFLEXFMU_LIBPYTHON=\"/path/to/libpython3.X.so.1.0\""
+/* Only for the layout of PyConfig and PyStatus: every Python function is looked up with dlsym,
+ * since the shim must load in hosts that have no libpython loaded. */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+
+#if !defined(FLEXFMU_LIBPYTHON) || !defined(FLEXFMU_PYTHON_HOME) || !defined(FLEXFMU_PYTHON_EXECUTABLE)
+#error "compile with -DFLEXFMU_LIBPYTHON=\"/path/to/libpython3.X.so.1.0\" -DFLEXFMU_PYTHON_HOME=\"/prefix\" -DFLEXFMU_PYTHON_EXECUTABLE=\"/prefix/bin/python3.X\""
 #endif
+#define WIDE_(s) L##s
+#define WIDE(s) WIDE_(s)
+/* PyStatus_Exception() is a libpython function: read the status's own field instead. */
+#define STATUS_FAILED(s) ((s)._type != 0)
 
 static void *real_lib = NULL;
 static char load_error[8192] = "";
 static pthread_once_t load_once = PTHREAD_ONCE_INIT;
+
+/* Start the interpreter of the installation this FMU was built with, isolated from the host's
+ * environment (PyConfig_InitIsolatedConfig: no PYTHON* variable, no user site directory, no
+ * signal handlers, no current directory on sys.path), with its home and executable given. */
+static int start_pinned_interpreter(void *py) {
+    void (*init_isolated)(PyConfig *) = (void (*)(PyConfig *))dlsym(py, "PyConfig_InitIsolatedConfig");
+    PyStatus (*set_string)(PyConfig *, wchar_t **, const wchar_t *) =
+        (PyStatus (*)(PyConfig *, wchar_t **, const wchar_t *))dlsym(py, "PyConfig_SetString");
+    PyStatus (*initialize)(const PyConfig *) = (PyStatus (*)(const PyConfig *))dlsym(py, "Py_InitializeFromConfig");
+    void (*clear)(PyConfig *) = (void (*)(PyConfig *))dlsym(py, "PyConfig_Clear");
+    if (!init_isolated || !set_string || !initialize || !clear) {
+        snprintf(load_error, sizeof load_error, "flexfmu shim: %s lacks the PyConfig embedding API",
+                 FLEXFMU_LIBPYTHON);
+        return 0;
+    }
+    PyConfig config;
+    init_isolated(&config);
+    PyStatus status = set_string(&config, &config.home, WIDE(FLEXFMU_PYTHON_HOME));
+    if (!STATUS_FAILED(status))
+        status = set_string(&config, &config.program_name, WIDE(FLEXFMU_PYTHON_EXECUTABLE));
+    if (!STATUS_FAILED(status))
+        status = set_string(&config, &config.executable, WIDE(FLEXFMU_PYTHON_EXECUTABLE));
+    if (!STATUS_FAILED(status)) status = initialize(&config);
+    clear(&config);
+    if (STATUS_FAILED(status)) {
+        snprintf(load_error, sizeof load_error,
+                 "flexfmu shim: cannot start the Python of %s (the installation this FMU was built with): %s%s%s",
+                 FLEXFMU_PYTHON_HOME, status.func ? status.func : "", status.func ? ": " : "",
+                 status.err_msg ? status.err_msg : "unknown error");
+        return 0;
+    }
+    return 1;
+}
 
 static void load_real(void) {
     if (dlsym(RTLD_DEFAULT, "Py_IsInitialized") == NULL) {
@@ -40,14 +86,13 @@ static void load_real(void) {
          * 0.7.0 finalizes on its own worker thread, which corrupts the heap once numpy.random has
          * been used. The interpreter lives until the host process ends. */
         int (*is_initialized)(void) = (int (*)(void))dlsym(py, "Py_IsInitialized");
-        void (*initialize)(int) = (void (*)(int))dlsym(py, "Py_InitializeEx");
         void *(*save_thread)(void) = (void *(*)(void))dlsym(py, "PyEval_SaveThread");
-        if (!is_initialized || !initialize || !save_thread) {
+        if (!is_initialized || !save_thread) {
             snprintf(load_error, sizeof load_error, "flexfmu shim: %s lacks the embedding API", FLEXFMU_LIBPYTHON);
             return;
         }
         if (!is_initialized()) {
-            initialize(0); /* 0: leave the host's signal handlers alone */
+            if (!start_pinned_interpreter(py)) return;
             save_thread();
         }
     }
