@@ -21,6 +21,11 @@ class Model:
     """
 
     variables: ClassVar[tuple[Variable, ...]] = ()
+    # The FMU's DefaultExperiment: how long a run shows what the model does, and the communication
+    # step the model is designed for (None: it takes any step). Tools that run an FMU with its
+    # defaults (fmpy.simulate_fmu, a container builder) read these.
+    default_stop_time: ClassVar[float] = 1.0
+    fixed_step: ClassVar[float | None] = None
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)

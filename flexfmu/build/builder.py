@@ -40,7 +40,7 @@ PROJECT = LIBRARY.parent
 DEFAULT_FMUS = PROJECT / "fmus"
 DEFAULT_OUT = PROJECT / "build" / "fmus"
 SHIM = Path(__file__).resolve().parent / "shim.c"
-BUILD_FORMAT = 2  # bump when the pipeline changes what it writes
+BUILD_FORMAT = 3  # bump when the pipeline changes what it writes
 RUNTIME_PARTS = ("__init__.py", "variables.py", "model.py", "integrate.py", "models", "control", "gateway", "fmi")
 RUNTIME_DEPENDENCIES = ("numpy", "scipy", "control")
 HOST_FILE = "flexfmu_host.json"
@@ -307,7 +307,8 @@ def _build_one(definition: Definition, fmu: Path, shim_binary: Path) -> None:
             for item in src.infolist():
                 data = src.read(item)
                 if item.filename == "modelDescription.xml":
-                    data = model_description.complete(data, model_class.variables, description)
+                    data = model_description.complete(data, model_class.variables, description,
+                                                      model_class.default_stop_time, model_class.fixed_step)
                 elif item.filename == f"binaries/linux64/{definition.name}.so":
                     dst.writestr(f"binaries/linux64/{REAL_BINARY}", elf_patch.patch_exit_finalizer(data))
                     data = shim_binary.read_bytes()

@@ -15,8 +15,10 @@ _ORDER = ["ModelExchange", "CoSimulation", "UnitDefinitions", "TypeDefinitions",
           "DefaultExperiment", "VendorAnnotations", "ModelVariables", "ModelStructure"]
 
 
-def complete(xml: bytes, variables: tuple[Variable, ...], description: str) -> bytes:
-    """Return `xml` with units, descriptions and a correct ModelStructure."""
+def complete(xml: bytes, variables: tuple[Variable, ...], description: str, stop_time: float = 1.0,
+             step_size: float | None = None) -> bytes:
+    """Return `xml` with units, descriptions, a DefaultExperiment (0 to `stop_time`, with the
+    `step_size` of a fixed-rate model) and a correct ModelStructure."""
     root = ET.fromstring(xml)
     for element in root.iter():  # drop pythonfmu's indentation; it is pretty-printed anew below
         element.text = element.text.strip() or None if element.text else None
@@ -44,6 +46,13 @@ def complete(xml: bytes, variables: tuple[Variable, ...], description: str) -> b
             unit = ET.SubElement(units, "Unit", name=name)
             ET.SubElement(unit, "BaseUnit", {k: str(e) for k, e in UNITS[name].items()})
         root.append(units)
+
+    old = root.find("DefaultExperiment")
+    if old is not None:
+        root.remove(old)
+    experiment = ET.SubElement(root, "DefaultExperiment", startTime="0", stopTime=repr(float(stop_time)))
+    if step_size is not None:
+        experiment.set("stepSize", repr(float(step_size)))
 
     old = root.find("ModelStructure")
     if old is not None:

@@ -29,6 +29,8 @@ N_SINGULAR = 6
 class EspritIdentifier(Model):
     """ESPRIT subspace identifier of the excited closed-loop poles, with critical-region detection."""
 
+    default_stop_time = 5.0
+    fixed_step = 1 / 60  # the sample time it is designed for
     variables = (
         Variable("window", "parameter", 120, "", "Samples in the window (120: 2 s at 60 Hz)"),
         Variable("update_every", "parameter", 6, "", "Samples between updates (6: 10 Hz at 60 Hz)"),

@@ -43,6 +43,8 @@ def _bank(lengths: tuple[float, ...], position_weight: float) -> dict:
 class LqgController(Model):
     """Frequency-shaped LQG end-point controller with a bank of rigid and dynamic designs (paper A)."""
 
+    default_stop_time = 5.0
+    fixed_step = SAMPLE_TIME  # the sample time it is designed for
     variables = (
         Variable("design_lengths", "parameter", DEFAULT_LENGTHS,
                  description="Pendulum lengths (m) of the dynamic designs, comma separated"),

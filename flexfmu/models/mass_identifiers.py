@@ -58,6 +58,8 @@ _FEED = ("motor_angle", "coupling_torque")
 class AlgebraicMassIdentifier(Model):
     """Algebraic on-line identifier of the tip mass (paper B, eqs 3, 10, 15-18)."""
 
+    default_stop_time = 2.0
+    fixed_step = 0.002  # the sample time it is designed for
     variables = (
         *_COMMON,
         Variable("delta", "parameter", 0.015, "", "Convergence tolerance Δ on σ/|E| (eq. 18)"),
@@ -191,6 +193,8 @@ class AlgebraicMassIdentifier(Model):
 class LeastSquaresMassIdentifier(Model):
     """Recursive least squares on eq. 19 with numerical derivatives, optionally prefiltered (eq. 20)."""
 
+    default_stop_time = 2.0
+    fixed_step = 0.002  # the sample time it is designed for
     variables = (
         *_COMMON,
         Variable("cutoff_frequency", "parameter", 0.0, "Hz", "Cut-off of the Butterworth prefilter; 0: none"),

@@ -23,6 +23,8 @@ from ..variables import Variable
 class Supervisor(Model):
     """Detection persistence and gain scheduling of the self-tuning regulator."""
 
+    default_stop_time = 5.0
+    fixed_step = 1 / 60  # the identifier's sample time, at which it reads the detections
     variables = (
         Variable("persistence", "parameter", 5, "", "Consecutive detections needed to adapt (0.5 s at 10 Hz)"),
         Variable("tolerance", "parameter", 0.05, "", "Largest relative spread of the detected frequencies"),
