@@ -4,6 +4,11 @@ Every call that returns Discard, Error or Fatal raises ComponentFailure with the
 call, the time and the FMU's last error message. `release()` then ends the instance as the standard
 allows: fmi2Terminate only if no call returned Error or Fatal, fmi2FreeInstance only if none
 returned Fatal.
+
+Every FMU is instantiated with logging on, since many (plain pythonfmu ones among them) say
+nothing, not even why a step failed, unless it is: messages of status Warning and worse reach the
+user and the failure report; OK-status (debug) messages are shown only when `logging_on` (the CLI's
+--log-level debug).
 """
 from __future__ import annotations
 
@@ -66,6 +71,8 @@ class Component:
 
     # -- logging -------------------------------------------------------------------------------------
     def _logger(self, env: Any, instance: bytes, status: int, category: bytes, message: bytes) -> None:
+        if status < 1 and not self._logging_on:
+            return
         text = (message or b"").decode("utf-8", "replace").replace("%%", "%")
         if status >= 2:
             self._messages.append(text)
@@ -76,9 +83,13 @@ class Component:
         if not self._messages:
             return "(the FMU gave no message)"
         *earlier, last = self._messages
-        # pythonfmu follows the model's own report of an exception with a generic line: keep both
-        if last.startswith("Fatal py exception encountered") and earlier:
-            return f"{earlier[-1]} [{last.splitlines()[0]}]"
+        # pythonfmu reports an exception as "Fatal py exception encountered: [call] ...\n<the
+        # exception>", after the model's own report of it where there is one (ours): keep both,
+        # the exception's text first
+        if last.startswith("Fatal py exception encountered"):
+            headline, _, exception = last.partition("\n")
+            first = earlier[-1] if earlier else exception.strip() or headline
+            return f"{first} [{headline}]" if first != headline else headline
         return last
 
     # -- calls -----------------------------------------------------------------------------------------
@@ -98,7 +109,7 @@ class Component:
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         self._callbacks = cb  # keep the ctypes callbacks alive
         self.time = start_time
-        self._call("fmi2Instantiate", self._slave.instantiate, False, cb, self._logging_on)
+        self._call("fmi2Instantiate", self._slave.instantiate, False, cb, True)
         self._call("fmi2SetupExperiment", self._slave.setupExperiment, None, start_time, stop_time)
         self._call("fmi2EnterInitializationMode", self._slave.enterInitializationMode)
 
