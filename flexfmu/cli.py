@@ -72,6 +72,16 @@ def cmd_validate(args: argparse.Namespace) -> int:
     from .master import graph
     from .master.ssp import load_system
 
+    if args.add_connectors:
+        from .master.connectors import complete_file
+        from .master.errors import InputError, Problem
+
+        try:
+            added = complete_file(Path(args.system))
+        except ValueError as e:
+            raise InputError(Problem(args.system, "file", str(e), "give the .ssd file")) from None
+        print(f"{args.system}: declared {added} more connectors" if added else
+              f"{args.system}: every connector it uses was declared already")
     desc = load_system(args.system, stop_time=args.stop_time, parameters=_parse_sets(args.set), seed=args.seed)
     for w in desc.warnings:
         print(f"warning: {w}")
@@ -257,6 +267,9 @@ def make_parser() -> argparse.ArgumentParser:
 
     p = add("validate", help="check a system without running it")
     _system_arguments(p)
+    p.add_argument("--add-connectors", action="store_true",
+                   help="first declare in the .ssd, in place, every SSP connector its connections, bindings and "
+                        "events use (kind, type and unit from the FMUs)")
     p.set_defaults(func=cmd_validate)
 
     p = add("run", help="run a system")

@@ -22,7 +22,7 @@ VARIABLES = [  # name, causality, variability, start, value reference in foreign
 ]
 
 
-def model_description() -> str:
+def model_description(step_size: float | None = None) -> str:
     rows = []
     for name, causality, variability, start, vr in VARIABLES:
         start_attr = f' start="{start}"' if start is not None else ""
@@ -32,6 +32,7 @@ def model_description() -> str:
 <fmiModelDescription fmiVersion="2.0" modelName="ForeignSensor" guid="{{7b1f5b54-0000-4000-8000-000000000001}}"
     generationTool="hand-written C" variableNamingConvention="flat">
   <CoSimulation modelIdentifier="foreign_sensor" canHandleVariableCommunicationStepSize="true"/>
+  {'' if step_size is None else f'<DefaultExperiment stepSize="{step_size!r}"/>'}
   <ModelVariables>{''.join(rows)}</ModelVariables>
   <ModelStructure>
     <Outputs><Unknown index="9" dependencies="8" dependenciesKind="dependent"/></Outputs>
@@ -42,17 +43,24 @@ def model_description() -> str:
 
 
 @pytest.fixture(scope="module")
-def foreign_fmu(tmp_path_factory) -> Path:
-    work = tmp_path_factory.mktemp("foreign")
-    binary = work / "foreign_sensor.so"
+def foreign_binary(tmp_path_factory) -> Path:
+    binary = tmp_path_factory.mktemp("foreign") / "foreign_sensor.so"
     headers = Path(fmpy.__file__).parent / "c-code"
     subprocess.run(["gcc", "-shared", "-fPIC", "-O2", "-Wall", "-Wno-unused-parameter", f"-I{headers}", "-o",
                     str(binary), str(Path(__file__).parent / "c" / "foreign_sensor.c"), "-lm"], check=True)
-    fmu = work / "ForeignSensor.fmu"
+    return binary
+
+
+def package(binary: Path, fmu: Path, step_size: float | None = None) -> Path:
     with zipfile.ZipFile(fmu, "w") as z:
-        z.writestr("modelDescription.xml", model_description())
+        z.writestr("modelDescription.xml", model_description(step_size))
         z.write(binary, "binaries/linux64/foreign_sensor.so")
     return fmu
+
+
+@pytest.fixture(scope="module")
+def foreign_fmu(foreign_binary) -> Path:
+    return package(foreign_binary, foreign_binary.parent / "ForeignSensor.fmu")
 
 
 def system(tmp_path: Path, fmus: dict, sensor_fmu: Path, name: str) -> Path:
@@ -76,3 +84,69 @@ def test_foreign_sensor_gives_the_same_signals(tmp_path, project_fmus, foreign_f
     for name in ("vision.measured_value", "encoder.measured_value", "command.signal_1"):
         np.testing.assert_array_equal(ours[name], theirs[name], err_msg=name)
     assert np.ptp(ours["vision.measured_value"]) > 0.3  # the signals do move
+
+
+# -- a third-party FMU spliced into a system file with standard SSP only (no flexfmu annotation) --------
+SENSOR_CHAIN = Path(__file__).parent.parent / "systems" / "demo" / "sensor_chain.ssd"
+SPLICE = """      <ssd:Component name="foreign" source="{source}">
+        <ssd:Connectors>
+          <ssd:Connector name="gain" kind="parameter"><ssc:Real/></ssd:Connector>
+          <ssd:Connector name="true_value" kind="input"><ssc:Real/></ssd:Connector>
+        </ssd:Connectors>
+        <ssd:ParameterBindings>
+          <ssd:ParameterBinding>
+            <ssd:ParameterValues>
+              <ssv:ParameterSet version="1.0" name="foreign">
+                <ssv:Parameters><ssv:Parameter name="gain"><ssv:Real value="2"/></ssv:Parameter></ssv:Parameters>
+              </ssv:ParameterSet>
+            </ssd:ParameterValues>
+          </ssd:ParameterBinding>
+        </ssd:ParameterBindings>
+      </ssd:Component>
+    </ssd:Elements>"""
+CONNECTION = """      <ssd:Connection startElement="command" startConnector="signal_1" endElement="foreign" endConnector="true_value"/>
+    </ssd:Connections>"""
+
+
+def spliced_sensor_chain(tmp_path: Path, fmu: Path | None) -> Path:
+    """systems/demo/sensor_chain.ssd, its sources made absolute, with `fmu` added as a component
+    that carries no flexfmu annotation (or unchanged when `fmu` is None)."""
+    text = SENSOR_CHAIN.read_text()
+    text = text.replace('source="../../build/', f'source="{SENSOR_CHAIN.parent.parent.parent}/build/')
+    text = text.replace('source="vision.ssv"', f'source="{SENSOR_CHAIN.parent}/vision.ssv"')
+    if fmu is not None:
+        text = text.replace("    </ssd:Elements>", SPLICE.format(source=fmu.as_uri()))
+        text = text.replace("    </ssd:Connections>", CONNECTION)
+    path = tmp_path / ("spliced.ssd" if fmu else "original.ssd")
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("declared_step", [None, 0.002])
+def test_third_party_fmu_needs_no_flexfmu_annotation(tmp_path, project_fmus, foreign_binary, caplog, declared_step):
+    """Without fx:Stepping the component steps at the FMU's DefaultExperiment stepSize, or, where it
+    declares none, at the system's base step (1/1500 s: the fastest rate the others need), and the
+    master says which at info level. The rest of the system runs bit for bit as without it."""
+    from fractions import Fraction
+
+    from flexfmu import load_system
+
+    fmu = package(foreign_binary, tmp_path / "Foreign.fmu", declared_step)
+    spliced = spliced_sensor_chain(tmp_path, fmu)
+    with caplog.at_level("INFO", logger="flexfmu"):
+        desc = load_system(spliced)
+    expected = Fraction(1, 1500) if declared_step is None else Fraction(1, 500)
+    assert desc.components["foreign"].step == expected
+    said = "steps with the system's base step 1/1500 s" if declared_step is None else \
+        "steps with the DefaultExperiment stepSize of Foreign.fmu, 0.002 s"
+    assert any(said in r.getMessage() for r in caplog.records), [r.getMessage() for r in caplog.records]
+    original = run_system(spliced_sensor_chain(tmp_path, None))
+    theirs = run_system(desc)
+    # rows are recorded at every tick at which a component steps: compare on the original's rows
+    rows = np.isin(theirs.time, original.time)
+    np.testing.assert_array_equal(theirs.time[rows], original.time)
+    assert set(original.signals) == set(theirs.signals) - {"foreign.measured_value"}
+    for name in original.signals:
+        np.testing.assert_array_equal(original[name], theirs[name][rows], err_msg=name)
+    np.testing.assert_array_equal(theirs["foreign.measured_value"], 2 * theirs["command.signal_1"])
+    assert np.ptp(theirs["foreign.measured_value"]) > 0.5

@@ -2,6 +2,7 @@
 and no FMU is instantiated."""
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -31,7 +32,7 @@ def base(tmp_path: Path, fmus: dict, test_fmus: dict, connections=("src.signal_1
     return ssd.write(tmp_path / "system.ssd", [
         ssd.component("src", fmus["Scenario"], "0.002"),
         ssd.component("sensor", fmus["Sensor"], sensor_step, **sensor),
-        ssd.component("faulty", test_fmus["Faulty"], "0.002"),
+        ssd.component("faulty", test_fmus["Faulty"], "0.002", fail_at=2.0),
     ], list(connections) + ["src.signal_2->faulty.u"], stop=stop, start=start, system_annotations=annotations)
 
 
@@ -60,7 +61,27 @@ CASES = {
     "event on a connected input": (dict(annotations='<fx:Events><fx:Set time="0.5" variable="sensor.true_value" '
                                                     'value="1"/></fx:Events>'),
                                    "events write unconnected inputs and tunable parameters only"),
+    "connector of the wrong kind": (lambda p, f, t: _swap(p, '<ssd:Connector name="true_value" kind="input">',
+                                                          '<ssd:Connector name="true_value" kind="output">'),
+                                    "Component 'sensor' (line 10), Connector 'true_value' (line 10): declared as output but the FMU's variable is input"),
+    "connector of the wrong type": (lambda p, f, t: _swap(p, 'name="true_value" kind="input"><ssc:Real/>',
+                                                          'name="true_value" kind="input"><ssc:Boolean/>'),
+                                    "declared as Boolean but the FMU's variable is Real. Fix: declare <ssc:Real/>"),
+    "connector of the wrong unit": (lambda p, f, t: _swap(p, '<ssd:Connector name="fail_at" kind="parameter"><ssc:Real unit="s"/>',
+                                                          '<ssd:Connector name="fail_at" kind="parameter"><ssc:Real unit="rad"/>'),
+                                    "declared with unit 'rad' but the FMU's variable has unit 's'. "
+                                    "Fix: declare <ssc:Real unit=\"s\"/>"),
+    "undeclared connector": (lambda p, f, t: _swap(p, '<ssd:Connector name="signal_1" kind="output"><ssc:Real/></ssd:Connector>', ''),
+                             "src.signal_1 is not a declared connector of Component 'src' (line 9). Fix: add "
+                             '<ssd:Connector name="signal_1" kind="output"><ssc:Real/></ssd:Connector> to its '
+                             "ssd:Connectors, or run 'flexfmu validate"),
 }
+
+
+def _swap(path: Path, old: str, new: str) -> None:
+    text = path.read_text()
+    assert old in text, old
+    path.write_text(text.replace(old, new, 1))
 
 
 @pytest.mark.parametrize("case", list(CASES))
@@ -106,3 +127,41 @@ def test_set_on_the_command_line_is_checked(tmp_path, project_fmus, test_fmus, i
 def test_missing_system_file(tmp_path, capsys):
     assert main(["validate", str(tmp_path / "none.ssd")]) == 2
     assert "none.ssd: file: no such file" in capsys.readouterr().err
+
+
+def test_a_broken_component_gives_one_error_not_a_cascade(tmp_path, project_fmus, test_fmus):
+    """A component whose FMU is missing is reported once; its connections and bindings are not
+    reported again as naming "no component of the system"."""
+    path = base(tmp_path, project_fmus, test_fmus, delay=0.03)
+    _swap(path, "Sensor.fmu", "Sensr.fmu")
+    with pytest.raises(InputError) as info:
+        load_system(path, parameters={"sensor.delay": 0.01})
+    assert len(info.value.problems) == 1, info.value
+    assert "Sensr.fmu does not exist" in info.value.problems[0].problem
+
+
+def test_component_without_connectors_is_accepted_with_a_warning(tmp_path, project_fmus, test_fmus, capsys):
+    """Files from tools that declare no connectors still load; the warning says how to add them."""
+    path = base(tmp_path, project_fmus, test_fmus)
+    path.write_text(re.sub(r"<ssd:Connectors>.*?</ssd:Connectors>", "", path.read_text()))
+    assert main(["validate", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "Component 'src' (line 9): declares no ssd:Connectors; other SSP tools need them for signal_1, " \
+           f"signal_2: run 'flexfmu validate {path} --add-connectors'" in out
+
+
+def test_add_connectors_declares_them_in_place_and_keeps_comments(tmp_path, project_fmus, test_fmus, capsys):
+    path = base(tmp_path, project_fmus, test_fmus, delay=0.03)
+    text = re.sub(r"<ssd:Connectors>.*?</ssd:Connectors>", "", path.read_text())
+    text = text.replace("<ssd:Units>", "<!-- a comment that stays -> here --><ssd:Units>")
+    path.write_text(text.replace('<ssd:System name="test">', '<!-- top comment -->\n  <ssd:System name="test">'))
+    assert main(["validate", str(path), "--add-connectors"]) == 0
+    out = capsys.readouterr().out
+    assert f"{path}: declared 6 more connectors" in out and "declares no ssd:Connectors" not in out
+    after = path.read_text()
+    assert "<!-- top comment -->" in after and "<!-- a comment that stays -> here -->" in after
+    assert after.startswith('<?xml version="1.0" encoding="UTF-8"?>\n<ssd:SystemStructureDescription version="1.0"')
+    assert '<ssd:Connector name="delay" kind="parameter"><ssc:Real unit="s"/></ssd:Connector>' in after
+    assert '<ssc:Unit name="s"><ssc:BaseUnit s="1"/></ssc:Unit>' in after
+    assert main(["validate", str(path), "--add-connectors"]) == 0
+    assert "every connector it uses was declared already" in capsys.readouterr().out

@@ -18,25 +18,67 @@ def _names(info: FmuInfo, causality: str) -> str:
     return ", ".join(found) if found else "(none)"
 
 
-def connectors(el: Any, info: FmuInfo, where: str, c: Any, ns: dict[str, str]) -> None:
-    """Declared connectors must exist in the FMU with the same kind and type."""
-    for conn in el.findall("ssd:Connectors/ssd:Connector", ns):
+def connectors(el: Any, info: FmuInfo, where: str, c: Any, ns: dict[str, str]) -> set[str] | None:
+    """Declared connectors must exist in the FMU with the same kind, type and unit. Returns the
+    declared names, or None when the component declares no ssd:Connectors at all."""
+    declared_el = el.find("ssd:Connectors", ns)
+    if declared_el is None:
+        return None
+    declared = set()
+    for conn in declared_el.findall("ssd:Connector", ns):
         name, kind = conn.get("name"), conn.get("kind")
+        declared.add(name)
         w = f"{where}, Connector {name!r} (line {conn.sourceline})"
         v = info.variables.get(name)
         if v is None:
             c.add(w, f"the FMU {info.path.name} has no variable {name!r}", "use a variable name the FMU declares")
             continue
-        if kind in ("input", "output", "parameter") and kind != v.causality:
+        if kind in ("input", "output", "parameter", "calculatedParameter") and kind != v.causality:
             c.add(w, f"declared as {kind} but the FMU's variable is {v.causality}", f"declare kind=\"{v.causality}\"")
         for t in _SSC_TYPES:
-            if conn.find(f"ssc:{t}", ns) is not None and t != v.type:
+            typed = conn.find(f"ssc:{t}", ns)
+            if typed is None:
+                continue
+            if t != v.type:
                 c.add(w, f"declared as {t} but the FMU's variable is {v.type}", f"declare <ssc:{v.type}/>")
+            elif t == "Real" and typed.get("unit") and typed.get("unit") != v.unit:
+                c.add(w, f"declared with unit {typed.get('unit')!r} but the FMU's variable has unit {v.unit or '(none)'!r}",
+                      f"declare <ssc:Real unit=\"{v.unit}\"/>" if v.unit else "remove the unit attribute")
+    return declared
 
 
-def connections(components: dict[str, ComponentSpec], conns: list[ConnectionSpec], c: Any) -> None:
+def declared_connectors(components: dict[str, ComponentSpec], declared: dict[str, set[str] | None],
+                        used: dict[str, dict[str, str]], file: Path, c: Any) -> None:
+    """Every variable a connection, binding or event names must be a declared connector of its
+    component (SSP 1.0). A component that declares none is accepted with a warning (files of tools
+    that leave them out)."""
+    fix_all = (f"run 'flexfmu validate {file} --add-connectors' to declare them from the FMUs" if file.suffix != ".ssp"
+               else "export the archive anew with 'flexfmu export SYSTEM.ssd --ssp', which declares them")
+    for comp, names in used.items():
+        if comp not in components:
+            continue
+        if declared.get(comp) is None:
+            if names:
+                c.warn(components[comp].where, f"declares no ssd:Connectors; other SSP tools need them for "
+                       f"{', '.join(sorted(names))}: {fix_all}")
+            continue
+        for var, where in names.items():
+            v = components[comp].info.variables.get(var)
+            if var not in declared[comp] and v is not None:
+                unit = f' unit="{v.unit}"' if v.type == "Real" and v.unit else ""
+                c.add(where, f"{comp}.{var} is not a declared connector of {components[comp].where}",
+                      f'add <ssd:Connector name="{var}" kind="{v.causality}"><ssc:{v.type}{unit}/></ssd:Connector> '
+                      f"to its ssd:Connectors, or {fix_all}")
+
+
+def connections(components: dict[str, ComponentSpec], conns: list[ConnectionSpec], c: Any,
+                rejected: set[str] = frozenset()) -> None:
+    """Connections between existing variables, output into input, one source per input. A connection
+    of a component that was already rejected (its own problem reported) is not reported again."""
     fed: dict[Ref, str] = {}
     for cn in conns:
+        if cn.source[0] in rejected or cn.target[0] in rejected:
+            continue
         ok = True
         for role, (comp, var), want in (("start", cn.source, "output"), ("end", cn.target, "input")):
             spec = components.get(comp)

@@ -1,8 +1,9 @@
 """`flexfmu export SYSTEM --ssp OUT.ssp`: a system and everything it references as one SSP 1.0 archive.
 
 The archive holds SystemStructure.ssd (the system's own description, its FMU and parameter-set
-sources rewritten to resources/), the FMUs and the .ssv files under resources/. It is checked before
-it is written: our parser loads it, and fmpy.ssp.ssd.read_ssd reads it against the SSP schema.
+sources rewritten to resources/, and every connector its connections, bindings and events use
+declared with kind, type and unit), the FMUs and the .ssv files under resources/. It is checked
+before it is written: our parser loads it, and fmpy.ssp.ssd.read_ssd reads it against the SSP schema.
 """
 from __future__ import annotations
 
@@ -12,14 +13,16 @@ from pathlib import Path
 
 from lxml import etree
 
+from . import connectors
 from .errors import InputError, Problem
 from .ssp import NS, _resolve_source, load_system
 
 
 def export_ssp(system: str | Path, out: str | Path) -> Path:
     system, out = Path(system), Path(out)
-    load_system(system)  # valid, and its FMUs built, before anything is written
+    desc = load_system(system)  # valid, and its FMUs built, before anything is written
     tree = etree.parse(str(system))
+    connectors.complete(tree, desc)
     files: dict[Path, str] = {}  # source file -> name in the archive
 
     def archived(path: Path) -> str:

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import zipfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from fmpy import read_model_description
@@ -36,6 +36,7 @@ class FmuInfo:
     default_step: float | None
     can_get_set_state: bool
     ours: bool
+    units: dict[str, dict[str, float]] = field(default_factory=dict)  # name -> SI exponents, factor, offset
 
     @classmethod
     def read(cls, path: Path) -> "FmuInfo":
@@ -58,8 +59,14 @@ class FmuInfo:
         with zipfile.ZipFile(path) as z:
             ours = "resources/flexfmu_build.json" in z.namelist()
         step = md.defaultExperiment.stepSize if md.defaultExperiment is not None else None
+        units = {}
+        for u in md.unitDefinitions:
+            b = u.baseUnit
+            units[u.name] = {} if b is None else {
+                k: getattr(b, k) for k in ("kg", "m", "s", "A", "K", "mol", "cd", "rad", "factor", "offset")
+                if getattr(b, k) != (1.0 if k == "factor" else 0)}
         return cls(path, md.coSimulation.modelIdentifier, md.guid, variables, deps,
-                   float(step) if step else None, bool(md.coSimulation.canGetAndSetFMUstate), ours)
+                   float(step) if step else None, bool(md.coSimulation.canGetAndSetFMUstate), ours, units)
 
     def inputs(self) -> list[str]:
         return [n for n, v in self.variables.items() if v.causality == "input"]

@@ -1,4 +1,5 @@
-"""Write small SSP system descriptions (tests, reports and benchmarks build systems with it)."""
+"""Write small SSP system descriptions (tests, reports and benchmarks build systems with it), with
+the connectors they use declared as SSP 1.0 tools need them (flexfmu.master.connectors)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -45,7 +46,8 @@ def connection(src: str, dst: str) -> str:
 
 def write(path: Path, components: Sequence[str], connections: Sequence[str] = (), stop: float = 1.0,
           start: float = 0.0, system_annotations: str = "", name: str = "test") -> Path:
-    """Write an .ssd of `components` and `connections` ('a.out->b.in') to `path`."""
+    """Write an .ssd of `components` and `connections` ('a.out->b.in') to `path`, and declare the
+    connectors they use. A system that does not load (tests of bad input) is written as given."""
     text = HEAD.format(name=name) + "    <ssd:Elements>\n" + "".join(components) + "    </ssd:Elements>\n"
     if connections:
         text += "    <ssd:Connections>\n" + "".join(connection(*c.split("->")) for c in connections) + \
@@ -56,4 +58,11 @@ def write(path: Path, components: Sequence[str], connections: Sequence[str] = ()
     text += f'  </ssd:System>\n  <ssd:DefaultExperiment startTime="{start}" stopTime="{stop}"/>\n' \
             f'</ssd:SystemStructureDescription>\n'
     path.write_text(text)
+    from .connectors import complete_file
+    from .errors import InputError
+
+    try:
+        complete_file(path)
+    except InputError:
+        pass  # the system's own problems are for the reader of the file to report
     return path

@@ -14,11 +14,13 @@ step that divides every component's step.
 """
 from __future__ import annotations
 
+import logging
 import math
 import tempfile
 import urllib.parse
 import zipfile
 import zlib
+from dataclasses import replace
 from fractions import Fraction
 from pathlib import Path
 from typing import Any, Mapping
@@ -39,6 +41,7 @@ NS = {
 FLEXFMU_NS = NS["fx"]
 ANNOTATION_TYPE = "org.flexfmu"
 FMU_MIME = "application/x-fmu-sharedlibrary"
+log = logging.getLogger("flexfmu")
 
 
 class _Collector:
@@ -214,14 +217,38 @@ def _bindings(el: etree._Element, base: Path, c: _Collector, what: str) -> list[
     return values
 
 
+def _component_step(el: etree._Element, name: str, info: FmuInfo, default_step: Fraction | None,
+                    c: _Collector) -> Fraction | None | bool:
+    """The communication step of a component: its fx:Stepping, else the system's defaultStep, else
+    the FMU's DefaultExperiment stepSize; None when none gives one (the system's base step is taken
+    later); False after a problem."""
+    stepping = _annotation(el, "Stepping")
+    if stepping is not None and stepping.get("stepSize"):
+        try:
+            return parse_step(stepping.get("stepSize"))
+        except (ValueError, ZeroDivisionError) as e:
+            c.add(_where(stepping, f"Stepping of {name!r}"), str(e), "give a positive step such as 0.002 or 1/60")
+            return False
+    if default_step is not None:
+        return default_step
+    if info.default_step:
+        step = Fraction(info.default_step).limit_denominator(10**9)
+        log.info("%s: no fx:Stepping: steps with the DefaultExperiment stepSize of %s, %s s", name, info.path.name,
+                 info.default_step)
+        return step
+    return None
+
+
 def load_system(path: str | Path, *, stop_time: float | None = None,
                 parameters: Mapping[str, Any] | None = None, seed: int | None = None,
-                build: bool = True) -> SystemDescription:
+                build: bool = True, check_connectors: bool = True) -> SystemDescription:
     """Read, check and return the system at `path`. Raises InputError listing every problem.
 
     `parameters` maps "component.variable" to a value for a parameter or an unconnected input;
     `seed` derives a distinct seed for every component that has a `seed` parameter.
     Nothing is instantiated; FMUs of this project that are missing or stale are built when `build`.
+    `check_connectors=False` accepts connections and bindings to undeclared connectors (for the
+    code that adds them, flexfmu.master.connectors).
     """
     path = Path(path)
     c = _Collector(path)
@@ -269,16 +296,21 @@ def load_system(path: str | Path, *, stop_time: float | None = None,
     # -- components ----------------------------------------------------------------------------------
     components: dict[str, ComponentSpec] = {}
     raw_bindings: dict[str, list[tuple[str, str, str]]] = {}
+    declared: dict[str, set[str] | None] = {}
+    rejected: set[str] = set()  # components with a problem of their own: nothing more is said of them
+    unstepped: list[str] = []  # components that take the system's base step
     for el in system.findall("ssd:Elements/*", NS):
         tag = etree.QName(el).localname
-        w = _where(el, f"{tag} {el.get('name')!r}")
+        cname = el.get("name")
+        w = _where(el, f"{tag} {cname!r}")
         if tag != "Component":
             c.add(w, f"{tag} elements are not supported", "flatten the system into FMU components")
+            rejected.add(cname)
             continue
-        cname = el.get("name")
         if cname in components or cname in raw_bindings:
             c.add(w, "a component of this name exists already", "give every component a unique name")
             continue
+        rejected.add(cname)  # until it is accepted below
         if (el.get("type") or FMU_MIME) != FMU_MIME:
             c.add(w, f"type {el.get('type')!r} is not an FMU", f"use type {FMU_MIME!r}")
             continue
@@ -294,24 +326,20 @@ def load_system(path: str | Path, *, stop_time: float | None = None,
         except Exception as e:
             c.add(w, f"{source} is not a usable FMI 2.0 co-simulation FMU: {e}", "use an FMI 2.0 co-simulation FMU")
             continue
-        step = default_step or (Fraction(info.default_step).limit_denominator(10**9) if info.default_step else None)
-        stepping = _annotation(el, "Stepping")
-        if stepping is not None and stepping.get("stepSize"):
-            try:
-                step = parse_step(stepping.get("stepSize"))
-            except (ValueError, ZeroDivisionError) as e:
-                c.add(_where(stepping, f"Stepping of {cname!r}"), str(e), "give a positive step such as 0.002 or 1/60")
-                continue
-        if step is None:
-            c.add(w, "no communication step", "add <fx:Stepping stepSize=.../> to the component or "
-                  "defaultStep to the system's <fx:Master/>")
+        step = _component_step(el, cname, info, default_step, c)
+        if step is False:
             continue
-        checks.connectors(el, info, w, c, NS)
+        if step is None:
+            unstepped.append(cname)
+        rejected.discard(cname)
+        declared[cname] = checks.connectors(el, info, w, c, NS)
         raw_bindings[cname] = _bindings(el, base, c, f"{cname!r}")
-        components[cname] = ComponentSpec(cname, source, info, step, {}, w)
+        components[cname] = ComponentSpec(cname, source, info, step or Fraction(0), {}, w)
 
     for name_, value, w in _bindings(system, base, c, "the system"):
         comp, _, var = name_.partition(".")
+        if comp in rejected:
+            continue
         if comp not in components:
             c.add(w, f"{name_!r} names no component", "name parameters of system bindings 'component.variable'")
             continue
@@ -342,7 +370,15 @@ def load_system(path: str | Path, *, stop_time: float | None = None,
             except (TypeError, ValueError):
                 c.add(w, "time is missing or not a number", "give time=\"seconds\" on every <fx:Set/>")
 
-    checks.connections(components, connections, c)
+    checks.connections(components, connections, c, rejected)
+    used: dict[str, dict[str, str]] = {n: {var: w for var, _, w in entries} for n, entries in raw_bindings.items()}
+    for cn in connections:
+        for comp, var in (cn.source, cn.target):
+            used.get(comp, {}).setdefault(var, cn.where)
+    for e in events:
+        used.get(e.target[0], {}).setdefault(e.target[1], e.where)
+    if check_connectors:
+        checks.declared_connectors(components, declared, used, path, c)
     c.raise_if_any()
 
     # -- parameters: bindings, then --seed, then explicit values (which win) --------------------------------
@@ -359,6 +395,8 @@ def load_system(path: str | Path, *, stop_time: float | None = None,
     for key, value in (parameters or {}).items():
         comp, _, var = key.partition(".")
         w = f"setting {key}={value}"
+        if comp in rejected:
+            continue
         if comp not in components or not var:
             c.add(w, f"{comp!r} is not a component of the system",
                   f"name one of: {', '.join(components)} as COMPONENT.VARIABLE")
@@ -372,10 +410,20 @@ def load_system(path: str | Path, *, stop_time: float | None = None,
                 spec.parameters[var] = typed
 
     # -- the step grid -----------------------------------------------------------------------------------
-    steps = {n: s.step for n, s in components.items()}
+    steps = {n: s.step for n, s in components.items() if n not in unstepped}
     if base_step is None and steps:
         base_step = Fraction(math.gcd(*(s.numerator for s in steps.values())),
                              math.lcm(*(s.denominator for s in steps.values())))
+    for n in unstepped:
+        if base_step is None:
+            c.add(components[n].where, "no communication step: no fx:Stepping, no DefaultExperiment stepSize in "
+                  "the FMU, and no other component or baseStep to take the system's base step from",
+                  "add <fx:Stepping stepSize=.../> to the component or baseStep/defaultStep to the system's "
+                  "<fx:Master/>")
+            continue
+        log.info("%s: no fx:Stepping and no DefaultExperiment stepSize in %s: steps with the system's base step "
+                 "%s s (its fastest rate)", n, components[n].source.name, base_step)
+        components[n] = replace(components[n], step=base_step)
     for n, s in steps.items():
         if base_step and (s / base_step).denominator != 1:
             c.add(components[n].where, f"step {s} s is not a multiple of the base step {base_step} s",
@@ -384,6 +432,8 @@ def load_system(path: str | Path, *, stop_time: float | None = None,
     typed_events = []
     for e in events:
         spec = components.get(e.target[0])
+        if e.target[0] in rejected:
+            continue
         if spec is None:
             c.add(e.where, f"{e.target[0]!r} is not a component", "name the target as component.variable")
             continue
