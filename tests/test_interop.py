@@ -1,0 +1,160 @@
+"""Other tools with our FMUs and systems: fmpy's defaults, FMU-Manipulation-Toolbox's fmucontainer
+on our exported .ssp, and a plain pythonfmu FMU whose own error text must reach the user."""
+from __future__ import annotations
+
+import dataclasses
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import fmpy
+import numpy as np
+import pytest
+from fmpy import read_model_description
+from lxml import etree
+
+from flexfmu import load_system, run_system
+from flexfmu.build import builder
+from flexfmu.master import ssd_writer as ssd
+from flexfmu.master.export import export_ssp
+from flexfmu.master.run import execute
+from flexfmu.master.ssp import NS
+
+PAPER_B = Path(__file__).parent.parent / "systems" / "paper_b" / "experiment1.ssd"
+
+
+def _model_class(name: str) -> type:
+    d = next(d for d in builder.find_definitions() if d.name == name)
+    return builder._model_class(d)
+
+
+@pytest.mark.parametrize("name", [d.name for d in builder.find_definitions()])
+def test_every_fmu_runs_in_fmpy_with_its_own_defaults(project_fmus, name):
+    """fmpy.simulate_fmu(fmu) with nothing else given: the DefaultExperiment sets the stop time and,
+    for fixed-rate models, the step they are designed for (the UdpGateway runs against the session's
+    `flexfmu device sensor`)."""
+    model = _model_class(name)
+    md = read_model_description(str(project_fmus[name]))
+    assert float(md.defaultExperiment.stopTime) == model.default_stop_time
+    if model.fixed_step is None:
+        assert md.defaultExperiment.stepSize is None
+    else:
+        assert float(md.defaultExperiment.stepSize) == model.fixed_step
+    result = fmpy.simulate_fmu(str(project_fmus[name]))
+    assert result["time"][-1] == pytest.approx(model.default_stop_time)
+    if model.fixed_step is not None:
+        np.testing.assert_allclose(np.diff(result["time"]), model.fixed_step, rtol=1e-9)
+    for output in result.dtype.names[1:]:
+        assert np.all(np.isfinite(result[output].astype(float))), output
+
+
+@pytest.fixture(scope="module")
+def raising_fmu(tmp_path_factory) -> Path:
+    """RaisingGain.fmu, built by pythonfmu's own builder from tests/plain_fmus/raising_gain.py."""
+    from pythonfmu.builder import FmuBuilder
+
+    out = tmp_path_factory.mktemp("plain_pythonfmu")
+    return Path(FmuBuilder.build_FMU(Path(__file__).parent / "plain_fmus" / "raising_gain.py", dest=out))
+
+
+def test_a_third_party_fmus_own_error_text_reaches_the_user(tmp_path, project_fmus, raising_fmu, capsys):
+    from flexfmu.cli import main
+
+    path = ssd.write(tmp_path / "raising.ssd", [
+        ssd.component("command", project_fmus["Scenario"], "0.01", table="0 1; 1 1"),
+        ssd.component("gain", raising_fmu, "0.01")], ["command.signal_1->gain.u"], stop=1.0)
+    result = run_system(path, check=False)
+    assert result.failure.component == "gain" and result.failure.time == pytest.approx(0.5)
+    assert "RuntimeError('deliberate failure at t=0.5')" in result.failure.message
+    np.testing.assert_array_equal(result["gain.y"][1:50], 2.0)  # everything before the failure is kept
+    assert main(["run", str(path)]) == 1
+    err = capsys.readouterr().err
+    assert "FAILED: component 'gain' failed in fmi2DoStep at t=0.5 s with status Fatal: " \
+           "RuntimeError('deliberate failure at t=0.5')" in err
+
+
+# -- FMU-Manipulation-Toolbox: a container FMU built from our exported .ssp -----------------------------
+def _container_ids(desc) -> dict[str, str]:
+    """fmucontainer names an embedded FMU by its file name, lower case, with '-1', '-2', ... for the
+    second and later components of one source (fmu_manipulation_toolbox.assembly.instance_name)."""
+    seen: dict[str, int] = {}
+    ids = {}
+    for name, spec in desc.components.items():
+        stem = spec.source.stem.lower()
+        ids[name] = stem if stem not in seen else f"{stem}-{seen[stem]}"
+        seen[stem] = seen.get(stem, 0) + 1
+    return ids
+
+
+@pytest.fixture(scope="module")
+def exported_paper_b(tmp_path_factory, project_fmus) -> Path:
+    return export_ssp(PAPER_B, tmp_path_factory.mktemp("ssp") / "experiment1.ssp")
+
+
+def test_fmucontainer_command_builds_a_container_from_our_export(exported_paper_b, tmp_path):
+    """The fmucontainer command line, as a user runs it on the exported archive."""
+    ssp = tmp_path / exported_paper_b.name
+    ssp.write_bytes(exported_paper_b.read_bytes())
+    exe = Path(sys.executable).parent / "fmucontainer"
+    done = subprocess.run([str(exe), "-container", f"{ssp.name}:0.002"], cwd=tmp_path, capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr
+    container = tmp_path / "experiment1.fmu"
+    names = {v.name for v in read_model_description(str(container)).modelVariables}
+    # our connections became the container's links: motor -> arm, arm -> strain gauge
+    assert {"motorservo.motor_angle", "gravityarm.coupling_torque", "sensor-1.measured_value"} <= names
+
+
+def test_fmucontainer_container_runs_like_our_master(exported_paper_b, tmp_path):
+    """fmucontainer 2.0 reads an SSP's Components and Connections, not its ParameterBindings, and
+    exposes no unconnected output of an SSP's components: its auto_parameter and auto_output options
+    expose them, and the parameters are set here to the values our bindings give. It steps every FMU
+    with the inputs of the previous step (Jacobi): run so, our master agrees to floating-point order
+    (measured 2.5e-12 over 5 s); with our default Gauss-Seidel coupling the angles differ by 0.54 mrad
+    at most (measured), because the motor-arm loop closes one step later."""
+    from fmu_manipulation_toolbox.assembly import Assembly
+
+    ssp = tmp_path / exported_paper_b.name
+    ssp.write_bytes(exported_paper_b.read_bytes())
+    assembly = Assembly(str(ssp), default_step_size=0.002, fmu_directory=tmp_path)
+    assembly.root.auto_parameter = assembly.root.auto_output = True
+    assembly.make_fmu()
+    container = tmp_path / "experiment1.fmu"
+    desc = load_system(PAPER_B, stop_time=2.0)
+    ids = _container_ids(desc)
+    start_values = {f"{ids[c]}.{k}": v for c, spec in desc.components.items() for k, v in spec.parameters.items()}
+    assert start_values["gravityarm.tip_mass"] == 1.69 and "sensor-1.noise_std" in start_values
+    theirs = fmpy.simulate_fmu(str(container), stop_time=2.0, output_interval=0.002, start_values=start_values,
+                               output=["motorservo.motor_angle", "gravityarm.coupling_torque", "tip_angle",
+                                       "mass_estimate"])
+    jacobi = execute(dataclasses.replace(desc, algorithm="jacobi"))
+    ours = run_system(desc)
+    np.testing.assert_allclose(theirs["time"], jacobi.time, atol=1e-12)
+    for their_name, our_name in [("motorservo.motor_angle", "motor.motor_angle"),
+                                 ("gravityarm.coupling_torque", "arm.coupling_torque"),
+                                 ("tip_angle", "arm.tip_angle"), ("mass_estimate", "algebraic.mass_estimate")]:
+        np.testing.assert_allclose(theirs[their_name], jacobi[our_name], rtol=0, atol=1e-9, err_msg=our_name)
+    for their_name, our_name in [("motorservo.motor_angle", "motor.motor_angle"), ("tip_angle", "arm.tip_angle")]:
+        gap = np.abs(theirs[their_name] - ours[our_name]).max()
+        assert 1e-6 < gap < 1e-3, (our_name, gap)  # the coupling schemes differ, not the models
+    assert abs(jacobi["algebraic.mass_estimate"][-1] - 1.69) < 0.02
+
+
+def test_exported_archive_declares_every_connector_and_unit(exported_paper_b):
+    """What SSP tools resolve connections and bindings through: a declared connector of the element,
+    and a unit defined in ssd:Units for every unit a connector names."""
+    with zipfile.ZipFile(exported_paper_b) as z:
+        root = etree.fromstring(z.read("SystemStructure.ssd"))
+    declared = {(c.getparent().getparent().get("name"), c.get("name"))
+                for c in root.iterfind(".//ssd:Component/ssd:Connectors/ssd:Connector", NS)}
+    for cn in root.iterfind(".//ssd:Connection", NS):
+        assert (cn.get("startElement"), cn.get("startConnector")) in declared
+        assert (cn.get("endElement"), cn.get("endConnector")) in declared
+    assert ("arm", "tip_mass") in declared and ("strain_gauge", "noise_std") in declared
+    units = {u.get("name") for u in root.iterfind("ssd:Units/ssc:Unit", NS)}
+    named = {r.get("unit") for r in root.iterfind(".//ssd:Connector/ssc:Real", NS) if r.get("unit")}
+    assert named and named <= units
+    kinds = {(c.get("name"), c.get("kind")) for c in root.iterfind(".//ssd:Component[@name='arm']//ssd:Connector", NS)}
+    assert ("tip_mass", "parameter") in kinds and ("motor_angle", "input") in kinds
+    assert ("coupling_torque", "output") in kinds
