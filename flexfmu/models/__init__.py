@@ -1,15 +1,29 @@
-"""Plain-Python models of flexfmu's components; each is wrapped by one FMU definition in fmus/."""
-from .esprit_identifier import EspritIdentifier
-from .gravity_arm import GravityArm
-from .lqg_controller import LqgController
-from .mass_identifiers import AlgebraicMassIdentifier, LeastSquaresMassIdentifier
-from .motor_servo import MotorServo
-from .pendulum_arm import PendulumArm
-from .scenario import Scenario
-from .sensor import Sensor
-from .supervisor import Supervisor
-from .trajectory import Trajectory
-from .udp_gateway import UdpGateway
+"""Plain-Python models of flexfmu's components; each is wrapped by one FMU definition in fmus/.
 
-__all__ = ["AlgebraicMassIdentifier", "EspritIdentifier", "GravityArm", "LeastSquaresMassIdentifier", "LqgController", "MotorServo",
-           "PendulumArm", "Scenario", "Sensor", "Supervisor", "Trajectory", "UdpGateway"]
+Each model is imported on first use (`models.Sensor` imports only flexfmu/models/sensor.py), so an
+FMU loads only what its own model needs: a Sensor does not pay for scipy, nor a portable Sensor
+FMU carry it.
+"""
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_MODULES = {
+    "AlgebraicMassIdentifier": "mass_identifiers", "EspritIdentifier": "esprit_identifier",
+    "GravityArm": "gravity_arm", "LeastSquaresMassIdentifier": "mass_identifiers",
+    "LqgController": "lqg_controller", "MotorServo": "motor_servo", "PendulumArm": "pendulum_arm",
+    "Scenario": "scenario", "Sensor": "sensor", "Supervisor": "supervisor", "Trajectory": "trajectory",
+    "UdpGateway": "udp_gateway",
+}
+__all__ = sorted(_MODULES)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _MODULES:
+        return getattr(importlib.import_module(f".{_MODULES[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
