@@ -9,7 +9,11 @@
  *      installation the FMU was built with: an isolated configuration whose home is that
  *      installation's prefix (FLEXFMU_PYTHON_HOME), so that neither the host's PATH (a python3 of
  *      another installation first on it), its current directory, PYTHONHOME, PYTHONPATH nor a
- *      user site directory decides which standard library is imported;
+ *      user site directory decides which standard library is imported. A portable FMU
+ *      (-DFLEXFMU_PORTABLE, `flexfmu build --portable`) carries that interpreter: its libpython
+ *      beside this file and its home in the FMU's resources/python, with sys.path set to what is
+ *      bundled there and nothing else. A host Python is used only if it is the version the FMU
+ *      was built for;
  *   2. loads libpythonfmu-export.so from this file's directory and forwards every FMI 2.0 call to it.
  * It also makes errors visible: messages of status Warning and worse always reach the importer's
  * logger (pythonfmu drops them unless logging is on), with every '%' escaped so that a printf-style
@@ -29,56 +33,124 @@
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 
-#if !defined(FLEXFMU_LIBPYTHON) || !defined(FLEXFMU_PYTHON_HOME) || !defined(FLEXFMU_PYTHON_EXECUTABLE)
-#error "compile with -DFLEXFMU_LIBPYTHON=\"/path/to/libpython3.X.so.1.0\" -DFLEXFMU_PYTHON_HOME=\"/prefix\" -DFLEXFMU_PYTHON_EXECUTABLE=\"/prefix/bin/python3.X\""
+#if !defined(FLEXFMU_LIBPYTHON) || !defined(FLEXFMU_PYTHON_VERSION)
+#error "compile with -DFLEXFMU_LIBPYTHON=... -DFLEXFMU_PYTHON_VERSION=\"3.X.\" and, unless -DFLEXFMU_PORTABLE, -DFLEXFMU_PYTHON_HOME=... -DFLEXFMU_PYTHON_EXECUTABLE=..."
 #endif
-#define WIDE_(s) L##s
-#define WIDE(s) WIDE_(s)
+#if !defined(FLEXFMU_PORTABLE) && (!defined(FLEXFMU_PYTHON_HOME) || !defined(FLEXFMU_PYTHON_EXECUTABLE))
+#error "a normal build needs -DFLEXFMU_PYTHON_HOME=\"/prefix\" -DFLEXFMU_PYTHON_EXECUTABLE=\"/prefix/bin/python3.X\""
+#endif
 /* PyStatus_Exception() is a libpython function: read the status's own field instead. */
 #define STATUS_FAILED(s) ((s)._type != 0)
 
 static void *real_lib = NULL;
 static char load_error[8192] = "";
 static pthread_once_t load_once = PTHREAD_ONCE_INIT;
+static char own_dir[4096] = ""; /* binaries/linux64/ of this FMU, with the trailing slash */
 
-/* Start the interpreter of the installation this FMU was built with, isolated from the host's
- * environment (PyConfig_InitIsolatedConfig: no PYTHON* variable, no user site directory, no
- * signal handlers, no current directory on sys.path), with its home and executable given. */
-static int start_pinned_interpreter(void *py) {
+/* The interpreter this FMU starts when the host has none:
+ *   normal:   libpython, home and executable of the installation the FMU was built with;
+ *   portable: binaries/linux64/FLEXFMU_LIBPYTHON, home resources/python of the unzipped FMU, and
+ *             sys.path set to its zipped standard library, lib-dynload and site-packages only. */
+typedef struct {
+    char libpython[4200], home[4096], executable[4200];
+} Interpreter;
+
+static int where_is_python(Interpreter *it) {
+#ifdef FLEXFMU_PORTABLE
+    char resources[4200];
+    snprintf(it->libpython, sizeof it->libpython, "%s%s", own_dir, FLEXFMU_LIBPYTHON);
+    snprintf(resources, sizeof resources, "%s../../resources/python", own_dir);
+    if (realpath(resources, it->home) == NULL) {
+        snprintf(load_error, sizeof load_error, "flexfmu shim: this portable FMU has no bundled Python at %s",
+                 resources);
+        return 0;
+    }
+    snprintf(it->executable, sizeof it->executable, "%s/bin/python%s", it->home, FLEXFMU_PYTHON_VERSION);
+    it->executable[strlen(it->executable) - 1] = '\0'; /* "3.11." -> "python3.11" */
+#else
+    snprintf(it->libpython, sizeof it->libpython, "%s", FLEXFMU_LIBPYTHON);
+    snprintf(it->home, sizeof it->home, "%s", FLEXFMU_PYTHON_HOME);
+    snprintf(it->executable, sizeof it->executable, "%s", FLEXFMU_PYTHON_EXECUTABLE);
+#endif
+    return 1;
+}
+
+/* Start the interpreter isolated from the host's environment (PyConfig_InitIsolatedConfig: no
+ * PYTHON* variable, no user site directory, no signal handlers, no current directory on sys.path),
+ * with its home and executable given. */
+static int start_pinned_interpreter(void *py, const Interpreter *it) {
     void (*init_isolated)(PyConfig *) = (void (*)(PyConfig *))dlsym(py, "PyConfig_InitIsolatedConfig");
-    PyStatus (*set_string)(PyConfig *, wchar_t **, const wchar_t *) =
-        (PyStatus (*)(PyConfig *, wchar_t **, const wchar_t *))dlsym(py, "PyConfig_SetString");
+    PyStatus (*set_bytes)(PyConfig *, wchar_t **, const char *) =
+        (PyStatus (*)(PyConfig *, wchar_t **, const char *))dlsym(py, "PyConfig_SetBytesString");
     PyStatus (*initialize)(const PyConfig *) = (PyStatus (*)(const PyConfig *))dlsym(py, "Py_InitializeFromConfig");
     void (*clear)(PyConfig *) = (void (*)(PyConfig *))dlsym(py, "PyConfig_Clear");
-    if (!init_isolated || !set_string || !initialize || !clear) {
-        snprintf(load_error, sizeof load_error, "flexfmu shim: %s lacks the PyConfig embedding API",
-                 FLEXFMU_LIBPYTHON);
+    PyStatus (*append)(PyWideStringList *, const wchar_t *) =
+        (PyStatus (*)(PyWideStringList *, const wchar_t *))dlsym(py, "PyWideStringList_Append");
+    wchar_t *(*decode)(const char *, size_t *) = (wchar_t * (*)(const char *, size_t *))dlsym(py, "Py_DecodeLocale");
+    void (*free_raw)(void *) = (void (*)(void *))dlsym(py, "PyMem_RawFree");
+    if (!init_isolated || !set_bytes || !initialize || !clear || !append || !decode || !free_raw) {
+        snprintf(load_error, sizeof load_error, "flexfmu shim: %s lacks the PyConfig embedding API", it->libpython);
         return 0;
     }
     PyConfig config;
     init_isolated(&config);
-    PyStatus status = set_string(&config, &config.home, WIDE(FLEXFMU_PYTHON_HOME));
-    if (!STATUS_FAILED(status))
-        status = set_string(&config, &config.program_name, WIDE(FLEXFMU_PYTHON_EXECUTABLE));
-    if (!STATUS_FAILED(status))
-        status = set_string(&config, &config.executable, WIDE(FLEXFMU_PYTHON_EXECUTABLE));
+    PyStatus status = set_bytes(&config, &config.home, it->home);
+    if (!STATUS_FAILED(status)) status = set_bytes(&config, &config.program_name, it->executable);
+    if (!STATUS_FAILED(status)) status = set_bytes(&config, &config.executable, it->executable);
+#ifdef FLEXFMU_PORTABLE
+    static const char *const search[] = {"/lib/python" FLEXFMU_PYTHON_ZIP, "/lib/python" FLEXFMU_PYTHON_DIR "/lib-dynload",
+                                         "/site-packages"};
+    config.site_import = 0;
+    config.module_search_paths_set = 1;
+    for (size_t i = 0; i < sizeof search / sizeof search[0] && !STATUS_FAILED(status); i++) {
+        char entry[4200];
+        snprintf(entry, sizeof entry, "%s%s", it->home, search[i]);
+        wchar_t *wide = decode(entry, NULL);
+        if (wide == NULL) {
+            snprintf(load_error, sizeof load_error, "flexfmu shim: cannot decode the path %s", entry);
+            clear(&config);
+            return 0;
+        }
+        status = append(&config.module_search_paths, wide);
+        free_raw(wide);
+    }
+#endif
     if (!STATUS_FAILED(status)) status = initialize(&config);
     clear(&config);
     if (STATUS_FAILED(status)) {
-        snprintf(load_error, sizeof load_error,
-                 "flexfmu shim: cannot start the Python of %s (the installation this FMU was built with): %s%s%s",
-                 FLEXFMU_PYTHON_HOME, status.func ? status.func : "", status.func ? ": " : "",
-                 status.err_msg ? status.err_msg : "unknown error");
+        snprintf(load_error, sizeof load_error, "flexfmu shim: cannot start the Python at %s: %s%s%s", it->home,
+                 status.func ? status.func : "", status.func ? ": " : "", status.err_msg ? status.err_msg : "unknown error");
         return 0;
     }
     return 1;
 }
 
+/* A host that already runs a Python lends it to the FMU: it must be the version the FMU's code
+ * and extension modules were built for. */
+static int host_python_fits(void) {
+    const char *(*version)(void) = (const char *(*)(void))dlsym(RTLD_DEFAULT, "Py_GetVersion");
+    if (version == NULL || strncmp(version(), FLEXFMU_PYTHON_VERSION, strlen(FLEXFMU_PYTHON_VERSION)) == 0) return 1;
+    snprintf(load_error, sizeof load_error,
+             "flexfmu shim: the host process runs Python %.20s; this FMU was built for Python %sx: run it in a "
+             "host without Python or with that version", version(), FLEXFMU_PYTHON_VERSION);
+    return 0;
+}
+
 static void load_real(void) {
+    Dl_info info;
+    if (!dladdr((void *)&load_real, &info) || info.dli_fname == NULL) {
+        snprintf(load_error, sizeof load_error, "flexfmu shim: cannot locate its own file");
+        return;
+    }
+    snprintf(own_dir, sizeof own_dir, "%s", info.dli_fname);
+    char *slash = strrchr(own_dir, '/');
+    if (slash) slash[1] = '\0'; else own_dir[0] = '\0';
     if (dlsym(RTLD_DEFAULT, "Py_IsInitialized") == NULL) {
-        void *py = dlopen(FLEXFMU_LIBPYTHON, RTLD_NOW | RTLD_GLOBAL);
+        Interpreter it;
+        if (!where_is_python(&it)) return;
+        void *py = dlopen(it.libpython, RTLD_NOW | RTLD_GLOBAL);
         if (py == NULL) {
-            snprintf(load_error, sizeof load_error, "flexfmu shim: cannot load %s: %s", FLEXFMU_LIBPYTHON, dlerror());
+            snprintf(load_error, sizeof load_error, "flexfmu shim: cannot load %s: %s", it.libpython, dlerror());
             return;
         }
         /* Start the interpreter here, on the loading thread, and release its lock so that any thread
@@ -88,24 +160,18 @@ static void load_real(void) {
         int (*is_initialized)(void) = (int (*)(void))dlsym(py, "Py_IsInitialized");
         void *(*save_thread)(void) = (void *(*)(void))dlsym(py, "PyEval_SaveThread");
         if (!is_initialized || !save_thread) {
-            snprintf(load_error, sizeof load_error, "flexfmu shim: %s lacks the embedding API", FLEXFMU_LIBPYTHON);
+            snprintf(load_error, sizeof load_error, "flexfmu shim: %s lacks the embedding API", it.libpython);
             return;
         }
         if (!is_initialized()) {
-            if (!start_pinned_interpreter(py)) return;
+            if (!start_pinned_interpreter(py, &it)) return;
             save_thread();
         }
-    }
-    Dl_info info;
-    if (!dladdr((void *)&load_real, &info) || info.dli_fname == NULL) {
-        snprintf(load_error, sizeof load_error, "flexfmu shim: cannot locate its own file");
+    } else if (!host_python_fits()) {
         return;
     }
-    char path[4096];
-    snprintf(path, sizeof path, "%s", info.dli_fname);
-    char *slash = strrchr(path, '/');
-    size_t dir_len = slash ? (size_t)(slash - path + 1) : 0;
-    snprintf(path + dir_len, sizeof path - dir_len, "libpythonfmu-export.so");
+    char path[4200];
+    snprintf(path, sizeof path, "%slibpythonfmu-export.so", own_dir);
     real_lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (real_lib == NULL)
         snprintf(load_error, sizeof load_error, "flexfmu shim: cannot load %s: %s", path, dlerror());
