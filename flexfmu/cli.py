@@ -44,9 +44,9 @@ def _parse_sets(items: Sequence[str]) -> dict[str, str]:
 
 
 def cmd_build(args: argparse.Namespace) -> int:
-    from .build.builder import DEFAULT_OUT, build_fmus
+    from .build.builder import build_fmus
 
-    build_fmus(args.names, out_dir=args.out or DEFAULT_OUT, force=args.force, progress=print)
+    build_fmus(args.names, out_dir=args.out, force=args.force, progress=print, portable=args.portable)
     return EXIT_OK
 
 
@@ -176,11 +176,11 @@ def cmd_export(args: argparse.Namespace) -> int:
     if args.ssp:
         from .master.export import export_ssp
 
-        print(f"wrote {export_ssp(args.system, args.ssp)}")
+        print(f"wrote {export_ssp(args.system, args.ssp, portable=args.portable)}")
     else:
         from .master.container_export import export_fmu
 
-        print(f"wrote {export_fmu(args.system, args.fmu, args.output or None, args.input or ())}")
+        print(f"wrote {export_fmu(args.system, args.fmu, args.output or None, args.input or (), portable=args.portable)}")
     return EXIT_OK
 
 
@@ -257,8 +257,11 @@ def make_parser() -> argparse.ArgumentParser:
 
     p = add("build", help="build the FMUs defined in fmus/ (only those that changed)")
     p.add_argument("names", nargs="*", help="FMU names or definition files (default: all)")
-    p.add_argument("--out", type=Path, help="output directory (default: build/fmus)")
+    p.add_argument("--out", type=Path, help="output directory (default: build/fmus, or build/portable_fmus)")
     p.add_argument("--force", action="store_true", help="rebuild even when up to date")
+    p.add_argument("--portable", action="store_true",
+                   help="FMUs that carry their Python and packages and run where none is installed "
+                        "(Linux x86_64; default --out build/portable_fmus)")
     p.set_defaults(func=cmd_build)
 
     p = add("info", help="list the variables of an FMU")
@@ -313,6 +316,8 @@ def make_parser() -> argparse.ArgumentParser:
                    help="with --fmu: an output of the exported FMU (repeat; default every Real output)")
     p.add_argument("--input", action="append", metavar="C.V",
                    help="with --fmu: an unconnected input of a component, exposed as an input (repeat)")
+    p.add_argument("--portable", action="store_true",
+                   help="put portable builds of this project's FMUs in the export (flexfmu build --portable)")
     p.set_defaults(func=cmd_export)
 
     p = add("report", help="rebuild a paper's tables and figures from co-simulation")

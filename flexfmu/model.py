@@ -26,6 +26,9 @@ class Model:
     # defaults (fmpy.simulate_fmu, a container builder) read these.
     default_stop_time: ClassVar[float] = 1.0
     fixed_step: ClassVar[float | None] = None
+    # Modules the model imports only on some parameter values (not on its defaults): a portable
+    # FMU (flexfmu build --portable) bundles what a run on the defaults imports, and these.
+    runtime_imports: ClassVar[tuple[str, ...]] = ()
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)

@@ -9,7 +9,9 @@ For each definition the pipeline
   4. puts the loader shim (shim.c, compiled with gcc) in front of pythonfmu's binary, so that hosts
      that link nothing of Python load the FMU, and mends a use-after-free at exit in that binary
      (elf_patch.py);
-  5. records the build interpreter's site directories, so that a bare host finds numpy & co.
+  5. records the build interpreter's site directories, so that a bare host finds numpy & co.;
+     or, with `portable`, bundles the interpreter and what the model imports (portable.py), so that
+     the FMU runs where no Python is installed.
 The key is a hash of everything that goes in; an FMU whose key is unchanged is not rebuilt.
 """
 from __future__ import annotations
@@ -33,17 +35,19 @@ from pathlib import Path
 from typing import Callable, Iterator
 
 from .. import __version__
+from ..fmi.dependencies import HOST_FILE
 from . import elf_patch, model_description
+from . import portable as bundling
 
 LIBRARY = Path(__file__).resolve().parent.parent
 PROJECT = LIBRARY.parent
 DEFAULT_FMUS = PROJECT / "fmus"
 DEFAULT_OUT = PROJECT / "build" / "fmus"
+PORTABLE_OUT = PROJECT / "build" / "portable_fmus"
 SHIM = Path(__file__).resolve().parent / "shim.c"
 BUILD_FORMAT = 3  # bump when the pipeline changes what it writes
 RUNTIME_PARTS = ("__init__.py", "variables.py", "model.py", "integrate.py", "models", "control", "gateway", "fmi")
 RUNTIME_DEPENDENCIES = ("numpy", "scipy", "control")
-HOST_FILE = "flexfmu_host.json"
 BUILD_FILE = "flexfmu_build.json"
 REAL_BINARY = "libpythonfmu-export.so"
 
@@ -137,18 +141,21 @@ def _pythonfmu_version() -> str:
     return v
 
 
-def build_key(definition: Definition) -> str:
+def build_key(definition: Definition, portable: bool = False) -> str:
     """Hash of everything that goes into the FMU."""
     h = hashlib.sha256()
-    for tag in (str(BUILD_FORMAT), __version__, sys.version, _pythonfmu_version(), str(libpython()), sys.base_prefix):
+    for tag in (str(BUILD_FORMAT), __version__, sys.version, _pythonfmu_version(), str(libpython()), sys.base_prefix,
+                "portable" if portable else "normal"):
         h.update(tag.encode() + b"\0")
-    for path in [definition.path, SHIM, Path(elf_patch.__file__), *_runtime_files()]:
+    extra = [Path(__file__).with_name("portable.py"), Path(__file__).with_name("probe.py")] if portable else []
+    pipeline = [Path(__file__), SHIM, Path(elf_patch.__file__), Path(model_description.__file__)]
+    for path in [definition.path, *pipeline, *extra, *_runtime_files()]:
         h.update(str(path.relative_to(PROJECT) if path.is_relative_to(PROJECT) else path.name).encode())
         h.update(path.read_bytes())
     return h.hexdigest()[:12]
 
 
-def is_current(definition: Definition, out_dir: Path) -> bool:
+def is_current(definition: Definition, out_dir: Path, portable: bool = False) -> bool:
     """True when the FMU exists and was built from exactly the present sources."""
     fmu = definition.fmu_path(out_dir)
     if not fmu.is_file():
@@ -158,7 +165,7 @@ def is_current(definition: Definition, out_dir: Path) -> bool:
             recorded = json.loads(z.read(f"resources/{BUILD_FILE}"))["key"]
     except (KeyError, ValueError, zipfile.BadZipFile):
         return False
-    return recorded == build_key(definition)
+    return recorded == build_key(definition, portable)
 
 
 @contextlib.contextmanager
@@ -172,13 +179,16 @@ def _locked(out_dir: Path) -> Iterator[None]:
             fcntl.flock(lock, fcntl.LOCK_UN)
 
 
-def build_fmus(names: list[str] | None = None, out_dir: Path | str = DEFAULT_OUT,
+def build_fmus(names: list[str] | None = None, out_dir: Path | str | None = None,
                fmus_dir: Path | str = DEFAULT_FMUS, force: bool = False,
-               progress: Callable[[str], None] | None = None) -> list[Path]:
+               progress: Callable[[str], None] | None = None, portable: bool = False) -> list[Path]:
     """Build the named FMU definitions (all when none named); return the FMU paths.
 
-    Only FMUs whose sources changed are rebuilt, unless `force`.
+    Only FMUs whose sources changed are rebuilt, unless `force`. `portable` FMUs carry their
+    interpreter and packages (default directory build/portable_fmus).
     """
+    if out_dir is None:
+        out_dir = PORTABLE_OUT if portable else DEFAULT_OUT
     out_dir, fmus_dir = Path(out_dir), Path(fmus_dir)
     chosen = select(find_definitions(fmus_dir), list(names or []))
     say = progress or (lambda msg: None)
@@ -187,28 +197,35 @@ def build_fmus(names: list[str] | None = None, out_dir: Path | str = DEFAULT_OUT
         shim_binary: Path | None = None
         for d in chosen:
             fmu = d.fmu_path(out_dir)
-            if not force and is_current(d, out_dir):
+            if not force and is_current(d, out_dir, portable):
                 say(f"{d.name}: up to date ({fmu})")
             else:
                 if shim_binary is None:
-                    shim_binary = _compile_shim(out_dir)
-                say(f"{d.name}: building from {d.path}")
-                _build_one(d, fmu, shim_binary)
+                    shim_binary = _compile_shim(out_dir, portable)
+                say(f"{d.name}: building{' portable' if portable else ''} from {d.path}")
+                _build_one(d, fmu, shim_binary, portable)
                 say(f"{d.name}: wrote {fmu}")
             paths.append(fmu)
     return paths
 
 
-def _compile_shim(out_dir: Path) -> Path:
+def _compile_shim(out_dir: Path, portable: bool = False) -> Path:
     import fmpy
 
     headers = Path(fmpy.__file__).parent / "c-code"
-    target = out_dir / ".shim" / "shim.so"
+    target = out_dir / ".shim" / ("portable.so" if portable else "shim.so")
     target.parent.mkdir(parents=True, exist_ok=True)
-    home, executable = python_installation()
+    major, minor = sys.version_info[:2]
+    defines = [f'-DFLEXFMU_PYTHON_VERSION="{major}.{minor}."']
+    if portable:
+        defines += ["-DFLEXFMU_PORTABLE", f'-DFLEXFMU_LIBPYTHON="{libpython().name}"',
+                    f'-DFLEXFMU_PYTHON_ZIP="{major}{minor}.zip"', f'-DFLEXFMU_PYTHON_DIR="{major}.{minor}"']
+    else:
+        home, executable = python_installation()
+        defines += [f'-DFLEXFMU_LIBPYTHON="{libpython()}"', f'-DFLEXFMU_PYTHON_HOME="{home}"',
+                    f'-DFLEXFMU_PYTHON_EXECUTABLE="{executable}"']
     cmd = ["gcc", "-shared", "-fPIC", "-O2", "-Wall", "-Werror", f"-I{headers}", f"-I{sysconfig.get_paths()['include']}",
-           f'-DFLEXFMU_LIBPYTHON="{libpython()}"', f'-DFLEXFMU_PYTHON_HOME="{home}"',
-           f'-DFLEXFMU_PYTHON_EXECUTABLE="{executable}"', "-o", str(target), str(SHIM), "-ldl", "-lpthread"]
+           *defines, "-o", str(target), str(SHIM), "-ldl", "-lpthread"]
     try:
         subprocess.run(cmd, check=True, capture_output=True, text=True)
     except FileNotFoundError:
@@ -222,28 +239,13 @@ _IMPORT = re.compile(r"^(\s*)(from|import)\s+flexfmu(?=[\s.])", re.MULTILINE)
 
 
 def _prologue(package: str) -> str:
-    return f'''# Generated by flexfmu build: when the host Python lacks the runtime dependencies (a C host
-# starts a bare interpreter), use the site directories of the Python this FMU was built with.
-def _flexfmu_find_dependencies():
-    import importlib.util, json, os, site, sys
-    if all(importlib.util.find_spec(m) is not None for m in {RUNTIME_DEPENDENCIES!r}):
-        return
-    with open(os.path.join(os.path.dirname(os.path.abspath(__file__)), {HOST_FILE!r})) as f:
-        site_dirs = json.load(f)["site_dirs"]
-    for d in reversed(site_dirs):
-        if d not in sys.path:
-            sys.path.insert(0, d)
-    for d in site_dirs:
-        site.addsitedir(d)
+    """The first lines of every entry module (the same for normal and portable builds, so that line
+    numbers in messages agree): find the model's packages (flexfmu/fmi/dependencies.py)."""
+    return (f"# Generated by flexfmu build: make the model's packages importable ({package}/fmi/dependencies.py).\n"
+            f"__import__({package + '.fmi.dependencies'!r}, fromlist=['find']).find(__file__)\n")
 
 
-_flexfmu_find_dependencies()
-del _flexfmu_find_dependencies
-# flexfmu runtime package of this FMU: {package}
-'''
-
-
-def _stage(definition: Definition, key: str, stage: Path) -> Path:
+def _stage(definition: Definition, key: str, stage: Path, portable: bool = False) -> Path:
     package = f"flexfmu_{key}"
     lib = stage / package
     for path in _runtime_files():
@@ -258,7 +260,10 @@ def _stage(definition: Definition, key: str, stage: Path) -> Path:
     epilogue = (f"\n\n# Generated by flexfmu build: see {package}.fmi.slave.hold_module_dict.\n"
                 f"__import__({package + '.fmi.slave'!r}, fromlist=['hold_module_dict']).hold_module_dict(globals())\n")
     script.write_text(_prologue(package) + rewritten + epilogue)
+    if portable:
+        return script
     host = {
+        "packages": list(RUNTIME_DEPENDENCIES),
         "python": sys.executable,
         "python_version": sys.version,
         "libpython": str(libpython()),
@@ -278,21 +283,23 @@ def _model_class(definition: Definition) -> type:
     return getattr(module, definition.name).model_class
 
 
-def _build_one(definition: Definition, fmu: Path, shim_binary: Path) -> None:
+def _build_one(definition: Definition, fmu: Path, shim_binary: Path, portable: bool = False) -> None:
     from pythonfmu.builder import FmuBuilder
 
-    key = build_key(definition)
+    key = build_key(definition, portable)
     model_class = _model_class(definition)
     with tempfile.TemporaryDirectory(prefix="flexfmu_build_") as tmp:
         stage = Path(tmp) / "stage"
         stage.mkdir()
-        script = _stage(definition, key, stage)
+        script = _stage(definition, key, stage, portable)
+        bundle = _bundle(definition, model_class, stage, script) if portable else None
+        project_files = [stage / f"flexfmu_{key}", stage / (bundling.BUNDLE_FILE if bundle else HOST_FILE)]
         saved_path, saved_modules = list(sys.path), set(sys.modules)
         saved_bytecode = sys.dont_write_bytecode
         sys.dont_write_bytecode = True
         try:
             with contextlib.redirect_stdout(io.StringIO()):
-                raw = FmuBuilder.build_FMU(script, dest=Path(tmp) / "raw", project_files=[stage / f"flexfmu_{key}", stage / HOST_FILE],
+                raw = FmuBuilder.build_FMU(script, dest=Path(tmp) / "raw", project_files=project_files,
                                            canGetAndSetFMUstate=True, canSerializeFMUstate=True)
         except Exception as e:
             raise BuildError(f"{definition.path}: pythonfmu could not package it: {type(e).__name__}: {e}") from e
@@ -315,5 +322,33 @@ def _build_one(definition: Definition, fmu: Path, shim_binary: Path) -> None:
                 dst.writestr(item.filename, data)
             dst.writestr(f"resources/{BUILD_FILE}", json.dumps({
                 "key": key, "flexfmu": __version__, "pythonfmu": _pythonfmu_version(),
-                "definition": definition.path.name, "package": f"flexfmu_{key}"}, indent=2))
+                "definition": definition.path.name, "package": f"flexfmu_{key}", "portable": portable}, indent=2))
+            if bundle is not None:
+                for name, data in bundle.files.items():
+                    dst.writestr(name, data)
         os.replace(partial, fmu)
+
+
+def _bundle(definition: Definition, model_class: type, stage: Path, script: Path) -> "bundling.Bundle":
+    """What a portable FMU of `definition` carries (measured by importing the staged FMU)."""
+    (stage / bundling.BUNDLE_FILE).write_bytes(bundling.manifest(bundling.Bundle()))  # probed as bundled
+    try:
+        modules = bundling.probe(stage, script.stem, definition.name, model_class.fixed_step or 0.002)
+        bundle = bundling.collect(modules, stage)
+        bundling.interpreter(bundle, libpython())
+    except bundling.PortableError as e:
+        raise BuildError(f"{definition.path}: cannot be built portable: {e}") from None
+    (stage / bundling.BUNDLE_FILE).write_bytes(bundling.manifest(bundle))
+    return bundle
+
+
+def portable_counterpart(fmu: Path) -> Path:
+    """The portable build of `fmu` when it is one of this project's FMUs in build/fmus (built now if
+    missing or stale); any other FMU as it is."""
+    fmu = Path(fmu)
+    if fmu.resolve().parent != DEFAULT_OUT.resolve():
+        return fmu
+    names = {d.name for d in find_definitions()}
+    if fmu.stem not in names:
+        return fmu
+    return build_fmus([fmu.stem], portable=True)[0]

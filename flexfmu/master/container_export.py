@@ -30,9 +30,10 @@ _BINARY = Path(fmpy.__file__).parent / "container_fmu" / "binaries" / "x86_64-li
 
 
 def export_fmu(system: str | Path, out: str | Path, outputs: list[str] | None = None,
-               inputs: list[str] = ()) -> Path:
+               inputs: list[str] = (), portable: bool = False) -> Path:
     """Write OUT.fmu; `outputs` ('component.variable') default to every Real output of the system;
-    `inputs` are unconnected inputs of components, exposed as the container's inputs."""
+    `inputs` are unconnected inputs of components, exposed as the container's inputs; with
+    `portable`, this project's FMUs go in as portable builds."""
     system, out = Path(system), Path(out)
     desc = load_system(system)
     problems = _single_rate_problems(desc, system)
@@ -75,7 +76,12 @@ def export_fmu(system: str | Path, out: str | Path, outputs: list[str] | None = 
         root = Path(tmp)
         guid = "{" + str(uuid.uuid4()) + "}"
         for c in comps:
-            with zipfile.ZipFile(c.info.path) as z:
+            source = c.info.path
+            if portable:
+                from ..build.builder import portable_counterpart
+
+                source = portable_counterpart(source)
+            with zipfile.ZipFile(source) as z:
                 z.extractall(root / "resources" / c.name)
         (root / "binaries" / "linux64").mkdir(parents=True)
         shutil.copyfile(_BINARY, root / "binaries" / "linux64" / "container_fmu.so")

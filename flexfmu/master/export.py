@@ -18,7 +18,8 @@ from .errors import InputError, Problem
 from .ssp import NS, _resolve_source, load_system
 
 
-def export_ssp(system: str | Path, out: str | Path) -> Path:
+def export_ssp(system: str | Path, out: str | Path, portable: bool = False) -> Path:
+    """Write OUT.ssp; with `portable`, this project's FMUs go in as portable builds."""
     system, out = Path(system), Path(out)
     desc = load_system(system)  # valid, and its FMUs built, before anything is written
     tree = etree.parse(str(system))
@@ -35,7 +36,12 @@ def export_ssp(system: str | Path, out: str | Path) -> Path:
         return files[path]
 
     for comp in tree.getroot().iter(f"{{{NS['ssd']}}}Component"):
-        comp.set("source", archived(_resolve_source(comp.get("source"), system.parent)))
+        source = _resolve_source(comp.get("source"), system.parent)
+        if portable:
+            from ..build.builder import portable_counterpart
+
+            source = portable_counterpart(source)
+        comp.set("source", archived(source))
     for binding in tree.getroot().iter(f"{{{NS['ssd']}}}ParameterBinding"):
         if binding.get("source"):
             binding.set("source", archived(_resolve_source(binding.get("source"), system.parent)))

@@ -195,6 +195,7 @@ class LeastSquaresMassIdentifier(Model):
 
     default_stop_time = 2.0
     fixed_step = 0.002  # the sample time it is designed for
+    runtime_imports = ("scipy.signal",)  # the Butterworth prefilter, when cutoff_frequency > 0
     variables = (
         *_COMMON,
         Variable("cutoff_frequency", "parameter", 0.0, "Hz", "Cut-off of the Butterworth prefilter; 0: none"),
