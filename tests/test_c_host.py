@@ -21,19 +21,23 @@ STEP, STEPS = 0.01, 20
 
 
 def run_in_c(importer: Path, fmu: Path, settings: dict, step: float = STEP, env: dict[str, str] | None = None,
-             cwd: Path | None = None) -> subprocess.CompletedProcess:
+             cwd: Path | None = None, prefix: list[str] = ()) -> subprocess.CompletedProcess:
+    """Run `fmu` in the C importer (under `prefix`, a command that runs another: see test_portable)."""
     md = read_model_description(str(fmu))
     variables = {v.name: v for v in md.modelVariables}
     outputs = [v for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
     args = []
     for name, value in settings.items():
+        if name == "@state":
+            args.append(f"@state={value}")
+            continue
         v = variables[name]
         if v.type == "String":
             args.append(f"s{v.valueReference}={value}")
         elif v.type == "Real":
             args.append(f"{v.valueReference}={value!r}")
     unzipped = extract(str(fmu))
-    return subprocess.run([str(importer), unzipped, md.coSimulation.modelIdentifier, md.guid, repr(step), str(STEPS),
+    return subprocess.run([*prefix, str(importer), unzipped, md.coSimulation.modelIdentifier, md.guid, repr(step), str(STEPS),
                            ",".join(str(v.valueReference) for v in outputs), *args],
                           env={} if env is None else env, cwd=cwd, capture_output=True, text=True, timeout=120)
 
