@@ -19,6 +19,8 @@ INTERESTING = {
     "LqgController": {"design_lengths": "0.0621", "design_length": 0.0621},
     "EspritIdentifier": {"window": 36, "block_rows": 6, "update_every": 3},
     "Supervisor": {"persistence": 45, "tolerance": 10.0},
+    # the Butterworth prefilter: scipy.signal, which a portable build bundles as a declared runtime import
+    "LeastSquaresMassIdentifier": {"cutoff_frequency": 10.0, "motor_angle": 0.3, "coupling_torque": 2.0},
     # against `flexfmu device sensor` on the default port (started by tests/conftest.py)
     "UdpGateway": {"device_parameters": "delay=0.03;noise_std=0.1;sample_period=0.01;seed=7", "u_1": 0.25},
 }

@@ -182,11 +182,13 @@ def collect(modules: dict[str, str | None], runtime_dir: Path) -> Bundle:
             if top.startswith(SKIPPED_PACKAGES):
                 continue
             parts = path.relative_to(site).parts
-            depth = 2 if parts[0] in SPLIT_PACKAGES and len(parts) > 2 else 1
-            third_party[site.joinpath(*parts[:depth])] = site
-            if depth == 2:  # the split package's own top-level modules
-                for f in (site / parts[0]).glob("*.py"):
-                    third_party[f] = site
+            if parts[0] in SPLIT_PACKAGES:  # its subpackage, and its own top-level modules and binaries
+                third_party[site.joinpath(*parts[:2])] = site
+                for f in (site / parts[0]).iterdir():
+                    if f.is_file():
+                        third_party[f] = site
+            else:
+                third_party[site / parts[0]] = site
             continue
         if path.is_relative_to(stdlib):
             rel = path.relative_to(stdlib).parts
