@@ -148,6 +148,10 @@ def build_key(definition: Definition, portable: bool = False) -> str:
                 "portable" if portable else "normal"):
         h.update(tag.encode() + b"\0")
     extra = [Path(__file__).with_name("portable.py"), Path(__file__).with_name("probe.py")] if portable else []
+    if portable:  # what it bundles comes from the installed distributions: a new numpy, a new bundle
+        from importlib.metadata import distributions
+
+        h.update(" ".join(sorted(f"{d.metadata['Name']}=={d.version}" for d in distributions())).encode())
     pipeline = [Path(__file__), SHIM, Path(elf_patch.__file__), Path(model_description.__file__)]
     for path in [definition.path, *pipeline, *extra, *_runtime_files()]:
         h.update(str(path.relative_to(PROJECT) if path.is_relative_to(PROJECT) else path.name).encode())

@@ -210,7 +210,7 @@ def _add_stdlib(roots: list[Path], stdlib: Path, bundle: Bundle) -> None:
                 if f.suffix == ".py":
                     z.writestr(rel[:-3] + ".pyc", _pyc(f, rel, py_compile.PycInvalidationMode.UNCHECKED_HASH))
                 elif root.is_dir():
-                    z.write(f, rel)  # package data (e.g. encodings has none; email has none)
+                    z.write(f, rel)  # a package's data files
     bundle.add(f"{PYTHON_DIR}/lib/{ZIP_NAME}", buffer.getvalue())
 
 
