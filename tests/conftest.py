@@ -36,7 +36,7 @@ def c_importer(tmp_path_factory) -> Path:
     exe = tmp_path_factory.mktemp("c_importer") / "importer"
     headers = Path(fmpy.__file__).parent / "c-code"
     subprocess.run(["gcc", "-O1", "-Wall", "-Werror", f"-I{headers}", "-o", str(exe),
-                    str(TESTS / "c" / "importer.c"), "-ldl"], check=True)
+                    str(TESTS / "c" / "importer.c"), "-ldl", "-lpthread"], check=True)
     return exe
 
 

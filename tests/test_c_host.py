@@ -28,8 +28,8 @@ def run_in_c(importer: Path, fmu: Path, settings: dict, step: float = STEP, env:
     outputs = [v for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
     args = []
     for name, value in settings.items():
-        if name == "@state":
-            args.append(f"@state={value}")
+        if name.startswith("@"):  # importer options: @state=K, @thread=1
+            args.append(f"{name}={value}")
             continue
         v = variables[name]
         if v.type == "String":
@@ -45,6 +45,7 @@ def run_in_c(importer: Path, fmu: Path, settings: dict, step: float = STEP, env:
 def reference(fmu: Path, settings: dict, step: float = STEP) -> list[list[float]]:
     """The same run through fmpy in this Python process."""
     rows = []
+    settings = {k: v for k, v in settings.items() if not k.startswith("@")}  # the C importer's own options
     with instance(fmu, settings) as (slave, md):
         outs = [v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
         for k in range(STEPS + 1):
@@ -74,12 +75,16 @@ def test_debian_python_on_the_ordinary_path_is_another_installation():
     assert Path(prefix).resolve() != Path(sys.base_prefix).resolve()
 
 
-@pytest.mark.parametrize("host", ["bare", "ordinary", "hostile"])
+@pytest.mark.parametrize("host", ["bare", "ordinary", "hostile", "worker thread"])
 @pytest.mark.parametrize("name", [d.name for d in builder.find_definitions()])
 def test_fmu_runs_in_a_c_host_started_as_tools_start_it(c_importer, project_fmus, host_environments, name, host):
+    """... and from a host thread other than the one that loaded the FMU, as a C++ master that
+    steps on a worker thread does (the shim keeps one Python thread state for it)."""
     settings = {k: v for k, v in INTERESTING.get(name, {}).items() if isinstance(v, (float, str))}
     step = STEP_SIZE.get(name, STEP)
-    env, cwd = host_environments[host]
+    env, cwd = host_environments["ordinary" if host == "worker thread" else host]
+    if host == "worker thread":
+        settings["@thread"] = "1"
     done = run_in_c(c_importer, project_fmus[name], settings, step, env, cwd)
     assert done.returncode == 0, done.stderr
     rows = [[float(x) for x in line.split(",")] for line in done.stdout.split()]

@@ -177,9 +177,31 @@ static void load_real(void) {
         snprintf(load_error, sizeof load_error, "flexfmu shim: cannot load %s: %s", path, dlerror());
 }
 
+/* pythonfmu takes the interpreter's lock with PyGILState_Ensure/Release around every call. On a
+ * host thread that has no Python thread state, that creates and destroys one each time (an
+ * mmap/munmap pair and more per FMI call). The first call from such a thread makes one and keeps
+ * it, the lock released, so that pythonfmu's Ensure/Release pairs reuse it. Threads that Python
+ * knows already (a Python host's) are left alone. */
+static __thread int thread_checked = 0;
+
+static void keep_thread_state(void) {
+    void *(*this_thread)(void) = (void *(*)(void))dlsym(RTLD_DEFAULT, "PyGILState_GetThisThreadState");
+    int (*ensure)(void) = (int (*)(void))dlsym(RTLD_DEFAULT, "PyGILState_Ensure");
+    void *(*save_thread)(void) = (void *(*)(void))dlsym(RTLD_DEFAULT, "PyEval_SaveThread");
+    if (this_thread && ensure && save_thread && this_thread() == NULL) {
+        ensure();
+        save_thread();
+    }
+}
+
 static void *real(const char *name) {
     pthread_once(&load_once, load_real);
-    return real_lib ? dlsym(real_lib, name) : NULL;
+    if (real_lib == NULL) return NULL;
+    if (!thread_checked) {
+        thread_checked = 1;
+        keep_thread_state();
+    }
+    return dlsym(real_lib, name);
 }
 
 /* ---- logging: one wrapper per instance ---------------------------------------------------- */

@@ -3,8 +3,10 @@
    A SETTING is VR=REAL, or sVR=TEXT for a String; settings are made in initialization mode, except
    @state=K: after step K the state is taken (fmi2GetFMUstate), serialized into a byte array and the
    state freed; after the last step it is deserialized, set, and steps K+1.. are run and printed again.
+   @thread=1 (anywhere among the settings) makes every FMI call from a second thread, not the main one.
    Prints "time,output..." after initialization and after every step; log messages go to stderr. */
 #include <dlfcn.h>
+#include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -20,8 +22,7 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
 
 #define LOAD(T, name) T name = (T)dlsym(lib, #name); if (!name) { fprintf(stderr, "missing %s\n", #name); return 3; }
 
-int main(int argc, char **argv) {
-    if (argc < 7) { fprintf(stderr, "usage\n"); return 2; }
+static int run(int argc, char **argv) {
     char path[4096];
     snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", argv[1], argv[2]);
     void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
@@ -56,6 +57,7 @@ int main(int argc, char **argv) {
     for (int i = 7; i < argc; i++) {
         char *eq = strchr(argv[i], '='); if (!eq) return 2;
         if (strncmp(argv[i], "@state=", 7) == 0) { state_at = atoi(eq + 1); continue; }
+        if (strncmp(argv[i], "@thread=", 8) == 0) continue;
         if (argv[i][0] == 's') {
             fmi2ValueReference vr = (fmi2ValueReference)atoi(argv[i] + 1);
             fmi2String text = eq + 1;
@@ -97,4 +99,24 @@ int main(int argc, char **argv) {
     }
     fmi2Terminate(c); fmi2FreeInstance(c);
     return 0;
+}
+
+typedef struct { int argc; char **argv; int status; } Job;
+
+static void *run_job(void *p) {
+    Job *job = p;
+    job->status = run(job->argc, job->argv);
+    return NULL;
+}
+
+int main(int argc, char **argv) {
+    if (argc < 7) { fprintf(stderr, "usage\n"); return 2; }
+    int threaded = 0;
+    for (int i = 7; i < argc; i++) threaded |= strcmp(argv[i], "@thread=1") == 0;
+    if (!threaded) return run(argc, argv);
+    Job job = {argc, argv, 0};
+    pthread_t worker;
+    if (pthread_create(&worker, NULL, run_job, &job) != 0) return 10;
+    pthread_join(worker, NULL);
+    return job.status;
 }
