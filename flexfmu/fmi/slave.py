@@ -17,6 +17,7 @@ from pythonfmu.enums import Fmi2Status
 
 from .. import __version__
 from ..model import Model
+from . import blas
 
 # pythonfmu 0.7.0's binary, to find the slave class, runs the FMU's entry module once more in the
 # module's own dict, and then releases that dict once more than it took it (Py_DECREF on the
@@ -92,6 +93,7 @@ class ModelSlave(Fmi2Slave):
 
     def exit_initialization_mode(self) -> None:
         self._run("initialize", self.model.initialize, self._start_time)
+        self._run("initialize", blas.limit)
         self._initializing = False
         self._stale = False
 
