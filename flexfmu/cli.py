@@ -9,6 +9,22 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+_IMPORTED = time.perf_counter()
+
+
+def _since_process_start() -> float:
+    """Wall seconds since this process started (Linux: from /proc, interpreter start-up included;
+    elsewhere since this module was imported)."""
+    import os
+
+    try:
+        with open("/proc/self/stat") as f:
+            start_ticks = int(f.read().rsplit(")", 1)[1].split()[19])
+        with open("/proc/uptime") as f:
+            uptime = float(f.read().split()[0])
+        return max(0.0, uptime - start_ticks / os.sysconf("SC_CLK_TCK"))
+    except (OSError, ValueError, IndexError):
+        return time.perf_counter() - _IMPORTED
 
 
 def _progress_printer(stream=sys.stderr) -> Callable[[float], None] | None:
@@ -113,9 +129,12 @@ def cmd_run(args: argparse.Namespace) -> int:
                      progress=None if pacers else _progress_printer(), logging_on=args.log_level == "debug",
                      observers=pacers)
     wall = time.perf_counter() - started
+    whole = _since_process_start()
     simulated = (result.time[-1] - desc.start_time) if len(result.time) else 0.0
-    speed = f", {simulated / wall:.1f}x real time" if wall > 0 else ""
-    print(f"simulated {simulated:g} s in {wall:.2f} s{speed}; {len(result.time)} rows")
+    speed = f" ({simulated / wall:.1f}x real time)" if wall > 0 else ""
+    overall = f" ({simulated / whole:.1f}x real time)" if whole > 0 else ""
+    print(f"simulated {simulated:g} s in {wall:.2f} s of running{speed}, {whole:.2f} s since the command started"
+          f"{overall}; {len(result.time)} rows")
     for pacer in pacers:
         p = pacer.summary()
         print(f"paced at {args.realtime:g}x real time: {p['instants']} instants, {p['overruns']} overruns "

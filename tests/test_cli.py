@@ -1,9 +1,12 @@
 """The command line as a user meets it."""
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 from flexfmu.cli import main
 
@@ -15,7 +18,12 @@ def test_console_script_runs_the_demo_with_results_and_a_plot(tmp_path, project_
     done = subprocess.run([Path(sys.executable).parent / "flexfmu", "run", str(DEMO), "--output", str(csv),
                            "--plot", str(png), "--stop-time", "1"], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
-    assert "simulated 1 s" in done.stdout
+    # the rate of running and the rate a user sees, start-up included
+    found = re.search(r"simulated 1 s in ([0-9.]+) s of running \(([0-9.]+)x real time\), ([0-9.]+) s since the "
+                      r"command started \(([0-9.]+)x real time\)", done.stdout)
+    assert found, done.stdout
+    running, whole = float(found.group(1)), float(found.group(3))
+    assert whole > running and float(found.group(4)) == pytest.approx(1 / whole, rel=0.05, abs=0.06)
     assert csv.read_text().startswith("time,command.signal_1,")
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
