@@ -48,10 +48,17 @@ def connectors(el: Any, info: FmuInfo, where: str, c: Any, ns: dict[str, str]) -
 
 
 def declared_connectors(components: dict[str, ComponentSpec], declared: dict[str, set[str] | None],
-                        used: dict[str, dict[str, str]], file: Path, c: Any) -> None:
+                        bindings: dict[str, list[tuple[str, str, str]]], conns: list[ConnectionSpec],
+                        events: list[Event], file: Path, c: Any) -> None:
     """Every variable a connection, binding or event names must be a declared connector of its
     component (SSP 1.0). A component that declares none is accepted with a warning (files of tools
-    that leave them out)."""
+    that leave them out). `bindings`: component -> (variable, value, where) from the file."""
+    used: dict[str, dict[str, str]] = {n: {var: w for var, _, w in entries} for n, entries in bindings.items()}
+    for cn in conns:
+        for comp, var in (cn.source, cn.target):
+            used.get(comp, {}).setdefault(var, cn.where)
+    for e in events:
+        used.get(e.target[0], {}).setdefault(e.target[1], e.where)
     fix_all = (f"run 'flexfmu validate {file} --add-connectors' to declare them from the FMUs" if file.suffix != ".ssp"
                else "export the archive anew with 'flexfmu export SYSTEM.ssd --ssp', which declares them")
     for comp, names in used.items():

@@ -10,7 +10,10 @@ flexfmu reads two annotations of type "org.flexfmu" (namespace FLEXFMU_NS):
                       <fx:Events><fx:Set time="2.2" variable="arm.pendulum_release" value="1"/></fx:Events>
   - on a Component:   <fx:Stepping stepSize="1/60"/>
 Steps are decimal numbers or fractions ("1/60"). Without baseStep, the base tick is the largest
-step that divides every component's step.
+step that divides every component's step. A component without fx:Stepping takes the system's
+defaultStep, else its FMU's DefaultExperiment stepSize, else the base tick of the others.
+Connections, bindings and events must name connectors that their components declare in
+ssd:Connectors (a component that declares none is accepted with a warning).
 """
 from __future__ import annotations
 
@@ -371,14 +374,8 @@ def load_system(path: str | Path, *, stop_time: float | None = None,
                 c.add(w, "time is missing or not a number", "give time=\"seconds\" on every <fx:Set/>")
 
     checks.connections(components, connections, c, rejected)
-    used: dict[str, dict[str, str]] = {n: {var: w for var, _, w in entries} for n, entries in raw_bindings.items()}
-    for cn in connections:
-        for comp, var in (cn.source, cn.target):
-            used.get(comp, {}).setdefault(var, cn.where)
-    for e in events:
-        used.get(e.target[0], {}).setdefault(e.target[1], e.where)
     if check_connectors:
-        checks.declared_connectors(components, declared, used, path, c)
+        checks.declared_connectors(components, declared, raw_bindings, connections, events, path, c)
     c.raise_if_any()
 
     # -- parameters: bindings, then --seed, then explicit values (which win) --------------------------------
