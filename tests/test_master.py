@@ -206,3 +206,23 @@ def test_second_run_in_one_process_can_import_what_the_first_did_not(tmp_path, p
     run_system(system, stop_time=0.1)
     r = run_system(system, stop_time=2.5, outputs=["esprit.updates"])
     assert r["esprit.updates"][-1] >= 1
+
+
+def test_memory_observer_packs_rows_into_float_blocks():
+    """Rows are kept as float64 blocks of MemoryObserver.BLOCK rows (8 bytes a value), not as
+    Python objects, and come back whole and in order across block boundaries."""
+    from flexfmu.master.observers import MemoryObserver
+
+    memory = MemoryObserver()
+    memory.setup(["a.x", "b.flag"])
+    n = 2 * MemoryObserver.BLOCK + 5
+    for k in range(n):
+        memory.step_complete(k * 0.5, [float(k), k % 2 == 0])
+    assert len(memory._rows) == 5 and [b.dtype for b in memory._blocks] == ["float64"] * 2
+    time, signals = memory.arrays()
+    np.testing.assert_array_equal(time, np.arange(n) * 0.5)
+    np.testing.assert_array_equal(signals["a.x"], np.arange(n, dtype=float))
+    np.testing.assert_array_equal(signals["b.flag"], (np.arange(n) % 2 == 0).astype(float))
+    empty = MemoryObserver()
+    empty.setup(["a.x"])
+    assert empty.arrays()[0].shape == (0,) and empty.arrays()[1]["a.x"].shape == (0,)

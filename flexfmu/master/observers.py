@@ -25,20 +25,33 @@ class Observer:
 
 
 class MemoryObserver(Observer):
-    """Keeps every recorded row in memory, for the Python API."""
+    """Keeps every recorded row in memory, for the Python API: 8 bytes per value and sample.
+
+    Rows arrive as Python lists (the hot path only appends); every BLOCK rows they are packed into
+    one float64 array, so that at most BLOCK rows are ever held as Python objects."""
+
+    BLOCK = 1024
 
     def setup(self, names: Sequence[str]) -> None:
         super().setup(names)
-        self.times: list[float] = []
-        self.rows: list[list[float]] = []
+        self._blocks: list[np.ndarray] = []  # (rows, 1 + len(names)): time, then the values
+        self._rows: list[list[Value]] = []
 
     def step_complete(self, time: float, values: Sequence[Value]) -> None:
-        self.times.append(time)
-        self.rows.append(values)  # a fresh row each tick (Execution builds it); converted in arrays()
+        self._rows.append([time, *values])
+        if len(self._rows) == self.BLOCK:
+            self._pack()
+
+    def _pack(self) -> None:
+        if self._rows:
+            self._blocks.append(np.array(self._rows, dtype=float).reshape(len(self._rows), 1 + len(self.names)))
+            self._rows = []
 
     def arrays(self) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-        data = np.array(self.rows, dtype=float).reshape(len(self.rows), len(self.names))
-        return np.array(self.times), {n: data[:, i] for i, n in enumerate(self.names)}
+        self._pack()
+        data = np.concatenate(self._blocks) if self._blocks else np.zeros((0, 1 + len(self.names)))
+        self._blocks = [data]
+        return data[:, 0].copy(), {n: data[:, i + 1] for i, n in enumerate(self.names)}
 
 
 class CsvObserver(Observer):
