@@ -147,13 +147,13 @@ def build_key(definition: Definition, portable: bool = False) -> str:
     for tag in (str(BUILD_FORMAT), __version__, sys.version, _pythonfmu_version(), str(libpython()), sys.base_prefix,
                 "portable" if portable else "normal"):
         h.update(tag.encode() + b"\0")
-    extra = [Path(__file__).with_name("portable.py"), Path(__file__).with_name("probe.py")] if portable else []
-    if portable:  # what it bundles comes from the installed distributions: a new numpy, a new bundle
+    pipeline = [Path(__file__), SHIM, Path(elf_patch.__file__), Path(model_description.__file__)]
+    if portable:  # and what it bundles comes from the installed distributions: a new numpy, a new bundle
         from importlib.metadata import distributions
 
+        pipeline += [Path(bundling.__file__), Path(__file__).with_name("probe.py")]
         h.update(" ".join(sorted(f"{d.metadata['Name']}=={d.version}" for d in distributions())).encode())
-    pipeline = [Path(__file__), SHIM, Path(elf_patch.__file__), Path(model_description.__file__)]
-    for path in [definition.path, *pipeline, *extra, *_runtime_files()]:
+    for path in [definition.path, *pipeline, *_runtime_files()]:
         h.update(str(path.relative_to(PROJECT) if path.is_relative_to(PROJECT) else path.name).encode())
         h.update(path.read_bytes())
     return h.hexdigest()[:12]
@@ -297,7 +297,7 @@ def _build_one(definition: Definition, fmu: Path, shim_binary: Path, portable: b
         stage.mkdir()
         script = _stage(definition, key, stage, portable)
         bundle = _bundle(definition, model_class, stage, script) if portable else None
-        project_files = [stage / f"flexfmu_{key}", stage / (bundling.BUNDLE_FILE if bundle else HOST_FILE)]
+        project_files = [stage / f"flexfmu_{key}", stage / (bundling.BUNDLE_FILE if portable else HOST_FILE)]
         saved_path, saved_modules = list(sys.path), set(sys.modules)
         saved_bytecode = sys.dont_write_bytecode
         sys.dont_write_bytecode = True
@@ -346,13 +346,16 @@ def _bundle(definition: Definition, model_class: type, stage: Path, script: Path
     return bundle
 
 
+def project_definition(fmu: Path) -> Definition | None:
+    """The definition in fmus/ that `fmu` is the (normal) build of, when it lies in build/fmus."""
+    fmu = Path(fmu).resolve()
+    if fmu.parent != DEFAULT_OUT.resolve():
+        return None
+    return next((d for d in find_definitions() if d.name == fmu.stem), None)
+
+
 def portable_counterpart(fmu: Path) -> Path:
     """The portable build of `fmu` when it is one of this project's FMUs in build/fmus (built now if
     missing or stale); any other FMU as it is."""
-    fmu = Path(fmu)
-    if fmu.resolve().parent != DEFAULT_OUT.resolve():
-        return fmu
-    names = {d.name for d in find_definitions()}
-    if fmu.stem not in names:
-        return fmu
-    return build_fmus([fmu.stem], portable=True)[0]
+    definition = project_definition(fmu)
+    return Path(fmu) if definition is None else build_fmus([definition.name], portable=True)[0]

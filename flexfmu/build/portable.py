@@ -215,7 +215,7 @@ def _add_stdlib(roots: list[Path], stdlib: Path, bundle: Bundle) -> None:
 
 
 def _add_site_packages(roots: dict[Path, Path], bundle: Bundle) -> None:
-    from importlib.metadata import packages_distributions
+    from importlib.metadata import packages_distributions, version
 
     prefix = f"{PYTHON_DIR}/site-packages"
     tag = sys.implementation.cache_tag
@@ -253,8 +253,6 @@ def _add_site_packages(roots: dict[Path, Path], bundle: Bundle) -> None:
                 for f in _files(info):
                     if f.name not in ("RECORD", "direct_url.json", "INSTALLER", "REQUESTED"):
                         bundle.add(f"{prefix}/{f.relative_to(info.parent).as_posix()}", f.read_bytes())
-    from importlib.metadata import version
-
     bundle.packages = sorted(tops)
     for t in sorted(tops):
         if any(n.startswith(f"{prefix}/{t}/") and n.endswith(".so") for n in bundle.files):
@@ -268,7 +266,7 @@ def interpreter(bundle: Bundle, libpython: Path) -> None:
 
 
 def manifest(bundle: Bundle) -> bytes:
-    """resources/flexfmu_portable.json: read by the entry module's prologue (builder._portable_prologue)."""
+    """resources/flexfmu_portable.json: read by flexfmu/fmi/dependencies.py when the FMU starts."""
     return json.dumps({"python": VERSION, "stdlib": [f"python/lib/{ZIP_NAME}", f"python/lib/python{VERSION}/lib-dynload"],
                        "site_packages": "python/site-packages", "packages": bundle.packages,
                        "binary_packages": bundle.binary_packages}, indent=2).encode()

@@ -167,14 +167,11 @@ def _ensure_built(path: Path) -> None:
     from ..build import builder
 
     try:
-        resolved = path.resolve()
-        if resolved.parent != builder.DEFAULT_OUT.resolve():
-            return
-        names = {d.name: d for d in builder.find_definitions()}
+        definition = builder.project_definition(path)
     except builder.BuildError:
         return
-    if resolved.stem in names and not builder.is_current(names[resolved.stem], builder.DEFAULT_OUT):
-        builder.build_fmus([resolved.stem], out_dir=builder.DEFAULT_OUT)
+    if definition is not None and not builder.is_current(definition, builder.DEFAULT_OUT):
+        builder.build_fmus([definition.name], out_dir=builder.DEFAULT_OUT)
 
 
 def _parameter_set(pset: etree._Element) -> list[tuple[str, str, etree._Element]]:
