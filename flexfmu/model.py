@@ -29,6 +29,9 @@ class Model:
     # Modules the model imports only on some parameter values (not on its defaults): a portable
     # FMU (flexfmu build --portable) bundles what a run on the defaults imports, and these.
     runtime_imports: ClassVar[tuple[str, ...]] = ()
+    # Parameter sets, besides the defaults, on which the build initializes the model to store what
+    # its precomputed functions return (flexfmu/precompute.py): the settings the papers use.
+    precompute_cases: ClassVar[tuple[dict[str, Any], ...]] = ()
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)

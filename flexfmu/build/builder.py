@@ -4,8 +4,12 @@ For each definition the pipeline
   1. stages the definition and the runtime part of the library under names unique to this build
      (`<definition>_<key>.py`, package `flexfmu_<key>`), so that two FMUs, or two versions of one,
      never share a module in one Python process;
-  2. lets pythonfmu package them (it adds its own files and its binary);
-  3. completes modelDescription.xml (units, descriptions, output dependencies, InitialUnknowns);
+  2. runs the staged FMU on its model's defaults in a fresh interpreter (probe.py), which stores
+     what the model's precomputed functions returned (flexfmu/precompute.py) in the staged package
+     and lists the modules it imported;
+  3. lets pythonfmu package them (it adds its own files and its binary), byte-compiles every
+     Python file it carries (bytecode.py) and completes modelDescription.xml (units,
+     descriptions, output dependencies, InitialUnknowns);
   4. puts the loader shim (shim.c, compiled with gcc) in front of pythonfmu's binary, so that hosts
      that link nothing of Python load the FMU, and mends a use-after-free at exit in that binary
      (elf_patch.py);
@@ -36,7 +40,7 @@ from typing import Callable, Iterator
 
 from .. import __version__
 from ..fmi.dependencies import HOST_FILE
-from . import elf_patch, model_description
+from . import bytecode, elf_patch, model_description, probe
 from . import portable as bundling
 
 LIBRARY = Path(__file__).resolve().parent.parent
@@ -45,8 +49,9 @@ DEFAULT_FMUS = PROJECT / "fmus"
 DEFAULT_OUT = PROJECT / "build" / "fmus"
 PORTABLE_OUT = PROJECT / "build" / "portable_fmus"
 SHIM = Path(__file__).resolve().parent / "shim.c"
-BUILD_FORMAT = 3  # bump when the pipeline changes what it writes
-RUNTIME_PARTS = ("__init__.py", "variables.py", "model.py", "integrate.py", "models", "control", "gateway", "fmi")
+BUILD_FORMAT = 4  # bump when the pipeline changes what it writes
+RUNTIME_PARTS = ("__init__.py", "variables.py", "model.py", "integrate.py", "precompute.py", "models", "control",
+                 "gateway", "fmi")
 RUNTIME_DEPENDENCIES = ("numpy", "scipy", "control")
 BUILD_FILE = "flexfmu_build.json"
 REAL_BINARY = "libpythonfmu-export.so"
@@ -296,7 +301,13 @@ def _build_one(definition: Definition, fmu: Path, shim_binary: Path, portable: b
         stage = Path(tmp) / "stage"
         stage.mkdir()
         script = _stage(definition, key, stage, portable)
-        bundle = _bundle(definition, model_class, stage, script) if portable else None
+        if portable:  # probed as bundled
+            (stage / bundling.BUNDLE_FILE).write_bytes(bundling.manifest(bundling.Bundle()))
+        try:
+            modules = probe.run(str(stage), f"flexfmu_{key}", script.stem, definition.name, model_class.fixed_step or 0.002)
+        except probe.ProbeError as e:
+            raise BuildError(f"{definition.path}: {e}") from None
+        bundle = _bundle(definition, stage, modules) if portable else None
         project_files = [stage / f"flexfmu_{key}", stage / (bundling.BUNDLE_FILE if portable else HOST_FILE)]
         saved_path, saved_modules = list(sys.path), set(sys.modules)
         saved_bytecode = sys.dont_write_bytecode
@@ -323,6 +334,8 @@ def _build_one(definition: Definition, fmu: Path, shim_binary: Path, portable: b
                 elif item.filename == f"binaries/linux64/{definition.name}.so":
                     dst.writestr(f"binaries/linux64/{REAL_BINARY}", elf_patch.patch_exit_finalizer(data))
                     data = shim_binary.read_bytes()
+                elif item.filename.startswith("resources/") and item.filename.endswith(".py"):
+                    dst.writestr(bytecode.cached_name(item.filename), bytecode.compiled(data, item.filename))
                 dst.writestr(item.filename, data)
             dst.writestr(f"resources/{BUILD_FILE}", json.dumps({
                 "key": key, "flexfmu": __version__, "pythonfmu": _pythonfmu_version(),
@@ -333,11 +346,9 @@ def _build_one(definition: Definition, fmu: Path, shim_binary: Path, portable: b
         os.replace(partial, fmu)
 
 
-def _bundle(definition: Definition, model_class: type, stage: Path, script: Path) -> "bundling.Bundle":
-    """What a portable FMU of `definition` carries (measured by importing the staged FMU)."""
-    (stage / bundling.BUNDLE_FILE).write_bytes(bundling.manifest(bundling.Bundle()))  # probed as bundled
+def _bundle(definition: Definition, stage: Path, modules: dict[str, str | None]) -> "bundling.Bundle":
+    """What a portable FMU of `definition` carries: what the probe saw the staged FMU import."""
     try:
-        modules = bundling.probe(stage, script.stem, definition.name, model_class.fixed_step or 0.002)
         bundle = bundling.collect(modules, stage)
         bundling.interpreter(bundle, libpython())
     except bundling.PortableError as e:

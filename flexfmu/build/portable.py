@@ -26,7 +26,6 @@ from __future__ import annotations
 import io
 import json
 import os
-import py_compile
 import shutil
 import subprocess
 import sys
@@ -36,7 +35,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..fmi.dependencies import BUNDLE_FILE
-from . import elf_patch
+from . import bytecode, elf_patch
 
 VERSION = f"{sys.version_info.major}.{sys.version_info.minor}"
 ZIP_NAME = f"python{sys.version_info.major}{sys.version_info.minor}.zip"
@@ -68,17 +67,6 @@ class Bundle:
         self.files[name] = data
 
 
-def probe(stage: Path, entry: str, class_name: str, step: float) -> dict[str, str | None]:
-    """Module name -> file of every module the staged FMU loads in a fresh interpreter."""
-    with tempfile.TemporaryDirectory(prefix="flexfmu_probe_") as tmp:
-        out = Path(tmp) / "modules.json"
-        done = subprocess.run([sys.executable, "-I", str(Path(__file__).with_name("probe.py")), str(stage), entry,
-                               class_name, repr(step), str(out)], capture_output=True, text=True, timeout=600, cwd=tmp)
-        if done.returncode != 0:
-            raise PortableError(f"importing the FMU to see what it needs failed:\n{done.stderr[-3000:]}")
-        return json.loads(out.read_text())
-
-
 def _site_dirs() -> list[Path]:
     return [Path(p).resolve() for p in sys.path if p and Path(p).is_dir() and Path(p).name in ("site-packages", "dist-packages")]
 
@@ -87,17 +75,15 @@ def _stdlib_dir() -> Path:
     return (Path(sys.base_prefix) / "lib" / f"python{VERSION}").resolve()
 
 
-def _pyc(source: Path, name: str, invalidation: py_compile.PycInvalidationMode) -> bytes:
-    with tempfile.TemporaryDirectory() as tmp:
-        target = Path(tmp) / "m.pyc"
-        if source.name.startswith("_sysconfigdata"):  # the build's configuration: its paths are no use here
-            text = source.read_text()
-            for path in _build_paths():
-                text = text.replace(path, NO_PREFIX)
-            source = Path(tmp) / source.name
-            source.write_text(text)
-        py_compile.compile(str(source), cfile=str(target), dfile=name, doraise=True, invalidation_mode=invalidation)
-        return target.read_bytes()
+def _pyc(source: Path, name: str) -> bytes:
+    """The unchecked-hash .pyc of a bundled module, compiled as `name` (no build path in it)."""
+    data = source.read_bytes()
+    if source.name.startswith("_sysconfigdata"):  # the build's configuration: its paths are no use here
+        text = data.decode()
+        for path in _build_paths():
+            text = text.replace(path, NO_PREFIX)
+        data = text.encode()
+    return bytecode.compiled(data, name, checked=False)
 
 
 def _files(root: Path) -> list[Path]:
@@ -208,7 +194,7 @@ def _add_stdlib(roots: list[Path], stdlib: Path, bundle: Bundle) -> None:
             for f in _files(root):
                 rel = f.relative_to(stdlib).as_posix()
                 if f.suffix == ".py":
-                    z.writestr(rel[:-3] + ".pyc", _pyc(f, rel, py_compile.PycInvalidationMode.UNCHECKED_HASH))
+                    z.writestr(rel[:-3] + ".pyc", _pyc(f, rel))
                 elif root.is_dir():
                     z.write(f, rel)  # a package's data files
     bundle.add(f"{PYTHON_DIR}/lib/{ZIP_NAME}", buffer.getvalue())
@@ -230,7 +216,7 @@ def _add_site_packages(roots: dict[Path, Path], bundle: Bundle) -> None:
             if f.suffix == ".py":
                 bundle.add(f"{prefix}/{rel}", data)
                 cached = f"{prefix}/{f.parent.relative_to(site).as_posix()}/__pycache__/{f.stem}.{tag}.pyc"
-                bundle.add(cached.replace("/./", "/"), _pyc(f, rel, py_compile.PycInvalidationMode.UNCHECKED_HASH))
+                bundle.add(cached.replace("/./", "/"), _pyc(f, rel))
             elif data[:4] == b"\x7fELF":
                 paths = elf_patch.runpaths(data)
                 if any(not v.startswith(b"$ORIGIN") for _, v in paths):  # a wheel builder's leftover

@@ -4,10 +4,10 @@ of the rigid design with the free pendulum (flexfmu/control/lqg.py)."""
 from __future__ import annotations
 
 import math
-from functools import lru_cache
 
 import numpy as np
 
+from ..precompute import precomputed
 from .lqg import Weights, closed_loop, design, pendulum_root
 from .region import REGION_F_MAX, REGION_F_MIN, REGION_ZETA_MAX, REGION_ZETA_MIN  # noqa: F401 (re-exported)
 
@@ -19,7 +19,7 @@ def length_of(hz: float) -> float:
     return 9.81 / (2 * math.pi * hz) ** 2
 
 
-@lru_cache(maxsize=4)
+@precomputed
 def rigid_design_roots(position_weight: float = Weights().payload_position, points: int = 41) -> np.ndarray:
     """(sqrt(g/l) Hz, length m, root Hz, root damping, |Yp/φ| of the root's mode) of the rigid
     design's pendulum root, from 1.3 to 2.7 Hz."""

@@ -18,12 +18,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
-from scipy.linalg import expm, solve_discrete_are
 
-from ..models.pendulum_arm import plant_matrices
+if TYPE_CHECKING:
+    from ..models.pendulum_arm import PlantMatrices
+
+# python-control, scipy.linalg and the plant model are imported where a design is computed, not
+# here: a controller FMU reads its stored designs (flexfmu/precompute.py) through this module's
+# classes, and starts without them.
 
 SAMPLE_TIME = 1 / 60
 VISION_DELAY_SAMPLES = 2
@@ -69,16 +73,26 @@ class Design:
         return self.Ad.shape[0]
 
 
+def _plant_matrices(length: float, free: bool) -> PlantMatrices:
+    from ..models.pendulum_arm import plant_matrices
+
+    return plant_matrices(length, free)
+
+
 def _c2d(A: np.ndarray, B: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray]:
     n, m = B.shape
     Z = np.zeros((n + m, n + m))
     Z[:n, :n], Z[:n, n:] = A, B
+    from scipy.linalg import expm
+
     E = expm(Z * T)
     return E[:n, :n], E[:n, n:]
 
 
 def shaping_filter(w: Weights, T: float = SAMPLE_TIME) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Discrete realisation (Af, Bf, Cf, Df) of P(s) = ((s/ω1 + 1)/(s/ω2 + 1))²."""
+    import control
+
     w1, w2 = 2 * math.pi * w.shaping_corner_hz, 2 * math.pi * w.shaping_roll_hz
     lead = control.tf([1 / w1, 1], [1 / w2, 1])
     P = control.ss(lead * lead)
@@ -92,6 +106,8 @@ def _filter_riccati(A: np.ndarray, C: np.ndarray, W: np.ndarray, V: np.ndarray) 
     scipy's solver first; its QZ reordering fails for some plants (the delay line's zero eigenvalues
     and the rigid mode's unit one), and then the Riccati recursion is iterated to its fixed point.
     """
+    from scipy.linalg import solve_discrete_are
+
     for balanced in (True, False):
         try:
             return solve_discrete_are(A.T, C.T, W, V, balanced=balanced)
@@ -110,8 +126,10 @@ def _filter_riccati(A: np.ndarray, C: np.ndarray, W: np.ndarray, V: np.ndarray) 
 
 def design(length: float | None, w: Weights = Weights(), T: float = SAMPLE_TIME) -> Design:
     """The rigid design (length None: pendulum locked) or the dynamic design for a pendulum of `length`."""
+    import control
+
     free = length is not None
-    plant = plant_matrices(length if free else 0.07, free)
+    plant = _plant_matrices(length if free else 0.07, free)
     A, B = plant.first_order()
     Cy, names = plant.outputs()
     row = {n: Cy[i] for i, n in enumerate(names)}
@@ -217,7 +235,7 @@ class ClosedLoop:
 def closed_loop(d: Design, plant_length: float | None, T: float = SAMPLE_TIME) -> ClosedLoop:
     """Design `d` controlling the plant with the pendulum of `plant_length` (None: locked), delays included."""
     free = plant_length is not None
-    plant = plant_matrices(plant_length if free else 0.07, free)
+    plant = _plant_matrices(plant_length if free else 0.07, free)
     A, B = plant.first_order()
     Cy, names = plant.outputs()
     row = {n: Cy[i] for i, n in enumerate(names)}
@@ -270,7 +288,7 @@ def open_loop_pendulum_hz(length: float) -> float:
     """Frequency (Hz) of the free plant's pendulum mode: the coupled pendulum frequency, 5-9 % above
     sqrt(g/l)/2π because the pivot moves. It is the free plant's mode that the locked plant lacks."""
     def hz(free: bool) -> np.ndarray:
-        A, _ = plant_matrices(length, free).first_order()
+        A, _ = _plant_matrices(length, free).first_order()
         w = np.linalg.eigvals(A)
         return np.sort(w.imag[w.imag > 1e-6]) / (2 * math.pi)
 

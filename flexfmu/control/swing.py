@@ -12,9 +12,10 @@ It is the model's knowledge, like eq. 13: on hardware it carries the model's err
 from __future__ import annotations
 
 import math
-from functools import lru_cache
 
 import numpy as np
+
+from ..precompute import precomputed
 
 FREQUENCIES_HZ = (1.5, 2.0, 2.5)
 
@@ -57,7 +58,7 @@ def cycles(times: np.ndarray, angles: np.ndarray) -> list[tuple[float, float]]:
     return out
 
 
-@lru_cache(maxsize=4)
+@precomputed
 def slowdown_coefficient(position_weight: float = 0.15, release_angle: float = math.pi / 4,
                          duration: float = 4.0) -> float:
     """c in f(θ) = f_linear (1 − c θ²) for the rigid design's pendulum root (see the module)."""

@@ -12,11 +12,11 @@ and the new design's torque at that instant decays with time constant `bump_time
 from __future__ import annotations
 
 import math
-from functools import lru_cache
 
 import numpy as np
 
 from ..model import Model
+from ..precompute import precomputed
 from ..variables import Variable
 
 SAMPLE_TIME = 1 / 60
@@ -26,11 +26,11 @@ _FEED = ("payload_position_measured", "payload_orientation_measured", "hub_rate_
 DEFAULT_LENGTHS = ",".join(f"{9.81 / (2 * math.pi * (1.5 + 0.125 * i)) ** 2:.5f}" for i in range(9))
 
 
-@lru_cache(maxsize=8)
+@precomputed
 def _bank(lengths: tuple[float, ...], position_weight: float) -> dict:
-    """The rigid design (key 0) and the dynamic designs, built once per process and parameter set:
-    initialization may ask for them several times (initial values are settled iteratively), and a
-    sweep worker runs many systems. The designs are only read."""
+    """The rigid design (key 0) and the dynamic designs: stored in the FMU for the default
+    parameters, otherwise built once per process and parameter set (initialization may ask for them
+    several times, and a sweep worker runs many systems). The designs are only read."""
     from ..control.lqg import Weights, design
 
     weights = Weights(payload_position=position_weight)
@@ -45,6 +45,8 @@ class LqgController(Model):
 
     default_stop_time = 5.0
     fixed_step = SAMPLE_TIME  # the sample time it is designed for
+    # the build stores the designs for the default parameters; others are designed at start-up
+    runtime_imports = ("control", "scipy.linalg")
     variables = (
         Variable("design_lengths", "parameter", DEFAULT_LENGTHS,
                  description="Pendulum lengths (m) of the dynamic designs, comma separated"),

@@ -27,6 +27,7 @@ from collections import deque
 
 
 from ..model import Model
+from ..precompute import precomputed
 from ..variables import Variable
 
 _COND_LIMIT = 1e10  # beyond this condition number of A, ν is taken as unidentifiable
@@ -190,12 +191,22 @@ class AlgebraicMassIdentifier(Model):
             self._restart()
 
 
+@precomputed
+def prefilter_coefficients(cutoff_frequency: float, sample_time: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """(b, a) of the second-order Butterworth low-pass F of eq. 20, by the bilinear transform."""
+    from scipy.signal import butter
+
+    b, a = butter(2, cutoff_frequency, fs=1.0 / sample_time)
+    return tuple(map(float, b)), tuple(map(float, a))
+
+
 class LeastSquaresMassIdentifier(Model):
     """Recursive least squares on eq. 19 with numerical derivatives, optionally prefiltered (eq. 20)."""
 
     default_stop_time = 2.0
     fixed_step = 0.002  # the sample time it is designed for
-    runtime_imports = ("scipy.signal",)  # the Butterworth prefilter, when cutoff_frequency > 0
+    runtime_imports = ("scipy.signal",)  # the Butterworth prefilter, at a cut-off the build did not store
+    precompute_cases = ({"cutoff_frequency": 10.0},)  # the paper's filtered least squares (Figs 8-10)
     variables = (
         *_COMMON,
         Variable("cutoff_frequency", "parameter", 0.0, "Hz", "Cut-off of the Butterworth prefilter; 0: none"),
@@ -212,10 +223,7 @@ class LeastSquaresMassIdentifier(Model):
             raise ValueError(f"parameter 'cutoff_frequency' = {self.cutoff_frequency!r} Hz: give 0 (no filter) "
                              f"or a value below the Nyquist frequency {nyquist:g} Hz")
         if self.cutoff_frequency > 0:
-            from scipy.signal import butter
-
-            b, a = butter(2, self.cutoff_frequency, fs=1.0 / self.sample_time)
-            self._b, self._a = tuple(map(float, b)), tuple(map(float, a))
+            self._b, self._a = prefilter_coefficients(float(self.cutoff_frequency), float(self.sample_time))
         else:
             self._b = self._a = None
         self._state = {"thetas": (), "filt": None, "R": (0.0, 0.0, 0.0), "r": (0.0, 0.0),

@@ -25,6 +25,8 @@ class Supervisor(Model):
 
     default_stop_time = 5.0
     fixed_step = 1 / 60  # the identifier's sample time, at which it reads the detections
+    # the build stores the designs for the default parameters; others are designed at start-up
+    runtime_imports = ("control", "scipy.linalg")
     variables = (
         Variable("persistence", "parameter", 5, "", "Consecutive detections needed to adapt (0.5 s at 10 Hz)"),
         Variable("tolerance", "parameter", 0.05, "", "Largest relative spread of the detected frequencies"),
