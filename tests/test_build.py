@@ -137,6 +137,45 @@ def test_exception_in_a_step_reaches_the_importers_log(test_fmus):
     assert "deliberate failure: 100%% broken" in text  # '%' escaped for printf-style loggers
 
 
+MISUSE = """
+import sys
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+fmu, what = sys.argv[1], sys.argv[2]
+md = read_model_description(fmu)
+vr = {v.name: v.valueReference for v in md.modelVariables}
+slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(fmu), modelIdentifier=md.coSimulation.modelIdentifier,
+                  instanceName="misuse")
+callbacks = fmi2CallbackFunctions()
+callbacks.logger = fmi2CallbackLoggerTYPE(lambda env, name, status, category, message: print(message.decode()))
+slave.instantiate(callbacks=callbacks)
+slave.setupExperiment(startTime=0.0)
+slave.enterInitializationMode()
+slave.exitInitializationMode()
+slave.setReal([vr["true_value"]], [0.5])
+print("read", slave.getReal([vr["measured_value"], vr["true_value"]]))
+try:
+    if what == "set output":
+        slave.setReal([vr["measured_value"]], [1.0])
+    else:
+        slave.getBoolean([vr["delay"]])
+except Exception as e:
+    print("raised", e)
+sys.stdout.flush()
+"""
+
+
+@pytest.mark.parametrize("what, message", [
+    ("set output", "Variable 'measured_value' (valueReference={measured_value}) is an output: it cannot be set"),
+    ("wrong type", "Variable with valueReference={delay} is not of type Boolean!")])
+def test_an_output_cannot_be_set_and_a_wrong_type_is_named(project_fmus, what, message):
+    fmu = project_fmus["Sensor"]
+    vr = {v.name: v.valueReference for v in read_model_description(str(fmu)).modelVariables}
+    done = subprocess.run([sys.executable, "-c", MISUSE, str(fmu), what], capture_output=True, text=True, timeout=120)
+    assert "read [0.5, 0.5]" in done.stdout, done.stdout + done.stderr
+    assert message.format(**vr) in done.stdout and "raised fmi2" in done.stdout, done.stdout
+
+
 PROBE = """
 from flexfmu import fmi
 from flexfmu.model import Model

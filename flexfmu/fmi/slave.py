@@ -8,6 +8,7 @@ fmi2Discard status (after which the importer may still terminate and free the in
 """
 from __future__ import annotations
 
+import operator
 import pickle
 import traceback
 from typing import Any, ClassVar
@@ -59,6 +60,13 @@ class ModelSlave(Fmi2Slave):
         self._has_feedthrough = any(v.depends_on for v in cls.variables)
         for v in cls.variables:
             self.register_variable(self._fmi_variable(v), nested=False)
+        # vr -> (name, is output) per FMI type, and per list of value references the importer asks
+        # for, what to read: fmi2Get/fmi2Set run on every step, and pythonfmu's own versions look
+        # up and type-check each variable, and refresh once per output, on every call
+        self._by_type: dict[str, dict[int, tuple[str, bool]]] = {t: {} for t in _FMI_TYPES}
+        for vr, var in self.vars.items():
+            self._by_type[type(var).__name__][vr] = (var.name, var.causality == Fmi2Causality.output)
+        self._reads: dict[tuple[str, tuple[int, ...]], tuple[Any, bool, bool]] = {}
 
     def _fmi_variable(self, v: Any) -> Any:
         convert = _CONVERT[v.type_name]
@@ -81,6 +89,66 @@ class ModelSlave(Fmi2Slave):
         return _FMI_TYPES[v.type_name](v.name, start=start, causality=causality, variability=variability,
                                        description=v.description, getter=getter,
                                        setter=None if v.causality == "output" else setter)
+
+    # -- fmi2Get*, fmi2Set* ------------------------------------------------------------------------
+    def _read_plan(self, kind: str, vrs: list[int]) -> tuple[Any, bool, bool]:
+        key = (kind, tuple(vrs))
+        plan = self._reads.get(key)
+        if plan is None:
+            table = self._by_type[kind]
+            try:
+                entries = [table[vr] for vr in vrs]
+            except KeyError as e:
+                raise TypeError(f"Variable with valueReference={e.args[0]} is not of type {kind}!") from None
+            names = [name for name, _ in entries]
+            plan = (operator.attrgetter(*names) if names else None, len(names) == 1, any(o for _, o in entries))
+            if len(self._reads) < 1000:
+                self._reads[key] = plan
+        return plan
+
+    def _get(self, kind: str, vrs: list[int]) -> list[Any]:
+        read, single, outputs = self._read_plan(kind, vrs)
+        if read is None:
+            return []
+        if outputs and self._stale:
+            self._refresh()
+        convert = _CONVERT[kind]
+        return [convert(read(self.model))] if single else [convert(x) for x in read(self.model)]
+
+    def _set(self, kind: str, vrs: list[int], values: list[Any]) -> None:
+        table, convert, model = self._by_type[kind], _CONVERT[kind], self.model
+        for vr, value in zip(vrs, values):
+            entry = table.get(vr)
+            if entry is None:
+                raise TypeError(f"Variable with valueReference={vr} is not of type {kind}!")
+            if entry[1]:
+                raise TypeError(f"Variable {entry[0]!r} (valueReference={vr}) is an output: it cannot be set")
+            setattr(model, entry[0], convert(value))
+        self._stale = True
+
+    def get_real(self, vrs: list[int]) -> list[float]:
+        return self._get("Real", vrs)
+
+    def get_integer(self, vrs: list[int]) -> list[int]:
+        return self._get("Integer", vrs)
+
+    def get_boolean(self, vrs: list[int]) -> list[bool]:
+        return self._get("Boolean", vrs)
+
+    def get_string(self, vrs: list[int]) -> list[str]:
+        return self._get("String", vrs)
+
+    def set_real(self, vrs: list[int], values: list[float]) -> None:
+        self._set("Real", vrs, values)
+
+    def set_integer(self, vrs: list[int], values: list[int]) -> None:
+        self._set("Integer", vrs, values)
+
+    def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
+        self._set("Boolean", vrs, values)
+
+    def set_string(self, vrs: list[int], values: list[str]) -> None:
+        self._set("String", vrs, values)
 
     # -- life cycle --------------------------------------------------------------------------------
     def setup_experiment(self, start_time: float, stop_time: float | None = None,

@@ -29,7 +29,7 @@ class _Group:
 
     vrs: list[int]
     slots: list[int]
-    call: Callable[..., Any]
+    call: Callable[..., Any] | None = None  # outputs: read() -> values; inputs: write(values)
     factors: list[float] = field(default_factory=list)  # inputs only
     offsets: list[float] = field(default_factory=list)
     transformed: bool = False
@@ -92,15 +92,17 @@ class FixedStepAlgorithm:
             v = info.variables[cn.target[1]]
             g = ins.get(v.type)
             if g is None:
-                g = ins[v.type] = _Group([], [], comp.setter(v.type))
+                g = ins[v.type] = _Group([], [])
             g.vrs.append(v.vr)
             g.slots.append(self.slot_of[cn.source])
             g.factors.append(cn.factor)
             g.offsets.append(cn.offset)
             g.transformed = g.transformed or (cn.factor, cn.offset) != (1.0, 0.0)
+        for t, g in ins.items():
+            g.call = comp.writer(t, g.vrs)
 
         def groups(d: dict[str, tuple[list[int], list[int]]]) -> list[_Group]:
-            return [_Group(vrs, slots, comp.getter(t), check_finite=t == "Real") for t, (vrs, slots) in d.items()]
+            return [_Group(vrs, slots, comp.reader(t, vrs), check_finite=t == "Real") for t, (vrs, slots) in d.items()]
 
         return _Plan(comp, self.system.decimation(name), float(spec.step), groups(indep), groups(dep),
                      list(ins.values()), comp.stepper())
@@ -109,7 +111,7 @@ class FixedStepAlgorithm:
     def _read(self, groups: list[_Group]) -> None:
         values = self.values
         for g in groups:
-            got = g.call(g.vrs)
+            got = g.call()
             if g.check_finite and not all(map(math.isfinite, got)):
                 self._not_finite(g, got)
             if g.span is not None:
@@ -128,9 +130,9 @@ class FixedStepAlgorithm:
         values = self.values
         for g in plan.inputs:
             if g.transformed:
-                g.call(g.vrs, [values[s] * f + o for s, f, o in zip(g.slots, g.factors, g.offsets)])
+                g.call([values[s] * f + o for s, f, o in zip(g.slots, g.factors, g.offsets)])
             else:
-                g.call(g.vrs, [values[s] for s in g.slots])
+                g.call([values[s] for s in g.slots])
 
     def _exchange(self, due: Sequence[_Plan]) -> None:
         p = None

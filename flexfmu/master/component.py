@@ -21,7 +21,8 @@ from typing import Any, Callable, Sequence
 
 from fmpy import extract
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+from fmpy.fmi2 import FMU2Slave, fmi2Boolean, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Integer, fmi2Real
+from fmpy.fmi2 import fmi2ValueReference
 from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
 from fmpy import calloc, free
 
@@ -52,6 +53,8 @@ def unzipped(fmu: Path) -> Path:
     return _UNZIPPED[key]
 
 
+_KIND = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean", "String": "String"}
+_CTYPE = {"Real": fmi2Real, "Integer": fmi2Integer, "Boolean": fmi2Boolean}
 _STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
 _LEVEL = [logging.DEBUG, logging.WARNING, logging.WARNING, logging.ERROR, logging.CRITICAL, logging.INFO]
 
@@ -117,19 +120,60 @@ class Component:
         self._call("fmi2ExitInitializationMode", self._slave.exitInitializationMode)
 
     # The algorithm calls these on its hot path, unwrapped, and turns what they raise into a
-    # ComponentFailure with `failure`.
-    def getter(self, type_name: str) -> Callable[[Sequence[int]], list[Any]]:
-        s = self._slave
-        return {"Real": s.getReal, "Integer": s.getInteger, "Enumeration": s.getInteger,
-                "Boolean": s.getBoolean, "String": s.getString}[type_name]
+    # ComponentFailure with `failure`. Each reader and writer moves one fixed set of variables with
+    # one FMI call, through buffers allocated once (fmpy's getReal & co. allocate them per call).
+    def _raw(self, function: str) -> Callable[..., int] | None:
+        raw = getattr(self._slave, "_functions", {}).get(function)  # fmpy's ctypes functions
+        return raw if callable(raw) else None
 
-    def setter(self, type_name: str) -> Callable[[Sequence[int], Sequence[Any]], None]:
-        s = self._slave
-        return {"Real": s.setReal, "Integer": s.setInteger, "Enumeration": s.setInteger,
-                "Boolean": s.setBoolean, "String": s.setString}[type_name]
+    def reader(self, type_name: str, vrs: Sequence[int]) -> Callable[[], list[Any]]:
+        """A function returning the current values of variables `vrs`, all of type `type_name`."""
+        s, kind = self._slave, _KIND[type_name]
+        function = f"fmi2Get{kind}"
+        raw = self._raw(function)
+        if raw is None or kind == "String":
+            get, vr_list = getattr(s, f"get{kind}"), list(vrs)
+            return lambda: get(vr_list)
+        n, component = len(vrs), s.component
+        vr, buffer = (fmi2ValueReference * n)(*vrs), (_CTYPE[kind] * n)()
+
+        def read() -> list[Any]:
+            status = raw(component, vr, n, buffer)
+            if status > 1:
+                raise FMICallException(function, status)
+            return buffer[:]
+        return read
+
+    def writer(self, type_name: str, vrs: Sequence[int]) -> Callable[[Sequence[Any]], None]:
+        """A function setting variables `vrs`, all of type `type_name`, to the values it is given."""
+        s, kind = self._slave, _KIND[type_name]
+        function = f"fmi2Set{kind}"
+        raw = self._raw(function)
+        if raw is None or kind == "String":
+            put, vr_list = getattr(s, f"set{kind}"), list(vrs)
+            return lambda values: put(vr_list, values)
+        n, component = len(vrs), s.component
+        vr, buffer = (fmi2ValueReference * n)(*vrs), (_CTYPE[kind] * n)()
+
+        def write(values: Sequence[Any]) -> None:
+            buffer[:] = values
+            status = raw(component, vr, n, buffer)
+            if status > 1:
+                raise FMICallException(function, status)
+        return write
 
     def stepper(self) -> Callable[[float, float], Any]:
-        return self._slave.doStep
+        """A function doing fmi2DoStep(t, h) (noSetFMUStatePriorToCurrentPoint true)."""
+        raw = self._raw("fmi2DoStep")
+        if raw is None:
+            return self._slave.doStep
+        component = self._slave.component
+
+        def do_step(t: float, h: float) -> None:
+            status = raw(component, t, h, 1)
+            if status > 1:
+                raise FMICallException("fmi2DoStep", status)
+        return do_step
 
     def failure(self, error: Exception, call: str = "FMI call") -> ComponentFailure:
         """The ComponentFailure for an exception raised by one of this component's FMI calls."""
@@ -149,7 +193,7 @@ class Component:
             vrs.append(v.vr)
             vals.append(value)
         for t, (vrs, vals) in by_type.items():
-            self._call(f"fmi2Set{'Integer' if t == 'Enumeration' else t}", self.setter(t), vrs, vals)
+            self._call(f"fmi2Set{_KIND[t]}", getattr(self._slave, f"set{_KIND[t]}"), vrs, vals)
 
     # -- the end -------------------------------------------------------------------------------------
     def release(self) -> None:
