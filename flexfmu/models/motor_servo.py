@@ -54,22 +54,31 @@ class MotorServo(Model):
         self._integral = self.load_torque / self.ki if self.ki else 0.0
         self.drive_torque = self.load_torque
 
-    def _torque(self, angle: float, rate: float, integral: float) -> float:
-        tau = self.kp * (self.angle_command - angle) + self.ki * integral - self.kd * rate
-        return max(-self.torque_limit, min(self.torque_limit, tau))
+    def _dynamics(self) -> tuple:
+        """(derivatives(s, x), torque(angle, rate, integral)) with the parameters and inputs of now
+        bound: the integrator evaluates them 4 times per substep."""
+        kp, ki, kd, limit = self.kp, self.ki, self.kd, self.torque_limit
+        command, friction, load, inertia = self.angle_command, self.viscous_friction, self.load_torque, self.inertia()
 
-    def _derivatives(self, s: float, x: tuple[float, float, float]) -> tuple[float, float, float]:
-        angle, rate, integral = x
-        tau = self._torque(angle, rate, integral)
-        acc = (tau - self.viscous_friction * rate - self.load_torque) / self.inertia()
-        error = self.angle_command - angle
-        saturated = abs(tau) >= self.torque_limit and tau * error > 0
-        return rate, acc, 0.0 if saturated else error
+        def torque(angle: float, rate: float, integral: float) -> float:
+            tau = kp * (command - angle) + ki * integral - kd * rate
+            return max(-limit, min(limit, tau))
+
+        def derivatives(s: float, x: tuple[float, float, float]) -> tuple[float, float, float]:
+            angle, rate, integral = x
+            tau = torque(angle, rate, integral)
+            acc = (tau - friction * rate - load) / inertia
+            error = command - angle
+            saturated = abs(tau) >= limit and tau * error > 0
+            return rate, acc, 0.0 if saturated else error
+
+        return derivatives, torque
 
     def step(self, time: float, step_size: float) -> None:
         if self.blocked:
             self.motor_angle, self.motor_rate, self.drive_torque = self.blocked_angle, 0.0, self.load_torque
             return
-        x = rk4(self._derivatives, (self.motor_angle, self.motor_rate, self._integral), step_size, int(self.substeps))
+        derivatives, torque = self._dynamics()
+        x = rk4(derivatives, (self.motor_angle, self.motor_rate, self._integral), step_size, int(self.substeps))
         self.motor_angle, self.motor_rate, self._integral = x
-        self.drive_torque = self._torque(*x)
+        self.drive_torque = torque(*x)

@@ -15,6 +15,7 @@ For the delay to be exact to within one base tick, step the sensor at the base r
 """
 from __future__ import annotations
 
+import math
 from collections import deque
 
 import numpy as np
@@ -62,8 +63,8 @@ class Sensor(Model):
 
     def _measure(self, u: float, noise: float) -> float:
         y = self.gain * u + self.offset + noise
-        if self.quantization > 0:
-            y = self.quantization * np.round(y / self.quantization)
+        if self.quantization > 0 and math.isfinite(y):  # round() is numpy's round half to even, on floats
+            y = self.quantization * round(y / self.quantization)
         return float(min(max(y, self.saturation_min), self.saturation_max))
 
     def _instant(self, k: int, now: float) -> float:
