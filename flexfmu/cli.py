@@ -112,12 +112,30 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from .master.run import execute
+    from .master.errors import InputError, Problem
+    from .master.observers import SummaryObserver
+    from .master.run import execute, recordable
     from .master.ssp import load_system
 
+    before_load = _since_process_start()
     desc = load_system(args.system, stop_time=args.stop_time, parameters=_parse_sets(args.set), seed=args.seed)
     for w in desc.warnings:
         logging.getLogger("flexfmu").warning(w)
+    load = _since_process_start() - before_load
+    recorded = args.signal or recordable(desc)
+    settle = []
+    for item in args.settle:
+        name, _, bound = item.partition("=")
+        try:
+            settle.append((name, float(bound)))
+        except ValueError:
+            raise InputError(Problem("command line", f"--settle {item}", "the bound is not a number",
+                                     "write e.g. --settle arm.payload_position=0.002")) from None
+        if name not in recorded:
+            raise InputError(Problem("command line", f"--settle {item}", f"{name!r} is not recorded",
+                                     f"settle one of: {', '.join(recorded)}"))
+    kinds = {n: desc.components[n.split(".", 1)[0]].info.variables.get(n.split(".", 1)[1]) for n in recorded}
+    summary = SummaryObserver([n for n, v in kinds.items() if v is not None and v.type == "Boolean"], settle)
     print(f"running {desc.name} ({len(desc.components)} components) to t = {desc.stop_time:g} s")
     pacers = []
     if args.realtime is not None:
@@ -125,22 +143,27 @@ def cmd_run(args: argparse.Namespace) -> int:
 
         pacers = [RealTimePacer(args.realtime)]
     started = time.perf_counter()
+    # rows are kept in memory only for the plot: a run written to a file stays flat in memory
     result = execute(desc, outputs=args.signal or None, csv=args.output, check=False,
                      progress=None if pacers else _progress_printer(), logging_on=args.log_level == "debug",
-                     observers=pacers)
+                     observers=[summary, *pacers], keep_rows=args.plot is not None)
     wall = time.perf_counter() - started
     whole = _since_process_start()
-    simulated = (result.time[-1] - desc.start_time) if len(result.time) else 0.0
+    simulated = (summary.last_time - desc.start_time) if summary.rows else 0.0
     speed = f" ({simulated / wall:.1f}x real time)" if wall > 0 else ""
     overall = f" ({simulated / whole:.1f}x real time)" if whole > 0 else ""
     print(f"simulated {simulated:g} s in {wall:.2f} s of running{speed}, {whole:.2f} s since the command started"
-          f"{overall}; {len(result.time)} rows")
+          f"{overall}; {summary.rows} rows")
+    phases = {"python and flexfmu start": before_load, "load system": load, **result.timings}
+    stepping = result.timings.get("step", 0.0)
+    rate = f" ({simulated / stepping:.1f}x real time)" if stepping > 0 and simulated > 0 else ""
+    print("  " + ", ".join(f"{k} {v:.2f} s" + (rate if k == "step" else "") for k, v in phases.items()))
     for pacer in pacers:
         p = pacer.summary()
         print(f"paced at {args.realtime:g}x real time: {p['instants']} instants, {p['overruns']} overruns "
               f"(late by more than {1000 * pacer.tolerance:g} ms), lateness median {1000 * p['median_lateness_s']:.2f} ms, "
               f"99 % {1000 * p['p99_lateness_s']:.2f} ms, max {1000 * p['max_lateness_s']:.2f} ms")
-    _print_summary(desc, result, args.settle, finals=bool(args.signal))
+    _print_summary(summary, kinds, finals=bool(args.signal))
     if args.output:
         print(f"wrote {args.output}")
     if args.plot:
@@ -231,27 +254,20 @@ def cmd_report(args: argparse.Namespace) -> int:
     return EXIT_BAD_INPUT
 
 
-def _print_summary(desc, result, settle: Sequence[str], finals: bool) -> None:
+def _print_summary(summary, kinds: dict, finals: bool) -> None:
     """When each Boolean output first turned true, final values of the others (when the signals
     were chosen), and settling times."""
-    import numpy as np
-
-    for name, values in result.signals.items():
-        comp, var = name.split(".", 1)
-        v = desc.components[comp].info.variables[var]
-        if v.type == "Boolean":
-            on = np.nonzero(values > 0.5)[0]
-            print(f"  {name}: " + (f"first true at {result.time[on[0]]:.3f} s" if len(on) else "never true"))
-        elif finals and len(values):
-            print(f"  {name}: final {values[-1]:.6g} {v.unit}".rstrip())
-    for item in settle:
-        name, _, bound = item.partition("=")
-        if name not in result.signals:
-            print(f"  --settle {item}: {name!r} was not recorded")
-            continue
-        outside = np.nonzero(np.abs(result.signals[name]) > float(bound))[0]
-        when = 0.0 if not len(outside) else (result.time[outside[-1] + 1] if outside[-1] + 1 < len(result.time) else None)
-        print(f"  {name}: " + (f"within ±{bound} from {when:.3f} s on" if when is not None else f"not within ±{bound} by the end"))
+    for name, value in zip(summary.names, summary.final):
+        v = kinds.get(name)
+        if v is not None and v.type == "Boolean":
+            when = summary.first_true[name]
+            print(f"  {name}: " + (f"first true at {when:.3f} s" if when is not None else "never true"))
+        elif finals:
+            print(f"  {name}: final {value:.6g} {v.unit if v is not None else ''}".rstrip())
+    for name, bound in summary.settle:
+        when = summary.settled_from.get(name)
+        print(f"  {name}: " + (f"within ±{bound:g} from {when:.3f} s on" if when is not None
+                               else f"not within ±{bound:g} by the end"))
 
 
 def _system_arguments(p: argparse.ArgumentParser) -> None:

@@ -226,3 +226,38 @@ def test_memory_observer_packs_rows_into_float_blocks():
     empty = MemoryObserver()
     empty.setup(["a.x"])
     assert empty.arrays()[0].shape == (0,) and empty.arrays()[1]["a.x"].shape == (0,)
+
+
+@pytest.mark.parametrize("reserved", [2 * 1024 + 5, 2 * 1024 + 500, 1500])  # exact, more, fewer than recorded
+def test_memory_observer_records_into_its_reservation_and_overflows_into_blocks(reserved):
+    """The rows a run can record at most are reserved in one array (no join, no second copy at the
+    end); a run that records more than reserved goes on in blocks, losing nothing."""
+    from flexfmu.master.observers import MemoryObserver
+
+    memory = MemoryObserver()
+    memory.setup(["a.x"])
+    memory.reserve(reserved)
+    n = 2 * MemoryObserver.BLOCK + 5
+    for k in range(n):
+        memory.step_complete(k * 0.5, [float(-k)])
+    time, signals = memory.arrays()
+    np.testing.assert_array_equal(time, np.arange(n) * 0.5)
+    np.testing.assert_array_equal(signals["a.x"], -np.arange(n, dtype=float))
+    if reserved >= n:
+        assert signals["a.x"].base is memory._data.base or signals["a.x"].base is memory._data
+
+
+def test_cli_run_to_a_file_keeps_no_rows_in_memory(tmp_path, project_fmus, monkeypatch):
+    """`flexfmu run --output` streams rows to the file: no MemoryObserver records them (memory stays
+    flat however long the run); the summary it prints is gathered on the way."""
+    from flexfmu.cli import main
+    from flexfmu.master import observers
+
+    recorded = []
+    monkeypatch.setattr(observers.MemoryObserver, "step_complete", lambda self, t, v: recorded.append(t))
+    csv = tmp_path / "out.csv"
+    system = Path(__file__).parent.parent / "systems" / "paper_b" / "experiment1.ssd"
+    assert main(["run", str(system), "--stop-time", "1.3", "--output", str(csv)]) == 0
+    assert recorded == []
+    rows = [line for line in csv.read_text().splitlines()[1:]]
+    assert len(rows) == 651 and rows[-1].startswith("1.3,")

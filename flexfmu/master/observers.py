@@ -28,14 +28,24 @@ class MemoryObserver(Observer):
     """Keeps every recorded row in memory, for the Python API: 8 bytes per value and sample.
 
     Rows arrive as Python lists (the hot path only appends); every BLOCK rows they are packed into
-    one float64 array, so that at most BLOCK rows are ever held as Python objects."""
+    float64: into one array reserved for the rows the run can record at most (`reserve`; its pages
+    are touched only as rows arrive), else into blocks joined at the end. At most BLOCK rows are
+    ever held as Python objects."""
 
     BLOCK = 1024
+    RESERVE_LIMIT = 2 * 2**30  # bytes: a longer run records into blocks (joined at the end: twice the rows)
 
     def setup(self, names: Sequence[str]) -> None:
         super().setup(names)
         self._blocks: list[np.ndarray] = []  # (rows, 1 + len(names)): time, then the values
         self._rows: list[list[Value]] = []
+        self._data: np.ndarray | None = None
+        self._count = 0
+
+    def reserve(self, rows: int) -> None:
+        """The run records at most `rows` rows."""
+        if not self._blocks and not self._rows and 0 < rows * (1 + len(self.names)) * 8 <= self.RESERVE_LIMIT:
+            self._data, self._count = np.empty((rows, 1 + len(self.names))), 0
 
     def step_complete(self, time: float, values: Sequence[Value]) -> None:
         self._rows.append([time, *values])
@@ -43,14 +53,25 @@ class MemoryObserver(Observer):
             self._pack()
 
     def _pack(self) -> None:
-        if self._rows:
-            self._blocks.append(np.array(self._rows, dtype=float).reshape(len(self._rows), 1 + len(self.names)))
-            self._rows = []
+        if not self._rows:
+            return
+        block = np.array(self._rows, dtype=float).reshape(len(self._rows), 1 + len(self.names))
+        self._rows = []
+        if self._data is not None and self._count + len(block) <= len(self._data):
+            self._data[self._count:self._count + len(block)] = block
+            self._count += len(block)
+            return
+        if self._data is not None:  # more rows than reserved: on in blocks
+            self._blocks, self._data = [self._data[:self._count]], None
+        self._blocks.append(block)
 
     def arrays(self) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         self._pack()
-        data = np.concatenate(self._blocks) if self._blocks else np.zeros((0, 1 + len(self.names)))
-        self._blocks = [data]
+        if self._data is not None:
+            data = self._data[:self._count]
+        else:
+            data = np.concatenate(self._blocks) if self._blocks else np.zeros((0, 1 + len(self.names)))
+            self._blocks = [data]
         return data[:, 0].copy(), {n: data[:, i + 1] for i, n in enumerate(self.names)}
 
 
@@ -85,6 +106,40 @@ class CsvObserver(Observer):
             self._file.write(f"# FAILED at t={failure.time:.9g} s: {failure}\n".replace("\n", " ").rstrip() + "\n")
         self._file.close()
         self._file = None
+
+
+class SummaryObserver(Observer):
+    """What the CLI prints after a run, gathered as the rows go by (no row is kept): the row count
+    and last time, the final value of every signal, when each of `booleans` first turned true, and
+    for each (signal, bound) of `settle` from when on it stayed within ±bound."""
+
+    def __init__(self, booleans: Sequence[str] = (), settle: Sequence[tuple[str, float]] = ()):
+        self._booleans, self.settle = list(booleans), list(settle)
+
+    def setup(self, names: Sequence[str]) -> None:
+        super().setup(names)
+        index = {n: i for i, n in enumerate(names)}
+        self._watched = [(n, index[n]) for n in self._booleans if n in index]
+        self._bounded = [(n, index[n], bound) for n, bound in self.settle if n in index]
+        self.rows, self.last_time = 0, math.nan
+        self.final: list[Value] = []
+        self.first_true: dict[str, float | None] = {n: None for n, _ in self._watched}
+        self.settled_from: dict[str, float | None] = {n: None for n, _, _ in self._bounded}  # None: still outside
+        self._outside = {n: True for n, _, _ in self._bounded}
+
+    def step_complete(self, time: float, values: Sequence[Value]) -> None:
+        self.rows += 1
+        self.last_time, self.final = time, values
+        for name, i in self._watched:
+            if self.first_true[name] is None and values[i] > 0.5:
+                self.first_true[name] = time
+        for name, i, bound in self._bounded:
+            outside = abs(values[i]) > bound
+            if outside:
+                self.settled_from[name] = None
+            elif self._outside[name]:
+                self.settled_from[name] = time
+            self._outside[name] = outside
 
 
 class RealTimePacer(Observer):

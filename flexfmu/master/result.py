@@ -18,6 +18,10 @@ class Result:
     failure: ComponentFailure | None = None
     csv: Path | None = None
     warnings: list[str] = field(default_factory=list)
+    # wall seconds of each phase that ran: instantiate (fmi2Instantiate to fmi2EnterInitializationMode,
+    # parameters set), initialize (initial values settled, fmi2ExitInitializationMode), step, terminate
+    # (FMUs terminated and freed, observers finished); a failed run has those up to the failure
+    timings: dict[str, float] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:

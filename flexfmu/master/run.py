@@ -7,8 +7,11 @@ in `Result.failure`.
 from __future__ import annotations
 
 import math
+import time as clock
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
 
 from .algorithm import FixedStepAlgorithm
 from .component import Component
@@ -48,7 +51,9 @@ def run_system(system: str | Path | SystemDescription, *, stop_time: float | Non
 
 def execute(desc: SystemDescription, *, outputs: Sequence[str] | None = None, csv: str | Path | None = None,
             check: bool = True, progress: Callable[[float], None] | None = None,
-            logging_on: bool = False, observers: Sequence[Observer] = ()) -> Result:
+            logging_on: bool = False, observers: Sequence[Observer] = (), keep_rows: bool = True) -> Result:
+    """Run a loaded system. `keep_rows` False keeps no row in memory (the Result then holds none):
+    for runs whose rows go to `csv` and the `observers` only, memory stays flat however long."""
     available = recordable(desc)
     names = list(outputs) if outputs else available
     unknown = [n for n in names if n not in available]
@@ -56,23 +61,38 @@ def execute(desc: SystemDescription, *, outputs: Sequence[str] | None = None, cs
         raise InputError(Problem(str(desc.path), "outputs", f"not outputs of the system: {', '.join(unknown)}",
                                  f"record some of: {', '.join(available)}"))
     memory = MemoryObserver()
-    all_observers: list[Observer] = [memory, *observers] + ([CsvObserver(Path(csv))] if csv else [])
+    all_observers: list[Observer] = ([memory] if keep_rows else []) + [*observers] + \
+        ([CsvObserver(Path(csv))] if csv else [])
     components = {n: Component(s, logging_on) for n, s in desc.components.items()}
     failure: ComponentFailure | None = None
     for o in all_observers:
         o.setup(names)
+    timings: dict[str, float] = {}
+    mark = clock.perf_counter()
+
+    def phase(name: str) -> None:
+        nonlocal mark
+        now = clock.perf_counter()
+        timings[name] = now - mark
+        mark = now
+
     try:
         for name, comp in components.items():
             comp.instantiate(desc.start_time, desc.stop_time)
             comp.set_values(desc.components[name].parameters)
+        phase("instantiate")
         algorithm = FixedStepAlgorithm(desc, components)
         algorithm.initialize()
+        phase("initialize")
         slots = [algorithm.slot_of[tuple(n.split(".", 1))] for n in names]
         execution = Execution(algorithm, slots, all_observers, [ScenarioManipulator(desc.events)])
         n_end = round((desc.stop_time - desc.start_time) / float(desc.base_step))
         if not math.isclose(algorithm.time_of(n_end), desc.stop_time, rel_tol=0, abs_tol=1e-9):
             n_end = math.ceil((desc.stop_time - desc.start_time) / float(desc.base_step))
+        if keep_rows:
+            memory.reserve(n_end + 1)  # a row per tick at most, and the final instant
         execution.simulate_until(n_end, progress)
+        phase("step")
     except ComponentFailure as e:
         failure = e
     except KeyboardInterrupt:
@@ -84,12 +104,17 @@ def execute(desc: SystemDescription, *, outputs: Sequence[str] | None = None, cs
             comp.release()
         for o in all_observers:
             o.finish(failure)
-    time, signals = memory.arrays()
+        phase("terminate")
+    if keep_rows:
+        time, signals = memory.arrays()
+    else:
+        time, signals = np.zeros(0), {}
     units = {}
     for n in names:
         comp, var = n.split(".", 1)
         units[n] = desc.components[comp].info.variables[var].unit
-    result = Result(desc.name, time, signals, units, failure, Path(csv) if csv else None, desc.warnings)
+    result = Result(desc.name, time, signals, units, failure, Path(csv) if csv else None, desc.warnings,
+                    timings)
     if failure is not None and check:
         failure.result = result  # type: ignore[attr-defined]
         raise failure
