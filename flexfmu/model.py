@@ -7,6 +7,12 @@ from typing import Any, ClassVar
 from .variables import Variable, check_interface
 
 
+class StepDiscarded(Exception):
+    """Raised by a model's `step` that could not complete the step for a reason outside the model
+    (a device that did not answer): the FMU returns fmi2Discard rather than fmi2Error, as for any
+    other exception, and the importer decides (it may retry or stop)."""
+
+
 class Model:
     """A time-stepped model with declared parameters, inputs and outputs.
 

@@ -127,7 +127,7 @@ def test_exception_in_a_step_reaches_the_importers_log(test_fmus):
 
     with instance(test_fmus["Faulty"], {"fail_at": 0.005}, logger=logger, name="faulty_1") as (slave, md):
         slave.doStep(0.0, 0.005)
-        with pytest.raises(Exception, match="discard"):
+        with pytest.raises(Exception, match=r"status 3 \(error\)"):
             slave.doStep(0.005, 0.01)
     errors = [m for m in messages if m[1] == 3]
     assert errors, messages

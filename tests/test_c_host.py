@@ -94,6 +94,6 @@ def test_fmu_runs_in_a_c_host_started_as_tools_start_it(c_importer, project_fmus
 
 def test_step_exception_is_logged_in_the_c_host_with_percent_intact(c_importer, test_fmus):
     done = run_in_c(c_importer, test_fmus["Faulty"], {"fail_at": 0.05})
-    assert done.returncode == 7  # fmi2DoStep returned Discard
+    assert done.returncode == 7  # fmi2DoStep returned Error
     assert "[c_importer][3][logStatusError] c_importer: ValueError in do_step at t=0.05 s: " \
            "deliberate failure: 100% broken at t=0.05" in done.stderr

@@ -147,7 +147,7 @@ def test_component_raising_mid_run_exits_1_and_keeps_every_row(tmp_path, project
     path = faulty_system(tmp_path, project_fmus, test_fmus, fail_at=0.5)
     csv = tmp_path / "rows.csv"
     assert main(["run", str(path), "--output", str(csv)]) == 1
-    assert "FAILED: component 'faulty' failed in fmi2DoStep at t=0.5 s with status Discard" in capsys.readouterr().err
+    assert "FAILED: component 'faulty' failed in fmi2DoStep at t=0.5 s with status Error" in capsys.readouterr().err
     lines = csv.read_text().splitlines()
     assert lines[-1].startswith("# FAILED at t=0.5 s")
     assert "ValueError" in lines[-1] and "100% broken" in lines[-1]
@@ -160,9 +160,26 @@ def test_failure_is_raised_with_the_partial_result(tmp_path, project_fmus, test_
     with pytest.raises(ComponentFailure) as info:
         run_system(faulty_system(tmp_path, project_fmus, test_fmus, fail_at=0.3))
     failure = info.value
-    assert (failure.component, failure.call, failure.status) == ("faulty", "fmi2DoStep", "Discard")
+    assert (failure.component, failure.call, failure.status) == ("faulty", "fmi2DoStep", "Error")
     assert failure.time == pytest.approx(0.3)
     assert failure.result.time[-1] == pytest.approx(0.3)
+
+
+def test_exception_in_initialization_is_error_and_the_instance_is_freed(tmp_path, project_fmus, test_fmus,
+                                                                        monkeypatch):
+    """pythonfmu reports every exception of Python code as Fatal (the instance may then not even be
+    freed); the loader shim returns and logs it as Error: the model's exception left the instance
+    intact, and the master frees it."""
+    from fmpy.fmi2 import FMU2Slave
+
+    freed = []
+    original = FMU2Slave.freeInstance
+    monkeypatch.setattr(FMU2Slave, "freeInstance", lambda self: (freed.append(self.instanceName), original(self)))
+    r = run_system(faulty_system(tmp_path, project_fmus, test_fmus, fail_initialize=True), check=False)
+    assert (r.failure.component, r.failure.status) == ("faulty", "Error")
+    assert r.failure.call.startswith("fmi2")
+    assert "ValueError in initialize at t=0 s: deliberate failure in initialization" in r.failure.message
+    assert sorted(freed) == ["faulty", "ramp"]
 
 
 def test_nan_at_a_connection_names_the_producer(tmp_path, project_fmus, test_fmus):

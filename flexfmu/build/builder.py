@@ -152,11 +152,12 @@ def build_key(definition: Definition, portable: bool = False) -> str:
     for tag in (str(BUILD_FORMAT), __version__, sys.version, _pythonfmu_version(), str(libpython()), sys.base_prefix,
                 "portable" if portable else "normal"):
         h.update(tag.encode() + b"\0")
-    pipeline = [Path(__file__), SHIM, Path(elf_patch.__file__), Path(model_description.__file__)]
+    pipeline = [Path(__file__), SHIM, Path(elf_patch.__file__), Path(model_description.__file__),
+                Path(probe.__file__), Path(bytecode.__file__)]
     if portable:  # and what it bundles comes from the installed distributions: a new numpy, a new bundle
         from importlib.metadata import distributions
 
-        pipeline += [Path(bundling.__file__), Path(__file__).with_name("probe.py")]
+        pipeline += [Path(bundling.__file__)]
         h.update(" ".join(sorted(f"{d.metadata['Name']}=={d.version}" for d in distributions())).encode())
     for path in [definition.path, *pipeline, *_runtime_files()]:
         h.update(str(path.relative_to(PROJECT) if path.is_relative_to(PROJECT) else path.name).encode())

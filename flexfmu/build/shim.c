@@ -209,17 +209,24 @@ typedef struct Wrapper {
     fmi2CallbackFunctions callbacks; /* the importer's */
     fmi2CallbackFunctions ours;      /* handed to pythonfmu */
     int logging_on;
+    int error_logged; /* the model reported an error during the current call */
     fmi2Component component;
     struct Wrapper *next;
 } Wrapper;
 
 static Wrapper *wrappers = NULL;
+static int errors_logged = 0; /* some instance has error_logged set: the fast path checks only this */
 static pthread_mutex_t wrappers_lock = PTHREAD_MUTEX_INITIALIZER;
 
 static void shim_logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status status,
                         fmi2String category, fmi2String message, ...) {
     Wrapper *w = (Wrapper *)env;
-    if (w == NULL || w->callbacks.logger == NULL) return;
+    if (w == NULL) return;
+    if (status == fmi2Error) { /* see status_of */
+        w->error_logged = 1;
+        __atomic_store_n(&errors_logged, 1, __ATOMIC_RELAXED);
+    }
+    if (w->callbacks.logger == NULL) return;
     if (status < fmi2Warning && !w->logging_on) return;
     if (category == NULL || category[0] == '\0') {
         static const char *names[] = {"logAll", "logStatusWarning", "logStatusDiscard", "logStatusError",
@@ -319,10 +326,28 @@ const char *fmi2GetVersion(void) {
     return f ? f() : fmi2Version;
 }
 
-#define FORWARD(name, params, args)                \
-    fmi2Status name params {                       \
-        name##TYPE *f = REAL(name);                \
-        return f ? f args : fmi2Fatal;             \
+/* A call during which the model reported an error returns at least Error. pythonfmu has no other
+ * way: an exception that reaches it is returned as Fatal, and it has then released the instance's
+ * Python objects (freeing the instance would release them twice). flexfmu's slave therefore
+ * catches every exception of the model's code, logs it with status Error and returns; the
+ * instance stays whole, and the importer may free it, or restore a saved state. */
+static fmi2Status status_of(fmi2Component c, fmi2Status status) {
+    if (!__atomic_load_n(&errors_logged, __ATOMIC_RELAXED)) return status;
+    Wrapper *w = find_wrapper(c);
+    if (w == NULL || !w->error_logged) return status;
+    w->error_logged = 0;
+    pthread_mutex_lock(&wrappers_lock);
+    int others = 0;
+    for (Wrapper *v = wrappers; v; v = v->next) others |= v->error_logged;
+    if (!others) __atomic_store_n(&errors_logged, 0, __ATOMIC_RELAXED);
+    pthread_mutex_unlock(&wrappers_lock);
+    return status < fmi2Error ? fmi2Error : status;
+}
+
+#define FORWARD(name, params, args)                    \
+    fmi2Status name params {                           \
+        name##TYPE *f = REAL(name);                    \
+        return f ? status_of(c, f args) : fmi2Fatal;   \
     }
 
 FORWARD(fmi2SetupExperiment, (fmi2Component c, fmi2Boolean tolDef, fmi2Real tol, fmi2Real start,

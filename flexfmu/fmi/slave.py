@@ -3,21 +3,23 @@
 A definition in fmus/ is only `class Sensor(ModelSlave): model_class = models.Sensor`. This class
 registers the model's variables, calls the model's life cycle, keeps direct-feedthrough outputs
 current when inputs change, saves and restores the model's complete state, and turns an exception
-in a step into an error message with the instance name, the exception type and its text, and an
-fmi2Discard status (after which the importer may still terminate and free the instance).
+of the model's code, in any FMI call, into an error message with the instance name, the exception
+type and its text, logged with status Error: the call then returns fmi2Error (through the loader
+shim), and the importer may still free the instance or restore a saved state.
 """
 from __future__ import annotations
 
+import functools
 import operator
 import pickle
 import traceback
-from typing import Any, ClassVar
+from typing import Any, Callable, ClassVar, TypeVar
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
 from .. import __version__
-from ..model import Model
+from ..model import Model, StepDiscarded
 from . import blas
 
 # pythonfmu 0.7.0's binary, to find the slave class, runs the FMU's entry module once more in the
@@ -34,8 +36,39 @@ def hold_module_dict(namespace: dict) -> None:
     _DICT_REFS_FOR_PYTHONFMU.append(namespace)
 
 
+F = TypeVar("F", bound=Callable[..., Any])
 _FMI_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 _CONVERT = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
+
+
+class _Reported(Exception):
+    """An exception of the model's code, already logged by `ModelSlave._report`."""
+
+
+_EMPTY = {"Real": 0.0, "Integer": 0, "Boolean": False, "String": ""}
+
+
+def _fmi_call(name: str, fallback: Callable[..., Any] = lambda *args: None) -> Callable[[F], F]:
+    """Nothing raised below an FMI call may reach pythonfmu: it would return Fatal and release the
+    instance's Python objects, so that freeing the instance crashes the host. An exception is
+    logged with status Error instead (the loader shim then returns Error) and the call returns
+    `fallback(*args)`; the instance stays whole."""
+    def wrap(method: F) -> F:
+        @functools.wraps(method)
+        def guarded(self: "ModelSlave", *args: Any) -> Any:
+            try:
+                return method(self, *args)
+            except _Reported:
+                return fallback(*args)
+            except Exception as exc:
+                self._report(exc, name, self._time)
+                return fallback(*args)
+        return guarded  # type: ignore[return-value]
+    return wrap
+
+
+def _zeros(kind: str) -> Callable[[list[int]], list[Any]]:
+    return lambda vrs, *rest: [_EMPTY[kind]] * len(vrs)
 
 
 class ModelSlave(Fmi2Slave):
@@ -126,27 +159,35 @@ class ModelSlave(Fmi2Slave):
             setattr(model, entry[0], convert(value))
         self._stale = True
 
+    @_fmi_call("fmi2GetReal", _zeros("Real"))
     def get_real(self, vrs: list[int]) -> list[float]:
         return self._get("Real", vrs)
 
+    @_fmi_call("fmi2GetInteger", _zeros("Integer"))
     def get_integer(self, vrs: list[int]) -> list[int]:
         return self._get("Integer", vrs)
 
+    @_fmi_call("fmi2GetBoolean", _zeros("Boolean"))
     def get_boolean(self, vrs: list[int]) -> list[bool]:
         return self._get("Boolean", vrs)
 
+    @_fmi_call("fmi2GetString", _zeros("String"))
     def get_string(self, vrs: list[int]) -> list[str]:
         return self._get("String", vrs)
 
+    @_fmi_call("fmi2SetReal")
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         self._set("Real", vrs, values)
 
+    @_fmi_call("fmi2SetInteger")
     def set_integer(self, vrs: list[int], values: list[int]) -> None:
         self._set("Integer", vrs, values)
 
+    @_fmi_call("fmi2SetBoolean")
     def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
         self._set("Boolean", vrs, values)
 
+    @_fmi_call("fmi2SetString")
     def set_string(self, vrs: list[int], values: list[str]) -> None:
         self._set("String", vrs, values)
 
@@ -159,6 +200,7 @@ class ModelSlave(Fmi2Slave):
         self._initializing = True
         self._stale = True
 
+    @_fmi_call("fmi2ExitInitializationMode")
     def exit_initialization_mode(self) -> None:
         self._run("initialize", self.model.initialize, self._start_time)
         self._run("initialize", blas.limit)
@@ -182,7 +224,12 @@ class ModelSlave(Fmi2Slave):
             self._time = current_time + step_size
             self._stale = True
             return True
-        except Exception as exc:  # reported, then fmi2Discard: the importer stops and frees us
+        except _Reported:
+            return False
+        except StepDiscarded as exc:  # logged with status Discard: the step returns fmi2Discard
+            self._report(exc, "do_step", current_time, Fmi2Status.discard)
+            return False
+        except Exception as exc:  # logged with status Error: the loader shim returns Error (pythonfmu Discard)
             self._report(exc, "do_step", current_time)
             return False
 
@@ -191,19 +238,21 @@ class ModelSlave(Fmi2Slave):
             fn(*args)
         except Exception as exc:
             self._report(exc, what, self._time)
-            raise
+            raise _Reported() from exc
 
-    def _report(self, exc: Exception, what: str, time: float) -> None:
+    def _report(self, exc: Exception, what: str, time: float, status: Fmi2Status = Fmi2Status.error) -> None:
         where = traceback.extract_tb(exc.__traceback__)[-1]
         self.log(f"{self.instance_name}: {type(exc).__name__} in {what} at t={time:.9g} s: {exc} "
-                 f"({where.filename.rsplit('/', 1)[-1]}:{where.lineno})", Fmi2Status.error)
+                 f"({where.filename.rsplit('/', 1)[-1]}:{where.lineno})", status)
 
     # -- complete state ----------------------------------------------------------------------------
+    @_fmi_call("fmi2GetFMUstate", lambda: b"")
     def _get_fmu_state(self) -> bytes:  # type: ignore[override]
         slave = {"time": self._time, "start": self._start_time, "stale": self._stale,
                  "initializing": getattr(self, "_initializing", False)}
         return pickle.dumps({"model": self.model.get_state(), "slave": slave}, protocol=4)
 
+    @_fmi_call("fmi2SetFMUstate")
     def _set_fmu_state(self, state: bytes) -> None:  # type: ignore[override]
         data = pickle.loads(state)
         self.model.set_state(data["model"])

@@ -18,15 +18,15 @@ import socket
 from typing import Any
 
 from ..gateway import protocol
-from ..model import Model
+from ..model import Model, StepDiscarded
 from ..variables import Variable
 
 N = 4
 _INPUTS = tuple(f"u_{i}" for i in range(1, N + 1))
 
 
-class DeviceTimeout(RuntimeError):
-    """The device did not answer in time."""
+class DeviceTimeout(StepDiscarded):
+    """The device did not answer in time (a step fails with fmi2Discard)."""
 
 
 class UdpGateway(Model):
