@@ -6,7 +6,7 @@ import logging
 import sys
 import time
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 _IMPORTED = time.perf_counter()
@@ -367,6 +367,16 @@ def make_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _kept(stopped: Any, args: argparse.Namespace) -> str:
+    """What an interrupted command kept, for its one line."""
+    result = getattr(stopped, "result", None)
+    if args.command == "run" and getattr(args, "output", None):
+        return f"; every row recorded so far is in {args.output}"
+    if args.command == "sweep" and result is not None:
+        return f"; {result.ran} runs finished this time, {result.skipped} before; index: {result.out / 'index.csv'}"
+    return ""
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     from .build.builder import BuildError
     from .master.errors import InputError
@@ -374,7 +384,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
     logging.basicConfig(level=getattr(logging, args.log_level.upper()), format="%(levelname)s %(message)s")
     try:
+        if args.command in ("run", "sweep", "report"):  # stop cleanly on SIGINT, SIGTERM, SIGHUP
+            from .master.interrupt import handling_signals
+
+            with handling_signals():
+                return args.func(args)
         return args.func(args)
+    except KeyboardInterrupt as e:  # RunInterrupted, or Ctrl-C before the handlers were set
+        from .master.interrupt import RunInterrupted
+
+        stopped = e if isinstance(e, RunInterrupted) else RunInterrupted(2)
+        print(f"{stopped}{_kept(stopped, args)}", file=sys.stderr)
+        return stopped.exit_code
     except (InputError, BuildError, KeyError) as e:
         print(f"error: {e.args[0] if isinstance(e, KeyError) else e}", file=sys.stderr)
         return EXIT_BAD_INPUT

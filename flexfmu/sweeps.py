@@ -34,6 +34,7 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 import numpy as np
 
 from . import __version__
+from .master import interrupt
 
 Metric = Callable[[Any, Mapping[str, Any]], float]
 Grid = Mapping[str, Sequence[Any]] | Sequence[Mapping[str, Any]]
@@ -196,6 +197,26 @@ def _progress(done: int, total: int, failed: int, started: float) -> None:
     sys.stderr.flush()
 
 
+def _worker_signals() -> None:
+    """In a worker: SIGINT and SIGHUP (sent to the whole process group by a terminal) are the
+    parent's to handle, which then ends the pool with SIGTERM. SIGTERM removes the worker's FMU
+    extraction folder and exits at once: raising would not do, since an exception inside an FMU's
+    Python code is caught there and the worker would go on."""
+    import signal
+
+    from .master.component import remove_unzipped
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if hasattr(signal, "SIGHUP"):
+        signal.signal(signal.SIGHUP, signal.SIG_IGN)
+
+    def leave(signum: int, frame: Any) -> None:
+        remove_unzipped()
+        os._exit(128 + signum)
+
+    signal.signal(signal.SIGTERM, leave)
+
+
 def _outcomes(specs: list[RunSpec], workers: int, scheduler: str | None, recycle: int) -> Iterable[dict[str, Any]]:
     if scheduler:
         from distributed import Client, as_completed
@@ -210,9 +231,19 @@ def _outcomes(specs: list[RunSpec], workers: int, scheduler: str | None, recycle
         return
     import multiprocessing
 
-    pool = multiprocessing.get_context("spawn").Pool(max(workers, 1), maxtasksperchild=recycle or None)
+    pool = multiprocessing.get_context("spawn").Pool(max(workers, 1), initializer=_worker_signals,
+                                                     maxtasksperchild=recycle or None)
     try:
-        yield from pool.imap_unordered(execute_run, specs)
+        outcomes, remaining = pool.imap_unordered(execute_run, specs), len(specs)
+        while remaining:
+            try:
+                outcome = outcomes.next(timeout=0.2)
+            except multiprocessing.TimeoutError:
+                if interrupt.pending is not None:  # a signal: the sweep stops now (see sweep)
+                    return
+                continue
+            remaining -= 1
+            yield outcome
     finally:
         pool.terminate()
         pool.join()
@@ -260,7 +291,13 @@ def sweep(system: str | Path, grid: Grid | None = None, seeds: int | Sequence[in
                 on_result(outcome)
             if progress:
                 _progress(done, len(todo), failed, started)
+            if interrupt.pending is not None:
+                break
+        if interrupt.pending is not None:  # a signal (flexfmu/master/interrupt.py): the finished runs are kept
+            stopped = interrupt.RunInterrupted(interrupt.pending)
+            stopped.result = result
+            raise stopped
     finally:
         _write_index(index, [rows[r] for r in order], params, metric_names)
-    result.rows = [rows[r] for r in order]
+        result.rows = [rows[r] for r in order]
     return result

@@ -53,6 +53,12 @@ def unzipped(fmu: Path) -> Path:
     return _UNZIPPED[key]
 
 
+def remove_unzipped() -> None:
+    """Remove this process's FMU extractions now (at exit this happens by itself)."""
+    if _UNZIP_ROOT is not None:
+        shutil.rmtree(_UNZIP_ROOT, ignore_errors=True)
+
+
 _KIND = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean", "String": "String"}
 _CTYPE = {"Real": fmi2Real, "Integer": fmi2Integer, "Boolean": fmi2Boolean}
 _STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]

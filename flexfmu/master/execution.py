@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from typing import Callable, Sequence
 
+from . import interrupt
 from .algorithm import FixedStepAlgorithm
 from .manipulators import Manipulator
 from .observers import Observer
@@ -44,6 +45,8 @@ class Execution:
         """Step to tick `n_end`, then record the final instant."""
         every = max(1, n_end // 200)
         while self.n < n_end:
+            if interrupt.pending is not None:  # a signal arrived: stop at this tick boundary
+                interrupt.check(self.time)
             self.step()
             if progress is not None and self.n % every == 0:
                 progress(self.n / n_end)

@@ -8,6 +8,7 @@ from typing import IO, Sequence
 import numpy as np
 
 from .errors import ComponentFailure
+from .interrupt import RunInterrupted
 from .system import Value
 
 
@@ -20,8 +21,8 @@ class Observer:
     def step_complete(self, time: float, values: Sequence[Value]) -> None:
         raise NotImplementedError
 
-    def finish(self, failure: ComponentFailure | None) -> None:
-        """Called once at the end, also when the run failed."""
+    def finish(self, failure: ComponentFailure | RunInterrupted | None) -> None:
+        """Called once at the end, also when the run failed or was interrupted."""
 
 
 class MemoryObserver(Observer):
@@ -78,7 +79,8 @@ class MemoryObserver(Observer):
 class CsvObserver(Observer):
     """Writes `time,component.variable,...` rows as it goes, flushed every simulated second and at the end.
 
-    Booleans are written as 0 and 1. A failed run ends with a line starting '# FAILED'.
+    Booleans are written as 0 and 1. A failed run ends with a line starting '# FAILED', an interrupted
+    one with '# INTERRUPTED at t=... by SIGNAL'.
     """
 
     def __init__(self, path: Path):
@@ -99,10 +101,12 @@ class CsvObserver(Observer):
             self._file.flush()
             self._next_flush = math.floor(time) + 1.0
 
-    def finish(self, failure: ComponentFailure | None) -> None:
+    def finish(self, failure: ComponentFailure | RunInterrupted | None) -> None:
         if self._file is None:
             return
-        if failure is not None:
+        if isinstance(failure, RunInterrupted):
+            self._file.write(f"# INTERRUPTED at t={failure.time:.9g} s by {failure.signum.name}\n")
+        elif failure is not None:
             self._file.write(f"# FAILED at t={failure.time:.9g} s: {failure}\n".replace("\n", " ").rstrip() + "\n")
         self._file.close()
         self._file = None

@@ -7,12 +7,14 @@ in `Result.failure`.
 from __future__ import annotations
 
 import math
+import signal
 import time as clock
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from . import interrupt
 from .algorithm import FixedStepAlgorithm
 from .component import Component
 from .errors import ComponentFailure, InputError, Problem
@@ -53,7 +55,18 @@ def execute(desc: SystemDescription, *, outputs: Sequence[str] | None = None, cs
             check: bool = True, progress: Callable[[float], None] | None = None,
             logging_on: bool = False, observers: Sequence[Observer] = (), keep_rows: bool = True) -> Result:
     """Run a loaded system. `keep_rows` False keeps no row in memory (the Result then holds none):
-    for runs whose rows go to `csv` and the `observers` only, memory stays flat however long."""
+    for runs whose rows go to `csv` and the `observers` only, memory stays flat however long.
+
+    SIGINT, SIGTERM and SIGHUP stop the run at the next tick boundary (flexfmu/master/interrupt.py)
+    and raise RunInterrupted with `.result`, when called in the main thread where no one else
+    handles them."""
+    with interrupt.handling_signals(only_if_default=True):
+        return _execute(desc, outputs, csv, check, progress, logging_on, observers, keep_rows)
+
+
+def _execute(desc: SystemDescription, outputs: Sequence[str] | None, csv: str | Path | None, check: bool,
+             progress: Callable[[float], None] | None, logging_on: bool, observers: Sequence[Observer],
+             keep_rows: bool) -> Result:
     available = recordable(desc)
     names = list(outputs) if outputs else available
     unknown = [n for n in names if n not in available]
@@ -67,6 +80,8 @@ def execute(desc: SystemDescription, *, outputs: Sequence[str] | None = None, cs
     failure: ComponentFailure | None = None
     for o in all_observers:
         o.setup(names)
+    stopped: interrupt.RunInterrupted | None = None
+    execution: Execution | None = None
     timings: dict[str, float] = {}
     mark = clock.perf_counter()
 
@@ -95,15 +110,15 @@ def execute(desc: SystemDescription, *, outputs: Sequence[str] | None = None, cs
         phase("step")
     except ComponentFailure as e:
         failure = e
-    except KeyboardInterrupt:
-        failure = ComponentFailure("master", "run", components and max(c.time for c in components.values()),
-                                   "Interrupted", "the run was interrupted")
-        raise
+    except KeyboardInterrupt as e:  # RunInterrupted from a signal, or Ctrl-C where no handler is ours
+        stopped = e if isinstance(e, interrupt.RunInterrupted) else interrupt.RunInterrupted(signal.SIGINT)
+        if stopped.time is None:
+            stopped.time = execution.time if execution is not None else desc.start_time
     finally:
         for comp in components.values():
             comp.release()
         for o in all_observers:
-            o.finish(failure)
+            o.finish(failure or stopped)
         phase("terminate")
     if keep_rows:
         time, signals = memory.arrays()
@@ -115,6 +130,9 @@ def execute(desc: SystemDescription, *, outputs: Sequence[str] | None = None, cs
         units[n] = desc.components[comp].info.variables[var].unit
     result = Result(desc.name, time, signals, units, failure, Path(csv) if csv else None, desc.warnings,
                     timings)
+    if stopped is not None:
+        stopped.result = result
+        raise stopped
     if failure is not None and check:
         failure.result = result  # type: ignore[attr-defined]
         raise failure
