@@ -32,6 +32,9 @@ class Model:
     # defaults (fmpy.simulate_fmu, a container builder) read these.
     default_stop_time: ClassVar[float] = 1.0
     fixed_step: ClassVar[float | None] = None
+    # False: the model takes no other step than `fixed_step` (it raises): the FMU declares
+    # canHandleVariableCommunicationStepSize="false", and a master ends a run on that step's grid.
+    variable_step: ClassVar[bool] = True
     # Modules the model imports only on some parameter values (not on its defaults): a portable
     # FMU (flexfmu build --portable) bundles what a run on the defaults imports, and these.
     runtime_imports: ClassVar[tuple[str, ...]] = ()

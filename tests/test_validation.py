@@ -75,6 +75,25 @@ CASES = {
                              "src.signal_1 is not a declared connector of Component 'src' (line 9). Fix: add "
                              '<ssd:Connector name="signal_1" kind="output"><ssc:Real/></ssd:Connector> to its '
                              "ssd:Connectors, or run 'flexfmu validate"),
+    # issue 18: silently wrong before (a typo ignored, a value wrapped, a NaN that disabled events)
+    "stop time not finite": (lambda p, f, t: _swap(p, 'stopTime="1.0"', 'stopTime="INF"'),
+                             "start 0.0 and stop inf: a run needs finite times"),
+    "too many base steps": (dict(stop=1e12), "is 5e+14 base steps of 0.002 s, more than the 1e+09 a run may take. "
+                                             "Fix: give a shorter stop time, or --force"),
+    "attribute typo in an annotation": (dict(annotations='<fx:Master basestep="0.002"/>'),
+                                        "attribute 'basestep': The attribute 'basestep' is not allowed. Fix: write "
+                                        "baseStep= (attribute names are case-sensitive)"),
+    "unknown annotation element": (dict(annotations='<fx:Mastr baseStep="0.002"/>'),
+                                   "<fx:Mastr> is not a flexfmu annotation element"),
+    "event at NaN": (dict(annotations='<fx:Events><fx:Set time="NaN" variable="faulty.gain" value="2"/></fx:Events>'),
+                     "time='NaN' is not a finite number of seconds"),
+    "infinite offset": (lambda p, f, t: _swap(p, 'endConnector="true_value"/>', 'endConnector="true_value">'
+                                              '<ssc:LinearTransformation offset="INF"/></ssd:Connection>'),
+                        "LinearTransformation factor=None offset='INF': not finite numbers"),
+    "integer beyond 32 bits": (dict(seed=4294967297), "'4294967297' does not fit an FMI Integer (32 bits"),
+    "dotted component name": (lambda p, f, t: _swap(p, 'name="faulty"', 'name="faulty.1"'),
+                              "the name holds a '.': signals are named component.variable"),
+    "step below a nanosecond": (dict(sensor_step="1e-12"), "step '1e-12' is shorter than 1e-09 s"),
 }
 
 

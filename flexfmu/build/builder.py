@@ -331,7 +331,8 @@ def _build_one(definition: Definition, fmu: Path, shim_binary: Path, portable: b
                 data = src.read(item)
                 if item.filename == "modelDescription.xml":
                     data = model_description.complete(data, model_class.variables, description,
-                                                      model_class.default_stop_time, model_class.fixed_step)
+                                                      model_class.default_stop_time, model_class.fixed_step,
+                                                      model_class.variable_step)
                 elif item.filename == f"binaries/linux64/{definition.name}.so":
                     dst.writestr(f"binaries/linux64/{REAL_BINARY}", elf_patch.patch_exit_finalizer(data))
                     data = shim_binary.read_bytes()

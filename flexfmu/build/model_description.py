@@ -16,10 +16,12 @@ _ORDER = ["ModelExchange", "CoSimulation", "UnitDefinitions", "TypeDefinitions",
 
 
 def complete(xml: bytes, variables: tuple[Variable, ...], description: str, stop_time: float = 1.0,
-             step_size: float | None = None) -> bytes:
+             step_size: float | None = None, variable_step: bool = True) -> bytes:
     """Return `xml` with units, descriptions, a DefaultExperiment (0 to `stop_time`, with the
-    `step_size` of a fixed-rate model) and a correct ModelStructure."""
+    `step_size` of a fixed-rate model), canHandleVariableCommunicationStepSize as the model says,
+    and a correct ModelStructure."""
     root = ET.fromstring(xml)
+    root.find("CoSimulation").set("canHandleVariableCommunicationStepSize", "true" if variable_step else "false")
     for element in root.iter():  # drop pythonfmu's indentation; it is pretty-printed anew below
         element.text = element.text.strip() or None if element.text else None
         element.tail = None

@@ -58,6 +58,12 @@ class FixedStepAlgorithm:
         self.components = components
         self._tick_num, self._tick_den = system.base_step.numerator, system.base_step.denominator
         self.start = system.start_time
+        # the run ends at the stop time exactly: at tick n_end, the first at or after it; a step
+        # that would end later is shortened to end there
+        self.stop = system.stop_time
+        span = (system.stop_time - system.start_time) / float(system.base_step)
+        self._on_grid = math.isclose(span, round(span), rel_tol=0, abs_tol=1e-6)
+        self.n_end = round(span) if self._on_grid else math.ceil(span)
         self.jacobi = system.algorithm == "jacobi"
         # one slot per output; unconnected inputs keep the FMU's own value and get no slot
         self.slot_of: dict[Ref, int] = {}
@@ -156,8 +162,9 @@ class FixedStepAlgorithm:
 
     # -- the algorithm's contract: initialize, then transfer and step tick by tick ------------------------
     def time_of(self, n: int) -> float:
-        """t_n from the tick count: n * base step is rounded once (integer arithmetic), never accumulated."""
-        return self.start + (n * self._tick_num) / self._tick_den
+        """t_n from the tick count: n * base step is rounded once (integer arithmetic), never
+        accumulated; the stop time from tick n_end on."""
+        return self.start + (n * self._tick_num) / self._tick_den if n < self.n_end else self.stop
 
     def initialize(self) -> None:
         """In initialization mode, let initial outputs reach their inputs, then leave it."""
@@ -186,7 +193,8 @@ class FixedStepAlgorithm:
         for p in due:
             p.component.time = t
             try:
-                p.do_step(t, p.step)
+                last = n + p.decimation > self.n_end or (n + p.decimation == self.n_end and not self._on_grid)
+                p.do_step(t, self.stop - t if last else p.step)
             except Exception as e:
                 raise p.component.failure(e) from None
 

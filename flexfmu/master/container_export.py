@@ -165,9 +165,10 @@ def _model_description(desc, variables, guid, step: float) -> str:
                         f'variability="{"continuous" if fmi_type == "Real" else "discrete"}"><{fmi_type}/></ScalarVariable>')
             outputs.append(i + 1)  # ModelVariables index (1-based; time is 1)
     unknowns = "".join(f'<Unknown index="{k}"/>' for k in outputs)
+    variable = "true" if all(c.info.variable_step for c in desc.components.values()) else "false"
     return (f'<?xml version="1.0" encoding="UTF-8"?>\n<fmiModelDescription fmiVersion="2.0" modelName={quoteattr(desc.name)} '
             f'guid="{guid}" generationTool="flexfmu export --fmu (fmpy container_fmu)" variableNamingConvention="structured">\n'
-            f'<CoSimulation modelIdentifier="container_fmu" canHandleVariableCommunicationStepSize="true"/>\n'
+            f'<CoSimulation modelIdentifier="container_fmu" canHandleVariableCommunicationStepSize="{variable}"/>\n'
             f'<DefaultExperiment startTime="{desc.start_time!r}" stopTime="{desc.stop_time!r}" stepSize="{step!r}"/>\n'
             f'<ModelVariables>\n' + "\n".join(rows) + '\n</ModelVariables>\n'
             f'<ModelStructure><Outputs>{unknowns}</Outputs><InitialUnknowns>{unknowns}</InitialUnknowns></ModelStructure>\n'

@@ -37,6 +37,8 @@ class FmuInfo:
     can_get_set_state: bool
     ours: bool
     units: dict[str, dict[str, float]] = field(default_factory=dict)  # name -> SI exponents, factor, offset
+    variable_step: bool = True  # canHandleVariableCommunicationStepSize
+    platforms: tuple[str, ...] = ()  # binaries/<platform>/ folders that hold the model's shared library
 
     @classmethod
     def read(cls, path: Path) -> "FmuInfo":
@@ -56,8 +58,12 @@ class FmuInfo:
         for u in md.outputs:
             if u.dependencies is not None:
                 deps[u.variable.name] = tuple(d.name for d in u.dependencies if d.name in inputs)
+        identifier = md.coSimulation.modelIdentifier
         with zipfile.ZipFile(path) as z:
-            ours = "resources/flexfmu_build.json" in z.namelist()
+            names = z.namelist()
+            ours = "resources/flexfmu_build.json" in names
+        platforms = tuple(sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") == 2
+                                  and n.split("/")[2].rsplit(".", 1)[0] == identifier}))
         step = md.defaultExperiment.stepSize if md.defaultExperiment is not None else None
         units = {}
         for u in md.unitDefinitions:
@@ -66,7 +72,8 @@ class FmuInfo:
                 k: getattr(b, k) for k in ("kg", "m", "s", "A", "K", "mol", "cd", "rad", "factor", "offset")
                 if getattr(b, k) != (1.0 if k == "factor" else 0)}
         return cls(path, md.coSimulation.modelIdentifier, md.guid, variables, deps,
-                   float(step) if step else None, bool(md.coSimulation.canGetAndSetFMUstate), ours, units)
+                   float(step) if step else None, bool(md.coSimulation.canGetAndSetFMUstate), ours, units,
+                   bool(md.coSimulation.canHandleVariableCommunicationStepSize), platforms)
 
     def inputs(self) -> list[str]:
         return [n for n, v in self.variables.items() if v.causality == "input"]

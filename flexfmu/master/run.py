@@ -6,7 +6,6 @@ in `Result.failure`.
 """
 from __future__ import annotations
 
-import math
 import signal
 import time as clock
 from pathlib import Path
@@ -101,9 +100,7 @@ def _execute(desc: SystemDescription, outputs: Sequence[str] | None, csv: str | 
         phase("initialize")
         slots = [algorithm.slot_of[tuple(n.split(".", 1))] for n in names]
         execution = Execution(algorithm, slots, all_observers, [ScenarioManipulator(desc.events)])
-        n_end = round((desc.stop_time - desc.start_time) / float(desc.base_step))
-        if not math.isclose(algorithm.time_of(n_end), desc.stop_time, rel_tol=0, abs_tol=1e-9):
-            n_end = math.ceil((desc.stop_time - desc.start_time) / float(desc.base_step))
+        n_end = algorithm.n_end
         if keep_rows:
             memory.reserve(n_end + 1)  # a row per tick at most, and the final instant
         execution.simulate_until(n_end, progress)

@@ -17,8 +17,12 @@ ssd:Connectors (a component that declares none is accepted with a warning).
 """
 from __future__ import annotations
 
+import atexit
+import copy
+import difflib
 import logging
 import math
+import shutil
 import tempfile
 import urllib.parse
 import zipfile
@@ -28,6 +32,7 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any, Mapping
 
+from fmpy import platform as fmpy_platform
 from lxml import etree
 
 from . import checks
@@ -44,6 +49,7 @@ NS = {
 FLEXFMU_NS = NS["fx"]
 ANNOTATION_TYPE = "org.flexfmu"
 FMU_MIME = "application/x-fmu-sharedlibrary"
+PLATFORM = fmpy_platform
 log = logging.getLogger("flexfmu")
 
 
@@ -54,6 +60,7 @@ class _Collector:
         self.file = str(file)
         self.problems: list[Problem] = []
         self.warnings: list[str] = []
+        self.files: list[Path] = []  # parameter files read
 
     def add(self, element: str, problem: str, fix: str) -> None:
         self.problems.append(Problem(self.file, element, problem, fix))
@@ -67,12 +74,20 @@ class _Collector:
 
 
 def parse_step(text: str) -> Fraction:
-    """'0.002' or '1/60' -> an exact fraction of a second."""
+    """'0.002' or '1/60' -> an exact fraction of a second (a decimal to the nearest fraction with a
+    denominator up to 10^9)."""
     text = text.strip()
-    value = Fraction(text) if "/" in text else Fraction(text).limit_denominator(10**9)
-    if value <= 0:
+    exact = Fraction(text)
+    if exact <= 0:
         raise ValueError(f"step {text!r} must be positive")
-    return value
+    if exact < MIN_STEP:
+        raise ValueError(f"step {text!r} is shorter than {float(MIN_STEP):g} s, the finest step flexfmu takes")
+    return exact if "/" in text else exact.limit_denominator(10**9)
+
+
+MIN_STEP = Fraction(1, 10**9)  # s
+INT32 = (-2 ** 31, 2 ** 31 - 1)  # an FMI 2.0 Integer
+WARN_TICKS, MAX_TICKS = 10 ** 7, 10 ** 9  # base ticks of a run: warned above, refused above (unless forced)
 
 
 def convert(value: Any, type_name: str) -> Value:
@@ -85,7 +100,10 @@ def convert(value: Any, type_name: str) -> Value:
     if type_name in ("Integer", "Enumeration"):
         if isinstance(value, float) and not value.is_integer():
             raise ValueError(f"{value!r} is not an integer")
-        return int(value) if not isinstance(value, str) else int(value.strip())
+        number = int(value) if not isinstance(value, str) else int(value.strip())
+        if not INT32[0] <= number <= INT32[1]:
+            raise ValueError(f"{value!r} does not fit an FMI Integer (32 bits: {INT32[0]} to {INT32[1]})")
+        return number
     if type_name == "Boolean":
         if isinstance(value, str):
             v = value.strip().lower()
@@ -108,19 +126,33 @@ def _where(el: etree._Element, what: str) -> str:
     return f"{what} (line {el.sourceline})"
 
 
+SSP_MAX_BYTES = 8 * 2**30  # uncompressed size of an .ssp archive's entries, in all
+SSP_MAX_ENTRIES = 20_000
+
+
 def _open(path: Path, c: _Collector) -> tuple[Path, etree._ElementTree]:
-    """The .ssd to read (extracting an .ssp archive) and its parsed tree."""
+    """The .ssd to read (extracting an .ssp archive into a folder removed at exit) and its parsed tree."""
     if not path.exists():
         c.add("file", "no such file", "give the path of an .ssd file or an .ssp archive")
+        c.raise_if_any()
+    if path.is_dir():
+        c.add("file", "is a directory", "give the path of an .ssd file or an .ssp archive")
         c.raise_if_any()
     if path.suffix == ".ssp":
         try:
             with zipfile.ZipFile(path) as z:
+                entries = z.infolist()
                 if "SystemStructure.ssd" not in z.namelist():
                     c.add("archive", "no SystemStructure.ssd at the top of the archive",
                           "put the system description at SystemStructure.ssd")
-                    c.raise_if_any()
+                size = sum(e.file_size for e in entries)
+                if len(entries) > SSP_MAX_ENTRIES or size > SSP_MAX_BYTES:
+                    c.add("archive", f"{len(entries)} entries of {size / 2**20:.0f} MiB uncompressed: more than the "
+                          f"{SSP_MAX_ENTRIES} entries or {SSP_MAX_BYTES / 2**30:.0f} GiB flexfmu extracts",
+                          "make sure the archive is the one meant; an .ssp holds a system and its FMUs")
+                c.raise_if_any()
                 target = Path(tempfile.mkdtemp(prefix=f"flexfmu_{path.stem}_"))
+                atexit.register(shutil.rmtree, target, True)  # after the run, whose FMUs are loaded from it
                 z.extractall(target)
         except zipfile.BadZipFile:
             c.add("archive", "not a zip archive", "an .ssp file is a zip archive holding SystemStructure.ssd")
@@ -142,6 +174,51 @@ def _schema(tree: etree._ElementTree, c: _Collector) -> None:
     except Exception as e:  # fmpy raises a plain Exception listing the schema errors
         for line in str(e).splitlines()[1:] or [str(e)]:
             c.add("schema", line.strip(), "make the element conform to the SSP 1.0 schema")
+
+
+_ANNOTATIONS: tuple[etree.XMLSchema, dict[str, list[str]]] | None = None
+_XS = "{http://www.w3.org/2001/XMLSchema}"
+
+
+def _annotations() -> tuple[etree.XMLSchema, dict[str, list[str]]]:
+    """flexfmu_annotations.xsd, and the attributes each of its elements takes."""
+    global _ANNOTATIONS
+    if _ANNOTATIONS is None:
+        doc = etree.parse(str(Path(__file__).with_name("flexfmu_annotations.xsd")))
+        attributes = {el.get("name"): [a.get("name") for a in el.iter(f"{_XS}attribute")]
+                      for el in doc.iter(f"{_XS}element")}
+        _ANNOTATIONS = (etree.XMLSchema(doc), attributes)
+    return _ANNOTATIONS
+
+
+def _annotation_schema(tree: etree._ElementTree, c: _Collector) -> None:
+    """Every element of an org.flexfmu annotation against flexfmu_annotations.xsd: an unknown
+    element or attribute (a typo such as stepsize=) is an error, not a setting silently ignored."""
+    schema, attributes = _annotations()
+    for a in tree.getroot().iter(f"{{{NS['ssc']}}}Annotation"):
+        if a.get("type") != ANNOTATION_TYPE:
+            continue
+        for el in a:
+            if not isinstance(el.tag, str):
+                continue
+            name = etree.QName(el).localname
+            if not el.tag.startswith(f"{{{FLEXFMU_NS}}}") or name not in ("Stepping", "Master", "Events"):
+                c.add(f"line {el.sourceline}", f"<{el.prefix + ':' if el.prefix else ''}{name}> is not a flexfmu "
+                      "annotation element", f"use <fx:Stepping>, <fx:Master> or <fx:Events> with "
+                      f"xmlns:fx=\"{FLEXFMU_NS}\"")
+                continue
+            if schema.validate(etree.ElementTree(copy.deepcopy(el))):
+                continue
+            for err in schema.error_log:
+                text = err.message.replace(f"{{{FLEXFMU_NS}}}", "fx:").rstrip(".")
+                element = text.split("'")[1].removeprefix("fx:") if text.startswith("Element '") else name
+                allowed = attributes.get(element, [])
+                fix = f"<fx:{element}> takes {', '.join(allowed)}" if allowed else "see flexfmu_annotations.xsd"
+                bad = text.split("attribute '")[1].split("'")[0] if "is not allowed" in text else None
+                close = difflib.get_close_matches(bad, allowed, 1, 0.6) if bad else []
+                if close:
+                    fix = f"write {close[0]}= (attribute names are case-sensitive); {fix}"
+                c.add(f"line {err.line or el.sourceline}", text, fix)
 
 
 def _annotation(el: etree._Element, child: str) -> etree._Element | None:
@@ -198,6 +275,7 @@ def _bindings(el: etree._Element, base: Path, c: _Collector, what: str) -> list[
         source = b.get("source")
         if source:
             path = _resolve_source(source, base)
+            c.files.append(path)
             if not path.is_file():
                 c.add(where, f"parameter file {path} does not exist", "correct the source attribute")
                 continue
@@ -241,19 +319,22 @@ def _component_step(el: etree._Element, name: str, info: FmuInfo, default_step: 
 
 def load_system(path: str | Path, *, stop_time: float | None = None,
                 parameters: Mapping[str, Any] | None = None, seed: int | None = None,
-                build: bool = True, check_connectors: bool = True) -> SystemDescription:
+                build: bool = True, check_connectors: bool = True,
+                max_ticks: int | None = MAX_TICKS) -> SystemDescription:
     """Read, check and return the system at `path`. Raises InputError listing every problem.
 
     `parameters` maps "component.variable" to a value for a parameter or an unconnected input;
     `seed` derives a distinct seed for every component that has a `seed` parameter.
     Nothing is instantiated; FMUs of this project that are missing or stale are built when `build`.
     `check_connectors=False` accepts connections and bindings to undeclared connectors (for the
-    code that adds them, flexfmu.master.connectors).
+    code that adds them, flexfmu.master.connectors). A run of more than WARN_TICKS base steps is
+    warned of, one of more than `max_ticks` refused (None: no bound; the CLI's --force).
     """
     path = Path(path)
     c = _Collector(path)
     ssd_path, tree = _open(path, c)
     _schema(tree, c)
+    _annotation_schema(tree, c)
     c.raise_if_any()
     root = tree.getroot()
     base = ssd_path.parent
@@ -270,6 +351,10 @@ def load_system(path: str | Path, *, stop_time: float | None = None,
         stop = float(stop_time)
     if stop is None:
         c.add("DefaultExperiment", "no stop time", "add stopTime to <ssd:DefaultExperiment> or pass --stop-time")
+    elif not math.isfinite(stop) or not math.isfinite(start):
+        c.add(_where(de, "DefaultExperiment") if de is not None and stop_time is None else "stop time",
+              f"start {start} and stop {stop}: a run needs finite times", "give a finite stop time")
+        stop = None
     elif not stop > start:
         c.add(_where(de, "DefaultExperiment") if de is not None and stop_time is None else "stop time",
               f"stop time {stop} is not after start time {start}", "give a stop time greater than the start time")
@@ -311,6 +396,10 @@ def load_system(path: str | Path, *, stop_time: float | None = None,
             c.add(w, "a component of this name exists already", "give every component a unique name")
             continue
         rejected.add(cname)  # until it is accepted below
+        if "." in (cname or ""):
+            c.add(w, "the name holds a '.': signals are named component.variable, so a component's name cannot",
+                  f"rename it, e.g. {cname.replace('.', '_')!r}")
+            continue
         if (el.get("type") or FMU_MIME) != FMU_MIME:
             c.add(w, f"type {el.get('type')!r} is not an FMU", f"use type {FMU_MIME!r}")
             continue
@@ -325,6 +414,10 @@ def load_system(path: str | Path, *, stop_time: float | None = None,
             info = FmuInfo.read(source)
         except Exception as e:
             c.add(w, f"{source} is not a usable FMI 2.0 co-simulation FMU: {e}", "use an FMI 2.0 co-simulation FMU")
+            continue
+        if PLATFORM not in info.platforms:
+            c.add(w, f"{source.name} has no binary for this platform ({PLATFORM}): it has "
+                  f"{', '.join(info.platforms) or 'none'}", f"use a build of the FMU for {PLATFORM}")
             continue
         step = _component_step(el, cname, info, default_step, c)
         if step is False:
@@ -354,8 +447,16 @@ def load_system(path: str | Path, *, stop_time: float | None = None,
         lt = el.find("ssc:LinearTransformation", NS)
         if lt is None:
             lt = el.find("ssd:LinearTransformation", NS)
-        factor = float(lt.get("factor", 1.0)) if lt is not None else 1.0
-        offset = float(lt.get("offset", 0.0)) if lt is not None else 0.0
+        factor, offset = 1.0, 0.0
+        if lt is not None:
+            try:
+                factor, offset = float(lt.get("factor", 1.0)), float(lt.get("offset", 0.0))
+            except ValueError:
+                factor = offset = math.nan
+            if not (math.isfinite(factor) and math.isfinite(offset)):
+                c.add(w, f"LinearTransformation factor={lt.get('factor')!r} offset={lt.get('offset')!r}: not finite "
+                      "numbers", "give finite numbers (or leave the attribute out: factor 1, offset 0)")
+                factor, offset = 1.0, 0.0
         connections.append(ConnectionSpec(src, dst, factor, offset, w))
 
     # -- events ------------------------------------------------------------------------------------------
@@ -366,9 +467,14 @@ def load_system(path: str | Path, *, stop_time: float | None = None,
             w = _where(s, "flexfmu event")
             comp, _, var = (s.get("variable") or "").partition(".")
             try:
-                events.append(Event(float(s.get("time")), (comp, var), s.get("value"), w))
+                when = float(s.get("time"))
             except (TypeError, ValueError):
-                c.add(w, "time is missing or not a number", "give time=\"seconds\" on every <fx:Set/>")
+                when = math.nan
+            if not math.isfinite(when):
+                c.add(w, f"time={s.get('time')!r} is not a finite number of seconds",
+                      "give time=\"seconds\" on every <fx:Set/>")
+                continue
+            events.append(Event(when, (comp, var), s.get("value"), w))
 
     checks.connections(components, connections, c, rejected)
     if check_connectors:
@@ -381,6 +487,9 @@ def load_system(path: str | Path, *, stop_time: float | None = None,
     for comp, entries in raw_bindings.items():
         for var, value, w in entries:
             settings[comp][var] = (value, w)
+    if seed is not None and not (isinstance(seed, int) and 0 <= seed < 2 ** 63):
+        c.add("--seed", f"{seed!r} is not a seed", "give an integer of 0 or more")
+        seed = None
     if seed is not None:
         for comp, spec in components.items():
             v = spec.info.variables.get("seed")
@@ -422,6 +531,15 @@ def load_system(path: str | Path, *, stop_time: float | None = None,
         if base_step and (s / base_step).denominator != 1:
             c.add(components[n].where, f"step {s} s is not a multiple of the base step {base_step} s",
                   "make every component step an integer multiple of baseStep")
+    if stop is not None and math.isfinite(stop):  # a run ends at its stop time: last steps are shortened to it
+        span = Fraction(stop - start).limit_denominator(10**9)
+        for n, spec in components.items():
+            if not spec.info.variable_step and spec.step and (span / spec.step).denominator != 1:
+                whole = math.floor(span / spec.step)
+                c.add(spec.where, f"its FMU takes no step but {spec.step} s (canHandleVariableCommunicationStepSize="
+                      f"false), and t = {start:g} .. {stop:g} s is no whole number of them",
+                      f"give a stop time on its grid, such as {start + float(whole * spec.step):.9g} or "
+                      f"{start + float((whole + 1) * spec.step):.9g} s")
 
     typed_events = []
     for e in events:
@@ -436,7 +554,17 @@ def load_system(path: str | Path, *, stop_time: float | None = None,
             typed_events.append(Event(e.time, e.target, typed, e.where))
     for inp in checks.unconnected_inputs(components, connections):
         c.warn(components[inp[0]].where, f"input {inp[1]!r} is not connected: its start value is used")
+    if base_step and stop is not None:
+        ticks = (float(stop) - start) / float(base_step)
+        outputs = sum(len(spec.info.outputs()) for spec in components.values())
+        if max_ticks is not None and ticks > max_ticks:
+            c.add("stop time", f"t = {start:g} .. {stop:g} s is {ticks:.3g} base steps of {float(base_step):g} s, "
+                  f"more than the {max_ticks:.0e} a run may take", "give a shorter stop time, or --force")
+        elif ticks > WARN_TICKS:
+            c.warn("stop time", f"t = {start:g} .. {stop:g} s is {ticks:.3g} base steps of {float(base_step):g} s: "
+                   f"up to {ticks:.3g} rows, about {ticks * 20 * (1 + outputs) / 2**30:.1f} GiB of CSV with "
+                   f"every output")
     c.raise_if_any()
     checks.algebraic_loops(components, connections, path)
     return SystemDescription(path, name, start, float(stop), base_step or Fraction(1), components, connections,
-                             sorted(typed_events, key=lambda e: e.time), c.warnings, algorithm)
+                             sorted(typed_events, key=lambda e: e.time), c.warnings, algorithm, list(c.files))

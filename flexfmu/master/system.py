@@ -58,6 +58,7 @@ class SystemDescription:
     events: list[Event] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
     algorithm: str = "gauss-seidel"  # or "jacobi"
+    parameter_files: list[Path] = field(default_factory=list)  # the .ssv files its bindings read
 
     def decimation(self, component: str) -> int:
         """Base ticks per communication step of `component`."""
