@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE, what a shell reports for a writer whose reader left
 _IMPORTED = time.perf_counter()
 
 
@@ -27,7 +28,8 @@ def _since_process_start() -> float:
         return time.perf_counter() - _IMPORTED
 
 
-def _progress_printer(stream=sys.stderr) -> Callable[[float], None] | None:
+def _progress_printer(stream: Any = None) -> Callable[[float], None] | None:
+    stream = stream or sys.stderr  # the stderr of now, not of when this module was imported
     if not stream.isatty():
         return None
     last = [0.0]
@@ -67,9 +69,20 @@ def cmd_build(args: argparse.Namespace) -> int:
 
 
 def cmd_info(args: argparse.Namespace) -> int:
+    import zipfile
+
+    from .master.errors import InputError, Problem
     from .master.fmu_info import FmuInfo
 
-    info = FmuInfo.read(Path(args.fmu))
+    path = Path(args.fmu)
+    if not path.is_file():
+        raise InputError(Problem(str(path), "file", "is a directory" if path.is_dir() else "no such file",
+                                 "give the path of an .fmu file"))
+    try:
+        info = FmuInfo.read(path)
+    except (zipfile.BadZipFile, KeyError, ValueError, OSError) as e:
+        raise InputError(Problem(str(path), "file", f"is not an FMI 2.0 co-simulation FMU ({e})",
+                                 "give an .fmu archive of FMI 2.0 co-simulation")) from None
     print(f"{info.path}: {info.model_identifier} (FMI 2.0 co-simulation, guid {info.guid})")
     rows = [("name", "causality", "variability", "type", "start", "unit", "depends on", "description")]
     for v in info.variables.values():
@@ -86,7 +99,7 @@ def cmd_info(args: argparse.Namespace) -> int:
 
 def cmd_validate(args: argparse.Namespace) -> int:
     from .master import graph
-    from .master.ssp import load_system
+    from .master.ssp import MAX_TICKS, load_system
 
     if args.add_connectors:
         from .master.connectors import complete_file
@@ -98,7 +111,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
             raise InputError(Problem(args.system, "file", str(e), "give the .ssd file")) from None
         print(f"{args.system}: declared {added} more connectors" if added else
               f"{args.system}: every connector it uses was declared already")
-    desc = load_system(args.system, stop_time=args.stop_time, parameters=_parse_sets(args.set), seed=args.seed)
+    desc = load_system(args.system, stop_time=args.stop_time, parameters=_parse_sets(args.set), seed=args.seed,
+                       max_ticks=None if args.force else MAX_TICKS)
     for w in desc.warnings:
         print(f"warning: {w}")
     order = graph.feedthrough_order(desc.components, desc.connections)
@@ -112,16 +126,29 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    from .master import outputs
     from .master.errors import InputError, Problem
     from .master.observers import SummaryObserver
     from .master.run import execute, recordable
-    from .master.ssp import load_system
+    from .master.ssp import MAX_TICKS, load_system
 
     before_load = _since_process_start()
-    desc = load_system(args.system, stop_time=args.stop_time, parameters=_parse_sets(args.set), seed=args.seed)
+    desc = load_system(args.system, stop_time=args.stop_time, parameters=_parse_sets(args.set), seed=args.seed,
+                       max_ticks=None if args.force else MAX_TICKS)
     for w in desc.warnings:
         logging.getLogger("flexfmu").warning(w)
     load = _since_process_start() - before_load
+    if args.output:
+        outputs.output_file(args.output, "--output", [args.system])
+    if args.plot:
+        outputs.output_file(args.plot, "--plot", [args.system], "plot.png")
+        from .plot import image_formats
+
+        formats = image_formats()
+        if args.plot.suffix.lstrip(".").lower() not in formats:
+            raise InputError(Problem(str(args.plot), "--plot", f"{args.plot.suffix or 'no suffix'} is no image format "
+                                     "a plot can be written in", f"end the name with one of: .{', .'.join(formats)}"))
+    outputs.distinct({"--output": args.output, "--plot": args.plot})
     recorded = args.signal or recordable(desc)
     settle = []
     for item in args.settle:
@@ -176,6 +203,16 @@ def cmd_run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _port(text: str) -> int:
+    try:
+        port = int(text)
+    except ValueError:
+        port = -1
+    if not 0 < port < 65536:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a UDP port: give a number from 1 to 65535")
+    return port
+
+
 def _parse_grid(items: Sequence[str]) -> dict[str, list[str]]:
     from .master.errors import InputError, Problem
 
@@ -197,6 +234,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    from .master import outputs
+
+    outputs.output_folder(args.out, "--out")
     result = sweep(args.system, _parse_grid(args.grid), args.seeds, out=args.out, metrics=metrics,
                    stop_time=args.stop_time, workers=args.workers, scheduler=args.scheduler)
     print(f"{len(result.rows)} runs ({result.skipped} already done, {result.ran} run, {len(result.failed)} failed); "
@@ -206,15 +246,24 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def cmd_device(args: argparse.Namespace) -> int:
     from .gateway.device import serve
+    from .master.errors import InputError, Problem
 
     try:
         serve(args.model, args.port, args.address)
     except KeyboardInterrupt:
         pass
+    except OSError as e:  # bind: the port is taken, or the address is not this machine's
+        raise InputError(Problem(f"udp://{args.address}:{args.port}", "--port/--address",
+                                 f"cannot listen there: {e.strerror}",
+                                 "choose a free --port (or stop what uses it) and an --address of this machine")) from None
     return EXIT_OK
 
 
 def cmd_export(args: argparse.Namespace) -> int:
+    from .master import outputs
+
+    outputs.output_file(args.ssp or args.fmu, "--ssp" if args.ssp else "--fmu", [args.system],
+                        "system.ssp" if args.ssp else "system.fmu")
     if args.ssp:
         from .master.export import export_ssp
 
@@ -276,6 +325,8 @@ def _system_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", action="append", default=[], metavar="COMPONENT.VARIABLE=VALUE",
                    help="set a parameter or an unconnected input (repeatable)")
     p.add_argument("--seed", type=int, help="derive a distinct, reproducible seed for every component with a seed")
+    p.add_argument("--force", action="store_true",
+                   help="run a system of more than 1e9 base steps (refused otherwise, as a likely mistake)")
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -337,7 +388,7 @@ def make_parser() -> argparse.ArgumentParser:
 
     p = add("device", help="serve a model over UDP for a UdpGateway FMU, as a rig would")
     p.add_argument("model", help="model name, e.g. sensor")
-    p.add_argument("--port", type=int, required=True)
+    p.add_argument("--port", type=_port, required=True)
     p.add_argument("--address", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
     p.set_defaults(func=cmd_device)
 
@@ -382,14 +433,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     from .master.errors import InputError
 
     args = make_parser().parse_args(argv)
-    logging.basicConfig(level=getattr(logging, args.log_level.upper()), format="%(levelname)s %(message)s")
+    logging.basicConfig(level=getattr(logging, args.log_level.upper()), format="%(levelname)s %(message)s",
+                        force=True)  # to the stderr of now (main may be called more than once in a process)
     try:
         if args.command in ("run", "sweep", "report"):  # stop cleanly on SIGINT, SIGTERM, SIGHUP
             from .master.interrupt import handling_signals
 
             with handling_signals():
-                return args.func(args)
-        return args.func(args)
+                code = args.func(args)
+        else:
+            code = args.func(args)
+        sys.stdout.flush()  # here, where a reader that left is caught, not at exit
+        return code
+    except BrokenPipeError:  # `flexfmu ... | head`: the reader left; say nothing more
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_BROKEN_PIPE
     except KeyboardInterrupt as e:  # RunInterrupted, or Ctrl-C before the handlers were set
         from .master.interrupt import RunInterrupted
 

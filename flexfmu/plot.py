@@ -17,6 +17,13 @@ def pyplot() -> Any:
     return plt
 
 
+def image_formats() -> dict[str, str]:
+    """File suffix -> description of the image formats a plot can be written in."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    return FigureCanvasBase.get_supported_filetypes()
+
+
 def save_figure(fig: Any, out: Path, name: str, dpi: int = 100) -> str:
     """Lay out `fig`, write it to out/name, close it; returns `name` for the report's list of figures."""
     fig.tight_layout()

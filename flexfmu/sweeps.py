@@ -108,23 +108,41 @@ def grid_points(grid: Grid) -> tuple[list[str], list[dict[str, Any]]]:
 
 
 def plan(system: str | Path, grid: Grid, seeds: int | Sequence[int],
-         stop_time: float | None = None) -> tuple[list[tuple[dict[str, Any], int | None, str]], str]:
-    """The runs (parameters, seed, run name) of a sweep, checked against the system before anything runs."""
+         stop_time: float | None = None) -> tuple[list[tuple[dict[str, Any], int | None, str]], Any]:
+    """The runs (parameters, seed, run name) of a sweep, checked against the system before anything
+    runs, and the system's description."""
     from .master.ssp import load_system
 
+    from .master.errors import InputError, Problem
+
     system = Path(system)
+    if isinstance(seeds, int) and seeds < 1:
+        raise InputError(Problem("sweep", "--seeds", f"{seeds} seeds: a sweep runs each grid point once per seed",
+                                 "give --seeds 1 or more"))
     seed_list = list(range(seeds)) if isinstance(seeds, int) else list(seeds)
     _, combos = grid_points(grid)
     desc = load_system(system, stop_time=stop_time, parameters=combos[0], seed=seed_list[0] if seed_list else None)
     for combo in combos[1:]:  # every grid point must be valid: bad input never half-runs
         load_system(system, stop_time=stop_time, parameters=combo, build=False)
-    files = [system, *system.parent.glob("*.ssv"), *(c.source for c in desc.components.values())]
+    files = [system, *desc.parameter_files, *(c.source for c in desc.components.values())]
     base = _hash_files(files) + __version__ + repr(stop_time)
     runs = []
     for combo, seed in itertools.product(combos, seed_list or [None]):
         key = hashlib.sha256((base + json.dumps(combo, sort_keys=True, default=str) + repr(seed)).encode())
         runs.append((combo, seed, key.hexdigest()[:16]))
-    return runs, desc.name
+    return runs, desc
+
+
+def _check_metrics(metrics: Mapping[str, Metric], outputs: Sequence[str] | None, desc: Any) -> None:
+    """A metric of a signal that no run records is found now, not after every run."""
+    from .master.errors import InputError, Problem
+    from .master.run import recordable
+
+    recorded = list(outputs) if outputs else recordable(desc)
+    unknown = [(name, m.signal) for name, m in metrics.items() if isinstance(m, SignalMetric) and m.signal not in recorded]
+    if unknown:
+        raise InputError([Problem(str(desc.path), f"--metric {name}", f"{signal!r} is not recorded",
+                                  f"measure one of: {', '.join(recorded)}") for name, signal in unknown])
 
 
 def _rss_kb() -> int:
@@ -259,7 +277,8 @@ def sweep(system: str | Path, grid: Grid | None = None, seeds: int | Sequence[in
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     metrics = dict(metrics or {})
-    runs, _ = plan(system, grid, seeds, stop_time)
+    runs, desc = plan(system, grid, seeds, stop_time)
+    _check_metrics(metrics, outputs, desc)
     params, metric_names = grid_points(grid)[0], list(metrics)
     previous = {r["run"]: r for r in read_index(out)}
     rows: dict[str, dict[str, Any]] = {}

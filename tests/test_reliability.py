@@ -104,3 +104,179 @@ def test_a_finished_sweep_leaves_no_extraction_folders(tmp_path, project_fmus):
     _, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 0, stderr
     assert list(scratch.iterdir()) == []
+
+
+# -- bad outputs and files: exit 2 with the path and the fix, before anything runs --------------------
+
+def _cases(tmp: Path) -> dict[str, tuple[list[str], str]]:
+    system = str(EXPERIMENT1)
+    not_an_fmu = tmp / "notes.fmu"
+    not_an_fmu.write_text("hello")
+    a_file = tmp / "a_file"
+    a_file.write_text("")
+    return {
+        "--output a directory": (["run", system, "--output", str(tmp)], "--output: is a directory"),
+        "--output a full disk": (["run", system, "--output", "/dev/full"],
+                                 "/dev/full: --output: cannot be written: No space left on device"),
+        "--output the system file": (["run", system, "--output", system], "writing would destroy it"),
+        "--output = --plot": (["run", system, "--output", str(tmp / "x.png"), "--plot", str(tmp / "x.png")],
+                              "is also given as --output: one would overwrite the other"),
+        "--plot no image": (["run", system, "--plot", str(tmp / "x.cvs")], ".cvs is no image format"),
+        "--stop-time inf": (["run", system, "--stop-time", "inf"], "a run needs finite times"),
+        "--seed -1": (["run", system, "--seed", "-1"], "--seed: -1 is not a seed. Fix: give an integer of 0 or more"),
+        "--settle unknown": (["run", system, "--settle", "arm.nope=1"], "'arm.nope' is not recorded"),
+        "info on a non-FMU": (["info", str(not_an_fmu)], "is not an FMI 2.0 co-simulation FMU"),
+        "info on a directory": (["info", str(tmp)], "file: is a directory"),
+        "info on nothing": (["info", str(tmp / "none.fmu")], "none.fmu: file: no such file"),
+        "validate a directory": (["validate", str(tmp)], "file: is a directory"),
+        "sweep --out a file": (["sweep", system, "--out", str(a_file)], "--out: is a file, not a folder"),
+        "sweep --seeds 0": (["sweep", system, "--out", str(tmp / "s"), "--seeds", "0"], "give --seeds 1 or more"),
+        "sweep --metric unknown": (["sweep", system, "--out", str(tmp / "s"), "--metric", "final:arm.nope"],
+                                   "--metric final:arm.nope: 'arm.nope' is not recorded"),
+        "export to a directory": (["export", system, "--ssp", str(tmp)], "--ssp: is a directory"),
+    }
+
+
+CASE_NAMES = [
+    "--output a directory", "--output a full disk", "--output the system file", "--output = --plot", "--plot no image",
+    "--stop-time inf", "--seed -1", "--settle unknown", "info on a non-FMU", "info on a directory", "info on nothing",
+    "validate a directory", "sweep --out a file", "sweep --seeds 0", "sweep --metric unknown", "export to a directory"]
+
+
+@pytest.mark.parametrize("case", CASE_NAMES)
+def test_a_bad_output_or_file_is_exit_2_with_the_path_and_the_fix(tmp_path, project_fmus, case, capsys, monkeypatch):
+    from flexfmu.cli import main
+    from flexfmu.master import component
+
+    instantiated = []
+    monkeypatch.setattr(component.Component, "instantiate", lambda self, *a: instantiated.append(self.name))
+    args, expected = _cases(tmp_path)[case]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert expected in err and "Fix:" in err, err
+    assert instantiated == []
+    assert not (tmp_path / "s" / "runs").exists()
+
+
+def test_device_port_out_of_range_or_taken(capsys):
+    import socket
+
+    from flexfmu.cli import main
+
+    with pytest.raises(SystemExit) as info:
+        main(["device", "sensor", "--port", "70000"])
+    assert info.value.code == 2 and "'70000' is not a UDP port" in capsys.readouterr().err
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as taken:
+        taken.bind(("127.0.0.1", 0))
+        port = taken.getsockname()[1]
+        assert main(["device", "sensor", "--port", str(port)]) == 2
+    assert "cannot listen there: Address already in use" in capsys.readouterr().err
+
+
+def test_a_reader_that_leaves_is_no_traceback(project_fmus):
+    proc = subprocess.Popen([sys.executable, "-m", "flexfmu", "info", str(project_fmus["PendulumArm"])], cwd=PROJECT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc.stdout.close()  # as `| head -0` does
+    err = proc.stderr.read()
+    assert proc.wait(timeout=60) == 141 and err == ""
+
+
+def test_a_disk_that_fills_mid_run_keeps_whole_rows_and_a_failed_line(tmp_path, project_fmus):
+    """On a 512 kB tmpfs (in a private mount namespace), experiment 1 fills it within a few seconds."""
+    if subprocess.run(["unshare", "--mount", "true"], capture_output=True).returncode != 0:
+        pytest.skip("unshare --mount is not permitted here")
+    out = tmp_path / "kept.csv"
+    script = (f"mkdir -p {tmp_path}/small && mount -t tmpfs -o size=512k tmpfs {tmp_path}/small && "
+              f"{sys.executable} -m flexfmu run {EXPERIMENT1} --stop-time 20 --output {tmp_path}/small/rows.csv; "
+              f"code=$?; cp {tmp_path}/small/rows.csv {out}; exit $code")
+    done = subprocess.run(["unshare", "--mount", "sh", "-c", script], cwd=PROJECT, capture_output=True, text=True)
+    assert done.returncode == 1, done.stderr
+    assert "Traceback" not in done.stderr and "writing" in done.stderr and "No space left on device" in done.stderr
+    rows = lines(out)
+    width = len(rows[0].split(","))
+    assert rows[-1].startswith("# FAILED at t=") and "No space left on device" in rows[-1]
+    assert len(rows) > 10 and all(len(r.split(",")) == width for r in rows[1:-1])  # whole rows only
+
+
+def test_an_fmu_without_a_binary_for_this_platform_is_named(tmp_path, project_fmus):
+    import zipfile
+
+    from flexfmu import load_system
+    from flexfmu.master import ssd_writer as ssd
+    from flexfmu.master.errors import InputError
+
+    windows_only = tmp_path / "Sensor.fmu"
+    with zipfile.ZipFile(project_fmus["Sensor"]) as a, zipfile.ZipFile(windows_only, "w") as b:
+        for item in a.infolist():
+            if not item.filename.startswith("binaries/linux64/"):
+                b.writestr(item, a.read(item))
+    path = ssd.write(tmp_path / "s.ssd", [ssd.component("sensor", windows_only, "0.01")])
+    with pytest.raises(InputError, match=r"Sensor.fmu has no binary for this platform \(linux64\): it has win64"):
+        load_system(path)
+
+
+def test_an_ssp_archive_is_bounded_and_its_extraction_removed(tmp_path, project_fmus, monkeypatch):
+    from flexfmu import load_system
+    from flexfmu.master import ssp
+    from flexfmu.master.errors import InputError
+    from flexfmu.master.export import export_ssp
+
+    archive = export_ssp(PROJECT / "systems" / "demo" / "sensor_chain.ssd", tmp_path / "demo.ssp")
+    monkeypatch.setattr(ssp, "SSP_MAX_BYTES", 1000)
+    with pytest.raises(InputError, match="more than the 20000 entries or 0 GiB flexfmu extracts"):
+        load_system(archive)
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    proc = flexfmu("validate", str(archive), tmp=scratch)
+    assert proc.wait(timeout=120) == 0, proc.stderr.read()
+    assert list(scratch.iterdir()) == []
+
+
+# -- results that were silently wrong ------------------------------------------------------------------
+
+def test_the_run_ends_exactly_at_its_stop_time(tmp_path, project_fmus):
+    from flexfmu import run_system
+
+    r = run_system(EXPERIMENT1, stop_time=3.001, outputs=["arm.tip_angle"])
+    assert r.time[-1] == 3.001 and r.time[-2] == pytest.approx(3.0)
+
+
+def test_a_long_step_is_shortened_to_the_stop_time(tmp_path, project_fmus):
+    from flexfmu import run_system
+    from flexfmu.master import ssd_writer as ssd
+
+    path = ssd.write(tmp_path / "s.ssd", [ssd.component("ramp", project_fmus["Scenario"], "5", table="0 0; 10 10",
+                                                         interpolation="linear")], stop=3.0)
+    r = run_system(path)
+    assert list(r.time) == [0.0, 3.0] and r["ramp.signal_1"][-1] == pytest.approx(3.0)
+
+
+def test_a_stop_time_off_a_fixed_step_components_grid_is_refused(project_fmus):
+    from flexfmu import load_system
+    from flexfmu.master.errors import InputError
+
+    with pytest.raises(InputError) as info:
+        load_system(PROJECT / "systems" / "paper_a" / "adaptive_drop.ssd", stop_time=3.001)
+    text = str(info.value)
+    assert "Component 'controller'" in text and "canHandleVariableCommunicationStepSize=false" in text
+    assert "such as 3 or 3.01666667 s" in text
+
+
+def test_an_unrelated_parameter_file_does_not_redo_a_sweep(tmp_path, project_fmus):
+    import shutil
+
+    from flexfmu import sweep
+
+    folder = tmp_path / "paper_b"
+    shutil.copytree(PROJECT / "systems" / "paper_b", folder)
+    system = folder / "experiment1.ssd"
+    text = system.read_text().replace('source="../../build/', f'source="{PROJECT}/build/')
+    system.write_text(text)
+    first = sweep(system, {"arm.tip_mass": [1.15]}, 1, out=tmp_path / "out", stop_time=0.1, workers=1, progress=False)
+    (folder / "unrelated.ssv").write_text((folder / "encoder.ssv").read_text())
+    again = sweep(system, {"arm.tip_mass": [1.15]}, 1, out=tmp_path / "out", stop_time=0.1, workers=1, progress=False)
+    assert (first.ran, again.ran, again.skipped) == (1, 0, 1)
+    (folder / "encoder.ssv").write_text((folder / "encoder.ssv").read_text().replace("0.00613", "0.00614"))
+    changed = sweep(system, {"arm.tip_mass": [1.15]}, 1, out=tmp_path / "out", stop_time=0.1, workers=1,
+                    progress=False)
+    assert changed.ran == 1  # a file the system reads does count

@@ -2,12 +2,13 @@
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 from typing import IO, Sequence
 
 import numpy as np
 
-from .errors import ComponentFailure
+from .errors import ComponentFailure, InputError, OutputFailure, Problem
 from .interrupt import RunInterrupted
 from .system import Value
 
@@ -90,26 +91,55 @@ class CsvObserver(Observer):
 
     def setup(self, names: Sequence[str]) -> None:
         super().setup(names)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file = open(self.path, "w", newline="")
-        self._file.write(",".join(["time", *names]) + "\n")
-        self._file.flush()
+        try:  # before any FMU is instantiated: a file that cannot be written stops nothing half-way
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._file = open(self.path, "w", newline="")
+            self._file.write(",".join(["time", *names]) + "\n")
+            self._file.flush()
+        except OSError as e:
+            self._file = None
+            raise InputError(Problem(str(self.path), "--output", f"cannot be written: {e.strerror}",
+                                     "give a file in a folder you can write, on a disk with room")) from None
+        self._whole = self._file.tell()  # bytes on disk that end with a whole row
 
     def step_complete(self, time: float, values: Sequence[Value]) -> None:
-        self._file.write(repr(time) + "," + ",".join(repr(float(v)) for v in values) + "\n")
-        if time >= self._next_flush:
-            self._file.flush()
-            self._next_flush = math.floor(time) + 1.0
+        try:
+            self._file.write(repr(time) + "," + ",".join(repr(float(v)) for v in values) + "\n")
+            if time >= self._next_flush:
+                self._file.flush()
+                self._whole = self._file.tell()
+                self._next_flush = math.floor(time) + 1.0
+        except OSError as e:  # a disk that filled: keep the whole rows written so far
+            self._cut(time, f"{e.strerror}")
+            raise OutputFailure(self.path, time, e.strerror or str(e)) from None
+
+    def _cut(self, time: float, why: str) -> None:
+        """Close the file after its last whole row and try to add the failure line."""
+        file, self._file = self._file, None
+        try:
+            file.close()
+        except OSError:
+            pass
+        try:
+            if self.path.is_file():
+                os.truncate(self.path, self._whole)
+                with open(self.path, "a") as f:
+                    f.write(f"# FAILED at t={time:.9g} s: writing {self.path} failed: {why}\n")
+        except OSError:
+            pass
 
     def finish(self, failure: ComponentFailure | RunInterrupted | None) -> None:
         if self._file is None:
             return
-        if isinstance(failure, RunInterrupted):
-            self._file.write(f"# INTERRUPTED at t={failure.time:.9g} s by {failure.signum.name}\n")
-        elif failure is not None:
-            self._file.write(f"# FAILED at t={failure.time:.9g} s: {failure}\n".replace("\n", " ").rstrip() + "\n")
-        self._file.close()
-        self._file = None
+        try:
+            if isinstance(failure, RunInterrupted):
+                self._file.write(f"# INTERRUPTED at t={failure.time:.9g} s by {failure.signum.name}\n")
+            elif failure is not None:
+                self._file.write(f"# FAILED at t={failure.time:.9g} s: {failure}\n".replace("\n", " ").rstrip() + "\n")
+            self._file.close()
+            self._file = None
+        except OSError as e:
+            self._cut(failure.time if failure is not None else math.nan, e.strerror or str(e))
 
 
 class SummaryObserver(Observer):
