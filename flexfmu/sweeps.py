@@ -19,6 +19,7 @@ after every run, so an interrupted sweep keeps every finished run.
 """
 from __future__ import annotations
 
+import contextlib
 import csv
 import hashlib
 import itertools
@@ -29,7 +30,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping, Sequence
+from typing import Any, Callable, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
 
@@ -184,16 +185,49 @@ def execute_run(spec: RunSpec) -> dict[str, Any]:
     return out
 
 
-def _write_index(path: Path, rows: list[dict[str, Any]], params: list[str], metrics: list[str]) -> None:
+def _write_index(path: Path, rows: list[dict[str, Any]], params: list[str], metrics: list[str],
+                 earlier: Sequence[dict[str, str]] = ()) -> None:
+    """index.csv: this sweep's rows, then the `earlier` rows of the file that this sweep does not
+    plan (another grid into the same folder), with their own columns."""
+    others = [k for r in earlier for k in r if k not in ("run", "status", "seed", "error", *params, *metrics)]
+    columns = ["run", "status", "seed", *params, *metrics, *dict.fromkeys(others), "error"]
     partial = path.with_suffix(".part")
     with open(partial, "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["run", "status", "seed", *params, *metrics, "error"])
+        w.writerow(columns)
         for r in rows:
             w.writerow([r["run"], r["status"], "" if r["seed"] is None else r["seed"],
                         *(r["parameters"].get(p, "") for p in params),
-                        *(repr(r["metrics"].get(m, math.nan)) for m in metrics), r["error"]])
+                        *(repr(r["metrics"].get(m, math.nan)) for m in metrics), *("" for _ in dict.fromkeys(others)),
+                        r["error"]])
+        for r in earlier:
+            w.writerow([r.get(c, "") for c in columns])
     os.replace(partial, path)
+
+
+def _finished(npz: Path) -> bool:
+    """The run's file is whole: a truncated archive (an interrupted write) has no central directory."""
+    try:
+        with np.load(npz) as data:
+            return "time" in data.files
+    except Exception:
+        return False
+
+
+@contextlib.contextmanager
+def _only_sweep_into(out: Path) -> Iterator[None]:
+    """One sweep at a time writes into `out` (index.csv would lose the rows of the other)."""
+    import fcntl
+
+    from .master.errors import InputError, Problem
+
+    with open(out / ".sweep.lock", "w") as lock:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            raise InputError(Problem(str(out), "--out", "another sweep is writing into this folder",
+                                     "wait for it to finish, or give another --out")) from None
+        yield
 
 
 def read_index(out: str | Path) -> list[dict[str, str]]:
@@ -279,13 +313,24 @@ def sweep(system: str | Path, grid: Grid | None = None, seeds: int | Sequence[in
     metrics = dict(metrics or {})
     runs, desc = plan(system, grid, seeds, stop_time)
     _check_metrics(metrics, outputs, desc)
+    with _only_sweep_into(out):
+        return _sweep(system, grid, seeds, out, metrics, stop_time, outputs, workers, scheduler, recycle, progress,
+                      on_result, runs, desc)
+
+
+def _sweep(system: str | Path, grid: Grid, seeds: int | Sequence[int], out: Path, metrics: dict[str, Metric],
+           stop_time: float | None, outputs: Sequence[str] | None, workers: int | None, scheduler: str | None,
+           recycle: int, progress: bool, on_result: Callable[[dict[str, Any]], None] | None,
+           runs: list[tuple[dict[str, Any], int | None, str]], desc: Any) -> SweepResult:
     params, metric_names = grid_points(grid)[0], list(metrics)
     previous = {r["run"]: r for r in read_index(out)}
+    planned = {run for _, _, run in runs}
+    earlier = [r for name, r in previous.items() if name not in planned]
     rows: dict[str, dict[str, Any]] = {}
     todo = []
     for combo, seed, run in runs:
         old = previous.get(run)
-        if old is not None and old["status"] == "ok" and (out / "runs" / f"{run}.npz").is_file():
+        if old is not None and old["status"] == "ok" and _finished(out / "runs" / f"{run}.npz"):
             rows[run] = {"run": run, "status": "ok", "seed": seed, "parameters": combo, "error": "",
                          "metrics": {m: float(old[m]) if old.get(m) not in (None, "") else math.nan
                                      for m in metric_names}}
@@ -296,7 +341,7 @@ def sweep(system: str | Path, grid: Grid | None = None, seeds: int | Sequence[in
     result = SweepResult(out, skipped=len(runs) - len(todo))
     order = [run for _, _, run in runs]
     index = out / "index.csv"
-    _write_index(index, [rows[r] for r in order], params, metric_names)
+    _write_index(index, [rows[r] for r in order], params, metric_names, earlier)
     started, failed = time.monotonic(), 0
     workers = workers or os.cpu_count() or 1
     try:
@@ -305,7 +350,7 @@ def sweep(system: str | Path, grid: Grid | None = None, seeds: int | Sequence[in
             row.update(status=outcome["status"], error=outcome["error"], metrics=outcome["metrics"])
             failed += outcome["status"] != "ok"
             result.ran += 1
-            _write_index(index, [rows[r] for r in order], params, metric_names)
+            _write_index(index, [rows[r] for r in order], params, metric_names, earlier)
             if on_result is not None:
                 on_result(outcome)
             if progress:
@@ -317,6 +362,6 @@ def sweep(system: str | Path, grid: Grid | None = None, seeds: int | Sequence[in
             stopped.result = result
             raise stopped
     finally:
-        _write_index(index, [rows[r] for r in order], params, metric_names)
+        _write_index(index, [rows[r] for r in order], params, metric_names, earlier)
         result.rows = [rows[r] for r in order]
     return result

@@ -280,3 +280,47 @@ def test_an_unrelated_parameter_file_does_not_redo_a_sweep(tmp_path, project_fmu
     changed = sweep(system, {"arm.tip_mass": [1.15]}, 1, out=tmp_path / "out", stop_time=0.1, workers=1,
                     progress=False)
     assert changed.ran == 1  # a file the system reads does count
+
+
+def test_a_truncated_run_file_is_run_again(tmp_path, project_fmus):
+    from flexfmu import sweep
+
+    out = tmp_path / "out"
+    first = sweep(EXPERIMENT1, {"arm.tip_mass": [1.15, 2.93]}, 1, out=out, stop_time=0.1, workers=1, progress=False)
+    victim = out / "runs" / f"{first.rows[0]['run']}.npz"
+    victim.write_bytes(victim.read_bytes()[:200])  # as a write cut short leaves it
+    again = sweep(EXPERIMENT1, {"arm.tip_mass": [1.15, 2.93]}, 1, out=out, stop_time=0.1, workers=1, progress=False)
+    assert (again.ran, again.skipped) == (1, 1)
+    import numpy as np
+    with np.load(victim) as data:
+        assert len(data["time"]) == 51
+
+
+def test_another_grid_into_the_same_folder_keeps_the_earlier_rows(tmp_path, project_fmus):
+    from flexfmu import sweep
+    from flexfmu.sweeps import read_index
+
+    out = tmp_path / "out"
+    sweep(EXPERIMENT1, {"arm.tip_mass": [1.15]}, 1, out=out, stop_time=0.1, workers=1, progress=False)
+    sweep(EXPERIMENT1, {"strain_gauge.noise_std": [0.01]}, 1, out=out, stop_time=0.1, workers=1, progress=False)
+    index = read_index(out)
+    assert len(index) == 2 and {r["status"] for r in index} == {"ok"}
+    assert [r["arm.tip_mass"] for r in index] == ["", "1.15"] and [r["strain_gauge.noise_std"] for r in index] == ["0.01", ""]
+
+
+def test_two_sweeps_into_one_folder_do_not_race(tmp_path, project_fmus):
+    from flexfmu import sweep
+    from flexfmu.master.errors import InputError
+
+    out = tmp_path / "out"
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    proc = flexfmu("sweep", str(EXPERIMENT1), "--grid", "arm.tip_mass=1.15,1.69,2.93", "--seeds", "4",
+                   "--stop-time", "2", "--workers", "1", "--out", str(out), tmp=scratch)
+    try:
+        wait_for(lambda: (out / "index.csv").exists())
+        with pytest.raises(InputError, match="another sweep is writing into this folder"):
+            sweep(EXPERIMENT1, {"arm.tip_mass": [1.15]}, 1, out=out, stop_time=0.1, workers=1, progress=False)
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        proc.communicate(timeout=60)
