@@ -29,8 +29,8 @@ def main() -> None:
     try:
         gateway = UdpGateway()
         gateway.device_port = port
-        gateway.initialize(0.0)
-        through_udp = best_wall(lambda: loop(gateway, "u_1"), 3) / STEPS
+        # each repetition starts a new session at t = 0 (the device refuses a step that goes back in time)
+        through_udp = best_wall(lambda: (gateway.initialize(0.0), loop(gateway, "u_1")), 3) / STEPS
         lost = gateway.lost
     finally:
         stop(device)

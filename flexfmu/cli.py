@@ -245,11 +245,17 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_device(args: argparse.Namespace) -> int:
-    from .gateway.device import serve
+    from .gateway.device import DEVICE_KEY_VARIABLE, Limits, serve
+    from .gateway.protocol import load_key
     from .master.errors import InputError, Problem
 
     try:
-        serve(args.model, args.port, args.address)
+        key = load_key(args.key_file, DEVICE_KEY_VARIABLE)
+    except ValueError as e:
+        raise InputError(Problem("command line", "--key-file", str(e), "give a file holding the shared key")) from None
+    limits = Limits(args.max_step, args.max_saves, args.max_clients, args.idle_timeout)
+    try:
+        serve(args.model, args.port, args.address, key=key, limits=limits)
     except KeyboardInterrupt:
         pass
     except OSError as e:  # bind: the port is taken, or the address is not this machine's
@@ -389,6 +395,13 @@ def make_parser() -> argparse.ArgumentParser:
     p = add("device", help="serve a model over UDP for a UdpGateway FMU, as a rig would")
     p.add_argument("model", help="model name, e.g. sensor")
     p.add_argument("--port", type=_port, required=True)
+    p.add_argument("--key-file", help="file holding a key shared with the gateways: every datagram is then "
+                   "authenticated (default: $FLEXFMU_DEVICE_KEY, else none)")
+    p.add_argument("--max-step", type=float, default=1.0, help="longest STEP a client may ask, s (default 1)")
+    p.add_argument("--max-saves", type=int, default=16, help="saved states a client may keep (default 16)")
+    p.add_argument("--max-clients", type=int, default=64, help="clients served at once (default 64)")
+    p.add_argument("--idle-timeout", type=float, default=300.0,
+                   help="s without a datagram after which a client is dropped (default 300)")
     p.add_argument("--address", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
     p.set_defaults(func=cmd_device)
 

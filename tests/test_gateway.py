@@ -159,3 +159,156 @@ def test_too_many_signals_are_refused():
     gw.output_signals = "a,b,c,d,e"
     with pytest.raises(ValueError, match="parameter 'output_signals' = 'a,b,c,d,e': at most 4 signals"):
         gw.initialize(0.0)
+
+
+# -- trust: only the device answers, in its session; the device takes only what a client may ask ----------
+
+class RawClient:
+    """A UDP client speaking the protocol by hand, as a careless or hostile program would."""
+
+    def __init__(self, port: int, key: bytes | None = None):
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.connect(("127.0.0.1", port))
+        self.sock.settimeout(5.0)
+        self.key = key
+
+    def ask(self, kind: int, seq: int, session: int = 7, time: float = 0.0, value: float = 0.0, values=(),
+            text: str = "", key: bytes | None | bool = True) -> protocol.Datagram:
+        self.sock.send(protocol.Datagram(kind, seq, time, value, tuple(values), text, session)
+                       .encode(self.key if key is True else key or None))
+        return protocol.decode(self.sock.recv(65536), self.key)
+
+    def close(self) -> None:
+        self.sock.close()
+
+
+@pytest.fixture
+def device_thread():
+    """`serve` in a thread with the given key and limits; the port it listens on."""
+    threads = []
+
+    def start(key: bytes | None = None, **limits) -> int:
+        from flexfmu.gateway.device import Limits
+
+        port = free_port()
+        t = threading.Thread(target=serve, args=("sensor", port), kwargs={"key": key, "limits": Limits(**limits),
+                                                                          "requests": 40}, daemon=True)
+        t.start()
+        threads.append((t, port, key))
+        threading.Event().wait(0.2)
+        return port
+
+    yield start
+    for t, port, key in threads:  # answer the remaining requests so that the thread ends
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            for _ in range(40):
+                s.sendto(protocol.Datagram(protocol.OUTPUTS, 0).encode(key), ("127.0.0.1", port))
+        t.join(timeout=5)
+
+
+def test_the_device_refuses_replays_disorder_gaps_huge_and_nan_steps(device_thread):
+    client = RawClient(device_thread(max_step=0.5, max_saves=2))
+    try:
+        assert client.ask(protocol.STEP, 1, value=0.01).text == "RuntimeError: no such session: send INIT first"
+        assert client.ask(protocol.INIT, 10, text="sample_period=0").kind == protocol.REPLY
+        assert client.ask(protocol.STEP, 11, time=0.0, value=0.01, values=(1.0,)).kind == protocol.REPLY
+        replay = client.ask(protocol.STEP, 11, time=0.0, value=0.01, values=(1.0,))
+        assert replay.kind == protocol.ERROR and "request 11 is not newer than the last one (11)" in replay.text
+        assert "not newer" in client.ask(protocol.STEP, 5, time=0.01, value=0.01).text  # out of order
+        gap = client.ask(protocol.STEP, 12, time=0.5, value=0.01)
+        assert "a STEP from t=0.5 s, and the device is at t=0.01 s" in gap.text
+        assert "step size 100000.0 s: give one above 0 and at most 0.5 s" in client.ask(
+            protocol.STEP, 13, time=0.01, value=1e5).text
+        assert "must be finite" in client.ask(protocol.STEP, 14, time=0.01, value=float("nan")).text
+        assert "no such session" in client.ask(protocol.STEP, 15, session=8, time=0.01, value=0.01).text
+        assert client.ask(protocol.SAVE, 16).kind == client.ask(protocol.SAVE, 17).kind == protocol.REPLY
+        assert "2 states are saved already" in client.ask(protocol.SAVE, 18).text
+        assert client.ask(protocol.STEP, 19, time=0.01, value=0.01).kind == protocol.REPLY  # still served
+    finally:
+        client.close()
+
+
+def test_an_idle_client_is_dropped(device_thread):
+    client = RawClient(device_thread(idle_timeout=0.2))
+    try:
+        assert client.ask(protocol.INIT, 1).kind == protocol.REPLY
+        threading.Event().wait(0.6)
+        client.ask(protocol.OUTPUTS, 2)  # wakes the loop, which drops idle clients
+        assert "no such session" in client.ask(protocol.OUTPUTS, 3).text
+    finally:
+        client.close()
+
+
+def test_a_keyed_device_answers_only_authenticated_datagrams(device_thread):
+    key = b"0123456789abcdef0123456789abcdef"
+    client = RawClient(device_thread(key=key), key=key)
+    try:
+        assert client.ask(protocol.INIT, 1).kind == protocol.REPLY
+        plain = client.ask(protocol.OUTPUTS, 2, key=None)
+        assert plain.kind == protocol.ERROR and "not authenticated, and a key is set here" in plain.text
+        forged = client.ask(protocol.OUTPUTS, 3, key=b"another key of sixteen bytes or more")
+        assert forged.kind == protocol.ERROR and "does not match the key" in forged.text
+        assert client.ask(protocol.OUTPUTS, 4).kind == protocol.REPLY
+    finally:
+        client.close()
+
+
+def test_the_gateway_takes_only_its_own_sessions_reply_from_the_device():
+    """A fake device answers each request first with forged replies (another session, another
+    sequence number, a flood from a second socket), then with the true one: the gateway records the
+    true one only, and its socket is bound to the interface that reaches the device, not 0.0.0.0."""
+    device = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    device.bind(("127.0.0.1", 0))
+    forger = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    stop_flag = threading.Event()
+
+    def fake_device() -> None:
+        device.settimeout(0.2)
+        while not stop_flag.is_set():
+            try:
+                data, peer = device.recvfrom(65536)
+            except socket.timeout:
+                continue
+            d = protocol.decode(data)
+            for seq in range(d.seq - 3, d.seq + 4):  # the forger knows the port and guesses around
+                forger.sendto(protocol.Datagram(protocol.REPLY, seq, values=(666.0,), session=d.session).encode(), peer)
+            device.sendto(protocol.Datagram(protocol.REPLY, d.seq, values=(666.0,), session=d.session ^ 1).encode(), peer)
+            device.sendto(protocol.Datagram(protocol.REPLY, d.seq + 1, values=(666.0,), session=d.session).encode(), peer)
+            device.sendto(protocol.Datagram(protocol.REPLY, d.seq, values=(float(d.seq % 1000),),
+                                            session=d.session).encode(), peer)
+
+    t = threading.Thread(target=fake_device, daemon=True)
+    t.start()
+    try:
+        gw = UdpGateway()
+        gw.device_port, gw.timeout = device.getsockname()[1], 0.5
+        gw.initialize(0.0)
+        assert gw._sock.getsockname()[0] == "127.0.0.1"
+        for k in range(20):
+            gw.u_1 = float(k)
+            gw.update_outputs(0.01 * k)
+            assert gw.y_1 == float(gw._seq % 1000) != 666.0
+            gw.step(0.01 * k, 0.01)
+        assert gw.lost == 0
+    finally:
+        stop_flag.set()
+        t.join(timeout=5)
+        device.close()
+        forger.close()
+
+
+def test_gateway_and_device_with_a_shared_key_and_with_a_wrong_one(tmp_path, project_fmus):
+    key_file = tmp_path / "key"
+    key_file.write_text("a shared key of thirty-two bytes\n")
+    port = free_port()
+    env = {**__import__("os").environ, "FLEXFMU_DEVICE_KEY": "a shared key of thirty-two bytes"}
+    device = spawn("sensor", port, "127.0.0.1", env=env)
+    try:
+        keyed = run_system(vision_system(tmp_path, project_fmus, port, key_file=str(key_file)))
+        with pytest.raises(ComponentFailure) as info:
+            run_system(vision_system(tmp_path, project_fmus, port, timeout=0.2))
+    finally:
+        stop(device)
+    direct = run_system(vision_system(tmp_path, project_fmus, None))
+    np.testing.assert_array_equal(keyed["vision.y_1"], direct["vision.measured_value"])
+    assert "answered, but the datagram is authenticated, and no key is set here" in info.value.message

@@ -1,16 +1,39 @@
 """`flexfmu device MODEL --port P`: serve one of flexfmu's models over UDP the way a rig would
 answer a UdpGateway (protocol.py). The model's inputs take u_1.., its Real outputs give y_1.., in
-declaration order. Each client (address and port) gets its own model instance; INIT restarts it."""
+declaration order. Each client (address and port) gets its own model instance; INIT starts a new
+session of it.
+
+What a client may ask is bounded, and every refusal is an ERROR reply: a request of another session
+or one that is not newer than the last (a replay, a duplicate, one out of order); a STEP that does
+not start where the last one ended, or whose size is not finite and positive or exceeds `max_step`;
+more than `max_saves` saved states; more than `max_clients` clients (those idle for `idle_timeout`
+are dropped first). With a key (DEVICE_KEY_VARIABLE or --key-file) every datagram must be
+authenticated under it.
+"""
 from __future__ import annotations
 
+import ipaddress
+import math
 import socket
 import subprocess
 import sys
+import time as clock
+from dataclasses import dataclass
 from typing import Any
 
 from .. import models
 from ..model import Model
 from . import protocol
+
+DEVICE_KEY_VARIABLE = "FLEXFMU_DEVICE_KEY"
+
+
+@dataclass(frozen=True)
+class Limits:
+    max_step: float = 1.0        # s, the longest STEP
+    max_saves: int = 16          # saved states per client
+    max_clients: int = 64
+    idle_timeout: float = 300.0  # s without a datagram, after which a client is dropped
 
 
 def _model_class(name: str) -> type[Model]:
@@ -21,12 +44,16 @@ def _model_class(name: str) -> type[Model]:
 
 
 class Device:
-    def __init__(self, model: str):
+    def __init__(self, model: str, limits: Limits = Limits()):
         self.cls = _model_class(model)
+        self.limits = limits
         self.inputs, self.outputs = self._declared("input"), self._declared("output")
         self.model: Model | None = None
-        self.saved: dict[int, dict[str, Any]] = {}
+        self.saved: dict[int, tuple[dict[str, Any], float]] = {}
         self.time = 0.0
+        self.session: int | None = None
+        self.last_seq = -1
+        self.seen = clock.monotonic()
 
     def _declared(self, causality: str) -> list:
         return [v for v in self.cls.variables if v.causality == causality and
@@ -48,6 +75,21 @@ class Device:
         return tuple(float(getattr(self.model, v.name)) for v in self.outputs)
 
     def handle(self, d: protocol.Datagram) -> protocol.Datagram:
+        """The reply to `d` (ValueError, RuntimeError: the refusal, sent as ERROR)."""
+        self.seen = clock.monotonic()
+        if d.kind != protocol.INIT:
+            if self.session is None or d.session != self.session:
+                raise RuntimeError("no such session: send INIT first")
+            if d.seq <= self.last_seq:
+                raise RuntimeError(f"request {d.seq} is not newer than the last one ({self.last_seq}): "
+                                   "replayed, duplicated or out of order")
+        reply = self._answer(d)
+        self.session, self.last_seq = d.session, d.seq
+        return protocol.Datagram(reply.kind, d.seq, reply.time, reply.value, reply.values, reply.text, d.session)
+
+    def _answer(self, d: protocol.Datagram) -> protocol.Datagram:
+        if not (math.isfinite(d.time) and math.isfinite(d.value)):
+            raise ValueError(f"time {d.time!r} and value {d.value!r} must be finite")
         if d.kind == protocol.INIT:
             parameters, inputs, outputs = (d.text.split("\n") + ["", ""])[:3]
             self.inputs = self._signals(inputs, "input") if inputs.strip() else self._declared("input")
@@ -69,45 +111,81 @@ class Device:
             self.model.update_outputs(d.time)
             return protocol.Datagram(protocol.REPLY, d.seq, d.time, values=self._outputs())
         if d.kind == protocol.STEP:
+            if not 0 < d.value <= self.limits.max_step:
+                raise ValueError(f"step size {d.value!r} s: give one above 0 and at most {self.limits.max_step:g} s "
+                                 "(the device's --max-step)")
+            if abs(d.time - self.time) > 1e-9 * max(1.0, abs(self.time)):
+                raise ValueError(f"a STEP from t={d.time!r} s, and the device is at t={self.time!r} s: each step "
+                                 "starts where the last one ended")
             self._set_inputs(d.values)
             self.model.step(d.time, d.value)
             self.time = d.time + d.value
             return protocol.Datagram(protocol.REPLY, d.seq, self.time, values=self._outputs())
         if d.kind == protocol.SAVE:
-            token = len(self.saved) + 1
-            self.saved[token] = self.model.get_state()
+            if len(self.saved) >= self.limits.max_saves:
+                raise RuntimeError(f"{len(self.saved)} states are saved already, the most a client may keep "
+                                   "(the device's --max-saves)")
+            token = max(self.saved, default=0) + 1
+            self.saved[token] = (self.model.get_state(), self.time)
             return protocol.Datagram(protocol.REPLY, d.seq, values=(float(token),))
         if d.kind == protocol.RESTORE:
-            self.model.set_state(self.saved[int(d.value)])
+            token = int(d.value)
+            if token not in self.saved:
+                raise ValueError(f"no saved state {token}")
+            state, self.time = self.saved[token]
+            self.model.set_state(state)
             return protocol.Datagram(protocol.REPLY, d.seq, values=self._outputs())
         raise ValueError(f"unknown datagram kind {d.kind}")
 
 
-def serve(model: str, port: int, address: str = "127.0.0.1", requests: int | None = None) -> None:
+def serve(model: str, port: int, address: str = "127.0.0.1", requests: int | None = None,
+          key: bytes | None = None, limits: Limits = Limits()) -> None:
     """Answer requests until interrupted (or `requests` of them)."""
-    device = Device(model)  # checks the model name before anything is bound
+    device = Device(model, limits)  # checks the model name before anything is bound
     devices: dict[Any, Device] = {}
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.bind((address, port))
+    sock.settimeout(min(5.0, limits.idle_timeout))
     print(f"serving {device.cls.__name__} on udp://{address}:{port}: inputs "
           f"{', '.join(f'u_{i + 1}={v.name}' for i, v in enumerate(device.inputs))}; outputs "
-          f"{', '.join(f'y_{i + 1}={v.name}' for i, v in enumerate(device.outputs))}", flush=True)
+          f"{', '.join(f'y_{i + 1}={v.name}' for i, v in enumerate(device.outputs))}"
+          f"{'; datagrams authenticated' if key else ''}", flush=True)
+    if key is None and not ipaddress.ip_address(address).is_loopback:
+        print(f"warning: udp://{address}:{port} is reachable from the network and no key is set: anyone who can "
+              f"send to it can drive the device (set ${DEVICE_KEY_VARIABLE} or --key-file)", file=sys.stderr)
     served = 0
     try:
         while requests is None or served < requests:
-            data, peer = sock.recvfrom(65536)
             try:
-                request = protocol.decode(data)
-            except ValueError as e:
-                print(f"dropped a datagram from {peer}: {e}", file=sys.stderr)
+                data, peer = sock.recvfrom(65536)
+            except socket.timeout:
+                data = peer = None
+            now = clock.monotonic()
+            for gone in [p for p, d in devices.items() if now - d.seen > limits.idle_timeout]:
+                del devices[gone]
+            if data is None:
+                continue
+            try:
+                request = protocol.decode(data, key)
+            except protocol.Refused as e:
+                print(f"refused a datagram from {peer}: {e}", file=sys.stderr)
+                if data[:4] == protocol.MAGIC and len(data) >= 18:  # answer the sender why, in its session
+                    seq, session = int.from_bytes(data[14:18], "little"), int.from_bytes(data[6:14], "little")
+                    sock.sendto(protocol.Datagram(protocol.ERROR, seq, text=f"refused: {e}", session=session)
+                                .encode(key), peer)
                 continue
             try:
                 if peer not in devices:
-                    devices[peer] = Device(model) if devices else device
+                    if len(devices) >= limits.max_clients:
+                        raise RuntimeError(f"{len(devices)} clients are being served, the most the device takes")
+                    if request.kind != protocol.INIT:
+                        raise RuntimeError("no such session: send INIT first")
+                    devices[peer] = Device(model, limits) if devices or served else device
                 reply = devices[peer].handle(request)
             except Exception as e:
-                reply = protocol.Datagram(protocol.ERROR, request.seq, text=f"{type(e).__name__}: {e}")
-            sock.sendto(reply.encode(), peer)
+                reply = protocol.Datagram(protocol.ERROR, request.seq, text=f"{type(e).__name__}: {e}",
+                                          session=request.session)
+            sock.sendto(reply.encode(key), peer)
             served += 1
     finally:
         sock.close()
@@ -120,10 +198,12 @@ def free_port(address: str = "127.0.0.1") -> int:
         return s.getsockname()[1]
 
 
-def spawn(model: str, port: int, address: str = "127.0.0.1") -> subprocess.Popen:
-    """`flexfmu device MODEL --port PORT` as a child process, returned once its socket is bound."""
+def spawn(model: str, port: int, address: str = "127.0.0.1", *options: str,
+          env: dict[str, str] | None = None) -> subprocess.Popen:
+    """`flexfmu device MODEL --port PORT [OPTIONS]` as a child process, returned once its socket is bound."""
     proc = subprocess.Popen([sys.executable, "-m", "flexfmu.cli", "device", model, "--port", str(port),
-                             "--address", address], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                             "--address", address, *options], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env=env)
     line = proc.stdout.readline()  # printed once the socket is bound
     if not line.startswith("serving"):
         stop(proc)

@@ -11,9 +11,16 @@ held inputs and the step (STEP). Saving the gateway's state asks the device to k
 A reply that does not arrive within `timeout` is counted in `lost` and handled by `policy`: "hold"
 keeps the last outputs and goes on; "discard" fails the step (fmi2Discard). Replies to older
 requests are dropped. Nothing waits longer than `timeout` per request: the run never hangs.
+
+Only the device can answer: the socket is connected to its address and port (the kernel drops
+datagrams from anyone else, and the source address is that of the interface that reaches the
+device), each INIT starts a session of a random 64-bit number and a random first sequence number,
+and a reply must carry both. With a shared key (`key_file`, else GATEWAY_KEY_VARIABLE) every
+datagram is authenticated with HMAC-SHA256 both ways: for a device on a real network.
 """
 from __future__ import annotations
 
+import secrets
 import socket
 from typing import Any
 
@@ -22,6 +29,7 @@ from ..model import Model, StepDiscarded
 from ..variables import Variable
 
 N = 4
+GATEWAY_KEY_VARIABLE = "FLEXFMU_GATEWAY_KEY"
 _INPUTS = tuple(f"u_{i}" for i in range(1, N + 1))
 
 
@@ -40,6 +48,8 @@ class UdpGateway(Model):
         Variable("device_parameters", "parameter", "", description="'name=value;...' sent to the device at start"),
         Variable("input_signals", "parameter", "", description="device inputs fed by u_1.., comma-separated ('' = the device's order)"),
         Variable("output_signals", "parameter", "", description="device outputs returned in y_1.., comma-separated ('' = the device's order)"),
+        Variable("key_file", "parameter", "",
+                 description="File holding the key shared with the device ('': $FLEXFMU_GATEWAY_KEY, else none)"),
         *(Variable(f"u_{i}", "input", 0.0, "", f"Signal {i} to the device") for i in range(1, N + 1)),
         *(Variable(f"y_{i}", "output", 0.0, "", f"Signal {i} from the device", depends_on=_INPUTS)
           for i in range(1, N + 1)),
@@ -54,11 +64,16 @@ class UdpGateway(Model):
         for name in ("input_signals", "output_signals"):
             if len([x for x in getattr(self, name).split(",") if x.strip()]) > N:
                 raise ValueError(f"parameter {name!r} = {getattr(self, name)!r}: at most {N} signals")
+        self._key = protocol.load_key(self.key_file, GATEWAY_KEY_VARIABLE)
         if getattr(self, "_sock", None) is None:
             self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-            self._sock.bind(("0.0.0.0", 0))
+        try:  # replies from the device only; the kernel picks the interface that reaches it
+            self._sock.connect((self.device_address, int(self.device_port)))
+        except OSError as e:
+            raise ValueError(f"device {self.device_address}:{self.device_port}: {e.strerror or e}") from None
         self._sock.settimeout(self.timeout)
-        self._seq = 0
+        self._session = secrets.randbits(64)
+        self._seq = secrets.randbits(31)  # unpredictable: a reply cannot be forged by counting
         self._failure: DeviceTimeout | None = None
         self._answered: tuple | None = None
         reply = self._ask(protocol.Datagram(protocol.INIT, 0, start_time,
@@ -71,18 +86,28 @@ class UdpGateway(Model):
 
     def _ask(self, request: protocol.Datagram) -> protocol.Datagram | None:
         self._seq += 1
-        request = protocol.Datagram(request.kind, self._seq, request.time, request.value, request.values, request.text)
-        self._sock.sendto(request.encode(), (self.device_address, int(self.device_port)))
+        request = protocol.Datagram(request.kind, self._seq, request.time, request.value, request.values, request.text,
+                                    self._session)
+        try:
+            self._sock.send(request.encode(self._key))
+        except ConnectionRefusedError:  # an earlier request found no one listening
+            return None
+        refused = None
         while True:
             try:
-                data, _ = self._sock.recvfrom(65536)
+                data = self._sock.recv(65536)
             except (socket.timeout, ConnectionRefusedError):
+                if refused is not None:  # the device answered, and not in a way that can be trusted
+                    raise RuntimeError(f"the device at {self.device_address}:{self.device_port} answered, but {refused}: "
+                                       "give the gateway (key_file or $FLEXFMU_GATEWAY_KEY) and the device the same "
+                                       "key, or neither") from None
                 return None
             try:
-                reply = protocol.decode(data)
-            except ValueError:
+                reply = protocol.decode(data, self._key)
+            except protocol.Refused as e:
+                refused = str(e)
                 continue
-            if reply.seq == self._seq:
+            if reply.session == self._session and reply.seq == self._seq:
                 if reply.kind == protocol.ERROR:
                     raise RuntimeError(f"the device at {self.device_address}:{self.device_port} refused: {reply.text}")
                 return reply
@@ -128,18 +153,18 @@ class UdpGateway(Model):
         reply = self._ask(protocol.Datagram(protocol.SAVE, 0))
         if reply is None:
             raise DeviceTimeout(f"the device at {self.device_address}:{self.device_port} did not save its state")
-        sock = self.__dict__.pop("_sock", None)
+        sock, key = self.__dict__.pop("_sock", None), self.__dict__.pop("_key", None)
         try:
-            state = super().get_state()
+            state = super().get_state()  # without the key: a state may be written to disk
         finally:
-            self._sock = sock
+            self._sock, self._key = sock, key
         state["_device_token"] = reply.values[0]
         return state
 
     def set_state(self, state: dict[str, Any]) -> None:
-        sock = getattr(self, "_sock", None)
+        sock, key = getattr(self, "_sock", None), getattr(self, "_key", None)
         seq = getattr(self, "_seq", 0)
         super().set_state(state)
-        self._sock, self._seq = sock, max(seq, self._seq)
+        self._sock, self._key, self._seq = sock, key, max(seq, self._seq)
         if self._ask(protocol.Datagram(protocol.RESTORE, 0, value=state["_device_token"])) is None:
             raise DeviceTimeout(f"the device at {self.device_address}:{self.device_port} did not restore its state")
