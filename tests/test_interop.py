@@ -49,6 +49,33 @@ def test_every_fmu_runs_in_fmpy_with_its_own_defaults(project_fmus, name):
         assert np.all(np.isfinite(result[output].astype(float))), output
 
 
+TWICE = """
+import json, sys, fmpy
+runs = []
+for stop in (0.1, None):  # the second run goes on past where the first stopped: it imports more
+    r = fmpy.simulate_fmu(sys.argv[1], stop_time=stop)
+    runs.append([float(r[n][-1]) for n in r.dtype.names])
+print(json.dumps(runs))
+"""
+
+
+@pytest.mark.parametrize("name", ["EspritIdentifier", "Sensor", "LqgController"])
+def test_fmpy_can_simulate_an_fmu_twice_in_one_process(project_fmus, name):
+    """fmpy.simulate_fmu unzips the FMU into a new folder and deletes it after the run. pythonfmu
+    runs the entry module again at the next instantiation, in the dict of the module imported from
+    the deleted folder: the second run failed ('no attribute ...'), and a module first imported then
+    (ESPRIT's identifier, after the 2 s window fills) was not found. The second run must give what
+    a run in a fresh process gives."""
+    def run(script: str) -> list:
+        done = subprocess.run([sys.executable, "-c", script, str(project_fmus[name])], capture_output=True, text=True,
+                              timeout=300)
+        assert done.returncode == 0, done.stderr[-2000:]
+        return __import__("json").loads(done.stdout.splitlines()[-1])
+    first, second = run(TWICE)
+    alone = run(TWICE.replace("(0.1, None)", "(None,)"))[0]
+    assert second == alone and first[0] == pytest.approx(0.1)
+
+
 @pytest.fixture(scope="module")
 def raising_fmu(tmp_path_factory) -> Path:
     """RaisingGain.fmu, built by pythonfmu's own builder from tests/plain_fmus/raising_gain.py."""

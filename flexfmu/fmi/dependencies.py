@@ -28,6 +28,12 @@ BUNDLE_FILE = "flexfmu_portable.json"
 def find(entry_file: str) -> None:
     """Make the model's packages importable for the FMU whose entry module is `entry_file`."""
     here = os.path.dirname(os.path.abspath(entry_file))
+    if not os.path.isdir(here):
+        # pythonfmu runs the entry module again at each instantiation, in the dict of the module
+        # imported the first time: an importer that deleted that first extraction (fmpy's
+        # simulate_fmu does) and unzipped the FMU anew leaves `entry_file` naming a folder that is
+        # gone. The packages were found then; the slave follows the new folder (fmi/slave.py).
+        return
     portable = os.path.join(here, BUNDLE_FILE)
     if os.path.exists(portable):
         with open(portable) as f:

@@ -10,6 +10,7 @@ shim), and the importer may still free the instance or restore a saved state.
 from __future__ import annotations
 
 import functools
+import os
 import operator
 import pickle
 import traceback
@@ -39,6 +40,30 @@ def hold_module_dict(namespace: dict) -> None:
 F = TypeVar("F", bound=Callable[..., Any])
 _FMI_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 _CONVERT = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
+
+
+def _follow(resources: str) -> None:
+    """Point this package at the FMU's current resources folder when the folder it was imported
+    from is gone: an importer that unzips the FMU anew for each run in one process (fmpy's
+    simulate_fmu, twice) and deletes the old folder would otherwise find no module imported later,
+    no stored value (precompute), and pythonfmu no slave class."""
+    import sys
+
+    root = __name__.split(".", 1)[0]
+    old = os.path.dirname(sys.modules[root].__file__)
+    new = os.path.join(resources, root)
+    if os.path.isdir(old) or not os.path.isdir(new):
+        return
+    for name, module in list(sys.modules.items()):
+        if name == root or name.startswith(root + "."):
+            if getattr(module, "__path__", None):
+                module.__path__[:] = [p.replace(old, new, 1) for p in module.__path__]
+            for attribute in ("__file__",):
+                if isinstance(getattr(module, attribute, None), str):
+                    setattr(module, attribute, getattr(module, attribute).replace(old, new, 1))
+    precompute = sys.modules.get(f"{root}.precompute")
+    if precompute is not None:
+        precompute._HERE = new
 
 
 class _Reported(Exception):
@@ -84,6 +109,7 @@ class ModelSlave(Fmi2Slave):
         cls = type(self).model_class
         self.modelName = type(self).__name__
         self.description = (cls.__doc__ or cls.__name__).strip().splitlines()[0]
+        _follow(self.resources)
         self.model = cls()
         if hasattr(self.model, "resource_dir"):
             self.model.resource_dir = self.resources
