@@ -1,4 +1,7 @@
-"""Cost per step of our FMUs in a plain C host, on the thread that loaded them and on a worker thread.
+"""Cost per step of our FMUs in a plain C host, on the thread that loaded them and on a worker thread,
+and in our own master (Component's reader and stepper, as the algorithm calls them), each step a
+doStep and a read of every Real output (the C host also prints them). Target (issue 17): the C host
+at least as fast per step as our master.
 
 A C++ master often steps its FMUs on worker threads. pythonfmu takes the interpreter's lock per
 FMI call with PyGILState_Ensure/Release; on a thread Python does not know, that made and destroyed
@@ -17,7 +20,7 @@ from pathlib import Path
 import fmpy
 from fmpy import extract, read_model_description
 
-from flexfmu.build import builder
+from flexfmu.packaging import builder
 
 PROJECT = Path(__file__).resolve().parents[1]
 SHORT, LONG = 1000, 21000
@@ -43,6 +46,31 @@ def wall(exe: Path, fmu: Path, steps: int, threaded: bool) -> float:
     return best
 
 
+def in_master(fmu: Path, steps: int) -> float:
+    """Seconds per step through flexfmu's Component (preallocated FMI buffers), best of 3."""
+    from fractions import Fraction
+
+    from flexfmu.master.component import Component
+    from flexfmu.master.fmu_info import FmuInfo
+    from flexfmu.master.system import ComponentSpec
+
+    info = FmuInfo.read(fmu)
+    best = float("inf")
+    for _ in range(3):
+        comp = Component(ComponentSpec("bench", fmu, info, Fraction(1, 500), {}, "benchmark"))
+        comp.instantiate(0.0, 1e9)
+        comp.exit_initialization()
+        read = comp.reader("Real", [info.variables[n].vr for n in info.outputs() if info.variables[n].type == "Real"])
+        step = comp.stepper()
+        started = time.perf_counter()
+        for k in range(steps):
+            step(k * 0.002, 0.002)
+            read()
+        best = min(best, (time.perf_counter() - started) / steps)
+        comp.release()
+    return best
+
+
 def main() -> None:
     fmus = {p.stem: p for p in builder.build_fmus(["Sensor", "GravityArm"])}
     with tempfile.TemporaryDirectory() as tmp:
@@ -51,8 +79,10 @@ def main() -> None:
             per_step = {}
             for threaded in (False, True):
                 per_step[threaded] = (wall(exe, fmu, LONG, threaded) - wall(exe, fmu, SHORT, threaded)) / (LONG - SHORT)
-            print(f"{name:<12} main thread {per_step[False] * 1e6:6.1f} us/step   worker thread "
-                  f"{per_step[True] * 1e6:6.1f} us/step   ratio worker/main {per_step[True] / per_step[False]:.2f}")
+            master = in_master(fmu, LONG - SHORT)
+            print(f"{name:<12} C host: main thread {per_step[False] * 1e6:6.1f} us/step, worker thread "
+                  f"{per_step[True] * 1e6:6.1f} us/step (ratio worker/main {per_step[True] / per_step[False]:.2f}); "
+                  f"our master {master * 1e6:6.1f} us/step (ratio C worker/master {per_step[True] / master:.2f})")
 
 
 if __name__ == "__main__":

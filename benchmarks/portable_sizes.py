@@ -13,7 +13,7 @@ import collections
 import zipfile
 from pathlib import Path
 
-from flexfmu.build import builder
+from flexfmu.packaging import builder
 
 MB = 1024 * 1024
 

@@ -12,7 +12,7 @@ __version__ = "0.1.0"
 __all__ = ["__version__", "build_fmus", "run_system", "load_system", "Result", "sweep"]
 
 _LAZY = {
-    "build_fmus": (".build.builder", "build_fmus"),
+    "build_fmus": (".packaging.builder", "build_fmus"),
     "run_system": (".master.run", "run_system"),
     "load_system": (".master.ssp", "load_system"),
     "Result": (".master.result", "Result"),

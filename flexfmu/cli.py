@@ -62,7 +62,7 @@ def _parse_sets(items: Sequence[str]) -> dict[str, str]:
 
 
 def cmd_build(args: argparse.Namespace) -> int:
-    from .build.builder import build_fmus
+    from .packaging.builder import build_fmus
 
     build_fmus(args.names, out_dir=args.out, force=args.force, progress=print, portable=args.portable)
     return EXIT_OK
@@ -442,7 +442,7 @@ def _kept(stopped: Any, args: argparse.Namespace) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from .build.builder import BuildError
+    from .packaging.builder import BuildError
     from .master.errors import InputError
 
     args = make_parser().parse_args(argv)

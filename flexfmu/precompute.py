@@ -2,7 +2,7 @@
 
 A function decorated with `@precomputed` (a controller bank, the eq. 13 table, a filter's
 coefficients) returns the same value for the same arguments. `flexfmu build` runs each model on
-its defaults once (flexfmu/build/probe.py) with `recording()` on, and stores every value so
+its defaults once (flexfmu/packaging/probe.py) with `start_recording()` on, and stores every value so
 computed in the FMU, beside this module (PRECOMPUTED_FILE). At start-up a call whose arguments are
 stored returns the stored value without computing, or importing what the computation needs
 (python-control, scipy.signal); a call with other arguments (a parameter set to another value) is

@@ -8,7 +8,7 @@ from pathlib import Path
 import fmpy
 import pytest
 
-from flexfmu.build import builder
+from flexfmu.packaging import builder
 from flexfmu.gateway import device
 
 TESTS = Path(__file__).parent

@@ -12,7 +12,7 @@ def test_runtime_library_uses_relative_imports_only():
     """FMUs carry the library under another package name, so it must never import itself by name."""
     import re
 
-    from flexfmu.build import builder
+    from flexfmu.packaging import builder
 
     absolute = re.compile(r"^\s*(from|import)\s+flexfmu\b", re.MULTILINE)
     for path in builder._runtime_files():

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from fmpy import extract, read_model_description
 
-from flexfmu.build import builder
+from flexfmu.packaging import builder
 from conftest import ORDINARY_PATH
 from fmu_driver import INTERESTING, STEP_SIZE, instance
 

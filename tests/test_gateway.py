@@ -14,7 +14,7 @@ from flexfmu.gateway.device import free_port, serve, spawn, stop
 from flexfmu.master import ssd_writer as ssd
 from flexfmu.master.errors import ComponentFailure
 from flexfmu.models import UdpGateway
-from flexfmu.models.udp_gateway import DeviceTimeout
+from flexfmu.gateway.udp_gateway import DeviceTimeout
 
 VISION = dict(sample_period=1 / 60, delay=0.03, quantization=0.001, offset=0.0005)
 COMMAND = dict(table="0 0; 0.5 0; 0.5 0.3; 1.5 0.3; 2.5 -0.1", interpolation="linear")

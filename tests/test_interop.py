@@ -15,7 +15,7 @@ from fmpy import read_model_description
 from lxml import etree
 
 from flexfmu import load_system, run_system
-from flexfmu.build import builder
+from flexfmu.packaging import builder
 from flexfmu.master import ssd_writer as ssd
 from flexfmu.master.export import export_ssp
 from flexfmu.master.run import execute

@@ -205,7 +205,7 @@ def test_ssp_archive_runs_like_its_ssd(tmp_path, project_fmus):
 
 
 def test_missing_project_fmu_is_built_before_the_run(tmp_path, project_fmus, monkeypatch):
-    from flexfmu.build import builder
+    from flexfmu.packaging import builder
 
     out = tmp_path / "fmus"
     monkeypatch.setattr(builder, "DEFAULT_OUT", out)

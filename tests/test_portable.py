@@ -19,7 +19,7 @@ import pytest
 
 from conftest import ORDINARY_PATH
 from flexfmu import load_system, run_system
-from flexfmu.build import builder
+from flexfmu.packaging import builder
 from flexfmu.master.container_export import export_fmu
 from fmu_driver import INTERESTING, STEP_SIZE
 from test_c_host import STEP, STEPS, reference, run_in_c
@@ -102,7 +102,7 @@ def test_portable_fmu_holds_no_path_of_the_build_machine(portable_fmus):
     any file of a portable FMU: text files, byte code (compiled with archive-relative names), the
     standard-library zip inside it, the loader shim, libpython and every other binary; and every
     RUNPATH is relative to the file ($ORIGIN)."""
-    from flexfmu.build import elf_patch
+    from flexfmu.packaging import elf_patch
 
     build_paths = {sys.base_prefix, sys.prefix, str(Path(__file__).resolve().parents[1])}
     pattern = re.compile("|".join(re.escape(p) for p in build_paths).encode())

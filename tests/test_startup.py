@@ -15,7 +15,7 @@ import pytest
 from fmpy import extract
 
 from flexfmu import precompute
-from flexfmu.build import bytecode
+from flexfmu.packaging import bytecode
 
 # Drive one FMU from its extraction folder: set the settings in initialization mode, then for each
 # step set the inputs and read every output; print the outputs and which heavy modules loaded.

@@ -1,1 +1,2 @@
-"""Hardware in the loop: the UDP datagram protocol and a device server for flexfmu's models."""
+"""Hardware in the loop: the UDP datagram protocol, the UdpGateway model that speaks it (wrapped as
+an FMU by fmus/udp_gateway.py) and a device server for flexfmu's models."""

@@ -8,7 +8,7 @@ from typing import Any
 from . import graph
 from .errors import InputError, Problem
 from .fmu_info import FmuInfo
-from .system import ComponentSpec, ConnectionSpec, Event, Ref, Value
+from .system import ComponentSpec, ConnectionSpec, Event, Ref, Value, convert
 
 _SSC_TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary")
 
@@ -120,8 +120,6 @@ def connections(components: dict[str, ComponentSpec], conns: list[ConnectionSpec
 
 def setting(spec: ComponentSpec, var: str, value: Any, where: str, connected: bool, c: Any) -> Value | None:
     """A parameter or start value for `spec`, converted to the variable's type, or None (and a problem)."""
-    from .ssp import convert
-
     v = spec.info.variables.get(var)
     if v is None:
         c.add(where, f"component {spec.name!r} has no variable {var!r}",
@@ -144,8 +142,6 @@ def setting(spec: ComponentSpec, var: str, value: Any, where: str, connected: bo
 
 
 def event_target(spec: ComponentSpec, e: Event, connected: bool, c: Any) -> Value | None:
-    from .ssp import convert
-
     var = e.target[1]
     v = spec.info.variables.get(var)
     if v is None:

@@ -78,7 +78,7 @@ def export_fmu(system: str | Path, out: str | Path, outputs: list[str] | None = 
         for c in comps:
             source = c.info.path
             if portable:
-                from ..build.builder import portable_counterpart
+                from ..packaging.builder import portable_counterpart
 
                 source = portable_counterpart(source)
             with zipfile.ZipFile(source) as z:

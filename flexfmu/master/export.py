@@ -38,7 +38,7 @@ def export_ssp(system: str | Path, out: str | Path, portable: bool = False) -> P
     for comp in tree.getroot().iter(f"{{{NS['ssd']}}}Component"):
         source = _resolve_source(comp.get("source"), system.parent)
         if portable:
-            from ..build.builder import portable_counterpart
+            from ..packaging.builder import portable_counterpart
 
             source = portable_counterpart(source)
         comp.set("source", archived(source))

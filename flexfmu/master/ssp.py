@@ -86,32 +86,7 @@ def parse_step(text: str) -> Fraction:
 
 
 MIN_STEP = Fraction(1, 10**9)  # s
-INT32 = (-2 ** 31, 2 ** 31 - 1)  # an FMI 2.0 Integer
 WARN_TICKS, MAX_TICKS = 10 ** 7, 10 ** 9  # base ticks of a run: warned above, refused above (unless forced)
-
-
-def convert(value: Any, type_name: str) -> Value:
-    """A parameter value given as text or a Python value, as the Python type of an FMI type."""
-    if type_name == "Real":
-        x = float(value)
-        if not math.isfinite(x):
-            raise ValueError(f"{value!r} is not a finite number")
-        return x
-    if type_name in ("Integer", "Enumeration"):
-        if isinstance(value, float) and not value.is_integer():
-            raise ValueError(f"{value!r} is not an integer")
-        number = int(value) if not isinstance(value, str) else int(value.strip())
-        if not INT32[0] <= number <= INT32[1]:
-            raise ValueError(f"{value!r} does not fit an FMI Integer (32 bits: {INT32[0]} to {INT32[1]})")
-        return number
-    if type_name == "Boolean":
-        if isinstance(value, str):
-            v = value.strip().lower()
-            if v not in ("true", "false", "1", "0"):
-                raise ValueError(f"{value!r} is not a Boolean (true, false, 1 or 0)")
-            return v in ("true", "1")
-        return bool(value)
-    return str(value)
 
 
 def component_seed(seed: int, component: str) -> int:
@@ -241,7 +216,7 @@ def _resolve_source(source: str, base: Path) -> Path:
 
 def _ensure_built(path: Path) -> None:
     """Build `path` first when it names one of this project's FMUs that is missing or stale."""
-    from ..build import builder
+    from ..packaging import builder
 
     try:
         definition = builder.project_definition(path)

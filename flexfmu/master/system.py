@@ -6,15 +6,41 @@ drifts.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from fractions import Fraction
 from pathlib import Path
-from typing import Union
+from typing import Any, Union
 
 from .fmu_info import FmuInfo
 
 Value = Union[float, int, bool, str]
 Ref = tuple[str, str]  # (component, variable)
+INT32 = (-2 ** 31, 2 ** 31 - 1)  # an FMI 2.0 Integer
+
+
+def convert(value: Any, type_name: str) -> Value:
+    """A parameter value given as text or a Python value, as the Python type of an FMI type."""
+    if type_name == "Real":
+        x = float(value)
+        if not math.isfinite(x):
+            raise ValueError(f"{value!r} is not a finite number")
+        return x
+    if type_name in ("Integer", "Enumeration"):
+        if isinstance(value, float) and not value.is_integer():
+            raise ValueError(f"{value!r} is not an integer")
+        number = int(value) if not isinstance(value, str) else int(value.strip())
+        if not INT32[0] <= number <= INT32[1]:
+            raise ValueError(f"{value!r} does not fit an FMI Integer (32 bits: {INT32[0]} to {INT32[1]})")
+        return number
+    if type_name == "Boolean":
+        if isinstance(value, str):
+            v = value.strip().lower()
+            if v not in ("true", "false", "1", "0"):
+                raise ValueError(f"{value!r} is not a Boolean (true, false, 1 or 0)")
+            return v in ("true", "1")
+        return bool(value)
+    return str(value)
 
 
 @dataclass(frozen=True)

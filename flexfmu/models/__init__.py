@@ -14,14 +14,15 @@ _MODULES = {
     "GravityArm": "gravity_arm", "LeastSquaresMassIdentifier": "mass_identifiers",
     "LqgController": "lqg_controller", "MotorServo": "motor_servo", "PendulumArm": "pendulum_arm",
     "Scenario": "scenario", "Sensor": "sensor", "Supervisor": "supervisor", "Trajectory": "trajectory",
-    "UdpGateway": "udp_gateway",
+    "UdpGateway": "..gateway.udp_gateway",  # beside the protocol it speaks
 }
 __all__ = sorted(_MODULES)
 
 
 def __getattr__(name: str) -> Any:
     if name in _MODULES:
-        return getattr(importlib.import_module(f".{_MODULES[name]}", __name__), name)
+        module = _MODULES[name]
+        return getattr(importlib.import_module(module if module.startswith(".") else f".{module}", __name__), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 

@@ -122,7 +122,7 @@ class FalseAdaptation:
 def report(out: Path, seeds: int = 10, workers: int | None = None) -> Path:
     plt = pyplot()
 
-    from ..build.builder import build_fmus
+    from ..packaging.builder import build_fmus
     from ..sweeps import sweep
 
     out.mkdir(parents=True, exist_ok=True)

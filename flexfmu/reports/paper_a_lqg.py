@@ -58,7 +58,7 @@ def _run(name: str, **parameters: Any):
 
 def _open_loop_release(out: Path) -> tuple[float, Any]:
     """The pendulum released from 45 deg with no control: time to stay within 5 deg."""
-    from ..build.builder import DEFAULT_OUT
+    from ..packaging.builder import DEFAULT_OUT
     from ..master import ssd_writer
     from ..master.run import run_system
 
@@ -73,7 +73,7 @@ def _open_loop_release(out: Path) -> tuple[float, Any]:
 def report(out: Path) -> Path:
     plt = pyplot()
 
-    from ..build.builder import build_fmus
+    from ..packaging.builder import build_fmus
 
     out.mkdir(parents=True, exist_ok=True)
     build_fmus()

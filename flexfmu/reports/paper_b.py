@@ -262,7 +262,7 @@ def _json_safe(x: Any) -> Any:
 def report(out: Path, seeds: int = 20, workers: int | None = None, levels: tuple[str, ...] = tuple(NOISE_LEVELS),
            horizon: float = HORIZON, cutoff_seeds: int = 5) -> Path:
     """Run everything and write report.md, the figures and paper_b.json into `out`."""
-    from ..build.builder import build_fmus
+    from ..packaging.builder import build_fmus
 
     out.mkdir(parents=True, exist_ok=True)
     build_fmus()  # once, before the workers start

@@ -1,6 +1,6 @@
 """The Python a portable FMU carries (`flexfmu build --portable`), chosen by what its model imports.
 
-What the model needs is measured, not guessed: flexfmu.build.probe imports the staged FMU in a
+What the model needs is measured, not guessed: flexfmu.packaging.probe imports the staged FMU in a
 fresh interpreter, takes it through initialization, steps, a state save and restore and an error
 report, and lists every module that loaded (plus the model's declared `runtime_imports`). From
 that list the bundle takes:

@@ -24,7 +24,7 @@ import secrets
 import socket
 from typing import Any
 
-from ..gateway import protocol
+from . import protocol
 from ..model import Model, StepDiscarded
 from ..variables import Variable
 
