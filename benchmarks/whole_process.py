@@ -57,8 +57,22 @@ def measure(repeat: int) -> dict[str, list[dict[str, float]]]:
     return runs
 
 
+def machine_speed() -> float:
+    """Microseconds per step of the MotorServo model alone: how fast this shared machine runs
+    plain Python right now (18.6 us on a quiet run of 2026-12-15), to compare runs by."""
+    from flexfmu.models import MotorServo
+
+    model = MotorServo()
+    model.initialize(0.0)
+    started = time.perf_counter()
+    for k in range(5000):
+        model.angle_command = 1e-3 * k
+        model.step(k * 0.002, 0.002)
+    return (time.perf_counter() - started) / 5000 * 1e6
+
+
 def report(title: str, runs: dict[str, list[dict[str, float]]]) -> None:
-    print(title)
+    print(f"{title} (machine now: MotorServo model step {machine_speed():.1f} us)")
     for name, (_, simulated, whole_target, step_target) in CASES.items():
         median = {k: statistics.median(r[k] for r in runs[name]) for k in runs[name][0]}
         stepping = simulated / median["step"]

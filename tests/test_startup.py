@@ -46,7 +46,8 @@ for k, values in enumerate(inputs):
     slave.doStep(k * step, step)
 slave.terminate()
 slave.freeInstance()
-heavy = [m for m in ("control", "scipy.signal", "matplotlib") if m in sys.modules]
+heavy = [m for m in ("control", "scipy.signal", "matplotlib", "pythonfmu.builder", "importlib.metadata")
+         if m in sys.modules]
 print(json.dumps({"rows": rows, "heavy": heavy}))
 """
 
@@ -82,6 +83,8 @@ def test_stored_values_spare_the_heavy_import_and_equal_computed_ones(project_fm
     folder = Path(extract(str(project_fmus[name]), str(tmp_path / "fmu")))
     stored = drive(folder, settings, inputs, step)
     assert spared not in stored["heavy"], f"{name} imported {spared} at start-up although the build stored its values"
+    # nor what only building or bundling needs (pythonfmu's builder, importlib.metadata: 30 ms each)
+    assert "pythonfmu.builder" not in stored["heavy"] and "importlib.metadata" not in stored["heavy"]
     stored_table(folder).unlink()  # as if the build had stored nothing: computed at start-up
     computed = drive(folder, settings, inputs, step)
     assert spared in computed["heavy"]

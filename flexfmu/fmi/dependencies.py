@@ -14,7 +14,6 @@ of a package it was built against.
 """
 from __future__ import annotations
 
-import importlib.metadata
 import importlib.util
 import json
 import os
@@ -54,6 +53,8 @@ def _use_build_environment(host: dict) -> None:
 
 
 def _release(distribution: str) -> str:
+    import importlib.metadata  # here, not at the top: it costs every FMU's start-up 30 ms (email, ...)
+
     try:
         return importlib.metadata.version(distribution)
     except importlib.metadata.PackageNotFoundError:

@@ -337,6 +337,8 @@ def _build_one(definition: Definition, fmu: Path, shim_binary: Path, portable: b
                     dst.writestr(f"binaries/linux64/{REAL_BINARY}", elf_patch.patch_exit_finalizer(data))
                     data = shim_binary.read_bytes()
                 elif item.filename.startswith("resources/") and item.filename.endswith(".py"):
+                    if item.filename == "resources/pythonfmu/__init__.py":
+                        data = _lean_pythonfmu_init(data)
                     dst.writestr(bytecode.cached_name(item.filename), bytecode.compiled(data, item.filename))
                 dst.writestr(item.filename, data)
             dst.writestr(f"resources/{BUILD_FILE}", json.dumps({
@@ -346,6 +348,21 @@ def _build_one(definition: Definition, fmu: Path, shim_binary: Path, portable: b
                 for name, data in bundle.files.items():
                     dst.writestr(name, data)
         os.replace(partial, fmu)
+
+
+_EAGER_BUILDER = b"from .builder import FmuBuilder\n"
+_LAZY_BUILDER = b"""def __getattr__(name):  # flexfmu build: an FMU runs without pythonfmu's builder (20 ms to import)
+    if name == "FmuBuilder":
+        from .builder import FmuBuilder
+        return FmuBuilder
+    raise AttributeError(f"module 'pythonfmu' has no attribute {name!r}")
+"""
+
+
+def _lean_pythonfmu_init(data: bytes) -> bytes:
+    """The FMU's copy of pythonfmu/__init__.py, importing the builder only on demand (unchanged if
+    pythonfmu's file is not the one this knows)."""
+    return data.replace(_EAGER_BUILDER, _LAZY_BUILDER) if data.count(_EAGER_BUILDER) == 1 else data
 
 
 def _bundle(definition: Definition, stage: Path, modules: dict[str, str | None]) -> "bundling.Bundle":
