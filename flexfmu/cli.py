@@ -203,6 +203,16 @@ def cmd_run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _positive(text: str) -> int:
+    try:
+        number = int(text)
+    except ValueError:
+        number = 0
+    if number < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: give a whole number of 1 or more")
+    return number
+
+
 def _port(text: str) -> int:
     try:
         port = int(text)
@@ -282,6 +292,9 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
+    from .master import outputs
+
+    outputs.output_folder(args.out, "--out")
     if args.paper == "paper-b":
         from .reports.paper_b import NOISE_LEVELS, report
 
@@ -388,7 +401,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--metric", action="append", default=[], metavar="KIND:COMPONENT.VARIABLE",
                    help="a column of the index: final, max, min, mean or rms of a signal (repeatable)")
     p.add_argument("--out", type=Path, required=True, help="directory for index.csv and runs/")
-    p.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
+    p.add_argument("--workers", type=_positive, help="local worker processes (default: one per core)")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask scheduler instead")
     p.set_defaults(func=cmd_sweep)
 
@@ -423,7 +436,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("paper", choices=["paper-a-adaptive", "paper-a-lqg", "paper-b"])
     p.add_argument("--out", type=Path, required=True, help="directory for report.md, figures and JSON")
     p.add_argument("--seeds", type=int, default=20, help="noise seeds per case (default 20; paper-a-adaptive 10)")
-    p.add_argument("--workers", type=int, help="worker processes (default: one per core)")
+    p.add_argument("--workers", type=_positive, help="worker processes (default: one per core)")
     p.add_argument("--levels", help="noise levels, comma separated (default: low,default,high)")
     p.add_argument("--horizon", type=float, default=5.0, help="simulated seconds per run (default 5)")
     p.add_argument("--cutoff-seeds", type=int, default=5, help="seeds per cut-off of the Fig. 7 sweep")

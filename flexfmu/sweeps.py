@@ -285,6 +285,7 @@ def _outcomes(specs: list[RunSpec], workers: int, scheduler: str | None, recycle
 
     pool = multiprocessing.get_context("spawn").Pool(max(workers, 1), initializer=_worker_signals,
                                                      maxtasksperchild=recycle or None)
+    finished = False
     try:
         outcomes, remaining = pool.imap_unordered(execute_run, specs), len(specs)
         while remaining:
@@ -296,8 +297,12 @@ def _outcomes(specs: list[RunSpec], workers: int, scheduler: str | None, recycle
                 continue
             remaining -= 1
             yield outcome
+        finished = True
     finally:
-        pool.terminate()
+        if finished:  # the workers leave by the normal path (and remove their extraction folders)
+            pool.close()
+        else:  # interrupted or failed: SIGTERM, on which each worker removes its folder and exits
+            pool.terminate()
         pool.join()
 
 

@@ -134,13 +134,15 @@ def _cases(tmp: Path) -> dict[str, tuple[list[str], str]]:
         "sweep --metric unknown": (["sweep", system, "--out", str(tmp / "s"), "--metric", "final:arm.nope"],
                                    "--metric final:arm.nope: 'arm.nope' is not recorded"),
         "export to a directory": (["export", system, "--ssp", str(tmp)], "--ssp: is a directory"),
+        "report --out a file": (["report", "paper-b", "--out", str(a_file)], "--out: is a file, not a folder"),
     }
 
 
 CASE_NAMES = [
     "--output a directory", "--output a full disk", "--output the system file", "--output = --plot", "--plot no image",
     "--stop-time inf", "--seed -1", "--settle unknown", "info on a non-FMU", "info on a directory", "info on nothing",
-    "validate a directory", "sweep --out a file", "sweep --seeds 0", "sweep --metric unknown", "export to a directory"]
+    "validate a directory", "sweep --out a file", "sweep --seeds 0", "sweep --metric unknown", "export to a directory",
+    "report --out a file"]
 
 
 @pytest.mark.parametrize("case", CASE_NAMES)
@@ -156,6 +158,14 @@ def test_a_bad_output_or_file_is_exit_2_with_the_path_and_the_fix(tmp_path, proj
     assert expected in err and "Fix:" in err, err
     assert instantiated == []
     assert not (tmp_path / "s" / "runs").exists()
+
+
+def test_a_worker_count_below_one_is_refused(capsys):
+    from flexfmu.cli import main
+
+    with pytest.raises(SystemExit) as info:
+        main(["sweep", str(EXPERIMENT1), "--grid", "arm.tip_mass=1", "--workers", "0", "--out", "/nonexistent"])
+    assert info.value.code == 2 and "--workers: '0': give a whole number of 1 or more" in capsys.readouterr().err
 
 
 def test_device_port_out_of_range_or_taken(capsys):
