@@ -70,18 +70,11 @@ def _open_loop_release(out: Path) -> tuple[float, Any]:
     return float(r.time[phi > 5][-1]) if np.any(phi > 5) else 0.0, r
 
 
-def report(out: Path) -> Path:
+def fig8_step_responses(out: Path) -> dict[str, dict[str, float]]:
+    """Fig. 8: the 10 cm step of the payload position, rigid and dynamic design (co-simulated)."""
     plt = pyplot()
-
-    from ..packaging.builder import build_fmus
-
-    out.mkdir(parents=True, exist_ok=True)
-    build_fmus()
-    data: dict[str, Any] = {}
-
-    # Fig. 8: step responses
     fig, axes = plt.subplots(2, 1, sharex=True, figsize=(8, 6))
-    data["step"] = {}
+    data = {}
     for name, label, style in (("step_rigid", "rigid payload, rigid design", "-"),
                                ("step_dynamic", "free pendulum (2.0 Hz), dynamic design", "--")):
         r = _run(name)
@@ -89,7 +82,7 @@ def report(out: Path) -> Path:
         m = step_metrics(r.time[after] - 1.0, r["arm.payload_position"][after], 0.1)
         m["final_error_mm"] = 1000 * abs(r.at("arm.payload_position", r.time[-1]) - 0.1)
         m["peak_torque"] = float(np.max(np.abs(r["controller.hub_torque"])))
-        data["step"][name] = m
+        data[name] = m
         axes[0].plot(r.time, 100 * r["arm.payload_position"], style, label=label)
         axes[1].step(r.time, r["controller.hub_torque"], style, where="post", label=label)
     axes[0].set_ylabel("payload position (cm)")
@@ -100,8 +93,12 @@ def report(out: Path) -> Path:
         ax.grid(alpha=0.3)
     fig.suptitle("Fig. 8: 10 cm step of the payload position (co-simulation, 30 ms vision delay)")
     save_figure(fig, out, "fig8_step.png")
+    return data
 
-    # Fig. 9: pendulum release
+
+def fig9_pendulum_release(out: Path) -> dict[str, float]:
+    """Fig. 9: the 2.0 Hz pendulum released from 45 deg, closed loop and open loop (co-simulated)."""
+    plt = pyplot()
     r = _run("pendulum_release")
     phi = np.degrees(np.abs(r["arm.pendulum_angle"]))
     after = r.time > 1.0
@@ -109,9 +106,9 @@ def report(out: Path) -> Path:
     cl = closed_loop(design(length(2.0)), length(2.0))
     root = pendulum_root(cl, length(2.0))
     open_settle, open_run = _open_loop_release(out)
-    data["release"] = {"within_5_deg_after_release_s": settle, "closed_loop_pendulum_damping": _zeta(root),
-                       "closed_loop_pendulum_hz": root.imag / (2 * math.pi), "open_loop_within_5_deg_s": open_settle,
-                       "payload_peak_mm": float(1000 * np.max(np.abs(r["arm.payload_position"])))}
+    data = {"within_5_deg_after_release_s": settle, "closed_loop_pendulum_damping": _zeta(root),
+            "closed_loop_pendulum_hz": root.imag / (2 * math.pi), "open_loop_within_5_deg_s": open_settle,
+            "payload_peak_mm": float(1000 * np.max(np.abs(r["arm.payload_position"])))}
     fig, axes = plt.subplots(2, 1, figsize=(8, 6))
     axes[0].plot(r.time, np.degrees(r["arm.pendulum_angle"]), label="dynamic design")
     axes[0].axhspan(-5, 5, color="grey", alpha=0.2)
@@ -127,12 +124,16 @@ def report(out: Path) -> Path:
         ax.grid(alpha=0.3)
     fig.suptitle("Fig. 9: pendulum (2.0 Hz) released from 45 deg")
     save_figure(fig, out, "fig9_release.png")
+    return data
 
-    # Fig. 10: roots of the rigid designs against the pendulum frequency
-    data["locus"] = {"default": locus(Weights(), LOCUS_HZ + EXTRA_HZ), "fast": locus(FAST, LOCUS_HZ + EXTRA_HZ)}
+
+def fig10_rigid_design_locus(out: Path) -> dict[str, list[dict[str, float]]]:
+    """Fig. 10: the roots of the rigid designs (default and fast) against the pendulum frequency."""
+    plt = pyplot()
+    data = {"default": locus(Weights(), LOCUS_HZ + EXTRA_HZ), "fast": locus(FAST, LOCUS_HZ + EXTRA_HZ)}
     fig, ax = plt.subplots(figsize=(7, 6))
     for key, label, marker in (("default", "rigid design (rise 2 s)", "o"), ("fast", "faster rigid design", "s")):
-        rows = [x for x in data["locus"][key] if x["pendulum_hz"] >= 1.0]
+        rows = [x for x in data[key] if x["pendulum_hz"] >= 1.0]
         ax.plot([x["root_real"] for x in rows], [x["root_imag"] / (2 * math.pi) for x in rows], marker + "-",
                 markersize=3, label=f"{label}: pendulum root, 2.5 -> 1.0 Hz")
         for d in (design(None, Weights() if key == "default" else FAST),):
@@ -147,18 +148,27 @@ def report(out: Path) -> Path:
     ax.grid(alpha=0.3)
     ax.set_title("Fig. 10: closed-loop roots of the rigid designs with a free pendulum")
     save_figure(fig, out, "fig10_locus.png")
+    return data
+
+
+def divergence(fast_locus: list[dict[str, float]]) -> dict[str, float]:
+    """The fast rigid design with a 0.9 Hz pendulum, co-simulated: measured against predicted growth."""
     r = _run("rigid_controller_free_pendulum")
     t, phi = r.time, r["arm.pendulum_angle"]
     early, late = np.abs(phi[(t > 2) & (t < 7)]).max(), np.abs(phi[(t > 25) & (t < 30)]).max()
-    data["divergence"] = {"pendulum_hz": 0.9, "amplitude_2_7_s_deg": math.degrees(early),
-                          "amplitude_25_30_s_deg": math.degrees(late), "measured_growth_rate": math.log(late / early) / 23,
-                          "predicted_growth_rate": next(x["root_real"] for x in data["locus"]["fast"]
-                                                        if x["pendulum_hz"] == 0.9)}
+    return {"pendulum_hz": 0.9, "amplitude_2_7_s_deg": math.degrees(early),
+            "amplitude_25_30_s_deg": math.degrees(late), "measured_growth_rate": math.log(late / early) / 23,
+            "predicted_growth_rate": next(x["root_real"] for x in fast_locus if x["pendulum_hz"] == 0.9)}
 
-    # mismatch
+
+def mismatch_table() -> dict[str, list[dict[str, float]]]:
+    """Dynamic designs for 1.5, 2.0 and 2.5 Hz on plants whose pendulum frequency is 0.5 to 1.5 times."""
     factors = np.round(np.arange(0.5, 1.51, 0.05), 2)
-    data["mismatch"] = {str(hz): mismatch(hz, factors) for hz in (1.5, 2.0, 2.5)}
+    return {str(hz): mismatch(hz, factors) for hz in (1.5, 2.0, 2.5)}
 
+
+def markdown(data: dict[str, Any]) -> str:
+    """report.md from the figures' and tables' data."""
     def stable_range(rows: list[dict]) -> str:
         ok = [x["plant_over_design"] for x in rows if x["stable"]]
         return f"{min(ok):.2f} .. {max(ok):.2f}" if ok else "none"
@@ -214,6 +224,19 @@ def report(out: Path) -> Path:
            "robust: the Kalman filter is disturbed at the bob, so it keeps tracking a pendulum that is off its "
            "model, and the regulator's pendulum weight is moderate (0.2 rad), so the loop does not lean on an "
            "exact pendulum model; the stable range above is the measured margin.", ""]
-    (out / "report.md").write_text("\n".join(md))
+    return "\n".join(md)
+
+
+def report(out: Path) -> Path:
+    """The paper A LQG report: each figure and table, then report.md and paper_a_lqg.json."""
+    from ..packaging.builder import build_fmus
+
+    out.mkdir(parents=True, exist_ok=True)
+    build_fmus()
+    data: dict[str, Any] = {"step": fig8_step_responses(out), "release": fig9_pendulum_release(out),
+                            "locus": fig10_rigid_design_locus(out)}
+    data["divergence"] = divergence(data["locus"]["fast"])
+    data["mismatch"] = mismatch_table()
+    (out / "report.md").write_text(markdown(data))
     (out / "paper_a_lqg.json").write_text(json.dumps(data, indent=1, default=float))
     return out / "report.md"
