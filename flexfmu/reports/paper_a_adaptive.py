@@ -119,35 +119,37 @@ class FalseAdaptation:
         return float(adapted.any() and result.time[np.argmax(adapted)] < 7.0)
 
 
-def report(out: Path, seeds: int = 10, workers: int | None = None) -> Path:
-    plt = pyplot()
-
-    from ..packaging.builder import build_fmus
+def drop_and_disturbance_runs(out: Path, seeds: int, workers: int | None) -> tuple[Any, Any]:
+    """The sweeps: adaptive_drop over FREQUENCIES x seeds, adaptive_disturbance over seeds."""
     from ..sweeps import sweep
 
-    out.mkdir(parents=True, exist_ok=True)
-    build_fmus()
     metrics = {n: DropMetric(n) for n in DropMetric.names}
     drops = sweep(SYSTEMS / "adaptive_drop.ssd", {"arm.pendulum_length": [length_of(f) for f in FREQUENCIES]}, seeds,
                   out=out / "runs" / "drop", metrics=metrics, outputs=OUTPUTS, workers=workers)
     dist = sweep(SYSTEMS / "adaptive_disturbance.ssd", {}, seeds, out=out / "runs" / "disturbance",
                  metrics={"false_adaptation": FalseAdaptation()}, outputs=OUTPUTS, workers=workers)
-    reference = reference_runs(out, seeds, workers)
-    noise_free = reference_runs(out, seeds, workers, noise=False)
-    table, data = [], {"frequencies": {}, "disturbance": {}, "reference": {str(f): v for f, v in reference.items()},
-                       "reference_noise_free": {str(f): v for f, v in noise_free.items()}}
+    return drops, dist
+
+
+def drop_table(drops: Any) -> list[tuple[float, dict[str, dict[str, float]], int]]:
+    """(frequency, median and worst of each DropMetric, runs) per pendulum frequency."""
+    table = []
     for f in FREQUENCIES:
         rows = [r for r in drops.rows if r["status"] == "ok" and abs(r["parameters"]["arm.pendulum_length"] - length_of(f)) < 1e-12]
-        stats = _stats(rows, DropMetric.names)
-        data["frequencies"][str(f)] = stats
-        table.append((f, stats, len(rows)))
-    false = [r["metrics"]["false_adaptation"] for r in dist.rows if r["status"] == "ok"]
-    data["disturbance"] = {"runs": len(false), "false_adaptations": int(sum(false))}
+        table.append((f, _stats(rows, DropMetric.names), len(rows)))
+    return table
 
-    # figures: one drop (2.0 Hz, seed 0), its singular values (Fig. 15) and the disturbance test (Fig. 17)
-    figures = []
+
+def _example_drop(drops: Any) -> Any:
+    """The recorded signals of the drop the figures show: 2.0 Hz, seed 0."""
     pick = next(r for r in drops.rows if r["seed"] == 0 and abs(r["parameters"]["arm.pendulum_length"] - length_of(2.0)) < 1e-12)
-    d = np.load(drops.out / "runs" / f"{pick['run']}.npz")
+    return np.load(drops.out / "runs" / f"{pick['run']}.npz")
+
+
+def fig16_drop(out: Path, drops: Any) -> str:
+    """Fig. 16: one drop (2.0 Hz, seed 0) under the self-tuning regulator."""
+    plt = pyplot()
+    d = _example_drop(drops)
     fig, axes = plt.subplots(3, 1, sharex=True, figsize=(8, 8))
     axes[0].plot(d["time"], np.degrees(d["signal:arm.pendulum_angle"]))
     axes[0].axhspan(-5, 5, color="grey", alpha=0.2)
@@ -163,7 +165,13 @@ def report(out: Path, seeds: int = 10, workers: int | None = None) -> Path:
         ax.axvline(RELEASE, color="k", linewidth=0.6)
         ax.grid(alpha=0.3)
     fig.suptitle("Fig. 16: pendulum drop (2.0 Hz) under the self-tuning regulator")
-    figures.append(save_figure(fig, out, "fig16_drop.png"))
+    return save_figure(fig, out, "fig16_drop.png")
+
+
+def fig15_singular_values(out: Path, drops: Any) -> str:
+    """Fig. 15: the singular values of that drop at its first detection, and before the release."""
+    plt = pyplot()
+    d = _example_drop(drops)
     fig, ax = plt.subplots(figsize=(6, 4))
     k = int(np.argmax(d["signal:esprit.detected"] > 0))
     sv = [d[f"signal:esprit.singular_value_{i}"][k] for i in range(1, 7)]
@@ -175,7 +183,12 @@ def report(out: Path, seeds: int = 10, workers: int | None = None) -> Path:
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     ax.set_title("Fig. 15: singular values")
-    figures.append(save_figure(fig, out, "fig15_singular_values.png"))
+    return save_figure(fig, out, "fig15_singular_values.png")
+
+
+def fig17_disturbance(out: Path, dist: Any) -> str:
+    """Fig. 17: the disturbance test (seed 0): impulses and a release hanging still."""
+    plt = pyplot()
     drow = next(r for r in dist.rows if r["seed"] == 0)
     d = np.load(dist.out / "runs" / f"{drow['run']}.npz")
     fig, axes = plt.subplots(2, 1, sharex=True, figsize=(8, 6))
@@ -190,8 +203,12 @@ def report(out: Path, seeds: int = 10, workers: int | None = None) -> Path:
             ax.axvline(t, color="k", linewidth=0.6)
         ax.grid(alpha=0.3)
     fig.suptitle("Fig. 17: impulse (locked), release hanging still (4 s), impulse (7 s)")
-    figures.append(save_figure(fig, out, "fig17_disturbance.png"))
+    return save_figure(fig, out, "fig17_disturbance.png")
 
+
+def markdown(data: dict[str, Any], table: list, reference: dict, noise_free: dict, seeds: int,
+             figures: list[str]) -> str:
+    """report.md from the tables' data and the figures' names."""
     def cell(s: dict, scale: float = 1.0, unit: str = "s") -> str:
         return f"{s['median'] * scale:.2f} {unit} (worst {s['worst'] * scale:.2f})"
 
@@ -223,6 +240,26 @@ def report(out: Path, seeds: int = 10, workers: int | None = None) -> Path:
            "the payload error with the references: where the design known from the start does no better, the "
            "payload error is the closed loop's response to the sensor noise, not the identifier's doing.", "",
            *[f"![{f}]({f})" for f in figures], ""]
-    (out / "report.md").write_text("\n".join(md))
+    return "\n".join(md)
+
+
+def report(out: Path, seeds: int = 10, workers: int | None = None) -> Path:
+    """The paper A self-tuning regulator report: the sweeps, each table and figure, then report.md
+    and paper_a_adaptive.json."""
+    from ..packaging.builder import build_fmus
+
+    out.mkdir(parents=True, exist_ok=True)
+    build_fmus()
+    drops, dist = drop_and_disturbance_runs(out, seeds, workers)
+    reference = reference_runs(out, seeds, workers)
+    noise_free = reference_runs(out, seeds, workers, noise=False)
+    table = drop_table(drops)
+    false = [r["metrics"]["false_adaptation"] for r in dist.rows if r["status"] == "ok"]
+    data = {"frequencies": {str(f): stats for f, stats, _ in table},
+            "disturbance": {"runs": len(false), "false_adaptations": int(sum(false))},
+            "reference": {str(f): v for f, v in reference.items()},
+            "reference_noise_free": {str(f): v for f, v in noise_free.items()}}
+    figures = [fig16_drop(out, drops), fig15_singular_values(out, drops), fig17_disturbance(out, dist)]
+    (out / "report.md").write_text(markdown(data, table, reference, noise_free, seeds, figures))
     (out / "paper_a_adaptive.json").write_text(json.dumps(data, indent=1, default=float))
     return out / "report.md"
