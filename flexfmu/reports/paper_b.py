@@ -200,7 +200,7 @@ def targets(summary: dict) -> list[dict[str, Any]]:
     return rows
 
 
-def _plot_estimates(results: list[dict], out: Path) -> list[str]:
+def figs8_10_estimates(results: list[dict], out: Path) -> list[str]:
     plt = pyplot()
 
     names = []
@@ -229,7 +229,7 @@ def _plot_estimates(results: list[dict], out: Path) -> list[str]:
     return names
 
 
-def _plot_cutoff(sweep: dict[float, list[dict[str, float]]], reference: dict[str, Any], out: Path) -> str:
+def fig7_cutoff(sweep: dict[float, list[dict[str, float]]], reference: dict[str, Any], out: Path) -> str:
     plt = pyplot()
 
     fig, ax = plt.subplots(figsize=(7, 4))
@@ -259,28 +259,18 @@ def _json_safe(x: Any) -> Any:
     return x
 
 
-def report(out: Path, seeds: int = 20, workers: int | None = None, levels: tuple[str, ...] = tuple(NOISE_LEVELS),
-           horizon: float = HORIZON, cutoff_seeds: int = 5) -> Path:
-    """Run everything and write report.md, the figures and paper_b.json into `out`."""
-    from ..packaging.builder import build_fmus
+def fig7_cutoff_sweep(results: list[dict]) -> dict[float, list[dict[str, float]]]:
+    """Fig. 7's data: the filtered least squares' convergence times (each band) against the cut-off,
+    experiment type 1 with m3, default noise."""
+    return {c: [_stats([r["times"]["filtered_least_squares"][i]
+                        for r in _select(results, experiment=1, mass=2.930, noise="default", encoder="1024", cutoff=c)])
+                for i in range(len(BANDS))] for c in CUTOFFS}
 
-    out.mkdir(parents=True, exist_ok=True)
-    build_fmus()  # once, before the workers start
-    workers = workers or os.cpu_count() or 1
-    results = run_sweeps(out, seeds, workers, levels, horizon, cutoff_seeds)
-    errors = [r for r in results if "error" in r]
 
-    summaries = {level: summarise(results, level) for level in levels}
-    summaries["default/4096"] = summarise(results, "default", "4096")
-    main = summaries["default"] if "default" in summaries else summaries[levels[0]]
-    sweep = {c: [_stats([r["times"]["filtered_least_squares"][i]
-                         for r in _select(results, experiment=1, mass=2.930, noise="default", encoder="1024", cutoff=c)])
-                 for i in range(len(BANDS))] for c in CUTOFFS}
-    refs = {"least squares": main["convergence"]["least_squares"]["1/2.93"],
-            "algebraic": main["convergence"]["algebraic"]["1/2.93"]}
-    figures = _plot_estimates(results, out) + [_plot_cutoff(sweep, refs, out)]
-    goal = targets(main)
-
+def markdown(results: list[dict], errors: list[dict], summaries: dict[str, Any], main: dict[str, Any],
+             goal: list[dict[str, Any]], figures: list[str], seeds: int, horizon: float,
+             levels: tuple[str, ...]) -> str:
+    """report.md: Tables 2-4 per noise level, the quadrature encoder, Table 3, the targets, the figures."""
     md = ["# Paper B rebuilt: tip-mass identification of a flexible link under gravity", "",
           f"{len(results)} co-simulations ({len(errors)} failed; every run's signals under runs/), "
           f"{seeds} noise seeds per case, horizon "
@@ -313,7 +303,29 @@ def report(out: Path, seeds: int = 20, workers: int | None = None, levels: tuple
     md += ["", "## Figures", "", *[f"![{f}]({f})" for f in figures], ""]
     if errors:
         md += ["## Failed runs", "", *[f"- {e['case']}: {e['error']}" for e in errors], ""]
-    (out / "report.md").write_text("\n".join(md))
+    return "\n".join(md)
+
+
+def report(out: Path, seeds: int = 20, workers: int | None = None, levels: tuple[str, ...] = tuple(NOISE_LEVELS),
+           horizon: float = HORIZON, cutoff_seeds: int = 5) -> Path:
+    """Run everything and write report.md, the figures and paper_b.json into `out`: the sweeps, then
+    each table and figure (summarise, targets, figs8_10_estimates, fig7_cutoff_sweep, fig7_cutoff)."""
+    from ..packaging.builder import build_fmus
+
+    out.mkdir(parents=True, exist_ok=True)
+    build_fmus()  # once, before the workers start
+    workers = workers or os.cpu_count() or 1
+    results = run_sweeps(out, seeds, workers, levels, horizon, cutoff_seeds)
+    errors = [r for r in results if "error" in r]
+    summaries = {level: summarise(results, level) for level in levels}
+    summaries["default/4096"] = summarise(results, "default", "4096")
+    main = summaries["default"] if "default" in summaries else summaries[levels[0]]
+    sweep = fig7_cutoff_sweep(results)
+    refs = {"least squares": main["convergence"]["least_squares"]["1/2.93"],
+            "algebraic": main["convergence"]["algebraic"]["1/2.93"]}
+    figures = figs8_10_estimates(results, out) + [fig7_cutoff(sweep, refs, out)]
+    goal = targets(main)
+    (out / "report.md").write_text(markdown(results, errors, summaries, main, goal, figures, seeds, horizon, levels))
     (out / "paper_b.json").write_text(json.dumps(_json_safe({
         "summaries": summaries, "targets": goal, "cutoff_sweep": sweep, "errors": errors,
         "runs": results}), indent=1))
