@@ -7,33 +7,12 @@ import math
 
 import numpy as np
 
-from ..precompute import precomputed
-from .lqg import Weights, closed_loop, design, pendulum_root
+from .lqg import Weights, closed_loop, design
 from .region import REGION_F_MAX, REGION_F_MIN, REGION_ZETA_MAX, REGION_ZETA_MIN  # noqa: F401 (re-exported)
+from .roots import length_of, rigid_design_roots  # noqa: F401 (re-exported: the eq. 13 table)
 
 PENDULUM_RANGE_HZ = (1.5, 2.5)  # sqrt(g/l) of the pendulums the experiment can set
 
-
-
-def length_of(hz: float) -> float:
-    return 9.81 / (2 * math.pi * hz) ** 2
-
-
-@precomputed
-def rigid_design_roots(position_weight: float = Weights().payload_position, points: int = 41) -> np.ndarray:
-    """(sqrt(g/l) Hz, length m, root Hz, root damping, |Yp/φ| of the root's mode) of the rigid
-    design's pendulum root, from 1.3 to 2.7 Hz."""
-    d = design(None, Weights(payload_position=position_weight))
-    rows = []
-    for hz in np.linspace(1.3, 2.7, points):
-        L = length_of(hz)
-        cl = closed_loop(d, L)
-        r = pendulum_root(cl, L)
-        z, v = np.linalg.eig(cl.M)
-        mode = v[:, int(np.argmin(np.abs(z - np.exp(r / 60))))]
-        ratio = abs(cl.payload_position @ mode) / abs(cl.pendulum_angle @ mode)
-        rows.append((hz, L, r.imag / (2 * math.pi), -r.real / abs(r), ratio))
-    return np.array(rows)
 
 
 ONSET_DAMPING = -0.15  # lowest damping of the region: see critical_region

@@ -62,7 +62,7 @@ def cycles(times: np.ndarray, angles: np.ndarray) -> list[tuple[float, float]]:
 def slowdown_coefficient(position_weight: float = 0.15, release_angle: float = math.pi / 4,
                          duration: float = 4.0) -> float:
     """c in f(θ) = f_linear (1 − c θ²) for the rigid design's pendulum root (see the module)."""
-    from .adaptation import length_of, rigid_design_roots
+    from .roots import length_of, rigid_design_roots
 
     roots = rigid_design_roots(position_weight)
     x, y = [], []

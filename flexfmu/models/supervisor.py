@@ -44,7 +44,7 @@ class Supervisor(Model):
     )
 
     def initialize(self, start_time: float) -> None:
-        from ..control.adaptation import rigid_design_roots
+        from ..control.roots import rigid_design_roots
         from ..control.swing import slowdown_coefficient
 
         if int(self.persistence) < 1 or not self.tolerance > 0:

@@ -1,0 +1,54 @@
+"""The house: no import circle between files of flexfmu/ (counting imports inside functions too),
+so that every module can be read, tested and imported on its own."""
+from __future__ import annotations
+
+import ast
+import collections
+from pathlib import Path
+
+LIBRARY = Path(__file__).resolve().parent.parent / "flexfmu"
+
+
+def _module(path: Path) -> str:
+    return ".".join(path.relative_to(LIBRARY.parent).with_suffix("").parts).removesuffix(".__init__")
+
+
+def imports() -> dict[str, set[str]]:
+    """Module -> the flexfmu modules it imports (a package's __init__ counts as a module; a module's
+    own packages do not)."""
+    modules = {_module(p) for p in LIBRARY.rglob("*.py")}
+    graph: dict[str, set[str]] = collections.defaultdict(set)
+    for path in LIBRARY.rglob("*.py"):
+        me = _module(path)
+        package = me if path.name == "__init__.py" else me.rsplit(".", 1)[0]
+        for node in ast.walk(ast.parse(path.read_text())):
+            targets = []
+            if isinstance(node, ast.ImportFrom) and node.level:
+                parts = package.split(".")[:len(package.split(".")) - node.level + 1]
+                base = ".".join(parts + ([node.module] if node.module else []))
+                targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in modules else base for a in node.names]
+            elif isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            graph[me].update(t for t in targets if t in modules and t != me and not me.startswith(t + "."))
+    return graph
+
+
+def test_no_import_circle_between_files():
+    graph = imports()
+    state: dict[str, int] = {}  # 1 on the path, 2 done
+    circles = []
+
+    def visit(module: str, path: list[str]) -> None:
+        state[module] = 1
+        for other in sorted(graph.get(module, ())):
+            if state.get(other) == 1:
+                circles.append(path[path.index(other):] + [other])
+            elif other not in state:
+                visit(other, path + [other])
+        state[module] = 2
+
+    for module in sorted(graph):
+        if module not in state:
+            visit(module, [module])
+    assert circles == [], "import circles: " + "; ".join(" -> ".join(c) for c in circles)
+    assert "flexfmu.master.ssp" in graph["flexfmu.master.run"]  # the checker does see imports
