@@ -203,24 +203,21 @@ def cmd_run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _positive(text: str) -> int:
-    try:
-        number = int(text)
-    except ValueError:
-        number = 0
-    if number < 1:
-        raise argparse.ArgumentTypeError(f"{text!r}: give a whole number of 1 or more")
-    return number
+def _whole_number(low: int, high: int, problem: str) -> Callable[[str], int]:
+    """An argparse type: an integer from `low` to `high`, else `problem` (after the text given)."""
+    def parse(text: str) -> int:
+        try:
+            number = int(text)
+        except ValueError:
+            number = low - 1
+        if not low <= number <= high:
+            raise argparse.ArgumentTypeError(f"{text!r}{problem}")
+        return number
+    return parse
 
 
-def _port(text: str) -> int:
-    try:
-        port = int(text)
-    except ValueError:
-        port = -1
-    if not 0 < port < 65536:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a UDP port: give a number from 1 to 65535")
-    return port
+_positive = _whole_number(1, sys.maxsize, ": give a whole number of 1 or more")
+_port = _whole_number(1, 65535, " is not a UDP port: give a number from 1 to 65535")
 
 
 def _parse_grid(items: Sequence[str]) -> dict[str, list[str]]:

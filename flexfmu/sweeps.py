@@ -319,54 +319,46 @@ def sweep(system: str | Path, grid: Grid | None = None, seeds: int | Sequence[in
     runs, desc = plan(system, grid, seeds, stop_time)
     _check_metrics(metrics, outputs, desc)
     with _only_sweep_into(out):
-        return _sweep(system, grid, seeds, out, metrics, stop_time, outputs, workers, scheduler, recycle, progress,
-                      on_result, runs, desc)
-
-
-def _sweep(system: str | Path, grid: Grid, seeds: int | Sequence[int], out: Path, metrics: dict[str, Metric],
-           stop_time: float | None, outputs: Sequence[str] | None, workers: int | None, scheduler: str | None,
-           recycle: int, progress: bool, on_result: Callable[[dict[str, Any]], None] | None,
-           runs: list[tuple[dict[str, Any], int | None, str]], desc: Any) -> SweepResult:
-    params, metric_names = grid_points(grid)[0], list(metrics)
-    previous = {r["run"]: r for r in read_index(out)}
-    planned = {run for _, _, run in runs}
-    earlier = [r for name, r in previous.items() if name not in planned]
-    rows: dict[str, dict[str, Any]] = {}
-    todo = []
-    for combo, seed, run in runs:
-        old = previous.get(run)
-        if old is not None and old["status"] == "ok" and _finished(out / "runs" / f"{run}.npz"):
-            rows[run] = {"run": run, "status": "ok", "seed": seed, "parameters": combo, "error": "",
-                         "metrics": {m: float(old[m]) if old.get(m) not in (None, "") else math.nan
-                                     for m in metric_names}}
-        else:
-            rows[run] = {"run": run, "status": "pending", "seed": seed, "parameters": combo, "error": "", "metrics": {}}
-            todo.append(RunSpec(str(Path(system).resolve()), combo, seed, stop_time,
-                                tuple(outputs) if outputs else None, metrics, str(out.resolve()), run))
-    result = SweepResult(out, skipped=len(runs) - len(todo))
-    order = [run for _, _, run in runs]
-    index = out / "index.csv"
-    _write_index(index, [rows[r] for r in order], params, metric_names, earlier)
-    started, failed = time.monotonic(), 0
-    workers = workers or os.cpu_count() or 1
-    try:
-        for done, outcome in enumerate(_outcomes(todo, workers, scheduler, recycle), 1):
-            row = rows[outcome["run"]]
-            row.update(status=outcome["status"], error=outcome["error"], metrics=outcome["metrics"])
-            failed += outcome["status"] != "ok"
-            result.ran += 1
-            _write_index(index, [rows[r] for r in order], params, metric_names, earlier)
-            if on_result is not None:
-                on_result(outcome)
-            if progress:
-                _progress(done, len(todo), failed, started)
-            if interrupt.pending is not None:
-                break
-        if interrupt.pending is not None:  # a signal (flexfmu/master/interrupt.py): the finished runs are kept
-            stopped = interrupt.RunInterrupted(interrupt.pending)
-            stopped.result = result
-            raise stopped
-    finally:
+        params, metric_names = grid_points(grid)[0], list(metrics)
+        previous = {r["run"]: r for r in read_index(out)}
+        planned = {run for _, _, run in runs}
+        earlier = [r for name, r in previous.items() if name not in planned]
+        rows: dict[str, dict[str, Any]] = {}
+        todo = []
+        for combo, seed, run in runs:
+            old = previous.get(run)
+            if old is not None and old["status"] == "ok" and _finished(out / "runs" / f"{run}.npz"):
+                rows[run] = {"run": run, "status": "ok", "seed": seed, "parameters": combo, "error": "",
+                             "metrics": {m: float(old[m]) if old.get(m) not in (None, "") else math.nan
+                                         for m in metric_names}}
+            else:
+                rows[run] = {"run": run, "status": "pending", "seed": seed, "parameters": combo, "error": "", "metrics": {}}
+                todo.append(RunSpec(str(Path(system).resolve()), combo, seed, stop_time,
+                                    tuple(outputs) if outputs else None, metrics, str(out.resolve()), run))
+        result = SweepResult(out, skipped=len(runs) - len(todo))
+        order = [run for _, _, run in runs]
+        index = out / "index.csv"
         _write_index(index, [rows[r] for r in order], params, metric_names, earlier)
-        result.rows = [rows[r] for r in order]
-    return result
+        started, failed = time.monotonic(), 0
+        workers = workers or os.cpu_count() or 1
+        try:
+            for done, outcome in enumerate(_outcomes(todo, workers, scheduler, recycle), 1):
+                row = rows[outcome["run"]]
+                row.update(status=outcome["status"], error=outcome["error"], metrics=outcome["metrics"])
+                failed += outcome["status"] != "ok"
+                result.ran += 1
+                _write_index(index, [rows[r] for r in order], params, metric_names, earlier)
+                if on_result is not None:
+                    on_result(outcome)
+                if progress:
+                    _progress(done, len(todo), failed, started)
+                if interrupt.pending is not None:
+                    break
+            if interrupt.pending is not None:  # a signal (flexfmu/master/interrupt.py): the finished runs are kept
+                stopped = interrupt.RunInterrupted(interrupt.pending)
+                stopped.result = result
+                raise stopped
+        finally:
+            _write_index(index, [rows[r] for r in order], params, metric_names, earlier)
+            result.rows = [rows[r] for r in order]
+        return result

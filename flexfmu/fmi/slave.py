@@ -58,9 +58,8 @@ def _follow(resources: str) -> None:
         if name == root or name.startswith(root + "."):
             if getattr(module, "__path__", None):
                 module.__path__[:] = [p.replace(old, new, 1) for p in module.__path__]
-            for attribute in ("__file__",):
-                if isinstance(getattr(module, attribute, None), str):
-                    setattr(module, attribute, getattr(module, attribute).replace(old, new, 1))
+            if isinstance(getattr(module, "__file__", None), str):
+                module.__file__ = module.__file__.replace(old, new, 1)
     precompute = sys.modules.get(f"{root}.precompute")
     if precompute is not None:
         precompute._HERE = new

@@ -169,8 +169,9 @@ def serve(model: str, port: int, address: str = "127.0.0.1", requests: int | Non
                 request = protocol.decode(data, key)
             except protocol.Refused as e:
                 print(f"refused a datagram from {peer}: {e}", file=sys.stderr)
-                if data[:4] == protocol.MAGIC and len(data) >= 18:  # answer the sender why, in its session
-                    seq, session = int.from_bytes(data[14:18], "little"), int.from_bytes(data[6:14], "little")
+                header = protocol.session_and_seq(data)
+                if header is not None:  # answer the sender why, in its session
+                    session, seq = header
                     sock.sendto(protocol.Datagram(protocol.ERROR, seq, text=f"refused: {e}", session=session)
                                 .encode(key), peer)
                 continue

@@ -94,6 +94,15 @@ def decode(data: bytes, key: bytes | None = None) -> Datagram:
     return Datagram(kind, seq, time, value, struct.unpack_from(f"<{count}d", body), session=session)
 
 
+def session_and_seq(data: bytes) -> tuple[int, int] | None:
+    """The session and sequence number of a datagram's header, without checking the rest (to
+    answer a refused one in its own session); None if it has no FXG2 header."""
+    if len(data) < _HEAD.size or data[:4] != MAGIC:
+        return None
+    _, _, _, session, seq, _, _, _ = _HEAD.unpack_from(data)
+    return session, seq
+
+
 def load_key(path: str | None, variable: str) -> bytes | None:
     """The shared key: the bytes of file `path` (surrounding white space dropped), else those of the
     environment variable `variable`, else None (no authentication)."""

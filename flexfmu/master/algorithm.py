@@ -50,6 +50,7 @@ class _Plan:
     dependent: list[_Group]
     inputs: list[_Group]
     do_step: Callable[[float, float], Any]
+    last_from: int  # the tick from which a step would end after the stop time: it is shortened
 
 
 class FixedStepAlgorithm:
@@ -110,8 +111,9 @@ class FixedStepAlgorithm:
         def groups(d: dict[str, tuple[list[int], list[int]]]) -> list[_Group]:
             return [_Group(vrs, slots, comp.reader(t, vrs), check_finite=t == "Real") for t, (vrs, slots) in d.items()]
 
-        return _Plan(comp, self.system.decimation(name), float(spec.step), groups(indep), groups(dep),
-                     list(ins.values()), comp.stepper())
+        decimation = self.system.decimation(name)
+        return _Plan(comp, decimation, float(spec.step), groups(indep), groups(dep), list(ins.values()),
+                     comp.stepper(), self.n_end - decimation + (1 if self._on_grid else 0))
 
     # -- value transfer --------------------------------------------------------------------------------
     def _read(self, groups: list[_Group]) -> None:
@@ -193,8 +195,7 @@ class FixedStepAlgorithm:
         for p in due:
             p.component.time = t
             try:
-                last = n + p.decimation > self.n_end or (n + p.decimation == self.n_end and not self._on_grid)
-                p.do_step(t, self.stop - t if last else p.step)
+                p.do_step(t, self.stop - t if n >= p.last_from else p.step)
             except Exception as e:
                 raise p.component.failure(e) from None
 

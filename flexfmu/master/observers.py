@@ -110,8 +110,9 @@ class CsvObserver(Observer):
                 self._whole = self._file.tell()
                 self._next_flush = math.floor(time) + 1.0
         except OSError as e:  # a disk that filled: keep the whole rows written so far
-            self._cut(time, f"{e.strerror}")
-            raise OutputFailure(self.path, time, e.strerror or str(e)) from None
+            why = e.strerror or str(e)
+            self._cut(time, why)
+            raise OutputFailure(self.path, time, why) from None
 
     def _cut(self, time: float, why: str) -> None:
         """Close the file after its last whole row and try to add the failure line."""
@@ -159,7 +160,6 @@ class SummaryObserver(Observer):
         self.final: list[Value] = []
         self.first_true: dict[str, float | None] = {n: None for n, _ in self._watched}
         self.settled_from: dict[str, float | None] = {n: None for n, _, _ in self._bounded}  # None: still outside
-        self._outside = {n: True for n, _, _ in self._bounded}
 
     def step_complete(self, time: float, values: Sequence[Value]) -> None:
         self.rows += 1
@@ -168,12 +168,10 @@ class SummaryObserver(Observer):
             if self.first_true[name] is None and values[i] > 0.5:
                 self.first_true[name] = time
         for name, i, bound in self._bounded:
-            outside = abs(values[i]) > bound
-            if outside:
+            if abs(values[i]) > bound:
                 self.settled_from[name] = None
-            elif self._outside[name]:
+            elif self.settled_from[name] is None:
                 self.settled_from[name] = time
-            self._outside[name] = outside
 
 
 class RealTimePacer(Observer):

@@ -32,7 +32,7 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any, Mapping
 
-from fmpy import platform as fmpy_platform
+from fmpy import platform as PLATFORM  # the binaries/<platform> folder FMUs need here
 from lxml import etree
 
 from . import checks
@@ -49,7 +49,6 @@ NS = {
 FLEXFMU_NS = NS["fx"]
 ANNOTATION_TYPE = "org.flexfmu"
 FMU_MIME = "application/x-fmu-sharedlibrary"
-PLATFORM = fmpy_platform
 log = logging.getLogger("flexfmu")
 
 
@@ -151,25 +150,27 @@ def _schema(tree: etree._ElementTree, c: _Collector) -> None:
             c.add("schema", line.strip(), "make the element conform to the SSP 1.0 schema")
 
 
-_ANNOTATIONS: tuple[etree.XMLSchema, dict[str, list[str]]] | None = None
+_ANNOTATIONS: tuple[etree.XMLSchema, list[str], dict[str, list[str]]] | None = None
 _XS = "{http://www.w3.org/2001/XMLSchema}"
 
 
-def _annotations() -> tuple[etree.XMLSchema, dict[str, list[str]]]:
-    """flexfmu_annotations.xsd, and the attributes each of its elements takes."""
+def _annotations() -> tuple[etree.XMLSchema, list[str], dict[str, list[str]]]:
+    """flexfmu_annotations.xsd, the elements an annotation may hold, and the attributes each of its
+    elements takes."""
     global _ANNOTATIONS
     if _ANNOTATIONS is None:
         doc = etree.parse(str(Path(__file__).with_name("flexfmu_annotations.xsd")))
+        top = [el.get("name") for el in doc.getroot().findall(f"{_XS}element")]
         attributes = {el.get("name"): [a.get("name") for a in el.iter(f"{_XS}attribute")]
                       for el in doc.iter(f"{_XS}element")}
-        _ANNOTATIONS = (etree.XMLSchema(doc), attributes)
+        _ANNOTATIONS = (etree.XMLSchema(doc), top, attributes)
     return _ANNOTATIONS
 
 
 def _annotation_schema(tree: etree._ElementTree, c: _Collector) -> None:
     """Every element of an org.flexfmu annotation against flexfmu_annotations.xsd: an unknown
     element or attribute (a typo such as stepsize=) is an error, not a setting silently ignored."""
-    schema, attributes = _annotations()
+    schema, top, attributes = _annotations()
     for a in tree.getroot().iter(f"{{{NS['ssc']}}}Annotation"):
         if a.get("type") != ANNOTATION_TYPE:
             continue
@@ -177,10 +178,10 @@ def _annotation_schema(tree: etree._ElementTree, c: _Collector) -> None:
             if not isinstance(el.tag, str):
                 continue
             name = etree.QName(el).localname
-            if not el.tag.startswith(f"{{{FLEXFMU_NS}}}") or name not in ("Stepping", "Master", "Events"):
+            if not el.tag.startswith(f"{{{FLEXFMU_NS}}}") or name not in top:
                 c.add(f"line {el.sourceline}", f"<{el.prefix + ':' if el.prefix else ''}{name}> is not a flexfmu "
-                      "annotation element", f"use <fx:Stepping>, <fx:Master> or <fx:Events> with "
-                      f"xmlns:fx=\"{FLEXFMU_NS}\"")
+                      "annotation element", f"use {', '.join(f'<fx:{t}>' for t in top[:-1])} or <fx:{top[-1]}> "
+                      f"with xmlns:fx=\"{FLEXFMU_NS}\"")
                 continue
             if schema.validate(etree.ElementTree(copy.deepcopy(el))):
                 continue
