@@ -23,8 +23,10 @@ from _timing import best_wall
 SYSTEM = Path(__file__).resolve().parent.parent / "systems" / "paper_a" / "adaptive_drop.ssd"
 
 
-def update_time(rows: int, max_order: int, updates: int) -> tuple[float, EspritIdentifier]:
-    """Seconds per update of an EspritIdentifier holding a window of a noisy 2.1 Hz swing."""
+def update_time(rows: int, max_order: int, updates: int, moving_reference: bool = True
+                ) -> tuple[float, EspritIdentifier]:
+    """Seconds per update of an EspritIdentifier holding a window of a noisy 2.1 Hz swing, with a
+    reference step in the window (the inputs are projected out) or a constant reference."""
     rng = np.random.default_rng(0)
     model = EspritIdentifier()
     model.block_rows, model.max_order = rows, max_order
@@ -32,7 +34,7 @@ def update_time(rows: int, max_order: int, updates: int) -> tuple[float, EspritI
     for k in range(model.window):
         t = k / 60
         swing = [math.exp(-0.1 * t) * math.cos(2 * math.pi * 2.1 * t + i) for i in range(3)]
-        model.reference = 1.0 if k >= 60 else 0.0
+        model.reference = 1.0 if k >= 60 and moving_reference else 0.0
         model.payload_position_measured, model.payload_orientation_measured, model.hub_rate_measured = (
             0.01 * swing[0] + rng.normal(0, 0.001), 0.05 * swing[1] + rng.normal(0, 0.005),
             0.5 * swing[2] + rng.normal(0, 0.002))
@@ -49,9 +51,11 @@ def main() -> None:
     parser.add_argument("--updates", type=int, default=200)
     args = parser.parse_args()
     for rows, max_order in ((30, 20), (20, 12)):  # the defaults; the earlier, faster and less accurate choice
-        per, model = update_time(rows, max_order, args.updates)
-        print(f"EspritIdentifier update, {model.window} samples x 3 outputs + 1 input, {rows} block rows, "
-              f"order {model.order} (max {max_order}): {1000 * per:.2f} ms per update (target <= 1 ms)")
+        for moving in (True, False):
+            per, model = update_time(rows, max_order, args.updates, moving)
+            print(f"EspritIdentifier update, {model.window} samples x 3 outputs + 1 input "
+                  f"({'a reference step' if moving else 'constant reference'}), {rows} block rows, "
+                  f"order {model.order} (max {max_order}): {1000 * per:.2f} ms per update (target <= 1 ms)")
     build_fmus()
     run_system(SYSTEM, stop_time=0.1)
     wall = best_wall(lambda: run_system(SYSTEM), 3)

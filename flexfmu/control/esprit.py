@@ -4,8 +4,9 @@ From a window of N samples of inputs u and outputs y (means removed):
   1. block Hankel matrices U and Y with `rows` block rows and N − rows + 1 columns;
   2. Y projected onto the orthogonal complement of U's row space, Y U⊥ (the part of the outputs that
      the inputs do not explain: the free response of the excited modes);
-  3. its singular values (from the eigenvalues of Y U⊥ (Y U⊥)ᵀ); the order n is the number of them above the noise floor (`order_by_floor`)
-     or before the largest gap (`order_by_gap`);
+  3. its singular values, as many as its rank (the columns less U's rank: the exact zeros the
+     projection adds would pull the noise floor to zero); the order n is the number of them above
+     the noise floor (`order_by_floor`) or before the largest gap (`order_by_gap`);
   4. the first n left singular vectors span the extended observability matrix; its shift invariance
      P1 A = P2 (P without its last / first block row) is solved by total least squares for A;
   5. the eigenvalues of A, mapped to the s-plane, s = ln(z)/T.
@@ -41,12 +42,23 @@ def hankel(signal: np.ndarray, rows: int) -> np.ndarray:
     return H
 
 
+def complement(U: np.ndarray, tolerance: float = 1e-10) -> np.ndarray:
+    """Orthonormal columns spanning the orthogonal complement of U's row space, Π⊥ = N Nᵀ.
+
+    U's numerical rank (singular values above `tolerance` times the largest) sets its dimension:
+    a reference that is smooth or piecewise constant gives a Hankel matrix of low numerical rank,
+    and projecting out more directions than it spans would remove arbitrary parts of the data."""
+    W, sv, _ = np.linalg.svd(U.T, full_matrices=True)
+    rank = int(np.count_nonzero(sv > tolerance * sv[0])) if sv.size and sv[0] > 0 else 0
+    return W[:, rank:]
+
+
 def project_out(Y: np.ndarray, U: np.ndarray) -> np.ndarray:
     """Y Π⊥ with Π⊥ the projection onto the orthogonal complement of U's row space."""
     if U.size == 0 or not np.any(U):
         return Y
-    Q, _ = np.linalg.qr(U.T)  # orthonormal basis of U's row space
-    return Y - (Y @ Q) @ Q.T
+    N = complement(U)
+    return (Y @ N) @ N.T
 
 
 def order_by_floor(s: np.ndarray, floor_factor: float = 4.0, max_order: int = 12) -> int:
@@ -72,6 +84,21 @@ def left_singular(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     w, V = np.linalg.eigh(M @ M.T)
     k = min(M.shape)  # a wide matrix's rank: the remaining eigenvalues are zero
     return V[:, ::-1][:, :k], np.sqrt(np.maximum(w[::-1][:k], 0.0))
+
+
+def projected_singular(Y: np.ndarray, N: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Left singular vectors and the singular values of Y Π⊥ = (Y N) Nᵀ: those of B = Y N, which
+    has all the nonzero ones (Y Π⊥ has at most as many as N has columns), so that the noise floor
+    is read from the singular values the projection leaves, not from the exact zeros it adds. From
+    the smaller Gram of B: Bᵀ B is 61 x 61 for the identifier's window with a moving reference,
+    against 90 x 90."""
+    B = Y @ N
+    if B.shape[1] >= B.shape[0]:  # the row-side Gram is the smaller one
+        return left_singular(B)
+    w, V = np.linalg.eigh(B.T @ B)
+    w, V = w[::-1], V[:, ::-1]
+    s = np.sqrt(np.maximum(w, 0.0))
+    return (B @ V) / np.maximum(s, 1e-300), s
 
 
 def shift_invariance(P: np.ndarray, channels: int) -> np.ndarray:
@@ -125,15 +152,24 @@ def esprit(y: np.ndarray, u: np.ndarray | None, sample_time: float, rows: int = 
     y = np.asarray(y, dtype=float)
     y = y - y.mean(axis=0)
     Y = hankel(y, rows)
-    if u is not None and np.ptp(u) > 0:
-        uu = np.asarray(u, dtype=float)
-        Yp = project_out(Y, hankel(uu - uu.mean(axis=0), rows))
+    U = hankel(np.asarray(u, dtype=float) - np.mean(u, axis=0), rows) if u is not None and np.ptp(u) > 0 else None
+    if U is not None and np.any(U):
+        N = complement(U)
+        P, s = projected_singular(Y, N)
+        Yp = (Y @ N) @ N.T
     else:
         Yp = Y
-    P, s = left_singular(Yp)
+        P, s = left_singular(Yp)
     # total least squares needs [P1 P2] to have at least 2n rows: P1 has rows - 1 block rows
     max_order = min(max_order, (rows - 1) * y.shape[1] // 2)
-    n = order_by_floor(s, floor_factor, max_order) if rule == "floor" else order_by_gap(s, max_order)
+    if Yp is not Y and rule == "floor":
+        # Under a moving reference the order is max_order: the model over-fits and the critical
+        # region and the mode shares pick the pole. The floor rule read on the singular values the
+        # projection leaves gives a low order there, and a biased frequency: 1.90 Hz for the 2.0 Hz
+        # pendulum dropped during a slew (adaptive_drop_slew.ssd), against 1.97 Hz over-fitted.
+        n = max_order
+    else:
+        n = order_by_floor(s, floor_factor, max_order) if rule == "floor" else order_by_gap(s, max_order)
     if n == 0:
         return EspritResult(s, 0, np.zeros(0, dtype=complex))
     A = shift_invariance(P[:, :n], y.shape[1])
