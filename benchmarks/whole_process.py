@@ -58,11 +58,13 @@ def measure(repeat: int) -> dict[str, list[dict[str, float]]]:
 
 
 def machine_speed() -> float:
-    """Microseconds per step of the MotorServo model alone: how fast this shared machine runs
-    plain Python right now (18.6 us on a quiet run of 2026-12-15), to compare runs by."""
+    """Microseconds per step of the MotorServo model alone, with 4 substeps: how fast this shared
+    machine runs plain Python right now (18.6 us on a quiet run of 2026-12-15), to compare runs by.
+    (The model's default became 2 substeps; the figure keeps 4 to stay comparable.)"""
     from flexfmu.models import MotorServo
 
     model = MotorServo()
+    model.substeps = 4
     model.initialize(0.0)
     started = time.perf_counter()
     for k in range(5000):

@@ -7,7 +7,9 @@ would make Γ jump at every sample (an error of c θm' Ts, a tenth of Γ at 2 ms
 θm is extrapolated with the motor rate input: θm(t) = θm + θm' (t − t_k). θt is the tip angle, Γ the coupling torque the strain gauges measure, τ_tip an external torque at the
 tip (the hit of experiment 3). The tip mass is the parameter `tip_mass` plus the input
 `added_mass` (an object grasped, > 0, or released, < 0). Angles are measured from the horizontal.
-Within a step the ODE is integrated with `substeps` classical Runge-Kutta steps. At the start the
+Within a step the ODE is integrated with `substeps` classical Runge-Kutta steps (2 at Ts = 2 ms:
+against 16, experiment 1's tip angle differs by at most 4e-8 rad and Γ by 5e-5 N.m, a thousandth
+of the strain-gauge noise; the same holds for MotorServo's 2). At the start the
 link rests in static equilibrium, c (θm − θt) = m g l cos θt, solved by Newton's method.
 Table 1 of the paper: l = 1.045 m, c = 2498.2 N.m/rad, ν = 0.2 N.m.s/rad.
 """
@@ -29,7 +31,7 @@ class GravityArm(Model):
         Variable("stiffness", "parameter", 2498.2, "N.m/rad", "Rotational stiffness c of the link"),
         Variable("damping", "parameter", 0.2, "N.m.s/rad", "Viscous damping ν of the tip motion"),
         Variable("gravity", "parameter", 9.81, "m/s2", "Acceleration of gravity g"),
-        Variable("substeps", "parameter", 4, "", "Runge-Kutta steps per communication step"),
+        Variable("substeps", "parameter", 2, "", "Runge-Kutta steps per communication step"),
         Variable("motor_angle", "input", math.pi / 2, "rad", "Motor angle θm at the base of the link"),
         Variable("motor_rate", "input", 0.0, "rad/s", "Motor rate θm', to extrapolate θm within a step"),
         Variable("added_mass", "input", 0.0, "kg", "Mass added to the tip mass (grasped > 0, released < 0)"),

@@ -5,7 +5,8 @@ Reflected to the link side of the gear (ratio n, so motor-side inertia J_m appea
     J θm'' = sat(τ, ±torque_limit) − b θm' − Γ,   τ = kp e + ki ∫e − kd θm',   e = θm* − θm
 
 with θm* the commanded motor angle and Γ the coupling torque of the link. Integrated with
-`substeps` Runge-Kutta steps per communication step (inputs held). The integral state stops
+`substeps` Runge-Kutta steps per communication step (inputs held; 2 at Ts = 2 ms keep θm within
+6e-8 rad of 16 substeps in experiment 1, 1/100000 of an encoder count). The integral state stops
 growing while the torque saturates (anti-windup). In blocked mode (`blocked` true, experiment
 type 3) the motor angle is held exactly at `blocked_angle` whatever the load.
 The identifiers do not depend on this model, as in the paper.
@@ -32,7 +33,7 @@ class MotorServo(Model):
         Variable("torque_limit", "parameter", 80.0, "N.m", "Largest torque the drive delivers (link side)"),
         Variable("blocked", "parameter", False, "", "Hold the motor at blocked_angle (experiment type 3)"),
         Variable("blocked_angle", "parameter", 0.0, "rad", "Angle at which a blocked motor is held"),
-        Variable("substeps", "parameter", 4, "", "Runge-Kutta steps per communication step"),
+        Variable("substeps", "parameter", 2, "", "Runge-Kutta steps per communication step"),
         Variable("angle_command", "input", math.pi / 2, "rad", "Commanded motor angle θm*"),
         Variable("load_torque", "input", 0.0, "N.m", "Coupling torque Γ of the link, loading the motor"),
         Variable("motor_angle", "output", 0.0, "rad", "Motor angle θm (link side of the gear)"),

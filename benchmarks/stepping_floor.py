@@ -1,0 +1,146 @@
+"""Where the stepping time of a system goes: the same FixedStepAlgorithm over the same components,
+once through FMI (our FMUs, as `flexfmu run` steps them, without the observers) and once over the
+plain Python models in this process (no FMI at all), with the models' own step and output
+updates timed inside. The three figures, in one run, split a tick into the models' code, the
+master's Python and the FMI crossing (ctypes, pythonfmu, the loader shim and the ModelSlave).
+
+Issue 17's stepping targets (experiment 1 >= 15x real time, adaptive drop >= 30x) are set against
+the first line: a target beyond "no FMI at all" cannot be met by the master.
+
+Run: python benchmarks/stepping_floor.py [--repeat 3]
+"""
+from __future__ import annotations
+
+import argparse
+import operator
+import time
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+from flexfmu import build_fmus
+from flexfmu import models
+from flexfmu.master.algorithm import FixedStepAlgorithm
+from flexfmu.master.component import Component
+from flexfmu.master.ssp import load_system
+from flexfmu.master.system import ComponentSpec, SystemDescription
+
+PROJECT = Path(__file__).resolve().parent.parent
+CASES = {"experiment1": ("systems/paper_b/experiment1.ssd", 5.0), "adaptive_drop": ("systems/paper_a/adaptive_drop.ssd", 10.0)}
+
+
+class InProcess:
+    """A component of the system as its plain model object, with the calls the algorithm makes
+    (reader, writer, stepper) and the ModelSlave's rule for outputs: refreshed from the inputs
+    before they are read. `model_seconds` sums the time spent in the model's own code."""
+
+    def __init__(self, spec: ComponentSpec, start_time: float):
+        self.name, self.time = spec.name, start_time
+        self.model = getattr(models, spec.info.model_identifier)()
+        self._name_of = {v.vr: name for name, v in spec.info.variables.items()}
+        self._types = {name: v.type for name, v in spec.info.variables.items()}
+        for name, value in spec.parameters.items():
+            setattr(self.model, name, value)
+        self._feedthrough = any(v.depends_on for v in type(self.model).variables)
+        self._initializing, self._stale, self.model_seconds = True, True, 0.0
+
+    def _refresh(self) -> None:
+        if self._stale:
+            started = time.perf_counter()
+            if self._initializing:
+                self.model.initialize(self.time)
+            elif self._feedthrough:
+                self.model.update_outputs(self.time)
+            self.model_seconds += time.perf_counter() - started
+            self._stale = False
+
+    def reader(self, type_name: str, vrs: Sequence[int]) -> Callable[[], list[Any]]:
+        names = [self._name_of[vr] for vr in vrs]
+        get = operator.attrgetter(*names)
+
+        def read() -> list[Any]:
+            self._refresh()
+            got = get(self.model)
+            return [got] if len(names) == 1 else list(got)
+        return read
+
+    def writer(self, type_name: str, vrs: Sequence[int]) -> Callable[[Sequence[Any]], None]:
+        names = [self._name_of[vr] for vr in vrs]
+
+        def write(values: Sequence[Any]) -> None:
+            for name, value in zip(names, values):
+                setattr(self.model, name, value)
+            self._stale = True
+        return write
+
+    def stepper(self) -> Callable[[float, float], None]:
+        def do_step(t: float, h: float) -> None:
+            self.time = t
+            self._refresh()
+            started = time.perf_counter()
+            self.model.step(t, h)
+            self.model_seconds += time.perf_counter() - started
+            self.time, self._stale = t + h, True
+        return do_step
+
+    def exit_initialization(self) -> None:
+        self.model.initialize(self.time)
+        self._initializing, self._stale, self.model_seconds = False, False, 0.0  # stepping only
+
+    def failure(self, error: Exception, call: str = "") -> Exception:
+        return error
+
+
+def stepping_seconds(desc: SystemDescription, components: dict[str, Any]) -> float:
+    algorithm = FixedStepAlgorithm(desc, components)
+    algorithm.initialize()
+    started = time.perf_counter()
+    for n in range(algorithm.n_end):
+        algorithm.step(n, algorithm.transfer(n))
+    return time.perf_counter() - started
+
+
+def through_fmi(desc: SystemDescription) -> float:
+    components = {name: Component(spec) for name, spec in desc.components.items()}
+    try:
+        for name, comp in components.items():
+            comp.instantiate(desc.start_time, desc.stop_time)
+            comp.set_values(desc.components[name].parameters)
+        return stepping_seconds(desc, components)
+    finally:
+        for comp in components.values():
+            comp.release()
+
+
+def in_process(desc: SystemDescription) -> tuple[float, float]:
+    components = {name: InProcess(spec, desc.start_time) for name, spec in desc.components.items()}
+    wall = stepping_seconds(desc, components)
+    return wall, sum(c.model_seconds for c in components.values())
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--repeat", type=int, default=3)
+    args = parser.parse_args()
+    build_fmus()
+    for name, (path, simulated) in CASES.items():
+        desc = load_system(PROJECT / path, stop_time=simulated)
+        fmi, plain, model = [], [], []
+        for _ in range(args.repeat):  # alternated, so that the machine's drift hits both alike
+            fmi.append(through_fmi(desc))
+            wall, inside = in_process(desc)
+            plain.append(wall)
+            model.append(inside)
+        f, p, m = min(fmi), min(plain), min(model)
+        ticks = round(simulated / float(desc.base_step))
+        print(f"{name} ({simulated:g} s simulated, {ticks} base ticks, {len(desc.components)} components), "
+              f"stepping only, best of {args.repeat}:")
+        print(f"  the models' own code alone:            {m:.3f} s ({simulated / m:5.1f}x real time), "
+              f"{1e6 * m / ticks:6.1f} us per tick")
+        print(f"  + the master, no FMI (plain models):   {p:.3f} s ({simulated / p:5.1f}x real time), "
+              f"{1e6 * (p - m) / ticks:6.1f} us per tick of master")
+        print(f"  + FMI (our FMUs, as flexfmu run does): {f:.3f} s ({simulated / f:5.1f}x real time), "
+              f"{1e6 * (f - p) / ticks:6.1f} us per tick of FMI crossing")
+
+
+if __name__ == "__main__":
+    main()
