@@ -92,13 +92,55 @@ def test_algebraic_identifier_recovers_the_mass_from_noise_free_data_by_0_3_s(ma
     assert convergence_time(r.time, r["algebraic.mass_estimate"], mass, 0.005) <= 0.3
 
 
-def test_least_squares_recovers_the_mass_only_without_quantization():
-    clean = noise_free("experiment1.ssd", 1.69)
-    assert convergence_time(clean.time, clean["least_squares.mass_estimate"], 1.69, 0.01) < 1.5
-    quantized = run_system(SYSTEMS / "experiment1.ssd", stop_time=2.0, parameters={"strain_gauge.noise_std": 0.0},
-                           outputs=["least_squares.mass_estimate"])
-    # q / Ts² ≈ 1500 rad/s² of noise in the second derivative: the regressor noise biases it to ~0
-    assert abs(quantized.at("least_squares.mass_estimate", 2.0)) < 0.2 * 1.69
+def test_least_squares_converges_with_the_quadrature_encoder_within_2x_of_table_4():
+    # type 1, 1.69 kg, default sensors (4096 counts/rev): the paper's LS reaches 10 % at 2.15 s
+    r = run_system(SYSTEMS / "experiment1.ssd", stop_time=5.0, seed=0, parameters={"arm.tip_mass": 1.69},
+                   outputs=["least_squares.mass_estimate"])
+    assert 2.15 / 2 <= convergence_time(r.time, r["least_squares.mass_estimate"], 1.69, 0.10) <= 2 * 2.15
+
+
+def test_least_squares_on_one_sample_differences_is_biased_to_zero_by_the_encoder():
+    # q / Ts² = 383 rad/s² of spikes in θt'' at 4096 counts: the regressor noise biases LS to ~0 kg,
+    # even with a noise-free strain gauge; the same data give the mass over ±20 samples
+    p = {"strain_gauge.noise_std": 0.0, "least_squares.difference_span": 1}
+    r = run_system(SYSTEMS / "experiment1.ssd", stop_time=2.5, parameters=p, outputs=["least_squares.mass_estimate"])
+    assert abs(r.at("least_squares.mass_estimate", 2.5)) < 0.1 * 1.69
+    p["least_squares.difference_span"] = 20
+    r = run_system(SYSTEMS / "experiment1.ssd", stop_time=2.5, parameters=p, outputs=["least_squares.mass_estimate"])
+    assert r.at("least_squares.mass_estimate", 2.5) == pytest.approx(1.69, rel=0.05)
+
+
+def test_type_3_is_identified_from_the_hit():
+    ids = ("algebraic", "least_squares")
+    r = run_system(SYSTEMS / "experiment3.ssd", stop_time=1.0, seed=0,
+                   parameters={"arm.tip_mass": 2.93, **{f"{i}.identify_from": 0.2 for i in ids}},
+                   outputs=[f"{i}.mass_estimate" for i in ids] + ["algebraic.time_since_reset"])
+    before = r.time < 0.2 - 1e-9
+    for i in ids:
+        assert np.all(r[f"{i}.mass_estimate"][before] == 0.0)  # no sample taken before the hit
+    assert r.at("algebraic.time_since_reset", 0.5) == pytest.approx(0.3, abs=0.003)
+    # Table 2, type 3, 10 %: 0.022-0.048 s in the paper; from the hit here
+    assert convergence_time(r.time, r["algebraic.mass_estimate"], 2.93, 0.10) - 0.2 < 2 * 0.048
+
+
+# The report's default-noise medians (flexfmu report paper-b, 20 seeds; README), held with 3 seeds:
+# algebraic to 5 % (types 1, 2) and least squares to 10 %, within 0.1 s.
+REPORTED = {(1, 1.150): (0.75, 1.84), (1, 1.690): (0.73, 1.86), (1, 2.930): (0.67, 1.84),
+            (2, 1.150): (0.47, 1.55), (2, 1.690): (0.49, 1.52), (2, 2.930): (0.34, 1.53)}
+
+
+@pytest.mark.parametrize("experiment,mass", sorted(REPORTED))
+def test_table_2_and_4_numbers_hold(experiment, mass):
+    times = []
+    for seed in range(3):
+        r = run_system(SYSTEMS / f"experiment{experiment}.ssd", stop_time=5.0, seed=seed,
+                       parameters={"arm.tip_mass": mass}, outputs=["algebraic.mass_estimate", "least_squares.mass_estimate"])
+        times.append((convergence_time(r.time, r["algebraic.mass_estimate"], mass, 0.05),
+                      convergence_time(r.time, r["least_squares.mass_estimate"], mass, 0.10)))
+    algebraic, least_squares = np.median(times, axis=0)
+    assert algebraic <= 0.84  # the paper's claim, beaten in every type 1-2 case
+    assert algebraic == pytest.approx(REPORTED[experiment, mass][0], abs=0.1)
+    assert least_squares == pytest.approx(REPORTED[experiment, mass][1], abs=0.1)
 
 
 def test_pick_and_place_mass_step_is_tracked_within_5_percent_in_under_1_5_s():
@@ -182,8 +224,10 @@ def test_report_writes_tables_figures_and_json(tmp_path):
     assert "## Table 2: algebraic identifier, noise default" in text
     assert "| 1.690 kg, paper | 0.33 s | 0.61 s | 1.27 s |" in text  # the paper's numbers beside ours
     assert "## Table 3" in text and "## Targets" in text
-    for fig in ("fig7_cutoff.png", "fig8_experiment1.png", "fig9_experiment2.png", "fig10_experiment3.png"):
+    assert "## Agreement with the paper" in text and "not reproduced" in text
+    for fig in ("fig3_signals.png", "fig7_cutoff.png", "fig8_experiment1.png", "fig9_experiment2.png",
+                "fig10_experiment3.png"):
         assert (tmp_path / fig).read_bytes()[:4] == b"\x89PNG"
     data = json.loads((tmp_path / "paper_b.json").read_text())
     assert len(data["targets"]) == 9 and not data["errors"]
-    assert len(data["runs"]) == 9 + 9 + 6
+    assert len(data["runs"]) == 3 * (3 + 3 + 3) + 3 + 6  # per type: quadrature, 1024, span 1; at rest; cut-offs

@@ -12,13 +12,21 @@ m is identifiable (the arm at rest: β = η = 0), m = b1/a11. The convergence te
 (σ/|E| ≤ Δ over the last M estimates) raises `converged`; with `resetting` on it also holds that
 estimate as `mass_estimate` and restarts the filters so that the next payload change is tracked.
 The filters grow like τ⁴ and A like τ⁹; they restart at the latest after `max_window` seconds,
-so a run of hours never overflows.
+so a run of hours never overflows. Both identifiers take no sample before `identify_from`: paper
+B's experiment 3 identifies the link from the hit on, and its times count from there.
 
 LeastSquaresMassIdentifier (section 4.5): recursive least squares on eq. 19,
 Γ = m (l² θt'' + g l cos θt) + ν θt' (the paper's eq. 19 drops the l of the gravity term; eq. 1
-has it), with θt' and θt'' by backward differences at the sample time, optionally with every term
-low-pass filtered by a second-order Butterworth filter of cut-off `cutoff_frequency` (eq. 20;
-scipy.signal.butter, bilinear transform). 0 means no filter.
+has it), optionally with every term low-pass filtered by a second-order Butterworth filter of
+cut-off `cutoff_frequency` (eq. 20; scipy.signal.butter, bilinear transform; 0 means no filter).
+θt' and θt'' are central differences over ±N = `difference_span` samples, and cos θt and Γ are
+taken at the same, middle sample, so the estimate lags the data by N samples:
+    θt'[k−N] = (θ[k] − θ[k−2N]) / (2 N Ts),   θt''[k−N] = (θ[k] − 2 θ[k−N] + θ[k−2N]) / (N Ts)².
+The paper says only "numerical differentiation". Differences over one sample put the encoder's
+quantization into θt'' as spikes of q/Ts² (383 rad/s² for 4096 counts, against accelerations of a
+few rad/s²): least squares then ends near 0 kg in experiments 1 and 2 whatever the strain-gauge
+noise. N = 20 (±40 ms) is the shortest of 1, 5, 10, 20 at which it converged there (measured on
+co-simulated records); it attenuates the link's mode (6 Hz for m2) by 17 % in θt''.
 """
 from __future__ import annotations
 
@@ -50,6 +58,8 @@ _COMMON = (
     Variable("gravity", "parameter", 9.81, "m/s2", "Acceleration of gravity g"),
     Variable("sample_time", "parameter", 0.002, "s", "Sample time Ts; the component must step at it"),
     Variable("initial_estimate", "parameter", 0.0, "kg", "Estimate shown until the data identify the mass"),
+    Variable("identify_from", "parameter", 0.0, "s",
+             "Time of the first sample taken (before it the identifier waits; e.g. the hit of experiment 3)"),
     Variable("motor_angle", "input", 0.0, "rad", "Measured motor angle θm (encoder)"),
     Variable("coupling_torque", "input", 0.0, "N.m", "Measured coupling torque Γ (strain gauges)"),
 )
@@ -158,7 +168,13 @@ class AlgebraicMassIdentifier(Model):
             self._sums[0] -= old
             self._sums[1] -= old * old
 
+    def _waiting(self, time: float) -> bool:
+        return time < self.identify_from - 1e-9
+
     def update_outputs(self, time: float) -> None:
+        if self._waiting(time):
+            self.mass_estimate = self.running_estimate = self._held
+            return
         new = self._sample(time)
         m, nu = new["est"]
         converged_now = new["k"] > 2 and self._converges(m)
@@ -172,6 +188,8 @@ class AlgebraicMassIdentifier(Model):
             self.mass_estimate = m
 
     def step(self, time: float, step_size: float) -> None:
+        if self._waiting(time):
+            return
         self.update_outputs(time)
         new = self._pending[1]
         m = new["est"][0]
@@ -210,6 +228,7 @@ class LeastSquaresMassIdentifier(Model):
     variables = (
         *_COMMON,
         Variable("cutoff_frequency", "parameter", 0.0, "Hz", "Cut-off of the Butterworth prefilter; 0: none"),
+        Variable("difference_span", "parameter", 20, "", "Half-width N in samples of the central differences"),
         Variable("mass_estimate", "output", 0.0, "kg", "Tip mass estimate", depends_on=_FEED),
         Variable("damping_estimate", "output", 0.0, "N.m.s/rad", "Estimate of the viscous damping ν",
                  depends_on=_FEED),
@@ -222,11 +241,14 @@ class LeastSquaresMassIdentifier(Model):
         if not 0 <= self.cutoff_frequency < nyquist:
             raise ValueError(f"parameter 'cutoff_frequency' = {self.cutoff_frequency!r} Hz: give 0 (no filter) "
                              f"or a value below the Nyquist frequency {nyquist:g} Hz")
+        if int(self.difference_span) < 1:
+            raise ValueError(f"parameter 'difference_span' = {self.difference_span!r}: give at least 1 sample")
+        self._span = int(self.difference_span)
         if self.cutoff_frequency > 0:
             self._b, self._a = prefilter_coefficients(float(self.cutoff_frequency), float(self.sample_time))
         else:
             self._b = self._a = None
-        self._state = {"thetas": (), "filt": None, "R": (0.0, 0.0, 0.0), "r": (0.0, 0.0),
+        self._state = {"samples": (), "filt": None, "R": (0.0, 0.0, 0.0), "r": (0.0, 0.0),
                        "est": (self.initial_estimate, 0.0)}
         self._pending = None
         self.update_outputs(start_time)
@@ -249,14 +271,15 @@ class LeastSquaresMassIdentifier(Model):
 
     def _advance(self, theta_m: float, gamma: float) -> dict:
         s = self._state
-        theta = theta_m - gamma / self.stiffness
-        thetas = (s["thetas"] + (theta,))[-3:]
-        new = dict(s, thetas=thetas)
-        if len(thetas) < 3:
+        n = self._span
+        samples = (s["samples"] + ((theta_m - gamma / self.stiffness, gamma),))[-(2 * n + 1):]  # eq. 3
+        new = dict(s, samples=samples)
+        if len(samples) < 2 * n + 1:
             return new
         ts, l = self.sample_time, self.link_length
-        rate = (thetas[2] - thetas[1]) / ts
-        acc = (thetas[2] - 2 * thetas[1] + thetas[0]) / (ts * ts)
+        (first, _), (theta, gamma), (last, _) = samples[0], samples[n], samples[-1]
+        rate = (last - first) / (2 * n * ts)
+        acc = (last - 2 * theta + first) / (n * ts) ** 2
         (y, p1, p2), new["filt"] = self._filter(s["filt"], (gamma, l * l * acc + self.gravity * l * math.cos(theta),
                                                             rate))
         r11, r12, r22 = s["R"]
@@ -269,12 +292,16 @@ class LeastSquaresMassIdentifier(Model):
         return new
 
     def update_outputs(self, time: float) -> None:
+        if time < self.identify_from - 1e-9:  # waiting: the initial estimate
+            return
         key = (time, self.motor_angle, self.coupling_torque)
         if self._pending is None or self._pending[0] != key:
             self._pending = (key, self._advance(self.motor_angle, self.coupling_torque))
         self.mass_estimate, self.damping_estimate = self._pending[1]["est"]
 
     def step(self, time: float, step_size: float) -> None:
+        if time < self.identify_from - 1e-9:
+            return
         self.update_outputs(time)
         self._state = self._pending[1]
         self._pending = None

@@ -1,8 +1,12 @@
 """`flexfmu report paper-b`: paper B's Tables 2 to 4 and Figs 7 to 10 rebuilt from co-simulation.
 
 Nine cases (experiment types 1-3 by the masses 1.150, 1.690, 2.930 kg) run over noise seeds at the
-strain-gauge noise levels low, default and high; each run has the three identifiers side by side
-on the same measurements. The runs go through flexfmu.sweep, so every run's signals are kept under
+strain-gauge noise levels low, default and high, with the encoder read in quadrature (4096 counts
+per revolution, systems/paper_b/encoder.ssv), and at default noise with one count per pulse (1024)
+as a sensitivity case; each run has the three identifiers side by side on the same measurements.
+In experiment type 3 the identifiers take their first sample at the hit (`identify_from`) and its
+times count from there, as the paper's do; the same runs with the identifiers started at t = 0
+(weighing the link at rest before the hit, our addition) are reported apart. The runs go through flexfmu.sweep, so every run's signals are kept under
 OUT/runs/ and a second report reuses the runs that completed. A convergence time is the time from which the estimate stays in the
 band for the rest of the run ("reach and stay", as Table 2 defines it); the run lasts 5 s, so a
 band not reached for good by then reads "> 5 s", as in the paper.
@@ -26,7 +30,8 @@ EXPERIMENTS = (1, 2, 3)
 BANDS = (0.10, 0.05, 0.02)
 IDENTIFIERS = ("algebraic", "least_squares", "filtered_least_squares")
 NOISE_LEVELS = {"low": 0.05 / 3, "default": 0.05, "high": 0.15}  # strain-gauge noise, N.m
-ENCODERS = {"1024": 2 * math.pi / 1024, "4096": 2 * math.pi / 4096}
+ENCODERS = {"4096": 2 * math.pi / 4096, "1024": 2 * math.pi / 1024}  # quadrature (the default), one count per pulse
+HIT_TIME = 0.2  # s, the hit of experiment type 3 (trajectory.hit_time in systems/paper_b/experiment3.ssd)
 HORIZON = 5.0
 CUTOFFS = (2.0, 5.0, 10.0, 15.0, 20.0, 30.0, 39.0)
 
@@ -42,6 +47,17 @@ PAPER_TABLE4 = {  # plain least squares
     2: {1.150: (1.30, 1.45, 2.94), 1.690: (1.30, 1.46, None), 2.930: (1.40, 1.42, 2.95)},
     3: {1.150: (1.92, 4.27, None), 1.690: (3.27, None, None), 2.930: (0.49, 3.70, None)},
 }
+
+
+def within_factor_2(ours: float, paper: float | None) -> str:
+    """Whether a cell is reproduced: both '> 5 s', or both finite and within a factor of 2."""
+    paper = math.inf if paper is None else paper
+    if math.isinf(ours) and math.isinf(paper):
+        return "yes (both > 5 s)"
+    if math.isinf(ours) or math.isinf(paper) or math.isnan(ours):
+        return "not reproduced"
+    ratio = ours / paper if paper > 0 else math.inf
+    return f"x{ratio:.2f}" + ("" if 0.5 <= ratio <= 2 else " not reproduced")
 
 
 def convergence_time(time: np.ndarray, estimate: np.ndarray, mass: float, band: float) -> float:
@@ -61,8 +77,10 @@ class ConvergenceTime:
     band: float
 
     def __call__(self, result: Any, params: dict[str, Any]) -> float:
+        """Counted from the identifier's first sample (the hit, in experiment type 3)."""
+        start = float(params.get(f"{self.identifier}.identify_from", 0.0))
         return convergence_time(result.time, result[f"{self.identifier}.mass_estimate"], float(params["arm.tip_mass"]),
-                                self.band)
+                                self.band) - start
 
 
 @dataclass(frozen=True)
@@ -92,16 +110,24 @@ def run_sweeps(out: Path, seeds: int, workers: int, levels: tuple[str, ...], hor
     """The report's runs, through flexfmu.sweep (resumable: a second report reuses finished runs)."""
     from ..sweeps import sweep
 
-    plans = []  # (name, system, grid, seeds, case fields that the grid does not carry)
+    plans = []  # (name, system, grid, seeds)
     for e in EXPERIMENTS:
+        # type 3: the identifiers start at the hit, and the run lasts the horizon after it
+        start = {f"{i}.identify_from": [HIT_TIME] for i in IDENTIFIERS} if e == 3 else {}
         plans.append((f"experiment{e}", e, {"arm.tip_mass": MASSES,
                                             "strain_gauge.noise_std": [NOISE_LEVELS[lv] for lv in levels],
-                                            "encoder.quantization": [ENCODERS["1024"]]}, seeds))
-        plans.append((f"experiment{e}_4096", e, {"arm.tip_mass": MASSES,
+                                            "encoder.quantization": [ENCODERS["4096"]], **start}, seeds))
+        plans.append((f"experiment{e}_1024", e, {"arm.tip_mass": MASSES,
                                                  "strain_gauge.noise_std": [NOISE_LEVELS["default"]],
-                                                 "encoder.quantization": [ENCODERS["4096"]]}, seeds))
+                                                 "encoder.quantization": [ENCODERS["1024"]], **start}, seeds))
+        plans.append((f"experiment{e}_span1", e, {"arm.tip_mass": MASSES,
+                                                  "strain_gauge.noise_std": [NOISE_LEVELS["default"]],
+                                                  "encoder.quantization": [ENCODERS["4096"]],
+                                                  "least_squares.difference_span": [1], **start}, seeds))
+    plans.append(("experiment3_at_rest", 3, {"arm.tip_mass": MASSES, "strain_gauge.noise_std": [NOISE_LEVELS["default"]],
+                                             "encoder.quantization": [ENCODERS["4096"]]}, seeds))
     plans.append(("cutoff", 1, {"arm.tip_mass": [2.930], "strain_gauge.noise_std": [NOISE_LEVELS["default"]],
-                                "encoder.quantization": [ENCODERS["1024"]],
+                                "encoder.quantization": [ENCODERS["4096"]],
                                 "filtered_least_squares.cutoff_frequency": [c for c in CUTOFFS if c != 10.0]},
                   cutoff_seeds))
     level_of = {v: k for k, v in NOISE_LEVELS.items()}
@@ -109,13 +135,16 @@ def run_sweeps(out: Path, seeds: int, workers: int, levels: tuple[str, ...], hor
     results = []
     for name, e, grid, n in plans:
         print(f"  {name}: {math.prod(len(v) for v in grid.values()) * n} runs")
+        stop = horizon + (HIT_TIME if name.startswith("experiment3") and "algebraic.identify_from" in grid else 0.0)
         sw = sweep(SYSTEMS / f"experiment{e}.ssd", grid, n, out=out / "runs" / name, metrics=METRICS,
-                   stop_time=horizon, outputs=OUTPUTS, workers=workers)
+                   stop_time=stop, outputs=OUTPUTS, workers=workers)
         for row in sw.rows:
             p, m = row["parameters"], row["metrics"]
             case = {"experiment": e, "mass": p["arm.tip_mass"], "seed": row["seed"],
                     "noise": level_of[p["strain_gauge.noise_std"]], "encoder": encoder_of[p["encoder.quantization"]],
                     "cutoff": p.get("filtered_least_squares.cutoff_frequency", 10.0), "run": row["run"],
+                    "from_hit": "algebraic.identify_from" in p,
+                    "span": p.get("least_squares.difference_span", 20),
                     "store": str(sw.out / "runs" / f"{row['run']}.npz")}
             if row["status"] != "ok":
                 results.append({"case": case, "error": row["error"]})
@@ -157,17 +186,22 @@ def _cell(s: dict[str, float]) -> str:
     return f"{_fmt(s['median'])} ({s['q25']:.2f}–{hi})"
 
 
-def summarise(results: list[dict], noise: str = "default", encoder: str = "1024") -> dict[str, Any]:
+def summarise(results: list[dict], noise: str = "default", encoder: str = "4096", at_rest: bool = False,
+              span: int = 20) -> dict[str, Any]:
+    """Median convergence times per identifier, case and band; `at_rest`: experiment type 3 with the
+    identifiers started at t = 0 instead of at the hit."""
     table: dict[str, Any] = {}
     for ident in IDENTIFIERS:
         table[ident] = {}
         for e in EXPERIMENTS:
             for m in MASSES:
-                runs = _select(results, experiment=e, mass=m, noise=noise, encoder=encoder, cutoff=10.0)
+                runs = _select(results, experiment=e, mass=m, noise=noise, encoder=encoder, cutoff=10.0,
+                               from_hit=e == 3 and not at_rest, span=span)
                 table[ident][f"{e}/{m}"] = [_stats([r["times"][ident][i] for r in runs]) for i in range(len(BANDS))]
     reset = {}
     for m in MASSES:
-        runs = _select(results, experiment=1, mass=m, noise=noise, encoder=encoder, cutoff=10.0)
+        runs = _select(results, experiment=1, mass=m, noise=noise, encoder=encoder, cutoff=10.0, from_hit=False,
+                       span=span)
         reset[str(m)] = {"time": _stats([r["reset"]["time"] for r in runs]),
                          "error_percent": _stats([r["reset"]["error_percent"] for r in runs])}
     return {"convergence": table, "reset": reset}
@@ -182,7 +216,17 @@ def _table(summary: dict, ident: str, paper: dict | None) -> list[str]:
         if paper:
             lines.append(f"| {m:.3f} kg, paper | " + " | ".join(_fmt(paper[e][m][i]) for e in EXPERIMENTS
                                                              for i in range(len(BANDS))) + " |")
+            lines.append(f"| {m:.3f} kg, here / paper | " + " | ".join(
+                within_factor_2(summary["convergence"][ident][f"{e}/{m}"][i]["median"], paper[e][m][i])
+                for e in EXPERIMENTS for i in range(len(BANDS))) + " |")
     return lines
+
+
+def agreement(summary: dict, ident: str, paper: dict) -> tuple[int, int]:
+    """(cells reproduced within a factor of 2 or both '> 5 s', cells) of one table."""
+    verdicts = [within_factor_2(summary["convergence"][ident][f"{e}/{m}"][i]["median"], paper[e][m][i])
+                for e in EXPERIMENTS for m in MASSES for i in range(len(BANDS))]
+    return sum("not reproduced" not in v for v in verdicts), len(verdicts)
 
 
 def targets(summary: dict) -> list[dict[str, Any]]:
@@ -192,11 +236,11 @@ def targets(summary: dict) -> list[dict[str, Any]]:
         for m in MASSES:
             ours, paper = alg[f"{e}/{m}"][1]["median"], PAPER_TABLE2[e][m][1]
             t10_alg, t10_ls = alg[f"{e}/{m}"][0]["median"], ls[f"{e}/{m}"][0]["median"]
-            ratio = math.inf if math.isinf(t10_ls) and not math.isinf(t10_alg) else (
-                t10_ls / t10_alg if t10_alg > 0 else math.inf)
+            # an LS that never converges gives no ratio: "not reproduced", never "met"
+            ratio = t10_ls / t10_alg if math.isfinite(t10_ls) and 0 < t10_alg < math.inf else math.nan
             rows.append({"experiment": e, "mass": m, "alg_5pct": ours, "paper_5pct": paper,
-                         "alg_5pct_met": bool(ours <= paper), "ls_over_alg_10pct": ratio,
-                         "speedup_met": bool(ratio >= 3)})
+                         "alg_5pct_met": bool(ours <= 0.84), "ls_over_alg_10pct": ratio,
+                         "speedup_met": bool(math.isfinite(ratio) and ratio >= 3)})
     return rows
 
 
@@ -210,8 +254,8 @@ def figs8_10_estimates(results: list[dict], out: Path) -> list[str]:
         fig, axes = plt.subplots(3, 1, sharex=True, figsize=(8, 8))
         for ax, ident in zip(axes, IDENTIFIERS):
             for m in MASSES:
-                runs = [r for r in _select(results, experiment=e, mass=m, noise="default", encoder="1024",
-                                           cutoff=10.0) if r["case"]["seed"] == 0]
+                runs = [r for r in _select(results, experiment=e, mass=m, noise="default", encoder="4096",
+                                           cutoff=10.0, from_hit=e == 3, span=20) if r["case"]["seed"] == 0]
                 if not runs:
                     continue
                 data = np.load(runs[0]["case"]["store"])
@@ -224,9 +268,44 @@ def figs8_10_estimates(results: list[dict], out: Path) -> list[str]:
             ax.grid(alpha=0.3)
         axes[0].legend(fontsize=7, loc="lower right")
         axes[-1].set_xlabel("time (s)")
-        fig.suptitle(f"Fig. {fig_no}: experiment type {e}, default noise, 1024-pulse encoder")
+        fig.suptitle(f"Fig. {fig_no}: experiment type {e}" + (" (identified from the hit at 0.2 s)" if e == 3 else "")
+                     + ", default noise, encoder 4096 counts/rev")
         names.append(save_figure(fig, out, f"fig{fig_no}_experiment{e}.png"))
     return names
+
+
+def fig3_signals(out: Path, seed: int = 0) -> str:
+    """Fig. 3 from a co-simulated type-1 run (m2, default sensors): θt estimate (eq. 3), its first and
+    second numerical derivatives at Ts (the paper's "important discontinuities" from the encoder),
+    beside the central differences over ±20 samples that our least squares uses, and Γ."""
+    from ..master.run import run_system
+
+    plt = pyplot()
+    r = run_system(SYSTEMS / "experiment1.ssd", stop_time=HORIZON, seed=seed, parameters={"arm.tip_mass": 1.690},
+                   outputs=["encoder.measured_value", "strain_gauge.measured_value"])
+    t, gamma = r.time, r["strain_gauge.measured_value"]
+    ts, c, n = 0.002, 2498.2, 20
+    theta = r["encoder.measured_value"] - gamma / c
+    fig, axes = plt.subplots(4, 1, sharex=True, figsize=(8, 9))
+    axes[0].plot(t, np.degrees(theta), linewidth=1)
+    axes[0].set_ylabel("θt estimate (deg)")
+    axes[1].plot(t[1:], np.diff(theta) / ts, linewidth=0.6, label="difference over one sample")
+    axes[1].plot(t[n:-n], (theta[2 * n:] - theta[:-2 * n]) / (2 * n * ts), linewidth=1.2, label="over ±20 samples")
+    axes[1].set_ylabel("dθt/dt (rad/s)")
+    axes[2].plot(t[1:-1], np.diff(theta, 2) / ts ** 2, linewidth=0.6, label="difference over one sample")
+    axes[2].plot(t[n:-n], (theta[2 * n:] - 2 * theta[n:-n] + theta[:-2 * n]) / (n * ts) ** 2, linewidth=1.2,
+                 label="over ±20 samples")
+    axes[2].set_ylabel("d²θt/dt² (rad/s²)")
+    axes[3].plot(t, gamma, linewidth=0.8)
+    axes[3].set_ylabel("Γ (N.m)")
+    axes[3].set_xlabel("time (s)")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    axes[1].legend(fontsize=7)
+    axes[2].legend(fontsize=7)
+    fig.suptitle("Fig. 3: signals of the identification, experiment type 1, 1.69 kg, 4096 counts/rev, "
+                 "strain gauge 0.05 N.m", fontsize=9)
+    return save_figure(fig, out, "fig3_signals.png")
 
 
 def fig7_cutoff(sweep: dict[float, list[dict[str, float]]], reference: dict[str, Any], out: Path) -> str:
@@ -263,30 +342,58 @@ def fig7_cutoff_sweep(results: list[dict]) -> dict[float, list[dict[str, float]]
     """Fig. 7's data: the filtered least squares' convergence times (each band) against the cut-off,
     experiment type 1 with m3, default noise."""
     return {c: [_stats([r["times"]["filtered_least_squares"][i]
-                        for r in _select(results, experiment=1, mass=2.930, noise="default", encoder="1024", cutoff=c)])
+                        for r in _select(results, experiment=1, mass=2.930, noise="default", encoder="4096", cutoff=c,
+                                         span=20)])
                 for i in range(len(BANDS))] for c in CUTOFFS}
 
 
 def markdown(results: list[dict], errors: list[dict], summaries: dict[str, Any], main: dict[str, Any],
              goal: list[dict[str, Any]], figures: list[str], seeds: int, horizon: float,
              levels: tuple[str, ...]) -> str:
-    """report.md: Tables 2-4 per noise level, the quadrature encoder, Table 3, the targets, the figures."""
+    """report.md: Tables 2-4 per noise level with the paper's cells and their agreement, the 1024-count
+    encoder, type 3 at rest, Table 3, the targets, the figures."""
     md = ["# Paper B rebuilt: tip-mass identification of a flexible link under gravity", "",
           f"{len(results)} co-simulations ({len(errors)} failed; every run's signals under runs/), "
           f"{seeds} noise seeds per case, horizon "
           f"{horizon:g} s. Cells: median convergence time over seeds (interquartile range). A convergence "
           "time is when the estimate reaches its band around the true mass and stays in it to the end of the "
-          "run; '> 5 s' means it did not. Encoder 1024 pulses/rev counted once per pulse (6.14 mrad); strain "
-          "gauge noise (standard deviation) low 0.017, default 0.05, high 0.15 N.m, offset 0.02 N.m. "
-          "Plant and identifiers: systems/paper_b/*.ssd.", ""]
+          "run; '> 5 s' means it did not. Type 3 times count from the hit (the identifiers take their first "
+          "sample there). Below each paper row: ours / paper, 'not reproduced' beyond a factor of 2 or where "
+          "only one of the two converged. Encoder 1024 pulses/rev read in quadrature, 4096 counts/rev "
+          "(1.53 mrad); strain gauge noise (standard deviation) low 0.017, default 0.05, high 0.15 N.m, "
+          "offset 0.02 N.m. Least squares: central differences over ±20 samples "
+          "(flexfmu/models/mass_identifiers.py says why). Plant and identifiers: systems/paper_b/*.ssd.", ""]
     for level in levels:
         s = summaries[level]
         md += [f"## Table 2: algebraic identifier, noise {level}", "", *_table(s, "algebraic", PAPER_TABLE2), ""]
         md += [f"## Table 4: least squares, noise {level}", "", *_table(s, "least_squares", PAPER_TABLE4), ""]
         md += [f"### Least squares with a 10 Hz Butterworth prefilter, noise {level}", "",
                *_table(s, "filtered_least_squares", None), ""]
-    md += ["## Encoder counting all quadrature edges (4096 steps/rev), default noise", "",
-           *_table(summaries["default/4096"], "algebraic", PAPER_TABLE2), ""]
+    md += ["## Agreement with the paper (default noise)", "", "| table | cells within 2x or both > 5 s |", "|---|---|"]
+    for name, ident, paper in (("Table 2, algebraic", "algebraic", PAPER_TABLE2),
+                               ("Table 4, least squares", "least_squares", PAPER_TABLE4)):
+        ok, n = agreement(main, ident, paper)
+        md.append(f"| {name} | {ok} of {n} |")
+    md += ["", "## Encoder counted once per pulse (1024 counts/rev, 6.14 mrad), default noise", "",
+           "### Algebraic identifier", "", *_table(summaries["default/1024"], "algebraic", PAPER_TABLE2), "",
+           "### Least squares", "", *_table(summaries["default/1024"], "least_squares", PAPER_TABLE4), ""]
+    md += ["## Least squares on differences over one sample (difference_span 1), default noise", "",
+           "What 'numerical differentiation' at Ts gives: the encoder's counts put spikes of q/Ts² "
+           "(383 rad/s² at 4096 counts) into θt'', and the noise in the regressor biases the estimate "
+           "towards 0 kg in types 1 and 2. In type 3 the motor is blocked (no count changes) and θt'' holds "
+           "the strain-gauge noise differentiated twice, √6 σ / (c Ts²) = 12 rad/s² at 0.05 N.m, against "
+           "0.03 rad/s² over ±20 samples: there the default least squares identifies the static load "
+           "within 2N samples (0.08 s), faster than the paper's 0.49-3.27 s, and this one not at all.", "",
+           *_table(summaries["default/span1"], "least_squares", PAPER_TABLE4), ""]
+    md += ["## Ours: type 3 identified from t = 0, weighing the link at rest before the hit", "",
+           "Not the paper's experiment (its times describe the link perturbed by the hit): the static "
+           "load alone gives the mass. Times from t = 0.", "",
+           "| payload | algebraic 10 / 5 / 2 % | least squares 10 / 5 / 2 % |", "|---|---|---|"]
+    rest = summaries["default/at_rest"]["convergence"]
+    for m in MASSES:
+        md.append(f"| {m:.3f} kg | " + " | ".join(" / ".join(_fmt(x["median"]) for x in rest[i][f"3/{m}"])
+                                                  for i in ("algebraic", "least_squares")) + " |")
+    md.append("")
     md += ["## Table 3: convergence test (Δ = 0.015, M = 150) on experiment type 1, default noise", "",
            "| payload | first convergence here | paper | error here | paper |", "|---|---|---|---|---|"]
     for m in MASSES:
@@ -294,12 +401,14 @@ def markdown(results: list[dict], errors: list[dict], summaries: dict[str, Any],
         md.append(f"| {m:.3f} kg | {_cell(r['time'])} | {PAPER_TABLE3[m][0]:.2f} s | "
                   f"{r['error_percent']['median']:.2f} % ({r['error_percent']['q25']:.2f}–"
                   f"{r['error_percent']['q75']:.2f}) | {PAPER_TABLE3[m][1]:.2f} % |")
-    md += ["", "## Targets (default noise, 1024-pulse encoder)", "",
-           "| case | algebraic 5 % here | paper | met | LS 10 % / algebraic 10 % | ≥ 3 |", "|---|---|---|---|---|---|"]
+    md += ["", "## Targets (default noise, 4096 counts/rev): algebraic to 5 % in at most 0.84 s; LS 10 % / "
+           "algebraic 10 % at least 3", "",
+           "| case | algebraic 5 % here | paper | ≤ 0.84 s | LS 10 % / algebraic 10 % | ≥ 3 |",
+           "|---|---|---|---|---|---|"]
     for g in goal:
+        ratio = "not reproduced (LS > 5 s)" if math.isnan(g["ls_over_alg_10pct"]) else f"{g['ls_over_alg_10pct']:.1f}"
         md.append(f"| type {g['experiment']}, {g['mass']:.3f} kg | {_fmt(g['alg_5pct'])} | {_fmt(g['paper_5pct'])} | "
-                  f"{'yes' if g['alg_5pct_met'] else 'no'} | {g['ls_over_alg_10pct']:.1f} | "
-                  f"{'yes' if g['speedup_met'] else 'no'} |")
+                  f"{'yes' if g['alg_5pct_met'] else 'no'} | {ratio} | {'yes' if g['speedup_met'] else 'no'} |")
     md += ["", "## Figures", "", *[f"![{f}]({f})" for f in figures], ""]
     if errors:
         md += ["## Failed runs", "", *[f"- {e['case']}: {e['error']}" for e in errors], ""]
@@ -318,12 +427,14 @@ def report(out: Path, seeds: int = 20, workers: int | None = None, levels: tuple
     results = run_sweeps(out, seeds, workers, levels, horizon, cutoff_seeds)
     errors = [r for r in results if "error" in r]
     summaries = {level: summarise(results, level) for level in levels}
-    summaries["default/4096"] = summarise(results, "default", "4096")
+    summaries["default/1024"] = summarise(results, "default", "1024")
+    summaries["default/at_rest"] = summarise(results, "default", "4096", at_rest=True)
+    summaries["default/span1"] = summarise(results, "default", "4096", span=1)
     main = summaries["default"] if "default" in summaries else summaries[levels[0]]
     sweep = fig7_cutoff_sweep(results)
     refs = {"least squares": main["convergence"]["least_squares"]["1/2.93"],
             "algebraic": main["convergence"]["algebraic"]["1/2.93"]}
-    figures = figs8_10_estimates(results, out) + [fig7_cutoff(sweep, refs, out)]
+    figures = [fig3_signals(out)] + figs8_10_estimates(results, out) + [fig7_cutoff(sweep, refs, out)]
     goal = targets(main)
     (out / "report.md").write_text(markdown(results, errors, summaries, main, goal, figures, seeds, horizon, levels))
     (out / "paper_b.json").write_text(json.dumps(_json_safe({
