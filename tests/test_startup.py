@@ -54,7 +54,8 @@ print(json.dumps({"rows": rows, "heavy": heavy}))
 # inputs that exercise each model: measurements that move, a design switch, identifier signals
 CONTROLLER_INPUTS = [{"payload_position_measured": 0.01 * k, "hub_rate_measured": -0.02 * k, "reference": 0.1,
                       "design_length": 0.0 if k < 5 else 0.06} for k in range(10)]
-IDENTIFIER_INPUTS = [{"motor_angle": 0.3 + 0.01 * k * k, "coupling_torque": 2.0 + 0.1 * k} for k in range(40)]
+IDENTIFIER_INPUTS = [{"motor_angle": 0.3 + 0.01 * k * k, "coupling_torque": 2.0 + 0.1 * k}
+                     for k in range(80)]  # least squares estimates from its 41st sample on (±20)
 SUPERVISOR_INPUTS = [{"detected": True, "critical_frequency": 2.0, "critical_damping": 0.01,
                       "critical_amplitude": 0.01, "updates": k + 1} for k in range(8)]
 CASES = {  # FMU: (settings, inputs, step, what the stored values spare it)

@@ -316,8 +316,9 @@ def fig7_cutoff(sweep: dict[float, list[dict[str, float]]], reference: dict[str,
     for i, b in enumerate(BANDS):
         y = [min(sweep[c][i]["median"], HORIZON + 0.5) for c in cut]
         ax.plot(cut, y, marker="o", label=f"filtered LS, {int(100 * b)} %")
-    for name, stats in reference.items():
-        ax.axhline(min(stats[0]["median"], HORIZON + 0.5), linestyle="--", linewidth=1, label=f"{name}, 10 %")
+    for k, (name, stats) in enumerate(reference.items()):
+        ax.axhline(min(stats[0]["median"], HORIZON + 0.5), color=f"C{len(BANDS) + k}", linestyle="--", linewidth=1,
+                   label=f"{name}, 10 %")
     ax.axhline(HORIZON, color="grey", linewidth=0.6)
     ax.text(cut[0], HORIZON + 0.05, "> 5 s (not reached)", fontsize=7, color="grey")
     ax.set_xlabel("prefilter cut-off (Hz)")
