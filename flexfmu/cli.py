@@ -310,6 +310,11 @@ def cmd_report(args: argparse.Namespace) -> int:
 
         print(f"wrote {report_adaptive(args.out, seeds=args.seeds if args.seeds != 20 else 10, workers=args.workers)}")
         return EXIT_OK
+    if args.paper == "adaptive-b":
+        from .reports.adaptive_b import report as report_adaptive_b
+
+        print(f"wrote {report_adaptive_b(args.out, seeds=args.seeds, workers=args.workers)}")
+        return EXIT_OK
     if args.paper == "paper-a-lqg":
         from .reports.paper_a_lqg import report as report_a
 
@@ -430,7 +435,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_export)
 
     p = add("report", help="rebuild a paper's tables and figures from co-simulation")
-    p.add_argument("paper", choices=["paper-a-adaptive", "paper-a-lqg", "paper-b"])
+    p.add_argument("paper", choices=["adaptive-b", "paper-a-adaptive", "paper-a-lqg", "paper-b"])
     p.add_argument("--out", type=Path, required=True, help="directory for report.md, figures and JSON")
     p.add_argument("--seeds", type=int, default=20, help="noise seeds per case (default 20; paper-a-adaptive 10)")
     p.add_argument("--workers", type=_positive, help="worker processes (default: one per core)")

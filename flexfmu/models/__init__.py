@@ -13,7 +13,8 @@ _MODULES = {
     "AlgebraicMassIdentifier": "mass_identifiers", "EspritIdentifier": "esprit_identifier",
     "GravityArm": "gravity_arm", "LeastSquaresMassIdentifier": "mass_identifiers",
     "LqgController": "lqg_controller", "MotorServo": "motor_servo", "PendulumArm": "pendulum_arm",
-    "Scenario": "scenario", "Sensor": "sensor", "Supervisor": "supervisor", "Trajectory": "trajectory",
+    "Scenario": "scenario", "Sensor": "sensor", "Supervisor": "supervisor", "TipController": "tip_controller",
+    "Trajectory": "trajectory",
     "UdpGateway": "..gateway.udp_gateway",  # beside the protocol it speaks
 }
 __all__ = sorted(_MODULES)
