@@ -21,11 +21,13 @@ INTERESTING = {
     "Supervisor": {"persistence": 45, "tolerance": 10.0},
     # the Butterworth prefilter: scipy.signal, which a portable build bundles as a declared runtime import
     "LeastSquaresMassIdentifier": {"cutoff_frequency": 10.0, "motor_angle": 0.3, "coupling_torque": 2.0},
+    # a reference 0.2 rad below where the motor and the link rest: the command moves
+    "TipController": {"reference": 1.37},
     # against `flexfmu device sensor` on the default port (started by tests/conftest.py)
     "UdpGateway": {"device_parameters": "delay=0.03;noise_std=0.1;sample_period=0.01;seed=7", "u_1": 0.25},
 }
 # Communication steps for FMUs that accept only their own (the others take any).
-STEP_SIZE = {"LqgController": 1 / 60, "EspritIdentifier": 1 / 60}
+STEP_SIZE = {"LqgController": 1 / 60, "EspritIdentifier": 1 / 60, "TipController": 0.002}
 
 
 @contextlib.contextmanager

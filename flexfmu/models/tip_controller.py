@@ -38,7 +38,7 @@ _FEED = ("reference", "motor_angle", "coupling_torque")
 class TipController(Model):
     """State-feedback vibration control of the gravity arm's tip, with a Kalman filter, re-designed on line."""
 
-    default_stop_time = 3.0
+    default_stop_time = 2.0  # 1000 steps: fmpy's simulate_fmu steps at stepSize up to 1000 of them
     fixed_step = 0.002
     variable_step = False
     runtime_imports = ("control",)  # a design for a mass the build did not store
