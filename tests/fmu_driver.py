@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import tempfile
 from pathlib import Path
 from typing import Any, Iterator
 
@@ -34,7 +35,8 @@ STEP_SIZE = {"LqgController": 1 / 60, "EspritIdentifier": 1 / 60, "TipController
 def instance(fmu: Path, settings: dict[str, Any] | None = None, logger=None, name: str = "probe") -> Iterator[Any]:
     """An initialized instance with `settings` applied; yields (slave, model description)."""
     md = read_model_description(str(fmu))
-    unzipped = extract(str(fmu))
+    folder = tempfile.TemporaryDirectory(prefix="fmu_driver_")  # removed once the instance is freed
+    unzipped = extract(str(fmu), folder.name)
     slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
                       instanceName=name)
     callbacks = None
@@ -61,6 +63,7 @@ def instance(fmu: Path, settings: dict[str, Any] | None = None, logger=None, nam
     finally:
         slave.terminate()
         slave.freeInstance()
+        folder.cleanup()
 
 
 def real_outputs(md: Any) -> list[Any]:

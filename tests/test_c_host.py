@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -36,10 +37,11 @@ def run_in_c(importer: Path, fmu: Path, settings: dict, step: float = STEP, env:
             args.append(f"s{v.valueReference}={value}")
         elif v.type == "Real":
             args.append(f"{v.valueReference}={value!r}")
-    unzipped = extract(str(fmu))
-    return subprocess.run([*prefix, str(importer), unzipped, md.coSimulation.modelIdentifier, md.guid, repr(step), str(STEPS),
-                           ",".join(str(v.valueReference) for v in outputs), *args],
-                          env={} if env is None else env, cwd=cwd, capture_output=True, text=True, timeout=120)
+    with tempfile.TemporaryDirectory(prefix="c_host_") as unzipped:  # a whole system with portable FMUs is 0.5 GB
+        extract(str(fmu), unzipped)
+        return subprocess.run([*prefix, str(importer), unzipped, md.coSimulation.modelIdentifier, md.guid, repr(step),
+                               str(STEPS), ",".join(str(v.valueReference) for v in outputs), *args],
+                              env={} if env is None else env, cwd=cwd, capture_output=True, text=True, timeout=120)
 
 
 def reference(fmu: Path, settings: dict, step: float = STEP) -> list[list[float]]:
