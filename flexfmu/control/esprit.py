@@ -53,14 +53,6 @@ def complement(U: np.ndarray, tolerance: float = 1e-10) -> np.ndarray:
     return W[:, rank:]
 
 
-def project_out(Y: np.ndarray, U: np.ndarray) -> np.ndarray:
-    """Y Π⊥ with Π⊥ the projection onto the orthogonal complement of U's row space."""
-    if U.size == 0 or not np.any(U):
-        return Y
-    N = complement(U)
-    return (Y @ N) @ N.T
-
-
 def order_by_floor(s: np.ndarray, floor_factor: float = 4.0, max_order: int = 12) -> int:
     """Singular values above `floor_factor` times the noise floor (the median of the lower half)."""
     floor = np.median(s[len(s) // 2:]) if len(s) > 1 else 0.0
@@ -153,7 +145,8 @@ def esprit(y: np.ndarray, u: np.ndarray | None, sample_time: float, rows: int = 
     y = y - y.mean(axis=0)
     Y = hankel(y, rows)
     U = hankel(np.asarray(u, dtype=float) - np.mean(u, axis=0), rows) if u is not None and np.ptp(u) > 0 else None
-    if U is not None and np.any(U):
+    projected = U is not None and bool(np.any(U))
+    if projected:  # Y Π⊥ = (Y N) Nᵀ
         N = complement(U)
         P, s = projected_singular(Y, N)
         Yp = (Y @ N) @ N.T
@@ -162,7 +155,7 @@ def esprit(y: np.ndarray, u: np.ndarray | None, sample_time: float, rows: int = 
         P, s = left_singular(Yp)
     # total least squares needs [P1 P2] to have at least 2n rows: P1 has rows - 1 block rows
     max_order = min(max_order, (rows - 1) * y.shape[1] // 2)
-    if Yp is not Y and rule == "floor":
+    if projected and rule == "floor":
         # Under a moving reference the order is max_order: the model over-fits and the critical
         # region and the mode shares pick the pole. The floor rule read on the singular values the
         # projection leaves gives a low order there, and a biased frequency: 1.90 Hz for the 2.0 Hz

@@ -103,25 +103,18 @@ def tip_design(mass: float, damping_ratio: float = 0.7, bandwidth_ratio: float =
 GRID_RATIO = 1.02  # consecutive masses of the bank: a design is at most 1 % off the mass it serves
 
 
-def grid_mass(mass: float, ratio: float = GRID_RATIO) -> float:
-    """The bank's mass nearest `mass`: ratio**k."""
-    return ratio ** round(math.log(mass) / math.log(ratio))
+def grid_index(mass: float, ratio: float = GRID_RATIO) -> int:
+    """k of the bank's mass ratio**k nearest `mass`."""
+    return round(math.log(mass) / math.log(ratio))
 
 
 @precomputed
-def design_bank(low: float = 0.2, high: float = 10.0, ratio: float = GRID_RATIO, damping_ratio: float = 0.7,
-                bandwidth_ratio: float = 1.0, length: float = 1.045, stiffness: float = 2498.2,
-                link_damping: float = 0.2, gravity: float = 9.81, angle: float = math.pi / 4,
-                inertia: float = 0.12, friction: float = 0.5, kp: float = 3000.0, ki: float = 15000.0,
-                kd: float = 40.0, encoder_step: float = 2 * math.pi / 4096, torque_noise: float = 0.05,
-                disturbance: float = 1.0, sample_time: float = 0.002) -> dict[int, TipDesign]:
-    """Designs for the masses ratio**k from `low` to `high` kg (198 of them by default, 1.4 s to
-    compute, stored in the FMU at build time): an adapting controller switches among them without
-    computing or importing anything."""
+def design_bank(low: float, high: float, ratio: float, *settings: float) -> dict[int, TipDesign]:
+    """Designs for the masses ratio**k from `low` to `high` kg, each `tip_design(ratio**k, *settings)`
+    (198 of them for 0.2-10 kg in 2 % steps, 1.4 s to compute, stored in the FMU at build time): an
+    adapting controller switches among them without computing or importing anything."""
     first, last = math.ceil(math.log(low) / math.log(ratio)), math.floor(math.log(high) / math.log(ratio))
-    rest = (damping_ratio, bandwidth_ratio, length, stiffness, link_damping, gravity, angle, inertia, friction,
-            kp, ki, kd, encoder_step, torque_noise, disturbance, sample_time)
-    return {k: tip_design(ratio ** k, *rest) for k in range(first, last + 1)}
+    return {k: tip_design(ratio ** k, *settings) for k in range(first, last + 1)}
 
 
 def closed_loop_poles(design: TipDesign, plant: TipDesign) -> np.ndarray:

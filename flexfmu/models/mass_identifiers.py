@@ -66,6 +66,11 @@ _COMMON = (
 _FEED = ("motor_angle", "coupling_torque")
 
 
+def _waiting(identifier: Model, time: float) -> bool:
+    """Before `identify_from`: the identifier takes no sample yet."""
+    return time < identifier.identify_from - 1e-9
+
+
 class AlgebraicMassIdentifier(Model):
     """Algebraic on-line identifier of the tip mass (paper B, eqs 3, 10, 15-18)."""
 
@@ -168,11 +173,8 @@ class AlgebraicMassIdentifier(Model):
             self._sums[0] -= old
             self._sums[1] -= old * old
 
-    def _waiting(self, time: float) -> bool:
-        return time < self.identify_from - 1e-9
-
     def update_outputs(self, time: float) -> None:
-        if self._waiting(time):
+        if _waiting(self, time):
             self.mass_estimate = self.running_estimate = self._held
             return
         new = self._sample(time)
@@ -188,7 +190,7 @@ class AlgebraicMassIdentifier(Model):
             self.mass_estimate = m
 
     def step(self, time: float, step_size: float) -> None:
-        if self._waiting(time):
+        if _waiting(self, time):
             return
         self.update_outputs(time)
         new = self._pending[1]
@@ -292,7 +294,7 @@ class LeastSquaresMassIdentifier(Model):
         return new
 
     def update_outputs(self, time: float) -> None:
-        if time < self.identify_from - 1e-9:  # waiting: the initial estimate
+        if _waiting(self, time):  # the initial estimate
             return
         key = (time, self.motor_angle, self.coupling_torque)
         if self._pending is None or self._pending[0] != key:
@@ -300,7 +302,7 @@ class LeastSquaresMassIdentifier(Model):
         self.mass_estimate, self.damping_estimate = self._pending[1]["est"]
 
     def step(self, time: float, step_size: float) -> None:
-        if time < self.identify_from - 1e-9:
+        if _waiting(self, time):
             return
         self.update_outputs(time)
         self._state = self._pending[1]

@@ -84,11 +84,11 @@ class TipController(Model):
 
     def _design(self, mass: float):
         """The bank's design nearest `mass` (within 1 %), or one computed for it outside the bank."""
-        from ..control.tip_design import GRID_RATIO, design_bank, tip_design
+        from ..control.tip_design import GRID_RATIO, design_bank, grid_index, tip_design
 
         if self._bank is None:
             self._bank = design_bank(0.2, 10.0, GRID_RATIO, *self._settings())
-        k = round(math.log(mass) / math.log(GRID_RATIO))
+        k = grid_index(mass)
         if k not in self._bank:
             return tip_design(float(mass), *self._settings())
         # the bank's gains, and the mass itself for the feed-forward and the filter's gravity input
@@ -106,26 +106,25 @@ class TipController(Model):
         self._blend_start = 0.0
         self._last_reference = (self.reference, self.reference)  # θt* one and two samples ago
         self.design_mass, self.redesigns = self._active.mass, 0
-        self._ref = self._reference(self._active, self._last_reference)
+        self._ref = self._reference(self._active.mass, self.reference)
         self._previous_ref: list[float] | None = None
         motor = self._ref[0]
         self._x = [motor, 0.0, self._ref[2], self.reference, 0.0]  # at rest on the reference
         self._pending = None
         self.update_outputs(start_time)
 
-    def _reference(self, design, history: tuple[float, float]) -> list[float]:
+    def _reference(self, mass: float, angle: float, integral: float | None = None) -> list[float]:
         """[θm*(k−1), θm*(k−2), z*]: the motor reference's two last values and the servo integral
-        along it, for `design`'s mass, started at rest on the reference `history` (θt* at k−1, k−2)."""
-        m1 = self._motor_reference(design.mass, history[0], 0.0, 0.0)
-        return [m1, m1, self._load(design.mass, history[0], 0.0, 0.0) / self.servo_ki]
+        along it, for tip mass `mass`, at rest on the reference angle `angle`; z* is the static
+        load's unless `integral` is given."""
+        load = self._load(mass, angle, 0.0, 0.0)
+        motor = angle + load / self.stiffness
+        return [motor, motor, load / self.servo_ki if integral is None else integral]
 
     def _load(self, mass: float, angle: float, rate: float, acceleration: float) -> float:
         """Γ* = m l² θt*'' + ν θt*' + m g l cos θt*: eq. 1 along the reference."""
         l = self.link_length
         return mass * (l * l * acceleration + self.gravity * l * math.cos(angle)) + self.link_damping * rate
-
-    def _motor_reference(self, mass: float, angle: float, rate: float, acceleration: float) -> float:
-        return angle + self._load(mass, angle, rate, acceleration) / self.stiffness
 
     def _command(self, design, ref: list[float], x: list[float], angle: float, rate: float,
                  acceleration: float) -> tuple[float, float, float]:
@@ -150,7 +149,8 @@ class TipController(Model):
         e_torque = self.coupling_torque - self.stiffness * (x[0] - x[3])
         return [xi + m[0] * e_angle + m[1] * e_torque for xi, m in zip(x, d.M)]
 
-    def _compute(self, time: float) -> tuple[list[float], float]:
+    def _compute(self, time: float) -> tuple[list[float], float, tuple, tuple | None]:
+        """(x̂, u, and the active and the blended-out design's (u, θm*, e*))."""
         x = self._corrected()
         (r1, r2), ts = self._last_reference, self.sample_time
         rate, acceleration = (self.reference - r1) / ts, (self.reference - 2 * r1 + r2) / (ts * ts)
@@ -179,11 +179,9 @@ class TipController(Model):
         self._active = self._design(m)
         # the new design's reference: its own motor reference, and the servo integral moved by the
         # change of the static load it expects, so that its servo error starts where the old one is
-        ref = self._reference(self._active, self._last_reference)
-        old_load = self._load(self._previous.mass, self._last_reference[0], 0.0, 0.0)
-        ref[2] = self._previous_ref[2] + (self._load(self._active.mass, self._last_reference[0], 0.0, 0.0)
-                                          - old_load) / self.servo_ki
-        self._ref = ref
+        angle = self._last_reference[0]
+        change = self._load(self._active.mass, angle, 0.0, 0.0) - self._load(self._previous.mass, angle, 0.0, 0.0)
+        self._ref = self._reference(self._active.mass, angle, self._previous_ref[2] + change / self.servo_ki)
         self.design_mass, self.redesigns = self._active.mass, self.redesigns + 1
 
     def step(self, time: float, step_size: float) -> None:
