@@ -40,18 +40,16 @@ def limited_device():
     threads = []
 
     def start(requests: int) -> int:
-        port = free_port()
-        t = threading.Thread(target=serve, args=("sensor", port), kwargs={"requests": requests}, daemon=True)
+        # the device binds a free port itself and reports it: a port chosen here first could be
+        # taken by another socket before the device binds it (seen once in CI: EADDRINUSE)
+        bound: list[int] = []
+        ready = threading.Event()
+        t = threading.Thread(target=serve, args=("sensor", 0), daemon=True,
+                             kwargs={"requests": requests, "on_bound": lambda port: (bound.append(port), ready.set())})
         t.start()
         threads.append(t)
-        for _ in range(400):  # until the thread has bound the port
-            with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
-                try:
-                    probe.bind(("127.0.0.1", port))
-                except OSError:
-                    break
-            threading.Event().wait(0.005)
-        return port
+        assert ready.wait(10), "the device thread did not bind a port"
+        return bound[0]
 
     yield start
     for t in threads:

@@ -19,7 +19,7 @@ import subprocess
 import sys
 import time as clock
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Callable
 
 from .. import models
 from ..model import Model
@@ -139,12 +139,17 @@ class Device:
 
 
 def serve(model: str, port: int, address: str = "127.0.0.1", requests: int | None = None,
-          key: bytes | None = None, limits: Limits = Limits()) -> None:
-    """Answer requests until interrupted (or `requests` of them)."""
+          key: bytes | None = None, limits: Limits = Limits(),
+          on_bound: Callable[[int], None] | None = None) -> None:
+    """Answer requests until interrupted (or `requests` of them). Port 0 binds a free port;
+    `on_bound` is called with the bound port before the first request is read."""
     device = Device(model, limits)  # checks the model name before anything is bound
     devices: dict[Any, Device] = {}
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.bind((address, port))
+    port = sock.getsockname()[1]
+    if on_bound is not None:
+        on_bound(port)
     sock.settimeout(min(5.0, limits.idle_timeout))
     print(f"serving {device.cls.__name__} on udp://{address}:{port}: inputs "
           f"{', '.join(f'u_{i + 1}={v.name}' for i, v in enumerate(device.inputs))}; outputs "
