@@ -10,11 +10,13 @@ from scipy.integrate import solve_ivp
 
 from flexfmu import run_system
 from flexfmu.models import AlgebraicMassIdentifier, GravityArm, LeastSquaresMassIdentifier, MotorServo, Trajectory
+from flexfmu.reports import paper_b
 from flexfmu.reports.paper_b import convergence_time
 
 SYSTEMS = Path(__file__).parent.parent / "systems" / "paper_b"
 MASSES = (1.150, 1.690, 2.930)
 C, L, G = 2498.2, 1.045, 9.81
+IDEAL_ENCODER = 10 ** 9  # lines: a count of 1.6e-9 rad
 
 
 @pytest.mark.parametrize("mass", MASSES)
@@ -24,7 +26,7 @@ def test_static_deflection_under_gravity(mass):
     arm.initialize(0.0)
     deflection = arm.motor_angle - arm.tip_angle
     assert deflection == pytest.approx(mass * G * L * math.cos(arm.tip_angle) / C, rel=1e-12)
-    assert deflection > 0.003  # 3.3 to 8.5 mrad for the three payloads: about one encoder step (6.1 mrad)
+    assert deflection > 0.003  # 3.3 to 8.5 mrad for the three payloads: two to six counts of the encoder (1.53 mrad)
     for k in range(500):  # and it stays there
         arm.step(k * 0.002, 0.002)
     assert arm.motor_angle - arm.tip_angle == pytest.approx(deflection, abs=1e-12)
@@ -82,7 +84,7 @@ def test_link_frequency_at_the_horizontal_is_sqrt_c_over_m_l2(mass):
 
 def noise_free(system: str, mass: float, stop: float = 2.0):
     return run_system(SYSTEMS / system, stop_time=stop, parameters={
-        "arm.tip_mass": mass, "encoder.quantization": 0.0, "strain_gauge.noise_std": 0.0,
+        "arm.tip_mass": mass, "encoder.pulses_per_revolution": IDEAL_ENCODER, "strain_gauge.noise_std": 0.0,
         "strain_gauge.offset": 0.0}, outputs=["algebraic.mass_estimate", "least_squares.mass_estimate"])
 
 
@@ -141,6 +143,35 @@ def test_table_2_and_4_numbers_hold(experiment, mass):
     assert algebraic <= 0.84  # the paper's claim, beaten in every type 1-2 case
     assert algebraic == pytest.approx(REPORTED[experiment, mass][0], abs=0.1)
     assert least_squares == pytest.approx(REPORTED[experiment, mass][1], abs=0.1)
+
+
+def replay_convergence(r, mass: float, window: int, delta: float) -> tuple[float, float]:
+    """First convergence time and its error (%) of an AlgebraicMassIdentifier fed a run's measurements."""
+    idf = AlgebraicMassIdentifier()
+    idf.window, idf.delta = window, delta
+    idf.initialize(0.0)
+    for t, theta, gamma in zip(r.time, r["encoder.measured_angle"], r["strain_gauge.measured_value"]):
+        idf.motor_angle, idf.coupling_torque = theta, gamma
+        idf.update_outputs(t)
+        if idf.converged:
+            return t, 100 * abs(idf.mass_estimate - mass) / mass
+        idf.step(t, 0.002)
+    return math.inf, math.nan
+
+
+@pytest.mark.parametrize("mass", MASSES)
+def test_table_3_our_convergence_test_within_0_9_s_and_5_percent_the_papers_later(mass):
+    ours, papers = [], []
+    for seed in range(3):
+        r = run_system(SYSTEMS / "experiment1.ssd", stop_time=1.5, seed=seed, parameters={"arm.tip_mass": mass},
+                       outputs=["encoder.measured_angle", "strain_gauge.measured_value", "algebraic.convergence_count"])
+        first = r.time[np.argmax(r["algebraic.convergence_count"] > 0)]
+        ours.append(replay_convergence(r, mass, 110, 0.02))  # systems/paper_b/convergence_test.ssv
+        assert ours[-1][0] == pytest.approx(first)  # the FMU in the system is the model replayed
+        papers.append(replay_convergence(r, mass, 150, 0.015))  # the paper's Δ and M
+    (t_ours, e_ours), (t_paper, _) = np.median(ours, axis=0), np.median(papers, axis=0)
+    assert t_ours <= 0.9 and max(e for _, e in ours) < 5.0  # Table 3's claims
+    assert t_paper > t_ours + 0.05  # the paper's test waits longer on our identifier (0.91-1.00 s)
 
 
 def test_pick_and_place_mass_step_is_tracked_within_5_percent_in_under_1_5_s():
@@ -230,4 +261,11 @@ def test_report_writes_tables_figures_and_json(tmp_path):
         assert (tmp_path / fig).read_bytes()[:4] == b"\x89PNG"
     data = json.loads((tmp_path / "paper_b.json").read_text())
     assert len(data["targets"]) == 9 and not data["errors"]
-    assert len(data["runs"]) == 3 * (3 + 3 + 3) + 3 + 6  # per type: quadrature, 1024, span 1; at rest; cut-offs
+    # per type: quadrature, 1024, span 1, five more spans; no quantization (types 1, 2); at rest; the paper's
+    # convergence test; the 50 ms hit; cut-offs
+    assert len(data["runs"]) == 3 * (3 + 3 + 3 + 5 * 3) + 2 * 3 + 3 + 3 + 3 + 6
+    assert "## The cells not reproduced, and the measured variants that reproduce them" in text
+    assert "| 1.150 kg | paper's, Δ 0.015, M 150 |" in text  # Table 3 with both tests
+    for row in data["unreproduced"]["least_squares"]:
+        assert "not reproduced" in paper_b.within_factor_2(math.inf if row["ours"] == "inf" else row["ours"],
+                                                           None if row["paper"] is None else row["paper"])

@@ -286,7 +286,7 @@ def test_an_unrelated_parameter_file_does_not_redo_a_sweep(tmp_path, project_fmu
     (folder / "unrelated.ssv").write_text((folder / "encoder.ssv").read_text())
     again = sweep(system, {"arm.tip_mass": [1.15]}, 1, out=tmp_path / "out", stop_time=0.1, workers=1, progress=False)
     assert (first.ran, again.ran, again.skipped) == (1, 0, 1)
-    (folder / "encoder.ssv").write_text((folder / "encoder.ssv").read_text().replace("0.00613", "0.00614"))
+    (folder / "encoder.ssv").write_text((folder / "encoder.ssv").read_text().replace('value="1024"', 'value="1000"'))
     changed = sweep(system, {"arm.tip_mass": [1.15]}, 1, out=tmp_path / "out", stop_time=0.1, workers=1,
                     progress=False)
     assert changed.ran == 1  # a file the system reads does count

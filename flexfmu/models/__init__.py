@@ -11,7 +11,8 @@ from typing import Any
 
 _MODULES = {
     "AlgebraicMassIdentifier": "mass_identifiers", "EspritIdentifier": "esprit_identifier",
-    "GravityArm": "gravity_arm", "LeastSquaresMassIdentifier": "mass_identifiers",
+    "GravityArm": "gravity_arm", "IncrementalEncoder": "incremental_encoder",
+    "LeastSquaresMassIdentifier": "mass_identifiers",
     "LqgController": "lqg_controller", "MotorServo": "motor_servo", "PendulumArm": "pendulum_arm",
     "Scenario": "scenario", "Sensor": "sensor", "Supervisor": "supervisor", "TipController": "tip_controller",
     "Trajectory": "trajectory",

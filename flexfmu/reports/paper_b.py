@@ -1,9 +1,12 @@
-"""`flexfmu report paper-b`: paper B's Tables 2 to 4 and Figs 7 to 10 rebuilt from co-simulation.
+"""`flexfmu report paper-b`: paper B's Tables 2 to 4 and Figs 3 and 7 to 10 rebuilt from co-simulation.
 
 Nine cases (experiment types 1-3 by the masses 1.150, 1.690, 2.930 kg) run over noise seeds at the
 strain-gauge noise levels low, default and high, with the encoder read in quadrature (4096 counts
-per revolution, systems/paper_b/encoder.ssv), and at default noise with one count per pulse (1024)
-as a sensitivity case; each run has the three identifiers side by side on the same measurements.
+per revolution, systems/paper_b/encoder.ssv), and at default noise with the variants of what the
+paper does not state: one count per pulse (1024), no quantization, a 50 ms hit, least squares'
+difference spans, the paper's convergence test (Table 3). Each run has the three identifiers side by
+side on the same measurements; each cell beyond 2x of the paper is listed with the variants in which
+it is within 2x.
 In experiment type 3 the identifiers take their first sample at the hit (`identify_from`) and its
 times count from there, as the paper's do; the same runs with the identifiers started at t = 0
 (weighing the link at rest before the hit, our addition) are reported apart. The runs go through flexfmu.sweep, so every run's signals are kept under
@@ -30,10 +33,14 @@ EXPERIMENTS = (1, 2, 3)
 BANDS = (0.10, 0.05, 0.02)
 IDENTIFIERS = ("algebraic", "least_squares", "filtered_least_squares")
 NOISE_LEVELS = {"low": 0.05 / 3, "default": 0.05, "high": 0.15}  # strain-gauge noise, N.m
-ENCODERS = {"4096": 2 * math.pi / 4096, "1024": 2 * math.pi / 1024}  # quadrature (the default), one count per pulse
+ENCODERS = {"4096": 4, "1024": 1}  # counts per pulse of the 1024-line encoder: quadrature (the default), one
+IDEAL_LINES = 10 ** 9  # an encoder of 1e9 lines (a count of 1.6e-9 rad): the runs without quantization
+PAPER_TEST = {"algebraic.window": 150, "algebraic.delta": 0.015}  # the paper's convergence test (Table 3)
 HIT_TIME = 0.2  # s, the hit of experiment type 3 (trajectory.hit_time in systems/paper_b/experiment3.ssd)
 HORIZON = 5.0
 CUTOFFS = (2.0, 5.0, 10.0, 15.0, 20.0, 30.0, 39.0)
+SPANS = (2, 5, 10, 15, 30)  # least squares' difference spans measured beside 1 and 20 (fewer seeds)
+LONG_HIT = 0.05  # s, a contact five times the default 10 ms of systems/paper_b/experiment3.ssd
 
 # The paper's numbers (s); None is "> 5 s".
 PAPER_TABLE2 = {  # algebraic identifier: [experiment][mass] -> (10 %, 5 %, 2 %)
@@ -116,22 +123,38 @@ def run_sweeps(out: Path, seeds: int, workers: int, levels: tuple[str, ...], hor
         start = {f"{i}.identify_from": [HIT_TIME] for i in IDENTIFIERS} if e == 3 else {}
         plans.append((f"experiment{e}", e, {"arm.tip_mass": MASSES,
                                             "strain_gauge.noise_std": [NOISE_LEVELS[lv] for lv in levels],
-                                            "encoder.quantization": [ENCODERS["4096"]], **start}, seeds))
+                                            "encoder.counts_per_pulse": [ENCODERS["4096"]], **start}, seeds))
         plans.append((f"experiment{e}_1024", e, {"arm.tip_mass": MASSES,
                                                  "strain_gauge.noise_std": [NOISE_LEVELS["default"]],
-                                                 "encoder.quantization": [ENCODERS["1024"]], **start}, seeds))
+                                                 "encoder.counts_per_pulse": [ENCODERS["1024"]], **start}, seeds))
         plans.append((f"experiment{e}_span1", e, {"arm.tip_mass": MASSES,
                                                   "strain_gauge.noise_std": [NOISE_LEVELS["default"]],
-                                                  "encoder.quantization": [ENCODERS["4096"]],
                                                   "least_squares.difference_span": [1], **start}, seeds))
-    plans.append(("experiment3_at_rest", 3, {"arm.tip_mass": MASSES, "strain_gauge.noise_std": [NOISE_LEVELS["default"]],
-                                             "encoder.quantization": [ENCODERS["4096"]]}, seeds))
+        if e != 3:  # what the encoder's counts cost: the same runs without quantization
+            plans.append((f"experiment{e}_ideal", e, {"arm.tip_mass": MASSES,
+                                                      "strain_gauge.noise_std": [NOISE_LEVELS["default"]],
+                                                      "encoder.pulses_per_revolution": [IDEAL_LINES]}, seeds))
+    plans.append(("experiment3_at_rest", 3, {"arm.tip_mass": MASSES, "strain_gauge.noise_std": [NOISE_LEVELS["default"]]},
+                  seeds))
+    plans.append(("experiment1_paper_test", 1, {"arm.tip_mass": MASSES, "strain_gauge.noise_std": [NOISE_LEVELS["default"]],
+                                                **{k: [v] for k, v in PAPER_TEST.items()}}, seeds))
+    for e in EXPERIMENTS:
+        start = {f"{i}.identify_from": [HIT_TIME] for i in IDENTIFIERS} if e == 3 else {}
+        plans.append((f"experiment{e}_spans", e, {"arm.tip_mass": MASSES, "strain_gauge.noise_std": [NOISE_LEVELS["default"]],
+                                                  "least_squares.difference_span": list(SPANS), **start}, cutoff_seeds))
+    plans.append(("experiment3_long_hit", 3, {"arm.tip_mass": MASSES, "strain_gauge.noise_std": [NOISE_LEVELS["default"]],
+                                              "trajectory.hit_duration": [LONG_HIT],
+                                              **{f"{i}.identify_from": [HIT_TIME] for i in IDENTIFIERS}}, seeds))
     plans.append(("cutoff", 1, {"arm.tip_mass": [2.930], "strain_gauge.noise_std": [NOISE_LEVELS["default"]],
-                                "encoder.quantization": [ENCODERS["4096"]],
                                 "filtered_least_squares.cutoff_frequency": [c for c in CUTOFFS if c != 10.0]},
                   cutoff_seeds))
     level_of = {v: k for k, v in NOISE_LEVELS.items()}
     encoder_of = {v: k for k, v in ENCODERS.items()}
+
+    def encoder(p: dict) -> str:
+        if p.get("encoder.pulses_per_revolution", 1024) == IDEAL_LINES:
+            return "ideal"
+        return encoder_of[p.get("encoder.counts_per_pulse", ENCODERS["4096"])]
     results = []
     for name, e, grid, n in plans:
         print(f"  {name}: {math.prod(len(v) for v in grid.values()) * n} runs")
@@ -141,10 +164,12 @@ def run_sweeps(out: Path, seeds: int, workers: int, levels: tuple[str, ...], hor
         for row in sw.rows:
             p, m = row["parameters"], row["metrics"]
             case = {"experiment": e, "mass": p["arm.tip_mass"], "seed": row["seed"],
-                    "noise": level_of[p["strain_gauge.noise_std"]], "encoder": encoder_of[p["encoder.quantization"]],
+                    "noise": level_of[p["strain_gauge.noise_std"]], "encoder": encoder(p),
                     "cutoff": p.get("filtered_least_squares.cutoff_frequency", 10.0), "run": row["run"],
                     "from_hit": "algebraic.identify_from" in p,
                     "span": p.get("least_squares.difference_span", 20),
+                    "hit": p.get("trajectory.hit_duration", 0.01),
+                    "test": "paper" if p.get("algebraic.window") == PAPER_TEST["algebraic.window"] else "ours",
                     "store": str(sw.out / "runs" / f"{row['run']}.npz")}
             if row["status"] != "ok":
                 results.append({"case": case, "error": row["error"]})
@@ -156,6 +181,9 @@ def run_sweeps(out: Path, seeds: int, workers: int, levels: tuple[str, ...], hor
 
 
 def _select(results: list[dict], **match: Any) -> list[dict]:
+    """The completed runs whose case matches; those of the paper's convergence test only when asked."""
+    match.setdefault("test", "ours")
+    match.setdefault("hit", 0.01)
     return [r for r in results if "error" not in r and all(r["case"][k] == v for k, v in match.items())]
 
 
@@ -166,7 +194,8 @@ def _stats(values: list[float]) -> dict[str, float]:
     with np.errstate(invalid="ignore"):  # '> 5 s' is inf; percentiles between two infs are inf
         q25, med, q75 = (float(np.percentile(a, p, method="lower" if p < 50 else "higher" if p > 50 else "linear"))
                          for p in (25, 50, 75))
-    return {"median": med if not math.isnan(med) else math.inf, "q25": q25, "q75": q75, "n": int(a.size)}
+    return {"median": med if not math.isnan(med) else math.inf, "q25": q25, "q75": q75, "max": float(np.max(a)),
+            "n": int(a.size)}
 
 
 def _fmt(x: float | None) -> str:
@@ -175,6 +204,10 @@ def _fmt(x: float | None) -> str:
     if isinstance(x, float) and math.isnan(x):
         return "n/a"
     return f"{x:.3f} s" if x < 0.1 else f"{x:.2f} s"
+
+
+def _worst(s: dict[str, float]) -> float:
+    return s.get("max", math.nan)
 
 
 def _cell(s: dict[str, float]) -> str:
@@ -187,21 +220,22 @@ def _cell(s: dict[str, float]) -> str:
 
 
 def summarise(results: list[dict], noise: str = "default", encoder: str = "4096", at_rest: bool = False,
-              span: int = 20) -> dict[str, Any]:
+              span: int = 20, test: str = "ours", hit: float = 0.01) -> dict[str, Any]:
     """Median convergence times per identifier, case and band; `at_rest`: experiment type 3 with the
-    identifiers started at t = 0 instead of at the hit."""
+    identifiers started at t = 0 instead of at the hit; `test`: the convergence test of Table 3, ours
+    (systems/paper_b/convergence_test.ssv) or the paper's."""
     table: dict[str, Any] = {}
     for ident in IDENTIFIERS:
         table[ident] = {}
         for e in EXPERIMENTS:
             for m in MASSES:
                 runs = _select(results, experiment=e, mass=m, noise=noise, encoder=encoder, cutoff=10.0,
-                               from_hit=e == 3 and not at_rest, span=span)
+                               from_hit=e == 3 and not at_rest, span=span, hit=hit)
                 table[ident][f"{e}/{m}"] = [_stats([r["times"][ident][i] for r in runs]) for i in range(len(BANDS))]
     reset = {}
     for m in MASSES:
         runs = _select(results, experiment=1, mass=m, noise=noise, encoder=encoder, cutoff=10.0, from_hit=False,
-                       span=span)
+                       span=span, test=test)
         reset[str(m)] = {"time": _stats([r["reset"]["time"] for r in runs]),
                          "error_percent": _stats([r["reset"]["error_percent"] for r in runs])}
     return {"convergence": table, "reset": reset}
@@ -227,6 +261,34 @@ def agreement(summary: dict, ident: str, paper: dict) -> tuple[int, int]:
     verdicts = [within_factor_2(summary["convergence"][ident][f"{e}/{m}"][i]["median"], paper[e][m][i])
                 for e in EXPERIMENTS for m in MASSES for i in range(len(BANDS))]
     return sum("not reproduced" not in v for v in verdicts), len(verdicts)
+
+
+def variants(summaries: dict[str, Any], ident: str) -> dict[str, dict]:
+    """The measured variants of what the paper does not give, per table: the encoder's reading, the
+    hit's contact time and (least squares) the differentiation window."""
+    out = {"1024 counts/rev": summaries["default/1024"], "no quantization": summaries["default/ideal"],
+           f"{int(LONG_HIT * 1000)} ms hit": summaries["default/long_hit"]}
+    if ident == "least_squares":
+        for n in sorted((1, *SPANS)):
+            out[f"span {n}"] = summaries[f"default/span{n}"]
+    return out
+
+
+def unreproduced(main: dict, summaries: dict[str, Any], ident: str, paper: dict) -> list[dict[str, Any]]:
+    """Each cell of one table not within 2x of the paper, with the variants in which it is."""
+    rows = []
+    for e in EXPERIMENTS:
+        for m in MASSES:
+            for i, b in enumerate(BANDS):
+                ours = main["convergence"][ident][f"{e}/{m}"][i]["median"]
+                if "not reproduced" not in within_factor_2(ours, paper[e][m][i]):
+                    continue
+                found = [name for name, s in variants(summaries, ident).items()
+                         if "not reproduced" not in within_factor_2(s["convergence"][ident][f"{e}/{m}"][i]["median"],
+                                                                     paper[e][m][i])]
+                rows.append({"experiment": e, "mass": m, "band": b, "ours": ours, "paper": paper[e][m][i],
+                             "reproduced_with": found})
+    return rows
 
 
 def targets(summary: dict) -> list[dict[str, Any]]:
@@ -282,10 +344,10 @@ def fig3_signals(out: Path, seed: int = 0) -> str:
 
     plt = pyplot()
     r = run_system(SYSTEMS / "experiment1.ssd", stop_time=HORIZON, seed=seed, parameters={"arm.tip_mass": 1.690},
-                   outputs=["encoder.measured_value", "strain_gauge.measured_value"])
+                   outputs=["encoder.measured_angle", "strain_gauge.measured_value"])
     t, gamma = r.time, r["strain_gauge.measured_value"]
     ts, c, n = 0.002, 2498.2, 20
-    theta = r["encoder.measured_value"] - gamma / c
+    theta = r["encoder.measured_angle"] - gamma / c
     fig, axes = plt.subplots(4, 1, sharex=True, figsize=(8, 9))
     axes[0].plot(t, np.degrees(theta), linewidth=1)
     axes[0].set_ylabel("θt estimate (deg)")
@@ -375,6 +437,39 @@ def markdown(results: list[dict], errors: list[dict], summaries: dict[str, Any],
                                ("Table 4, least squares", "least_squares", PAPER_TABLE4)):
         ok, n = agreement(main, ident, paper)
         md.append(f"| {name} | {ok} of {n} |")
+    md += ["", "Every noise level (the strain gauge's noise is the one sensor figure the paper does not give; "
+           "this is its calibration against the paper's published times):", "",
+           "| noise | Table 2 within 2x | Table 4 within 2x |", "|---|---|---|"]
+    for level in levels:
+        md.append(f"| {level} ({NOISE_LEVELS[level]:.3f} N.m) | " + " | ".join(
+            "{} of {}".format(*agreement(summaries[level], i, t)) for i, t in
+            (("algebraic", PAPER_TABLE2), ("least_squares", PAPER_TABLE4))) + " |")
+    md += ["", "## The cells not reproduced, and the measured variants that reproduce them", "",
+           "Each cell of Tables 2 and 4 (default noise) beyond 2x of the paper, and the variants of what the paper "
+           "does not state in which our median is within 2x: the encoder's reading (1024 counts/rev; no "
+           f"quantization, types 1-2), the hit's contact ({int(LONG_HIT * 1000)} ms instead of 10 ms, type 3; "
+           "during the contact the tip force lies outside eq. 1) and, for least squares, the window of the "
+           f"numerical differences (spans {', '.join(map(str, (1, *SPANS)))} samples; spans other than 1 and 20 "
+           f"over {summaries['default/span2']['convergence']['least_squares']['1/1.15'][0]['n']} seeds). A cell "
+           "with none is not reproduced by anything measured here.", "",
+           "| table | case | band | ours | paper | within 2x with |", "|---|---|---|---|---|---|"]
+    for name, ident, paper in (("2", "algebraic", PAPER_TABLE2), ("4", "least_squares", PAPER_TABLE4)):
+        for row in unreproduced(main, summaries, ident, paper):
+            md.append(f"| {name} | type {row['experiment']}, {row['mass']:.3f} kg | {int(100 * row['band'])} % | "
+                      f"{_fmt(row['ours'])} | {_fmt(row['paper'])} | {', '.join(row['reproduced_with']) or 'none'} |")
+    md += ["", "Least squares against the difference span: to 5 % with 1.690 kg in each type (the paper: type 1 "
+           "> 5 s, type 2 1.46 s, type 3 > 5 s), and to 10 % in type 3 for each mass (the paper: 1.92 / 3.27 / "
+           "0.49 s). No span makes type 1 miss 5 % while type 2 reaches it, as the paper's did. In type 3 the "
+           "motor is blocked and the encoder still: θt'' is the strain-gauge noise differentiated twice, "
+           "√6 σ / (c (N Ts)²), 12 rad/s² at N = 1 and 0.03 rad/s² at N = 20, against the hit's few rad/s². Long "
+           "spans identify the static load at once, a span of 1 never; none gives the paper's spread between "
+           "masses (0.49 to 3.27 s).", "",
+           "| span | type 1, 5 % | type 2, 5 % | type 3, 5 % | type 3, 10 %: 1.150 / 1.690 / 2.930 kg |",
+           "|---|---|---|---|---|"]
+    for n in sorted((1, 20, *SPANS)):
+        table = summaries[f"default/span{n}" if n != 20 else "default"]["convergence"]["least_squares"]
+        md.append(f"| {n} | " + " | ".join(_fmt(table[f"{e}/1.69"][1]["median"]) for e in EXPERIMENTS) + " | "
+                  + " / ".join(_fmt(table[f"3/{m}"][0]["median"]) for m in MASSES) + " |")
     md += ["", "## Encoder counted once per pulse (1024 counts/rev, 6.14 mrad), default noise", "",
            "### Algebraic identifier", "", *_table(summaries["default/1024"], "algebraic", PAPER_TABLE2), "",
            "### Least squares", "", *_table(summaries["default/1024"], "least_squares", PAPER_TABLE4), ""]
@@ -386,6 +481,15 @@ def markdown(results: list[dict], errors: list[dict], summaries: dict[str, Any],
            "0.03 rad/s² over ±20 samples: there the default least squares identifies the static load "
            "within 2N samples (0.08 s), faster than the paper's 0.49-3.27 s, and this one not at all.", "",
            *_table(summaries["default/span1"], "least_squares", PAPER_TABLE4), ""]
+    md += ["## Without quantization (an encoder of 1e9 lines), default noise: the mass dependence", "",
+           "The paper's times fall with the mass (type 1 to 5 %: 0.77 / 0.61 / 0.39 s). Ours hardly do with the "
+           "4096-count encoder; without quantization they fall as the paper's: the encoder's counts, against a "
+           "link deflection Γ/c of a few counts, set our time.", "",
+           *_table(summaries["default/ideal"], "algebraic", PAPER_TABLE2), ""]
+    md += [f"## Type 3 with a {int(LONG_HIT * 1000)} ms contact, default noise", "",
+           "The paper hit the link by hand (\"gently hit\"); its contact time is not given. During the contact "
+           "the tip force is outside eq. 1, and the identification from the hit waits for it to end.", "",
+           "### Algebraic identifier", "", *_table(summaries["default/long_hit"], "algebraic", PAPER_TABLE2), ""]
     md += ["## Ours: type 3 identified from t = 0, weighing the link at rest before the hit", "",
            "Not the paper's experiment (its times describe the link perturbed by the hit): the static "
            "load alone gives the mass. Times from t = 0.", "",
@@ -395,13 +499,17 @@ def markdown(results: list[dict], errors: list[dict], summaries: dict[str, Any],
         md.append(f"| {m:.3f} kg | " + " | ".join(" / ".join(_fmt(x["median"]) for x in rest[i][f"3/{m}"])
                                                   for i in ("algebraic", "least_squares")) + " |")
     md.append("")
-    md += ["## Table 3: convergence test (Δ = 0.015, M = 150) on experiment type 1, default noise", "",
-           "| payload | first convergence here | paper | error here | paper |", "|---|---|---|---|---|"]
+    md += ["## Table 3: the convergence test on experiment type 1, default noise", "",
+           "First time σ/|E| ≤ Δ over the last M estimates (eqs 17-18), and the estimate's error then. The "
+           "paper's test is Δ = 0.015, M = 150; ours (systems/paper_b/convergence_test.ssv) is Δ = 0.02, "
+           "M = 110, tuned by the paper's own rule (converge within half the 2 s move, error below 5 %) "
+           "on replayed records; the ssv gives the measurements behind it.", "",
+           "| payload | test | first convergence | error | paper: time | paper: error |", "|---|---|---|---|---|---|"]
     for m in MASSES:
-        r = main["reset"][str(m)]
-        md.append(f"| {m:.3f} kg | {_cell(r['time'])} | {PAPER_TABLE3[m][0]:.2f} s | "
-                  f"{r['error_percent']['median']:.2f} % ({r['error_percent']['q25']:.2f}–"
-                  f"{r['error_percent']['q75']:.2f}) | {PAPER_TABLE3[m][1]:.2f} % |")
+        for name, summary in (("ours, Δ 0.02, M 110", main), ("paper's, Δ 0.015, M 150", summaries["default/paper_test"])):
+            r = summary["reset"][str(m)]
+            md.append(f"| {m:.3f} kg | {name} | {_cell(r['time'])} | {r['error_percent']['median']:.2f} % "
+                      f"(worst {_worst(r['error_percent']):.2f}) | {PAPER_TABLE3[m][0]:.2f} s | {PAPER_TABLE3[m][1]:.2f} % |")
     md += ["", "## Targets (default noise, 4096 counts/rev): algebraic to 5 % in at most 0.84 s; LS 10 % / "
            "algebraic 10 % at least 3", "",
            "| case | algebraic 5 % here | paper | ≤ 0.84 s | LS 10 % / algebraic 10 % | ≥ 3 |",
@@ -431,6 +539,11 @@ def report(out: Path, seeds: int = 20, workers: int | None = None, levels: tuple
     summaries["default/1024"] = summarise(results, "default", "1024")
     summaries["default/at_rest"] = summarise(results, "default", "4096", at_rest=True)
     summaries["default/span1"] = summarise(results, "default", "4096", span=1)
+    summaries["default/ideal"] = summarise(results, "default", "ideal")
+    summaries["default/paper_test"] = summarise(results, "default", "4096", test="paper")
+    summaries["default/long_hit"] = summarise(results, "default", "4096", hit=LONG_HIT)
+    for n in SPANS:
+        summaries[f"default/span{n}"] = summarise(results, "default", "4096", span=n)
     main = summaries["default"] if "default" in summaries else summaries[levels[0]]
     sweep = fig7_cutoff_sweep(results)
     refs = {"least squares": main["convergence"]["least_squares"]["1/2.93"],
@@ -439,6 +552,8 @@ def report(out: Path, seeds: int = 20, workers: int | None = None, levels: tuple
     goal = targets(main)
     (out / "report.md").write_text(markdown(results, errors, summaries, main, goal, figures, seeds, horizon, levels))
     (out / "paper_b.json").write_text(json.dumps(_json_safe({
-        "summaries": summaries, "targets": goal, "cutoff_sweep": sweep, "errors": errors,
+        "summaries": summaries, "targets": goal,
+        "unreproduced": {i: unreproduced(main, summaries, i, t) for i, t in
+                         (("algebraic", PAPER_TABLE2), ("least_squares", PAPER_TABLE4))}, "cutoff_sweep": sweep, "errors": errors,
         "runs": results}), indent=1))
     return out / "report.md"
