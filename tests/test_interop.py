@@ -129,8 +129,9 @@ def test_fmucontainer_command_builds_a_container_from_our_export(exported_paper_
     assert done.returncode == 0, done.stdout + done.stderr
     container = tmp_path / "experiment1.fmu"
     names = {v.name for v in read_model_description(str(container)).modelVariables}
-    # our connections became the container's links: motor -> arm, arm -> strain gauge
-    assert {"motorservo.motor_angle", "gravityarm.coupling_torque", "sensor-1.measured_value"} <= names
+    # our connections became the container's links: motor -> arm and encoder, arm -> strain gauge
+    assert {"motorservo.motor_angle", "gravityarm.coupling_torque", "incrementalencoder.measured_angle",
+            "sensor.measured_value"} <= names
 
 
 def test_fmucontainer_container_runs_like_our_master(exported_paper_b, tmp_path):
@@ -151,7 +152,7 @@ def test_fmucontainer_container_runs_like_our_master(exported_paper_b, tmp_path)
     desc = load_system(PAPER_B, stop_time=2.0)
     ids = _container_ids(desc)
     start_values = {f"{ids[c]}.{k}": v for c, spec in desc.components.items() for k, v in spec.parameters.items()}
-    assert start_values["gravityarm.tip_mass"] == 1.69 and "sensor-1.noise_std" in start_values
+    assert start_values["gravityarm.tip_mass"] == 1.69 and "sensor.noise_std" in start_values
     theirs = fmpy.simulate_fmu(str(container), stop_time=2.0, output_interval=0.002, start_values=start_values,
                                output=["motorservo.motor_angle", "gravityarm.coupling_torque", "tip_angle",
                                        "mass_estimate"])
