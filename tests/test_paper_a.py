@@ -108,6 +108,44 @@ def test_dynamic_design_damps_the_pendulum_at_least_5_percent(hz):
     assert np.max(cl.poles().real) < 0
 
 
+SENSOR_NOISE = np.array([0.001, 0.005, 0.002])  # systems/paper_a/*.ssv: vision position, orientation, hub rate
+BEFORE = Weights(dynamic_payload_position=0.15, pendulum_rate=0.4, bob_force_noise=0.02, dynamic_rate_noise=0.002,
+                 reference_filter_hz=0.0)  # the dynamic designs as first tuned
+
+
+@pytest.mark.parametrize("hz", [1.5, 1.75, 2.0, 2.25, 2.5])
+def test_dynamic_design_leaves_at_most_1_mm_rms_of_payload_noise(hz):
+    ours = closed_loop(design(length(hz)), length(hz))
+    assert np.linalg.norm(ours.payload_noise_rms(design(length(hz)), SENSOR_NOISE)) <= 0.001
+    if hz in (1.5, 2.5):  # the first tuning let the hub-rate noise wander the payload by several mm
+        d = design(length(hz), BEFORE)
+        assert closed_loop(d, length(hz)).payload_noise_rms(d, SENSOR_NOISE)[2] > 0.005
+
+
+def test_payload_noise_rms_agrees_with_a_simulated_loop():
+    d = design(length(1.5), BEFORE)  # the noisy one: its RMS is well above the estimate's spread
+    cl = closed_loop(d, length(1.5))
+    predicted = np.linalg.norm(cl.payload_noise_rms(d, SENSOR_NOISE))
+    rng = np.random.default_rng(7)
+    ie = cl.M.shape[0] - d.n_estimator - d.Af.shape[0] - d.Ar.shape[0]
+    z, y = np.zeros(cl.M.shape[0]), []
+    for k in range(120_000):  # 2000 s at 60 Hz
+        y.append(cl.payload_position @ z)
+        z = cl.M @ z
+        z[ie:ie + d.n_estimator] += d.L @ (rng.normal(size=3) * SENSOR_NOISE)
+    assert np.sqrt(np.mean(np.square(y[6000:]))) == pytest.approx(predicted, rel=0.1)
+
+
+def test_dynamic_step_rises_in_2_s_through_the_prefilter_without_overshoot():
+    cl = closed_loop(design(length(2.0)), length(2.0))
+    y, _ = cl.step(0.1, 900)
+    m = step_metrics(np.arange(900) / 60, y, 0.1)
+    assert 1.5 <= m["rise_time"] <= 2.5 and m["overshoot_percent"] < 1.0
+    no_prefilter = design(length(2.0), Weights(reference_filter_hz=0.0))
+    y, _ = closed_loop(no_prefilter, length(2.0)).step(0.1, 900)
+    assert step_metrics(np.arange(900) / 60, y, 0.1)["rise_time"] < 0.75  # the stiff loop alone
+
+
 def test_released_pendulum_is_damped_within_5_degrees_in_3_s(project_fmus):
     r = run_system(SYSTEMS / "pendulum_release.ssd", outputs=["arm.pendulum_angle", "arm.payload_position"])
     phi = np.degrees(np.abs(r["arm.pendulum_angle"]))

@@ -13,6 +13,17 @@ Bryson's rule as in Appendix B and were tuned on the closed-loop roots and step 
 A constant-gain Kalman filter (control.dlqe) estimates the plant and delay states from the
 process noise on the hub torque (and, for dynamic designs, a lateral force on the bob, without
 which the filter leaves the pendulum pole lightly damped) and the sensor noise.
+
+The dynamic designs' weights trade the pendulum's damping against the payload error the sensor
+noise leaves (ClosedLoop.payload_noise_rms, the steady-state RMS by a discrete Lyapunov equation).
+Sensor noise reaches the payload through the pendulum feedback: the noisy pendulum-rate estimate
+becomes torque noise, which the arm's rigid body integrates into a slow wander that a soft position
+loop lets grow (0.15 m Bryson weight: 6.8 mm RMS at 1.5 Hz, from 1 mm of vision noise, 2 mrad/s of
+hub-rate noise). The dynamic designs therefore have a stiff position loop (0.015 m), weigh the hub
+rate as 10 mrad/s and the bob's force as 0.015 N, and see the reference through a critically damped
+prefilter at 0.27 Hz, so that their step still rises in 2 s as the paper's: 0.50-0.89 mm RMS over
+1.5-2.5 Hz, with the pendulum root at 17 % to 6 % damping (`flexfmu report paper-a-lqg` shows the
+trade-off).
 """
 from __future__ import annotations
 
@@ -37,19 +48,22 @@ VISION_DELAY_SAMPLES = 2
 class Weights:
     """Bryson-style weights: the largest acceptable value of each controlled output, and so on."""
 
-    payload_position: float = 0.15      # m
+    payload_position: float = 0.15      # m (the rigid design)
+    dynamic_payload_position: float = 0.015  # m (the dynamic designs: a stiff loop, see the module)
     payload_orientation: float = 0.6    # rad
     orientation_rate: float = 0.15      # rad/s
     pendulum_angle: float = 0.2         # rad (dynamic designs)
-    pendulum_rate: float = 0.4          # rad/s (dynamic designs)
+    pendulum_rate: float = 0.7          # rad/s (dynamic designs)
+    reference_filter_hz: float = 0.27   # natural frequency of the dynamic designs' reference prefilter
     torque: float = 0.5                 # N.m, the weight of the shaped control
     shaping_corner_hz: float = 5.0
     shaping_roll_hz: float = 20.0
     torque_noise: float = 0.05          # N.m, process noise
-    bob_force_noise: float = 0.02       # N, process noise on the bob, of dynamic designs
+    bob_force_noise: float = 0.015      # N, process noise on the bob, of dynamic designs
     position_noise: float = 0.001       # m, vision
     orientation_noise: float = 0.005    # rad, vision
-    rate_noise: float = 0.002           # rad/s, hub rate sensor
+    rate_noise: float = 0.002           # rad/s, hub rate sensor (the rigid design)
+    dynamic_rate_noise: float = 0.01    # rad/s, hub rate sensor as the dynamic designs weigh it
 
 
 @dataclass
@@ -67,6 +81,15 @@ class Design:
     n_plant: int                  # plant states (modal coordinates and rates)
     reference: np.ndarray         # plant state per metre of commanded payload position
     coordinates: list[str] = field(default_factory=list)  # names of the plant states, to map designs
+    # reference prefilter x_r[k+1] = Ar x_r + Br r, r_f = Cr x_r (dynamic designs; none: 0 states, r_f = r)
+    Ar: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    Br: np.ndarray = field(default_factory=lambda: np.zeros((0, 1)))
+    Cr: np.ndarray = field(default_factory=lambda: np.zeros((1, 0)))
+
+    def settled_reference(self, r: float) -> np.ndarray:
+        """The prefilter's state at rest on the reference r (its output is then r)."""
+        n = self.Ar.shape[0]
+        return np.linalg.solve(np.eye(n) - self.Ar, self.Br[:, 0] * r) if n else np.zeros(0)
 
     @property
     def n_estimator(self) -> int:
@@ -144,7 +167,7 @@ def design(length: float | None, w: Weights = Weights(), T: float = SAMPLE_TIME)
     m = len(plant.modal.tip)
     rate_row[n // 2:n // 2 + m] = plant.modal.slope  # payload orientation rate
     controlled = [row["payload_position"], row["payload_orientation"], rate_row]
-    scales = [w.payload_position, w.payload_orientation, w.orientation_rate]
+    scales = [w.dynamic_payload_position if free else w.payload_position, w.payload_orientation, w.orientation_rate]
     if free:
         controlled += [row["pendulum_angle"], row["pendulum_rate"]]
         scales += [w.pendulum_angle, w.pendulum_rate]
@@ -175,7 +198,8 @@ def design(length: float | None, w: Weights = Weights(), T: float = SAMPLE_TIME)
     Cm = np.zeros((3, n + nd))
     Cm[0:2, n + 2:n + 4] = np.eye(2)
     Cm[2, :n] = row["hub_rate"]
-    Rn = np.diag([w.position_noise ** 2, w.orientation_noise ** 2, w.rate_noise ** 2])
+    Rn = np.diag([w.position_noise ** 2, w.orientation_noise ** 2,
+                  (w.dynamic_rate_noise if free else w.rate_noise) ** 2])
     # The current estimator (a measurement update of the prediction, so that u[k] uses y[k]) has the
     # gain P C' (C P C' + R)^-1 with P the prediction covariance of the filter's Riccati equation.
     # (control.dlqe returns the predictor's gain A P C' (...)^-1 and rejects G Qn G' when rounding
@@ -188,7 +212,19 @@ def design(length: float | None, w: Weights = Weights(), T: float = SAMPLE_TIME)
     reference[0] = 1 / plant.modal.tip[0]  # the rigid rotation that puts the payload 1 m over
     coordinates = [f"q{i}" for i in range(m)] + (["phi"] if free else [])
     coordinates += [f"d{c}" for c in coordinates]
-    return Design(length, Ae, Be, Cm, np.asarray(L), np.asarray(K), Af, Bf, n, reference, coordinates)
+    Ar, Br, Cr = reference_filter(w.reference_filter_hz if free else 0.0, T)
+    return Design(length, Ae, Be, Cm, np.asarray(L), np.asarray(K), Af, Bf, n, reference, coordinates, Ar, Br, Cr)
+
+
+def reference_filter(natural_hz: float, T: float = SAMPLE_TIME) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Discrete (Ar, Br, Cr) of the critically damped ωn² / (s + ωn)², zero-order hold (strictly proper,
+    unit DC gain); no states when `natural_hz` is 0."""
+    if not natural_hz > 0:
+        return np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0))
+    wn = 2 * math.pi * natural_hz
+    A = np.array([[0.0, 1.0], [-wn * wn, -2 * wn]])
+    Ar, Br = _c2d(A, np.array([[0.0], [wn * wn]]), T)
+    return Ar, Br, np.array([[1.0, 0.0]])
 
 
 @dataclass
@@ -212,7 +248,7 @@ class ClosedLoop:
         """RMS hub torque driven by white sensor noise of standard deviations `noise` (position,
         orientation, hub rate), by simulation of the loop."""
         rng = np.random.default_rng(seed)
-        ie = self.M.shape[0] - d.n_estimator - d.Af.shape[0]
+        ie = self.M.shape[0] - d.n_estimator - d.Af.shape[0] - d.Ar.shape[0]
         z = np.zeros(self.M.shape[0])
         u = np.empty(steps)
         for k in range(steps):
@@ -220,6 +256,21 @@ class ClosedLoop:
             z = self.M @ z
             z[ie:ie + d.n_estimator] += d.L @ (rng.normal(size=3) * noise)
         return float(np.sqrt(np.mean(u[steps // 5:] ** 2)))
+
+    def payload_noise_rms(self, d: "Design", noise: np.ndarray) -> np.ndarray:
+        """Steady-state RMS payload position (m) from white noise of standard deviations `noise` on
+        each measurement (position, orientation, hub rate), one sensor at a time: the noise enters the
+        estimate through the Kalman gain, and X = M X M' + G G' gives its covariance."""
+        from scipy.linalg import solve_discrete_lyapunov
+
+        ie = self.M.shape[0] - d.n_estimator - d.Af.shape[0] - d.Ar.shape[0]
+        out = []
+        for i, sigma in enumerate(noise):
+            G = np.zeros((self.M.shape[0], 1))
+            G[ie:ie + d.n_estimator, 0] = d.L[:, i] * sigma
+            X = solve_discrete_lyapunov(self.M, G @ G.T)
+            out.append(math.sqrt(max(float(self.payload_position @ X @ self.payload_position), 0.0)))
+        return np.array(out)
 
     def step(self, r: float, steps: int) -> tuple[np.ndarray, np.ndarray]:
         """Payload position and torque after a step of the reference to r at k = 0."""
@@ -242,14 +293,17 @@ def closed_loop(d: Design, plant_length: float | None, T: float = SAMPLE_TIME) -
     Ap, Bp = _c2d(A, B[:, :1], T)
     n = Ap.shape[0]
     Cv = np.array([row["payload_position"], row["payload_orientation"]])
-    ne, nf = d.n_estimator, d.Af.shape[0]
+    ne, nf, nr = d.n_estimator, d.Af.shape[0], d.Ar.shape[0]
     Kx, Kf = d.K[0, :d.n_plant], d.K[0, d.n_plant:]
-    size = n + 4 + ne + nf
-    ix, id1, id2, ie, iff = 0, n, n + 2, n + 4, n + 4 + ne
+    size = n + 4 + ne + nf + nr
+    ix, id1, id2, ie, iff, ir = 0, n, n + 2, n + 4, n + 4 + ne, n + 4 + ne + nf
     sel = np.zeros(size)  # u[k] = sel @ z[k] + ref * r
     sel[ie:ie + d.n_plant] = -Kx
     sel[iff:iff + nf] = -Kf
     ref = float(Kx @ d.reference)
+    if nr:  # the reference reaches the regulator through the prefilter
+        sel[ir:ir + nr] = ref * d.Cr[0]
+        ref = 0.0
     M = np.zeros((size, size))
     b = np.zeros(size)
     M[ix:ix + n, ix:ix + n] = Ap
@@ -271,6 +325,9 @@ def closed_loop(d: Design, plant_length: float | None, T: float = SAMPLE_TIME) -
     M[iff:iff + nf, iff:iff + nf] = d.Af
     M[iff:iff + nf] += np.outer(d.Bf[:, 0], sel)
     b[iff:iff + nf] = d.Bf[:, 0] * ref
+    if nr:
+        M[ir:ir + nr, ir:ir + nr] = d.Ar
+        b[ir:ir + nr] = d.Br[:, 0]
     out = np.zeros(size)
     out[ix:ix + n] = row["payload_position"]
     phi = None

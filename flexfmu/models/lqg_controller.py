@@ -4,7 +4,8 @@ dynamic over pendulum lengths) selected by an input, switching without a bump.
 Each sample (T = 1/60 s) the current estimator updates the prediction with the measurements of the
 same instant (vision: payload position and orientation, two samples old by the 30 ms delay; hub
 rate: fresh), and the hub torque is u = −Kx (x̂ − x_ref r) − Kf x_f with x_f the shaping-filter
-state (flexfmu/control/lqg.py). `design_length` picks the design: 0 (or less) the rigid design,
+state (flexfmu/control/lqg.py); the dynamic designs see the reference through their prefilter.
+On a switch into a design with a prefilter, the prefilter starts at rest on the present reference. `design_length` picks the design: 0 (or less) the rigid design,
 otherwise the dynamic design whose pendulum length is nearest. On a change the estimate carries
 over coordinate by coordinate (the pendulum's start at zero), and the difference between the old
 and the new design's torque at that instant decays with time constant `bump_time_constant`.
@@ -79,6 +80,7 @@ class LqgController(Model):
         d = self._bank[self._active]
         self._xpred = np.zeros(d.n_estimator)   # prediction for the current sample
         self._xf = np.zeros(d.Af.shape[0])
+        self._xr = d.settled_reference(self.reference)  # reference prefilter (dynamic designs)
         self._bump = 0.0
         self._pending = None
         self.update_outputs(start_time)
@@ -100,27 +102,30 @@ class LqgController(Model):
         y[new.n_plant:] = x[old.n_plant:]  # the vision delay line
         return y
 
-    def _torque(self, d, xhat: np.ndarray) -> float:
+    def _torque(self, d, xhat: np.ndarray, xr: np.ndarray) -> float:
         Kx, Kf = d.K[0, :d.n_plant], d.K[0, d.n_plant:]
-        return float(-Kx @ (xhat[:d.n_plant] - d.reference * self.reference) - Kf @ self._xf)
+        r = float(d.Cr[0] @ xr) if len(xr) else self.reference
+        return float(-Kx @ (xhat[:d.n_plant] - d.reference * r) - Kf @ self._xf)
 
     def _compute(self) -> dict:
         y = np.array([self.payload_position_measured, self.payload_orientation_measured, self.hub_rate_measured])
-        active, xpred, bump = self._active, self._xpred, self._bump
+        active, xpred, bump, xr = self._active, self._xpred, self._bump, self._xr
         d = self._bank[active]
         wanted = self._select(self.design_length)
         if wanted != active:
             xhat_old = xpred + d.L @ (y - d.Cm @ xpred)
-            before = self._torque(d, xhat_old) + bump
+            before = self._torque(d, xhat_old, xr) + bump
             new = self._bank[wanted]
             xpred = self._carry(d, new, xpred)
+            if new.Ar.shape != d.Ar.shape:
+                xr = new.settled_reference(self.reference)
             d, active = new, wanted
             xhat = xpred + d.L @ (y - d.Cm @ xpred)
-            bump = before - self._torque(d, xhat)
+            bump = before - self._torque(d, xhat, xr)
         else:
             xhat = xpred + d.L @ (y - d.Cm @ xpred)
-        u = self._torque(d, xhat) + bump
-        return {"active": active, "xhat": xhat, "u": u, "bump": bump}
+        u = self._torque(d, xhat, xr) + bump
+        return {"active": active, "xhat": xhat, "u": u, "bump": bump, "xr": xr}
 
     def update_outputs(self, time: float) -> None:
         key = (time, self.payload_position_measured, self.payload_orientation_measured, self.hub_rate_measured,
@@ -142,5 +147,6 @@ class LqgController(Model):
         self._active = now["active"]
         self._xpred = d.Ad @ now["xhat"] + d.Bd[:, 0] * now["u"]
         self._xf = d.Af @ self._xf + d.Bf[:, 0] * now["u"]
+        self._xr = d.Ar @ now["xr"] + d.Br[:, 0] * self.reference if len(now["xr"]) else now["xr"]
         self._bump = now["bump"] * math.exp(-SAMPLE_TIME / self.bump_time_constant) \
             if self.bump_time_constant > 0 else 0.0

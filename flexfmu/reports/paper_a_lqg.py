@@ -17,6 +17,16 @@ SYSTEMS = Path(__file__).resolve().parent.parent.parent / "systems" / "paper_a"
 LOCUS_HZ = tuple(round(2.5 - 0.05 * i, 2) for i in range(31))  # 2.5 .. 1.0 Hz, then beyond for the margin
 EXTRA_HZ = (0.9, 0.8, 0.7, 0.65, 0.6, 0.55, 0.5)
 FAST = Weights(payload_position=0.03)
+SENSOR_NOISE = np.array([0.001, 0.005, 0.002])  # vision position (m), orientation (rad), hub rate (rad/s): systems/paper_a/*.ssv
+# the dynamic designs as first tuned (a soft position loop, the hub rate weighed at its noise), and neighbours of ours
+TRADE_OFF = {"before": Weights(dynamic_payload_position=0.15, pendulum_rate=0.4, bob_force_noise=0.02,
+                               dynamic_rate_noise=0.002, reference_filter_hz=0.0),
+             "ours": Weights(),
+             "softer position (0.05 m)": Weights(dynamic_payload_position=0.05),
+             "more pendulum weight (0.4 rad/s)": Weights(pendulum_rate=0.4),
+             "less bob noise (0.01 N)": Weights(bob_force_noise=0.01),
+             "more bob noise (0.02 N)": Weights(bob_force_noise=0.02)}
+TRADE_OFF_HZ = (1.5, 1.75, 2.0, 2.25, 2.5)
 
 
 def length(hz: float) -> float:
@@ -167,6 +177,26 @@ def mismatch_table() -> dict[str, list[dict[str, float]]]:
     return {str(hz): mismatch(hz, factors) for hz in (1.5, 2.0, 2.5)}
 
 
+def noise_trade_off() -> dict[str, dict[str, Any]]:
+    """Per candidate weights: payload RMS from the sensor noise (worst over TRADE_OFF_HZ, and per sensor
+    there), the least pendulum-root damping, and the step's rise time, each design on its own plant."""
+    rows = {}
+    for name, w in TRADE_OFF.items():
+        per_hz = []
+        for hz in TRADE_OFF_HZ:
+            d = design(length(hz), w)
+            cl = closed_loop(d, length(hz))
+            rms = cl.payload_noise_rms(d, SENSOR_NOISE)
+            per_hz.append({"hz": hz, "rms_mm": float(1000 * np.linalg.norm(rms)), "by_sensor_mm": (1000 * rms).tolist(),
+                           "damping": _zeta(pendulum_root(cl, length(hz)))})
+        y, _ = closed_loop(design(length(2.0), w), length(2.0)).step(0.1, 600)
+        worst = max(per_hz, key=lambda x: x["rms_mm"])
+        rows[name] = {"per_hz": per_hz, "worst_rms_mm": worst["rms_mm"], "worst_hz": worst["hz"],
+                      "worst_by_sensor_mm": worst["by_sensor_mm"], "least_damping": min(x["damping"] for x in per_hz),
+                      "rise_time": step_metrics(np.arange(600) / 60, y, 0.1)["rise_time"]}
+    return rows
+
+
 def markdown(data: dict[str, Any]) -> str:
     """report.md from the figures' and tables' data."""
     def stable_range(rows: list[dict]) -> str:
@@ -224,6 +254,22 @@ def markdown(data: dict[str, Any]) -> str:
            "robust: the Kalman filter is disturbed at the bob, so it keeps tracking a pendulum that is off its "
            "model, and the regulator's pendulum weight is moderate (0.2 rad), so the loop does not lean on an "
            "exact pendulum model; the stable range above is the measured margin.", ""]
+    md += ["## The sensor noise on the payload: the dynamic designs' trade-off", "",
+           "Steady-state RMS payload position from the sensor noise of systems/paper_a (1 mm and 5 mrad of vision "
+           "noise, 2 mrad/s on the hub rate), by a discrete Lyapunov equation of the closed loop, each design on its "
+           f"own plant, over {', '.join(map(str, TRADE_OFF_HZ))} Hz; the least pendulum-root damping over the same; "
+           "the 2.0 Hz design's step rise time.", "",
+           "| weights | worst RMS | at | position / orientation / hub rate there | least pendulum damping | rise time |",
+           "|---|---|---|---|---|---|"]
+    for name, row in data["noise_trade_off"].items():
+        md.append(f"| {name} | {row['worst_rms_mm']:.2f} mm | {row['worst_hz']} Hz | "
+                  + " / ".join(f"{x:.2f}" for x in row["worst_by_sensor_mm"])
+                  + f" mm | {100 * row['least_damping']:.1f} % | {row['rise_time']:.2f} s |")
+    md += ["", "The noise reaches the payload through the pendulum feedback: the noisy pendulum-rate estimate is "
+           "torque noise, which the rigid body integrates into a slow wander. 'before' (a 0.15 m position weight, "
+           "the hub rate weighed at its 2 mrad/s) let it grow; ours stiffens the position loop and sees the "
+           "reference through a 0.27 Hz prefilter, so that the step still rises in 2 s. More pendulum weight or bob "
+           "noise damps the pendulum more and lets more noise through; less, the reverse.", ""]
     return "\n".join(md)
 
 
@@ -237,6 +283,7 @@ def report(out: Path) -> Path:
                             "locus": fig10_rigid_design_locus(out)}
     data["divergence"] = divergence(data["locus"]["fast"])
     data["mismatch"] = mismatch_table()
+    data["noise_trade_off"] = noise_trade_off()
     (out / "report.md").write_text(markdown(data))
     (out / "paper_a_lqg.json").write_text(json.dumps(data, indent=1, default=float))
     return out / "report.md"
