@@ -52,3 +52,16 @@ def test_no_import_circle_between_files():
             visit(module, [module])
     assert circles == [], "import circles: " + "; ".join(" -> ".join(c) for c in circles)
     assert "flexfmu.master.ssp" in graph["flexfmu.master.run"]  # the checker does see imports
+
+
+def test_the_design_never_imports_the_models():
+    """flexfmu/control (the designs) and flexfmu/physics (the arm's equations) sit below the models:
+    a model may use a design, never the other way round (the swing calibration runs the models, so it
+    lives with them, in flexfmu/models/swing_calibration.py)."""
+    graph = imports()
+    for module, targets in graph.items():
+        if module.startswith(("flexfmu.control", "flexfmu.physics")):
+            assert not {t for t in targets if t.startswith("flexfmu.models")}, module
+        if module.startswith("flexfmu.physics"):
+            assert all(t.startswith("flexfmu.physics") for t in targets), module
+    assert "flexfmu.physics.linear_plant" in graph["flexfmu.control.lqg"]  # the design's model, seen

@@ -12,7 +12,7 @@ from flexfmu.master import ssd_writer as ssd
 from flexfmu import run_system
 from flexfmu.control.lqg import (Weights, closed_loop, design, open_loop_pendulum_hz, pendulum_root,
                                  step_metrics)
-from flexfmu.models.flexible_arm import DEFAULT_ARM, TARGET_HZ, fit_arm, locked_frequencies
+from flexfmu.physics.flexible_arm import DEFAULT_ARM, TARGET_HZ, fit_arm, locked_frequencies
 
 SYSTEMS = Path(__file__).parent.parent / "systems" / "paper_a"
 

@@ -155,12 +155,12 @@ def test_esprit_measures_a_modes_amplitude_at_the_window_end():
 
 
 def test_a_large_swing_maps_to_a_shorter_pendulum():
-    from flexfmu.control.swing import slowdown_coefficient
+    from flexfmu.models.swing_calibration import slowdown_coefficient
 
     c = slowdown_coefficient()
     f = adaptation.rigid_design_roots()[20, 2]
     linear = adaptation.length_from_pole(f)
-    swinging = adaptation.length_from_pole(f, payload_amplitude=0.004)  # about 35 deg at 2 Hz
+    swinging = adaptation.length_from_pole(f, payload_amplitude=0.004, slowdown=c)  # about 35 deg at 2 Hz
     assert swinging < linear
     theta = 0.004 / adaptation.rigid_design_roots()[20, 4]
     # the length goes as 1/f^2 near the root: the observed frequency was raised by 1/(1 - c theta^2)
@@ -170,7 +170,7 @@ def test_a_large_swing_maps_to_a_shorter_pendulum():
 def test_swing_slowdown_is_measured_on_the_nonlinear_models():
     """On the pad the swing slows more than a pendulum from a fixed point (1/16); the one coefficient
     fits every cycle of every pendulum to within 0.3 % of frequency."""
-    from flexfmu.control import swing
+    from flexfmu.models import swing_calibration as swing
 
     c = swing.slowdown_coefficient()
     assert 1 / 16 < c < 0.12

@@ -39,20 +39,19 @@ def critical_region(position_weight: float = Weights().payload_position, margin_
 
 
 def length_from_pole(frequency_hz: float, position_weight: float = Weights().payload_position,
-                     payload_amplitude: float = 0.0) -> float:
+                     payload_amplitude: float = 0.0, slowdown: float = 0.0) -> float:
     """Eq. 13 inverted: the pendulum length whose rigid-design root has this frequency.
 
     A large swing runs slower than the linear closed loop, by c θ² at amplitude θ with c measured
-    on the nonlinear models (flexfmu/control/swing.py; about 0.086, against 1/16 for a pendulum
-    hanging from a fixed point). Given the mode's amplitude in the payload position, θ is taken from
-    the mode's |Yp/φ| in the model and the observed frequency raised by that factor before the
-    table is read."""
-    from .swing import slowdown_coefficient
+    on the nonlinear models (`slowdown`, c: flexfmu/models/swing_calibration.py measures it, about
+    0.086, against 1/16 for a pendulum hanging from a fixed point). Given the mode's amplitude in the
+    payload position, θ is taken from the mode's |Yp/φ| in the model and the observed frequency raised
+    by that factor before the table is read."""
 
     roots = rigid_design_roots(position_weight)
     order = np.argsort(roots[:, 2])
     f, lengths, ratios = roots[order, 2], roots[order, 1], roots[order, 4]
     if payload_amplitude > 0:
         theta = min(payload_amplitude / float(np.interp(frequency_hz, f, ratios)), math.radians(60))
-        frequency_hz /= 1 - slowdown_coefficient(position_weight) * theta * theta
+        frequency_hz /= 1 - slowdown * theta * theta
     return float(np.interp(frequency_hz, f, lengths))

@@ -34,9 +34,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
-    from ..models.pendulum_arm import PlantMatrices
+    from ..physics.linear_plant import PlantMatrices
 
-# python-control, scipy.linalg and the plant model are imported where a design is computed, not
+# python-control, scipy.linalg and the plant model (flexfmu/physics) are imported where a design is computed, not
 # here: a controller FMU reads its stored designs (flexfmu/precompute.py) through this module's
 # classes, and starts without them.
 
@@ -97,7 +97,7 @@ class Design:
 
 
 def _plant_matrices(length: float, free: bool) -> PlantMatrices:
-    from ..models.pendulum_arm import plant_matrices
+    from ..physics.linear_plant import plant_matrices
 
     return plant_matrices(length, free)
 

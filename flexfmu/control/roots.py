@@ -1,6 +1,6 @@
 """The rigid design's pendulum root against the pendulum's frequency: the table eq. 13 is read
 from (flexfmu/control/adaptation.py) and the linear frequencies a large swing is compared with
-(flexfmu/control/swing.py). Stored in the supervisor's FMU at build time (flexfmu/precompute.py)."""
+(flexfmu/models/swing_calibration.py). Stored in the supervisor's FMU at build time (flexfmu/precompute.py)."""
 from __future__ import annotations
 
 import math

@@ -2,7 +2,7 @@
 the two vision Sensors on 1/300 s ticks (for the exact 30 ms delay), and every fifth tick (1/60 s)
 the hub-rate Sensor, the LqgController, the PendulumArm and, if given, the Scenario (signal_1 the
 commanded payload position, signal_2 the pendulum release). For the model knowledge computed from
-the models themselves (flexfmu/control/swing.py) and for the benchmark against co-simulation.
+the models themselves (flexfmu/models/swing_calibration.py) and for the benchmark against co-simulation.
 """
 from __future__ import annotations
 

@@ -5,7 +5,7 @@ the critical region in `persistence` consecutive updates, all within `tolerance`
 frequency, it maps their mean frequency to a pendulum length through the closed loop of the rigid
 design (eq. 13, an interpolation table from
 flexfmu/control/adaptation.py), correcting for the slower swing of a large amplitude
-(flexfmu/control/swing.py), and raises
+(flexfmu/models/swing_calibration.py), and raises
 `adapted`; the controller then switches to the design for that length. Nothing in the region,
 nothing changes. A detection damped less than `steady_damping` (a growing pole: the window holds the
 onset of the swing, and its frequency is still settling) neither counts towards the persistence nor
@@ -45,13 +45,13 @@ class Supervisor(Model):
 
     def initialize(self, start_time: float) -> None:
         from ..control.roots import rigid_design_roots
-        from ..control.swing import slowdown_coefficient
+        from .swing_calibration import slowdown_coefficient
 
         if int(self.persistence) < 1 or not self.tolerance > 0:
             raise ValueError("parameters 'persistence' (>= 1) and 'tolerance' (> 0) define the adaptation rule")
         # the eq. 13 table and the swing correction (cached per process), now and not mid-run
         rigid_design_roots(self.position_weight)
-        slowdown_coefficient(self.position_weight)
+        self._slowdown = slowdown_coefficient(self.position_weight)
         self._seen = 0
         self._recent: deque[float] = deque(maxlen=int(self.persistence))
 
@@ -74,4 +74,4 @@ class Supervisor(Model):
             self.adapted = True
             self.identified_frequency = mean
             self.pendulum_length_estimate = length_from_pole(self.identified_frequency, self.position_weight,
-                                                             self.critical_amplitude)
+                                                             self.critical_amplitude, self._slowdown)

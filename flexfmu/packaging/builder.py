@@ -51,7 +51,7 @@ PORTABLE_OUT = PROJECT / "build" / "portable_fmus"
 SHIM = Path(__file__).resolve().parent / "shim.c"
 BUILD_FORMAT = 4  # bump when the pipeline changes what it writes
 RUNTIME_PARTS = ("__init__.py", "variables.py", "model.py", "integrate.py", "precompute.py", "models", "control",
-                 "gateway", "fmi")
+                 "physics", "gateway", "fmi")
 RUNTIME_DEPENDENCIES = ("numpy", "scipy", "control")
 BUILD_FILE = "flexfmu_build.json"
 REAL_BINARY = "libpythonfmu-export.so"

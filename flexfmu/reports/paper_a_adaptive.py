@@ -236,7 +236,7 @@ def markdown(data: dict[str, Any], table: list, reference: dict, noise_free: dic
            "Detection and adaptation delays are after the release; 'within 5 deg' is the last time the pendulum is "
            "outside 5 deg, after the swap; the payload error is the largest payload position in the run's last 2 s. "
            "A 45 deg swing runs slower than the linear closed loop, by c theta^2 with c measured on the nonlinear "
-           "models (flexfmu/control/swing.py); the supervisor corrects for it from the mode's amplitude. Compare "
+           "models (flexfmu/models/swing_calibration.py); the supervisor corrects for it from the mode's amplitude. Compare "
            "the payload error with the references: where the design known from the start does no better, the "
            "payload error is the closed loop's response to the sensor noise, not the identifier's doing.", "",
            *[f"![{f}]({f})" for f in figures], ""]

@@ -7,7 +7,9 @@ measured on the nonlinear models themselves (PendulumArm, the vision and hub-rat
 noise, the rigid LqgController; the paper's rates and 30 ms vision delay): the pendulum is let go at
 `release_angle` for pendulums of 1.5, 2.0 and 2.5 Hz, and c is fitted by least squares to every
 swing cycle's frequency (between upward zero crossings of the pendulum angle) against its amplitude.
-It is the model's knowledge, like eq. 13: on hardware it carries the model's error.
+It is the model's knowledge, like eq. 13: on hardware it carries the model's error. It lives with the
+models it runs (the design, flexfmu/control, takes c as a number and never imports the models); the
+supervisor's FMU stores it at build time (flexfmu/precompute.py).
 """
 from __future__ import annotations
 
@@ -23,8 +25,10 @@ FREQUENCIES_HZ = (1.5, 2.0, 2.5)
 def _swing(length: float, release_angle: float, position_weight: float, duration: float
            ) -> tuple[np.ndarray, np.ndarray]:
     """Times (s) and pendulum angles (rad) at 60 Hz of a free swing under the rigid design."""
-    from ..models import LqgController, PendulumArm, Sensor
-    from ..models.pendulum_loop import PendulumLoop
+    from .lqg_controller import LqgController
+    from .pendulum_arm import PendulumArm
+    from .pendulum_loop import PendulumLoop
+    from .sensor import Sensor
 
     arm = PendulumArm()
     arm.pendulum_length, arm.release_angle, arm.pendulum_locked = length, release_angle, False
@@ -62,7 +66,7 @@ def cycles(times: np.ndarray, angles: np.ndarray) -> list[tuple[float, float]]:
 def slowdown_coefficient(position_weight: float = 0.15, release_angle: float = math.pi / 4,
                          duration: float = 4.0) -> float:
     """c in f(θ) = f_linear (1 − c θ²) for the rigid design's pendulum root (see the module)."""
-    from .roots import length_of, rigid_design_roots
+    from ..control.roots import length_of, rigid_design_roots
 
     roots = rigid_design_roots(position_weight)
     x, y = [], []
