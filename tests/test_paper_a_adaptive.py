@@ -137,7 +137,13 @@ def test_adaptive_report_over_frequencies_and_seeds(tmp_path, project_fmus):
     assert set(data["reference"]) == set(data["frequencies"])
     # without sensor noise the design for the true pendulum settles the payload well within 2 mm
     assert all(s["payload_error_mm"]["median"] < 1.0 for s in data["reference_noise_free"].values())
-    for fig in ("fig15_singular_values.png", "fig16_drop.png", "fig17_disturbance.png"):
+    # the swap's transient: without sensor noise the payload is within 2 mm from the swap + 3 s (paper A, Fig. 16)
+    assert all(s["payload_after_swap_mm"]["median"] < 2.0 for s in data["noise_free"].values())
+    slew = data["drop_and_slew"]
+    assert slew["slew_cm"] == pytest.approx(60, abs=1) and 25 < slew["hub_sweep_deg"] < 40
+    text = (tmp_path / "report.md").read_text()
+    assert "## Fig. 18: drop and slew" in text and "from swap + 3 s" in text
+    for fig in ("fig15_singular_values.png", "fig16_drop.png", "fig17_disturbance.png", "fig18_drop_and_slew.png"):
         assert (tmp_path / fig).read_bytes()[:4] == b"\x89PNG"
 
 

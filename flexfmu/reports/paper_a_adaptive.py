@@ -15,6 +15,8 @@ from ..plot import pyplot, save_figure
 SYSTEMS = Path(__file__).resolve().parent.parent.parent / "systems" / "paper_a"
 FREQUENCIES = (1.5, 1.75, 2.0, 2.25, 2.5)
 RELEASE = 2.2
+STOP = 15.0  # s: long enough for the swap's transient to settle (systems/paper_a/adaptive_drop.ssd)
+AFTER_SWAP = 3.0  # s: paper A, Fig. 16, "three seconds later [after the swap] ... within two millimeters"
 OUTPUTS = ("arm.pendulum_angle", "arm.payload_position", "supervisor.adapted", "supervisor.pendulum_length_estimate",
            "esprit.detected", "esprit.critical_frequency") + tuple(f"esprit.singular_value_{i}" for i in range(1, 7))
 
@@ -33,7 +35,7 @@ class DropMetric:
 
     name: str
     names = ("detection_delay", "adaptation_delay", "frequency_error_percent", "within_5_deg_after_swap",
-             "payload_error_mm", "adapted")
+             "payload_error_mm", "payload_after_swap_mm", "adapted")
 
     def __call__(self, result: Any, params: dict[str, Any]) -> float:
         t = result.time
@@ -57,16 +59,21 @@ class DropMetric:
             return float(out[-1] - t_adapt) if len(out) and math.isfinite(t_adapt) else math.inf
         if self.name == "payload_error_mm":
             return float(1000 * np.max(np.abs(result["arm.payload_position"][t >= t[-1] - 2.0])))
+        if self.name == "payload_after_swap_mm":
+            if not math.isfinite(t_adapt):
+                return math.inf
+            return float(1000 * np.max(np.abs(result["arm.payload_position"][t >= t_adapt + AFTER_SWAP])))
         raise ValueError(self.name)
 
 
 @dataclass(frozen=True)
 class ReferenceMetric:
     """The dynamic design for the true pendulum from the start (no identification): what the
-    adaptive run could reach at best. `payload_error_mm` as in DropMetric; `within_5_deg_after_release`."""
+    adaptive run could reach at best. `payload_error_mm` as in DropMetric; `within_5_deg_after_release`;
+    `payload_after_swap_mm` from the release + 2 s + AFTER_SWAP (the adaptive runs swap about 2 s after it)."""
 
     name: str
-    names = ("within_5_deg_after_release", "payload_error_mm")
+    names = ("within_5_deg_after_release", "payload_error_mm", "payload_after_swap_mm")
 
     def __call__(self, result: Any, params: dict[str, Any]) -> float:
         t = result.time
@@ -75,6 +82,8 @@ class ReferenceMetric:
             return float(out[-1] - RELEASE) if len(out) else 0.0
         if self.name == "payload_error_mm":
             return float(1000 * np.max(np.abs(result["arm.payload_position"][t >= t[-1] - 2.0])))
+        if self.name == "payload_after_swap_mm":
+            return float(1000 * np.max(np.abs(result["arm.payload_position"][t >= RELEASE + 2.0 + AFTER_SWAP])))
         raise ValueError(self.name)
 
 
@@ -94,7 +103,7 @@ def reference_runs(out: Path, seeds: int, workers: int | None, noise: bool = Tru
                "scenario.table": f"0 0 0; {RELEASE} 0 0; {RELEASE} 0 1", **quiet} for f in FREQUENCIES]
     runs = sweep(SYSTEMS / "pendulum_release.ssd", points, seeds if noise else 1,
                  out=out / "runs" / ("reference" if noise else "reference_noise_free"),
-                 metrics={n: ReferenceMetric(n) for n in ReferenceMetric.names}, stop_time=10.0,
+                 metrics={n: ReferenceMetric(n) for n in ReferenceMetric.names}, stop_time=STOP,
                  outputs=("arm.pendulum_angle", "arm.payload_position"), workers=workers)
     return {f: _stats([r for r in runs.rows if r["status"] == "ok"
                        and abs(r["parameters"]["arm.pendulum_length"] - length_of(f)) < 1e-12], ReferenceMetric.names)
@@ -119,16 +128,21 @@ class FalseAdaptation:
         return float(adapted.any() and result.time[np.argmax(adapted)] < 7.0)
 
 
-def drop_and_disturbance_runs(out: Path, seeds: int, workers: int | None) -> tuple[Any, Any]:
-    """The sweeps: adaptive_drop over FREQUENCIES x seeds, adaptive_disturbance over seeds."""
+def drop_and_disturbance_runs(out: Path, seeds: int, workers: int | None) -> tuple[Any, Any, Any]:
+    """The sweeps: adaptive_drop over FREQUENCIES x seeds (and once without sensor noise),
+    adaptive_disturbance over seeds."""
     from ..sweeps import sweep
 
     metrics = {n: DropMetric(n) for n in DropMetric.names}
-    drops = sweep(SYSTEMS / "adaptive_drop.ssd", {"arm.pendulum_length": [length_of(f) for f in FREQUENCIES]}, seeds,
-                  out=out / "runs" / "drop", metrics=metrics, outputs=OUTPUTS, workers=workers)
+    grid = {"arm.pendulum_length": [length_of(f) for f in FREQUENCIES]}
+    drops = sweep(SYSTEMS / "adaptive_drop.ssd", grid, seeds, out=out / "runs" / "drop", metrics=metrics,
+                  outputs=OUTPUTS, workers=workers, stop_time=STOP)
+    quiet = sweep(SYSTEMS / "adaptive_drop.ssd", {**grid, **{f"{s}.noise_std": [0.0] for s in SENSORS}}, 1,
+                  out=out / "runs" / "drop_noise_free", metrics=metrics, outputs=OUTPUTS, workers=workers,
+                  stop_time=STOP)
     dist = sweep(SYSTEMS / "adaptive_disturbance.ssd", {}, seeds, out=out / "runs" / "disturbance",
                  metrics={"false_adaptation": FalseAdaptation()}, outputs=OUTPUTS, workers=workers)
-    return drops, dist
+    return drops, quiet, dist
 
 
 def drop_table(drops: Any) -> list[tuple[float, dict[str, dict[str, float]], int]]:
@@ -206,40 +220,89 @@ def fig17_disturbance(out: Path, dist: Any) -> str:
     return save_figure(fig, out, "fig17_disturbance.png")
 
 
-def markdown(data: dict[str, Any], table: list, reference: dict, noise_free: dict, seeds: int,
+def fig18_drop_and_slew(out: Path) -> tuple[str, dict[str, float]]:
+    """Fig. 18: the pendulum let go at 1 s as a 60 cm slew begins (systems/paper_a/adaptive_drop_slew.ssd,
+    seed 0), and what it measures: the hub's sweep, the adaptation, the payload at the end."""
+    from ..master.run import run_system
+
+    plt = pyplot()
+    r = run_system(SYSTEMS / "adaptive_drop_slew.ssd", seed=0,
+                   outputs=["arm.pendulum_angle", "arm.payload_position", "arm.hub_angle", "supervisor.adapted",
+                            "supervisor.pendulum_length_estimate", "scenario.signal_1"])
+    t, adapted = r.time, r["supervisor.adapted"] > 0
+    hub = np.degrees(r["arm.hub_angle"])
+    fig, axes = plt.subplots(3, 1, sharex=True, figsize=(8, 8))
+    axes[0].plot(t, np.degrees(r["arm.pendulum_angle"]))
+    axes[0].axhspan(-5, 5, color="grey", alpha=0.2)
+    axes[0].set_ylabel("pendulum (deg)")
+    axes[1].plot(t, 100 * r["arm.payload_position"], label="payload (cm)")
+    axes[1].plot(t, 100 * r["scenario.signal_1"], "--", label="commanded (cm)")
+    axes[1].legend(fontsize=8)
+    axes[2].plot(t, hub, label="hub angle (deg)")
+    axes[2].step(t, 10 * adapted, where="post", label="adapted (x10)")
+    axes[2].legend(fontsize=8)
+    axes[2].set_xlabel("time (s)")
+    for ax in axes:
+        ax.axvline(1.0, color="k", linewidth=0.6)
+        ax.grid(alpha=0.3)
+    fig.suptitle("Fig. 18: drop and slew (pendulum let go at 1 s as the 60 cm slew begins)")
+    name = save_figure(fig, out, "fig18_drop_and_slew.png")
+    t_adapt = float(t[np.argmax(adapted)]) if adapted.any() else math.inf
+    return name, {"hub_sweep_deg": float(np.max(hub) - np.min(hub)), "slew_cm": float(100 * np.ptp(r["scenario.signal_1"])),
+                  "adaptation_time": t_adapt,
+                  "identified_hz": hz_of(float(r["supervisor.pendulum_length_estimate"][-1])),
+                  "pendulum_within_5_deg_s": float(t[np.abs(np.degrees(r["arm.pendulum_angle"])) > 5][-1]),
+                  "payload_error_end_mm": float(1000 * abs(r["arm.payload_position"][-1] - r["scenario.signal_1"][-1]))}
+
+
+def markdown(data: dict[str, Any], table: list, quiet: dict, reference: dict, noise_free: dict, seeds: int,
              figures: list[str]) -> str:
     """report.md from the tables' data and the figures' names."""
     def cell(s: dict, scale: float = 1.0, unit: str = "s") -> str:
         return f"{s['median'] * scale:.2f} {unit} (worst {s['worst'] * scale:.2f})"
 
     md = ["# Paper A rebuilt: the self-tuning regulator", "",
-          f"adaptive_drop over pendulum frequencies (sqrt(g/l)) x {seeds} noise seeds; adaptive_disturbance over "
-          f"{seeds} seeds. Median (worst over seeds). Targets: detection at most 1.5 s after the release, identified "
-          "frequency within 3 %, pendulum within 5 deg at most 3 s after the swap, payload within 2 mm, no false "
-          "adaptation.", "",
-          "The last three columns are the reference: the dynamic design for the true pendulum from the start "
-          "(pendulum_release, released at the same time, same seeds), what adaptation could reach at best, and "
-          "its payload error without sensor noise (one run).", "",
-          "| pendulum | runs | detection | adaptation | frequency error | within 5 deg after swap | payload error | "
-          "reference: within 5 deg after release | reference: payload error | reference, no sensor noise: "
-          "payload error |",
-          "|---|---|---|---|---|---|---|---|---|---|"]
+          f"adaptive_drop over pendulum frequencies (sqrt(g/l)) x {seeds} noise seeds, {STOP:g} s each; "
+          f"adaptive_disturbance over {seeds} seeds. Median (worst over seeds). Targets: adaptation at most 1.5 s "
+          "after the release, identified frequency within 3 %, pendulum within 5 deg and payload within 2 mm from "
+          f"the swap + {AFTER_SWAP:g} s (paper A, Fig. 16), no false adaptation. Sensor noise: vision 1 mm and 5 mrad "
+          "at 60 Hz, 30 ms late; hub rate 2 mrad/s (systems/paper_a/*.ssv).", "",
+          "## Identification and the pendulum", "",
+          "| pendulum | runs | detection | adaptation | frequency error | pendulum within 5 deg, after the swap |",
+          "|---|---|---|---|---|---|"]
     for f, s, n in table:
-        ref = reference[f]
         md.append(f"| {f:.2f} Hz | {n} | {cell(s['detection_delay'])} | {cell(s['adaptation_delay'])} | "
                   f"{s['frequency_error_percent']['median']:+.1f} % (worst {s['frequency_error_percent']['worst']:.1f}) | "
-                  f"{cell(s['within_5_deg_after_swap'])} | {cell(s['payload_error_mm'], unit='mm')} | "
-                  f"{cell(ref['within_5_deg_after_release'])} | {cell(ref['payload_error_mm'], unit='mm')} | "
+                  f"{cell(s['within_5_deg_after_swap'])} |")
+    md += ["", "## The payload", "",
+           f"Largest |payload position| from the swap + {AFTER_SWAP:g} s to the end, with and without sensor noise; "
+           "the same for the dynamic design of the true pendulum known from the start (pendulum_release, released "
+           f"at the same time, same seeds; from the release + {2 + AFTER_SWAP:g} s, where the adaptive runs' swap + "
+           f"{AFTER_SWAP:g} s lies); and the largest in the run's last 2 s.", "",
+           f"| pendulum | from swap + {AFTER_SWAP:g} s | the same, no sensor noise | right design from the start | "
+           "last 2 s | right design: last 2 s | right design, no sensor noise: last 2 s |",
+           "|---|---|---|---|---|---|---|"]
+    for f, s, n in table:
+        ref, q = reference[f], quiet[f]
+        md.append(f"| {f:.2f} Hz | {cell(s['payload_after_swap_mm'], unit='mm')} | "
+                  f"{q['payload_after_swap_mm']['median']:.2f} mm | {cell(ref['payload_after_swap_mm'], unit='mm')} | "
+                  f"{cell(s['payload_error_mm'], unit='mm')} | {cell(ref['payload_error_mm'], unit='mm')} | "
                   f"{noise_free[f]['payload_error_mm']['median']:.2f} mm |")
     md += ["", f"Disturbance test: {data['disturbance']['false_adaptations']} false adaptations in "
            f"{data['disturbance']['runs']} runs.", "",
            "Detection and adaptation delays are after the release; 'within 5 deg' is the last time the pendulum is "
-           "outside 5 deg, after the swap; the payload error is the largest payload position in the run's last 2 s. "
-           "A 45 deg swing runs slower than the linear closed loop, by c theta^2 with c measured on the nonlinear "
-           "models (flexfmu/models/swing_calibration.py); the supervisor corrects for it from the mode's amplitude. Compare "
-           "the payload error with the references: where the design known from the start does no better, the "
-           "payload error is the closed loop's response to the sensor noise, not the identifier's doing.", "",
-           *[f"![{f}]({f})" for f in figures], ""]
+           "outside 5 deg, after the swap. A 45 deg swing runs slower than the linear closed loop, by c theta^2 with c "
+           "measured on the nonlinear models (flexfmu/models/swing_calibration.py); the supervisor corrects for it "
+           "from the mode's amplitude. Where the noise-free column is small and the right design from the start "
+           "does no better, the payload error is the sensor noise's, not the swap's.", ""]
+    slew = data["drop_and_slew"]
+    md += ["## Fig. 18: drop and slew", "",
+           f"The slew commands {slew['slew_cm']:.0f} cm; the hub sweeps {slew['hub_sweep_deg']:.1f} deg (the paper: "
+           f"more than 40 deg). Adapted at {slew['adaptation_time']:.2f} s to {slew['identified_hz']:.2f} Hz "
+           f"(true 2.00 Hz); pendulum within 5 deg from {slew['pendulum_within_5_deg_s']:.2f} s; payload "
+           f"{slew['payload_error_end_mm']:.2f} mm from the command at the end. 60 cm at the pad of a 1.2 m arm is "
+           "28.6 deg of rigid rotation: more than 40 deg needs an arm of at most 0.86 m, or a hub that leads the pad "
+           "by 11 deg and more.", "", *[f"![{f}]({f})" for f in figures], ""]
     return "\n".join(md)
 
 
@@ -250,16 +313,19 @@ def report(out: Path, seeds: int = 10, workers: int | None = None) -> Path:
 
     out.mkdir(parents=True, exist_ok=True)
     build_fmus()
-    drops, dist = drop_and_disturbance_runs(out, seeds, workers)
+    drops, quiet_drops, dist = drop_and_disturbance_runs(out, seeds, workers)
     reference = reference_runs(out, seeds, workers)
     noise_free = reference_runs(out, seeds, workers, noise=False)
     table = drop_table(drops)
+    quiet = {f: stats for f, stats, _ in drop_table(quiet_drops)}
     false = [r["metrics"]["false_adaptation"] for r in dist.rows if r["status"] == "ok"]
+    fig18, slew = fig18_drop_and_slew(out)
     data = {"frequencies": {str(f): stats for f, stats, _ in table},
+            "noise_free": {str(f): v for f, v in quiet.items()},
             "disturbance": {"runs": len(false), "false_adaptations": int(sum(false))},
             "reference": {str(f): v for f, v in reference.items()},
-            "reference_noise_free": {str(f): v for f, v in noise_free.items()}}
-    figures = [fig16_drop(out, drops), fig15_singular_values(out, drops), fig17_disturbance(out, dist)]
-    (out / "report.md").write_text(markdown(data, table, reference, noise_free, seeds, figures))
+            "reference_noise_free": {str(f): v for f, v in noise_free.items()}, "drop_and_slew": slew}
+    figures = [fig16_drop(out, drops), fig15_singular_values(out, drops), fig17_disturbance(out, dist), fig18]
+    (out / "report.md").write_text(markdown(data, table, quiet, reference, noise_free, seeds, figures))
     (out / "paper_a_adaptive.json").write_text(json.dumps(data, indent=1, default=float))
     return out / "report.md"
