@@ -216,3 +216,28 @@ def test_supervisor_identifies_only_from_steady_detections():
             assert not s.adapted
     assert s.adapted
     assert s.identified_frequency == pytest.approx((3 * 2.10 + 2 * 2.12) / 5)
+
+
+def test_esprit_outputs_are_zero_when_nothing_is_detected():
+    """A lightly damped 2 Hz swing, then only noise: the critical pole is reported while detected, and
+    0 (not the last value) once the window no longer holds it."""
+    from flexfmu.models import EspritIdentifier
+
+    e = EspritIdentifier()
+    e.initialize(0.0)
+    rng = np.random.default_rng(0)
+    seen = []
+    for k in range(60 * 8):
+        t = k / 60
+        swing = 0.01 * math.exp(-0.02 * 2 * math.pi * 2.0 * t) * math.sin(2 * math.pi * 2.0 * t) if t < 3.0 else 0.0
+        e.reference = 0.0
+        e.payload_position_measured = swing + rng.normal(0, 0.001)
+        e.payload_orientation_measured = rng.normal(0, 0.005)
+        e.hub_rate_measured = rng.normal(0, 0.002)
+        e.step(t, 1 / 60)
+        seen.append((t, e.updates, e.detected, e.critical_frequency, e.critical_damping, e.critical_amplitude))
+    swinging = [s for s in seen if 2.0 <= s[0] < 3.3]  # the window holds the swing
+    assert swinging and all(s[2] and abs(s[3] - 2.0) < 0.05 and s[5] > 0 for s in swinging)
+    quiet = [s for s in seen if s[1] > 0 and not s[2]]
+    assert len(quiet) > 100 and all(s[3:] == (0.0, 0.0, 0.0) for s in quiet)  # flagged, never stale
+    assert seen[-1][1] == (60 * 8 - 120) // 6 + 1  # an update every 6 samples once the window is full

@@ -8,7 +8,8 @@ estimated from the window (`channel_scaling` 'noise'), so that the noise is alik
 as the noise floor of the singular values assumes; 'rms' divides by the channel's RMS instead (the
 sensor with the least signal then brings the most noise). A pole whose frequency and damping lie in
 the critical region, and whose mode carries at least `min_share` of the window's energy, raises
-`detected`; `critical_frequency` and `critical_damping` give the least damped such pole. The share
+`detected`; `critical_frequency` and `critical_damping` give the least damped such pole, and they
+and `critical_amplitude` are 0 after an update that detects nothing (never a stale value). The share
 test keeps the spurious poles that a noise-floor order fit places in the region (they carry a few
 per cent) from counting after large disturbances. The region reaches down to negative damping: a
 window that holds the onset of a swing (the release, an impulse) fits it as a growing mode.
@@ -53,10 +54,12 @@ class EspritIdentifier(Model):
         Variable("payload_orientation_measured", "input", 0.0, "rad", "Vision: payload orientation"),
         Variable("hub_rate_measured", "input", 0.0, "rad/s", "Hub rate sensor"),
         Variable("order", "output", 0, "", "Order of the excited dynamics in the last window"),
-        Variable("critical_frequency", "output", 0.0, "Hz", "Frequency of the pole found in the critical region"),
-        Variable("critical_damping", "output", 0.0, "", "Damping ratio of the pole found in the critical region"),
+        Variable("critical_frequency", "output", 0.0, "Hz",
+                 "Frequency of the pole found in the critical region; 0 when none is (detected = 0)"),
+        Variable("critical_damping", "output", 0.0, "",
+                 "Damping ratio of the pole found in the critical region; 0 when none is"),
         Variable("critical_amplitude", "output", 0.0, "m",
-                 "Amplitude of that pole's mode in the measured payload position at the window's end"),
+                 "Amplitude of that pole's mode in the measured payload position at the window's end; 0 when none"),
         Variable("detected", "output", False, "", "A pole lies in the critical region"),
         Variable("updates", "output", 0, "", "Updates so far"),
         *(Variable(f"singular_value_{i}", "output", 0.0, "", f"Singular value {i} of Y U-perp (Fig. 15)")
@@ -96,7 +99,11 @@ class EspritIdentifier(Model):
         u, y = data[:, :1], data[:, 1:]
         scale = self._channel_scale(y)
         y = y[:, scale > 0] / scale[scale > 0]
-        if y.shape[1] == 0:
+        self.detected = False
+        self.critical_frequency = self.critical_damping = self.critical_amplitude = 0.0
+        self.updates += 1
+        if y.shape[1] == 0:  # every channel constant: nothing is excited
+            self.order = 0
             return
         r = esprit(y, u, self.sample_time, int(self.block_rows), self.order_rule, self.floor_factor,
                    int(self.max_order))
@@ -112,7 +119,6 @@ class EspritIdentifier(Model):
             self.critical_damping = float(-pole.real / abs(pole))
             k = int(np.argmin(np.abs(r.poles - pole)))
             self.critical_amplitude = float(r.amplitudes[k] * scale[0]) if scale[0] > 0 else 0.0
-        self.updates += 1
 
     def step(self, time: float, step_size: float) -> None:
         if abs(step_size - self.sample_time) > 1e-9:
