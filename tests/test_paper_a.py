@@ -10,7 +10,7 @@ from scipy.signal import detrend, find_peaks
 
 from flexfmu.master import ssd_writer as ssd
 from flexfmu import run_system
-from flexfmu.control.lqg import (Weights, closed_loop, design, open_loop_pendulum_hz, pendulum_root,
+from flexfmu.control.lqg import (Weights, closed_loop, delay_range, design, open_loop_pendulum_hz, pendulum_root,
                                  step_metrics)
 from flexfmu.physics.flexible_arm import DEFAULT_ARM, TARGET_HZ, fit_arm, locked_frequencies
 
@@ -144,6 +144,43 @@ def test_dynamic_step_rises_in_2_s_through_the_prefilter_without_overshoot():
     no_prefilter = design(length(2.0), Weights(reference_filter_hz=0.0))
     y, _ = closed_loop(no_prefilter, length(2.0)).step(0.1, 900)
     assert step_metrics(np.arange(900) / 60, y, 0.1)["rise_time"] < 0.75  # the stiff loop alone
+
+
+def test_the_delay_in_the_estimator_is_what_keeps_the_dynamic_designs_stable():
+    for hz in (None, 1.5, 2.0, 2.5):
+        plant = None if hz is None else length(hz)
+        low, high = delay_range(design(plant), plant)
+        assert low == 0 and high >= 3  # ours: from no delay to at least 50 ms
+    paper = Weights(model_vision_delay=False)
+    unmodelled = design(length(2.5), paper)
+    assert unmodelled.n_estimator == unmodelled.n_plant  # no delay states
+    assert delay_range(unmodelled, length(2.5)) is None  # unstable at the 30 ms delay
+    assert delay_range(design(None, paper), None)[1] >= 12  # the rigid design does without, as the paper's
+    first = Weights(dynamic_payload_position=0.15, pendulum_rate=0.4, bob_force_noise=0.02, dynamic_rate_noise=0.002,
+                    reference_filter_hz=0.0, model_vision_delay=False)
+    growth = [np.max(closed_loop(design(length(hz), first), length(hz)).poles().real) for hz in (2.0, 2.5)]
+    assert growth == pytest.approx([0.18, 0.30], abs=0.01)  # the first tuning, as issue 15 measured it
+
+
+def test_co_simulated_the_paper_s_unmodelled_delay_lets_the_2_5_hz_pendulum_grow(project_fmus):
+    # +0.02 1/s by the linear analysis: after 25 s the pendulum swings at tens of degrees (its nonlinearity
+    # bounds it), where the design with the delay in its estimator holds it within a few
+    swing = {}
+    for modelled in (True, False):
+        r = run_system(SYSTEMS / "pendulum_release.ssd", stop_time=30.0, seed=0,
+                       parameters={"arm.pendulum_length": length(2.5), "controller.design_length": length(2.5),
+                                   "controller.delay_in_estimator": modelled}, outputs=["arm.pendulum_angle"])
+        swing[modelled] = np.degrees(np.max(np.abs(r["arm.pendulum_angle"][r.time > 25.0])))
+    assert swing[True] < 5.0 and swing[False] > 10.0
+
+
+def test_delay_samples_of_the_closed_loop_are_the_sensor_delay():
+    # at 2 samples the loop is the nominal one; with more, a pole grows towards instability
+    d = design(length(2.0))
+    nominal = closed_loop(d, length(2.0))
+    assert np.max(closed_loop(d, length(2.0), vision_delay_samples=2).poles().real) == pytest.approx(
+        np.max(nominal.poles().real))
+    assert np.max(closed_loop(d, length(2.0), vision_delay_samples=6).poles().real) > 0
 
 
 def test_released_pendulum_is_damped_within_5_degrees_in_3_s(project_fmus):

@@ -64,6 +64,7 @@ class Weights:
     orientation_noise: float = 0.005    # rad, vision
     rate_noise: float = 0.002           # rad/s, hub rate sensor (the rigid design)
     dynamic_rate_noise: float = 0.01    # rad/s, hub rate sensor as the dynamic designs weigh it
+    model_vision_delay: bool = True     # the estimator carries the 30 ms delay; False: the paper's, without
 
 
 @dataclass
@@ -181,13 +182,15 @@ def design(length: float | None, w: Weights = Weights(), T: float = SAMPLE_TIME)
     NX = np.vstack([np.zeros((n, 1)), r * Cf.T @ Df])
     K, _, _ = control.dlqr(AX, BX, (QX + QX.T) / 2, RX, NX)
 
-    # estimator: plant + two samples of vision delay
-    nd = 2 * VISION_DELAY_SAMPLES
+    # estimator: plant + two samples of vision delay (or, as the paper's, the plant alone: the frequency
+    # shaping above 5 Hz is what then tolerates the delay)
+    nd = 2 * VISION_DELAY_SAMPLES if w.model_vision_delay else 0
     Cv = np.array([row["payload_position"], row["payload_orientation"]])
     Ae = np.zeros((n + nd, n + nd))
     Ae[:n, :n] = Ad
-    Ae[n:n + 2, :n] = Cv
-    Ae[n + 2:n + 4, n:n + 2] = np.eye(2)
+    if nd:
+        Ae[n:n + 2, :n] = Cv
+        Ae[n + 2:n + 4, n:n + 2] = np.eye(2)
     Be = np.vstack([bu, np.zeros((nd, 1))])
     if free:  # a force on the bob: the pendulum itself is disturbed, so the filter follows it
         _, bb = _c2d(A, plant.bob_force()[:, None], T)
@@ -196,7 +199,10 @@ def design(length: float | None, w: Weights = Weights(), T: float = SAMPLE_TIME)
         G = np.vstack([bu, np.zeros((nd, 1))])
     Qn = np.diag([w.torque_noise ** 2] + ([w.bob_force_noise ** 2] if free else []))
     Cm = np.zeros((3, n + nd))
-    Cm[0:2, n + 2:n + 4] = np.eye(2)
+    if nd:
+        Cm[0:2, n + 2:n + 4] = np.eye(2)
+    else:
+        Cm[0:2, :n] = Cv
     Cm[2, :n] = row["hub_rate"]
     Rn = np.diag([w.position_noise ** 2, w.orientation_noise ** 2,
                   (w.dynamic_rate_noise if free else w.rate_noise) ** 2])
@@ -283,8 +289,10 @@ class ClosedLoop:
         return y, u
 
 
-def closed_loop(d: Design, plant_length: float | None, T: float = SAMPLE_TIME) -> ClosedLoop:
-    """Design `d` controlling the plant with the pendulum of `plant_length` (None: locked), delays included."""
+def closed_loop(d: Design, plant_length: float | None, T: float = SAMPLE_TIME,
+                vision_delay_samples: int = VISION_DELAY_SAMPLES) -> ClosedLoop:
+    """Design `d` controlling the plant with the pendulum of `plant_length` (None: locked), delays included:
+    the vision measurement used at sample k was taken at k − `vision_delay_samples` (2: the 30 ms delay)."""
     free = plant_length is not None
     plant = _plant_matrices(plant_length if free else 0.07, free)
     A, B = plant.first_order()
@@ -295,8 +303,13 @@ def closed_loop(d: Design, plant_length: float | None, T: float = SAMPLE_TIME) -
     Cv = np.array([row["payload_position"], row["payload_orientation"]])
     ne, nf, nr = d.n_estimator, d.Af.shape[0], d.Ar.shape[0]
     Kx, Kf = d.K[0, :d.n_plant], d.K[0, d.n_plant:]
-    size = n + 4 + ne + nf + nr
-    ix, id1, id2, ie, iff, ir = 0, n, n + 2, n + 4, n + 4 + ne, n + 4 + ne + nf
+    D = int(vision_delay_samples)
+    if D < 0:
+        raise ValueError(f"vision_delay_samples = {D}: give 0 or more")
+    nb = max(D - 1, 0)  # blocks of [position, orientation] a sample, two, ... old
+    size = n + 2 * nb + ne + nf + nr
+    ix, id1, ie = 0, n, n + 2 * nb
+    iff, ir = ie + ne, ie + ne + nf
     sel = np.zeros(size)  # u[k] = sel @ z[k] + ref * r
     sel[ie:ie + d.n_plant] = -Kx
     sel[iff:iff + nf] = -Kf
@@ -309,13 +322,23 @@ def closed_loop(d: Design, plant_length: float | None, T: float = SAMPLE_TIME) -
     M[ix:ix + n, ix:ix + n] = Ap
     M[ix:ix + n] += np.outer(Bp[:, 0], sel)
     b[ix:ix + n] += Bp[:, 0] * ref
-    M[id1:id1 + 2, ix:ix + n] = Cv
-    M[id2:id2 + 2, id1:id1 + 2] = np.eye(2)
-    # the measurement at k+1 from the state at k, then the current estimator's update
+    for j in range(nb):  # block j holds Cv x[k - 1 - j]
+        if j == 0:
+            M[id1:id1 + 2, ix:ix + n] = Cv
+        else:
+            M[id1 + 2 * j:id1 + 2 * j + 2, id1 + 2 * j - 2:id1 + 2 * j] = np.eye(2)
+    # the measurement at k+1 from the state at k (vision: Cv x[k + 1 - D]), then the current estimator's update
     Y = np.zeros((3, size))
-    Y[0:2, id1:id1 + 2] = np.eye(2)
+    yb = np.zeros(3)
+    if D >= 2:
+        Y[0:2, id1 + 2 * (D - 2):id1 + 2 * (D - 1)] = np.eye(2)
+    elif D == 1:
+        Y[0:2, ix:ix + n] = Cv
+    else:
+        Y[0:2] = Cv @ M[ix:ix + n]
+        yb[0:2] = Cv @ b[ix:ix + n]
     Y[2] = row["hub_rate"] @ M[ix:ix + n]
-    yb = np.array([0.0, 0.0, row["hub_rate"] @ b[ix:ix + n]])
+    yb[2] = row["hub_rate"] @ b[ix:ix + n]
     IL = np.eye(ne) - d.L @ d.Cm
     pred = np.zeros((ne, size))
     pred[:, ie:ie + ne] = d.Ad
@@ -335,6 +358,24 @@ def closed_loop(d: Design, plant_length: float | None, T: float = SAMPLE_TIME) -
         phi = np.zeros(size)
         phi[ix:ix + n] = row["pendulum_angle"]
     return ClosedLoop(M, b, out, sel, ref, phi)
+
+
+def delay_range(d: Design, plant_length: float | None, most: int = 12) -> tuple[int, int] | None:
+    """The vision delays, in samples of 1/60 s, from the shortest to the longest, over which design `d`
+    holds the plant stable without a break through the nominal 2 samples (the 30 ms delay); None if it
+    is unstable at the nominal delay."""
+    def stable(k: int) -> bool:
+        return bool(np.max(closed_loop(d, plant_length, vision_delay_samples=k).poles().real) < 0)
+
+    if not stable(VISION_DELAY_SAMPLES):
+        return None
+    low = VISION_DELAY_SAMPLES
+    while low > 0 and stable(low - 1):
+        low -= 1
+    high = VISION_DELAY_SAMPLES
+    while high < most and stable(high + 1):
+        high += 1
+    return low, high
 
 
 def closed_loop_poles(d: Design, plant_length: float | None, T: float = SAMPLE_TIME) -> np.ndarray:

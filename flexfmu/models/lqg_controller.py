@@ -28,13 +28,13 @@ DEFAULT_LENGTHS = ",".join(f"{9.81 / (2 * math.pi * (1.5 + 0.125 * i)) ** 2:.5f}
 
 
 @precomputed
-def _bank(lengths: tuple[float, ...], position_weight: float) -> dict:
+def _bank(lengths: tuple[float, ...], position_weight: float, delay_in_estimator: bool = True) -> dict:
     """The rigid design (key 0) and the dynamic designs: stored in the FMU for the default
     parameters, otherwise built once per process and parameter set (initialization may ask for them
     several times, and a sweep worker runs many systems). The designs are only read."""
     from ..control.lqg import Weights, design
 
-    weights = Weights(payload_position=position_weight)
+    weights = Weights(payload_position=position_weight, model_vision_delay=delay_in_estimator)
     bank = {0.0: design(None, weights)}
     for length in lengths:
         bank[length] = design(length, weights)
@@ -54,7 +54,9 @@ class LqgController(Model):
                  description="Pendulum lengths (m) of the dynamic designs, comma separated"),
         Variable("bump_time_constant", "parameter", 0.3, "s", "Decay of the torque difference at a design switch"),
         Variable("position_weight", "parameter", 0.15, "m",
-                 "Bryson weight of the payload position: smaller is a faster, stiffer design"),
+                 "Bryson weight of the rigid design's payload position: smaller is a faster, stiffer design"),
+        Variable("delay_in_estimator", "parameter", True, "",
+                 "The Kalman filter models the 30 ms vision delay; false: the paper's, without it"),
         Variable("payload_position_measured", "input", 0.0, "m", "Vision: payload position (delayed)"),
         Variable("payload_orientation_measured", "input", 0.0, "rad", "Vision: payload orientation (delayed)"),
         Variable("hub_rate_measured", "input", 0.0, "rad/s", "Hub rate sensor"),
@@ -75,7 +77,7 @@ class LqgController(Model):
             raise ValueError("parameter 'design_lengths': every length must be > 0")
         if not self.position_weight > 0:
             raise ValueError(f"parameter 'position_weight' = {self.position_weight!r} m: must be > 0")
-        self._bank = _bank(tuple(lengths), float(self.position_weight))
+        self._bank = _bank(tuple(lengths), float(self.position_weight), bool(self.delay_in_estimator))
         self._active = self._select(self.design_length)
         d = self._bank[self._active]
         self._xpred = np.zeros(d.n_estimator)   # prediction for the current sample

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from ..control.lqg import (Weights, closed_loop, design, open_loop_pendulum_hz, pendulum_root,
+from ..control.lqg import (Weights, closed_loop, delay_range, design, open_loop_pendulum_hz, pendulum_root,
                            step_metrics)
 from ..plot import pyplot, save_figure
 
@@ -27,6 +27,15 @@ TRADE_OFF = {"before": Weights(dynamic_payload_position=0.15, pendulum_rate=0.4,
              "less bob noise (0.01 N)": Weights(bob_force_noise=0.01),
              "more bob noise (0.02 N)": Weights(bob_force_noise=0.02)}
 TRADE_OFF_HZ = (1.5, 1.75, 2.0, 2.25, 2.5)
+# the estimator with the 30 ms delay in its model (ours) or without it, as the paper's, at its 5 Hz shaping and lower
+DELAY_OPTIONS = {"ours: delay in the estimator": Weights(),
+                 "paper's: delay unmodelled, shaping 5 Hz": Weights(model_vision_delay=False),
+                 "delay unmodelled, shaping 3 Hz": Weights(model_vision_delay=False, shaping_corner_hz=3.0),
+                 "delay unmodelled, shaping 2 Hz": Weights(model_vision_delay=False, shaping_corner_hz=2.0),
+                 "first tuning, delay unmodelled": Weights(dynamic_payload_position=0.15, pendulum_rate=0.4,
+                                                           bob_force_noise=0.02, dynamic_rate_noise=0.002,
+                                                           reference_filter_hz=0.0, model_vision_delay=False)}
+DELAY_HZ = (None, 1.5, 2.0, 2.5)  # None: the rigid design on the locked plant
 
 
 def length(hz: float) -> float:
@@ -49,8 +58,8 @@ def locus(weights: Weights, frequencies: tuple[float, ...]) -> list[dict[str, fl
     return rows
 
 
-def mismatch(design_hz: float, factors: np.ndarray) -> list[dict[str, float]]:
-    d = design(length(design_hz))
+def mismatch(design_hz: float, factors: np.ndarray, weights: Weights = Weights()) -> list[dict[str, float]]:
+    d = design(length(design_hz), weights)
     rows = []
     for f in factors:
         plant = length(design_hz * f)
@@ -177,6 +186,12 @@ def mismatch_table() -> dict[str, list[dict[str, float]]]:
     return {str(hz): mismatch(hz, factors) for hz in (1.5, 2.0, 2.5)}
 
 
+def mismatch_table_paper_option() -> dict[str, list[dict[str, float]]]:
+    """The same with the delay left out of the estimator (the paper's option)."""
+    factors = np.round(np.arange(0.5, 1.51, 0.05), 2)
+    return {str(hz): mismatch(hz, factors, Weights(model_vision_delay=False)) for hz in (1.5, 2.0, 2.5)}
+
+
 def noise_trade_off() -> dict[str, dict[str, Any]]:
     """Per candidate weights: payload RMS from the sensor noise (worst over TRADE_OFF_HZ, and per sensor
     there), the least pendulum-root damping, and the step's rise time, each design on its own plant."""
@@ -197,11 +212,35 @@ def noise_trade_off() -> dict[str, dict[str, Any]]:
     return rows
 
 
+def delay_table() -> dict[str, list[dict[str, Any]]]:
+    """Per estimator option and design: the slowest closed-loop pole at the 30 ms delay and the range of
+    vision delays (samples of 1/60 s) the design holds stable through it."""
+    out = {}
+    for name, w in DELAY_OPTIONS.items():
+        rows = []
+        for hz in DELAY_HZ:
+            plant = None if hz is None else length(hz)
+            d = design(plant, w)
+            rows.append({"design_hz": hz, "max_real": float(np.max(closed_loop(d, plant).poles().real)),
+                         "delay_range_samples": delay_range(d, plant)})
+        out[name] = rows
+    return out
+
+
 def markdown(data: dict[str, Any]) -> str:
     """report.md from the figures' and tables' data."""
     def stable_range(rows: list[dict]) -> str:
-        ok = [x["plant_over_design"] for x in rows if x["stable"]]
-        return f"{min(ok):.2f} .. {max(ok):.2f}" if ok else "none"
+        """The plant/design frequencies, without a break through 1.0, over which the loop is stable."""
+        rows = sorted(rows, key=lambda x: x["plant_over_design"])
+        at = next(i for i, x in enumerate(rows) if abs(x["plant_over_design"] - 1.0) < 1e-9)
+        if not rows[at]["stable"]:
+            return "unstable at 1.00"
+        lo = hi = at
+        while lo > 0 and rows[lo - 1]["stable"]:
+            lo -= 1
+        while hi + 1 < len(rows) and rows[hi + 1]["stable"]:
+            hi += 1
+        return f"{rows[lo]['plant_over_design']:.2f} .. {rows[hi]['plant_over_design']:.2f}"
 
     def first_unstable(rows: list[dict]) -> str:
         bad = [x["pendulum_hz"] for x in rows if not x["stable"]]
@@ -245,15 +284,18 @@ def markdown(data: dict[str, Any]) -> str:
            f"{data['divergence']['measured_growth_rate']:.3f} 1/s against {data['divergence']['predicted_growth_rate']:.3f} "
            "1/s predicted.", "", "![fig10](fig10_locus.png)", "",
            "## Mismatch: a dynamic design on a pendulum of another frequency", "",
-           "| design | stable for plant/design frequency | damping at 0.9 | at 1.1 |", "|---|---|---|---|"]
+           "| design | stable for plant/design frequency | damping at 0.9 | at 1.1 | delay unmodelled (the paper's "
+           "option): stable for |", "|---|---|---|---|---|"]
     for hz, rows in data["mismatch"].items():
         at = {x["plant_over_design"]: x for x in rows}
         md.append(f"| {hz} Hz | {stable_range(rows)} | {100 * at[0.9]['pendulum_damping']:.1f} % | "
-                  f"{100 * at[1.1]['pendulum_damping']:.1f} % |")
-    md += ["", "Paper: a dynamic design whose pendulum frequency is 10 % off goes unstable. These designs are more "
-           "robust: the Kalman filter is disturbed at the bob, so it keeps tracking a pendulum that is off its "
-           "model, and the regulator's pendulum weight is moderate (0.2 rad), so the loop does not lean on an "
-           "exact pendulum model; the stable range above is the measured margin.", ""]
+                  f"{100 * at[1.1]['pendulum_damping']:.1f} % | {stable_range(data['mismatch_paper_option'][hz])} |")
+    md += ["", "Paper: a dynamic design whose pendulum frequency is 10 % off goes unstable. Ours, with the delay in "
+           "the estimator, are more robust: the Kalman filter is disturbed at the bob, so it keeps tracking a "
+           "pendulum that is off its model; the stable range above is the measured margin (the damping at 1.1 "
+           "shows how little is left at 2.5 Hz). With the delay left out of the estimator, as the paper's, the "
+           "1.5 and 2.0 Hz designs go unstable within 10 % too high a frequency (from 1.10 and 1.05), as the "
+           "paper found, and the 2.5 Hz design is unstable even on its own pendulum (below).", ""]
     md += ["## The sensor noise on the payload: the dynamic designs' trade-off", "",
            "Steady-state RMS payload position from the sensor noise of systems/paper_a (1 mm and 5 mrad of vision "
            "noise, 2 mrad/s on the hub rate), by a discrete Lyapunov equation of the closed loop, each design on its "
@@ -270,6 +312,24 @@ def markdown(data: dict[str, Any]) -> str:
            "the hub rate weighed at its 2 mrad/s) let it grow; ours stiffens the position loop and sees the "
            "reference through a 0.27 Hz prefilter, so that the step still rises in 2 s. More pendulum weight or bob "
            "noise damps the pendulum more and lets more noise through; less, the reverse.", ""]
+    md += ["## The 30 ms delay: in the estimator, or left to the frequency shaping", "",
+           "The paper leaves the vision delay out of the estimator's model and relies on the control weighting that "
+           "rises above 5 Hz. Ours models it (two samples). Each cell: the slowest closed-loop pole at the 30 ms "
+           "delay, and the vision delays (in samples of 1/60 s; 2 is the 30 ms) over which the design stays stable.", "",
+           "| estimator | " + " | ".join("rigid" if hz is None else f"{hz} Hz" for hz in DELAY_HZ) + " |",
+           "|---|" + "---|" * len(DELAY_HZ)]
+
+    def delay_cell(x: dict) -> str:
+        rng = x["delay_range_samples"]
+        span = "unstable" if rng is None else f"{rng[0]}-{rng[1]}" + ("+" if rng[1] >= 12 else "") + " samples"
+        return f"{x['max_real']:+.3f} 1/s, {span}"
+
+    for name, rows in data["delays"].items():
+        md.append(f"| {name} | " + " | ".join(delay_cell(x) for x in rows) + " |")
+    md += ["", "With the delay in the model every design holds to at least 3 samples (50 ms). Without it the rigid "
+           "design is as robust, as the paper found, but the dynamic designs lose their margin: the 2.5 Hz design is "
+           "unstable at the 30 ms delay, and lowering the shaping corner does not bring it back. The paper's dynamic "
+           "designs, tuned on the hardware, did without; ours need the delay in the estimator.", ""]
     return "\n".join(md)
 
 
@@ -283,7 +343,9 @@ def report(out: Path) -> Path:
                             "locus": fig10_rigid_design_locus(out)}
     data["divergence"] = divergence(data["locus"]["fast"])
     data["mismatch"] = mismatch_table()
+    data["mismatch_paper_option"] = mismatch_table_paper_option()
     data["noise_trade_off"] = noise_trade_off()
+    data["delays"] = delay_table()
     (out / "report.md").write_text(markdown(data))
     (out / "paper_a_lqg.json").write_text(json.dumps(data, indent=1, default=float))
     return out / "report.md"
