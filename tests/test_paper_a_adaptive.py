@@ -143,6 +143,8 @@ def test_adaptive_report_over_frequencies_and_seeds(tmp_path, project_fmus):
     assert slew["slew_cm"] == pytest.approx(60, abs=1) and 25 < slew["hub_sweep_deg"] < 40
     text = (tmp_path / "report.md").read_text()
     assert "## Fig. 18: drop and slew" in text and "from swap + 3 s" in text
+    assert "## A plant off the design model" in text
+    assert all(s["adapted"]["median"] == 1.0 for by_hz in data["off_model"].values() for s in by_hz.values())
     for fig in ("fig15_singular_values.png", "fig16_drop.png", "fig17_disturbance.png", "fig18_drop_and_slew.png"):
         assert (tmp_path / fig).read_bytes()[:4] == b"\x89PNG"
 
@@ -241,3 +243,18 @@ def test_esprit_outputs_are_zero_when_nothing_is_detected():
     quiet = [s for s in seen if s[1] > 0 and not s[2]]
     assert len(quiet) > 100 and all(s[3:] == (0.0, 0.0, 0.0) for s in quiet)  # flagged, never stale
     assert seen[-1][1] == (60 * 8 - 120) // 6 + 1  # an update every 6 samples once the window is full
+
+
+def test_a_plant_off_the_design_model_by_5_percent_is_still_identified_and_damped(project_fmus):
+    """Hub inertia +5 %, beam EI -5 %, pad mass +5 %: the designs, eq. 13 and the swing correction all
+    come from the fitted arm; at 2.0 Hz the pendulum is still identified within 3 % and damped."""
+    r = run_system(SYSTEMS / "adaptive_drop.ssd", seed=0, parameters={
+        "arm.pendulum_length": 9.81 / (2 * math.pi * 2.0) ** 2, "arm.hub_inertia_factor": 1.05,
+        "arm.bending_stiffness_factor": 0.95, "arm.pad_mass_factor": 1.05}, outputs=OUTPUTS)
+    t = r.time
+    adapted = t[np.argmax(r["supervisor.adapted"] > 0)]
+    length = r["supervisor.pendulum_length_estimate"][-1]
+    assert math.sqrt(9.81 / length) / (2 * math.pi) == pytest.approx(2.0, rel=0.03)
+    phi = np.degrees(np.abs(r["arm.pendulum_angle"]))
+    assert t[phi > 5][-1] - adapted < 3.5
+    assert np.max(np.abs(r["arm.payload_position"][t >= adapted + 3.0])) < 0.004

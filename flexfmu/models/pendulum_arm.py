@@ -22,12 +22,14 @@ locked the model is linear and one exponential covers the whole step.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 from scipy.linalg import expm
 
 from ..model import Model
 from ..variables import Variable
+from ..physics.flexible_arm import DEFAULT_ARM
 from ..physics.linear_plant import GRAVITY, plant_matrices
 
 
@@ -49,6 +51,10 @@ class PendulumArm(Model):
         Variable("modal_damping", "parameter", 0.01, "", "Damping ratio of the arm's flexible modes"),
         Variable("pendulum_damping", "parameter", 0.005, "", "Damping ratio of the free pendulum"),
         Variable("max_substep", "parameter", 0.0045, "s", "Longest integration substep while the pendulum swings"),
+        Variable("hub_inertia_factor", "parameter", 1.0, "",
+                 "Hub inertia over the design model's (the fitted arm): a plant off the model"),
+        Variable("bending_stiffness_factor", "parameter", 1.0, "", "Beam EI over the design model's"),
+        Variable("pad_mass_factor", "parameter", 1.0, "", "Pad mass (and with it the bob's) over the design model's"),
         Variable("hub_torque", "input", 0.0, "N.m", "Torque of the hub motor"),
         Variable("tip_force", "input", 0.0, "N", "Lateral force on the payload pad (a disturbance)"),
         Variable("pendulum_release", "input", 0.0, "", "Lets the locked pendulum go when above 0.5"),
@@ -64,7 +70,13 @@ class PendulumArm(Model):
             raise ValueError(f"parameter 'pendulum_length' = {self.pendulum_length!r} m: must be > 0")
         if not self.max_substep > 0:
             raise ValueError(f"parameter 'max_substep' = {self.max_substep!r} s: must be > 0")
-        kwargs = dict(modal_damping=self.modal_damping, pendulum_damping=self.pendulum_damping)
+        factors = {"hub_inertia": self.hub_inertia_factor, "bending_stiffness": self.bending_stiffness_factor,
+                   "pad_mass": self.pad_mass_factor}
+        for name, f in factors.items():
+            if not (math.isfinite(f) and f > 0):
+                raise ValueError(f"parameter '{name}_factor' = {f!r}: give a positive factor (1: the design model)")
+        arm = replace(DEFAULT_ARM, **{name: getattr(DEFAULT_ARM, name) * f for name, f in factors.items()})
+        kwargs = dict(modal_damping=self.modal_damping, pendulum_damping=self.pendulum_damping, arm=arm)
         self._locked_plant = plant_matrices(self.pendulum_length, False, **kwargs)
         self._free_plant = plant_matrices(self.pendulum_length, True, **kwargs)
         self._m = len(self._locked_plant.modal.tip)

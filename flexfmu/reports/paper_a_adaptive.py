@@ -17,6 +17,13 @@ FREQUENCIES = (1.5, 1.75, 2.0, 2.25, 2.5)
 RELEASE = 2.2
 STOP = 15.0  # s: long enough for the swap's transient to settle (systems/paper_a/adaptive_drop.ssd)
 AFTER_SWAP = 3.0  # s: paper A, Fig. 16, "three seconds later [after the swap] ... within two millimeters"
+# plants whose arm is off the design model (the fitted arm that the designs, eq. 13 and the swing correction use)
+OFF_MODEL = {"hub inertia +5 %": {"arm.hub_inertia_factor": 1.05},
+             "beam EI -5 %": {"arm.bending_stiffness_factor": 0.95},
+             "pad mass +5 %": {"arm.pad_mass_factor": 1.05},
+             "all three": {"arm.hub_inertia_factor": 1.05, "arm.bending_stiffness_factor": 0.95,
+                           "arm.pad_mass_factor": 1.05}}
+OFF_MODEL_HZ = (1.5, 2.0, 2.5)
 OUTPUTS = ("arm.pendulum_angle", "arm.payload_position", "supervisor.adapted", "supervisor.pendulum_length_estimate",
            "esprit.detected", "esprit.critical_frequency") + tuple(f"esprit.singular_value_{i}" for i in range(1, 7))
 
@@ -143,6 +150,26 @@ def drop_and_disturbance_runs(out: Path, seeds: int, workers: int | None) -> tup
     dist = sweep(SYSTEMS / "adaptive_disturbance.ssd", {}, seeds, out=out / "runs" / "disturbance",
                  metrics={"false_adaptation": FalseAdaptation()}, outputs=OUTPUTS, workers=workers)
     return drops, quiet, dist
+
+
+def off_model_runs(out: Path, seeds: int, workers: int | None) -> dict[str, dict[float, dict[str, dict[str, float]]]]:
+    """adaptive_drop on plants off the design model (OFF_MODEL x OFF_MODEL_HZ x seeds): DropMetric per case."""
+    from ..sweeps import sweep
+
+    points = [{"arm.pendulum_length": length_of(f), **change} for change in OFF_MODEL.values() for f in OFF_MODEL_HZ]
+    runs = sweep(SYSTEMS / "adaptive_drop.ssd", points, seeds, out=out / "runs" / "off_model",
+                 metrics={n: DropMetric(n) for n in DropMetric.names}, outputs=OUTPUTS, workers=workers,
+                 stop_time=STOP)
+    table: dict[str, dict[float, dict[str, dict[str, float]]]] = {}
+    for name, change in OFF_MODEL.items():
+        table[name] = {}
+        for f in OFF_MODEL_HZ:
+            rows = [r for r in runs.rows if r["status"] == "ok"
+                    and abs(r["parameters"]["arm.pendulum_length"] - length_of(f)) < 1e-12
+                    and all(r["parameters"].get(k) == v for k, v in change.items())
+                    and len([k for k in r["parameters"] if k.endswith("_factor")]) == len(change)]
+            table[name][f] = _stats(rows, DropMetric.names)
+    return table
 
 
 def drop_table(drops: Any) -> list[tuple[float, dict[str, dict[str, float]], int]]:
@@ -289,6 +316,17 @@ def markdown(data: dict[str, Any], table: list, quiet: dict, reference: dict, no
                   f"{q['payload_after_swap_mm']['median']:.2f} mm | {cell(ref['payload_after_swap_mm'], unit='mm')} | "
                   f"{cell(s['payload_error_mm'], unit='mm')} | {cell(ref['payload_error_mm'], unit='mm')} | "
                   f"{noise_free[f]['payload_error_mm']['median']:.2f} mm |")
+    off = data["off_model"]
+    md += ["", "## A plant off the design model", "",
+           "The designs, the eq. 13 table and the swing correction all come from the fitted arm. Here the plant's arm "
+           f"differs from it by a few per cent ({data['off_model_seeds']} seeds each, same sensor noise):", "",
+           "| plant | pendulum | adaptation | frequency error | pendulum within 5 deg, after the swap | "
+           f"payload from swap + {AFTER_SWAP:g} s |", "|---|---|---|---|---|---|"]
+    for name, by_hz in off.items():
+        for f, s in by_hz.items():
+            md.append(f"| {name} | {f:.2f} Hz | {cell(s['adaptation_delay'])} | "
+                      f"{s['frequency_error_percent']['median']:+.1f} % (worst {s['frequency_error_percent']['worst']:.1f}) | "
+                      f"{cell(s['within_5_deg_after_swap'])} | {cell(s['payload_after_swap_mm'], unit='mm')} |")
     md += ["", f"Disturbance test: {data['disturbance']['false_adaptations']} false adaptations in "
            f"{data['disturbance']['runs']} runs.", "",
            "Detection and adaptation delays are after the release; 'within 5 deg' is the last time the pendulum is "
@@ -321,11 +359,14 @@ def report(out: Path, seeds: int = 10, workers: int | None = None) -> Path:
     quiet = {f: stats for f, stats, _ in drop_table(quiet_drops)}
     false = [r["metrics"]["false_adaptation"] for r in dist.rows if r["status"] == "ok"]
     fig18, slew = fig18_drop_and_slew(out)
+    off_seeds = min(seeds, 3)
+    off = off_model_runs(out, off_seeds, workers)
     data = {"frequencies": {str(f): stats for f, stats, _ in table},
             "noise_free": {str(f): v for f, v in quiet.items()},
             "disturbance": {"runs": len(false), "false_adaptations": int(sum(false))},
             "reference": {str(f): v for f, v in reference.items()},
-            "reference_noise_free": {str(f): v for f, v in noise_free.items()}, "drop_and_slew": slew}
+            "reference_noise_free": {str(f): v for f, v in noise_free.items()}, "drop_and_slew": slew,
+            "off_model": off, "off_model_seeds": off_seeds}
     figures = [fig16_drop(out, drops), fig15_singular_values(out, drops), fig17_disturbance(out, dist), fig18]
     (out / "report.md").write_text(markdown(data, table, quiet, reference, noise_free, seeds, figures))
     (out / "paper_a_adaptive.json").write_text(json.dumps(data, indent=1, default=float))
