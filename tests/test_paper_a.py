@@ -127,7 +127,7 @@ def test_payload_noise_rms_agrees_with_a_simulated_loop():
     cl = closed_loop(d, length(1.5))
     predicted = np.linalg.norm(cl.payload_noise_rms(d, SENSOR_NOISE))
     rng = np.random.default_rng(7)
-    ie = cl.M.shape[0] - d.n_estimator - d.Af.shape[0] - d.Ar.shape[0]
+    ie = cl._estimate_start(d)
     z, y = np.zeros(cl.M.shape[0]), []
     for k in range(120_000):  # 2000 s at 60 Hz
         y.append(cl.payload_position @ z)

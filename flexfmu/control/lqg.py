@@ -36,9 +36,9 @@ import numpy as np
 if TYPE_CHECKING:
     from ..physics.linear_plant import PlantMatrices
 
-# python-control, scipy.linalg and the plant model (flexfmu/physics) are imported where a design is computed, not
-# here: a controller FMU reads its stored designs (flexfmu/precompute.py) through this module's
-# classes, and starts without them.
+# python-control, scipy.linalg and the plant model (flexfmu/physics) are imported where a design is
+# computed, not here: a controller FMU reads its stored designs (flexfmu/precompute.py) through this
+# module's classes, and starts without them.
 
 SAMPLE_TIME = 1 / 60
 VISION_DELAY_SAMPLES = 2
@@ -235,7 +235,7 @@ def reference_filter(natural_hz: float, T: float = SAMPLE_TIME) -> tuple[np.ndar
 
 @dataclass
 class ClosedLoop:
-    """z[k+1] = M z[k] + b r of design and plant, with z = [plant, delay line, estimate, filter]."""
+    """z[k+1] = M z[k] + b r of design and plant, with z = [plant, delay line, estimate, filter, prefilter]."""
 
     M: np.ndarray
     b: np.ndarray
@@ -250,11 +250,15 @@ class ClosedLoop:
         z = z[np.abs(z) > 1e-9]
         return np.log(z.astype(complex)) / T
 
+    def _estimate_start(self, d: "Design") -> int:
+        """Index in z of the estimate: z = [plant, delay line, estimate, shaping filter, prefilter]."""
+        return self.M.shape[0] - d.n_estimator - d.Af.shape[0] - d.Ar.shape[0]
+
     def noise_torque_rms(self, d: "Design", noise: np.ndarray, steps: int = 3000, seed: int = 0) -> float:
         """RMS hub torque driven by white sensor noise of standard deviations `noise` (position,
         orientation, hub rate), by simulation of the loop."""
         rng = np.random.default_rng(seed)
-        ie = self.M.shape[0] - d.n_estimator - d.Af.shape[0] - d.Ar.shape[0]
+        ie = self._estimate_start(d)
         z = np.zeros(self.M.shape[0])
         u = np.empty(steps)
         for k in range(steps):
@@ -269,7 +273,7 @@ class ClosedLoop:
         estimate through the Kalman gain, and X = M X M' + G G' gives its covariance."""
         from scipy.linalg import solve_discrete_lyapunov
 
-        ie = self.M.shape[0] - d.n_estimator - d.Af.shape[0] - d.Ar.shape[0]
+        ie = self._estimate_start(d)
         out = []
         for i, sigma in enumerate(noise):
             G = np.zeros((self.M.shape[0], 1))

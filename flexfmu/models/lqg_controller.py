@@ -5,10 +5,12 @@ Each sample (T = 1/60 s) the current estimator updates the prediction with the m
 same instant (vision: payload position and orientation, two samples old by the 30 ms delay; hub
 rate: fresh), and the hub torque is u = −Kx (x̂ − x_ref r) − Kf x_f with x_f the shaping-filter
 state (flexfmu/control/lqg.py); the dynamic designs see the reference through their prefilter.
-On a switch into a design with a prefilter, the prefilter starts at rest on the present reference. `design_length` picks the design: 0 (or less) the rigid design,
-otherwise the dynamic design whose pendulum length is nearest. On a change the estimate carries
-over coordinate by coordinate (the pendulum's start at zero), and the difference between the old
-and the new design's torque at that instant decays with time constant `bump_time_constant`.
+`design_length` picks the design: 0 (or less) the rigid design, otherwise the dynamic design whose
+pendulum length is nearest. On a change the estimate carries over coordinate by coordinate (the
+pendulum's start at zero), a prefilter the old design lacked starts at rest on the present
+reference, and the difference between the old and the new design's torque at that instant decays
+with time constant `bump_time_constant`. `delay_in_estimator` false builds the bank as the paper
+did, without the vision delay in the Kalman filter's model.
 """
 from __future__ import annotations
 
