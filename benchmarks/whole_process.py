@@ -26,7 +26,7 @@ from flexfmu import build_fmus
 PROJECT = Path(__file__).resolve().parent.parent
 CASES = {  # name: (arguments, simulated seconds, whole-process target s, stepping target x)
     "experiment1": (["systems/paper_b/experiment1.ssd", "--stop-time", "5"], 5.0, 0.7, 15.0),
-    "adaptive_drop": (["systems/paper_a/adaptive_drop.ssd"], 10.0, 1.2, 30.0),
+    "adaptive_drop": (["systems/paper_a/adaptive_drop.ssd", "--stop-time", "10"], 10.0, 1.2, 30.0),
 }
 PHASES = re.compile(r"python and flexfmu start ([0-9.]+) s, load system ([0-9.]+) s, instantiate ([0-9.]+) s, "
                     r"initialize ([0-9.]+) s, step ([0-9.]+) s \(([0-9.]+)x real time\), terminate ([0-9.]+) s")
