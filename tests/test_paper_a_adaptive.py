@@ -143,7 +143,8 @@ def test_adaptive_report_over_frequencies_and_seeds(tmp_path, project_fmus):
     assert slew["slew_cm"] == pytest.approx(60, abs=1) and 25 < slew["hub_sweep_deg"] < 40
     text = (tmp_path / "report.md").read_text()
     assert "## Fig. 18: drop and slew" in text and "from swap + 3 s" in text
-    assert "## A plant off the design model" in text
+    assert "## A plant off the design model" in text and "Between those pendulums" in text
+    assert set(data["between"]) == {"1.625", "1.875", "2.125", "2.375"}
     assert all(s["adapted"]["median"] == 1.0 for by_hz in data["off_model"].values() for s in by_hz.values())
     for fig in ("fig15_singular_values.png", "fig16_drop.png", "fig17_disturbance.png", "fig18_drop_and_slew.png"):
         assert (tmp_path / fig).read_bytes()[:4] == b"\x89PNG"

@@ -24,6 +24,7 @@ OFF_MODEL = {"hub inertia +5 %": {"arm.hub_inertia_factor": 1.05},
              "all three": {"arm.hub_inertia_factor": 1.05, "arm.bending_stiffness_factor": 0.95,
                            "arm.pad_mass_factor": 1.05}}
 OFF_MODEL_HZ = (1.5, 2.0, 2.5)
+BETWEEN_HZ = (1.625, 1.875, 2.125, 2.375)  # pendulums between FREQUENCIES (and between the bank's designs)
 OUTPUTS = ("arm.pendulum_angle", "arm.payload_position", "supervisor.adapted", "supervisor.pendulum_length_estimate",
            "esprit.detected", "esprit.critical_frequency") + tuple(f"esprit.singular_value_{i}" for i in range(1, 7))
 
@@ -152,24 +153,31 @@ def drop_and_disturbance_runs(out: Path, seeds: int, workers: int | None) -> tup
     return drops, quiet, dist
 
 
-def off_model_runs(out: Path, seeds: int, workers: int | None) -> dict[str, dict[float, dict[str, dict[str, float]]]]:
-    """adaptive_drop on plants off the design model (OFF_MODEL x OFF_MODEL_HZ x seeds): DropMetric per case."""
+def _drop_cases(out: Path, name: str, cases: dict[str, dict[str, Any]], seeds: int, workers: int | None
+                ) -> dict[str, dict[str, dict[str, float]]]:
+    """adaptive_drop at each case's parameters (seeds each): median and worst of each DropMetric per case."""
     from ..sweeps import sweep
 
-    points = [{"arm.pendulum_length": length_of(f), **change} for change in OFF_MODEL.values() for f in OFF_MODEL_HZ]
-    runs = sweep(SYSTEMS / "adaptive_drop.ssd", points, seeds, out=out / "runs" / "off_model",
+    runs = sweep(SYSTEMS / "adaptive_drop.ssd", list(cases.values()), seeds, out=out / "runs" / name,
                  metrics={n: DropMetric(n) for n in DropMetric.names}, outputs=OUTPUTS, workers=workers,
                  stop_time=STOP)
-    table: dict[str, dict[float, dict[str, dict[str, float]]]] = {}
-    for name, change in OFF_MODEL.items():
-        table[name] = {}
-        for f in OFF_MODEL_HZ:
-            rows = [r for r in runs.rows if r["status"] == "ok"
-                    and abs(r["parameters"]["arm.pendulum_length"] - length_of(f)) < 1e-12
-                    and all(r["parameters"].get(k) == v for k, v in change.items())
-                    and len([k for k in r["parameters"] if k.endswith("_factor")]) == len(change)]
-            table[name][f] = _stats(rows, DropMetric.names)
-    return table
+    return {key: _stats([r for r in runs.rows if r["status"] == "ok" and r["parameters"] == point], DropMetric.names)
+            for key, point in cases.items()}
+
+
+def off_model_runs(out: Path, seeds: int, workers: int | None) -> dict[str, dict[float, dict[str, dict[str, float]]]]:
+    """adaptive_drop on plants off the design model (OFF_MODEL x OFF_MODEL_HZ x seeds): DropMetric per case."""
+    cases = {f"{name}@{f}": {"arm.pendulum_length": length_of(f), **change}
+             for name, change in OFF_MODEL.items() for f in OFF_MODEL_HZ}
+    stats = _drop_cases(out, "off_model", cases, seeds, workers)
+    return {name: {f: stats[f"{name}@{f}"] for f in OFF_MODEL_HZ} for name in OFF_MODEL}
+
+
+def between_runs(out: Path, seeds: int, workers: int | None) -> dict[float, dict[str, dict[str, float]]]:
+    """adaptive_drop for the pendulums between the report's (BETWEEN_HZ x seeds)."""
+    stats = _drop_cases(out, "between", {str(f): {"arm.pendulum_length": length_of(f)} for f in BETWEEN_HZ},
+                        seeds, workers)
+    return {f: stats[str(f)] for f in BETWEEN_HZ}
 
 
 def drop_table(drops: Any) -> list[tuple[float, dict[str, dict[str, float]], int]]:
@@ -302,6 +310,13 @@ def markdown(data: dict[str, Any], table: list, quiet: dict, reference: dict, no
         md.append(f"| {f:.2f} Hz | {n} | {cell(s['detection_delay'])} | {cell(s['adaptation_delay'])} | "
                   f"{s['frequency_error_percent']['median']:+.1f} % (worst {s['frequency_error_percent']['worst']:.1f}) | "
                   f"{cell(s['within_5_deg_after_swap'])} |")
+    md += ["", f"Between those pendulums ({data['off_model_seeds']} seeds each):", "",
+           "| pendulum | adaptation | frequency error | pendulum within 5 deg, after the swap | "
+           f"payload from swap + {AFTER_SWAP:g} s |", "|---|---|---|---|---|"]
+    for f, s in data["between"].items():
+        md.append(f"| {f:.3f} Hz | {cell(s['adaptation_delay'])} | {s['frequency_error_percent']['median']:+.1f} % "
+                  f"(worst {s['frequency_error_percent']['worst']:.1f}) | {cell(s['within_5_deg_after_swap'])} | "
+                  f"{cell(s['payload_after_swap_mm'], unit='mm')} |")
     md += ["", "## The payload", "",
            f"Largest |payload position| from the swap + {AFTER_SWAP:g} s to the end, with and without sensor noise; "
            "the same for the dynamic design of the true pendulum known from the start (pendulum_release, released "
@@ -361,12 +376,13 @@ def report(out: Path, seeds: int = 10, workers: int | None = None) -> Path:
     fig18, slew = fig18_drop_and_slew(out)
     off_seeds = min(seeds, 3)
     off = off_model_runs(out, off_seeds, workers)
+    between = between_runs(out, off_seeds, workers)
     data = {"frequencies": {str(f): stats for f, stats, _ in table},
             "noise_free": {str(f): v for f, v in quiet.items()},
             "disturbance": {"runs": len(false), "false_adaptations": int(sum(false))},
             "reference": {str(f): v for f, v in reference.items()},
             "reference_noise_free": {str(f): v for f, v in noise_free.items()}, "drop_and_slew": slew,
-            "off_model": off, "off_model_seeds": off_seeds}
+            "off_model": off, "off_model_seeds": off_seeds, "between": between}
     figures = [fig16_drop(out, drops), fig15_singular_values(out, drops), fig17_disturbance(out, dist), fig18]
     (out / "report.md").write_text(markdown(data, table, quiet, reference, noise_free, seeds, figures))
     (out / "paper_a_adaptive.json").write_text(json.dumps(data, indent=1, default=float))
