@@ -259,3 +259,50 @@ def test_a_plant_off_the_design_model_by_5_percent_is_still_identified_and_dampe
     phi = np.degrees(np.abs(r["arm.pendulum_angle"]))
     assert t[phi > 5][-1] - adapted < 3.5
     assert np.max(np.abs(r["arm.payload_position"][t >= adapted + 3.0])) < 0.004
+
+
+def test_a_caught_pendulum_is_held_and_let_go_again_with_its_new_length():
+    from flexfmu.models import PendulumArm
+
+    arm = PendulumArm()
+    arm.pendulum_length, arm.relocked_length = 9.81 / (2 * math.pi * 2.0) ** 2, 9.81 / (2 * math.pi * 1.6) ** 2
+    arm.initialize(0.0)
+
+    def swing(t0: float, seconds: float) -> tuple[np.ndarray, np.ndarray]:
+        ts, phi = [], []
+        for k in range(int(seconds * 600)):
+            arm.step(t0 + k / 600, 1 / 600)
+            ts.append(t0 + (k + 1) / 600)
+            phi.append(arm.pendulum_angle)
+        return np.array(ts), np.array(phi)
+
+    def frequency(ts: np.ndarray, phi: np.ndarray) -> float:
+        up = np.nonzero((phi[:-1] < 0) & (phi[1:] >= 0))[0]
+        return (len(up) - 1) / (ts[up[-1]] - ts[up[0]])
+
+    arm.pendulum_release = 1.0
+    first = frequency(*swing(0.0, 4.0))
+    arm.pendulum_lock = 1.0
+    ts, phi = swing(4.0, 1.0)
+    assert np.all(phi == arm.release_angle)  # held
+    arm.pendulum_lock = 0.0
+    second = frequency(*swing(5.0, 4.0))
+    # the coupled open-loop pendulum sits 5-9 % above sqrt(g/l); the ratio is the lengths'
+    assert first / second == pytest.approx(2.0 / 1.6, rel=0.03)
+
+
+def test_a_changed_pendulum_is_identified_again_without_a_false_adaptation(project_fmus):
+    """systems/paper_a/adaptive_length_change.ssd: 2.0 Hz dropped at 2.2 s, caught at 9 s, lengthened to
+    1.6 Hz, dropped again at 10 s."""
+    r = run_system(SYSTEMS / "adaptive_length_change.ssd", seed=0,
+                   outputs=["supervisor.adaptations", "supervisor.pendulum_length_estimate", "arm.pendulum_angle"])
+    t, n = r.time, r["supervisor.adaptations"]
+    switches = t[np.nonzero(np.diff(n) > 0)[0] + 1]
+    assert len(switches) == 2 and switches[0] < 5.0 and 10.0 < switches[1] < 13.0  # none at the catch
+    hz = math.sqrt(9.81 / r["supervisor.pendulum_length_estimate"][-1]) / (2 * math.pi)
+    assert hz == pytest.approx(1.6, rel=0.07)
+    phi = np.degrees(np.abs(r["arm.pendulum_angle"]))
+    assert t[phi > 5][-1] < 17.0
+    quiet = run_system(SYSTEMS / "adaptive_length_change.ssd", seed=0, parameters={"supervisor.readapt": False},
+                       outputs=["supervisor.adaptations"])
+    assert quiet["supervisor.adaptations"][-1] == 1

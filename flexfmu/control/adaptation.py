@@ -39,16 +39,16 @@ def critical_region(position_weight: float = Weights().payload_position, margin_
 
 
 def length_from_pole(frequency_hz: float, position_weight: float = Weights().payload_position,
-                     payload_amplitude: float = 0.0, slowdown: float = 0.0) -> float:
-    """Eq. 13 inverted: the pendulum length whose rigid-design root has this frequency.
+                     payload_amplitude: float = 0.0, slowdown: float = 0.0, table: np.ndarray | None = None) -> float:
+    """Eq. 13 inverted: the pendulum length whose root has this frequency, under the rigid design (or
+    under the design whose `table` is given, control.roots.dynamic_design_roots).
 
     A large swing runs slower than the linear closed loop, by c θ² at amplitude θ with c measured
-    on the nonlinear models (`slowdown`, c: flexfmu/models/swing_calibration.py measures it, about
-    0.086, against 1/16 for a pendulum hanging from a fixed point). Given the mode's amplitude in the
-    payload position, θ is taken from the mode's |Yp/φ| in the model and the observed frequency raised
-    by that factor before the table is read."""
-
-    roots = rigid_design_roots(position_weight)
+    on the nonlinear models (`slowdown`, c: flexfmu/models/swing_calibration.py measures it under the
+    rigid design, about 0.086, against 1/16 for a pendulum hanging from a fixed point). Given the
+    mode's amplitude in the payload position, θ is taken from the mode's |Yp/φ| in the model and the
+    observed frequency raised by that factor before the table is read."""
+    roots = rigid_design_roots(position_weight) if table is None else table
     order = np.argsort(roots[:, 2])
     f, lengths, ratios = roots[order, 2], roots[order, 1], roots[order, 4]
     if payload_amplitude > 0:

@@ -1,6 +1,8 @@
-"""The rigid design's pendulum root against the pendulum's frequency: the table eq. 13 is read
+"""The pendulum root against the pendulum's frequency. Under the rigid design: the table eq. 13 is read
 from (flexfmu/control/adaptation.py) and the linear frequencies a large swing is compared with
-(flexfmu/models/swing_calibration.py). Stored in the supervisor's FMU at build time (flexfmu/precompute.py)."""
+(flexfmu/models/swing_calibration.py), stored in the supervisor's FMU at build time
+(flexfmu/precompute.py). Under a dynamic design, on a pendulum that has changed: the table a second
+adaptation is read from, computed when first needed."""
 from __future__ import annotations
 
 import math
@@ -15,13 +17,11 @@ def length_of(hz: float) -> float:
     return 9.81 / (2 * math.pi * hz) ** 2
 
 
-@precomputed
-def rigid_design_roots(position_weight: float = Weights().payload_position, points: int = 41) -> np.ndarray:
-    """(sqrt(g/l) Hz, length m, root Hz, root damping, |Yp/φ| of the root's mode) of the rigid
-    design's pendulum root, from 1.3 to 2.7 Hz."""
-    d = design(None, Weights(payload_position=position_weight))
+def _root_table(d, frequencies: np.ndarray) -> np.ndarray:
+    """(sqrt(g/l) Hz, length m, root Hz, root damping, |Yp/φ| of the root's mode) of design `d`'s
+    pendulum root on plants with the pendulums of `frequencies`."""
     rows = []
-    for hz in np.linspace(1.3, 2.7, points):
+    for hz in frequencies:
         L = length_of(hz)
         cl = closed_loop(d, L)
         r = pendulum_root(cl, L)
@@ -30,3 +30,19 @@ def rigid_design_roots(position_weight: float = Weights().payload_position, poin
         ratio = abs(cl.payload_position @ mode) / abs(cl.pendulum_angle @ mode)
         rows.append((hz, L, r.imag / (2 * math.pi), -r.real / abs(r), ratio))
     return np.array(rows)
+
+
+@precomputed
+def rigid_design_roots(position_weight: float = Weights().payload_position, points: int = 41) -> np.ndarray:
+    """The rigid design's pendulum root (columns as _root_table), from 1.3 to 2.7 Hz: eq. 13."""
+    return _root_table(design(None, Weights(payload_position=position_weight)), np.linspace(1.3, 2.7, points))
+
+
+@precomputed
+def dynamic_design_roots(design_length: float, position_weight: float = Weights().payload_position,
+                         points: int = 37) -> np.ndarray:
+    """The pendulum root of the dynamic design for `design_length` on plants whose pendulum is another,
+    from 1.2 to 3.0 Hz (columns as _root_table): the table a second adaptation is read from. Away from
+    its own pendulum the design leaves the root lightly damped, or growing, near the new pendulum's
+    frequency, in the critical region."""
+    return _root_table(design(design_length, Weights(payload_position=position_weight)), np.linspace(1.2, 3.0, points))

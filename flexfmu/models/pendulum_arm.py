@@ -11,7 +11,10 @@ and loads the pad through the same coupling (with the bob's centripetal term m_b
 c_φ gives the free pendulum the damping ratio `pendulum_damping` at sqrt(g/l). Locked, the bob
 rides on the pad. While locked the pendulum is held at `release_angle`; when `pendulum_release`
 rises above 0.5 it is let go from there with zero rate (the drop). With `pendulum_locked` false it
-is free from the start at `release_angle`.
+is free from the start at `release_angle`. While `pendulum_lock` is above 0.5 the pendulum is
+caught and held again (the arm keeps its motion, the bob's own is lost), with its length changed
+to `relocked_length` if that is set; it is let go again when `pendulum_lock` falls below 0.5 with
+`pendulum_release` still above it: a second drop, of a pendulum of another length.
 
 Stepping: the linear part (arm, pad, linearized pendulum, held inputs) is advanced exactly by
 matrix exponentials; the pendulum's nonlinearity (the difference between the exact accelerations,
@@ -55,9 +58,12 @@ class PendulumArm(Model):
                  "Hub inertia over the design model's (the fitted arm): a plant off the model"),
         Variable("bending_stiffness_factor", "parameter", 1.0, "", "Beam EI over the design model's"),
         Variable("pad_mass_factor", "parameter", 1.0, "", "Pad mass (and with it the bob's) over the design model's"),
+        Variable("relocked_length", "parameter", 0.0, "m",
+                 "Pendulum length once it is caught again (pendulum_lock); 0 keeps pendulum_length"),
         Variable("hub_torque", "input", 0.0, "N.m", "Torque of the hub motor"),
         Variable("tip_force", "input", 0.0, "N", "Lateral force on the payload pad (a disturbance)"),
         Variable("pendulum_release", "input", 0.0, "", "Lets the locked pendulum go when above 0.5"),
+        Variable("pendulum_lock", "input", 0.0, "", "Catches and holds the pendulum while above 0.5"),
         Variable("payload_position", "output", 0.0, "m", "Payload position Yp: lateral position of the pad"),
         Variable("payload_orientation", "output", 0.0, "rad", "Payload (pad) orientation"),
         Variable("hub_angle", "output", 0.0, "rad", "Hub angle"),
@@ -76,9 +82,11 @@ class PendulumArm(Model):
             if not (math.isfinite(f) and f > 0):
                 raise ValueError(f"parameter '{name}_factor' = {f!r}: give a positive factor (1: the design model)")
         arm = replace(DEFAULT_ARM, **{name: getattr(DEFAULT_ARM, name) * f for name, f in factors.items()})
-        kwargs = dict(modal_damping=self.modal_damping, pendulum_damping=self.pendulum_damping, arm=arm)
-        self._locked_plant = plant_matrices(self.pendulum_length, False, **kwargs)
-        self._free_plant = plant_matrices(self.pendulum_length, True, **kwargs)
+        if not (math.isfinite(self.relocked_length) and self.relocked_length >= 0):
+            raise ValueError(f"parameter 'relocked_length' = {self.relocked_length!r} m: give 0 (unchanged) or a length")
+        self._plant_options = dict(modal_damping=self.modal_damping, pendulum_damping=self.pendulum_damping, arm=arm)
+        self._locked_plant = plant_matrices(self.pendulum_length, False, **self._plant_options)
+        self._free_plant = plant_matrices(self.pendulum_length, True, **self._plant_options)
         self._m = len(self._locked_plant.modal.tip)
         self._tip = self._locked_plant.modal.tip
         self._Mqinv = np.linalg.inv(self._locked_plant.M)  # the arm block, with the bob on the pad
@@ -159,6 +167,16 @@ class PendulumArm(Model):
         self._x = np.concatenate([q, [self.release_angle], dq, [0.0]])
         self._free = True
 
+    def _lock(self) -> None:
+        """Catch the pendulum: the arm's modal state stays, the bob rides on the pad again."""
+        m = self._m
+        self._x = np.concatenate([self._x[:m], self._x[m + 1:2 * m + 1]])
+        self._free = False
+        if self.relocked_length > 0 and self.relocked_length != self._free_plant.length:
+            self._free_plant = plant_matrices(self.relocked_length, True, **self._plant_options)
+            self._M0inv = np.linalg.inv(self._free_plant.M)
+            self._cache = {key: value for key, value in self._cache.items() if not key[0]}
+
     def _set_outputs(self) -> None:
         m = self._m
         n = m + (1 if self._free else 0)
@@ -171,7 +189,9 @@ class PendulumArm(Model):
         self.pendulum_angle = float(self._x[m]) if self._free else self.release_angle
 
     def step(self, time: float, step_size: float) -> None:
-        if not self._free and self.pendulum_release > 0.5:
+        if self._free and self.pendulum_lock > 0.5:
+            self._lock()
+        elif not self._free and self.pendulum_release > 0.5 and self.pendulum_lock <= 0.5:
             self._release()
         self._advance(step_size)
         if not np.all(np.isfinite(self._x)):

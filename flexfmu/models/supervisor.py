@@ -7,12 +7,21 @@ design (eq. 13, an interpolation table from
 flexfmu/control/adaptation.py), correcting for the slower swing of a large amplitude
 (flexfmu/models/swing_calibration.py), and raises
 `adapted`; the controller then switches to the design for that length. Nothing in the region,
-nothing changes. A detection damped less than `steady_damping` (a growing pole: the window holds the
+nothing changes. With `readapt` it keeps identifying: `hold_off` after each adaptation (the ESPRIT
+window holds the switch), a new run of steady detections is mapped through the table of the design
+the controller runs (`active_design_length`, flexfmu/control/roots.py dynamic_design_roots); a
+length whose pendulum frequency differs from the scheduled one by more than `tolerance` is
+scheduled in turn (a pendulum that has changed), one within it changes nothing. Only detections
+damped at most `readapt_damping` (the running design's own pendulum root is damped 6 % and more)
+whose mode moves the payload by at least `readapt_amplitude` count then: after a catch, or with
+the right design, ESPRIT fits sub-millimetre modes of the noise floor into the region (measured:
+0.05-0.95 mm, against 3.5-6.8 mm for a changed pendulum swinging from 45 deg). A detection damped less than `steady_damping` (a growing pole: the window holds the
 onset of the swing, and its frequency is still settling) neither counts towards the persistence nor
 breaks it.
 """
 from __future__ import annotations
 
+import math
 from collections import deque
 
 from ..control.region import STEADY_DAMPING
@@ -33,14 +42,23 @@ class Supervisor(Model):
         Variable("steady_damping", "parameter", STEADY_DAMPING, "",
                  "Detections damped less than this (growing: a swing's onset) are not identified from"),
         Variable("position_weight", "parameter", 0.15, "m", "Position weight of the rigid design (for eq. 13)"),
+        Variable("readapt", "parameter", True, "", "Keep identifying after an adaptation, and adapt again"),
+        Variable("hold_off", "parameter", 2.5, "s", "After an adaptation, detections are not used for this long"),
+        Variable("readapt_damping", "parameter", 0.02, "",
+                 "Under a dynamic design only detections damped at most this much count (a changed pendulum)"),
+        Variable("readapt_amplitude", "parameter", 0.002, "m",
+                 "Under a dynamic design only detections whose mode moves the payload at least this much count"),
         Variable("detected", "input", False, "", "ESPRIT: a pole lies in the critical region"),
         Variable("critical_frequency", "input", 0.0, "Hz", "ESPRIT: frequency of that pole"),
         Variable("critical_damping", "input", 0.0, "", "ESPRIT: damping ratio of that pole"),
         Variable("critical_amplitude", "input", 0.0, "m", "ESPRIT: its mode's amplitude in the payload position"),
         Variable("updates", "input", 0, "", "ESPRIT: updates so far"),
+        Variable("active_design_length", "input", 0.0, "m",
+                 "Controller: the pendulum length of the design it runs (for a second adaptation)"),
         Variable("adapted", "output", False, "", "The controller has been scheduled for a pendulum"),
         Variable("pendulum_length_estimate", "output", 0.0, "m", "Identified pendulum length (0: rigid payload)"),
         Variable("identified_frequency", "output", 0.0, "Hz", "Mean frequency of the detections that adapted"),
+        Variable("adaptations", "output", 0, "", "How often the supervisor has scheduled a design"),
     )
 
     def initialize(self, start_time: float) -> None:
@@ -52,26 +70,50 @@ class Supervisor(Model):
         # the eq. 13 table and the swing correction (cached per process), now and not mid-run
         rigid_design_roots(self.position_weight)
         self._slowdown = slowdown_coefficient(self.position_weight)
+        if not self.hold_off >= 0:
+            raise ValueError(f"parameter 'hold_off' = {self.hold_off!r} s: give 0 or more")
         self._seen = 0
+        self._adapted_at = -float("inf")
         self._recent: deque[float] = deque(maxlen=int(self.persistence))
 
     def step(self, time: float, step_size: float) -> None:
         from ..control.adaptation import length_from_pole
 
-        if self.updates == self._seen or self.adapted:
+        if self.updates == self._seen:
             return
         self._seen = self.updates
+        if self.adapted and (not self.readapt or time < self._adapted_at + self.hold_off):
+            return
         if not self.detected:
             self._recent.clear()
             return
         if self.critical_damping < self.steady_damping:
             return
+        if self.adapted and (self.critical_damping > self.readapt_damping
+                             or self.critical_amplitude < self.readapt_amplitude):
+            self._recent.clear()  # the design's own, damped root, or a fit of the noise floor
+            return
         self._recent.append(self.critical_frequency)
         if len(self._recent) < int(self.persistence):
             return
         mean = sum(self._recent) / len(self._recent)
-        if max(abs(f - mean) for f in self._recent) <= self.tolerance * mean:
-            self.adapted = True
-            self.identified_frequency = mean
-            self.pendulum_length_estimate = length_from_pole(self.identified_frequency, self.position_weight,
-                                                             self.critical_amplitude, self._slowdown)
+        if max(abs(f - mean) for f in self._recent) > self.tolerance * mean:
+            return
+        if not self.adapted:
+            length = length_from_pole(mean, self.position_weight, self.critical_amplitude, self._slowdown)
+        else:  # under the design the controller runs: has the pendulum changed?
+            from ..control.roots import dynamic_design_roots
+
+            if not self.active_design_length > 0:
+                return
+            table = dynamic_design_roots(float(self.active_design_length), float(self.position_weight))
+            length = length_from_pole(mean, self.position_weight, self.critical_amplitude, self._slowdown, table)
+            if abs(math.sqrt(self.pendulum_length_estimate / length) - 1) <= self.tolerance:
+                self._recent.clear()
+                return
+        self.adapted = True
+        self.adaptations += 1
+        self._adapted_at = time
+        self._recent.clear()
+        self.identified_frequency = mean
+        self.pendulum_length_estimate = length

@@ -25,7 +25,48 @@ OFF_MODEL = {"hub inertia +5 %": {"arm.hub_inertia_factor": 1.05},
                            "arm.pad_mass_factor": 1.05}}
 OFF_MODEL_HZ = (1.5, 2.0, 2.5)
 BETWEEN_HZ = (1.625, 1.875, 2.125, 2.375)  # pendulums between FREQUENCIES (and between the bank's designs)
+# systems/paper_a/adaptive_length_change.ssd: 2.0 Hz dropped at 2.2 s, caught at 9 s, 1.6 Hz dropped at 10 s
+CATCH, SECOND_DROP, SECOND_HZ = 9.0, 10.0, 1.6
+
+
+@dataclass(frozen=True)
+class ReadaptMetric:
+    """One number of an adaptive_length_change run: the second adaptation, and any other."""
+
+    name: str
+    names = ("adaptations", "at_the_catch", "readaptation_delay", "readapted_error_percent",
+             "within_5_deg_after_second_drop")
+
+    def __call__(self, result: Any, params: dict[str, Any]) -> float:
+        t, n = result.time, result["supervisor.adaptations"]
+        switches = t[np.nonzero(np.diff(n) > 0)[0] + 1]
+        second = switches[switches >= SECOND_DROP]
+        if self.name == "adaptations":
+            return float(n[-1])
+        if self.name == "at_the_catch":  # false: between the first drop's adaptation window and the second drop
+            return float(np.sum((switches > RELEASE + 4.0) & (switches < SECOND_DROP)))
+        if self.name == "readaptation_delay":
+            return float(second[0] - SECOND_DROP) if len(second) else math.inf
+        if self.name == "readapted_error_percent":
+            est = float(result["supervisor.pendulum_length_estimate"][-1])
+            return float(100 * (hz_of(est) - SECOND_HZ) / SECOND_HZ) if len(second) else math.nan
+        if self.name == "within_5_deg_after_second_drop":
+            out = t[(t > SECOND_DROP) & (np.degrees(np.abs(result["arm.pendulum_angle"])) > 5)]
+            return float(out[-1] - SECOND_DROP) if len(out) else 0.0
+        raise ValueError(self.name)
+
+
+def readaptation_runs(out: Path, seeds: int, workers: int | None) -> dict[str, dict[str, float]]:
+    """adaptive_length_change over seeds: ReadaptMetric's median and worst."""
+    from ..sweeps import sweep
+
+    runs = sweep(SYSTEMS / "adaptive_length_change.ssd", {}, seeds, out=out / "runs" / "length_change",
+                 metrics={n: ReadaptMetric(n) for n in ReadaptMetric.names},
+                 outputs=("supervisor.adaptations", "supervisor.pendulum_length_estimate", "arm.pendulum_angle",
+                          "arm.payload_position"), workers=workers)
+    return _stats([r for r in runs.rows if r["status"] == "ok"], ReadaptMetric.names)
 OUTPUTS = ("arm.pendulum_angle", "arm.payload_position", "supervisor.adapted", "supervisor.pendulum_length_estimate",
+           "supervisor.adaptations",
            "esprit.detected", "esprit.critical_frequency") + tuple(f"esprit.singular_value_{i}" for i in range(1, 7))
 
 
@@ -43,7 +84,7 @@ class DropMetric:
 
     name: str
     names = ("detection_delay", "adaptation_delay", "frequency_error_percent", "within_5_deg_after_swap",
-             "payload_error_mm", "payload_after_swap_mm", "adapted")
+             "payload_error_mm", "payload_after_swap_mm", "adapted", "readaptations")
 
     def __call__(self, result: Any, params: dict[str, Any]) -> float:
         t = result.time
@@ -57,6 +98,8 @@ class DropMetric:
             return float(t_adapt - RELEASE)
         if self.name == "adapted":
             return float(adapted.any())
+        if self.name == "readaptations":  # false here: the pendulum never changes
+            return float(max(result["supervisor.adaptations"][-1] - 1, 0))
         if self.name == "frequency_error_percent":
             est = result["supervisor.pendulum_length_estimate"][-1]
             true = float(params["arm.pendulum_length"])
@@ -342,13 +385,32 @@ def markdown(data: dict[str, Any], table: list, quiet: dict, reference: dict, no
             md.append(f"| {name} | {f:.2f} Hz | {cell(s['adaptation_delay'])} | "
                       f"{s['frequency_error_percent']['median']:+.1f} % (worst {s['frequency_error_percent']['worst']:.1f}) | "
                       f"{cell(s['within_5_deg_after_swap'])} | {cell(s['payload_after_swap_mm'], unit='mm')} |")
+    readapted = sum(1 for _, s, _ in table if s["readaptations"]["worst"] > 0)
     md += ["", f"Disturbance test: {data['disturbance']['false_adaptations']} false adaptations in "
-           f"{data['disturbance']['runs']} runs.", "",
+           f"{data['disturbance']['runs']} runs. The supervisor keeps identifying after it adapts (below); in the "
+           f"{sum(n for _, _, n in table)} drop runs, pendulums with a second, false adaptation in any seed: "
+           f"{readapted} of {len(table)}.", "",
            "Detection and adaptation delays are after the release; 'within 5 deg' is the last time the pendulum is "
            "outside 5 deg, after the swap. A 45 deg swing runs slower than the linear closed loop, by c theta^2 with c "
            "measured on the nonlinear models (flexfmu/models/swing_calibration.py); the supervisor corrects for it "
            "from the mode's amplitude. Where the noise-free column is small and the right design from the start "
            "does no better, the payload error is the sensor noise's, not the swap's.", ""]
+    ra = data["readaptation"]
+    md += ["## Re-adaptation: the pendulum caught, lengthened and let go again", "",
+           f"systems/paper_a/adaptive_length_change.ssd ({data['readaptation_seeds']} seeds): 2.0 Hz dropped at "
+           f"{RELEASE:g} s, caught at {CATCH:g} s, lengthened to {SECOND_HZ:g} Hz while held, dropped again at "
+           f"{SECOND_DROP:g} s. The supervisor keeps identifying under the dynamic design (its table of the running "
+           "design's roots on other pendulums) and counts only detections that move the payload by 2 mm or more and "
+           "are damped at most 2 %.", "",
+           "| adaptations | at the catch (false) | second adaptation, after the second drop | its frequency error | "
+           "pendulum within 5 deg, after the second drop |", "|---|---|---|---|---|",
+           f"| {ra['adaptations']['median']:.0f} (worst {ra['adaptations']['worst']:.0f}) | "
+           f"{ra['at_the_catch']['worst']:.0f} | {cell(ra['readaptation_delay'])} | "
+           f"{ra['readapted_error_percent']['median']:+.1f} % (worst {ra['readapted_error_percent']['worst']:.1f}) | "
+           f"{cell(ra['within_5_deg_after_second_drop'])} |", "",
+           "A pendulum caught again is not detected: under the dynamic design the locked plant leaves no lightly "
+           "damped pole in the region (the design's pendulum estimate rings at 11-21 % damping), so the design for "
+           "the pendulum stays in place; it holds the locked plant stable.", ""]
     slew = data["drop_and_slew"]
     md += ["## Fig. 18: drop and slew", "",
            f"The slew commands {slew['slew_cm']:.0f} cm; the hub sweeps {slew['hub_sweep_deg']:.1f} deg (the paper: "
@@ -377,12 +439,14 @@ def report(out: Path, seeds: int = 10, workers: int | None = None) -> Path:
     off_seeds = min(seeds, 3)
     off = off_model_runs(out, off_seeds, workers)
     between = between_runs(out, off_seeds, workers)
+    readapt = readaptation_runs(out, seeds, workers)
     data = {"frequencies": {str(f): stats for f, stats, _ in table},
             "noise_free": {str(f): v for f, v in quiet.items()},
             "disturbance": {"runs": len(false), "false_adaptations": int(sum(false))},
             "reference": {str(f): v for f, v in reference.items()},
             "reference_noise_free": {str(f): v for f, v in noise_free.items()}, "drop_and_slew": slew,
-            "off_model": off, "off_model_seeds": off_seeds, "between": between}
+            "off_model": off, "off_model_seeds": off_seeds, "between": between, "readaptation": readapt,
+            "readaptation_seeds": seeds}
     figures = [fig16_drop(out, drops), fig15_singular_values(out, drops), fig17_disturbance(out, dist), fig18]
     (out / "report.md").write_text(markdown(data, table, quiet, reference, noise_free, seeds, figures))
     (out / "paper_a_adaptive.json").write_text(json.dumps(data, indent=1, default=float))
