@@ -17,13 +17,14 @@ def encoder(**parameters) -> IncrementalEncoder:
     return e
 
 
-def read(e: IncrementalEncoder, angles: np.ndarray) -> np.ndarray:
+def read(model, angles: np.ndarray, source: str = "true_angle", reading: str = "measured_angle") -> np.ndarray:
+    """What `model` reads, stepped at 2 ms, of the angles set on its input one per step."""
     out = []
     for k, a in enumerate(angles):
-        e.true_angle = float(a)
-        e.update_outputs(0.002 * k)
-        out.append(e.measured_angle)
-        e.step(0.002 * k, 0.002)
+        setattr(model, source, float(a))
+        model.update_outputs(0.002 * k)
+        out.append(getattr(model, reading))
+        model.step(0.002 * k, 0.002)
     return np.array(out)
 
 
@@ -43,13 +44,7 @@ def test_centred_edges_read_as_rounding_to_the_nearest_count():
     s.quantization = q
     s.initialize(0.0)
     ours = read(encoder(), angles)
-    theirs = []
-    for k, a in enumerate(angles):
-        s.true_value = float(a)
-        s.update_outputs(0.002 * k)
-        theirs.append(s.measured_value)
-        s.step(0.002 * k, 0.002)
-    assert np.array_equal(ours, np.array(theirs))
+    assert np.array_equal(ours, read(s, angles, "true_value", "measured_value"))
     assert np.max(np.abs(ours - angles)) <= q / 2 + 1e-15
 
 

@@ -1,6 +1,7 @@
 """Paper A: the flexible arm with a pendulum payload, the vision delay, the frequency-shaped LQG."""
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -12,6 +13,7 @@ from flexfmu.master import ssd_writer as ssd
 from flexfmu import run_system
 from flexfmu.control.lqg import (Weights, closed_loop, delay_range, design, open_loop_pendulum_hz, pendulum_root,
                                  step_metrics)
+from flexfmu.reports.paper_a_lqg import FIRST_TUNING as BEFORE, SENSOR_NOISE
 from flexfmu.physics.flexible_arm import DEFAULT_ARM, TARGET_HZ, fit_arm, locked_frequencies
 
 SYSTEMS = Path(__file__).parent.parent / "systems" / "paper_a"
@@ -108,9 +110,6 @@ def test_dynamic_design_damps_the_pendulum_at_least_5_percent(hz):
     assert np.max(cl.poles().real) < 0
 
 
-SENSOR_NOISE = np.array([0.001, 0.005, 0.002])  # systems/paper_a/*.ssv: vision position, orientation, hub rate
-BEFORE = Weights(dynamic_payload_position=0.15, pendulum_rate=0.4, bob_force_noise=0.02, dynamic_rate_noise=0.002,
-                 reference_filter_hz=0.0)  # the dynamic designs as first tuned
 
 
 @pytest.mark.parametrize("hz", [1.5, 1.75, 2.0, 2.25, 2.5])
@@ -156,8 +155,7 @@ def test_the_delay_in_the_estimator_is_what_keeps_the_dynamic_designs_stable():
     assert unmodelled.n_estimator == unmodelled.n_plant  # no delay states
     assert delay_range(unmodelled, length(2.5)) is None  # unstable at the 30 ms delay
     assert delay_range(design(None, paper), None)[1] >= 12  # the rigid design does without, as the paper's
-    first = Weights(dynamic_payload_position=0.15, pendulum_rate=0.4, bob_force_noise=0.02, dynamic_rate_noise=0.002,
-                    reference_filter_hz=0.0, model_vision_delay=False)
+    first = dataclasses.replace(BEFORE, model_vision_delay=False)
     growth = [np.max(closed_loop(design(length(hz), first), length(hz)).poles().real) for hz in (2.0, 2.5)]
     assert growth == pytest.approx([0.18, 0.30], abs=0.01)  # the first tuning, as issue 15 measured it
 

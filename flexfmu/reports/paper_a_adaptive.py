@@ -340,6 +340,14 @@ def markdown(data: dict[str, Any], table: list, quiet: dict, reference: dict, no
     def cell(s: dict, scale: float = 1.0, unit: str = "s") -> str:
         return f"{s['median'] * scale:.2f} {unit} (worst {s['worst'] * scale:.2f})"
 
+    def percent(s: dict) -> str:
+        return f"{s['median']:+.1f} % (worst {s['worst']:.1f})"
+
+    def after_swap(s: dict) -> str:
+        """adaptation | frequency error | within 5 deg after the swap | payload from the swap + AFTER_SWAP"""
+        return (f"{cell(s['adaptation_delay'])} | {percent(s['frequency_error_percent'])} | "
+                f"{cell(s['within_5_deg_after_swap'])} | {cell(s['payload_after_swap_mm'], unit='mm')}")
+
     md = ["# Paper A rebuilt: the self-tuning regulator", "",
           f"adaptive_drop over pendulum frequencies (sqrt(g/l)) x {seeds} noise seeds, {STOP:g} s each; "
           f"adaptive_disturbance over {seeds} seeds. Median (worst over seeds). Targets: adaptation at most 1.5 s "
@@ -351,15 +359,12 @@ def markdown(data: dict[str, Any], table: list, quiet: dict, reference: dict, no
           "|---|---|---|---|---|---|"]
     for f, s, n in table:
         md.append(f"| {f:.2f} Hz | {n} | {cell(s['detection_delay'])} | {cell(s['adaptation_delay'])} | "
-                  f"{s['frequency_error_percent']['median']:+.1f} % (worst {s['frequency_error_percent']['worst']:.1f}) | "
-                  f"{cell(s['within_5_deg_after_swap'])} |")
+                  f"{percent(s['frequency_error_percent'])} | {cell(s['within_5_deg_after_swap'])} |")
     md += ["", f"Between those pendulums ({data['off_model_seeds']} seeds each):", "",
            "| pendulum | adaptation | frequency error | pendulum within 5 deg, after the swap | "
            f"payload from swap + {AFTER_SWAP:g} s |", "|---|---|---|---|---|"]
     for f, s in data["between"].items():
-        md.append(f"| {f:.3f} Hz | {cell(s['adaptation_delay'])} | {s['frequency_error_percent']['median']:+.1f} % "
-                  f"(worst {s['frequency_error_percent']['worst']:.1f}) | {cell(s['within_5_deg_after_swap'])} | "
-                  f"{cell(s['payload_after_swap_mm'], unit='mm')} |")
+        md.append(f"| {f:.3f} Hz | {after_swap(s)} |")
     md += ["", "## The payload", "",
            f"Largest |payload position| from the swap + {AFTER_SWAP:g} s to the end, with and without sensor noise; "
            "the same for the dynamic design of the true pendulum known from the start (pendulum_release, released "
@@ -382,9 +387,7 @@ def markdown(data: dict[str, Any], table: list, quiet: dict, reference: dict, no
            f"payload from swap + {AFTER_SWAP:g} s |", "|---|---|---|---|---|---|"]
     for name, by_hz in off.items():
         for f, s in by_hz.items():
-            md.append(f"| {name} | {f:.2f} Hz | {cell(s['adaptation_delay'])} | "
-                      f"{s['frequency_error_percent']['median']:+.1f} % (worst {s['frequency_error_percent']['worst']:.1f}) | "
-                      f"{cell(s['within_5_deg_after_swap'])} | {cell(s['payload_after_swap_mm'], unit='mm')} |")
+            md.append(f"| {name} | {f:.2f} Hz | {after_swap(s)} |")
     readapted = sum(1 for _, s, _ in table if s["readaptations"]["worst"] > 0)
     md += ["", f"Disturbance test: {data['disturbance']['false_adaptations']} false adaptations in "
            f"{data['disturbance']['runs']} runs. The supervisor keeps identifying after it adapts (below); in the "
@@ -406,7 +409,7 @@ def markdown(data: dict[str, Any], table: list, quiet: dict, reference: dict, no
            "pendulum within 5 deg, after the second drop |", "|---|---|---|---|---|",
            f"| {ra['adaptations']['median']:.0f} (worst {ra['adaptations']['worst']:.0f}) | "
            f"{ra['at_the_catch']['worst']:.0f} | {cell(ra['readaptation_delay'])} | "
-           f"{ra['readapted_error_percent']['median']:+.1f} % (worst {ra['readapted_error_percent']['worst']:.1f}) | "
+           f"{percent(ra['readapted_error_percent'])} | "
            f"{cell(ra['within_5_deg_after_second_drop'])} |", "",
            "A pendulum caught again is not detected: under the dynamic design the locked plant leaves no lightly "
            "damped pole in the region (the design's pendulum estimate rings at 11-21 % damping), so the design for "

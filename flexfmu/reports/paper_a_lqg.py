@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -18,9 +19,11 @@ LOCUS_HZ = tuple(round(2.5 - 0.05 * i, 2) for i in range(31))  # 2.5 .. 1.0 Hz, 
 EXTRA_HZ = (0.9, 0.8, 0.7, 0.65, 0.6, 0.55, 0.5)
 FAST = Weights(payload_position=0.03)
 SENSOR_NOISE = np.array([0.001, 0.005, 0.002])  # vision position (m), orientation (rad), hub rate (rad/s): systems/paper_a/*.ssv
-# the dynamic designs as first tuned (a soft position loop, the hub rate weighed at its noise), and neighbours of ours
-TRADE_OFF = {"before": Weights(dynamic_payload_position=0.15, pendulum_rate=0.4, bob_force_noise=0.02,
-                               dynamic_rate_noise=0.002, reference_filter_hz=0.0),
+# the dynamic designs as first tuned: a soft position loop, the hub rate weighed at its noise, no prefilter
+FIRST_TUNING = Weights(dynamic_payload_position=0.15, pendulum_rate=0.4, bob_force_noise=0.02, dynamic_rate_noise=0.002,
+                       reference_filter_hz=0.0)
+# the first tuning and neighbours of ours
+TRADE_OFF = {"before": FIRST_TUNING,
              "ours": Weights(),
              "softer position (0.05 m)": Weights(dynamic_payload_position=0.05),
              "more pendulum weight (0.4 rad/s)": Weights(pendulum_rate=0.4),
@@ -32,9 +35,7 @@ DELAY_OPTIONS = {"ours: delay in the estimator": Weights(),
                  "paper's: delay unmodelled, shaping 5 Hz": Weights(model_vision_delay=False),
                  "delay unmodelled, shaping 3 Hz": Weights(model_vision_delay=False, shaping_corner_hz=3.0),
                  "delay unmodelled, shaping 2 Hz": Weights(model_vision_delay=False, shaping_corner_hz=2.0),
-                 "first tuning, delay unmodelled": Weights(dynamic_payload_position=0.15, pendulum_rate=0.4,
-                                                           bob_force_noise=0.02, dynamic_rate_noise=0.002,
-                                                           reference_filter_hz=0.0, model_vision_delay=False)}
+                 "first tuning, delay unmodelled": replace(FIRST_TUNING, model_vision_delay=False)}
 DELAY_HZ = (None, 1.5, 2.0, 2.5)  # None: the rigid design on the locked plant
 
 
@@ -180,16 +181,10 @@ def divergence(fast_locus: list[dict[str, float]]) -> dict[str, float]:
             "predicted_growth_rate": next(x["root_real"] for x in fast_locus if x["pendulum_hz"] == 0.9)}
 
 
-def mismatch_table() -> dict[str, list[dict[str, float]]]:
+def mismatch_table(weights: Weights = Weights()) -> dict[str, list[dict[str, float]]]:
     """Dynamic designs for 1.5, 2.0 and 2.5 Hz on plants whose pendulum frequency is 0.5 to 1.5 times."""
     factors = np.round(np.arange(0.5, 1.51, 0.05), 2)
-    return {str(hz): mismatch(hz, factors) for hz in (1.5, 2.0, 2.5)}
-
-
-def mismatch_table_paper_option() -> dict[str, list[dict[str, float]]]:
-    """The same with the delay left out of the estimator (the paper's option)."""
-    factors = np.round(np.arange(0.5, 1.51, 0.05), 2)
-    return {str(hz): mismatch(hz, factors, Weights(model_vision_delay=False)) for hz in (1.5, 2.0, 2.5)}
+    return {str(hz): mismatch(hz, factors, weights) for hz in (1.5, 2.0, 2.5)}
 
 
 def noise_trade_off() -> dict[str, dict[str, Any]]:
@@ -343,7 +338,7 @@ def report(out: Path) -> Path:
                             "locus": fig10_rigid_design_locus(out)}
     data["divergence"] = divergence(data["locus"]["fast"])
     data["mismatch"] = mismatch_table()
-    data["mismatch_paper_option"] = mismatch_table_paper_option()
+    data["mismatch_paper_option"] = mismatch_table(Weights(model_vision_delay=False))  # the delay unmodelled
     data["noise_trade_off"] = noise_trade_off()
     data["delays"] = delay_table()
     (out / "report.md").write_text(markdown(data))
