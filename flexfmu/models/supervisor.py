@@ -67,9 +67,17 @@ class Supervisor(Model):
 
         if int(self.persistence) < 1 or not self.tolerance > 0:
             raise ValueError("parameters 'persistence' (>= 1) and 'tolerance' (> 0) define the adaptation rule")
-        # the eq. 13 table and the swing correction (cached per process), now and not mid-run
+        # the eq. 13 table and the swing correction (cached per process), now and not mid-run; with
+        # readapt also the tables of the controller's default bank (a bank of other lengths has its
+        # table computed when a second adaptation first needs it)
         rigid_design_roots(self.position_weight)
         self._slowdown = slowdown_coefficient(self.position_weight)
+        if self.readapt:
+            from ..control.roots import dynamic_design_roots
+            from .lqg_controller import DEFAULT_LENGTHS
+
+            for length in DEFAULT_LENGTHS.split(","):
+                dynamic_design_roots(float(length), float(self.position_weight))
         if not self.hold_off >= 0:
             raise ValueError(f"parameter 'hold_off' = {self.hold_off!r} s: give 0 or more")
         self._seen = 0
