@@ -110,6 +110,21 @@ def test_dynamic_design_damps_the_pendulum_at_least_5_percent(hz):
     assert np.max(cl.poles().real) < 0
 
 
+def test_short_pendulums_spend_their_noise_margin_on_damping():
+    # the estimator's bob force noise goes from the long to the short value between 2.0 and 2.5 Hz
+    w = Weights()
+    assert w.bob_force_noise_for(length(1.5)) == w.bob_force_noise_for(length(2.0)) == 0.015
+    assert w.bob_force_noise_for(length(2.25)) == pytest.approx(0.02)
+    assert w.bob_force_noise_for(length(2.5)) == w.bob_force_noise_for(length(3.0)) == pytest.approx(0.025)
+    zeta, rms = {}, {}
+    for name, weights in (("scheduled", w), ("flat", Weights(short_bob_force_noise=0.015))):
+        d = design(length(2.5), weights)
+        cl = closed_loop(d, length(2.5))
+        root = pendulum_root(cl, length(2.5))
+        zeta[name] = -root.real / abs(root)
+        rms[name] = np.linalg.norm(cl.payload_noise_rms(d, SENSOR_NOISE))
+    assert zeta["scheduled"] >= 0.072 and zeta["flat"] < 0.067  # 7.4 % against 6.5 %
+    assert rms["flat"] < rms["scheduled"] <= 0.0006  # the price: 0.50 -> 0.54 mm
 
 
 @pytest.mark.parametrize("hz", [1.5, 1.75, 2.0, 2.25, 2.5])
@@ -161,8 +176,8 @@ def test_the_delay_in_the_estimator_is_what_keeps_the_dynamic_designs_stable():
 
 
 def test_co_simulated_the_paper_s_unmodelled_delay_lets_the_2_5_hz_pendulum_grow(project_fmus):
-    # +0.02 1/s by the linear analysis: after 25 s the pendulum swings at tens of degrees (its nonlinearity
-    # bounds it), where the design with the delay in its estimator holds it within a few
+    # +0.13 1/s by the linear analysis: after 25 s the pendulum swings at tens of degrees (its nonlinearity bounds it),
+    # where the design with the delay in its estimator holds it within a few
     swing = {}
     for modelled in (True, False):
         r = run_system(SYSTEMS / "pendulum_release.ssd", stop_time=30.0, seed=0,

@@ -21,9 +21,11 @@ becomes torque noise, which the arm's rigid body integrates into a slow wander t
 loop lets grow (0.15 m Bryson weight: 6.8 mm RMS at 1.5 Hz, from 1 mm of vision noise, 2 mrad/s of
 hub-rate noise). The dynamic designs therefore have a stiff position loop (0.015 m), weigh the hub
 rate as 10 mrad/s and the bob's force as 0.015 N, and see the reference through a critically damped
-prefilter at 0.27 Hz, so that their step still rises in 2 s as the paper's: 0.50-0.89 mm RMS over
-1.5-2.5 Hz, with the pendulum root at 17 % to 6 % damping (`flexfmu report paper-a-lqg` shows the
-trade-off).
+prefilter at 0.27 Hz, so that their step still rises in 2 s as the paper's. The long pendulums set
+the noise (0.89 mm RMS at 1.5 Hz); the short ones had margin (0.50 mm at 2.5 Hz) and a slow pendulum
+(root damped 6.5 %), so from 2.0 to 2.5 Hz the bob force noise goes from 0.015 to 0.025 N
+(`Weights.bob_force_noise_for`): 0.54-0.89 mm RMS over 1.5-2.5 Hz, with the pendulum root at 17 % to
+7.4 % damping (`flexfmu report paper-a-lqg` shows the trade-off).
 """
 from __future__ import annotations
 
@@ -59,12 +61,25 @@ class Weights:
     shaping_corner_hz: float = 5.0
     shaping_roll_hz: float = 20.0
     torque_noise: float = 0.05          # N.m, process noise
-    bob_force_noise: float = 0.015      # N, process noise on the bob, of dynamic designs
+    bob_force_noise: float = 0.015      # N, process noise on the bob, of dynamic designs (long pendulums)
+    short_bob_force_noise: float = 0.025  # N, the same from schedule_hz[1]
+    # sqrt(g/l) (Hz) between which the bob force noise goes linearly from the long to the short value
+    schedule_hz: tuple[float, float] = (2.0, 2.5)
     position_noise: float = 0.001       # m, vision
     orientation_noise: float = 0.005    # rad, vision
     rate_noise: float = 0.002           # rad/s, hub rate sensor (the rigid design)
     dynamic_rate_noise: float = 0.01    # rad/s, hub rate sensor as the dynamic designs weigh it
     model_vision_delay: bool = True     # the estimator carries the 30 ms delay; False: the paper's, without
+
+    def bob_force_noise_for(self, length: float) -> float:
+        """The bob force noise of the dynamic design for a pendulum of `length`: the long pendulums'
+        up to schedule_hz[0], the short ones' from schedule_hz[1], linear between."""
+        from ..physics.linear_plant import GRAVITY
+
+        low, high = self.schedule_hz
+        hz = math.sqrt(GRAVITY / length) / (2 * math.pi)
+        x = min(max((hz - low) / (high - low), 0.0), 1.0) if high > low else float(hz >= high)
+        return self.bob_force_noise + x * (self.short_bob_force_noise - self.bob_force_noise)
 
 
 @dataclass
@@ -197,7 +212,7 @@ def design(length: float | None, w: Weights = Weights(), T: float = SAMPLE_TIME)
         G = np.vstack([np.column_stack([bu, bb]), np.zeros((nd, 2))])
     else:
         G = np.vstack([bu, np.zeros((nd, 1))])
-    Qn = np.diag([w.torque_noise ** 2] + ([w.bob_force_noise ** 2] if free else []))
+    Qn = np.diag([w.torque_noise ** 2] + ([w.bob_force_noise_for(length) ** 2] if free else []))
     Cm = np.zeros((3, n + nd))
     if nd:
         Cm[0:2, n + 2:n + 4] = np.eye(2)

@@ -20,15 +20,16 @@ EXTRA_HZ = (0.9, 0.8, 0.7, 0.65, 0.6, 0.55, 0.5)
 FAST = Weights(payload_position=0.03)
 SENSOR_NOISE = np.array([0.001, 0.005, 0.002])  # vision position (m), orientation (rad), hub rate (rad/s): systems/paper_a/*.ssv
 # the dynamic designs as first tuned: a soft position loop, the hub rate weighed at its noise, no prefilter
-FIRST_TUNING = Weights(dynamic_payload_position=0.15, pendulum_rate=0.4, bob_force_noise=0.02, dynamic_rate_noise=0.002,
-                       reference_filter_hz=0.0)
+FIRST_TUNING = Weights(dynamic_payload_position=0.15, pendulum_rate=0.4, bob_force_noise=0.02, short_bob_force_noise=0.02,
+                       dynamic_rate_noise=0.002, reference_filter_hz=0.0)
 # the first tuning and neighbours of ours
 TRADE_OFF = {"before": FIRST_TUNING,
              "ours": Weights(),
+             "ours unscheduled (0.015 N at every length)": Weights(short_bob_force_noise=0.015),
              "softer position (0.05 m)": Weights(dynamic_payload_position=0.05),
              "more pendulum weight (0.4 rad/s)": Weights(pendulum_rate=0.4),
-             "less bob noise (0.01 N)": Weights(bob_force_noise=0.01),
-             "more bob noise (0.02 N)": Weights(bob_force_noise=0.02)}
+             "less bob noise (0.01 N up to 2.0 Hz)": Weights(bob_force_noise=0.01),
+             "more bob noise (0.02 N up to 2.0 Hz)": Weights(bob_force_noise=0.02)}
 TRADE_OFF_HZ = (1.5, 1.75, 2.0, 2.25, 2.5)
 # the estimator with the 30 ms delay in its model (ours) or without it, as the paper's, at its 5 Hz shaping and lower
 DELAY_OPTIONS = {"ours: delay in the estimator": Weights(),
@@ -296,17 +297,24 @@ def markdown(data: dict[str, Any]) -> str:
            "noise, 2 mrad/s on the hub rate), by a discrete Lyapunov equation of the closed loop, each design on its "
            f"own plant, over {', '.join(map(str, TRADE_OFF_HZ))} Hz; the least pendulum-root damping over the same; "
            "the 2.0 Hz design's step rise time.", "",
-           "| weights | worst RMS | at | position / orientation / hub rate there | least pendulum damping | rise time |",
-           "|---|---|---|---|---|---|"]
+           "| weights | worst RMS | at | position / orientation / hub rate there | least pendulum damping "
+           "| 2.5 Hz: RMS, damping | rise time |",
+           "|---|---|---|---|---|---|---|"]
     for name, row in data["noise_trade_off"].items():
+        short = row["per_hz"][-1]
         md.append(f"| {name} | {row['worst_rms_mm']:.2f} mm | {row['worst_hz']} Hz | "
                   + " / ".join(f"{x:.2f}" for x in row["worst_by_sensor_mm"])
-                  + f" mm | {100 * row['least_damping']:.1f} % | {row['rise_time']:.2f} s |")
+                  + f" mm | {100 * row['least_damping']:.1f} % | {short['rms_mm']:.2f} mm, "
+                  f"{100 * short['damping']:.1f} % | {row['rise_time']:.2f} s |")
     md += ["", "The noise reaches the payload through the pendulum feedback: the noisy pendulum-rate estimate is "
            "torque noise, which the rigid body integrates into a slow wander. 'before' (a 0.15 m position weight, "
            "the hub rate weighed at its 2 mrad/s) let it grow; ours stiffens the position loop and sees the "
            "reference through a 0.27 Hz prefilter, so that the step still rises in 2 s. More pendulum weight or bob "
-           "noise damps the pendulum more and lets more noise through; less, the reverse.", ""]
+           "noise damps the pendulum more and lets more noise through; less, the reverse. The long pendulums set "
+           "the worst RMS; the short ones had noise to spare and the least damped pendulum, so ours spends it there: "
+           "from 2.0 to 2.5 Hz the bob force noise of the estimator goes from 0.015 to 0.025 N "
+           "(Weights.bob_force_noise_for). More regulator weight on the pendulum rate (0.4 rad/s) damped it as much "
+           "but left the pendulum swinging on the sensor noise by up to 4.7 deg, against 4.2 (the plain models' loop, 10 seeds).", ""]
     md += ["## The 30 ms delay: in the estimator, or left to the frequency shaping", "",
            "The paper leaves the vision delay out of the estimator's model and relies on the control weighting that "
            "rises above 5 Hz. Ours models it (two samples). Each cell: the slowest closed-loop pole at the 30 ms "
