@@ -146,6 +146,10 @@ def test_adaptive_report_over_frequencies_and_seeds(tmp_path, project_fmus):
     assert "## A plant off the design model" in text and "Between those pendulums" in text
     assert set(data["between"]) == {"1.625", "1.875", "2.125", "2.375"}
     assert all(s["adapted"]["median"] == 1.0 for by_hz in data["off_model"].values() for s in by_hz.values())
+    told, untold = data["relock"]["told"], data["relock"]["not told"]
+    assert told["adaptations"]["median"] == 3 and told["rigid_after_catch"]["worst"] < 0.05
+    assert told["false_while_held"]["worst"] == 0 and untold["adaptations"]["median"] == 1
+    assert "## Re-locking: the pendulum caught and let go again" in text
     for fig in ("fig15_singular_values.png", "fig16_drop.png", "fig17_disturbance.png", "fig18_drop_and_slew.png"):
         assert (tmp_path / fig).read_bytes()[:4] == b"\x89PNG"
 
@@ -306,3 +310,47 @@ def test_a_changed_pendulum_is_identified_again_without_a_false_adaptation(proje
     quiet = run_system(SYSTEMS / "adaptive_length_change.ssd", seed=0, parameters={"supervisor.readapt": False},
                        outputs=["supervisor.adaptations"])
     assert quiet["supervisor.adaptations"][-1] == 1
+
+
+def test_supervisor_told_of_a_catch_brings_back_the_rigid_design_and_identifies_afresh():
+    from flexfmu.models import Supervisor
+
+    s = Supervisor()
+    s.initialize(0.0)
+    k = 0
+
+    def update(time, detected=True, f=2.12, zeta=0.005):
+        nonlocal k
+        k += 1
+        s.detected, s.critical_frequency, s.critical_damping, s.critical_amplitude, s.updates = detected, f, zeta, 0.004, k
+        s.step(time, 1 / 60)
+
+    for i in range(5):
+        update(1.0 + 0.1 * i)
+    assert s.adapted and s.pendulum_length_estimate > 0 and s.adaptations == 1
+    s.pendulum_lock = 1.0
+    s.step(2.0, 1 / 60)  # between ESPRIT's updates: the catch is acted on at once
+    assert not s.adapted and s.pendulum_length_estimate == 0.0 and s.adaptations == 2
+    for i in range(10):  # held: the detections of the window before the catch change nothing
+        update(2.1 + 0.1 * i)
+    assert s.pendulum_length_estimate == 0.0 and s.adaptations == 2
+    s.pendulum_lock = 0.0
+    for i in range(4):
+        update(3.2 + 0.1 * i)
+    assert not s.adapted
+    update(3.6)  # let go: identified through the rigid design's table, without a hold-off, as the first drop
+    assert s.adapted and s.adaptations == 3 and s.identified_frequency == pytest.approx(2.12)
+
+
+def test_a_caught_pendulum_brings_back_the_rigid_design_in_a_system(project_fmus):
+    """systems/paper_a/adaptive_relock.ssd: 2.0 Hz dropped at 2.2 s, caught at 9 s, let go at 12 s."""
+    r = run_system(SYSTEMS / "adaptive_relock.ssd", seed=0,
+                   outputs=["controller.active_design_length", "supervisor.pendulum_length_estimate"])
+    t, design = r.time, r["controller.active_design_length"]
+    changes = t[np.nonzero(np.diff(design) != 0)[0] + 1]
+    assert len(changes) == 3 and changes[0] < 5.0
+    assert changes[1] == pytest.approx(9.0, abs=2 / 60)  # the rigid design within a sample of the catch
+    assert np.all(design[(t > 9.05) & (t < 12.0)] == 0.0)
+    assert 12.0 < changes[2] < 15.0  # identified again after the let-go
+    hz = math.sqrt(9.81 / r["supervisor.pendulum_length_estimate"][-1]) / (2 * math.pi)
+    assert hz == pytest.approx(2.0, rel=0.05)

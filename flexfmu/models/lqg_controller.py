@@ -9,7 +9,10 @@ state (flexfmu/control/lqg.py); the dynamic designs see the reference through th
 pendulum length is nearest. On a change the estimate carries over coordinate by coordinate (the
 pendulum's start at zero), a prefilter the old design lacked starts at rest on the present
 reference, and the difference between the old and the new design's torque at that instant decays
-with time constant `bump_time_constant`. `delay_in_estimator` false builds the bank as the paper
+with time constant `bump_time_constant`. That decaying torque is an impulse on the air bearing's free
+rigid body: 0.1 s, not longer, because the rigid design's soft position loop let the 0.3 s one drift
+the payload by up to 8.4 mm after a catch (systems/paper_a/adaptive_relock.ssd, 10 seeds; 1.9 mm at
+0.1 s), while at the first swap 0 and 0.3 s left the same payload from the swap + 3 s. `delay_in_estimator` false builds the bank as the paper
 did, without the vision delay in the Kalman filter's model.
 """
 from __future__ import annotations
@@ -54,7 +57,7 @@ class LqgController(Model):
     variables = (
         Variable("design_lengths", "parameter", DEFAULT_LENGTHS,
                  description="Pendulum lengths (m) of the dynamic designs, comma separated"),
-        Variable("bump_time_constant", "parameter", 0.3, "s", "Decay of the torque difference at a design switch"),
+        Variable("bump_time_constant", "parameter", 0.1, "s", "Decay of the torque difference at a design switch"),
         Variable("position_weight", "parameter", 0.15, "m",
                  "Bryson weight of the rigid design's payload position: smaller is a faster, stiffer design"),
         Variable("delay_in_estimator", "parameter", True, "",

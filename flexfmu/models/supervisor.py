@@ -15,9 +15,15 @@ scheduled in turn (a pendulum that has changed), one within it changes nothing. 
 damped at most `readapt_damping` (the running design's own pendulum root is damped 6 % and more)
 whose mode moves the payload by at least `readapt_amplitude` count then: after a catch, or with
 the right design, ESPRIT fits sub-millimetre modes of the noise floor into the region (measured:
-0.05-0.95 mm, against 3.5-6.8 mm for a changed pendulum swinging from 45 deg). A detection damped less than `steady_damping` (a growing pole: the window holds the
-onset of the swing, and its frequency is still settling) neither counts towards the persistence nor
-breaks it.
+0.05-0.95 mm, against 3.5-6.8 mm for a changed pendulum swinging from 45 deg). A detection damped
+less than `steady_damping` (a growing pole: the window holds the onset of the swing, and its
+frequency is still settling) neither counts towards the persistence nor breaks it.
+
+A caught pendulum cannot be identified: under the dynamic design the locked plant leaves no lightly
+damped pole in the region, and a pendulum at rest looks the same free or held. So the catch is an
+input, `pendulum_lock` (the gripper's command, the signal that holds the pendulum): while it is
+above 0.5 the supervisor schedules the rigid design (length 0) and ignores ESPRIT; when it falls the
+pendulum is identified afresh through the rigid design's table, as at the first drop.
 """
 from __future__ import annotations
 
@@ -55,6 +61,9 @@ class Supervisor(Model):
         Variable("updates", "input", 0, "", "ESPRIT: updates so far"),
         Variable("active_design_length", "input", 0.0, "m",
                  "Controller: the pendulum length of the design it runs (for a second adaptation)"),
+        Variable("pendulum_lock", "input", 0.0, "",
+                 "The gripper holds the pendulum while above 0.5: the rigid design comes back; let go, it is "
+                 "identified afresh"),
         Variable("adapted", "output", False, "", "The controller has been scheduled for a pendulum"),
         Variable("pendulum_length_estimate", "output", 0.0, "m", "Identified pendulum length (0: rigid payload)"),
         Variable("identified_frequency", "output", 0.0, "Hz", "Mean frequency of the detections that adapted"),
@@ -82,11 +91,20 @@ class Supervisor(Model):
             raise ValueError(f"parameter 'hold_off' = {self.hold_off!r} s: give 0 or more")
         self._seen = 0
         self._adapted_at = -float("inf")
+        self._held = False
         self._recent: deque[float] = deque(maxlen=int(self.persistence))
 
     def step(self, time: float, step_size: float) -> None:
         from ..control.adaptation import length_from_pole
 
+        if self.pendulum_lock > 0.5:  # caught: a rigid payload, whatever ESPRIT sees
+            if not self._held and self.adapted:
+                self._schedule(time, 0.0, 0.0)
+                self.adapted = False
+            self._held = True
+            self._recent.clear()
+            return
+        self._held = False  # let go (or never caught): a drop is identified as the first one was
         if self.updates == self._seen:
             return
         self._seen = self.updates
@@ -120,8 +138,12 @@ class Supervisor(Model):
                 self._recent.clear()
                 return
         self.adapted = True
+        self._schedule(time, mean, length)
+
+    def _schedule(self, time: float, frequency: float, length: float) -> None:
+        """Schedule the design for `length` (0: the rigid design)."""
         self.adaptations += 1
         self._adapted_at = time
         self._recent.clear()
-        self.identified_frequency = mean
+        self.identified_frequency = frequency
         self.pendulum_length_estimate = length

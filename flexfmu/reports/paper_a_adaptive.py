@@ -65,6 +65,62 @@ def readaptation_runs(out: Path, seeds: int, workers: int | None) -> dict[str, d
                  outputs=("supervisor.adaptations", "supervisor.pendulum_length_estimate", "arm.pendulum_angle",
                           "arm.payload_position"), workers=workers)
     return _stats([r for r in runs.rows if r["status"] == "ok"], ReadaptMetric.names)
+# systems/paper_a/adaptive_relock.ssd: 2.0 Hz dropped at 2.2 s, caught at 9 s (the supervisor told), let go at 12 s
+LET_GO, RELOCK_HZ = 12.0, 2.0
+# the same catch in adaptive_length_change, whose supervisor is not told of it
+UNTOLD_CATCH = {"scenario.table": "0 0 0 0 0; 2.2 0 0 0 0; 2.2 0 1 0 0; 9 0 1 0 0; 9 0 1 0 1; 12 0 1 0 1; 12 0 1 0 0",
+                "arm.relocked_length": 0.0}
+
+
+@dataclass(frozen=True)
+class RelockMetric:
+    """One number of an adaptive_relock run (or of the same catch, the supervisor not told of it)."""
+
+    name: str
+    names = ("adaptations", "rigid_after_catch", "false_while_held", "readaptation_delay", "readapted_error_percent",
+             "payload_while_held_mm", "payload_after_let_go_mm")
+
+    def __call__(self, result: Any, params: dict[str, Any]) -> float:
+        t, n = result.time, result["supervisor.adaptations"]
+        switches = t[np.nonzero(np.diff(n) > 0)[0] + 1]
+        after = switches[switches >= LET_GO]
+        held = (t >= CATCH) & (t < LET_GO)
+        if self.name == "adaptations":
+            return float(n[-1])
+        if self.name == "rigid_after_catch":
+            rigid = t[(t >= CATCH) & (result["controller.active_design_length"] == 0)]
+            return float(rigid[0] - CATCH) if len(rigid) and rigid[0] < LET_GO else math.inf
+        if self.name == "false_while_held":  # any schedule after the catch's own, before the let-go
+            return float(np.sum((switches > CATCH + 0.05) & (switches < LET_GO)))
+        if self.name == "readaptation_delay":
+            return float(after[0] - LET_GO) if len(after) else math.inf
+        if self.name == "readapted_error_percent":
+            est = float(result["supervisor.pendulum_length_estimate"][-1])
+            return float(100 * (hz_of(est) - RELOCK_HZ) / RELOCK_HZ) if len(after) else math.nan
+        if self.name == "payload_while_held_mm":
+            return float(1000 * np.max(np.abs(result["arm.payload_position"][held])))
+        if self.name == "payload_after_let_go_mm":
+            return float(1000 * np.max(np.abs(result["arm.payload_position"][t >= LET_GO])))
+        raise ValueError(self.name)
+
+
+def relock_runs(out: Path, seeds: int, workers: int | None) -> dict[str, dict[str, dict[str, float]]]:
+    """adaptive_relock over seeds, and the same catch in adaptive_length_change (not told): RelockMetric's
+    median and worst."""
+    from ..sweeps import sweep
+
+    rows = {}
+    for name, system, parameters in (("told", "adaptive_relock.ssd", {}),
+                                     ("not told", "adaptive_length_change.ssd", UNTOLD_CATCH)):
+        runs = sweep(SYSTEMS / system, {k: [v] for k, v in parameters.items()}, seeds,
+                     out=out / "runs" / f"relock_{name.replace(' ', '_')}",
+                     metrics={n: RelockMetric(n) for n in RelockMetric.names},
+                     outputs=("supervisor.adaptations", "supervisor.pendulum_length_estimate", "arm.payload_position",
+                              "controller.active_design_length"), workers=workers)
+        rows[name] = _stats([r for r in runs.rows if r["status"] == "ok"], RelockMetric.names)
+    return rows
+
+
 OUTPUTS = ("arm.pendulum_angle", "arm.payload_position", "supervisor.adapted", "supervisor.pendulum_length_estimate",
            "supervisor.adaptations",
            "esprit.detected", "esprit.critical_frequency") + tuple(f"esprit.singular_value_{i}" for i in range(1, 7))
@@ -414,6 +470,27 @@ def markdown(data: dict[str, Any], table: list, quiet: dict, reference: dict, no
            "A pendulum caught again is not detected: under the dynamic design the locked plant leaves no lightly "
            "damped pole in the region (the design's pendulum estimate rings at 11-21 % damping), so the design for "
            "the pendulum stays in place; it holds the locked plant stable.", ""]
+    rl, untold = data["relock"]["told"], data["relock"]["not told"]
+    md += ["## Re-locking: the pendulum caught and let go again", "",
+           f"systems/paper_a/adaptive_relock.ssd ({data['readaptation_seeds']} seeds): 2.0 Hz dropped at {RELEASE:g} s, "
+           f"caught at {CATCH:g} s and held, let go at {LET_GO:g} s. A held pendulum cannot be identified (above), so "
+           "the supervisor is told of the catch: its `pendulum_lock` input is wired to the signal that holds the "
+           "pendulum. It brings back the rigid design while the pendulum is held and identifies it afresh, through "
+           "the rigid design's table, once it is let go. 'Not told': the same catch in adaptive_length_change, whose "
+           "supervisor keeps the dynamic design.", "",
+           "| supervisor | adaptations | rigid design after the catch | false, while held | adaptation after the "
+           "let-go | its frequency error | payload while held | payload after the let-go |",
+           "|---|---|---|---|---|---|---|---|",
+           f"| told | {rl['adaptations']['median']:.0f} (worst {rl['adaptations']['worst']:.0f}) | "
+           f"{cell(rl['rigid_after_catch'])} | {rl['false_while_held']['worst']:.0f} | "
+           f"{cell(rl['readaptation_delay'])} | {percent(rl['readapted_error_percent'])} | "
+           f"{cell(rl['payload_while_held_mm'], unit='mm')} | {cell(rl['payload_after_let_go_mm'], unit='mm')} |",
+           f"| not told | {untold['adaptations']['median']:.0f} (worst {untold['adaptations']['worst']:.0f}) | - | "
+           f"{untold['false_while_held']['worst']:.0f} | - | - | {cell(untold['payload_while_held_mm'], unit='mm')} | "
+           f"{cell(untold['payload_after_let_go_mm'], unit='mm')} |", "",
+           "The payload columns are the largest |payload position| while held and from the let-go to the end. The "
+           "switch's decaying torque difference (controller.bump_time_constant) is an impulse on the free rigid body: "
+           "at 0.3 s the rigid design's soft position loop let it drift the payload by up to 8.4 mm while held.", ""]
     slew = data["drop_and_slew"]
     md += ["## Fig. 18: drop and slew", "",
            f"The slew commands {slew['slew_cm']:.0f} cm; the hub sweeps {slew['hub_sweep_deg']:.1f} deg (the paper: "
@@ -443,13 +520,14 @@ def report(out: Path, seeds: int = 10, workers: int | None = None) -> Path:
     off = off_model_runs(out, off_seeds, workers)
     between = between_runs(out, off_seeds, workers)
     readapt = readaptation_runs(out, seeds, workers)
+    relock = relock_runs(out, seeds, workers)
     data = {"frequencies": {str(f): stats for f, stats, _ in table},
             "noise_free": {str(f): v for f, v in quiet.items()},
             "disturbance": {"runs": len(false), "false_adaptations": int(sum(false))},
             "reference": {str(f): v for f, v in reference.items()},
             "reference_noise_free": {str(f): v for f, v in noise_free.items()}, "drop_and_slew": slew,
             "off_model": off, "off_model_seeds": off_seeds, "between": between, "readaptation": readapt,
-            "readaptation_seeds": seeds}
+            "readaptation_seeds": seeds, "relock": relock}
     figures = [fig16_drop(out, drops), fig15_singular_values(out, drops), fig17_disturbance(out, dist), fig18]
     (out / "report.md").write_text(markdown(data, table, quiet, reference, noise_free, seeds, figures))
     (out / "paper_a_adaptive.json").write_text(json.dumps(data, indent=1, default=float))
