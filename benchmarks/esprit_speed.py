@@ -58,7 +58,7 @@ def main() -> None:
                   f"order {model.order} (max {max_order}): {1000 * per:.2f} ms per update (target <= 1 ms)")
     build_fmus()
     run_system(SYSTEM, stop_time=0.1)
-    wall = best_wall(lambda: run_system(SYSTEM), 3)
+    wall = best_wall(lambda: run_system(SYSTEM, stop_time=10.0), 3)  # the system's own stop time is 15 s
     print(f"adaptive drop, 10 s simulated: {wall:.2f} s, {10 / wall:.1f}x real time (target >= 100x)")
 
 
