@@ -128,9 +128,13 @@ def test_short_pendulums_spend_their_noise_margin_on_damping():
 
 
 @pytest.mark.parametrize("hz", [1.5, 1.75, 2.0, 2.25, 2.5])
-def test_dynamic_design_leaves_at_most_1_mm_rms_of_payload_noise(hz):
+def test_dynamic_design_leaves_at_most_0_6_mm_rms_of_payload_noise(hz):
     ours = closed_loop(design(length(hz)), length(hz))
-    assert np.linalg.norm(ours.payload_noise_rms(design(length(hz)), SENSOR_NOISE)) <= 0.001
+    assert np.linalg.norm(ours.payload_noise_rms(design(length(hz)), SENSOR_NOISE)) <= 0.0006
+    if hz == 1.5:  # trusting the vision orientation at its own 5 mrad, the orientation noise dominated
+        trusting = design(length(hz), Weights(dynamic_orientation_noise=0.005))
+        rms = closed_loop(trusting, length(hz)).payload_noise_rms(trusting, SENSOR_NOISE)
+        assert np.linalg.norm(rms) > 0.0008 and rms[1] == max(rms)
     if hz in (1.5, 2.5):  # the first tuning let the hub-rate noise wander the payload by several mm
         d = design(length(hz), BEFORE)
         assert closed_loop(d, length(hz)).payload_noise_rms(d, SENSOR_NOISE)[2] > 0.005
@@ -160,7 +164,7 @@ def test_dynamic_step_rises_in_2_s_through_the_prefilter_without_overshoot():
     assert step_metrics(np.arange(900) / 60, y, 0.1)["rise_time"] < 0.75  # the stiff loop alone
 
 
-def test_the_delay_in_the_estimator_is_what_keeps_the_dynamic_designs_stable():
+def test_the_delay_in_the_estimator_gives_the_dynamic_designs_their_delay_margin():
     for hz in (None, 1.5, 2.0, 2.5):
         plant = None if hz is None else length(hz)
         low, high = delay_range(design(plant), plant)
@@ -168,23 +172,33 @@ def test_the_delay_in_the_estimator_is_what_keeps_the_dynamic_designs_stable():
     paper = Weights(model_vision_delay=False)
     unmodelled = design(length(2.5), paper)
     assert unmodelled.n_estimator == unmodelled.n_plant  # no delay states
-    assert delay_range(unmodelled, length(2.5)) is None  # unstable at the 30 ms delay
+    assert delay_range(unmodelled, length(2.5)) == (0, 2)  # the 30 ms and not a sample more
     assert delay_range(design(None, paper), None)[1] >= 12  # the rigid design does without, as the paper's
     first = dataclasses.replace(BEFORE, model_vision_delay=False)
     growth = [np.max(closed_loop(design(length(hz), first), length(hz)).poles().real) for hz in (2.0, 2.5)]
     assert growth == pytest.approx([0.18, 0.30], abs=0.01)  # the first tuning, as issue 15 measured it
 
 
-def test_co_simulated_the_paper_s_unmodelled_delay_lets_the_2_5_hz_pendulum_grow(project_fmus):
-    # +0.13 1/s by the linear analysis: after 25 s the pendulum swings at tens of degrees (its nonlinearity bounds it),
-    # where the design with the delay in its estimator holds it within a few
+@pytest.mark.parametrize("hz", [1.5, 2.0, 2.5])
+def test_without_the_delay_in_the_estimator_a_design_10_percent_off_goes_unstable(hz):
+    # the paper's sensitivity result, with its estimator; ours keeps the same plant well damped
+    paper = design(length(hz), Weights(model_vision_delay=False))
+    assert np.max(closed_loop(paper, length(1.1 * hz)).poles().real) > 0
+    assert np.max(closed_loop(paper, length(hz)).poles().real) < 0
+    assert np.max(closed_loop(design(length(hz)), length(1.1 * hz)).poles().real) < -0.1
+
+
+def test_co_simulated_the_paper_s_unmodelled_delay_leaves_a_pendulum_10_percent_off_swinging(project_fmus):
+    # the 2.0 Hz design alone in the bank, on a 2.2 Hz pendulum: +0.002 1/s by the linear analysis with the
+    # paper's estimator, so after 25 s its pendulum still swings at degrees where ours has damped it
     swing = {}
     for modelled in (True, False):
         r = run_system(SYSTEMS / "pendulum_release.ssd", stop_time=30.0, seed=0,
-                       parameters={"arm.pendulum_length": length(2.5), "controller.design_length": length(2.5),
-                                   "controller.delay_in_estimator": modelled}, outputs=["arm.pendulum_angle"])
+                       parameters={"arm.pendulum_length": length(2.2), "controller.design_lengths": f"{length(2.0):.5f}",
+                                   "controller.design_length": length(2.0), "controller.delay_in_estimator": modelled},
+                       outputs=["arm.pendulum_angle"])
         swing[modelled] = np.degrees(np.max(np.abs(r["arm.pendulum_angle"][r.time > 25.0])))
-    assert swing[True] < 5.0 and swing[False] > 10.0
+    assert swing[True] < 5.0 and swing[False] > 8.0
 
 
 def test_delay_samples_of_the_closed_loop_are_the_sensor_delay():

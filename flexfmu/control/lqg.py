@@ -21,11 +21,13 @@ becomes torque noise, which the arm's rigid body integrates into a slow wander t
 loop lets grow (0.15 m Bryson weight: 6.8 mm RMS at 1.5 Hz, from 1 mm of vision noise, 2 mrad/s of
 hub-rate noise). The dynamic designs therefore have a stiff position loop (0.015 m), weigh the hub
 rate as 10 mrad/s and the bob's force as 0.015 N, and see the reference through a critically damped
-prefilter at 0.27 Hz, so that their step still rises in 2 s as the paper's. The long pendulums set
-the noise (0.89 mm RMS at 1.5 Hz); the short ones had margin (0.50 mm at 2.5 Hz) and a slow pendulum
-(root damped 6.5 %), so from 2.0 to 2.5 Hz the bob force noise goes from 0.015 to 0.025 N
-(`Weights.bob_force_noise_for`): 0.54-0.89 mm RMS over 1.5-2.5 Hz, with the pendulum root at 17 % to
-7.4 % damping (`flexfmu report paper-a-lqg` shows the trade-off).
+prefilter at 0.27 Hz, so that their step still rises in 2 s as the paper's. Their estimators weigh
+the vision orientation as 20 mrad, four times the sensor's noise: at its own 5 mrad it carried 0.71
+of the 0.89 mm RMS at 1.5 Hz (and, without the delay in the estimator, it made the 2.5 Hz design
+unstable). The short pendulums had the least damped pendulum (6.5 % at 2.5 Hz), so from 2.0 to 2.5 Hz
+the bob force noise goes from 0.015 to 0.025 N (`Weights.bob_force_noise_for`): 0.52-0.57 mm RMS
+over 1.5-2.5 Hz, with the pendulum root at 17 % to 7.4 % damping (`flexfmu report paper-a-lqg` shows
+the trade-off).
 """
 from __future__ import annotations
 
@@ -69,6 +71,7 @@ class Weights:
     orientation_noise: float = 0.005    # rad, vision
     rate_noise: float = 0.002           # rad/s, hub rate sensor (the rigid design)
     dynamic_rate_noise: float = 0.01    # rad/s, hub rate sensor as the dynamic designs weigh it
+    dynamic_orientation_noise: float = 0.02  # rad, vision orientation as the dynamic designs weigh it
     model_vision_delay: bool = True     # the estimator carries the 30 ms delay; False: the paper's, without
 
     def bob_force_noise_for(self, length: float) -> float:
@@ -219,7 +222,7 @@ def design(length: float | None, w: Weights = Weights(), T: float = SAMPLE_TIME)
     else:
         Cm[0:2, :n] = Cv
     Cm[2, :n] = row["hub_rate"]
-    Rn = np.diag([w.position_noise ** 2, w.orientation_noise ** 2,
+    Rn = np.diag([w.position_noise ** 2, (w.dynamic_orientation_noise if free else w.orientation_noise) ** 2,
                   (w.dynamic_rate_noise if free else w.rate_noise) ** 2])
     # The current estimator (a measurement update of the prediction, so that u[k] uses y[k]) has the
     # gain P C' (C P C' + R)^-1 with P the prediction covariance of the filter's Riccati equation.
@@ -286,6 +289,15 @@ class ClosedLoop:
         """Steady-state RMS payload position (m) from white noise of standard deviations `noise` on
         each measurement (position, orientation, hub rate), one sensor at a time: the noise enters the
         estimate through the Kalman gain, and X = M X M' + G G' gives its covariance."""
+        return self._noise_rms(d, noise, self.payload_position)
+
+    def pendulum_noise_rms(self, d: "Design", noise: np.ndarray) -> np.ndarray:
+        """The same for the pendulum angle (rad), with the pendulum free."""
+        if self.pendulum_angle is None:
+            raise ValueError("the plant of this closed loop has the pendulum locked")
+        return self._noise_rms(d, noise, self.pendulum_angle)
+
+    def _noise_rms(self, d: "Design", noise: np.ndarray, row: np.ndarray) -> np.ndarray:
         from scipy.linalg import solve_discrete_lyapunov
 
         ie = self._estimate_start(d)
@@ -294,7 +306,7 @@ class ClosedLoop:
             G = np.zeros((self.M.shape[0], 1))
             G[ie:ie + d.n_estimator, 0] = d.L[:, i] * sigma
             X = solve_discrete_lyapunov(self.M, G @ G.T)
-            out.append(math.sqrt(max(float(self.payload_position @ X @ self.payload_position), 0.0)))
+            out.append(math.sqrt(max(float(row @ X @ row), 0.0)))
         return np.array(out)
 
     def step(self, r: float, steps: int) -> tuple[np.ndarray, np.ndarray]:

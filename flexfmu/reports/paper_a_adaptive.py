@@ -140,7 +140,7 @@ class DropMetric:
 
     name: str
     names = ("detection_delay", "adaptation_delay", "frequency_error_percent", "within_5_deg_after_swap",
-             "payload_error_mm", "payload_after_swap_mm", "adapted", "readaptations")
+             "pendulum_after_swap_deg", "payload_error_mm", "payload_after_swap_mm", "adapted", "readaptations")
 
     def __call__(self, result: Any, params: dict[str, Any]) -> float:
         t = result.time
@@ -164,6 +164,10 @@ class DropMetric:
             phi = np.degrees(np.abs(result["arm.pendulum_angle"]))
             out = t[phi > 5]
             return float(out[-1] - t_adapt) if len(out) and math.isfinite(t_adapt) else math.inf
+        if self.name == "pendulum_after_swap_deg":
+            if not math.isfinite(t_adapt):
+                return math.inf
+            return float(np.degrees(np.max(np.abs(result["arm.pendulum_angle"][t >= t_adapt + AFTER_SWAP]))))
         if self.name == "payload_error_mm":
             return float(1000 * np.max(np.abs(result["arm.payload_position"][t >= t[-1] - 2.0])))
         if self.name == "payload_after_swap_mm":
@@ -187,6 +191,10 @@ class ReferenceMetric:
         if self.name == "within_5_deg_after_release":
             out = t[np.degrees(np.abs(result["arm.pendulum_angle"])) > 5]
             return float(out[-1] - RELEASE) if len(out) else 0.0
+        if self.name == "pendulum_after_swap_deg":
+            if not math.isfinite(t_adapt):
+                return math.inf
+            return float(np.degrees(np.max(np.abs(result["arm.pendulum_angle"][t >= t_adapt + AFTER_SWAP]))))
         if self.name == "payload_error_mm":
             return float(1000 * np.max(np.abs(result["arm.payload_position"][t >= t[-1] - 2.0])))
         if self.name == "payload_after_swap_mm":
@@ -411,11 +419,13 @@ def markdown(data: dict[str, Any], table: list, quiet: dict, reference: dict, no
           f"the swap + {AFTER_SWAP:g} s (paper A, Fig. 16), no false adaptation. Sensor noise: vision 1 mm and 5 mrad "
           "at 60 Hz, 30 ms late; hub rate 2 mrad/s (systems/paper_a/*.ssv).", "",
           "## Identification and the pendulum", "",
-          "| pendulum | runs | detection | adaptation | frequency error | pendulum within 5 deg, after the swap |",
-          "|---|---|---|---|---|---|"]
+          "| pendulum | runs | detection | adaptation | frequency error | pendulum within 5 deg, after the swap | "
+          f"largest pendulum angle from swap + {AFTER_SWAP:g} s |",
+          "|---|---|---|---|---|---|---|"]
     for f, s, n in table:
         md.append(f"| {f:.2f} Hz | {n} | {cell(s['detection_delay'])} | {cell(s['adaptation_delay'])} | "
-                  f"{percent(s['frequency_error_percent'])} | {cell(s['within_5_deg_after_swap'])} |")
+                  f"{percent(s['frequency_error_percent'])} | {cell(s['within_5_deg_after_swap'])} | "
+                  f"{cell(s['pendulum_after_swap_deg'], unit='deg')} |")
     md += ["", f"Between those pendulums ({data['off_model_seeds']} seeds each):", "",
            "| pendulum | adaptation | frequency error | pendulum within 5 deg, after the swap | "
            f"payload from swap + {AFTER_SWAP:g} s |", "|---|---|---|---|---|"]
@@ -489,8 +499,9 @@ def markdown(data: dict[str, Any], table: list, quiet: dict, reference: dict, no
            f"{untold['false_while_held']['worst']:.0f} | - | - | {cell(untold['payload_while_held_mm'], unit='mm')} | "
            f"{cell(untold['payload_after_let_go_mm'], unit='mm')} |", "",
            "The payload columns are the largest |payload position| while held and from the let-go to the end. The "
-           "switch's decaying torque difference (controller.bump_time_constant) is an impulse on the free rigid body: "
-           "at 0.3 s the rigid design's soft position loop let it drift the payload by up to 8.4 mm while held.", ""]
+           "switch's decaying torque difference (controller.bump_time_constant) is an impulse on the free rigid body, "
+           "which the rigid design's soft position loop lets drift: it is 0.1 s for that reason "
+           "(flexfmu/models/lqg_controller.py).", ""]
     slew = data["drop_and_slew"]
     md += ["## Fig. 18: drop and slew", "",
            f"The slew commands {slew['slew_cm']:.0f} cm; the hub sweeps {slew['hub_sweep_deg']:.1f} deg (the paper: "

@@ -21,7 +21,7 @@ FAST = Weights(payload_position=0.03)
 SENSOR_NOISE = np.array([0.001, 0.005, 0.002])  # vision position (m), orientation (rad), hub rate (rad/s): systems/paper_a/*.ssv
 # the dynamic designs as first tuned: a soft position loop, the hub rate weighed at its noise, no prefilter
 FIRST_TUNING = Weights(dynamic_payload_position=0.15, pendulum_rate=0.4, bob_force_noise=0.02, short_bob_force_noise=0.02,
-                       dynamic_rate_noise=0.002, reference_filter_hz=0.0)
+                       dynamic_rate_noise=0.002, dynamic_orientation_noise=0.005, reference_filter_hz=0.0)
 # the first tuning and neighbours of ours
 TRADE_OFF = {"before": FIRST_TUNING,
              "ours": Weights(),
@@ -199,7 +199,8 @@ def noise_trade_off() -> dict[str, dict[str, Any]]:
             cl = closed_loop(d, length(hz))
             rms = cl.payload_noise_rms(d, SENSOR_NOISE)
             per_hz.append({"hz": hz, "rms_mm": float(1000 * np.linalg.norm(rms)), "by_sensor_mm": (1000 * rms).tolist(),
-                           "damping": _zeta(pendulum_root(cl, length(hz)))})
+                           "damping": _zeta(pendulum_root(cl, length(hz))),
+                           "pendulum_rms_deg": math.degrees(float(np.linalg.norm(cl.pendulum_noise_rms(d, SENSOR_NOISE))))})
         y, _ = closed_loop(design(length(2.0), w), length(2.0)).step(0.1, 600)
         worst = max(per_hz, key=lambda x: x["rms_mm"])
         rows[name] = {"per_hz": per_hz, "worst_rms_mm": worst["rms_mm"], "worst_hz": worst["hz"],
@@ -289,23 +290,22 @@ def markdown(data: dict[str, Any]) -> str:
     md += ["", "Paper: a dynamic design whose pendulum frequency is 10 % off goes unstable. Ours, with the delay in "
            "the estimator, are more robust: the Kalman filter is disturbed at the bob, so it keeps tracking a "
            "pendulum that is off its model; the stable range above is the measured margin (the damping at 1.1 "
-           "shows how little is left at 2.5 Hz). With the delay left out of the estimator, as the paper's, the "
-           "1.5 and 2.0 Hz designs go unstable within 10 % too high a frequency (from 1.10 and 1.05), as the "
-           "paper found, and the 2.5 Hz design is unstable even on its own pendulum (below).", ""]
+           "shows how little is left at 2.5 Hz). With the delay left out of the estimator, as the paper's, every "
+           "dynamic design goes unstable on a pendulum 10 % higher in frequency than its own, as the paper found.", ""]
     md += ["## The sensor noise on the payload: the dynamic designs' trade-off", "",
            "Steady-state RMS payload position from the sensor noise of systems/paper_a (1 mm and 5 mrad of vision "
            "noise, 2 mrad/s on the hub rate), by a discrete Lyapunov equation of the closed loop, each design on its "
            f"own plant, over {', '.join(map(str, TRADE_OFF_HZ))} Hz; the least pendulum-root damping over the same; "
            "the 2.0 Hz design's step rise time.", "",
            "| weights | worst RMS | at | position / orientation / hub rate there | least pendulum damping "
-           "| 2.5 Hz: RMS, damping | rise time |",
+           "| 2.5 Hz: RMS, damping, pendulum RMS | rise time |",
            "|---|---|---|---|---|---|---|"]
     for name, row in data["noise_trade_off"].items():
         short = row["per_hz"][-1]
         md.append(f"| {name} | {row['worst_rms_mm']:.2f} mm | {row['worst_hz']} Hz | "
                   + " / ".join(f"{x:.2f}" for x in row["worst_by_sensor_mm"])
                   + f" mm | {100 * row['least_damping']:.1f} % | {short['rms_mm']:.2f} mm, "
-                  f"{100 * short['damping']:.1f} % | {row['rise_time']:.2f} s |")
+                  f"{100 * short['damping']:.1f} %, {short['pendulum_rms_deg']:.2f} deg | {row['rise_time']:.2f} s |")
     md += ["", "The noise reaches the payload through the pendulum feedback: the noisy pendulum-rate estimate is "
            "torque noise, which the rigid body integrates into a slow wander. 'before' (a 0.15 m position weight, "
            "the hub rate weighed at its 2 mrad/s) let it grow; ours stiffens the position loop and sees the "
@@ -313,8 +313,13 @@ def markdown(data: dict[str, Any]) -> str:
            "noise damps the pendulum more and lets more noise through; less, the reverse. The long pendulums set "
            "the worst RMS; the short ones had noise to spare and the least damped pendulum, so ours spends it there: "
            "from 2.0 to 2.5 Hz the bob force noise of the estimator goes from 0.015 to 0.025 N "
-           "(Weights.bob_force_noise_for). More regulator weight on the pendulum rate (0.4 rad/s) damped it as much "
-           "but left the pendulum swinging on the sensor noise by up to 4.7 deg, against 4.2 (the plain models' loop, 10 seeds).", ""]
+           "(Weights.bob_force_noise_for). More regulator weight on the pendulum rate (0.4 rad/s) damps it more "
+           "but leaves the pendulum noisier and the payload too (the 'more pendulum weight' row). The dynamic designs' estimators weigh the vision orientation as 20 mrad, four times the "
+           "sensor's 5 mrad (Weights.dynamic_orientation_noise), as they weigh the hub rate as five times its: at its "
+           "own 5 mrad the orientation carried 0.71 of the 0.89 mm at 1.5 Hz; 'before' keeps the 5 mrad. The "
+           "sensor noise also keeps the pendulum itself swinging: at 2.5 Hz by "
+           f"{data['noise_trade_off']['ours']['per_hz'][-1]['pendulum_rms_deg']:.2f} deg RMS, nearly all from the vision "
+           "position, so that 5 deg is less than four of those.", ""]
     md += ["## The 30 ms delay: in the estimator, or left to the frequency shaping", "",
            "The paper leaves the vision delay out of the estimator's model and relies on the control weighting that "
            "rises above 5 Hz. Ours models it (two samples). Each cell: the slowest closed-loop pole at the 30 ms "
@@ -330,9 +335,9 @@ def markdown(data: dict[str, Any]) -> str:
     for name, rows in data["delays"].items():
         md.append(f"| {name} | " + " | ".join(delay_cell(x) for x in rows) + " |")
     md += ["", "With the delay in the model every design holds to at least 3 samples (50 ms). Without it the rigid "
-           "design is as robust, as the paper found, but the dynamic designs lose their margin: the 2.5 Hz design is "
-           "unstable at the 30 ms delay, and lowering the shaping corner does not bring it back. The paper's dynamic "
-           "designs, tuned on the hardware, did without; ours need the delay in the estimator.", ""]
+           "design is as robust, as the paper found, and the dynamic designs hold the 30 ms with little to spare "
+           "(the 2.5 Hz design not a sample more); a lower shaping corner changes little. The first tuning, which "
+           "trusted the vision orientation at its 5 mrad, was unstable without the delay at 2.0 and 2.5 Hz.", ""]
     return "\n".join(md)
 
 
