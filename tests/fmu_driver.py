@@ -27,6 +27,9 @@ INTERESTING = {
     # against `flexfmu device sensor` on the default port (started by tests/conftest.py)
     "UdpGateway": {"device_parameters": "delay=0.03;noise_std=0.1;sample_period=0.01;seed=7", "u_1": 0.25},
 }
+# Real inputs left at their start values instead of following sin(7 t): a catch held above 0.5 would
+# keep the supervisor from ever adapting.
+UNDRIVEN = {"Supervisor": ("pendulum_lock",)}
 # Communication steps for FMUs that accept only their own (the others take any).
 STEP_SIZE = {"LqgController": 1 / 60, "EspritIdentifier": 1 / 60, "TipController": 0.002}
 
@@ -78,7 +81,8 @@ def step_and_read(slave: Any, md: Any, t0: float, step: float, n: int, drive_inp
     """n steps from t0; Real inputs (if driven) follow sin(7 t), Integer inputs count the steps and
     Boolean inputs are true; returns the Real outputs after each step."""
     outs = [v.valueReference for v in real_outputs(md)]
-    ins = [v.valueReference for v in real_inputs(md)]
+    undriven = UNDRIVEN.get(md.coSimulation.modelIdentifier, ())
+    ins = [v.valueReference for v in real_inputs(md) if v.name not in undriven]
     ints = [v.valueReference for v in md.modelVariables if v.causality == "input" and v.type == "Integer"]
     bools = [v.valueReference for v in md.modelVariables if v.causality == "input" and v.type == "Boolean"]
     rows = []
