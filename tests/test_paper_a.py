@@ -244,6 +244,7 @@ def test_design_switch_is_bumpless(tmp_path, project_fmus):
     path.write_text(text)
     def torque_steps(bump_time_constant: float) -> tuple[float, float, float]:
         s = run_system(path, stop_time=3.0, parameters={"controller.design_length": 0.0,
+                                                        "controller.design_selection": "nearest",
                                                         "controller.bump_time_constant": bump_time_constant},
                        outputs=["controller.hub_torque", "controller.active_design_length"])
         switched = int(np.argmax(s["controller.active_design_length"] > 0))
@@ -287,3 +288,23 @@ def test_lqg_report_writes_figures_tables_and_json(tmp_path, project_fmus):
     assert data["release"]["closed_loop_pendulum_damping"] >= 0.05
     assert data["release"]["open_loop_within_5_deg_s"] > 10 * data["release"]["within_5_deg_after_release_s"]
     assert data["divergence"]["amplitude_25_30_s_deg"] > 3 * data["divergence"]["amplitude_2_7_s_deg"]
+
+
+def test_robust_selection_takes_the_design_at_or_just_above_the_estimated_frequency():
+    from flexfmu.models import LqgController
+
+    def selected_hz(selection: str, hz: float) -> float:
+        c = LqgController()
+        c.design_selection = selection
+        c.initialize(0.0)
+        return math.sqrt(9.81 / c._select(length(hz))) / (2 * math.pi)
+
+    assert selected_hz("nearest", 2.405) == pytest.approx(2.375, abs=1e-3)
+    for hz in (1.55, 2.0, 2.405, 2.44):  # a design below the pendulum loses its damping: at or above, a step at most
+        assert hz <= selected_hz("robust", hz) <= hz + 0.0626
+    assert selected_hz("robust", 1.4) == pytest.approx(1.5, abs=1e-3)  # beyond the bank, its end
+    assert selected_hz("robust", 2.7) == pytest.approx(2.5, abs=1e-3)
+    c = LqgController()
+    c.design_selection = "closest"
+    with pytest.raises(ValueError, match="design_selection.*'robust' or 'nearest'"):
+        c.initialize(0.0)

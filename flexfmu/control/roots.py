@@ -17,7 +17,7 @@ def length_of(hz: float) -> float:
     return 9.81 / (2 * math.pi * hz) ** 2
 
 
-def _root_table(d, frequencies: np.ndarray) -> np.ndarray:
+def root_table(d, frequencies: np.ndarray) -> np.ndarray:
     """(sqrt(g/l) Hz, length m, root Hz, root damping, |Yp/φ| of the root's mode) of design `d`'s
     pendulum root on plants with the pendulums of `frequencies`."""
     rows = []
@@ -34,15 +34,15 @@ def _root_table(d, frequencies: np.ndarray) -> np.ndarray:
 
 @precomputed
 def rigid_design_roots(position_weight: float = Weights().payload_position, points: int = 41) -> np.ndarray:
-    """The rigid design's pendulum root (columns as _root_table), from 1.3 to 2.7 Hz: eq. 13."""
-    return _root_table(design(None, Weights(payload_position=position_weight)), np.linspace(1.3, 2.7, points))
+    """The rigid design's pendulum root (columns as root_table), from 1.3 to 2.7 Hz: eq. 13."""
+    return root_table(design(None, Weights(payload_position=position_weight)), np.linspace(1.3, 2.7, points))
 
 
 @precomputed
 def dynamic_design_roots(design_length: float, position_weight: float = Weights().payload_position,
                          points: int = 37) -> np.ndarray:
     """The pendulum root of the dynamic design for `design_length` on plants whose pendulum is another,
-    from 1.2 to 3.0 Hz (columns as _root_table): the table a second adaptation is read from. Away from
+    from 1.2 to 3.0 Hz (columns as root_table): the table a second adaptation is read from. Away from
     its own pendulum the design leaves the root lightly damped, or growing, near the new pendulum's
     frequency, in the critical region."""
-    return _root_table(design(design_length, Weights(payload_position=position_weight)), np.linspace(1.2, 3.0, points))
+    return root_table(design(design_length, Weights(payload_position=position_weight)), np.linspace(1.2, 3.0, points))

@@ -5,9 +5,17 @@ Each sample (T = 1/60 s) the current estimator updates the prediction with the m
 same instant (vision: payload position and orientation, two samples old by the 30 ms delay; hub
 rate: fresh), and the hub torque is u = −Kx (x̂ − x_ref r) − Kf x_f with x_f the shaping-filter
 state (flexfmu/control/lqg.py); the dynamic designs see the reference through their prefilter.
-`design_length` picks the design: 0 (or less) the rigid design, otherwise the dynamic design whose
-pendulum length is nearest. On a change the estimate carries over coordinate by coordinate (the
-pendulum's start at zero), a prefilter the old design lacked starts at rest on the present
+`design_length` picks the design: 0 (or less) the rigid design, otherwise (`design_selection`
+'robust') the dynamic design whose pendulum root stays damped most over the estimate's frequency
+± `frequency_uncertainty` (each design's root over 1.2-3.0 Hz is tabulated at build), or ('nearest')
+the one whose length is nearest. The identified frequency is off by up to 4.6 % (report
+paper-a-adaptive), the bank's designs are 0.0625 Hz apart, and a design below the pendulum's
+frequency loses its damping fast: at 2.5 Hz 7.4 % on its own pendulum, 2.8 % on one 4 % higher,
+6.5 % on one 4 % lower. So 'robust' mostly takes the design at or just above the estimate. Measured
+(10 seeds x 1.5-2.5 Hz): the largest pendulum angle from swap + 3 s, worst seed, 2.7-7.5 deg with
+the nearest of nine designs, 4.2-6.8 deg with the nearest of these seventeen, 3.2-5.2 deg 'robust'.
+
+On a change the estimate carries over coordinate by coordinate (the pendulum's start at zero), a prefilter the old design lacked starts at rest on the present
 reference, and the difference between the old and the new design's torque at that instant decays
 with time constant `bump_time_constant`. That decaying torque is an impulse on the air bearing's free
 rigid body: 0.1 s, not longer, because the rigid design's soft position loop let the 0.3 s one drift
@@ -29,8 +37,9 @@ from ..variables import Variable
 SAMPLE_TIME = 1 / 60
 _FEED = ("payload_position_measured", "payload_orientation_measured", "hub_rate_measured", "reference",
          "design_length")
-# sqrt(g/l) from 1.5 to 2.5 Hz in steps of 0.125 Hz
-DEFAULT_LENGTHS = ",".join(f"{9.81 / (2 * math.pi * (1.5 + 0.125 * i)) ** 2:.5f}" for i in range(9))
+# sqrt(g/l) from 1.5 to 2.5 Hz in steps of 0.0625 Hz (at 0.125 Hz the worst seeds' pendulum, 2.25-2.5 Hz, still
+# swung at 6-7 deg 3 s after the swap: report paper-a-adaptive)
+DEFAULT_LENGTHS = ",".join(f"{9.81 / (2 * math.pi * (1.5 + 0.0625 * i)) ** 2:.5f}" for i in range(17))
 
 
 @precomputed
@@ -47,6 +56,16 @@ def _bank(lengths: tuple[float, ...], position_weight: float, delay_in_estimator
     return bank
 
 
+@precomputed
+def _damping_tables(lengths: tuple[float, ...], position_weight: float, delay_in_estimator: bool = True) -> dict:
+    """Per dynamic design of the bank, its pendulum root on plants of 1.2 to 3.0 Hz (columns of
+    flexfmu/control/roots.py root_table; column 3 the damping): what 'robust' selects from."""
+    from ..control.roots import root_table
+
+    bank = _bank(lengths, position_weight, delay_in_estimator)
+    return {x: root_table(bank[x], np.linspace(1.2, 3.0, 37)) for x in lengths}
+
+
 class LqgController(Model):
     """Frequency-shaped LQG end-point controller with a bank of rigid and dynamic designs (paper A)."""
 
@@ -61,6 +80,11 @@ class LqgController(Model):
         Variable("bump_time_constant", "parameter", 0.1, "s", "Decay of the torque difference at a design switch"),
         Variable("position_weight", "parameter", 0.15, "m",
                  "Bryson weight of the rigid design's payload position: smaller is a faster, stiffer design"),
+        Variable("design_selection", "parameter", "robust",
+                 description="'robust': the design whose pendulum root is damped most in the worst case over "
+                             "frequency_uncertainty about the estimate; 'nearest': the nearest length"),
+        Variable("frequency_uncertainty", "parameter", 0.02, "",
+                 "Relative error of the estimated pendulum frequency that 'robust' allows for"),
         Variable("delay_in_estimator", "parameter", True, "",
                  "The Kalman filter models the 30 ms vision delay; false: the paper's, without it"),
         Variable("payload_position_measured", "input", 0.0, "m", "Vision: payload position (delayed)"),
@@ -81,9 +105,16 @@ class LqgController(Model):
                              "comma separated") from None
         if any(not x > 0 for x in lengths):
             raise ValueError("parameter 'design_lengths': every length must be > 0")
+        if self.design_selection not in ("robust", "nearest"):
+            raise ValueError(f"parameter 'design_selection' = {self.design_selection!r}: give 'robust' or 'nearest'")
+        if not 0 <= self.frequency_uncertainty < 0.5:
+            raise ValueError(f"parameter 'frequency_uncertainty' = {self.frequency_uncertainty!r}: give 0 to 0.5")
         if not self.position_weight > 0:
             raise ValueError(f"parameter 'position_weight' = {self.position_weight!r} m: must be > 0")
         self._bank = _bank(tuple(lengths), float(self.position_weight), bool(self.delay_in_estimator))
+        self._damping = (_damping_tables(tuple(lengths), float(self.position_weight), bool(self.delay_in_estimator))
+                         if self.design_selection == "robust" else None)
+        self._selected: tuple[float, float] | None = None  # (estimate, design) of the last selection
         self._active = self._select(self.design_length)
         d = self._bank[self._active]
         self._xpred = np.zeros(d.n_estimator)   # prediction for the current sample
@@ -97,7 +128,16 @@ class LqgController(Model):
         if not length > 0:
             return 0.0
         dynamic = [x for x in self._bank if x > 0]
-        return min(dynamic, key=lambda x: abs(x - length)) if dynamic else 0.0
+        if not dynamic:
+            return 0.0
+        if self.design_selection == "nearest":
+            return min(dynamic, key=lambda x: abs(x - length))
+        if self._selected is None or self._selected[0] != length:
+            hz = math.sqrt(9.81 / length) / (2 * math.pi) * np.linspace(1 - self.frequency_uncertainty,
+                                                                         1 + self.frequency_uncertainty, 9)
+            worst = {x: float(np.min(np.interp(hz, t[:, 0], t[:, 3]))) for x, t in self._damping.items()}
+            self._selected = (length, max(dynamic, key=lambda x: worst[x]))
+        return self._selected[1]
 
     @staticmethod
     def _carry(old, new, x: np.ndarray) -> np.ndarray:
