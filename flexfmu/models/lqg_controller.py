@@ -15,14 +15,15 @@ frequency loses its damping fast: at 2.5 Hz 7.4 % on its own pendulum, 2.8 % on 
 (10 seeds x 1.5-2.5 Hz): the largest pendulum angle from swap + 3 s, worst seed, 2.7-7.5 deg with
 the nearest of nine designs, 4.2-6.8 deg with the nearest of these seventeen, 3.2-5.2 deg 'robust'.
 
-On a change the estimate carries over coordinate by coordinate (the pendulum's start at zero), a prefilter the old design lacked starts at rest on the present
-reference, and the difference between the old and the new design's torque at that instant decays
-with time constant `bump_time_constant`. That decaying torque is an impulse on the air bearing's free
-rigid body: 0.1 s, not longer, because the rigid design's soft position loop let the 0.3 s one drift
-the payload by up to 11.6 mm while a caught pendulum was held (systems/paper_a/adaptive_relock.ssd,
-10 seeds; 3.5 mm at 0.1 s, 3.1 mm without), while at the first swap 0 and 0.3 s left the same
-payload from the swap + 3 s. `delay_in_estimator` false builds the bank as the paper
-did, without the vision delay in the Kalman filter's model.
+On a change the estimate carries over coordinate by coordinate (the pendulum's start at zero), a
+prefilter the old design lacked starts at rest on the present reference, and the difference between
+the old and the new design's torque at that instant decays with time constant `bump_time_constant`.
+That decaying torque is an impulse on the air bearing's free rigid body: 0.1 s, not longer, because
+the rigid design's soft position loop let the 0.3 s one drift the payload by up to 11.6 mm while a
+caught pendulum was held (systems/paper_a/adaptive_relock.ssd, 10 seeds; 3.5 mm at 0.1 s, 3.1 mm
+without), while at the first swap 0 and 0.3 s left the same payload from the swap + 3 s.
+`delay_in_estimator` false builds the bank as the paper did, without the vision delay in the Kalman
+filter's model.
 """
 from __future__ import annotations
 

@@ -91,20 +91,17 @@ class Supervisor(Model):
             raise ValueError(f"parameter 'hold_off' = {self.hold_off!r} s: give 0 or more")
         self._seen = 0
         self._adapted_at = -float("inf")
-        self._held = False
         self._recent: deque[float] = deque(maxlen=int(self.persistence))
 
     def step(self, time: float, step_size: float) -> None:
         from ..control.adaptation import length_from_pole
 
-        if self.pendulum_lock > 0.5:  # caught: a rigid payload, whatever ESPRIT sees
-            if not self._held and self.adapted:
-                self._schedule(time, 0.0, 0.0)
+        if self.pendulum_lock > 0.5:  # caught: a rigid payload, whatever ESPRIT sees; let go, a drop as the first
+            if self.adapted:
                 self.adapted = False
-            self._held = True
+                self._schedule(time, 0.0, 0.0)
             self._recent.clear()
             return
-        self._held = False  # let go (or never caught): a drop is identified as the first one was
         if self.updates == self._seen:
             return
         self._seen = self.updates

@@ -191,10 +191,6 @@ class ReferenceMetric:
         if self.name == "within_5_deg_after_release":
             out = t[np.degrees(np.abs(result["arm.pendulum_angle"])) > 5]
             return float(out[-1] - RELEASE) if len(out) else 0.0
-        if self.name == "pendulum_after_swap_deg":
-            if not math.isfinite(t_adapt):
-                return math.inf
-            return float(np.degrees(np.max(np.abs(result["arm.pendulum_angle"][t >= t_adapt + AFTER_SWAP]))))
         if self.name == "payload_error_mm":
             return float(1000 * np.max(np.abs(result["arm.payload_position"][t >= t[-1] - 2.0])))
         if self.name == "payload_after_swap_mm":
