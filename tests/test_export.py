@@ -48,12 +48,14 @@ def test_export_command(tmp_path, project_fmus, capsys):
 
 @pytest.mark.parametrize("factor", [1.0, 4.0])
 def test_realtime_pacing_holds_simulated_time_to_the_clock(project_fmus, factor):
+    # 0.6 s of wall clock at every factor: the 0.15 s run at 4x missed the median once in a full suite and
+    # once in 43 runs with the other core busy; over 0.6 s one stall of the machine is a smaller part
     pacer = RealTimePacer(factor)
-    desc = load_system(PAPER_B, stop_time=0.6)
+    desc = load_system(PAPER_B, stop_time=0.6 * factor)
     started = time.perf_counter()
     execute(desc, observers=[pacer])
     wall = time.perf_counter() - started
-    assert wall >= 0.6 / factor - 0.01
+    assert wall >= 0.6 - 0.01
     summary = pacer.summary()
-    assert summary["instants"] == 300
+    assert summary["instants"] == round(300 * factor)
     assert summary["median_lateness_s"] < 0.002
