@@ -12,12 +12,13 @@ window holds the switch), a new run of steady detections is mapped through the t
 the controller runs (`active_design_length`, flexfmu/control/roots.py dynamic_design_roots); a
 length whose pendulum frequency differs from the scheduled one by more than `tolerance` is
 scheduled in turn (a pendulum that has changed), one within it changes nothing. Only detections
-damped at most `readapt_damping` (the running design's own pendulum root is damped 6 % and more)
+damped at most `readapt_damping` (the running design's own pendulum root is damped 7 % and more)
 whose mode moves the payload by at least `readapt_amplitude` count then: after a catch, or with
-the right design, ESPRIT fits sub-millimetre modes of the noise floor into the region (measured:
-0.05-0.95 mm, against 3.5-6.8 mm for a changed pendulum swinging from 45 deg). A detection damped
-less than `steady_damping` (a growing pole: the window holds the onset of the swing, and its
-frequency is still settling) neither counts towards the persistence nor breaks it.
+the right design, ESPRIT fits small modes of the noise floor into the region (measured between the
+first adaptation and the second drop of adaptive_length_change, 10 seeds: 0.03-1.41 mm, against up
+to 8.5 mm for a changed pendulum swinging from 45 deg). A detection damped less than
+`steady_damping` (a growing pole: the window holds the onset of the swing, and its frequency is
+still settling) neither counts towards the persistence nor breaks it.
 
 A caught pendulum cannot be identified: under the dynamic design the locked plant leaves no lightly
 damped pole in the region, and a pendulum at rest looks the same free or held. So the catch is an

@@ -474,7 +474,7 @@ def markdown(data: dict[str, Any], table: list, quiet: dict, reference: dict, no
            f"{percent(ra['readapted_error_percent'])} | "
            f"{cell(ra['within_5_deg_after_second_drop'])} |", "",
            "A pendulum caught again is not detected: under the dynamic design the locked plant leaves no lightly "
-           "damped pole in the region (the design's pendulum estimate rings at 11-21 % damping), so the design for "
+           "damped pole in the region (the design's pendulum estimate rings at 12-20 % damping), so the design for "
            "the pendulum stays in place; it holds the locked plant stable.", ""]
     rl, untold = data["relock"]["told"], data["relock"]["not told"]
     md += ["## Re-locking: the pendulum caught and let go again", "",
