@@ -29,6 +29,22 @@ BETWEEN_HZ = (1.625, 1.875, 2.125, 2.375)  # pendulums between FREQUENCIES (and 
 CATCH, SECOND_DROP, SECOND_HZ = 9.0, 10.0, 1.6
 
 
+def _schedules(result: Any) -> np.ndarray:
+    """The times at which the supervisor scheduled a design (its adaptations count rose)."""
+    return result.time[np.nonzero(np.diff(result["supervisor.adaptations"]) > 0)[0] + 1]
+
+
+def _identified_again(name: str, result: Any, event: float, true_hz: float) -> float:
+    """'readaptation_delay' (the first schedule from `event` on) or 'readapted_error_percent' (the final
+    estimate against `true_hz`, if a schedule came after `event`)."""
+    after = _schedules(result)
+    after = after[after >= event]
+    if name == "readaptation_delay":
+        return float(after[0] - event) if len(after) else math.inf
+    est = float(result["supervisor.pendulum_length_estimate"][-1])
+    return float(100 * (hz_of(est) - true_hz) / true_hz) if len(after) else math.nan
+
+
 @dataclass(frozen=True)
 class ReadaptMetric:
     """One number of an adaptive_length_change run: the second adaptation, and any other."""
@@ -38,18 +54,14 @@ class ReadaptMetric:
              "within_5_deg_after_second_drop")
 
     def __call__(self, result: Any, params: dict[str, Any]) -> float:
-        t, n = result.time, result["supervisor.adaptations"]
-        switches = t[np.nonzero(np.diff(n) > 0)[0] + 1]
-        second = switches[switches >= SECOND_DROP]
+        t = result.time
         if self.name == "adaptations":
-            return float(n[-1])
+            return float(result["supervisor.adaptations"][-1])
         if self.name == "at_the_catch":  # false: between the first drop's adaptation window and the second drop
+            switches = _schedules(result)
             return float(np.sum((switches > RELEASE + 4.0) & (switches < SECOND_DROP)))
-        if self.name == "readaptation_delay":
-            return float(second[0] - SECOND_DROP) if len(second) else math.inf
-        if self.name == "readapted_error_percent":
-            est = float(result["supervisor.pendulum_length_estimate"][-1])
-            return float(100 * (hz_of(est) - SECOND_HZ) / SECOND_HZ) if len(second) else math.nan
+        if self.name in ("readaptation_delay", "readapted_error_percent"):
+            return _identified_again(self.name, result, SECOND_DROP, SECOND_HZ)
         if self.name == "within_5_deg_after_second_drop":
             out = t[(t > SECOND_DROP) & (np.degrees(np.abs(result["arm.pendulum_angle"])) > 5)]
             return float(out[-1] - SECOND_DROP) if len(out) else 0.0
@@ -81,24 +93,19 @@ class RelockMetric:
              "payload_while_held_mm", "payload_after_let_go_mm")
 
     def __call__(self, result: Any, params: dict[str, Any]) -> float:
-        t, n = result.time, result["supervisor.adaptations"]
-        switches = t[np.nonzero(np.diff(n) > 0)[0] + 1]
-        after = switches[switches >= LET_GO]
-        held = (t >= CATCH) & (t < LET_GO)
+        t = result.time
         if self.name == "adaptations":
-            return float(n[-1])
+            return float(result["supervisor.adaptations"][-1])
         if self.name == "rigid_after_catch":
             rigid = t[(t >= CATCH) & (result["controller.active_design_length"] == 0)]
             return float(rigid[0] - CATCH) if len(rigid) and rigid[0] < LET_GO else math.inf
         if self.name == "false_while_held":  # any schedule after the catch's own, before the let-go
+            switches = _schedules(result)
             return float(np.sum((switches > CATCH + 0.05) & (switches < LET_GO)))
-        if self.name == "readaptation_delay":
-            return float(after[0] - LET_GO) if len(after) else math.inf
-        if self.name == "readapted_error_percent":
-            est = float(result["supervisor.pendulum_length_estimate"][-1])
-            return float(100 * (hz_of(est) - RELOCK_HZ) / RELOCK_HZ) if len(after) else math.nan
+        if self.name in ("readaptation_delay", "readapted_error_percent"):
+            return _identified_again(self.name, result, LET_GO, RELOCK_HZ)
         if self.name == "payload_while_held_mm":
-            return float(1000 * np.max(np.abs(result["arm.payload_position"][held])))
+            return float(1000 * np.max(np.abs(result["arm.payload_position"][(t >= CATCH) & (t < LET_GO)])))
         if self.name == "payload_after_let_go_mm":
             return float(1000 * np.max(np.abs(result["arm.payload_position"][t >= LET_GO])))
         raise ValueError(self.name)
