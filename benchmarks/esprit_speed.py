@@ -2,7 +2,8 @@
 window at 60 Hz of three outputs and one input, 30 block rows, order up to 20, noise scaling of the
 channels; and, for the trade-off, the earlier 20 rows and order up to 12: faster, but on recorded
 drop windows, 10 seeds x 5 pendulums, its identified frequency was 2.7-7.8 % low (median) where the
-defaults gave 0.3-1.6 %), and the adaptive drop system against real time (target >= 100x).
+defaults gave 0.3-1.6 %), and the adaptive drop system against real time (target >= 100x). The
+updates run with the BLAS threads an FMU gives its model (one by default, flexfmu/fmi/blas.py).
 
 Run: python benchmarks/esprit_speed.py [--updates 200]
 """
@@ -16,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from flexfmu import build_fmus, run_system
+from flexfmu.fmi import blas
 from flexfmu.models import EspritIdentifier
 
 from _timing import best_wall
@@ -50,6 +52,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--updates", type=int, default=200)
     args = parser.parse_args()
+    blas.limit()  # the BLAS threads an FMU runs its model with (FLEXFMU_BLAS_THREADS, default 1)
+    print(f"BLAS threads: {blas.threads() or 'as loaded'} (FLEXFMU_BLAS_THREADS)")
     for rows, max_order in ((30, 20), (20, 12)):  # the defaults; the earlier, faster and less accurate choice
         for moving in (True, False):
             per, model = update_time(rows, max_order, args.updates, moving)

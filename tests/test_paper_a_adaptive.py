@@ -159,6 +159,33 @@ def test_order_is_capped_so_that_few_block_rows_still_solve():
     assert r.order == (6 - 1) * 3 // 2
 
 
+@pytest.mark.parametrize("reference, rank", [("step", 30), ("random", 30), ("ramp", 2), ("late step", 7)])
+def test_complement_projects_out_exactly_the_reference_row_space(reference, rank):
+    """A full-rank reference Hankel matrix takes the QR path, a rank-deficient one (a ramp; a step in
+    the last samples) the SVD's: either way N spans the complement of U's row space, no more, no less."""
+    from flexfmu.control.esprit import complement, hankel
+
+    t = np.arange(120) * T
+    u = {"step": (t >= 1.0) * 1.0, "random": np.random.default_rng(0).normal(size=120), "ramp": t,
+         "late step": (t >= 1.9) * 1.0}[reference]
+    U = hankel((u - u.mean())[:, None], 30)
+    N = complement(U)
+    assert N.shape == (91, 91 - rank)
+    assert np.allclose(N.T @ N, np.eye(91 - rank), atol=1e-12)
+    assert np.max(np.abs(U @ N)) < 1e-9 * np.max(np.abs(U))  # orthogonal to every row of U
+    if rank == 30:  # and, with U full rank, the projector is the textbook one
+        assert np.allclose(N @ N.T, np.eye(91) - U.T @ np.linalg.solve(U @ U.T, U), atol=1e-9)
+
+
+def test_esprit_under_a_reference_step_finds_the_swing():
+    """A 2 Hz swing and a reference step that moves every channel: projected out, the swing is left."""
+    t = np.arange(120) * T
+    step = (t >= 1.0) * 1.0
+    y = two_modes(0.01, 3) + np.outer(step, [0.5, 0.3, 0.1])
+    light = esprit(y, step[:, None], T).in_region(1.5, 2.5, 0.05, min_share=0.15)
+    assert len(light) == 1 and light[0].imag / (2 * math.pi) == pytest.approx(2.0, rel=0.01)
+
+
 def test_esprit_measures_a_modes_amplitude_at_the_window_end():
     r = esprit(two_modes(0.001), None, T)
     k = int(np.argmin(np.abs(r.poles.imag / (2 * math.pi) - 2.0)))

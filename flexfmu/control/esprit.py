@@ -42,20 +42,38 @@ def hankel(signal: np.ndarray, rows: int) -> np.ndarray:
     return H
 
 
+# R's diagonal within a factor 1e-6 of its largest entry: U has full row rank by a wide margin
+# (the SVD's tolerance is 1e-10 on the singular values)
+QR_RANK_MARGIN = 1e-6
+
+
 def complement(U: np.ndarray, tolerance: float = 1e-10) -> np.ndarray:
     """Orthonormal columns spanning the orthogonal complement of U's row space, Π⊥ = N Nᵀ.
 
     U's numerical rank (singular values above `tolerance` times the largest) sets its dimension:
     a reference that is smooth or piecewise constant gives a Hankel matrix of low numerical rank,
-    and projecting out more directions than it spans would remove arbitrary parts of the data."""
+    and projecting out more directions than it spans would remove arbitrary parts of the data.
+
+    A U of full row rank (a reference step: every row a shifted step) takes a Householder QR of Uᵀ,
+    half the time of its SVD: Q's columns past U's rows span the same complement. Full rank is taken
+    from R's diagonal only when it is far from the SVD's tolerance (`QR_RANK_MARGIN`); a U any
+    closer to rank-deficient takes the SVD, which decides the rank."""
+    if U.shape[0] < U.shape[1]:
+        Q, R = np.linalg.qr(U.T, mode="complete")
+        d = np.abs(np.diagonal(R))
+        if d.size and d.min() > QR_RANK_MARGIN * d.max():
+            return Q[:, U.shape[0]:]
     W, sv, _ = np.linalg.svd(U.T, full_matrices=True)
     rank = int(np.count_nonzero(sv > tolerance * sv[0])) if sv.size and sv[0] > 0 else 0
     return W[:, rank:]
 
 
 def order_by_floor(s: np.ndarray, floor_factor: float = 4.0, max_order: int = 12) -> int:
-    """Singular values above `floor_factor` times the noise floor (the median of the lower half)."""
-    floor = np.median(s[len(s) // 2:]) if len(s) > 1 else 0.0
+    """Singular values above `floor_factor` times the noise floor (the median of the lower half).
+    `s` is in descending order, so the median is read off the middle (np.median sorts again)."""
+    lower = s[len(s) // 2:]
+    m = len(lower)
+    floor = 0.5 * (lower[(m - 1) // 2] + lower[m // 2]) if len(s) > 1 else 0.0
     return int(min(np.count_nonzero(s > floor_factor * floor), max_order))
 
 
@@ -146,13 +164,8 @@ def esprit(y: np.ndarray, u: np.ndarray | None, sample_time: float, rows: int = 
     Y = hankel(y, rows)
     U = hankel(np.asarray(u, dtype=float) - np.mean(u, axis=0), rows) if u is not None and np.ptp(u) > 0 else None
     projected = U is not None and bool(np.any(U))
-    if projected:  # Y Π⊥ = (Y N) Nᵀ
-        N = complement(U)
-        P, s = projected_singular(Y, N)
-        Yp = (Y @ N) @ N.T
-    else:
-        Yp = Y
-        P, s = left_singular(Yp)
+    N = complement(U) if projected else None  # Y Π⊥ = (Y N) Nᵀ
+    P, s = projected_singular(Y, N) if projected else left_singular(Y)
     # total least squares needs [P1 P2] to have at least 2n rows: P1 has rows - 1 block rows
     max_order = min(max_order, (rows - 1) * y.shape[1] // 2)
     if projected and rule == "floor":
@@ -166,7 +179,10 @@ def esprit(y: np.ndarray, u: np.ndarray | None, sample_time: float, rows: int = 
     if n == 0:
         return EspritResult(s, 0, np.zeros(0, dtype=complex))
     A = shift_invariance(P[:, :n], y.shape[1])
-    Vt = (P[:, :n].T @ Yp) / np.maximum(s[:n, None], 1e-300)  # the first n right singular vectors
+    # the first n right singular vectors of Y Π⊥, Pᵀ Y Π⊥ / s, multiplied from the left (Y Π⊥ itself,
+    # 90 x 91 from 90 x 61 x 91, is never formed)
+    PtY = P[:, :n].T @ Y
+    Vt = ((PtY @ N) @ N.T if projected else PtY) / np.maximum(s[:n, None], 1e-300)
     z, share, amplitude = mode_shares(P[:, :n], s[:n], Vt, A, y.shape[1])
     keep = np.abs(z) > 1e-12
     poles = np.log(z[keep].astype(complex)) / sample_time
