@@ -20,6 +20,8 @@ INTERESTING = {
     "LqgController": {"design_lengths": "0.0621", "design_length": 0.0621},
     "EspritIdentifier": {"window": 36, "block_rows": 6, "update_every": 3},
     "Supervisor": {"persistence": 45, "tolerance": 10.0},
+    # decides 60 samples after the start (free from the start), inside the tests' stepping
+    "FilterBankSupervisor": {"decision_time": 1.0},
     # the Butterworth prefilter: scipy.signal, which a portable build bundles as a declared runtime import
     "LeastSquaresMassIdentifier": {"cutoff_frequency": 10.0, "motor_angle": 0.3, "coupling_torque": 2.0},
     # a reference 0.2 rad below where the motor and the link rest: the command moves
@@ -29,9 +31,10 @@ INTERESTING = {
 }
 # Real inputs left at their start values instead of following sin(7 t): a catch held above 0.5 would
 # keep the supervisor from ever adapting.
-UNDRIVEN = {"Supervisor": ("pendulum_lock",)}
+UNDRIVEN = {"Supervisor": ("pendulum_lock",), "FilterBankSupervisor": ("pendulum_lock", "pendulum_release")}
 # Communication steps for FMUs that accept only their own (the others take any).
-STEP_SIZE = {"LqgController": 1 / 60, "EspritIdentifier": 1 / 60, "TipController": 0.002}
+STEP_SIZE = {"LqgController": 1 / 60, "EspritIdentifier": 1 / 60, "FilterBankSupervisor": 1 / 60,
+             "TipController": 0.002}
 
 
 @contextlib.contextmanager

@@ -5,6 +5,7 @@ fresh Python process, as a tool that loads the FMU would: imports are process-wi
 from __future__ import annotations
 
 import json
+import math
 import shutil
 import subprocess
 import sys
@@ -46,7 +47,7 @@ for k, values in enumerate(inputs):
     slave.doStep(k * step, step)
 slave.terminate()
 slave.freeInstance()
-heavy = [m for m in ("control", "scipy.signal", "matplotlib", "pythonfmu.builder", "importlib.metadata")
+heavy = [m for m in ("control", "scipy.signal", "scipy.linalg", "matplotlib", "pythonfmu.builder", "importlib.metadata")
          if m in sys.modules]
 print(json.dumps({"rows": rows, "heavy": heavy}))
 """
@@ -58,7 +59,13 @@ IDENTIFIER_INPUTS = [{"motor_angle": 0.3 + 0.01 * k * k, "coupling_torque": 2.0 
                      for k in range(80)]  # least squares estimates from its 41st sample on (±20)
 SUPERVISOR_INPUTS = [{"detected": True, "critical_frequency": 2.0, "critical_damping": 0.01,
                       "critical_amplitude": 0.01, "updates": k + 1} for k in range(8)]
+# a swing from the start (the pendulum free), decided on at the 78th sample (1.3 s)
+SWING_INPUTS = [{"payload_position_measured": 0.005 * math.sin(4 * math.pi * k / 60),
+                 "payload_orientation_measured": 0.01 * math.sin(4 * math.pi * k / 60 + 1),
+                 "hub_rate_measured": 0.05 * math.cos(4 * math.pi * k / 60)} for k in range(85)]
 CASES = {  # FMU: (settings, inputs, step, what the stored values spare it)
+    # its filters' models: the arm's modes and the matrix exponentials (and the swing calibration's runs)
+    "FilterBankSupervisor": ({}, SWING_INPUTS, 1 / 60, "scipy.linalg"),
     "LqgController": ({}, CONTROLLER_INPUTS, 1 / 60, "control"),
     "Supervisor": ({"persistence": 3}, SUPERVISOR_INPUTS, 1 / 60, "control"),
     "LeastSquaresMassIdentifier": ({"cutoff_frequency": 10.0}, IDENTIFIER_INPUTS, 0.002, "scipy.signal"),

@@ -166,6 +166,40 @@ def _filter_riccati(A: np.ndarray, C: np.ndarray, W: np.ndarray, V: np.ndarray) 
     raise ValueError("the Kalman filter's Riccati equation did not converge")
 
 
+def estimator_model(plant: PlantMatrices, T: float = SAMPLE_TIME, vision_delay: bool = True
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(Ae, Be, G, Cm) of the sampled plant as a Kalman filter sees it: x[k+1] = Ae x[k] + Be u[k] +
+    G w[k], measured [payload position, orientation, hub rate] = Cm x[k]. With `vision_delay` the
+    state carries two samples of the vision outputs (the 30 ms delay). G's columns: the hub torque,
+    and for a free pendulum a lateral force on the bob (the pendulum itself is disturbed)."""
+    A, B = plant.first_order()
+    Cy, names = plant.outputs()
+    row = {name: Cy[i] for i, name in enumerate(names)}
+    n = A.shape[0]
+    Ad, Bd = _c2d(A, B, T)
+    bu = Bd[:, :1]
+    nd = 2 * VISION_DELAY_SAMPLES if vision_delay else 0
+    Cv = np.array([row["payload_position"], row["payload_orientation"]])
+    Ae = np.zeros((n + nd, n + nd))
+    Ae[:n, :n] = Ad
+    if nd:
+        Ae[n:n + 2, :n] = Cv
+        Ae[n + 2:n + 4, n:n + 2] = np.eye(2)
+    Be = np.vstack([bu, np.zeros((nd, 1))])
+    if plant.free:
+        _, bb = _c2d(A, plant.bob_force()[:, None], T)
+        G = np.vstack([np.column_stack([bu, bb]), np.zeros((nd, 2))])
+    else:
+        G = np.vstack([bu, np.zeros((nd, 1))])
+    Cm = np.zeros((3, n + nd))
+    if nd:
+        Cm[0:2, n + 2:n + 4] = np.eye(2)
+    else:
+        Cm[0:2, :n] = Cv
+    Cm[2, :n] = row["hub_rate"]
+    return Ae, Be, G, Cm
+
+
 def design(length: float | None, w: Weights = Weights(), T: float = SAMPLE_TIME) -> Design:
     """The rigid design (length None: pendulum locked) or the dynamic design for a pendulum of `length`."""
     import control
@@ -202,26 +236,8 @@ def design(length: float | None, w: Weights = Weights(), T: float = SAMPLE_TIME)
 
     # estimator: plant + two samples of vision delay (or, as the paper's, the plant alone: the frequency
     # shaping above 5 Hz is what then tolerates the delay)
-    nd = 2 * VISION_DELAY_SAMPLES if w.model_vision_delay else 0
-    Cv = np.array([row["payload_position"], row["payload_orientation"]])
-    Ae = np.zeros((n + nd, n + nd))
-    Ae[:n, :n] = Ad
-    if nd:
-        Ae[n:n + 2, :n] = Cv
-        Ae[n + 2:n + 4, n:n + 2] = np.eye(2)
-    Be = np.vstack([bu, np.zeros((nd, 1))])
-    if free:  # a force on the bob: the pendulum itself is disturbed, so the filter follows it
-        _, bb = _c2d(A, plant.bob_force()[:, None], T)
-        G = np.vstack([np.column_stack([bu, bb]), np.zeros((nd, 2))])
-    else:
-        G = np.vstack([bu, np.zeros((nd, 1))])
+    Ae, Be, G, Cm = estimator_model(plant, T, w.model_vision_delay)
     Qn = np.diag([w.torque_noise ** 2] + ([w.bob_force_noise_for(length) ** 2] if free else []))
-    Cm = np.zeros((3, n + nd))
-    if nd:
-        Cm[0:2, n + 2:n + 4] = np.eye(2)
-    else:
-        Cm[0:2, :n] = Cv
-    Cm[2, :n] = row["hub_rate"]
     Rn = np.diag([w.position_noise ** 2, (w.dynamic_orientation_noise if free else w.orientation_noise) ** 2,
                   (w.dynamic_rate_noise if free else w.rate_noise) ** 2])
     # The current estimator (a measurement update of the prediction, so that u[k] uses y[k]) has the

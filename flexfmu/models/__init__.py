@@ -11,6 +11,7 @@ from typing import Any
 
 _MODULES = {
     "AlgebraicMassIdentifier": "mass_identifiers", "EspritIdentifier": "esprit_identifier",
+    "FilterBankSupervisor": "filter_bank_supervisor",
     "GravityArm": "gravity_arm", "IncrementalEncoder": "incremental_encoder",
     "LeastSquaresMassIdentifier": "mass_identifiers",
     "LqgController": "lqg_controller", "MotorServo": "motor_servo", "PendulumArm": "pendulum_arm",

@@ -1,0 +1,108 @@
+"""A bank of Kalman filters over pendulum lengths: the pendulum identified by its prediction error
+from the moment it is let go (flexfmu/models/filter_bank_supervisor.py runs it).
+
+Each candidate is the linearised arm (flexfmu/physics) with a free pendulum of one frequency
+sqrt(g/l) of `CANDIDATE_HZ`, sampled at 1/60 s with the 30 ms vision delay, driven by the hub torque
+the controller commands (known: measured, not estimated), measured as the controller measures it
+(payload position and orientation from vision, hub rate). From the let-go each candidate runs a
+time-varying Kalman filter whose initial state is unknown (`initial_spread` on every state: the
+pendulum's release angle, and the arm's state if it was moving), so that its summed innovation cost
+Σ eᵀS⁻¹e + ln det S is the negative log-likelihood of the data under that candidate: the least one,
+refined between the grid's points, is the prediction-error estimate.
+
+The process noise is small (`torque_noise` 0.5 mN.m on the hub, `bob_noise` 2 mN on the bob): the
+candidates must not follow the data by forgetting their model. The filters' gains depend only on the
+candidate and the time since the let-go, so they are computed once (`gains`), not while running.
+
+Unlike ESPRIT (flexfmu/control/esprit.py) the bank needs the let-go instant and the hub torque; in
+return it identifies from the first samples after the release, as a linear model of the whole arm,
+where ESPRIT's 2 s windows hold the quiet samples before it.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..precompute import precomputed
+from .lqg import SAMPLE_TIME, Weights
+
+CANDIDATE_HZ = tuple(round(1.2 + 0.025 * k, 4) for k in range(65))  # 1.2 to 2.8 Hz
+
+
+@dataclass
+class Bank:
+    """The candidates' sampled models, ready for `gains` and for running."""
+
+    frequencies: np.ndarray   # (K,) sqrt(g/l)/2π of each candidate, Hz, ascending and evenly spaced
+    Ae: np.ndarray            # (K, n, n)
+    Be: np.ndarray            # (K, n) hub torque input
+    Cm: np.ndarray            # (3, n) measured outputs, the same for every candidate
+    W: np.ndarray             # (K, n, n) process noise covariance
+    R: np.ndarray             # (3, 3) sensor noise covariance
+    P0: np.ndarray            # (n, n) initial state covariance at the let-go
+    pendulum_angle: np.ndarray  # (n,) row of the pendulum angle in the state
+    gravity: float            # m/s², of the model: a frequency's length is gravity / (2π f)²
+
+
+@precomputed
+def bank(torque_noise: float = 0.0005, bob_noise: float = 0.002, position_noise: float = Weights().position_noise,
+         orientation_noise: float = Weights().orientation_noise, rate_noise: float = Weights().rate_noise,
+         initial_spread: float = 10.0) -> Bank:
+    """The candidates of CANDIDATE_HZ with the given process and sensor noise (standard deviations)."""
+    from ..physics.linear_plant import GRAVITY, plant_matrices
+    from .lqg import estimator_model
+
+    Ae, Be, W = [], [], []
+    for hz in CANDIDATE_HZ:
+        plant = plant_matrices(GRAVITY / (2 * math.pi * hz) ** 2, True)
+        A, B, G, Cm = estimator_model(plant, SAMPLE_TIME, True)
+        GQG = G @ np.diag([torque_noise ** 2, bob_noise ** 2]) @ G.T
+        Ae.append(A)
+        Be.append(B[:, 0])
+        W.append((GQG + GQG.T) / 2)
+    Cy, names = plant.outputs()
+    n = Ae[0].shape[0]
+    angle = np.zeros(n)
+    angle[:Cy.shape[1]] = Cy[names.index("pendulum_angle")]
+    return Bank(np.array(CANDIDATE_HZ), np.array(Ae), np.array(Be), Cm, np.array(W),
+                np.diag([position_noise ** 2, orientation_noise ** 2, rate_noise ** 2]),
+                np.eye(n) * initial_spread ** 2, angle, GRAVITY)
+
+
+def gains(b: Bank, steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every candidate's Kalman gain (K, steps, n, 3), inverse innovation covariance (K, steps, 3, 3)
+    and ln det of it (K, steps) for the first `steps` samples from the let-go, all candidates at
+    once (numpy only: tens of milliseconds for 1.5 s)."""
+    K = len(b.frequencies)
+    n = b.Ae.shape[1]
+    C = b.Cm
+    P = np.broadcast_to(b.P0, (K, n, n)).copy()
+    gain = np.empty((K, steps, n, 3))
+    s_inv = np.empty((K, steps, 3, 3))
+    log_det = np.empty((K, steps))
+    for k in range(steps):
+        PC = P @ C.T                          # (K, n, 3)
+        S = C @ PC + b.R                      # (K, 3, 3)
+        Si = np.linalg.inv(S)
+        G = PC @ Si
+        gain[:, k], s_inv[:, k] = G, Si
+        log_det[:, k] = np.linalg.slogdet(S)[1]
+        P = P - G @ PC.transpose(0, 2, 1)     # (I - G C) P
+        P = b.Ae @ P @ b.Ae.transpose(0, 2, 1) + b.W
+        P = (P + P.transpose(0, 2, 1)) / 2
+    return gain, s_inv, log_det
+
+
+def least_cost_frequency(frequencies: np.ndarray, cost: np.ndarray) -> tuple[float, int]:
+    """The frequency of least cost, refined by the parabola through the least grid point and its
+    neighbours, and that grid point's index; NaN if the least cost lies on the grid's edge (the
+    pendulum is outside the bank)."""
+    j = int(np.argmin(cost))
+    if j == 0 or j == len(cost) - 1:
+        return math.nan, j
+    a, b, c = cost[j - 1], cost[j], cost[j + 1]
+    curvature = a - 2 * b + c
+    offset = 0.5 * (a - c) / curvature if curvature > 0 else 0.0
+    return float(frequencies[j] + offset * (frequencies[1] - frequencies[0])), j

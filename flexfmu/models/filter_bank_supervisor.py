@@ -1,0 +1,141 @@
+"""FilterBankSupervisor: the self-tuning regulator's identification and decision from a bank of
+Kalman filters (flexfmu/control/filter_bank.py), in place of ESPRIT and the Supervisor.
+
+While the gripper holds the pendulum (`pendulum_release` below 0.5, or `pendulum_lock` above it)
+the rigid design is scheduled. From the sample it is let go, each candidate pendulum's filter runs
+on the measured payload position, orientation and hub rate and the commanded hub torque, and
+`decision_time` later (1.3 s) the candidate of least prediction error, refined between the grid's
+points, gives the frequency of the swing at its amplitude. A large swing runs slower than the
+linear pendulum: the frequency is raised by 1/(1 − c θ²), θ the amplitude of the best candidate's
+pendulum-angle estimate over the last 0.5 s, c measured on the noise-free nonlinear models
+(flexfmu/models/swing_calibration.py, `filter_bank_slowdown`). The pendulum's length then
+schedules the controller's design (`pendulum_length_estimate`). A swing below `min_swing`, or a
+least cost on the bank's edge (a pendulum outside 1.2-2.8 Hz), schedules nothing.
+
+It is told of the let-go, as the Supervisor is told of a catch: it does not detect a pendulum that
+starts to swing by itself, and it identifies once per let-go. A catch brings the rigid design back;
+the next let-go is identified afresh.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..model import Model
+from ..variables import Variable
+
+AMPLITUDE_WINDOW = 0.5  # s: the pendulum-angle estimate's amplitude is its largest over this long
+
+
+class FilterBankSupervisor(Model):
+    """Prediction-error identification of the pendulum from its let-go, and gain scheduling."""
+
+    default_stop_time = 5.0
+    fixed_step = 1 / 60
+    variable_step = False
+    variables = (
+        Variable("decision_time", "parameter", 1.3, "s", "From the let-go to the identification"),
+        Variable("min_swing", "parameter", 0.1, "rad", "Smallest swing amplitude that is identified"),
+        Variable("swing_slowdown", "parameter", -1.0, "",
+                 "c of the large-swing correction 1/(1 - c theta^2); negative: measured on the models"),
+        Variable("torque_noise", "parameter", 0.0005, "N.m", "Filters' process noise on the hub torque"),
+        Variable("bob_noise", "parameter", 0.002, "N", "Filters' process noise on the bob"),
+        Variable("sample_time", "parameter", 1 / 60, "s", "Sample time; the component must step at it"),
+        Variable("payload_position_measured", "input", 0.0, "m", "Vision: payload position"),
+        Variable("payload_orientation_measured", "input", 0.0, "rad", "Vision: payload orientation"),
+        Variable("hub_rate_measured", "input", 0.0, "rad/s", "Hub rate sensor"),
+        Variable("hub_torque", "input", 0.0, "N.m", "Controller: the hub torque it commands"),
+        Variable("pendulum_release", "input", 1.0, "",
+                 "The gripper has let the pendulum go while above 0.5 (unconnected: free from the start)"),
+        Variable("pendulum_lock", "input", 0.0, "", "The gripper holds the pendulum again while above 0.5"),
+        Variable("identifying", "output", False, "", "The filters are running (from a let-go to the decision)"),
+        Variable("adapted", "output", False, "", "The controller has been scheduled for a pendulum"),
+        Variable("pendulum_length_estimate", "output", 0.0, "m", "Identified pendulum length (0: rigid payload)"),
+        Variable("pendulum_frequency", "output", 0.0, "Hz",
+                 "sqrt(g/l)/2pi of the identified pendulum; 0 when none was identified"),
+        Variable("swing_amplitude", "output", 0.0, "rad", "Amplitude of the swing at the identification"),
+        Variable("adaptations", "output", 0, "", "How often a design has been scheduled"),
+    )
+
+    def initialize(self, start_time: float) -> None:
+        from ..control.filter_bank import bank, gains
+
+        if abs(self.sample_time - self.fixed_step) > 1e-12:
+            raise ValueError(f"parameter 'sample_time' = {self.sample_time!r}: the filters are sampled at 1/60 s")
+        steps = round(self.decision_time / self.sample_time)
+        if not 0.2 <= self.decision_time <= 5.0:
+            raise ValueError(f"parameter 'decision_time' = {self.decision_time!r} s: give 0.2 to 5 s")
+        if not self.torque_noise > 0 or not self.bob_noise > 0 or not self.min_swing >= 0:
+            raise ValueError("parameters 'torque_noise' and 'bob_noise' must be above 0, 'min_swing' at least 0")
+        self._bank = bank(float(self.torque_noise), float(self.bob_noise))
+        self._gain, self._s_inv, self._log_det = gains(self._bank, steps)
+        if self.swing_slowdown < 0:
+            from .swing_calibration import filter_bank_slowdown
+
+            self._slowdown = filter_bank_slowdown(float(self.decision_time), float(self.torque_noise),
+                                                  float(self.bob_noise))
+        else:
+            self._slowdown = float(self.swing_slowdown)
+        self._k: int | None = None  # samples since the let-go while identifying
+        self._held = True  # a pendulum free at the start is let go at the first sample
+
+    def _held_now(self) -> bool:
+        return self.pendulum_release < 0.5 or self.pendulum_lock > 0.5
+
+    def step(self, time: float, step_size: float) -> None:
+        if abs(step_size - self.sample_time) > 1e-9:
+            raise ValueError(f"the filter bank samples at {self.sample_time:.6g} s; it was stepped with "
+                             f"{step_size:.6g} s")
+        held, was_held = self._held_now(), self._held
+        self._held = held
+        if held:
+            self._k = None
+            self.identifying = False
+            if self.adapted:  # caught: a rigid payload
+                self.adapted = False
+                self._schedule(0.0, 0.0)
+            return
+        if was_held:  # let go now: every candidate starts from an unknown state
+            b = self._bank
+            self._x = np.zeros((len(b.frequencies), b.Ae.shape[1]))
+            self._cost = np.zeros(len(b.frequencies))
+            self._angles = np.zeros((max(1, round(AMPLITUDE_WINDOW / self.sample_time)), len(b.frequencies)))
+            self._k = 0
+            self.identifying = True
+        if self._k is None:
+            return
+        self._update()
+        if self._k == self._gain.shape[1]:
+            self._decide()
+
+    def _update(self) -> None:
+        """One sample of every candidate's filter: innovation, its cost, the update and the prediction."""
+        b, k = self._bank, self._k
+        y = np.array([self.payload_position_measured, self.payload_orientation_measured, self.hub_rate_measured])
+        e = y - self._x @ b.Cm.T
+        self._cost += np.einsum("ki,kij,kj->k", e, self._s_inv[:, k], e) + self._log_det[:, k]
+        x = self._x + np.einsum("kij,kj->ki", self._gain[:, k], e)
+        self._angles[k % len(self._angles)] = x @ b.pendulum_angle
+        self._x = np.einsum("kij,kj->ki", b.Ae, x) + b.Be * self.hub_torque
+        self._k = k + 1
+
+    def _decide(self) -> None:
+        from ..control.filter_bank import least_cost_frequency
+
+        self._k = None
+        self.identifying = False
+        swing, j = least_cost_frequency(self._bank.frequencies, self._cost)
+        theta = float(np.max(np.abs(self._angles[:, j])))
+        self.swing_amplitude = theta
+        if math.isnan(swing) or theta < self.min_swing:
+            self.pendulum_frequency = 0.0
+            return
+        frequency = swing / (1 - self._slowdown * min(theta, math.radians(60)) ** 2)
+        self.adapted = True
+        self._schedule(frequency, self._bank.gravity / (2 * math.pi * frequency) ** 2)
+
+    def _schedule(self, frequency: float, length: float) -> None:
+        self.adaptations += 1
+        self.pendulum_frequency = frequency
+        self.pendulum_length_estimate = length

@@ -1,0 +1,113 @@
+"""The filter-bank supervisor: prediction-error identification of the pendulum from its let-go
+(flexfmu/control/filter_bank.py, flexfmu/models/filter_bank_supervisor.py) and its system."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flexfmu import run_system
+from flexfmu.models import FilterBankSupervisor
+
+SYSTEM = Path(__file__).parent.parent / "systems" / "paper_a" / "adaptive_drop_filter_bank.ssd"
+OUTPUTS = ["arm.pendulum_angle", "arm.payload_position", "supervisor.adapted", "supervisor.identifying",
+           "supervisor.pendulum_length_estimate", "supervisor.pendulum_frequency", "supervisor.swing_amplitude",
+           "supervisor.adaptations", "controller.active_design_length"]
+
+
+def hz_of(length: float) -> float:
+    return math.sqrt(9.81 / length) / (2 * math.pi)
+
+
+def length_of(hz: float) -> float:
+    return 9.81 / (2 * math.pi * hz) ** 2
+
+
+@pytest.mark.parametrize("hz", [1.7, 2.013, 2.44])
+def test_the_bank_finds_a_linear_pendulum_between_its_candidates(hz):
+    """The linear arm of a pendulum off the grid, swinging freely (no noise, no large-swing correction):
+    the least prediction error, refined between the candidates 0.025 Hz apart, is its frequency."""
+    from flexfmu.control.lqg import SAMPLE_TIME, estimator_model
+    from flexfmu.physics.linear_plant import plant_matrices
+
+    A, B, _, C = estimator_model(plant_matrices(length_of(hz), True), SAMPLE_TIME, True)
+    x = np.zeros(A.shape[0])
+    x[6] = 0.3  # the pendulum angle (six arm modes, then the pendulum), 17 deg
+    s = FilterBankSupervisor()
+    s.swing_slowdown = 0.0
+    s.initialize(0.0)
+    rng = np.random.default_rng(0)
+    angles = []
+    for k in range(round(s.decision_time * 60)):
+        u = 0.01 * rng.normal()  # the hub torque is known to the bank: any will do
+        s.payload_position_measured, s.payload_orientation_measured, s.hub_rate_measured = C @ x
+        s.hub_torque = u
+        s.step(k / 60, 1 / 60)
+        angles.append(x[6])
+        x = A @ x + B[:, 0] * u
+    assert s.adapted and s.adaptations == 1
+    assert s.pendulum_frequency == pytest.approx(hz, rel=2e-3)
+    # the amplitude over the last 0.5 s (the arm takes some of the swing's energy), as the nearest
+    # candidate estimates it
+    assert s.swing_amplitude == pytest.approx(np.max(np.abs(angles[-30:])), rel=0.03)
+    assert s.pendulum_length_estimate == pytest.approx(length_of(s.pendulum_frequency), rel=1e-9)
+
+
+def test_nothing_is_scheduled_while_held_nor_for_a_pendulum_that_does_not_swing():
+    s = FilterBankSupervisor()
+    s.pendulum_release = 0.0
+    s.initialize(0.0)
+    for k in range(120):  # held: the rigid design, no identification
+        s.step(k / 60, 1 / 60)
+        assert not s.identifying and not s.adapted
+    s.pendulum_release = 1.0
+    rng = np.random.default_rng(1)
+    for k in range(120, 120 + 100):  # let go, hanging still: only sensor noise
+        s.payload_position_measured, s.payload_orientation_measured, s.hub_rate_measured = (
+            rng.normal(0, [0.001, 0.005, 0.002]))
+        s.step(k / 60, 1 / 60)
+    assert not s.identifying and not s.adapted and s.adaptations == 0
+    assert 0 < s.swing_amplitude < s.min_swing
+
+
+@pytest.mark.parametrize("name, value, message", [
+    ("decision_time", 0.05, "'decision_time' = 0.05 s: give 0.2 to 5 s"),
+    ("sample_time", 0.01, "'sample_time' = 0.01: the filters are sampled at 1/60 s"),
+    ("torque_noise", 0.0, "'torque_noise' and 'bob_noise' must be above 0")])
+def test_bad_parameters_are_refused_by_name(name, value, message):
+    s = FilterBankSupervisor()
+    setattr(s, name, value)
+    with pytest.raises(ValueError, match=message):
+        s.initialize(0.0)
+
+
+@pytest.mark.parametrize("hz, seed", [(1.55, 3), (2.2, 4), (2.45, 5)])
+def test_a_drop_is_identified_within_the_issues_targets(project_fmus, hz, seed):
+    """Between the report's pendulums, noisy sensors: adapted at most 1.5 s after the let-go (the
+    paper: 1.8 s), frequency within 3 %, and the pendulum damped after it."""
+    r = run_system(SYSTEM, seed=seed, stop_time=9.0, parameters={"arm.pendulum_length": length_of(hz)},
+                   outputs=OUTPUTS)
+    t = r.time
+    adapted = t[np.argmax(r["supervisor.adapted"] > 0)]
+    assert 2.2 + 1.2 < adapted <= 2.2 + 1.5
+    assert hz_of(r["supervisor.pendulum_length_estimate"][-1]) == pytest.approx(hz, rel=0.03)
+    assert math.radians(25) < r["supervisor.swing_amplitude"][-1] < math.radians(45)
+    assert r["controller.active_design_length"][-1] > 0
+    assert t[np.degrees(np.abs(r["arm.pendulum_angle"])) > 5][-1] < adapted + 3.5
+
+
+def test_a_caught_pendulum_brings_back_the_rigid_design_and_is_identified_again_when_let_go(project_fmus):
+    """2.0 Hz dropped at 2.2 s, caught at 6 s and shortened to 2.4 Hz while held, let go at 7 s."""
+    table = "0 0 0 0 0; 2.2 0 0 0 0; 2.2 0 1 0 0; 6 0 1 0 0; 6 0 1 0 1; 7 0 1 0 1; 7 0 1 0 0"
+    r = run_system(SYSTEM, seed=2, stop_time=11.0, outputs=OUTPUTS,
+                   parameters={"scenario.table": table, "arm.relocked_length": length_of(2.4)})
+    t = r.time
+    schedules = t[np.nonzero(np.diff(r["supervisor.adaptations"]) > 0)[0] + 1]
+    assert len(schedules) == 3
+    assert 3.4 < schedules[0] <= 3.7 and 6.0 < schedules[1] < 6.05 and 8.2 < schedules[2] <= 8.5
+    design = r["controller.active_design_length"]
+    assert np.all(design[(t > 6.05) & (t < 8.2)] == 0)  # the rigid design while held and identified
+    assert hz_of(r["supervisor.pendulum_length_estimate"][-1]) == pytest.approx(2.4, rel=0.03)
+    assert design[-1] > 0
