@@ -29,6 +29,7 @@ from ..precompute import precomputed
 from .lqg import SAMPLE_TIME, Weights
 
 CANDIDATE_HZ = tuple(round(1.2 + 0.025 * k, 4) for k in range(65))  # 1.2 to 2.8 Hz
+AMPLITUDE_WINDOW = 0.5  # s: a swing's amplitude is its pendulum-angle estimate's largest over this long
 
 
 @dataclass
@@ -106,3 +107,39 @@ def least_cost_frequency(frequencies: np.ndarray, cost: np.ndarray) -> tuple[flo
     curvature = a - 2 * b + c
     offset = 0.5 * (a - c) / curvature if curvature > 0 else 0.0
     return float(frequencies[j] + offset * (frequencies[1] - frequencies[0])), j
+
+
+class Identification:
+    """One identification from a let-go: every candidate's filter run sample by sample, `steps`
+    samples (the decision), with the largest pendulum-angle estimate over the last `amplitude_samples`."""
+
+    def __init__(self, b: Bank, steps: int, amplitude_samples: int,
+                 tables: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None):
+        self.bank = b
+        self.gain, self.s_inv, self.log_det = tables if tables is not None else gains(b, steps)
+        if self.gain.shape[1] < steps:
+            raise ValueError(f"the gain tables hold {self.gain.shape[1]} samples, not {steps}")
+        self.steps = steps
+        self.x = np.zeros((len(b.frequencies), b.Ae.shape[1]))
+        self.cost = np.zeros(len(b.frequencies))
+        self.angles = np.zeros((max(1, amplitude_samples), len(b.frequencies)))
+        self.k = 0
+
+    @property
+    def done(self) -> bool:
+        return self.k >= self.steps
+
+    def update(self, measured: np.ndarray, hub_torque: float) -> None:
+        """One sample: each candidate's innovation and its cost, the measurement update, the prediction."""
+        b, k = self.bank, self.k
+        e = measured - self.x @ b.Cm.T
+        self.cost += np.einsum("ki,kij,kj->k", e, self.s_inv[:, k], e) + self.log_det[:, k]
+        x = self.x + np.einsum("kij,kj->ki", self.gain[:, k], e)
+        self.angles[k % len(self.angles)] = x @ b.pendulum_angle
+        self.x = np.einsum("kij,kj->ki", b.Ae, x) + b.Be * hub_torque
+        self.k = k + 1
+
+    def result(self) -> tuple[float, float]:
+        """(the least-cost swing frequency, NaN off the bank's edge; the best candidate's swing amplitude)."""
+        swing, j = least_cost_frequency(self.bank.frequencies, self.cost)
+        return swing, float(np.max(np.abs(self.angles[:, j])))

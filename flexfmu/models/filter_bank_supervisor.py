@@ -25,9 +25,6 @@ import numpy as np
 from ..model import Model
 from ..variables import Variable
 
-AMPLITUDE_WINDOW = 0.5  # s: the pendulum-angle estimate's amplitude is its largest over this long
-
-
 class FilterBankSupervisor(Model):
     """Prediction-error identification of the pendulum from its let-go, and gain scheduling."""
 
@@ -63,13 +60,13 @@ class FilterBankSupervisor(Model):
 
         if abs(self.sample_time - self.fixed_step) > 1e-12:
             raise ValueError(f"parameter 'sample_time' = {self.sample_time!r}: the filters are sampled at 1/60 s")
-        steps = round(self.decision_time / self.sample_time)
         if not 0.2 <= self.decision_time <= 5.0:
             raise ValueError(f"parameter 'decision_time' = {self.decision_time!r} s: give 0.2 to 5 s")
         if not self.torque_noise > 0 or not self.bob_noise > 0 or not self.min_swing >= 0:
             raise ValueError("parameters 'torque_noise' and 'bob_noise' must be above 0, 'min_swing' at least 0")
+        self._steps = round(self.decision_time / self.sample_time)
         self._bank = bank(float(self.torque_noise), float(self.bob_noise))
-        self._gain, self._s_inv, self._log_det = gains(self._bank, steps)
+        self._tables = gains(self._bank, self._steps)  # the same for every let-go
         if self.swing_slowdown < 0:
             from .swing_calibration import filter_bank_slowdown
 
@@ -77,7 +74,7 @@ class FilterBankSupervisor(Model):
                                                   float(self.bob_noise))
         else:
             self._slowdown = float(self.swing_slowdown)
-        self._k: int | None = None  # samples since the let-go while identifying
+        self._run = None  # the identification under way, from a let-go to its decision
         self._held = True  # a pendulum free at the start is let go at the first sample
 
     def _held_now(self) -> bool:
@@ -90,43 +87,29 @@ class FilterBankSupervisor(Model):
         held, was_held = self._held_now(), self._held
         self._held = held
         if held:
-            self._k = None
+            self._run = None
             self.identifying = False
             if self.adapted:  # caught: a rigid payload
                 self.adapted = False
                 self._schedule(0.0, 0.0)
             return
         if was_held:  # let go now: every candidate starts from an unknown state
-            b = self._bank
-            self._x = np.zeros((len(b.frequencies), b.Ae.shape[1]))
-            self._cost = np.zeros(len(b.frequencies))
-            self._angles = np.zeros((max(1, round(AMPLITUDE_WINDOW / self.sample_time)), len(b.frequencies)))
-            self._k = 0
+            from ..control.filter_bank import AMPLITUDE_WINDOW, Identification
+
+            self._run = Identification(self._bank, self._steps, round(AMPLITUDE_WINDOW / self.sample_time),
+                                       self._tables)
             self.identifying = True
-        if self._k is None:
+        if self._run is None:
             return
-        self._update()
-        if self._k == self._gain.shape[1]:
+        self._run.update(np.array([self.payload_position_measured, self.payload_orientation_measured,
+                                   self.hub_rate_measured]), self.hub_torque)
+        if self._run.done:
             self._decide()
 
-    def _update(self) -> None:
-        """One sample of every candidate's filter: innovation, its cost, the update and the prediction."""
-        b, k = self._bank, self._k
-        y = np.array([self.payload_position_measured, self.payload_orientation_measured, self.hub_rate_measured])
-        e = y - self._x @ b.Cm.T
-        self._cost += np.einsum("ki,kij,kj->k", e, self._s_inv[:, k], e) + self._log_det[:, k]
-        x = self._x + np.einsum("kij,kj->ki", self._gain[:, k], e)
-        self._angles[k % len(self._angles)] = x @ b.pendulum_angle
-        self._x = np.einsum("kij,kj->ki", b.Ae, x) + b.Be * self.hub_torque
-        self._k = k + 1
-
     def _decide(self) -> None:
-        from ..control.filter_bank import least_cost_frequency
-
-        self._k = None
+        swing, theta = self._run.result()
+        self._run = None
         self.identifying = False
-        swing, j = least_cost_frequency(self._bank.frequencies, self._cost)
-        theta = float(np.max(np.abs(self._angles[:, j])))
         self.swing_amplitude = theta
         if math.isnan(swing) or theta < self.min_swing:
             self.pendulum_frequency = 0.0

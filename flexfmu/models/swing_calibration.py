@@ -83,13 +83,14 @@ def slowdown_coefficient(position_weight: float = 0.15, release_angle: float = m
 @precomputed
 def filter_bank_slowdown(decision_time: float = 1.3, torque_noise: float = 0.0005, bob_noise: float = 0.002,
                          position_weight: float = 0.15, release_angle: float = math.pi / 4) -> float:
-    """c in f(θ) = f_linear (1 − c θ²) as the FilterBankSupervisor sees a swing: its least-cost
-    frequency against sqrt(g/l) and its own estimate θ of the swing's amplitude, `decision_time`
-    after the let-go, for pendulums of FREQUENCIES_HZ let go at `release_angle` under the rigid
-    design, without sensor noise. It holds both the swing's slowdown and how far the linear filters'
-    angle estimate falls short of a large swing (about 0.85 of it at 45 deg)."""
+    """c in f(θ) = f_linear (1 − c θ²) as the filter bank sees a swing (flexfmu/control/filter_bank.py,
+    the FilterBankSupervisor's identification): its least-cost frequency against sqrt(g/l) and its
+    own estimate θ of the swing's amplitude, `decision_time` after the let-go, for pendulums of
+    FREQUENCIES_HZ let go at `release_angle` under the rigid design, without sensor noise. It holds
+    both the swing's slowdown and how far the linear filters' angle estimate falls short of a large
+    swing (about 0.85 of it at 45 deg)."""
+    from ..control.filter_bank import AMPLITUDE_WINDOW, Identification, bank
     from ..control.roots import length_of
-    from .filter_bank_supervisor import FilterBankSupervisor
     from .lqg_controller import LqgController
     from .pendulum_arm import PendulumArm
     from .pendulum_loop import PendulumLoop
@@ -104,23 +105,20 @@ def filter_bank_slowdown(decision_time: float = 1.3, torque_noise: float = 0.000
         sensors = [Sensor(), Sensor(), Sensor()]
         for sensor, delay in zip(sensors, (0.03, 0.03, 0.0)):
             sensor.sample_period, sensor.delay = 1 / 60, delay
-        bank = FilterBankSupervisor()
-        bank.decision_time, bank.torque_noise, bank.bob_noise, bank.swing_slowdown = (
-            decision_time, torque_noise, bob_noise, 0.0)
-        bank.initialize(0.0)
+        run = Identification(bank(torque_noise, bob_noise), round(decision_time * 60), round(AMPLITUDE_WINDOW * 60))
         loop = PendulumLoop(arm, *sensors, controller)
         loop.initialize()
 
         def sample(t: float) -> None:  # what the controller measured and commanded at the sample just taken
-            bank.payload_position_measured = controller.payload_position_measured
-            bank.payload_orientation_measured = controller.payload_orientation_measured
-            bank.hub_rate_measured, bank.hub_torque = controller.hub_rate_measured, controller.hub_torque
-            bank.step(t - bank.sample_time, bank.sample_time)
+            if not run.done:
+                run.update(np.array([controller.payload_position_measured, controller.payload_orientation_measured,
+                                     controller.hub_rate_measured]), controller.hub_torque)
 
-        loop.run(decision_time + 0.1, sample)
-        if not bank.adapted:
+        loop.run(decision_time + 0.05, sample)
+        swing, theta = run.result()
+        if not run.done or math.isnan(swing):
             raise RuntimeError(f"the filter bank identified no {hz} Hz pendulum let go at {release_angle} rad")
-        x.append(bank.swing_amplitude ** 2)
-        y.append(1 - bank.pendulum_frequency / hz)
+        x.append(theta ** 2)
+        y.append(1 - swing / hz)
     x, y = np.array(x), np.array(y)
     return float(x @ y / (x @ x))
