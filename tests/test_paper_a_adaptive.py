@@ -150,6 +150,13 @@ def test_adaptive_report_over_frequencies_and_seeds(tmp_path, project_fmus):
     assert told["adaptations"]["median"] == 3 and told["rigid_after_catch"]["worst"] < 0.05
     assert told["false_while_held"]["worst"] == 0 and untold["adaptations"]["median"] == 1
     assert "## Re-locking: the pendulum caught and let go again" in text
+    fb = data["filter_bank"]  # ESPRIT and the supervisor replaced by the bank of Kalman filters
+    assert set(fb["drop"]) == set(data["frequencies"]) and "## The filter bank in ESPRIT's place" in text
+    cases = [*fb["drop"].values(), *fb["between"].values(), *(s for by_hz in fb["off_model"].values()
+                                                              for s in by_hz.values())]
+    assert all(s["adaptation_delay"]["worst"] == pytest.approx(1.3, abs=0.02) for s in cases)
+    assert all(s["frequency_error_percent"]["worst"] < 3.0 for s in cases)
+    assert fb["slew"]["frequency_error_percent"]["worst"] < 3.0 and fb["disturbance"]["adapted"] == 0
     for fig in ("fig15_singular_values.png", "fig16_drop.png", "fig17_disturbance.png", "fig18_drop_and_slew.png"):
         assert (tmp_path / fig).read_bytes()[:4] == b"\x89PNG"
 

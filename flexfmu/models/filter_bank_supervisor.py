@@ -31,6 +31,9 @@ class FilterBankSupervisor(Model):
     default_stop_time = 5.0
     fixed_step = 1 / 60
     variable_step = False
+    # the build stores the bank and the swing correction for the default parameters; others are
+    # computed at start-up (the arm's modes, matrix exponentials, the calibration's rigid design)
+    runtime_imports = ("control", "scipy.linalg")
     variables = (
         Variable("decision_time", "parameter", 1.3, "s", "From the let-go to the identification"),
         Variable("min_swing", "parameter", 0.1, "rad", "Smallest swing amplitude that is identified"),

@@ -146,13 +146,14 @@ class DropMetric:
     """One number of an adaptive-drop run (see `names`)."""
 
     name: str
+    detection: str = "esprit.detected"  # the signal whose first rise after the release is the detection
     names = ("detection_delay", "adaptation_delay", "frequency_error_percent", "within_5_deg_after_swap",
              "pendulum_after_swap_deg", "payload_error_mm", "payload_after_swap_mm", "adapted", "readaptations")
 
     def __call__(self, result: Any, params: dict[str, Any]) -> float:
         t = result.time
         after = t >= RELEASE
-        detected = result["esprit.detected"] > 0
+        detected = result[self.detection] > 0
         adapted = result["supervisor.adapted"] > 0
         t_adapt = t[np.argmax(adapted)] if adapted.any() else math.inf
         if self.name == "detection_delay":
@@ -263,13 +264,15 @@ def drop_and_disturbance_runs(out: Path, seeds: int, workers: int | None) -> tup
     return drops, quiet, dist
 
 
-def _drop_cases(out: Path, name: str, cases: dict[str, dict[str, Any]], seeds: int, workers: int | None
+def _drop_cases(out: Path, name: str, cases: dict[str, dict[str, Any]], seeds: int, workers: int | None,
+                system: str = "adaptive_drop.ssd", detection: str = "esprit.detected", outputs: tuple = OUTPUTS
                 ) -> dict[str, dict[str, dict[str, float]]]:
-    """adaptive_drop at each case's parameters (seeds each): median and worst of each DropMetric per case."""
+    """`system` (adaptive_drop) at each case's parameters (seeds each): median and worst of each
+    DropMetric per case."""
     from ..sweeps import sweep
 
-    runs = sweep(SYSTEMS / "adaptive_drop.ssd", list(cases.values()), seeds, out=out / "runs" / name,
-                 metrics={n: DropMetric(n) for n in DropMetric.names}, outputs=OUTPUTS, workers=workers,
+    runs = sweep(SYSTEMS / system, list(cases.values()), seeds, out=out / "runs" / name,
+                 metrics={n: DropMetric(n, detection) for n in DropMetric.names}, outputs=outputs, workers=workers,
                  stop_time=STOP)
     return {key: _stats([r for r in runs.rows if r["status"] == "ok" and r["parameters"] == point], DropMetric.names)
             for key, point in cases.items()}
@@ -288,6 +291,73 @@ def between_runs(out: Path, seeds: int, workers: int | None) -> dict[float, dict
     stats = _drop_cases(out, "between", {str(f): {"arm.pendulum_length": length_of(f)} for f in BETWEEN_HZ},
                         seeds, workers)
     return {f: stats[str(f)] for f in BETWEEN_HZ}
+
+
+FILTER_BANK_OUTPUTS = ("arm.pendulum_angle", "arm.payload_position", "supervisor.adapted",
+                       "supervisor.pendulum_length_estimate", "supervisor.adaptations", "supervisor.identifying")
+# the scenarios of adaptive_drop_slew.ssd and adaptive_disturbance.ssd, run on the filter bank's system
+SLEW = {"scenario.table": "0 0 0 0 0; 1 0 0 0 0; 1 0 1 0 0; 5 0.6 1 0 0"}
+DISTURBANCE = {"scenario.table": "0 0 0 0 0; 1 0 0 0 0; 1 0 0 2 0; 1.05 0 0 2 0; 1.05 0 0 0 0; 4 0 0 0 0; 4 0 1 0 0; "
+                                 "7 0 1 0 0; 7 0 1 2 0; 7.05 0 1 2 0; 7.05 0 1 0 0", "arm.release_angle": 0.0}
+
+
+SLEW_RELEASE, SLEW_HZ = 1.0, 2.0  # adaptive_drop_slew.ssd: the 2.0 Hz pendulum let go at 1 s as the slew begins
+
+
+@dataclass(frozen=True)
+class SlewMetric:
+    """One number of a drop during the 60 cm slew (the SLEW scenario): after its let-go at 1 s."""
+
+    name: str
+    names = ("adaptation_delay", "frequency_error_percent", "within_5_deg_after_swap", "payload_error_end_mm")
+
+    def __call__(self, result: Any, params: dict[str, Any]) -> float:
+        t = result.time
+        adapted = result["supervisor.adapted"] > 0
+        t_adapt = t[np.argmax(adapted)] if adapted.any() else math.inf
+        if self.name == "adaptation_delay":
+            return float(t_adapt - SLEW_RELEASE)
+        if self.name == "frequency_error_percent":
+            est = result["supervisor.pendulum_length_estimate"][-1]
+            return float(100 * (hz_of(est) - SLEW_HZ) / SLEW_HZ) if est > 0 else math.nan
+        if self.name == "within_5_deg_after_swap":
+            out = t[np.degrees(np.abs(result["arm.pendulum_angle"])) > 5]
+            return float(out[-1] - t_adapt) if len(out) and math.isfinite(t_adapt) else math.inf
+        if self.name == "payload_error_end_mm":
+            return float(1000 * abs(result["arm.payload_position"][-1] - result["scenario.signal_1"][-1]))
+        raise ValueError(self.name)
+
+
+def filter_bank_runs(out: Path, seeds: int, few: int, workers: int | None) -> dict[str, Any]:
+    """adaptive_drop_filter_bank.ssd: the drops over FREQUENCIES (`seeds` each), and `few` seeds each
+    of the pendulums between them, the plants off the design model and the drop during a slew;
+    the disturbance test over `seeds`."""
+    from ..sweeps import sweep
+
+    def cases(name: str, points: dict[str, dict[str, Any]], n: int) -> dict[str, dict[str, dict[str, float]]]:
+        return _drop_cases(out, f"filter_bank_{name}", points, n, workers, "adaptive_drop_filter_bank.ssd",
+                           "supervisor.identifying", FILTER_BANK_OUTPUTS)
+
+    drops = cases("drop", {str(f): {"arm.pendulum_length": length_of(f)} for f in FREQUENCIES}, seeds)
+    quiet = cases("drop_noise_free", {str(f): {"arm.pendulum_length": length_of(f),
+                                               **{f"{sensor}.noise_std": 0.0 for sensor in SENSORS}}
+                                      for f in FREQUENCIES}, 1)
+    between = cases("between", {str(f): {"arm.pendulum_length": length_of(f)} for f in BETWEEN_HZ}, few)
+    off = cases("off_model", {f"{name}@{f}": {"arm.pendulum_length": length_of(f), **change}
+                              for name, change in OFF_MODEL.items() for f in OFF_MODEL_HZ}, few)
+    slew = sweep(SYSTEMS / "adaptive_drop_filter_bank.ssd", {k: [v] for k, v in SLEW.items()}, few,
+                 out=out / "runs" / "filter_bank_slew", metrics={n: SlewMetric(n) for n in SlewMetric.names},
+                 outputs=FILTER_BANK_OUTPUTS + ("scenario.signal_1",), workers=workers, stop_time=STOP)
+    dist = sweep(SYSTEMS / "adaptive_drop_filter_bank.ssd", {k: [v] for k, v in DISTURBANCE.items()}, seeds,
+                 out=out / "runs" / "filter_bank_disturbance", metrics={"adapted": DropMetric("adapted", "supervisor.identifying")},
+                 outputs=FILTER_BANK_OUTPUTS, workers=workers, stop_time=STOP)
+    ok = [r for r in dist.rows if r["status"] == "ok"]
+    return {"drop": {f: drops[str(f)] for f in FREQUENCIES}, "drop_noise_free": {f: quiet[str(f)] for f in FREQUENCIES},
+            "between": {f: between[str(f)] for f in BETWEEN_HZ},
+            "off_model": {name: {f: off[f"{name}@{f}"] for f in OFF_MODEL_HZ} for name in OFF_MODEL},
+            "slew": _stats([r for r in slew.rows if r["status"] == "ok"], SlewMetric.names), "disturbance": {"runs": len(ok),
+                                                "adapted": int(sum(r["metrics"]["adapted"] for r in ok))},
+            "seeds": seeds, "few": few}
 
 
 def drop_table(drops: Any) -> list[tuple[float, dict[str, dict[str, float]], int]]:
@@ -505,6 +575,37 @@ def markdown(data: dict[str, Any], table: list, quiet: dict, reference: dict, no
            "switch's decaying torque difference (controller.bump_time_constant) is an impulse on the free rigid body, "
            "which the rigid design's soft position loop lets drift: it is 0.1 s for that reason "
            "(flexfmu/models/lqg_controller.py).", ""]
+    fb = data["filter_bank"]
+    md += ["## The filter bank in ESPRIT's place", "",
+           "systems/paper_a/adaptive_drop_filter_bank.ssd: the same drop, with ESPRIT and the supervisor replaced by "
+           "the FilterBankSupervisor (flexfmu/control/filter_bank.py). It is told of the let-go (the release signal, "
+           "as the supervisor is told of a catch) and from that sample runs 65 Kalman filters, one per pendulum "
+           "from 1.2 to 2.8 Hz, on the measured outputs and the commanded hub torque, with every state unknown at "
+           "the start; 1.3 s later the least prediction error gives the swing's frequency, corrected for its "
+           "amplitude as above. Adaptation is therefore 1.3 s after the release by construction; the columns show "
+           f"what it identifies then ({fb['seeds']} seeds for the five pendulums; {fb['few']} seeds for the others, "
+           "the off-model plants and the slew).", "",
+           "| case | pendulum | adaptation | frequency error | pendulum within 5 deg, after the swap | "
+           f"payload from swap + {AFTER_SWAP:g} s | largest pendulum angle from swap + {AFTER_SWAP:g} s |",
+           "|---|---|---|---|---|---|---|"]
+    rows = ([("drop", f, st) for f, st in fb["drop"].items()] + [("between", f, st) for f, st in fb["between"].items()]
+            + [(name, f, st) for name, by_hz in fb["off_model"].items() for f, st in by_hz.items()])
+    for case, f, st in rows:
+        md.append(f"| {case} | {f:.3f} Hz | {after_swap(st)} | {cell(st['pendulum_after_swap_deg'], unit='deg')} |")
+    noise_free = ", ".join(f"{q['payload_after_swap_mm']['median']:.2f} mm at {f:g} Hz"
+                           for f, q in fb["drop_noise_free"].items())
+    md += ["", f"Without sensor noise the payload from the swap + {AFTER_SWAP:g} s is {noise_free}: the swap comes "
+           "earlier than ESPRIT's, on a swing as large, and the dynamic design's damping of it has not quite "
+           f"settled {AFTER_SWAP:g} s later; the sensor noise adds the rest."]
+    sl = fb["slew"]
+    md += ["", f"Fig. 18's drop during the 60 cm slew ({SLEW_HZ:g} Hz let go at {SLEW_RELEASE:g} s, {fb['few']} seeds): "
+           f"adapted {cell(sl['adaptation_delay'])} after the let-go, {percent(sl['frequency_error_percent'])} off; "
+           f"pendulum within 5 deg {cell(sl['within_5_deg_after_swap'])} after the swap; payload "
+           f"{cell(sl['payload_error_end_mm'], unit='mm')} from the command at the end."]
+    md += ["", f"Disturbance test on the same system ({fb['disturbance']['runs']} seeds; the pendulum let go hanging "
+           f"still at 4 s, an impulse at 7 s): adapted in {fb['disturbance']['adapted']}. The swing at the let-go is "
+           "below its 0.1 rad threshold, and the impulse is not a let-go: the filter bank identifies only from a "
+           "let-go, where ESPRIT also finds a pendulum that an impulse sets swinging (above).", ""]
     slew = data["drop_and_slew"]
     md += ["## Fig. 18: drop and slew", "",
            f"The slew commands {slew['slew_cm']:.0f} cm; the hub sweeps {slew['hub_sweep_deg']:.1f} deg (the paper: "
@@ -535,13 +636,14 @@ def report(out: Path, seeds: int = 10, workers: int | None = None) -> Path:
     between = between_runs(out, off_seeds, workers)
     readapt = readaptation_runs(out, seeds, workers)
     relock = relock_runs(out, seeds, workers)
+    filter_bank = filter_bank_runs(out, seeds, off_seeds, workers)
     data = {"frequencies": {str(f): stats for f, stats, _ in table},
             "noise_free": {str(f): v for f, v in quiet.items()},
             "disturbance": {"runs": len(false), "false_adaptations": int(sum(false))},
             "reference": {str(f): v for f, v in reference.items()},
             "reference_noise_free": {str(f): v for f, v in noise_free.items()}, "drop_and_slew": slew,
             "off_model": off, "off_model_seeds": off_seeds, "between": between, "readaptation": readapt,
-            "readaptation_seeds": seeds, "relock": relock}
+            "readaptation_seeds": seeds, "relock": relock, "filter_bank": filter_bank}
     figures = [fig16_drop(out, drops), fig15_singular_values(out, drops), fig17_disturbance(out, dist), fig18]
     (out / "report.md").write_text(markdown(data, table, quiet, reference, noise_free, seeds, figures))
     (out / "paper_a_adaptive.json").write_text(json.dumps(data, indent=1, default=float))
