@@ -58,4 +58,7 @@ def test_realtime_pacing_holds_simulated_time_to_the_clock(project_fmus, factor)
     assert wall >= 0.6 - 0.01
     summary = pacer.summary()
     assert summary["instants"] == round(300 * factor)
-    assert summary["median_lateness_s"] < 0.002
+    # 2 ms held in a quiet suite and with the other core busy, but a full suite with both cores loaded by a
+    # 2-worker report beside it measured 2.13 ms at 4x; 5 ms still fails a pacer that drifts behind the clock
+    # (its lateness grows over the run) or sleeps a frame too long (16.7 ms)
+    assert summary["median_lateness_s"] < 0.005

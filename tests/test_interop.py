@@ -3,7 +3,9 @@ on our exported .ssp, and a plain pythonfmu FMU whose own error text must reach 
 from __future__ import annotations
 
 import dataclasses
+import math
 import subprocess
+from fractions import Fraction
 import sys
 import zipfile
 from pathlib import Path
@@ -186,3 +188,35 @@ def test_exported_archive_declares_every_connector_and_unit(exported_paper_b):
     kinds = {(c.get("name"), c.get("kind")) for c in root.iterfind(".//ssd:Component[@name='arm']//ssd:Connector", NS)}
     assert ("tip_mass", "parameter") in kinds and ("motor_angle", "input") in kinds
     assert ("coupling_torque", "output") in kinds
+
+
+FILTER_BANK_DROP = Path(__file__).parent.parent / "systems" / "paper_a" / "adaptive_drop_filter_bank.ssd"
+
+
+def test_fmucontainer_runs_the_filter_bank_drop_like_our_master(tmp_path, project_fmus):
+    """Paper A's drop with the filter bank, exported and assembled by fmucontainer into one FMU
+    (every FMU stepped at 1/60 s with the previous step's inputs), run by fmpy: the supervisor
+    identifies the pendulum at the same instant and the same frequency as our master run with
+    Jacobi coupling at that step."""
+    from fmu_manipulation_toolbox.assembly import Assembly
+
+    ssp = export_ssp(FILTER_BANK_DROP, tmp_path / "adaptive_drop_filter_bank.ssp")
+    assembly = Assembly(str(ssp), default_step_size=1 / 60, fmu_directory=tmp_path)
+    assembly.root.auto_parameter = assembly.root.auto_output = True
+    assembly.make_fmu()
+    container = tmp_path / "adaptive_drop_filter_bank.fmu"
+    desc = load_system(FILTER_BANK_DROP, stop_time=4.0)
+    ids = _container_ids(desc)
+    start_values = {f"{ids[c]}.{k}": v for c, spec in desc.components.items() for k, v in spec.parameters.items()}
+    # the container exposes the outputs its links carry: the supervisor's length (to the controller)
+    length = f"{ids['supervisor']}.pendulum_length_estimate"
+    theirs = fmpy.simulate_fmu(str(container), stop_time=4.0, output_interval=1 / 60, start_values=start_values,
+                               output=[length])
+    every = Fraction(1, 60)  # as the container steps them: every FMU at 1/60 s
+    ours = execute(dataclasses.replace(desc, algorithm="jacobi", base_step=every, components={
+        name: dataclasses.replace(spec, step=every) for name, spec in desc.components.items()}))
+    adapted_theirs = theirs["time"][np.argmax(theirs[length] > 0)]
+    adapted_ours = ours.time[np.argmax(ours["supervisor.pendulum_length_estimate"] > 0)]
+    assert adapted_theirs == pytest.approx(adapted_ours, abs=1e-9) and 3.45 < adapted_ours < 3.55
+    assert theirs[length][-1] == pytest.approx(ours["supervisor.pendulum_length_estimate"][-1], rel=1e-9)
+    assert math.sqrt(9.81 / theirs[length][-1]) / (2 * math.pi) == pytest.approx(2.0, rel=0.03)

@@ -157,6 +157,11 @@ def test_adaptive_report_over_frequencies_and_seeds(tmp_path, project_fmus):
     assert all(s["adaptation_delay"]["worst"] == pytest.approx(1.3, abs=0.02) for s in cases)
     assert all(s["frequency_error_percent"]["worst"] < 3.0 for s in cases)
     assert fb["slew"]["frequency_error_percent"]["worst"] < 3.0 and fb["disturbance"]["adapted"] == 0
+    for name in ("filter bank", "filter bank, 1.6 Hz let go"):  # caught, and let go as it was or lengthened
+        r = data["relock"][name]
+        assert r["adaptations"]["median"] == 3 and r["false_while_held"]["worst"] == 0
+        assert r["readaptation_delay"]["worst"] == pytest.approx(1.3, abs=0.02)
+        assert r["readapted_error_percent"]["worst"] < 3.0
     for fig in ("fig15_singular_values.png", "fig16_drop.png", "fig17_disturbance.png", "fig18_drop_and_slew.png"):
         assert (tmp_path / fig).read_bytes()[:4] == b"\x89PNG"
 

@@ -79,9 +79,13 @@ def readaptation_runs(out: Path, seeds: int, workers: int | None) -> dict[str, d
     return _stats([r for r in runs.rows if r["status"] == "ok"], ReadaptMetric.names)
 # systems/paper_a/adaptive_relock.ssd: 2.0 Hz dropped at 2.2 s, caught at 9 s (the supervisor told), let go at 12 s
 LET_GO, RELOCK_HZ = 12.0, 2.0
+RELOCK_STOP = 20.0  # s, the relock and length-change systems' stop time
+RELOCK_TABLE = "0 0 0 0 0; 2.2 0 0 0 0; 2.2 0 1 0 0; 9 0 1 0 0; 9 0 1 0 1; 12 0 1 0 1; 12 0 1 0 0"
 # the same catch in adaptive_length_change, whose supervisor is not told of it
-UNTOLD_CATCH = {"scenario.table": "0 0 0 0 0; 2.2 0 0 0 0; 2.2 0 1 0 0; 9 0 1 0 0; 9 0 1 0 1; 12 0 1 0 1; 12 0 1 0 0",
-                "arm.relocked_length": 0.0}
+UNTOLD_CATCH = {"scenario.table": RELOCK_TABLE, "arm.relocked_length": 0.0}
+# adaptive_length_change's scenario on the filter bank's system: caught at 9 s, 1.6 Hz let go at 10 s
+LENGTH_CHANGE = {"scenario.table": "0 0 0 0 0; 2.2 0 0 0 0; 2.2 0 1 0 0; 9 0 1 0 0; 9 0 1 0 1; 10 0 1 0 1; 10 0 1 0 0",
+                 "arm.relocked_length": 9.81 / (2 * math.pi * SECOND_HZ) ** 2}
 
 
 @dataclass(frozen=True)
@@ -89,25 +93,27 @@ class RelockMetric:
     """One number of an adaptive_relock run (or of the same catch, the supervisor not told of it)."""
 
     name: str
+    let_go: float = LET_GO
+    true_hz: float = RELOCK_HZ  # of the pendulum let go (changed while held, if relocked_length is set)
     names = ("adaptations", "rigid_after_catch", "false_while_held", "readaptation_delay", "readapted_error_percent",
              "payload_while_held_mm", "payload_after_let_go_mm")
 
     def __call__(self, result: Any, params: dict[str, Any]) -> float:
-        t = result.time
+        t, let_go = result.time, self.let_go
         if self.name == "adaptations":
             return float(result["supervisor.adaptations"][-1])
         if self.name == "rigid_after_catch":
             rigid = t[(t >= CATCH) & (result["controller.active_design_length"] == 0)]
-            return float(rigid[0] - CATCH) if len(rigid) and rigid[0] < LET_GO else math.inf
+            return float(rigid[0] - CATCH) if len(rigid) and rigid[0] < let_go else math.inf
         if self.name == "false_while_held":  # any schedule after the catch's own, before the let-go
             switches = _schedules(result)
-            return float(np.sum((switches > CATCH + 0.05) & (switches < LET_GO)))
+            return float(np.sum((switches > CATCH + 0.05) & (switches < let_go)))
         if self.name in ("readaptation_delay", "readapted_error_percent"):
-            return _identified_again(self.name, result, LET_GO, RELOCK_HZ)
+            return _identified_again(self.name, result, let_go, self.true_hz)
         if self.name == "payload_while_held_mm":
-            return float(1000 * np.max(np.abs(result["arm.payload_position"][(t >= CATCH) & (t < LET_GO)])))
+            return float(1000 * np.max(np.abs(result["arm.payload_position"][(t >= CATCH) & (t < let_go)])))
         if self.name == "payload_after_let_go_mm":
-            return float(1000 * np.max(np.abs(result["arm.payload_position"][t >= LET_GO])))
+            return float(1000 * np.max(np.abs(result["arm.payload_position"][t >= let_go])))
         raise ValueError(self.name)
 
 
@@ -117,13 +123,17 @@ def relock_runs(out: Path, seeds: int, workers: int | None) -> dict[str, dict[st
     from ..sweeps import sweep
 
     rows = {}
-    for name, system, parameters in (("told", "adaptive_relock.ssd", {}),
-                                     ("not told", "adaptive_length_change.ssd", UNTOLD_CATCH)):
+    for name, system, parameters, let_go, hz in (
+            ("told", "adaptive_relock.ssd", {}, LET_GO, RELOCK_HZ),
+            ("not told", "adaptive_length_change.ssd", UNTOLD_CATCH, LET_GO, RELOCK_HZ),
+            ("filter bank", "adaptive_drop_filter_bank.ssd", {"scenario.table": RELOCK_TABLE}, LET_GO, RELOCK_HZ),
+            (f"filter bank, {SECOND_HZ:g} Hz let go", "adaptive_drop_filter_bank.ssd", LENGTH_CHANGE, SECOND_DROP,
+             SECOND_HZ)):
         runs = sweep(SYSTEMS / system, {k: [v] for k, v in parameters.items()}, seeds,
-                     out=out / "runs" / f"relock_{name.replace(' ', '_')}",
-                     metrics={n: RelockMetric(n) for n in RelockMetric.names},
+                     out=out / "runs" / f"relock_{name.replace(' ', '_').replace(',', '')}",
+                     metrics={n: RelockMetric(n, let_go, hz) for n in RelockMetric.names},
                      outputs=("supervisor.adaptations", "supervisor.pendulum_length_estimate", "arm.payload_position",
-                              "controller.active_design_length"), workers=workers)
+                              "controller.active_design_length"), workers=workers, stop_time=RELOCK_STOP)
         rows[name] = _stats([r for r in runs.rows if r["status"] == "ok"], RelockMetric.names)
     return rows
 
@@ -570,7 +580,15 @@ def markdown(data: dict[str, Any], table: list, quiet: dict, reference: dict, no
            f"{cell(rl['payload_while_held_mm'], unit='mm')} | {cell(rl['payload_after_let_go_mm'], unit='mm')} |",
            f"| not told | {untold['adaptations']['median']:.0f} (worst {untold['adaptations']['worst']:.0f}) | - | "
            f"{untold['false_while_held']['worst']:.0f} | - | - | {cell(untold['payload_while_held_mm'], unit='mm')} | "
-           f"{cell(untold['payload_after_let_go_mm'], unit='mm')} |", "",
+           f"{cell(untold['payload_after_let_go_mm'], unit='mm')} |",
+           *[f"| {name} | {r['adaptations']['median']:.0f} (worst {r['adaptations']['worst']:.0f}) | "
+             f"{cell(r['rigid_after_catch'])} | {r['false_while_held']['worst']:.0f} | "
+             f"{cell(r['readaptation_delay'])} | {percent(r['readapted_error_percent'])} | "
+             f"{cell(r['payload_while_held_mm'], unit='mm')} | {cell(r['payload_after_let_go_mm'], unit='mm')} |"
+             for name, r in data["relock"].items() if name.startswith("filter bank")], "",
+           "The filter bank rows: the same catch on adaptive_drop_filter_bank.ssd, whose supervisor is told of the "
+           f"catch and of the let-go: the pendulum let go at {LET_GO:g} s as it was, or lengthened to {SECOND_HZ:g} Hz "
+           f"while held and let go at {SECOND_DROP:g} s (adaptive_length_change's scenario).", "",
            "The payload columns are the largest |payload position| while held and from the let-go to the end. The "
            "switch's decaying torque difference (controller.bump_time_constant) is an impulse on the free rigid body, "
            "which the rigid design's soft position loop lets drift: it is 0.1 s for that reason "
