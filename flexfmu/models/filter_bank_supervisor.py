@@ -25,6 +25,7 @@ import numpy as np
 from ..model import Model
 from ..variables import Variable
 
+
 class FilterBankSupervisor(Model):
     """Prediction-error identification of the pendulum from its let-go, and gain scheduling."""
 

@@ -22,9 +22,9 @@ from ..precompute import precomputed
 FREQUENCIES_HZ = (1.5, 2.0, 2.5)
 
 
-def _swing(length: float, release_angle: float, position_weight: float, duration: float
-           ) -> tuple[np.ndarray, np.ndarray]:
-    """Times (s) and pendulum angles (rad) at 60 Hz of a free swing under the rigid design."""
+def _rigid_loop(length: float, release_angle: float, position_weight: float):
+    """The closed loop of plain models (noise-free sensors, the paper's rates and 30 ms vision delay)
+    with the pendulum of `length` free from `release_angle` at t = 0, under the rigid design."""
     from .lqg_controller import LqgController
     from .pendulum_arm import PendulumArm
     from .pendulum_loop import PendulumLoop
@@ -40,11 +40,18 @@ def _swing(length: float, release_angle: float, position_weight: float, duration
         sensor.sample_period, sensor.delay = 1 / 60, delay
     loop = PendulumLoop(arm, *sensors, controller)
     loop.initialize()
+    return loop
+
+
+def _swing(length: float, release_angle: float, position_weight: float, duration: float
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """Times (s) and pendulum angles (rad) at 60 Hz of a free swing under the rigid design."""
+    loop = _rigid_loop(length, release_angle, position_weight)
     times, angles = [], []
 
     def record(t: float) -> None:
         times.append(t)
-        angles.append(arm.pendulum_angle)
+        angles.append(loop.arm.pendulum_angle)
 
     loop.run(duration, record)
     return np.array(times), np.array(angles)
@@ -91,23 +98,12 @@ def filter_bank_slowdown(decision_time: float = 1.3, torque_noise: float = 0.000
     swing (about 0.85 of it at 45 deg)."""
     from ..control.filter_bank import AMPLITUDE_WINDOW, Identification, bank
     from ..control.roots import length_of
-    from .lqg_controller import LqgController
-    from .pendulum_arm import PendulumArm
-    from .pendulum_loop import PendulumLoop
-    from .sensor import Sensor
 
     x, y = [], []
     for hz in FREQUENCIES_HZ:
-        arm = PendulumArm()
-        arm.pendulum_length, arm.release_angle, arm.pendulum_locked = length_of(hz), release_angle, False
-        controller = LqgController()
-        controller.position_weight, controller.design_lengths = position_weight, "0.0621"
-        sensors = [Sensor(), Sensor(), Sensor()]
-        for sensor, delay in zip(sensors, (0.03, 0.03, 0.0)):
-            sensor.sample_period, sensor.delay = 1 / 60, delay
+        loop = _rigid_loop(length_of(hz), release_angle, position_weight)
+        controller = loop.controller
         run = Identification(bank(torque_noise, bob_noise), round(decision_time * 60), round(AMPLITUDE_WINDOW * 60))
-        loop = PendulumLoop(arm, *sensors, controller)
-        loop.initialize()
 
         def sample(t: float) -> None:  # what the controller measured and commanded at the sample just taken
             if not run.done:
