@@ -80,12 +80,16 @@ def readaptation_runs(out: Path, seeds: int, workers: int | None) -> dict[str, d
 # systems/paper_a/adaptive_relock.ssd: 2.0 Hz dropped at 2.2 s, caught at 9 s (the supervisor told), let go at 12 s
 LET_GO, RELOCK_HZ = 12.0, 2.0
 RELOCK_STOP = 20.0  # s, the relock and length-change systems' stop time
-RELOCK_TABLE = "0 0 0 0 0; 2.2 0 0 0 0; 2.2 0 1 0 0; 9 0 1 0 0; 9 0 1 0 1; 12 0 1 0 1; 12 0 1 0 0"
-# the same catch in adaptive_length_change, whose supervisor is not told of it
-UNTOLD_CATCH = {"scenario.table": RELOCK_TABLE, "arm.relocked_length": 0.0}
-# adaptive_length_change's scenario on the filter bank's system: caught at 9 s, 1.6 Hz let go at 10 s
-LENGTH_CHANGE = {"scenario.table": "0 0 0 0 0; 2.2 0 0 0 0; 2.2 0 1 0 0; 9 0 1 0 0; 9 0 1 0 1; 10 0 1 0 1; 10 0 1 0 0",
-                 "arm.relocked_length": 9.81 / (2 * math.pi * SECOND_HZ) ** 2}
+
+
+def scenario_of(system: str, *arm: str) -> dict[str, Any]:
+    """The scenario table (and the `arm` parameters) that systems/paper_a/`system` binds: to run
+    another system (the filter bank's) through the same experiment, the values read from the file."""
+    from ..master.ssp import load_system
+
+    components = load_system(SYSTEMS / system).components
+    return {"scenario.table": components["scenario"].parameters["table"],
+            **{f"arm.{name}": components["arm"].parameters[name] for name in arm}}
 
 
 @dataclass(frozen=True)
@@ -125,10 +129,13 @@ def relock_runs(out: Path, seeds: int, workers: int | None) -> dict[str, dict[st
     rows = {}
     for name, system, parameters, let_go, hz in (
             ("told", "adaptive_relock.ssd", {}, LET_GO, RELOCK_HZ),
-            ("not told", "adaptive_length_change.ssd", UNTOLD_CATCH, LET_GO, RELOCK_HZ),
-            ("filter bank", "adaptive_drop_filter_bank.ssd", {"scenario.table": RELOCK_TABLE}, LET_GO, RELOCK_HZ),
-            (f"filter bank, {SECOND_HZ:g} Hz let go", "adaptive_drop_filter_bank.ssd", LENGTH_CHANGE, SECOND_DROP,
-             SECOND_HZ)):
+            # the same catch in adaptive_length_change, whose supervisor is not told of it
+            ("not told", "adaptive_length_change.ssd",
+             {**scenario_of("adaptive_relock.ssd"), "arm.relocked_length": 0.0}, LET_GO, RELOCK_HZ),
+            ("filter bank", "adaptive_drop_filter_bank.ssd", scenario_of("adaptive_relock.ssd"), LET_GO, RELOCK_HZ),
+            # adaptive_length_change's catch at 9 s and let-go of the 1.6 Hz pendulum at 10 s
+            (f"filter bank, {SECOND_HZ:g} Hz let go", "adaptive_drop_filter_bank.ssd",
+             scenario_of("adaptive_length_change.ssd", "relocked_length"), SECOND_DROP, SECOND_HZ)):
         runs = sweep(SYSTEMS / system, {k: [v] for k, v in parameters.items()}, seeds,
                      out=out / "runs" / f"relock_{name.replace(' ', '_').replace(',', '')}",
                      metrics={n: RelockMetric(n, let_go, hz) for n in RelockMetric.names},
@@ -305,18 +312,12 @@ def between_runs(out: Path, seeds: int, workers: int | None) -> dict[float, dict
 
 FILTER_BANK_OUTPUTS = ("arm.pendulum_angle", "arm.payload_position", "supervisor.adapted",
                        "supervisor.pendulum_length_estimate", "supervisor.adaptations", "supervisor.identifying")
-# the scenarios of adaptive_drop_slew.ssd and adaptive_disturbance.ssd, run on the filter bank's system
-SLEW = {"scenario.table": "0 0 0 0 0; 1 0 0 0 0; 1 0 1 0 0; 5 0.6 1 0 0"}
-DISTURBANCE = {"scenario.table": "0 0 0 0 0; 1 0 0 0 0; 1 0 0 2 0; 1.05 0 0 2 0; 1.05 0 0 0 0; 4 0 0 0 0; 4 0 1 0 0; "
-                                 "7 0 1 0 0; 7 0 1 2 0; 7.05 0 1 2 0; 7.05 0 1 0 0", "arm.release_angle": 0.0}
-
-
 SLEW_RELEASE, SLEW_HZ = 1.0, 2.0  # adaptive_drop_slew.ssd: the 2.0 Hz pendulum let go at 1 s as the slew begins
 
 
 @dataclass(frozen=True)
 class SlewMetric:
-    """One number of a drop during the 60 cm slew (the SLEW scenario): after its let-go at 1 s."""
+    """One number of a drop during the 60 cm slew (adaptive_drop_slew.ssd's experiment): after its let-go at 1 s."""
 
     name: str
     names = ("adaptation_delay", "frequency_error_percent", "within_5_deg_after_swap", "payload_error_end_mm")
@@ -355,18 +356,22 @@ def filter_bank_runs(out: Path, seeds: int, few: int, workers: int | None) -> di
     between = cases("between", {str(f): {"arm.pendulum_length": length_of(f)} for f in BETWEEN_HZ}, few)
     off = cases("off_model", {f"{name}@{f}": {"arm.pendulum_length": length_of(f), **change}
                               for name, change in OFF_MODEL.items() for f in OFF_MODEL_HZ}, few)
-    slew = sweep(SYSTEMS / "adaptive_drop_filter_bank.ssd", {k: [v] for k, v in SLEW.items()}, few,
+    # the experiments of adaptive_drop_slew.ssd and adaptive_disturbance.ssd on the filter bank's system
+    slew = sweep(SYSTEMS / "adaptive_drop_filter_bank.ssd",
+                 {k: [v] for k, v in scenario_of("adaptive_drop_slew.ssd", "release_angle").items()}, few,
                  out=out / "runs" / "filter_bank_slew", metrics={n: SlewMetric(n) for n in SlewMetric.names},
                  outputs=FILTER_BANK_OUTPUTS + ("scenario.signal_1",), workers=workers, stop_time=STOP)
-    dist = sweep(SYSTEMS / "adaptive_drop_filter_bank.ssd", {k: [v] for k, v in DISTURBANCE.items()}, seeds,
-                 out=out / "runs" / "filter_bank_disturbance", metrics={"adapted": DropMetric("adapted", "supervisor.identifying")},
+    dist = sweep(SYSTEMS / "adaptive_drop_filter_bank.ssd",
+                 {k: [v] for k, v in scenario_of("adaptive_disturbance.ssd", "release_angle").items()}, seeds,
+                 out=out / "runs" / "filter_bank_disturbance",
+                 metrics={"adapted": DropMetric("adapted", "supervisor.identifying")},
                  outputs=FILTER_BANK_OUTPUTS, workers=workers, stop_time=STOP)
     ok = [r for r in dist.rows if r["status"] == "ok"]
     return {"drop": {f: drops[str(f)] for f in FREQUENCIES}, "drop_noise_free": {f: quiet[str(f)] for f in FREQUENCIES},
             "between": {f: between[str(f)] for f in BETWEEN_HZ},
             "off_model": {name: {f: off[f"{name}@{f}"] for f in OFF_MODEL_HZ} for name in OFF_MODEL},
-            "slew": _stats([r for r in slew.rows if r["status"] == "ok"], SlewMetric.names), "disturbance": {"runs": len(ok),
-                                                "adapted": int(sum(r["metrics"]["adapted"] for r in ok))},
+            "slew": _stats([r for r in slew.rows if r["status"] == "ok"], SlewMetric.names),
+            "disturbance": {"runs": len(ok), "adapted": int(sum(r["metrics"]["adapted"] for r in ok))},
             "seeds": seeds, "few": few}
 
 
