@@ -111,3 +111,52 @@ def test_a_caught_pendulum_brings_back_the_rigid_design_and_is_identified_again_
     assert np.all(design[(t > 6.05) & (t < 8.2)] == 0)  # the rigid design while held and identified
     assert hz_of(r["supervisor.pendulum_length_estimate"][-1]) == pytest.approx(2.4, rel=0.03)
     assert design[-1] > 0
+
+
+def test_the_onset_detector_stays_quiet_at_rest_and_dates_a_change():
+    """The locked arm at rest, only sensor noise: no alarm in 20 s. Then the hub rate steps by 20 mrad/s
+    (ten times its noise): an alarm within a few samples, dated back to the step."""
+    from flexfmu.control.filter_bank import onset_detector
+
+    detector = onset_detector()
+    rng = np.random.default_rng(3)
+    noise = [0.001, 0.005, 0.002]
+    assert all(detector.update(rng.normal(0, noise), 0.0) is None for _ in range(1200))
+    for k in range(30):
+        back = detector.update(rng.normal(0, noise) + [0, 0, 0.02], 0.0)
+        if back is not None:
+            break
+    assert back is not None and k < 5 and back in (k, k + 1)
+
+
+def test_bad_let_go_mode_is_refused():
+    s = FilterBankSupervisor()
+    s.let_go = "guessed"
+    with pytest.raises(ValueError, match="'let_go' = 'guessed': give 'told'"):
+        s.initialize(0.0)
+
+
+def test_a_let_go_found_in_the_data_is_identified_within_the_issues_targets(project_fmus):
+    """let_go 'detected': nobody tells it of the release at 2.2 s."""
+    r = run_system(SYSTEM, seed=4, stop_time=5.0, outputs=OUTPUTS,
+                   parameters={"arm.pendulum_length": length_of(2.2), "supervisor.let_go": "detected"})
+    t = r.time
+    started = t[np.argmax(r["supervisor.identifying"] > 0)]
+    adapted = t[np.argmax(r["supervisor.adapted"] > 0)]
+    assert 2.2 < started < 2.2 + 0.2 and 2.2 + 1.3 < adapted <= 2.2 + 1.5
+    assert hz_of(r["supervisor.pendulum_length_estimate"][-1]) == pytest.approx(2.2, rel=0.03)
+
+
+def test_with_the_let_go_found_in_the_data_a_push_on_the_free_pendulum_is_identified(project_fmus):
+    """adaptive_disturbance's experiment: a push on the pad with the pendulum locked (1 s), the pendulum
+    let go hanging still (4 s), a push with it free (7 s). Only the last is a pendulum swinging."""
+    from flexfmu.reports.paper_a_adaptive import scenario_of
+
+    r = run_system(SYSTEM, seed=1, stop_time=9.5, outputs=OUTPUTS,
+                   parameters={**scenario_of("adaptive_disturbance.ssd", "release_angle"),
+                               "supervisor.let_go": "detected"})
+    t = r.time
+    assert np.any(r["supervisor.identifying"][t < 3.0] > 0)  # the first push did start an identification
+    adapted = t[np.argmax(r["supervisor.adapted"] > 0)]
+    assert 7.0 + 1.3 <= adapted < 7.0 + 1.5
+    assert hz_of(r["supervisor.pendulum_length_estimate"][-1]) == pytest.approx(2.0, rel=0.03)

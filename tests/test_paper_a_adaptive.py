@@ -132,7 +132,8 @@ def test_adaptive_report_over_frequencies_and_seeds(tmp_path, project_fmus):
     assert main(["report", "paper-a-adaptive", "--out", str(tmp_path), "--seeds", "1", "--workers", "2"]) == 0
     data = json.loads((tmp_path / "paper_a_adaptive.json").read_text())
     assert set(data["frequencies"]) == {"1.5", "1.75", "2.0", "2.25", "2.5"}
-    assert data["disturbance"] == {"runs": 1, "false_adaptations": 0}
+    assert data["disturbance"]["runs"] == 1 and data["disturbance"]["false_adaptations"] == 0
+    assert 0 < data["disturbance"]["after_the_push"]["delay"]["worst"] < 6.0  # ESPRIT after the push at 7 s
     assert all(s["adapted"]["median"] == 1.0 for s in data["frequencies"].values())
     assert set(data["reference"]) == set(data["frequencies"])
     # without sensor noise the design for the true pendulum settles the payload well within 2 mm
@@ -157,6 +158,9 @@ def test_adaptive_report_over_frequencies_and_seeds(tmp_path, project_fmus):
     assert all(s["adaptation_delay"]["worst"] == pytest.approx(1.3, abs=0.02) for s in cases)
     assert all(s["frequency_error_percent"]["worst"] < 3.0 for s in cases)
     assert fb["slew"]["frequency_error_percent"]["worst"] < 3.0 and fb["disturbance"]["adapted"] == 0
+    detected = fb["detected"].values()  # the let-go found in the data
+    assert all(s["adaptation_delay"]["worst"] <= 1.5 and s["frequency_error_percent"]["worst"] < 3.0 for s in detected)
+    assert fb["detected_disturbance"]["false"]["worst"] == 0 and fb["detected_disturbance"]["delay"]["worst"] < 1.5
     for name in ("filter bank", "filter bank, 1.6 Hz let go"):  # caught, and let go as it was or lengthened
         r = data["relock"][name]
         assert r["adaptations"]["median"] == 3 and r["false_while_held"]["worst"] == 0

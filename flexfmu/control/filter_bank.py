@@ -72,6 +72,78 @@ def bank(torque_noise: float = 0.0005, bob_noise: float = 0.002, position_noise:
                 np.eye(n) * initial_spread ** 2, angle, GRAVITY)
 
 
+@precomputed
+def locked_bank(torque_noise: float = 0.0005, position_noise: float = Weights().position_noise,
+                orientation_noise: float = Weights().orientation_noise, rate_noise: float = Weights().rate_noise,
+                initial_spread: float = 10.0) -> Bank:
+    """The one model a swing is weighed against: the arm with the pendulum locked (the bob's mass on
+    the pad, as the rigid design sees it), the same noise and the same unknown initial state. Its
+    `frequencies` is [NaN]."""
+    from ..physics.linear_plant import GRAVITY, plant_matrices
+    from .lqg import estimator_model
+
+    A, B, G, Cm = estimator_model(plant_matrices(0.07, False), SAMPLE_TIME, True)
+    GQG = G @ np.diag([torque_noise ** 2]) @ G.T
+    n = A.shape[0]
+    return Bank(np.array([math.nan]), A[None], B[:, 0][None], Cm, ((GQG + GQG.T) / 2)[None],
+                np.diag([position_noise ** 2, orientation_noise ** 2, rate_noise ** 2]),
+                np.eye(n) * initial_spread ** 2, np.zeros(n), GRAVITY)
+
+
+@dataclass
+class OnsetDetector:
+    """A change in the arm's dynamics from what the locked pendulum explains: the steady-state Kalman
+    filter of the locked arm (`locked_bank`'s model, 5 mN.m of torque noise), driven by the commanded
+    torque, and a CUSUM of its normalised innovation eᵀS⁻¹e (3 on average without a change) less
+    `drift`. It alarms when the sum passes `threshold`; the change began where the sum last left 0."""
+
+    Ae: np.ndarray
+    Be: np.ndarray
+    Cm: np.ndarray
+    gain: np.ndarray
+    s_inv: np.ndarray
+    drift: float = 10.0
+    threshold: float = 30.0
+
+    def __post_init__(self) -> None:
+        self.x = np.zeros(self.Ae.shape[0])
+        self.sum = 0.0
+        self.since_zero = 0  # samples since the sum was last 0
+
+    def restart(self, x: np.ndarray) -> None:
+        """Go on from the state estimate `x` (an identification's locked-arm filter), the sum at 0."""
+        self.x = np.array(x, dtype=float)
+        self.sum, self.since_zero = 0.0, 0
+
+    def update(self, measured: np.ndarray, hub_torque: float) -> int | None:
+        """One sample; on an alarm, how many samples ago the change began (and the sum starts again)."""
+        e = measured - self.Cm @ self.x
+        self.x = self.Ae @ (self.x + self.gain @ e) + self.Be * hub_torque
+        self.sum = max(0.0, self.sum + float(e @ self.s_inv @ e) - self.drift)
+        self.since_zero = 0 if self.sum == 0.0 else self.since_zero + 1
+        if self.sum > self.threshold:
+            back, self.sum, self.since_zero = self.since_zero, 0.0, 0
+            return back
+        return None
+
+
+@precomputed
+def onset_filter(torque_noise: float = 0.005) -> tuple[np.ndarray, np.ndarray]:
+    """The steady-state gain and inverse innovation covariance of OnsetDetector's locked-arm filter."""
+    from .lqg import _filter_riccati
+
+    b = locked_bank(torque_noise)
+    P = _filter_riccati(b.Ae[0], b.Cm, b.W[0], b.R)
+    S = b.Cm @ P @ b.Cm.T + b.R
+    return P @ b.Cm.T @ np.linalg.inv(S), np.linalg.inv(S)
+
+
+def onset_detector(drift: float = 10.0, threshold: float = 30.0) -> OnsetDetector:
+    b = locked_bank()
+    gain, s_inv = onset_filter()
+    return OnsetDetector(b.Ae[0], b.Be[0], b.Cm, gain, s_inv, drift, threshold)
+
+
 def gains(b: Bank, steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Every candidate's Kalman gain (K, steps, n, 3), inverse innovation covariance (K, steps, 3, 3)
     and ln det of it (K, steps) for the first `steps` samples from the let-go, all candidates at

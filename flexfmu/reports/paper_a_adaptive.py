@@ -277,7 +277,9 @@ def drop_and_disturbance_runs(out: Path, seeds: int, workers: int | None) -> tup
                   out=out / "runs" / "drop_noise_free", metrics=metrics, outputs=OUTPUTS, workers=workers,
                   stop_time=STOP)
     dist = sweep(SYSTEMS / "adaptive_disturbance.ssd", {}, seeds, out=out / "runs" / "disturbance",
-                 metrics={"false_adaptation": FalseAdaptation()}, outputs=OUTPUTS, workers=workers)
+                 metrics={"false_adaptation": FalseAdaptation(),
+                          **{f"push_{n}": ImpulseMetric(n) for n in ImpulseMetric.names}},
+                 outputs=OUTPUTS, workers=workers)
     return drops, quiet, dist
 
 
@@ -339,6 +341,31 @@ class SlewMetric:
         raise ValueError(self.name)
 
 
+IMPULSE, IMPULSE_HZ = 7.0, 2.0  # adaptive_disturbance.ssd: the push on the pad with the 2.0 Hz pendulum free
+
+
+@dataclass(frozen=True)
+class ImpulseMetric:
+    """One number of the disturbance test: 'false' 1 if adapted before the push at IMPULSE (on the
+    locked pendulum at 1 s, or its let-go hanging still at 4 s); 'delay' and 'error_percent' of the
+    first adaptation after that push."""
+
+    name: str
+    names = ("false", "delay", "error_percent")
+
+    def __call__(self, result: Any, params: dict[str, Any]) -> float:
+        adapted = result["supervisor.adapted"] > 0
+        first = result.time[np.argmax(adapted)] if adapted.any() else math.inf
+        if self.name == "false":
+            return float(first < IMPULSE)
+        if self.name == "delay":
+            return float(first - IMPULSE)
+        if self.name == "error_percent":
+            est = result["supervisor.pendulum_length_estimate"][-1]
+            return float(100 * (hz_of(est) - IMPULSE_HZ) / IMPULSE_HZ) if est > 0 else math.nan
+        raise ValueError(self.name)
+
+
 def filter_bank_runs(out: Path, seeds: int, few: int, workers: int | None) -> dict[str, Any]:
     """adaptive_drop_filter_bank.ssd: the drops over FREQUENCIES (`seeds` each), and `few` seeds each
     of the pendulums between them, the plants off the design model and the drop during a slew;
@@ -367,7 +394,18 @@ def filter_bank_runs(out: Path, seeds: int, few: int, workers: int | None) -> di
                  metrics={"adapted": DropMetric("adapted", "supervisor.identifying")},
                  outputs=FILTER_BANK_OUTPUTS, workers=workers, stop_time=STOP)
     ok = [r for r in dist.rows if r["status"] == "ok"]
-    return {"drop": {f: drops[str(f)] for f in FREQUENCIES}, "drop_noise_free": {f: quiet[str(f)] for f in FREQUENCIES},
+    # the let-go found in the data (let_go 'detected'): the drops, and the disturbance test, where a push
+    # on the free pendulum is a let-go too
+    detected = cases("detected_drop", {str(f): {"arm.pendulum_length": length_of(f), "supervisor.let_go": "detected"}
+                                       for f in FREQUENCIES}, seeds)
+    pushed = sweep(SYSTEMS / "adaptive_drop_filter_bank.ssd",
+                   {**{k: [v] for k, v in scenario_of("adaptive_disturbance.ssd", "release_angle").items()},
+                    "supervisor.let_go": ["detected"]}, seeds, out=out / "runs" / "filter_bank_detected_disturbance",
+                   metrics={n: ImpulseMetric(n) for n in ImpulseMetric.names}, outputs=FILTER_BANK_OUTPUTS,
+                   workers=workers, stop_time=STOP)
+    return {"detected": {f: detected[str(f)] for f in FREQUENCIES},
+            "detected_disturbance": _stats([r for r in pushed.rows if r["status"] == "ok"], ImpulseMetric.names),
+            "drop": {f: drops[str(f)] for f in FREQUENCIES}, "drop_noise_free": {f: quiet[str(f)] for f in FREQUENCIES},
             "between": {f: between[str(f)] for f in BETWEEN_HZ},
             "off_model": {name: {f: off[f"{name}@{f}"] for f in OFF_MODEL_HZ} for name in OFF_MODEL},
             "slew": _stats([r for r in slew.rows if r["status"] == "ok"], SlewMetric.names),
@@ -626,9 +664,22 @@ def markdown(data: dict[str, Any], table: list, quiet: dict, reference: dict, no
            f"pendulum within 5 deg {cell(sl['within_5_deg_after_swap'])} after the swap; payload "
            f"{cell(sl['payload_error_end_mm'], unit='mm')} from the command at the end."]
     md += ["", f"Disturbance test on the same system ({fb['disturbance']['runs']} seeds; the pendulum let go hanging "
-           f"still at 4 s, an impulse at 7 s): adapted in {fb['disturbance']['adapted']}. The swing at the let-go is "
-           "below its 0.1 rad threshold, and the impulse is not a let-go: the filter bank identifies only from a "
-           "let-go, where ESPRIT also finds a pendulum that an impulse sets swinging (above).", ""]
+           f"still at 4 s, an impulse at 7 s): adapted in {fb['disturbance']['adapted']}. At the let-go the locked "
+           "arm explains the samples as well as any free pendulum, and a push is no let-go it is told of.", "",
+           "With the let-go found in the data (`supervisor.let_go = detected`: a CUSUM of a locked-arm Kalman "
+           "filter's innovations alarms, and the identification starts 3 samples before the alarm), "
+           f"{fb['seeds']} seeds:", "",
+           "| pendulum | adaptation | frequency error | pendulum within 5 deg, after the swap | "
+           f"payload from swap + {AFTER_SWAP:g} s |", "|---|---|---|---|---|"]
+    for f, st in fb["detected"].items():
+        md.append(f"| {f:.2f} Hz | {after_swap(st)} |")
+    dd = fb["detected_disturbance"]
+    esprit_push = data["disturbance"]["after_the_push"]
+    md += ["", f"Its disturbance test: {'no' if dd['false']['worst'] == 0 else 'a'} false adaptation before the push "
+           f"at {IMPULSE:g} s (on the locked pendulum at 1 s, or at the let-go hanging still at 4 s); adapted "
+           f"{cell(dd['delay'])} after the push on the free pendulum, {percent(dd['error_percent'])} off. ESPRIT's "
+           f"supervisor on the same test: {cell(esprit_push['delay'])} after the push, "
+           f"{percent(esprit_push['error_percent'])} off.", ""]
     slew = data["drop_and_slew"]
     md += ["## Fig. 18: drop and slew", "",
            f"The slew commands {slew['slew_cm']:.0f} cm; the hub sweeps {slew['hub_sweep_deg']:.1f} deg (the paper: "
@@ -653,6 +704,8 @@ def report(out: Path, seeds: int = 10, workers: int | None = None) -> Path:
     table = drop_table(drops)
     quiet = {f: stats for f, stats, _ in drop_table(quiet_drops)}
     false = [r["metrics"]["false_adaptation"] for r in dist.rows if r["status"] == "ok"]
+    push = _stats([{"metrics": {n: r["metrics"][f"push_{n}"] for n in ImpulseMetric.names}}
+                   for r in dist.rows if r["status"] == "ok"], ImpulseMetric.names)
     fig18, slew = fig18_drop_and_slew(out)
     off_seeds = min(seeds, 3)
     off = off_model_runs(out, off_seeds, workers)
@@ -662,7 +715,7 @@ def report(out: Path, seeds: int = 10, workers: int | None = None) -> Path:
     filter_bank = filter_bank_runs(out, seeds, off_seeds, workers)
     data = {"frequencies": {str(f): stats for f, stats, _ in table},
             "noise_free": {str(f): v for f, v in quiet.items()},
-            "disturbance": {"runs": len(false), "false_adaptations": int(sum(false))},
+            "disturbance": {"runs": len(false), "false_adaptations": int(sum(false)), "after_the_push": push},
             "reference": {str(f): v for f, v in reference.items()},
             "reference_noise_free": {str(f): v for f, v in noise_free.items()}, "drop_and_slew": slew,
             "off_model": off, "off_model_seeds": off_seeds, "between": between, "readaptation": readapt,
