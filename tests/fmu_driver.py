@@ -30,7 +30,7 @@ INTERESTING = {
     "UdpGateway": {"device_parameters": "delay=0.03;noise_std=0.1;sample_period=0.01;seed=7", "u_1": 0.25},
 }
 # Real inputs left at their start values instead of following sin(7 t): a catch held above 0.5 would
-# keep the supervisor from ever adapting.
+# keep the supervisor from ever adapting, and a release rising and falling would restart the filter bank.
 UNDRIVEN = {"Supervisor": ("pendulum_lock",), "FilterBankSupervisor": ("pendulum_lock", "pendulum_release")}
 # Communication steps for FMUs that accept only their own (the others take any).
 STEP_SIZE = {"LqgController": 1 / 60, "EspritIdentifier": 1 / 60, "FilterBankSupervisor": 1 / 60,
