@@ -14,8 +14,9 @@ On disk, in `out`:
                    metrics, the error of a failed run (readable by numpy, pandas or a spreadsheet).
 A run's name is a hash of the system's files, its FMUs, the parameters, the seed, the stop time and
 the project version. Running the same sweep again skips the runs that completed and redoes the
-failed and missing ones; a run that fails is recorded and the sweep goes on; the index is rewritten
-after every run, so an interrupted sweep keeps every finished run.
+failed and missing ones, and those that lack a metric asked for now; a run that fails is recorded
+and the sweep goes on; the index is rewritten after every run, so an interrupted sweep keeps every
+finished run.
 """
 from __future__ import annotations
 
@@ -327,7 +328,10 @@ def sweep(system: str | Path, grid: Grid | None = None, seeds: int | Sequence[in
         todo = []
         for combo, seed, run in runs:
             old = previous.get(run)
-            if old is not None and old["status"] == "ok" and _finished(out / "runs" / f"{run}.npz"):
+            # reused only if it finished and has every metric asked for now (one added since is computed by
+            # running it again, not reported as NaN)
+            if (old is not None and old["status"] == "ok" and all(old.get(m) not in (None, "") for m in metric_names)
+                    and _finished(out / "runs" / f"{run}.npz")):
                 rows[run] = {"run": run, "status": "ok", "seed": seed, "parameters": combo, "error": "",
                              "metrics": {m: float(old[m]) if old.get(m) not in (None, "") else math.nan
                                          for m in metric_names}}

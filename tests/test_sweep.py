@@ -74,6 +74,19 @@ def test_sweep_resumes_skipping_completed_runs_and_redoing_missing_ones(tmp_path
     assert (third.ran, third.skipped) == (1, 3)
 
 
+def test_a_metric_added_since_is_computed_not_left_nan(tmp_path, project_fmus):
+    """The same sweep again with one more metric: its runs are redone for it (they were reported with
+    NaN for it before); with the same metrics a third time, all are reused."""
+    path, out = system(tmp_path, project_fmus), tmp_path / "out"
+    sweep(path, {"vision.gain": [1.0, 2.0]}, 1, out=out, metrics={"max_vision": METRICS["max_vision"]}, workers=1,
+          progress=False)
+    again = sweep(path, {"vision.gain": [1.0, 2.0]}, 1, out=out, metrics=METRICS, workers=1, progress=False)
+    assert (again.ran, again.skipped) == (2, 0)
+    assert [r["metrics"]["final_ramp"] for r in again.rows] == [pytest.approx(0.5)] * 2
+    third = sweep(path, {"vision.gain": [1.0, 2.0]}, 1, out=out, metrics=METRICS, workers=1, progress=False)
+    assert (third.ran, third.skipped) == (0, 2)
+
+
 def test_failed_runs_are_recorded_and_the_sweep_goes_on(tmp_path, project_fmus, test_fmus):
     path, out = system(tmp_path, project_fmus, test_fmus), tmp_path / "out"
     r = sweep(path, {"faulty.fail_at": [0.2, 10.0]}, 2, out=out, metrics=METRICS, workers=2, progress=False)
