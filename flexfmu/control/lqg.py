@@ -206,12 +206,13 @@ def design(length: float | None, w: Weights = Weights(), T: float = SAMPLE_TIME)
 
     free = length is not None
     plant = _plant_matrices(length if free else 0.07, free)
-    A, B = plant.first_order()
     Cy, names = plant.outputs()
     row = {n: Cy[i] for i, n in enumerate(names)}
-    n = A.shape[0]
-    Ad, Bd = _c2d(A, B, T)
-    bu = Bd[:, :1]
+    n = Cy.shape[1]
+    # estimator: plant + two samples of vision delay (or, as the paper's, the plant alone: the frequency
+    # shaping above 5 Hz is what then tolerates the delay); its first n states are the sampled plant
+    Ae, Be, G, Cm = estimator_model(plant, T, w.model_vision_delay)
+    Ad, bu = Ae[:n, :n], Be[:n]
 
     # regulator: plant + shaping filter, cross-weighted (eq. 5 in the time domain)
     Af, Bf, Cf, Df = shaping_filter(w, T)
@@ -234,9 +235,6 @@ def design(length: float | None, w: Weights = Weights(), T: float = SAMPLE_TIME)
     NX = np.vstack([np.zeros((n, 1)), r * Cf.T @ Df])
     K, _, _ = control.dlqr(AX, BX, (QX + QX.T) / 2, RX, NX)
 
-    # estimator: plant + two samples of vision delay (or, as the paper's, the plant alone: the frequency
-    # shaping above 5 Hz is what then tolerates the delay)
-    Ae, Be, G, Cm = estimator_model(plant, T, w.model_vision_delay)
     Qn = np.diag([w.torque_noise ** 2] + ([w.bob_force_noise_for(length) ** 2] if free else []))
     Rn = np.diag([w.position_noise ** 2, (w.dynamic_orientation_noise if free else w.orientation_noise) ** 2,
                   (w.dynamic_rate_noise if free else w.rate_noise) ** 2])
