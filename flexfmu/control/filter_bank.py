@@ -47,29 +47,39 @@ class Bank:
     gravity: float            # m/s², of the model: a frequency's length is gravity / (2π f)²
 
 
+def _bank_of(frequencies: list[float], lengths: list[float], free: bool, process_noise: list[float],
+             sensor_noise: list[float], initial_spread: float) -> Bank:
+    """A Bank of the arm with the pendulum of each length free (or locked), with the given process
+    noise (hub torque, and on the bob when free) and sensor noise, standard deviations."""
+    from ..physics.linear_plant import GRAVITY, plant_matrices
+    from .lqg import estimator_model
+
+    Ae, Be, W = [], [], []
+    for length in lengths:
+        plant = plant_matrices(length, free)
+        A, B, G, Cm = estimator_model(plant, SAMPLE_TIME, True)
+        GQG = G @ np.diag(np.square(process_noise)) @ G.T
+        Ae.append(A)
+        Be.append(B[:, 0])
+        W.append((GQG + GQG.T) / 2)
+    n = Ae[0].shape[0]
+    angle = np.zeros(n)
+    if free:
+        Cy, names = plant.outputs()
+        angle[:Cy.shape[1]] = Cy[names.index("pendulum_angle")]
+    return Bank(np.array(frequencies, dtype=float), np.array(Ae), np.array(Be), Cm, np.array(W),
+                np.diag(np.square(sensor_noise)), np.eye(n) * initial_spread ** 2, angle, GRAVITY)
+
+
 @precomputed
 def bank(torque_noise: float = 0.0005, bob_noise: float = 0.002, position_noise: float = Weights().position_noise,
          orientation_noise: float = Weights().orientation_noise, rate_noise: float = Weights().rate_noise,
          initial_spread: float = 10.0) -> Bank:
     """The candidates of CANDIDATE_HZ with the given process and sensor noise (standard deviations)."""
-    from ..physics.linear_plant import GRAVITY, plant_matrices
-    from .lqg import estimator_model
+    from ..physics.linear_plant import GRAVITY
 
-    Ae, Be, W = [], [], []
-    for hz in CANDIDATE_HZ:
-        plant = plant_matrices(GRAVITY / (2 * math.pi * hz) ** 2, True)
-        A, B, G, Cm = estimator_model(plant, SAMPLE_TIME, True)
-        GQG = G @ np.diag([torque_noise ** 2, bob_noise ** 2]) @ G.T
-        Ae.append(A)
-        Be.append(B[:, 0])
-        W.append((GQG + GQG.T) / 2)
-    Cy, names = plant.outputs()
-    n = Ae[0].shape[0]
-    angle = np.zeros(n)
-    angle[:Cy.shape[1]] = Cy[names.index("pendulum_angle")]
-    return Bank(np.array(CANDIDATE_HZ), np.array(Ae), np.array(Be), Cm, np.array(W),
-                np.diag([position_noise ** 2, orientation_noise ** 2, rate_noise ** 2]),
-                np.eye(n) * initial_spread ** 2, angle, GRAVITY)
+    return _bank_of(list(CANDIDATE_HZ), [GRAVITY / (2 * math.pi * hz) ** 2 for hz in CANDIDATE_HZ], True,
+                    [torque_noise, bob_noise], [position_noise, orientation_noise, rate_noise], initial_spread)
 
 
 @precomputed
@@ -79,15 +89,8 @@ def locked_bank(torque_noise: float = 0.0005, position_noise: float = Weights().
     """The one model a swing is weighed against: the arm with the pendulum locked (the bob's mass on
     the pad, as the rigid design sees it), the same noise and the same unknown initial state. Its
     `frequencies` is [NaN]."""
-    from ..physics.linear_plant import GRAVITY, plant_matrices
-    from .lqg import estimator_model
-
-    A, B, G, Cm = estimator_model(plant_matrices(0.07, False), SAMPLE_TIME, True)
-    GQG = G @ np.diag([torque_noise ** 2]) @ G.T
-    n = A.shape[0]
-    return Bank(np.array([math.nan]), A[None], B[:, 0][None], Cm, ((GQG + GQG.T) / 2)[None],
-                np.diag([position_noise ** 2, orientation_noise ** 2, rate_noise ** 2]),
-                np.eye(n) * initial_spread ** 2, np.zeros(n), GRAVITY)
+    return _bank_of([math.nan], [0.07], False, [torque_noise], [position_noise, orientation_noise, rate_noise],
+                    initial_spread)
 
 
 @dataclass
