@@ -255,13 +255,30 @@ def _stats(rows: list[dict], names: tuple[str, ...]) -> dict[str, dict[str, floa
     return stats
 
 
+IMPULSE, IMPULSE_HZ = 7.0, 2.0  # adaptive_disturbance.ssd: the push on the pad with the 2.0 Hz pendulum free
+
+
 @dataclass(frozen=True)
-class FalseAdaptation:
-    """1 if the supervisor adapted before the pendulum was excited (disturbance test: before 7 s)."""
+class ImpulseMetric:
+    """One number of the disturbance test (adaptive_disturbance.ssd's experiment): 'false' 1 if the
+    supervisor adapted before the push at IMPULSE, on a pendulum not yet excited (the push on it
+    locked at 1 s, its let-go hanging still at 4 s); 'delay' and 'error_percent' of the first
+    adaptation after that push."""
+
+    name: str
+    names = ("false", "delay", "error_percent")
 
     def __call__(self, result: Any, params: dict[str, Any]) -> float:
         adapted = result["supervisor.adapted"] > 0
-        return float(adapted.any() and result.time[np.argmax(adapted)] < 7.0)
+        first = result.time[np.argmax(adapted)] if adapted.any() else math.inf
+        if self.name == "false":
+            return float(first < IMPULSE)
+        if self.name == "delay":
+            return float(first - IMPULSE)
+        if self.name == "error_percent":
+            est = result["supervisor.pendulum_length_estimate"][-1]
+            return float(100 * (hz_of(est) - IMPULSE_HZ) / IMPULSE_HZ) if est > 0 else math.nan
+        raise ValueError(self.name)
 
 
 def drop_and_disturbance_runs(out: Path, seeds: int, workers: int | None) -> tuple[Any, Any, Any]:
@@ -277,8 +294,7 @@ def drop_and_disturbance_runs(out: Path, seeds: int, workers: int | None) -> tup
                   out=out / "runs" / "drop_noise_free", metrics=metrics, outputs=OUTPUTS, workers=workers,
                   stop_time=STOP)
     dist = sweep(SYSTEMS / "adaptive_disturbance.ssd", {}, seeds, out=out / "runs" / "disturbance",
-                 metrics={"false_adaptation": FalseAdaptation(),
-                          **{f"push_{n}": ImpulseMetric(n) for n in ImpulseMetric.names}},
+                 metrics={f"push_{n}": ImpulseMetric(n) for n in ImpulseMetric.names},
                  outputs=OUTPUTS, workers=workers)
     return drops, quiet, dist
 
@@ -338,31 +354,6 @@ class SlewMetric:
             return float(out[-1] - t_adapt) if len(out) and math.isfinite(t_adapt) else math.inf
         if self.name == "payload_error_end_mm":
             return float(1000 * abs(result["arm.payload_position"][-1] - result["scenario.signal_1"][-1]))
-        raise ValueError(self.name)
-
-
-IMPULSE, IMPULSE_HZ = 7.0, 2.0  # adaptive_disturbance.ssd: the push on the pad with the 2.0 Hz pendulum free
-
-
-@dataclass(frozen=True)
-class ImpulseMetric:
-    """One number of the disturbance test: 'false' 1 if adapted before the push at IMPULSE (on the
-    locked pendulum at 1 s, or its let-go hanging still at 4 s); 'delay' and 'error_percent' of the
-    first adaptation after that push."""
-
-    name: str
-    names = ("false", "delay", "error_percent")
-
-    def __call__(self, result: Any, params: dict[str, Any]) -> float:
-        adapted = result["supervisor.adapted"] > 0
-        first = result.time[np.argmax(adapted)] if adapted.any() else math.inf
-        if self.name == "false":
-            return float(first < IMPULSE)
-        if self.name == "delay":
-            return float(first - IMPULSE)
-        if self.name == "error_percent":
-            est = result["supervisor.pendulum_length_estimate"][-1]
-            return float(100 * (hz_of(est) - IMPULSE_HZ) / IMPULSE_HZ) if est > 0 else math.nan
         raise ValueError(self.name)
 
 
@@ -703,7 +694,7 @@ def report(out: Path, seeds: int = 10, workers: int | None = None) -> Path:
     noise_free = reference_runs(out, seeds, workers, noise=False)
     table = drop_table(drops)
     quiet = {f: stats for f, stats, _ in drop_table(quiet_drops)}
-    false = [r["metrics"]["false_adaptation"] for r in dist.rows if r["status"] == "ok"]
+    false = [r["metrics"]["push_false"] for r in dist.rows if r["status"] == "ok"]  # adapted before the push
     push = _stats([{"metrics": {n: r["metrics"][f"push_{n}"] for n in ImpulseMetric.names}}
                    for r in dist.rows if r["status"] == "ok"], ImpulseMetric.names)
     fig18, slew = fig18_drop_and_slew(out)
