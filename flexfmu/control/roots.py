@@ -38,11 +38,16 @@ def rigid_design_roots(position_weight: float = Weights().payload_position, poin
     return root_table(design(None, Weights(payload_position=position_weight)), np.linspace(1.3, 2.7, points))
 
 
+def dynamic_root_table(d, points: int = 37) -> np.ndarray:
+    """Dynamic design `d`'s pendulum root on plants of 1.2 to 3.0 Hz (columns as root_table): the
+    table a second adaptation is read from, and the one the controller's 'robust' selection reads."""
+    return root_table(d, np.linspace(1.2, 3.0, points))
+
+
 @precomputed
 def dynamic_design_roots(design_length: float, position_weight: float = Weights().payload_position,
                          points: int = 37) -> np.ndarray:
-    """The pendulum root of the dynamic design for `design_length` on plants whose pendulum is another,
-    from 1.2 to 3.0 Hz (columns as root_table): the table a second adaptation is read from. Away from
-    its own pendulum the design leaves the root lightly damped, or growing, near the new pendulum's
-    frequency, in the critical region."""
-    return root_table(design(design_length, Weights(payload_position=position_weight)), np.linspace(1.2, 3.0, points))
+    """dynamic_root_table of the dynamic design for `design_length`, on plants whose pendulum is
+    another. Away from its own pendulum the design leaves the root lightly damped, or growing, near
+    the new pendulum's frequency, in the critical region."""
+    return dynamic_root_table(design(design_length, Weights(payload_position=position_weight)), points)

@@ -59,12 +59,12 @@ def _bank(lengths: tuple[float, ...], position_weight: float, delay_in_estimator
 
 @precomputed
 def _damping_tables(lengths: tuple[float, ...], position_weight: float, delay_in_estimator: bool = True) -> dict:
-    """Per dynamic design of the bank, its pendulum root on plants of 1.2 to 3.0 Hz (columns of
-    flexfmu/control/roots.py root_table; column 3 the damping): what 'robust' selects from."""
-    from ..control.roots import root_table
+    """Per dynamic design of the bank, its pendulum root on plants of 1.2 to 3.0 Hz (flexfmu/control/roots.py
+    dynamic_root_table, the supervisor's table; column 3 the damping): what 'robust' selects from."""
+    from ..control.roots import dynamic_root_table
 
     bank = _bank(lengths, position_weight, delay_in_estimator)
-    return {x: root_table(bank[x], np.linspace(1.2, 3.0, 37)) for x in lengths}
+    return {x: dynamic_root_table(bank[x]) for x in lengths}
 
 
 class LqgController(Model):
