@@ -116,6 +116,21 @@ def _container_ids(desc) -> dict[str, str]:
     return ids
 
 
+def _assembled(ssp: Path, system: Path, step: float, stop: float, folder: Path):
+    """fmucontainer's Assembly of the exported `ssp` into one FMU in `folder` (its unconnected
+    parameters and outputs exposed), and what to run it with: (container, our description of
+    `system`, the container's names of our components, our bindings as the container's start values)."""
+    from fmu_manipulation_toolbox.assembly import Assembly
+
+    assembly = Assembly(str(ssp), default_step_size=step, fmu_directory=folder)
+    assembly.root.auto_parameter = assembly.root.auto_output = True
+    assembly.make_fmu()
+    desc = load_system(system, stop_time=stop)
+    ids = _container_ids(desc)
+    start_values = {f"{ids[c]}.{k}": v for c, spec in desc.components.items() for k, v in spec.parameters.items()}
+    return folder / ssp.with_suffix(".fmu").name, desc, ids, start_values
+
+
 @pytest.fixture(scope="module")
 def exported_paper_b(tmp_path_factory, project_fmus) -> Path:
     return export_ssp(PAPER_B, tmp_path_factory.mktemp("ssp") / "experiment1.ssp")
@@ -143,17 +158,9 @@ def test_fmucontainer_container_runs_like_our_master(exported_paper_b, tmp_path)
     with the inputs of the previous step (Jacobi): run so, our master agrees to floating-point order
     (measured 2.5e-12 over 5 s); with our default Gauss-Seidel coupling the angles differ by 0.54 mrad
     at most (measured), because the motor-arm loop closes one step later."""
-    from fmu_manipulation_toolbox.assembly import Assembly
-
     ssp = tmp_path / exported_paper_b.name
     ssp.write_bytes(exported_paper_b.read_bytes())
-    assembly = Assembly(str(ssp), default_step_size=0.002, fmu_directory=tmp_path)
-    assembly.root.auto_parameter = assembly.root.auto_output = True
-    assembly.make_fmu()
-    container = tmp_path / "experiment1.fmu"
-    desc = load_system(PAPER_B, stop_time=2.0)
-    ids = _container_ids(desc)
-    start_values = {f"{ids[c]}.{k}": v for c, spec in desc.components.items() for k, v in spec.parameters.items()}
+    container, desc, ids, start_values = _assembled(ssp, PAPER_B, 0.002, 2.0, tmp_path)
     assert start_values["gravityarm.tip_mass"] == 1.69 and "sensor.noise_std" in start_values
     theirs = fmpy.simulate_fmu(str(container), stop_time=2.0, output_interval=0.002, start_values=start_values,
                                output=["motorservo.motor_angle", "gravityarm.coupling_torque", "tip_angle",
@@ -198,16 +205,8 @@ def test_fmucontainer_runs_the_filter_bank_drop_like_our_master(tmp_path, projec
     (every FMU stepped at 1/60 s with the previous step's inputs), run by fmpy: the supervisor
     identifies the pendulum at the same instant and the same frequency as our master run with
     Jacobi coupling at that step."""
-    from fmu_manipulation_toolbox.assembly import Assembly
-
     ssp = export_ssp(FILTER_BANK_DROP, tmp_path / "adaptive_drop_filter_bank.ssp")
-    assembly = Assembly(str(ssp), default_step_size=1 / 60, fmu_directory=tmp_path)
-    assembly.root.auto_parameter = assembly.root.auto_output = True
-    assembly.make_fmu()
-    container = tmp_path / "adaptive_drop_filter_bank.fmu"
-    desc = load_system(FILTER_BANK_DROP, stop_time=4.0)
-    ids = _container_ids(desc)
-    start_values = {f"{ids[c]}.{k}": v for c, spec in desc.components.items() for k, v in spec.parameters.items()}
+    container, desc, ids, start_values = _assembled(ssp, FILTER_BANK_DROP, 1 / 60, 4.0, tmp_path)
     # the container exposes the outputs its links carry: the supervisor's length (to the controller)
     length = f"{ids['supervisor']}.pendulum_length_estimate"
     theirs = fmpy.simulate_fmu(str(container), stop_time=4.0, output_interval=1 / 60, start_values=start_values,
