@@ -38,6 +38,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
+    from ..physics.flexible_arm import ArmProperties
     from ..physics.linear_plant import PlantMatrices
 
 # python-control, scipy.linalg and the plant model (flexfmu/physics) are imported where a design is
@@ -115,10 +116,10 @@ class Design:
         return self.Ad.shape[0]
 
 
-def _plant_matrices(length: float, free: bool) -> PlantMatrices:
+def _plant_matrices(length: float, free: bool, arm: ArmProperties | None = None) -> PlantMatrices:
     from ..physics.linear_plant import plant_matrices
 
-    return plant_matrices(length, free)
+    return plant_matrices(length, free) if arm is None else plant_matrices(length, free, arm=arm)
 
 
 def _c2d(A: np.ndarray, B: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray]:
@@ -335,11 +336,12 @@ class ClosedLoop:
 
 
 def closed_loop(d: Design, plant_length: float | None, T: float = SAMPLE_TIME,
-                vision_delay_samples: int = VISION_DELAY_SAMPLES) -> ClosedLoop:
+                vision_delay_samples: int = VISION_DELAY_SAMPLES, arm: ArmProperties | None = None) -> ClosedLoop:
     """Design `d` controlling the plant with the pendulum of `plant_length` (None: locked), delays included:
-    the vision measurement used at sample k was taken at k − `vision_delay_samples` (2: the 30 ms delay)."""
+    the vision measurement used at sample k was taken at k − `vision_delay_samples` (2: the 30 ms delay).
+    `arm`: the plant's arm where it differs from the design model's (flexfmu/physics/flexible_arm.py)."""
     free = plant_length is not None
-    plant = _plant_matrices(plant_length if free else 0.07, free)
+    plant = _plant_matrices(plant_length if free else 0.07, free, arm)
     A, B = plant.first_order()
     Cy, names = plant.outputs()
     row = {n: Cy[i] for i, n in enumerate(names)}

@@ -25,14 +25,13 @@ locked the model is linear and one exponential covers the whole step.
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 import numpy as np
 from scipy.linalg import expm
 
 from ..model import Model
 from ..variables import Variable
-from ..physics.flexible_arm import DEFAULT_ARM
+from ..physics.flexible_arm import scaled_arm
 from ..physics.linear_plant import GRAVITY, plant_matrices
 
 
@@ -81,7 +80,7 @@ class PendulumArm(Model):
         for name, f in factors.items():
             if not (math.isfinite(f) and f > 0):
                 raise ValueError(f"parameter '{name}_factor' = {f!r}: give a positive factor (1: the design model)")
-        arm = replace(DEFAULT_ARM, **{name: getattr(DEFAULT_ARM, name) * f for name, f in factors.items()})
+        arm = scaled_arm(factors)
         if not (math.isfinite(self.relocked_length) and self.relocked_length >= 0):
             raise ValueError(f"parameter 'relocked_length' = {self.relocked_length!r} m: give 0 (unchanged) or a length")
         self._plant_options = dict(modal_damping=self.modal_damping, pendulum_damping=self.pendulum_damping, arm=arm)

@@ -95,6 +95,11 @@ DEFAULT_ARM = ArmProperties(hub_inertia=0.0696419368995101, pad_mass=0.281913390
                             pad_inertia=0.01349611365082217)
 
 
+def scaled_arm(factors: dict[str, float], arm: ArmProperties = DEFAULT_ARM) -> ArmProperties:
+    """`arm` with each named property multiplied by its factor ({'bending_stiffness': 0.95}: EI -5 %)."""
+    return replace(arm, **{name: getattr(arm, name) * f for name, f in factors.items()})
+
+
 @dataclass(frozen=True)
 class ModalModel:
     """The beam and pad without the bob, truncated to its first `modes` modes (rigid rotation first).
