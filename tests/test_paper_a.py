@@ -14,7 +14,7 @@ from flexfmu import run_system
 from flexfmu.control.lqg import (Weights, closed_loop, delay_range, design, open_loop_pendulum_hz, pendulum_root,
                                  step_metrics)
 from flexfmu.reports.paper_a_lqg import FIRST_TUNING as BEFORE, SENSOR_NOISE
-from flexfmu.physics.flexible_arm import DEFAULT_ARM, TARGET_HZ, fit_arm, locked_frequencies
+from flexfmu.physics.flexible_arm import DEFAULT_ARM, TARGET_HZ, fit_arm, locked_frequencies, scaled_arm
 
 SYSTEMS = Path(__file__).parent.parent / "systems" / "paper_a"
 
@@ -138,6 +138,21 @@ def test_dynamic_design_leaves_at_most_0_6_mm_rms_of_payload_noise(hz):
     if hz in (1.5, 2.5):  # the first tuning let the hub-rate noise wander the payload by several mm
         d = design(length(hz), BEFORE)
         assert closed_loop(d, length(hz)).payload_noise_rms(d, SENSOR_NOISE)[2] > 0.005
+
+
+def test_less_torque_process_noise_trades_the_sensor_noise_against_an_arm_off_the_model():
+    # the estimator that trusts its torque model more passes less sensor noise to the payload and the
+    # pendulum, and loses the arm 5 % off the design model (report paper-a-lqg's trade-off table)
+    off = scaled_arm({"hub_inertia": 1.05, "bending_stiffness": 0.95, "pad_mass": 1.05})
+    hz = 2.5
+    ours, trusting = design(length(hz)), design(length(hz), Weights(torque_noise=0.005))
+    mine, theirs = closed_loop(ours, length(hz)), closed_loop(trusting, length(hz))
+    assert np.linalg.norm(theirs.payload_noise_rms(trusting, SENSOR_NOISE)) < \
+        0.95 * np.linalg.norm(mine.payload_noise_rms(ours, SENSOR_NOISE))
+    assert np.linalg.norm(theirs.pendulum_noise_rms(trusting, SENSOR_NOISE)) < \
+        0.9 * np.linalg.norm(mine.pendulum_noise_rms(ours, SENSOR_NOISE))
+    assert np.max(closed_loop(ours, length(hz), arm=off).poles().real) < -0.15
+    assert np.max(closed_loop(trusting, length(hz), arm=off).poles().real) > 0
 
 
 def test_payload_noise_rms_agrees_with_a_simulated_loop():

@@ -12,7 +12,9 @@ import numpy as np
 
 from ..control.lqg import (Weights, closed_loop, delay_range, design, open_loop_pendulum_hz, pendulum_root,
                            step_metrics)
+from ..physics.flexible_arm import scaled_arm
 from ..plot import pyplot, save_figure
+from .paper_a_adaptive import OFF_MODEL
 
 SYSTEMS = Path(__file__).resolve().parent.parent.parent / "systems" / "paper_a"
 LOCUS_HZ = tuple(round(2.5 - 0.05 * i, 2) for i in range(31))  # 2.5 .. 1.0 Hz, then beyond for the margin
@@ -29,8 +31,13 @@ TRADE_OFF = {"before": FIRST_TUNING,
              "softer position (0.05 m)": Weights(dynamic_payload_position=0.05),
              "more pendulum weight (0.4 rad/s)": Weights(pendulum_rate=0.4),
              "less bob noise (0.01 N up to 2.0 Hz)": Weights(bob_force_noise=0.01),
-             "more bob noise (0.02 N up to 2.0 Hz)": Weights(bob_force_noise=0.02)}
+             "more bob noise (0.02 N up to 2.0 Hz)": Weights(bob_force_noise=0.02),
+             "less torque noise (0.015 N.m)": Weights(torque_noise=0.015),
+             "still less torque noise (0.005 N.m)": Weights(torque_noise=0.005)}
 TRADE_OFF_HZ = (1.5, 1.75, 2.0, 2.25, 2.5)
+# the arms of paper-a-adaptive's plants off the design model, as ArmProperties factors
+OFF_MODEL_ARMS = {name: {key.removeprefix("arm.").removesuffix("_factor"): f for key, f in change.items()}
+                  for name, change in OFF_MODEL.items()}
 # the estimator with the 30 ms delay in its model (ours) or without it, as the paper's, at its 5 Hz shaping and lower
 DELAY_OPTIONS = {"ours: delay in the estimator": Weights(),
                  "paper's: delay unmodelled, shaping 5 Hz": Weights(model_vision_delay=False),
@@ -190,10 +197,12 @@ def mismatch_table(weights: Weights = Weights()) -> dict[str, list[dict[str, flo
 
 def noise_trade_off() -> dict[str, dict[str, Any]]:
     """Per candidate weights: payload RMS from the sensor noise (worst over TRADE_OFF_HZ, and per sensor
-    there), the least pendulum-root damping, and the step's rise time, each design on its own plant."""
+    there), the least pendulum-root damping, and the step's rise time, each design on its own plant; and
+    the slowest closed-loop pole of each design on its pendulum with the arms off the design model
+    (OFF_MODEL_ARMS), worst over the designs."""
     rows = {}
     for name, w in TRADE_OFF.items():
-        per_hz = []
+        per_hz, off = [], []
         for hz in TRADE_OFF_HZ:
             d = design(length(hz), w)
             cl = closed_loop(d, length(hz))
@@ -201,11 +210,17 @@ def noise_trade_off() -> dict[str, dict[str, Any]]:
             per_hz.append({"hz": hz, "rms_mm": float(1000 * np.linalg.norm(rms)), "by_sensor_mm": (1000 * rms).tolist(),
                            "damping": _zeta(pendulum_root(cl, length(hz))),
                            "pendulum_rms_deg": math.degrees(float(np.linalg.norm(cl.pendulum_noise_rms(d, SENSOR_NOISE))))})
+            for arm, factors in OFF_MODEL_ARMS.items():
+                poles = closed_loop(d, length(hz), arm=scaled_arm(factors)).poles()
+                off.append({"hz": hz, "arm": arm, "max_real": float(np.max(poles.real))})
         y, _ = closed_loop(design(length(2.0), w), length(2.0)).step(0.1, 600)
         worst = max(per_hz, key=lambda x: x["rms_mm"])
+        slowest = max(off, key=lambda x: x["max_real"])
         rows[name] = {"per_hz": per_hz, "worst_rms_mm": worst["rms_mm"], "worst_hz": worst["hz"],
                       "worst_by_sensor_mm": worst["by_sensor_mm"], "least_damping": min(x["damping"] for x in per_hz),
-                      "rise_time": step_metrics(np.arange(600) / 60, y, 0.1)["rise_time"]}
+                      "rise_time": step_metrics(np.arange(600) / 60, y, 0.1)["rise_time"],
+                      "off_model": off, "off_model_max_real": slowest["max_real"],
+                      "off_model_worst": f"{slowest['arm']}, {slowest['hz']} Hz"}
     return rows
 
 
@@ -296,16 +311,19 @@ def markdown(data: dict[str, Any]) -> str:
            "Steady-state RMS payload position from the sensor noise of systems/paper_a (1 mm and 5 mrad of vision "
            "noise, 2 mrad/s on the hub rate), by a discrete Lyapunov equation of the closed loop, each design on its "
            f"own plant, over {', '.join(map(str, TRADE_OFF_HZ))} Hz; the least pendulum-root damping over the same; "
-           "the 2.0 Hz design's step rise time.", "",
+           "the 2.0 Hz design's step rise time; and the slowest closed-loop pole of the same designs on their "
+           "pendulums when the arm is off the design model as in `report paper-a-adaptive` (hub inertia +5 %, "
+           "beam EI -5 %, pad mass +5 %, all three), worst over designs and arms.", "",
            "| weights | worst RMS | at | position / orientation / hub rate there | least pendulum damping "
-           "| 2.5 Hz: RMS, damping, pendulum RMS | rise time |",
-           "|---|---|---|---|---|---|---|"]
+           "| 2.5 Hz: RMS, damping, pendulum RMS | rise time | arm off the model: slowest pole |",
+           "|---|---|---|---|---|---|---|---|"]
     for name, row in data["noise_trade_off"].items():
         short = row["per_hz"][-1]
         md.append(f"| {name} | {row['worst_rms_mm']:.2f} mm | {row['worst_hz']} Hz | "
                   + " / ".join(f"{x:.2f}" for x in row["worst_by_sensor_mm"])
                   + f" mm | {100 * row['least_damping']:.1f} % | {short['rms_mm']:.2f} mm, "
-                  f"{100 * short['damping']:.1f} %, {short['pendulum_rms_deg']:.2f} deg | {row['rise_time']:.2f} s |")
+                  f"{100 * short['damping']:.1f} %, {short['pendulum_rms_deg']:.2f} deg | {row['rise_time']:.2f} s | "
+                  f"{row['off_model_max_real']:+.4f} 1/s ({row['off_model_worst']}) |")
     md += ["", "The noise reaches the payload through the pendulum feedback: the noisy pendulum-rate estimate is "
            "torque noise, which the rigid body integrates into a slow wander. 'before' (a 0.15 m position weight, "
            "the hub rate weighed at its 2 mrad/s) let it grow; ours stiffens the position loop and sees the "
@@ -319,7 +337,15 @@ def markdown(data: dict[str, Any]) -> str:
            "own 5 mrad the orientation carried 0.71 of the 0.89 mm at 1.5 Hz; 'before' keeps the 5 mrad. The "
            "sensor noise also keeps the pendulum itself swinging: at 2.5 Hz by "
            f"{data['noise_trade_off']['ours']['per_hz'][-1]['pendulum_rms_deg']:.2f} deg RMS, nearly all from the vision "
-           "position, so that 5 deg is less than four of those.", ""]
+           "position, so that 5 deg is less than four of those.", "",
+           "Less process noise on the hub torque makes the estimator trust its torque model more: less of the "
+           "sensor noise reaches the payload and the pendulum (at 0.005 N.m "
+           f"{data['noise_trade_off']['still less torque noise (0.005 N.m)']['worst_rms_mm']:.2f} mm worst and "
+           f"{data['noise_trade_off']['still less torque noise (0.005 N.m)']['per_hz'][-1]['pendulum_rms_deg']:.2f} deg "
+           "at 2.5 Hz), but the designs then lose the arm that is 5 % off the design model (the last column: "
+           f"{data['noise_trade_off']['less torque noise (0.015 N.m)']['off_model_max_real']:+.4f} 1/s at 0.015 N.m, "
+           f"{data['noise_trade_off']['still less torque noise (0.005 N.m)']['off_model_max_real']:+.4f} 1/s at "
+           "0.005 N.m), on which `report paper-a-adaptive` runs them. Ours keep 0.05 N.m.", ""]
     md += ["## The 30 ms delay: in the estimator, or left to the frequency shaping", "",
            "The paper leaves the vision delay out of the estimator's model and relies on the control weighting that "
            "rises above 5 Hz. Ours models it (two samples). Each cell: the slowest closed-loop pole at the 30 ms "
