@@ -2,8 +2,9 @@
 window at 60 Hz of three outputs and one input, 30 block rows, order up to 20, noise scaling of the
 channels; and, for the trade-off, the earlier 20 rows and order up to 12: faster, but on recorded
 drop windows, 10 seeds x 5 pendulums, its identified frequency was 2.7-7.8 % low (median) where the
-defaults gave 0.3-1.6 %), and the adaptive drop system against real time (target >= 100x). The
-updates run with the BLAS threads an FMU gives its model (one by default, flexfmu/fmi/blas.py).
+defaults gave 0.3-1.6 %), and the adaptive drop system against real time (README's stepping target,
+30x; here with the system's start-up in the wall time). The updates run with the BLAS threads an
+FMU gives its model (one by default, flexfmu/fmi/blas.py).
 
 Run: python benchmarks/esprit_speed.py [--updates 200]
 """
@@ -63,7 +64,8 @@ def main() -> None:
     build_fmus()
     run_system(SYSTEM, stop_time=0.1)
     wall = best_wall(lambda: run_system(SYSTEM, stop_time=10.0), 3)  # the system's own stop time is 15 s
-    print(f"adaptive drop, 10 s simulated: {wall:.2f} s, {10 / wall:.1f}x real time (target >= 100x)")
+    print(f"adaptive drop, 10 s simulated: {wall:.2f} s with start-up, {10 / wall:.1f}x real time "
+          "(README's stepping target: 30x)")
 
 
 if __name__ == "__main__":
