@@ -515,6 +515,71 @@ def fig18_drop_and_slew(out: Path) -> tuple[str, dict[str, float]]:
                   "payload_error_end_mm": float(1000 * abs(r["arm.payload_position"][-1] - r["scenario.signal_1"][-1]))}
 
 
+# issue 15's "Done when" (paper A, Fig. 16): at most, over every seed of every pendulum from 1.5 to 2.5 Hz
+TARGETS = {"adaptation_delay": 1.5, "frequency_error_percent": 3.0, "pendulum_after_swap_deg": 5.0,
+           "payload_after_swap_mm": 2.0}
+
+
+def target_lines(data: dict[str, Any]) -> list[str]:
+    """The report's first table: each target of TARGETS and the re-adaptations, against the worst run
+    of ESPRIT and the supervisor and of the filter bank, told of the let-go or finding it."""
+    fb = data["filter_bank"]
+    # the worst over the five pendulums and those between them (the detected let-go ran on the five only)
+    cases = {"ESPRIT and the supervisor": [*data["frequencies"].values(), *data["between"].values()],
+             "filter bank, told of the let-go": [*fb["drop"].values(), *fb["between"].values()],
+             "filter bank, let-go detected": list(fb["detected"].values())}
+    labels = {"adaptation_delay": ("adaptation after the release", "s"),
+              "frequency_error_percent": ("identified frequency off by", "%"),
+              "pendulum_after_swap_deg": (f"pendulum from the swap + {AFTER_SWAP:g} s", "deg"),
+              "payload_after_swap_mm": (f"payload from the swap + {AFTER_SWAP:g} s", "mm")}
+
+    def verdict(value: float, bound: float) -> str:
+        return "met" if value <= bound else "missed"
+
+    lines = ["## Against the targets", "",
+             "The worst run of each, over every seed of the pendulums from 1.5 to 2.5 Hz in the tables below (the "
+             f"let-go detected: the five pendulums, {fb['seeds']} seeds), against issue 15's targets.", "",
+             "| target | " + " | ".join(cases) + " |", "|---|" + "---|" * len(cases)]
+    for name, bound in TARGETS.items():
+        label, unit = labels[name]
+        worst = [max(s[name]["worst"] for s in stats) for stats in cases.values()]
+        lines.append(f"| {label}: at most {bound:g} {unit} | "
+                     + " | ".join(f"{w:.2f} {unit}: {verdict(w, bound)}" for w in worst) + " |")
+    false = [data["disturbance"]["false_adaptations"]
+             + sum(1 for s in data["frequencies"].values() if s["readaptations"]["worst"] > 0),
+             fb["disturbance"]["adapted"], round(fb["detected_disturbance"]["false"]["worst"] * fb["seeds"])]
+    lines.append("| false adaptations: none | " + " | ".join(f"{n}: {'met' if n == 0 else 'missed'}" for n in false) + " |")
+
+    def again(s: dict) -> str:
+        delay, error = s["readaptation_delay"]["worst"], s["readapted_error_percent"]["worst"]
+        if not math.isfinite(delay):
+            return "not in every seed: missed"
+        return (f"{delay:.2f} s after the let-go, {error:.1f} % off: "
+                f"{verdict(error, TARGETS['frequency_error_percent'])}")
+
+    relock = data["relock"]
+    lines += [f"| identified again after re-locking, in every seed, within 3 % (worst delay, error) | "
+              f"{again(relock['told'])} | {again(relock['filter bank'])} | - |",
+              f"| identified again after a length change while held, the same | {again(data['readaptation'])} | "
+              f"{again(relock['filter bank, 1.6 Hz let go'])} | - |", "",
+              "The noise floor under these targets: with the right design from the start and no swap, the largest "
+              f"|payload| from the release + {2 + AFTER_SWAP:g} s is "
+              f"{max(r['payload_after_swap_mm']['worst'] for r in data['reference'].values()):.2f} mm in the worst "
+              f"seed (the payload table), and the sensor noise keeps the 2.5 Hz pendulum swinging at "
+              f"{pendulum_noise_deg(2.5):.2f} deg RMS (its design's closed loop, ClosedLoop.pendulum_noise_rms; "
+              "`report paper-a-lqg` has the trade-off).", ""]
+    return lines
+
+
+def pendulum_noise_deg(hz: float) -> float:
+    """RMS pendulum angle (deg) that the sensor noise leaves under the dynamic design of `hz`, on its plant."""
+    from ..control.lqg import closed_loop, design
+    from .paper_a_lqg import SENSOR_NOISE
+
+    d = design(length_of(hz))
+    return math.degrees(float(np.linalg.norm(closed_loop(d, length_of(hz)).pendulum_noise_rms(d, SENSOR_NOISE))))
+
+
 def markdown(data: dict[str, Any], table: list, quiet: dict, reference: dict, noise_free: dict, seeds: int,
              figures: list[str]) -> str:
     """report.md from the tables' data and the figures' names."""
@@ -534,7 +599,7 @@ def markdown(data: dict[str, Any], table: list, quiet: dict, reference: dict, no
           f"adaptive_disturbance over {seeds} seeds. Median (worst over seeds). Targets: adaptation at most 1.5 s "
           "after the release, identified frequency within 3 %, pendulum within 5 deg and payload within 2 mm from "
           f"the swap + {AFTER_SWAP:g} s (paper A, Fig. 16), no false adaptation. Sensor noise: vision 1 mm and 5 mrad "
-          "at 60 Hz, 30 ms late; hub rate 2 mrad/s (systems/paper_a/*.ssv).", "",
+          "at 60 Hz, 30 ms late; hub rate 2 mrad/s (systems/paper_a/*.ssv).", "", *target_lines(data),
           "## Identification and the pendulum", "",
           "| pendulum | runs | detection | adaptation | frequency error | pendulum within 5 deg, after the swap | "
           f"largest pendulum angle from swap + {AFTER_SWAP:g} s |",
@@ -545,9 +610,10 @@ def markdown(data: dict[str, Any], table: list, quiet: dict, reference: dict, no
                   f"{cell(s['pendulum_after_swap_deg'], unit='deg')} |")
     md += ["", f"Between those pendulums ({data['off_model_seeds']} seeds each):", "",
            "| pendulum | adaptation | frequency error | pendulum within 5 deg, after the swap | "
-           f"payload from swap + {AFTER_SWAP:g} s |", "|---|---|---|---|---|"]
+           f"payload from swap + {AFTER_SWAP:g} s | largest pendulum angle from swap + {AFTER_SWAP:g} s |",
+           "|---|---|---|---|---|---|"]
     for f, s in data["between"].items():
-        md.append(f"| {f:.3f} Hz | {after_swap(s)} |")
+        md.append(f"| {f:.3f} Hz | {after_swap(s)} | {cell(s['pendulum_after_swap_deg'], unit='deg')} |")
     md += ["", "## The payload", "",
            f"Largest |payload position| from the swap + {AFTER_SWAP:g} s to the end, with and without sensor noise; "
            "the same for the dynamic design of the true pendulum known from the start (pendulum_release, released "
@@ -661,9 +727,10 @@ def markdown(data: dict[str, Any], table: list, quiet: dict, reference: dict, no
            "filter's innovations alarms, and the identification starts 3 samples before the alarm), "
            f"{fb['seeds']} seeds:", "",
            "| pendulum | adaptation | frequency error | pendulum within 5 deg, after the swap | "
-           f"payload from swap + {AFTER_SWAP:g} s |", "|---|---|---|---|---|"]
+           f"payload from swap + {AFTER_SWAP:g} s | largest pendulum angle from swap + {AFTER_SWAP:g} s |",
+           "|---|---|---|---|---|---|"]
     for f, st in fb["detected"].items():
-        md.append(f"| {f:.2f} Hz | {after_swap(st)} |")
+        md.append(f"| {f:.2f} Hz | {after_swap(st)} | {cell(st['pendulum_after_swap_deg'], unit='deg')} |")
     dd = fb["detected_disturbance"]
     esprit_push = data["disturbance"]["after_the_push"]
     md += ["", f"Its disturbance test: {'no' if dd['false']['worst'] == 0 else 'a'} false adaptation before the push "
