@@ -11,18 +11,15 @@ from typing import Any
 import numpy as np
 
 from ..plot import pyplot, save_figure
+from .paper_a_lqg import OFF_MODEL_ARMS, SENSOR_NOISE
 
 SYSTEMS = Path(__file__).resolve().parent.parent.parent / "systems" / "paper_a"
 FREQUENCIES = (1.5, 1.75, 2.0, 2.25, 2.5)
 RELEASE = 2.2
 STOP = 15.0  # s: long enough for the swap's transient to settle (systems/paper_a/adaptive_drop.ssd)
 AFTER_SWAP = 3.0  # s: paper A, Fig. 16, "three seconds later [after the swap] ... within two millimeters"
-# plants whose arm is off the design model (the fitted arm that the designs, eq. 13 and the swing correction use)
-OFF_MODEL = {"hub inertia +5 %": {"arm.hub_inertia_factor": 1.05},
-             "beam EI -5 %": {"arm.bending_stiffness_factor": 0.95},
-             "pad mass +5 %": {"arm.pad_mass_factor": 1.05},
-             "all three": {"arm.hub_inertia_factor": 1.05, "arm.bending_stiffness_factor": 0.95,
-                           "arm.pad_mass_factor": 1.05}}
+# plants whose arm is off the design model: paper-a-lqg's arms, as the PendulumArm's parameters
+OFF_MODEL = {name: {f"arm.{prop}_factor": f for prop, f in arm.items()} for name, arm in OFF_MODEL_ARMS.items()}
 OFF_MODEL_HZ = (1.5, 2.0, 2.5)
 BETWEEN_HZ = (1.625, 1.875, 2.125, 2.375)  # pendulums between FREQUENCIES (and between the bank's designs)
 # systems/paper_a/adaptive_length_change.ssd: 2.0 Hz dropped at 2.2 s, caught at 9 s, 1.6 Hz dropped at 10 s
@@ -574,7 +571,6 @@ def target_lines(data: dict[str, Any]) -> list[str]:
 def pendulum_noise_deg(hz: float) -> float:
     """RMS pendulum angle (deg) that the sensor noise leaves under the dynamic design of `hz`, on its plant."""
     from ..control.lqg import closed_loop, design
-    from .paper_a_lqg import SENSOR_NOISE
 
     d = design(length_of(hz))
     return math.degrees(float(np.linalg.norm(closed_loop(d, length_of(hz)).pendulum_noise_rms(d, SENSOR_NOISE))))

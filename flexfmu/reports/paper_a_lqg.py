@@ -14,7 +14,6 @@ from ..control.lqg import (Weights, closed_loop, delay_range, design, open_loop_
                            step_metrics)
 from ..physics.flexible_arm import scaled_arm
 from ..plot import pyplot, save_figure
-from .paper_a_adaptive import OFF_MODEL
 
 SYSTEMS = Path(__file__).resolve().parent.parent.parent / "systems" / "paper_a"
 LOCUS_HZ = tuple(round(2.5 - 0.05 * i, 2) for i in range(31))  # 2.5 .. 1.0 Hz, then beyond for the margin
@@ -35,9 +34,11 @@ TRADE_OFF = {"before": FIRST_TUNING,
              "less torque noise (0.015 N.m)": Weights(torque_noise=0.015),
              "still less torque noise (0.005 N.m)": Weights(torque_noise=0.005)}
 TRADE_OFF_HZ = (1.5, 1.75, 2.0, 2.25, 2.5)
-# the arms of paper-a-adaptive's plants off the design model, as ArmProperties factors
-OFF_MODEL_ARMS = {name: {key.removeprefix("arm.").removesuffix("_factor"): f for key, f in change.items()}
-                  for name, change in OFF_MODEL.items()}
+# arms off the design model (the fitted arm that the designs, eq. 13 and the swing correction use), as
+# ArmProperties factors; report paper-a-adaptive runs the adaptive systems on them (PendulumArm's *_factor)
+OFF_MODEL_ARMS = {"hub inertia +5 %": {"hub_inertia": 1.05}, "beam EI -5 %": {"bending_stiffness": 0.95},
+                  "pad mass +5 %": {"pad_mass": 1.05},
+                  "all three": {"hub_inertia": 1.05, "bending_stiffness": 0.95, "pad_mass": 1.05}}
 # the estimator with the 30 ms delay in its model (ours) or without it, as the paper's, at its 5 Hz shaping and lower
 DELAY_OPTIONS = {"ours: delay in the estimator": Weights(),
                  "paper's: delay unmodelled, shaping 5 Hz": Weights(model_vision_delay=False),
