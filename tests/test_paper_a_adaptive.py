@@ -162,9 +162,9 @@ def test_adaptive_report_over_frequencies_and_seeds(tmp_path, project_fmus):
     targets = text[text.index("## Against the targets"):text.index("## Identification and the pendulum")]
     adaptation = next(line for line in targets.splitlines() if line.startswith("| adaptation after the release"))
     _, esprit_cell, told_cell, detected_cell = adaptation.strip(" |").split(" | ")
-    assert told_cell == "1.30 s: met" and detected_cell.endswith(": met")
+    assert told_cell == "1.30 s: met" and detected_cell.endswith(": met") and esprit_cell.endswith(("met", "missed"))
     false = next(line for line in targets.splitlines() if line.startswith("| false adaptations"))
-    assert false.count("0: met") == 3
+    assert false.count(": met") == 3 and "0 in 1 disturbance runs" in false
     detected = fb["detected"].values()  # the let-go found in the data
     assert all(s["adaptation_delay"]["worst"] <= 1.5 and s["frequency_error_percent"]["worst"] < 3.0 for s in detected)
     assert fb["detected_disturbance"]["false"]["worst"] == 0 and fb["detected_disturbance"]["delay"]["worst"] < 1.5

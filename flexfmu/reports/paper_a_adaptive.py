@@ -542,10 +542,17 @@ def target_lines(data: dict[str, Any]) -> list[str]:
         worst = [max(s[name]["worst"] for s in stats) for stats in cases.values()]
         lines.append(f"| {label}: at most {bound:g} {unit} | "
                      + " | ".join(f"{w:.2f} {unit}: {verdict(w, bound)}" for w in worst) + " |")
-    false = [data["disturbance"]["false_adaptations"]
-             + sum(1 for s in data["frequencies"].values() if s["readaptations"]["worst"] > 0),
-             fb["disturbance"]["adapted"], round(fb["detected_disturbance"]["false"]["worst"] * fb["seeds"])]
-    lines.append("| false adaptations: none | " + " | ".join(f"{n}: {'met' if n == 0 else 'missed'}" for n in false) + " |")
+    dist = data["disturbance"]
+    second = sum(1 for s in data["frequencies"].values() if s["readaptations"]["worst"] > 0)
+    false = [(dist["false_adaptations"] + second,
+              f"{dist['false_adaptations']} in {dist['runs']} disturbance runs, a second adaptation at {second} of "
+              f"{len(data['frequencies'])} pendulums"),
+             (fb["disturbance"]["adapted"], f"{fb['disturbance']['adapted']} in {fb['disturbance']['runs']} disturbance runs"),
+             (fb["detected_disturbance"]["false"]["worst"],
+              f"{'none' if fb['detected_disturbance']['false']['worst'] == 0 else 'some'} before the push, "
+              f"{fb['seeds']} disturbance runs")]
+    lines.append("| false adaptations: none | " + " | ".join(f"{text}: {'met' if n == 0 else 'missed'}"
+                                                              for n, text in false) + " |")
 
     def again(s: dict) -> str:
         delay, error = s["readaptation_delay"]["worst"], s["readapted_error_percent"]["worst"]
