@@ -12,7 +12,6 @@ import numpy as np
 
 from ..control.lqg import (Weights, closed_loop, delay_range, design, open_loop_pendulum_hz, pendulum_root,
                            step_metrics)
-from ..physics.flexible_arm import scaled_arm
 from ..plot import pyplot, save_figure
 
 SYSTEMS = Path(__file__).resolve().parent.parent.parent / "systems" / "paper_a"
@@ -201,6 +200,8 @@ def noise_trade_off() -> dict[str, dict[str, Any]]:
     there), the least pendulum-root damping, and the step's rise time, each design on its own plant; and
     the slowest closed-loop pole of each design on its pendulum with the arms off the design model
     (OFF_MODEL_ARMS), worst over the designs."""
+    from ..physics.flexible_arm import scaled_arm  # scipy.linalg: not for paper-a-adaptive's sweep workers
+
     rows = {}
     for name, w in TRADE_OFF.items():
         per_hz, off = [], []
