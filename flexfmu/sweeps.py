@@ -333,8 +333,7 @@ def sweep(system: str | Path, grid: Grid | None = None, seeds: int | Sequence[in
             if (old is not None and old["status"] == "ok" and all(old.get(m) not in (None, "") for m in metric_names)
                     and _finished(out / "runs" / f"{run}.npz")):
                 rows[run] = {"run": run, "status": "ok", "seed": seed, "parameters": combo, "error": "",
-                             "metrics": {m: float(old[m]) if old.get(m) not in (None, "") else math.nan
-                                         for m in metric_names}}
+                             "metrics": {m: float(old[m]) for m in metric_names}}
             else:
                 rows[run] = {"run": run, "status": "pending", "seed": seed, "parameters": combo, "error": "", "metrics": {}}
                 todo.append(RunSpec(str(Path(system).resolve()), combo, seed, stop_time,
