@@ -38,8 +38,7 @@ def _identified_again(name: str, result: Any, event: float, true_hz: float) -> f
     after = after[after >= event]
     if name == "readaptation_delay":
         return float(after[0] - event) if len(after) else math.inf
-    est = float(result["supervisor.pendulum_length_estimate"][-1])
-    return float(100 * (hz_of(est) - true_hz) / true_hz) if len(after) else math.nan
+    return _error_percent(result, true_hz) if len(after) else math.nan
 
 
 @dataclass(frozen=True)
@@ -155,6 +154,24 @@ def hz_of(length: float) -> float:
     return math.sqrt(9.81 / length) / (2 * math.pi) if length > 0 else math.nan
 
 
+def _first_adaptation(result: Any) -> float:
+    """When the supervisor first adapted (inf: never)."""
+    adapted = result["supervisor.adapted"] > 0
+    return float(result.time[np.argmax(adapted)]) if adapted.any() else math.inf
+
+
+def _error_percent(result: Any, true_hz: float) -> float:
+    """The final pendulum estimate's frequency error (%) against `true_hz` (NaN: no pendulum estimated)."""
+    est = result["supervisor.pendulum_length_estimate"][-1]
+    return float(100 * (hz_of(est) - true_hz) / true_hz) if est > 0 else math.nan
+
+
+def _within_5_deg_after(result: Any, t_adapt: float) -> float:
+    """From the adaptation at `t_adapt` to the last time the pendulum is outside 5 deg (inf: no adaptation)."""
+    out = result.time[np.degrees(np.abs(result["arm.pendulum_angle"])) > 5]
+    return float(out[-1] - t_adapt) if len(out) and math.isfinite(t_adapt) else math.inf
+
+
 @dataclass(frozen=True)
 class DropMetric:
     """One number of an adaptive-drop run (see `names`)."""
@@ -168,24 +185,19 @@ class DropMetric:
         t = result.time
         after = t >= RELEASE
         detected = result[self.detection] > 0
-        adapted = result["supervisor.adapted"] > 0
-        t_adapt = t[np.argmax(adapted)] if adapted.any() else math.inf
+        t_adapt = _first_adaptation(result)
         if self.name == "detection_delay":
             return float(t[after][np.argmax(detected[after])] - RELEASE) if detected[after].any() else math.inf
         if self.name == "adaptation_delay":
             return float(t_adapt - RELEASE)
         if self.name == "adapted":
-            return float(adapted.any())
+            return float(math.isfinite(t_adapt))
         if self.name == "readaptations":  # false here: the pendulum never changes
             return float(max(result["supervisor.adaptations"][-1] - 1, 0))
         if self.name == "frequency_error_percent":
-            est = result["supervisor.pendulum_length_estimate"][-1]
-            true = float(params["arm.pendulum_length"])
-            return float(100 * (hz_of(est) - hz_of(true)) / hz_of(true)) if est > 0 else math.nan
+            return _error_percent(result, hz_of(float(params["arm.pendulum_length"])))
         if self.name == "within_5_deg_after_swap":
-            phi = np.degrees(np.abs(result["arm.pendulum_angle"]))
-            out = t[phi > 5]
-            return float(out[-1] - t_adapt) if len(out) and math.isfinite(t_adapt) else math.inf
+            return _within_5_deg_after(result, t_adapt)
         if self.name == "pendulum_after_swap_deg":
             if not math.isfinite(t_adapt):
                 return math.inf
@@ -266,15 +278,13 @@ class ImpulseMetric:
     names = ("false", "delay", "error_percent")
 
     def __call__(self, result: Any, params: dict[str, Any]) -> float:
-        adapted = result["supervisor.adapted"] > 0
-        first = result.time[np.argmax(adapted)] if adapted.any() else math.inf
+        first = _first_adaptation(result)
         if self.name == "false":
             return float(first < IMPULSE)
         if self.name == "delay":
             return float(first - IMPULSE)
         if self.name == "error_percent":
-            est = result["supervisor.pendulum_length_estimate"][-1]
-            return float(100 * (hz_of(est) - IMPULSE_HZ) / IMPULSE_HZ) if est > 0 else math.nan
+            return _error_percent(result, IMPULSE_HZ)
         raise ValueError(self.name)
 
 
@@ -338,17 +348,13 @@ class SlewMetric:
     names = ("adaptation_delay", "frequency_error_percent", "within_5_deg_after_swap", "payload_error_end_mm")
 
     def __call__(self, result: Any, params: dict[str, Any]) -> float:
-        t = result.time
-        adapted = result["supervisor.adapted"] > 0
-        t_adapt = t[np.argmax(adapted)] if adapted.any() else math.inf
+        t_adapt = _first_adaptation(result)
         if self.name == "adaptation_delay":
             return float(t_adapt - SLEW_RELEASE)
         if self.name == "frequency_error_percent":
-            est = result["supervisor.pendulum_length_estimate"][-1]
-            return float(100 * (hz_of(est) - SLEW_HZ) / SLEW_HZ) if est > 0 else math.nan
+            return _error_percent(result, SLEW_HZ)
         if self.name == "within_5_deg_after_swap":
-            out = t[np.degrees(np.abs(result["arm.pendulum_angle"])) > 5]
-            return float(out[-1] - t_adapt) if len(out) and math.isfinite(t_adapt) else math.inf
+            return _within_5_deg_after(result, t_adapt)
         if self.name == "payload_error_end_mm":
             return float(1000 * abs(result["arm.payload_position"][-1] - result["scenario.signal_1"][-1]))
         raise ValueError(self.name)
