@@ -23,18 +23,18 @@ import numpy as np
 
 from flexfmu import build_fmus, run_system
 from flexfmu.models import EspritIdentifier, FilterBankSupervisor, Supervisor
+from flexfmu.reports.paper_a_adaptive import RELEASE, SENSORS, hz_of, length_of
+from flexfmu.reports.paper_a_lqg import SENSOR_NOISE as NOISE
 
 SYSTEM = Path(__file__).resolve().parent.parent / "systems" / "paper_a" / "adaptive_drop.ssd"
-RELEASE = 2.2
 FREQUENCIES = (1.5, 1.625, 1.75, 1.875, 2.0, 2.125, 2.25, 2.375, 2.5)
-NOISE = np.array([0.001, 0.005, 0.002])  # systems/paper_a/*.ssv
-MEASURED = ["vision_position.measured_value", "vision_orientation.measured_value", "hub_rate_sensor.measured_value"]
-QUIET = {f"{s}.noise_std": 0.0 for s in ("vision_position", "vision_orientation", "hub_rate_sensor")}
+MEASURED = [f"{sensor}.measured_value" for sensor in SENSORS]
+QUIET = {f"{sensor}.noise_std": 0.0 for sensor in SENSORS}
 
 
 def record(hz: float, seed: int, quiet: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(times, measured outputs (samples, 3), hub torque) at the 60 Hz samples of a 6 s drop."""
-    params = {"arm.pendulum_length": 9.81 / (2 * math.pi * hz) ** 2, "supervisor.persistence": 100000,
+    params = {"arm.pendulum_length": length_of(hz), "supervisor.persistence": 100000,
               **(QUIET if quiet else {})}
     r = run_system(SYSTEM, stop_time=6.0, seed=seed, parameters=params, outputs=MEASURED + ["controller.hub_torque"])
     keep = np.abs(r.time * 60 - np.round(r.time * 60)) < 1e-6
@@ -54,7 +54,7 @@ def esprit(t: np.ndarray, y: np.ndarray) -> tuple[float, float]:
             setattr(supervisor, name, getattr(identifier, name))
         supervisor.step(t[k], 1 / 60)
         if supervisor.adapted:
-            return t[k] + 1 / 60 - RELEASE, math.sqrt(9.81 / supervisor.pendulum_length_estimate) / (2 * math.pi)
+            return t[k] + 1 / 60 - RELEASE, hz_of(supervisor.pendulum_length_estimate)
     return math.inf, math.nan
 
 
