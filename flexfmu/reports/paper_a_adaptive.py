@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from ..control.roots import length_of
 from ..plot import pyplot, save_figure
 from .paper_a_lqg import OFF_MODEL_ARMS, SENSOR_NOISE
 
@@ -144,10 +145,6 @@ def relock_runs(out: Path, seeds: int, workers: int | None) -> dict[str, dict[st
 OUTPUTS = ("arm.pendulum_angle", "arm.payload_position", "supervisor.adapted", "supervisor.pendulum_length_estimate",
            "supervisor.adaptations",
            "esprit.detected", "esprit.critical_frequency") + tuple(f"esprit.singular_value_{i}" for i in range(1, 7))
-
-
-def length_of(hz: float) -> float:
-    return 9.81 / (2 * math.pi * hz) ** 2
 
 
 def hz_of(length: float) -> float:

@@ -12,6 +12,7 @@ import numpy as np
 
 from ..control.lqg import (Weights, closed_loop, delay_range, design, open_loop_pendulum_hz, pendulum_root,
                            step_metrics)
+from ..control.roots import length_of as length
 from ..plot import pyplot, save_figure
 
 SYSTEMS = Path(__file__).resolve().parent.parent.parent / "systems" / "paper_a"
@@ -45,10 +46,6 @@ DELAY_OPTIONS = {"ours: delay in the estimator": Weights(),
                  "delay unmodelled, shaping 2 Hz": Weights(model_vision_delay=False, shaping_corner_hz=2.0),
                  "first tuning, delay unmodelled": replace(FIRST_TUNING, model_vision_delay=False)}
 DELAY_HZ = (None, 1.5, 2.0, 2.5)  # None: the rigid design on the locked plant
-
-
-def length(hz: float) -> float:
-    return 9.81 / (2 * math.pi * hz) ** 2
 
 
 def _zeta(s: complex) -> float:
