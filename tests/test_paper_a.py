@@ -323,3 +323,57 @@ def test_robust_selection_takes_the_design_at_or_just_above_the_estimated_freque
     c.design_selection = "closest"
     with pytest.raises(ValueError, match="design_selection.*'robust' or 'nearest'"):
         c.initialize(0.0)
+
+
+def _swap_on_a_swinging_pendulum(hz: float, handover_time: float, handover_ramp: float = 0.0) -> dict[str, float]:
+    """Plain models, no sensor noise: the pendulum free from 45 deg under the rigid design, the
+    dynamic design for it switched in 1.3 s later (as the filter bank does)."""
+    from flexfmu.models import LqgController, PendulumArm, Sensor
+    from flexfmu.models.pendulum_loop import PendulumLoop
+
+    length = 9.81 / (2 * math.pi * hz) ** 2
+    arm = PendulumArm()
+    arm.pendulum_length, arm.pendulum_locked = length, False
+    controller = LqgController()
+    controller.design_lengths, controller.design_selection = repr(length), "nearest"
+    controller.handover_time, controller.handover_ramp = handover_time, handover_ramp
+    sensors = [Sensor() for _ in range(3)]
+    for sensor, delay in zip(sensors, (0.03, 0.03, 0.0)):
+        sensor.sample_period, sensor.delay, sensor.noise_std = 1 / 60, delay, 0.0
+    loop = PendulumLoop(arm, *sensors, controller)
+    loop.initialize()
+    swap, t, payload, pendulum, estimate = 1.3, [], [], [], {}
+
+    def sample(now: float) -> None:
+        if now >= swap - 1e-9 and not controller.design_length:
+            controller.design_length = length
+            controller.update_outputs(now)
+            d = controller._bank[controller.active_design_length]
+            estimate["phi"] = controller._pending[1]["xhat"][d.coordinates.index("phi")]
+            estimate["true"] = arm.pendulum_angle
+        t.append(now)
+        payload.append(arm.payload_position)
+        pendulum.append(arm.pendulum_angle)
+
+    loop.run(swap + 6.0, sample)
+    t, payload = np.array(t), 1000 * np.abs(payload)
+    outside = t[np.degrees(np.abs(pendulum)) > 5]
+    return {"estimate_error_deg": math.degrees(abs(estimate["phi"] - estimate["true"])),
+            "swing_deg": math.degrees(abs(estimate["true"])), "throw_mm": payload[t < swap + 3].max(),
+            "after_mm": payload[t >= swap + 3].max(), "within_5_deg": outside[-1] - swap}
+
+
+def test_a_handover_gives_the_new_design_the_swing_and_the_payload_pays_for_it():
+    """handover_time: the new design's estimator replayed over the last 0.5 s finds much of the swing
+    that the carried estimate leaves at zero; the pendulum settles sooner and the payload from the
+    swap + 3 s is smaller, but the design acts at once on the swing and throws the payload further."""
+    carried, handed = _swap_on_a_swinging_pendulum(1.5, 0.0), _swap_on_a_swinging_pendulum(1.5, 0.5)
+    assert carried["swing_deg"] > 20  # still swinging hard 1.3 s after the release
+    # the carry starts the pendulum at zero: one measurement update at the switch moves it little
+    assert carried["estimate_error_deg"] > 0.9 * carried["swing_deg"]
+    assert handed["estimate_error_deg"] < 0.6 * carried["estimate_error_deg"]
+    assert handed["within_5_deg"] < carried["within_5_deg"] - 0.3
+    assert handed["after_mm"] < 0.6 * carried["after_mm"]
+    assert handed["throw_mm"] > 1.2 * carried["throw_mm"]
+    ramped = _swap_on_a_swinging_pendulum(1.5, 0.5, handover_ramp=1.0)  # the pendulum feedback rising over 1 s
+    assert ramped["throw_mm"] < 0.9 * handed["throw_mm"]

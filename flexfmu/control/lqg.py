@@ -105,6 +105,10 @@ class Design:
     Ar: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     Br: np.ndarray = field(default_factory=lambda: np.zeros((0, 1)))
     Cr: np.ndarray = field(default_factory=lambda: np.zeros((1, 0)))
+    # the Kalman filter's noise model and stationary prediction covariance (for a time-varying start)
+    W: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # process noise covariance, G Qn G'
+    V: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # measurement noise covariance, Rn
+    P: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
 
     def settled_reference(self, r: float) -> np.ndarray:
         """The prefilter's state at rest on the reference r (its output is then r)."""
@@ -252,7 +256,8 @@ def design(length: float | None, w: Weights = Weights(), T: float = SAMPLE_TIME)
     coordinates = [f"q{i}" for i in range(m)] + (["phi"] if free else [])
     coordinates += [f"d{c}" for c in coordinates]
     Ar, Br, Cr = reference_filter(w.reference_filter_hz if free else 0.0, T)
-    return Design(length, Ae, Be, Cm, np.asarray(L), np.asarray(K), Af, Bf, n, reference, coordinates, Ar, Br, Cr)
+    return Design(length, Ae, Be, Cm, np.asarray(L), np.asarray(K), Af, Bf, n, reference, coordinates, Ar, Br, Cr,
+                  (GQG + GQG.T) / 2, Rn, np.asarray(P))
 
 
 def reference_filter(natural_hz: float, T: float = SAMPLE_TIME) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -24,10 +24,21 @@ caught pendulum was held (systems/paper_a/adaptive_relock.ssd, 10 seeds; 3.5 mm 
 without), while at the first swap 0 and 0.3 s left the same payload from the swap + 3 s.
 `delay_in_estimator` false builds the bank as the paper did, without the vision delay in the Kalman
 filter's model.
+
+`handover_time` > 0 hands a switch to a dynamic design the pendulum's state instead of zero: the new
+design's estimator is started that long before the switch, on the old design's prediction then with
+the pendulum unknown (PENDULUM_UNKNOWN), and run as a time-varying Kalman filter over the
+measurements and torques recorded since (the issue's "candidate estimator in parallel"). The design
+then acts at once on the swing it finds; `handover_ramp` raises its pendulum feedback from zero over
+that many seconds. Both are off by default: on the filter bank's drops (report paper-a-adaptive,
+10 seeds of five pendulums) 0.5 s takes the payload from the swap + 3 s from 2.30 to 1.97 mm in the
+worst seed (at 1.5 Hz without noise from 1.13 to 0.42 mm), but the swap then throws the payload up
+to 50 mm in the 3 s after it, against 12 mm.
 """
 from __future__ import annotations
 
 import math
+from collections import deque
 
 import numpy as np
 
@@ -40,6 +51,9 @@ _FEED = ("payload_position_measured", "payload_orientation_measured", "hub_rate_
          "design_length")
 # sqrt(g/l) from 1.5 to 2.5 Hz in steps of 0.0625 Hz (at 0.125 Hz the worst seeds' pendulum, 2.25-2.5 Hz, still
 # swung at 6-7 deg 3 s after the swap: report paper-a-adaptive)
+# the pendulum's standard deviation at a handover's start (rad; the rate's is this times sqrt(g/l)): about the
+# 45 deg release, so the filter takes the swing from the data
+PENDULUM_UNKNOWN = 0.8
 DEFAULT_LENGTHS = ",".join(f"{9.81 / (2 * math.pi * (1.5 + 0.0625 * i)) ** 2:.5f}" for i in range(17))
 
 
@@ -86,6 +100,11 @@ class LqgController(Model):
                              "frequency_uncertainty about the estimate; 'nearest': the nearest length"),
         Variable("frequency_uncertainty", "parameter", 0.02, "",
                  "Relative error of the estimated pendulum frequency that 'robust' allows for"),
+        Variable("handover_time", "parameter", 0.0, "s",
+                 "At a switch to a dynamic design its estimator starts this long before it, the pendulum unknown "
+                 "(0: the estimate carries over, the pendulum at zero)"),
+        Variable("handover_ramp", "parameter", 0.0, "s",
+                 "After a switch to a dynamic design its pendulum feedback rises from zero over this (0: at once)"),
         Variable("delay_in_estimator", "parameter", True, "",
                  "The Kalman filter models the 30 ms vision delay; false: the paper's, without it"),
         Variable("payload_position_measured", "input", 0.0, "m", "Vision: payload position (delayed)"),
@@ -123,6 +142,12 @@ class LqgController(Model):
         self._xr = d.settled_reference(self.reference)  # reference prefilter (dynamic designs)
         self._bump = 0.0
         self._pending = None
+        if not self.handover_time >= 0 or not self.handover_ramp >= 0:
+            raise ValueError(f"parameters 'handover_time' = {self.handover_time!r} s and 'handover_ramp' = "
+                             f"{self.handover_ramp!r} s: give 0 (off) or more")
+        # (prediction, measurements, torque, design) of the last handover_time: what a handover replays
+        self._history: deque = deque(maxlen=int(round(self.handover_time / SAMPLE_TIME)))
+        self._since_switch = math.inf  # s since the last switch
         self.update_outputs(start_time)
 
     def _select(self, length: float) -> float:
@@ -151,10 +176,15 @@ class LqgController(Model):
         y[new.n_plant:] = x[old.n_plant:]  # the vision delay line
         return y
 
-    def _torque(self, d, xhat: np.ndarray, xr: np.ndarray) -> float:
+    def _torque(self, d, xhat: np.ndarray, xr: np.ndarray, since: float = math.inf) -> float:
         Kx, Kf = d.K[0, :d.n_plant], d.K[0, d.n_plant:]
         r = float(d.Cr[0] @ xr) if len(xr) else self.reference
-        return float(-Kx @ (xhat[:d.n_plant] - d.reference * r) - Kf @ self._xf)
+        e = xhat[:d.n_plant] - d.reference * r
+        if d.length and self.handover_ramp > 0 and since < self.handover_ramp:
+            e = e.copy()
+            for name in ("phi", "dphi"):
+                e[d.coordinates.index(name)] *= since / self.handover_ramp
+        return float(-Kx @ e - Kf @ self._xf)
 
     def _compute(self) -> dict:
         y = np.array([self.payload_position_measured, self.payload_orientation_measured, self.hub_rate_measured])
@@ -165,16 +195,42 @@ class LqgController(Model):
             xhat_old = xpred + d.L @ (y - d.Cm @ xpred)
             before = self._torque(d, xhat_old, xr) + bump
             new = self._bank[wanted]
-            xpred = self._carry(d, new, xpred)
             if new.Ar.shape != d.Ar.shape:
                 xr = new.settled_reference(self.reference)
-            d, active = new, wanted
-            xhat = xpred + d.L @ (y - d.Cm @ xpred)
-            bump = before - self._torque(d, xhat, xr)
+            if wanted > 0 and self._history.maxlen and len(self._history) == self._history.maxlen \
+                    and all(h[3] == active for h in self._history):  # the whole history under the old design
+                xhat = self._handover(d, new, y)
+            else:
+                xpred = self._carry(d, new, xpred)
+                xhat = xpred + new.L @ (y - new.Cm @ xpred)
+            d, active, switched = new, wanted, True
+            bump = before - self._torque(d, xhat, xr, 0.0)
         else:
             xhat = xpred + d.L @ (y - d.Cm @ xpred)
-        u = self._torque(d, xhat, xr) + bump
-        return {"active": active, "xhat": xhat, "u": u, "bump": bump, "xr": xr}
+            switched = False
+        since = 0.0 if switched else self._since_switch
+        u = self._torque(d, xhat, xr, since) + bump
+        return {"active": active, "xhat": xhat, "u": u, "bump": bump, "xr": xr, "y": y, "switched": switched}
+
+    def _handover(self, old, new, y: np.ndarray) -> np.ndarray:
+        """The new design's estimate now, from a time-varying Kalman filter of its model started
+        `handover_time` ago on the old design's prediction then (the pendulum unknown), run over the
+        measurements and torques recorded since."""
+        x = self._carry(old, new, self._history[0][0])
+        P = new.P.copy()
+        pendulum = [new.coordinates.index("phi"), new.coordinates.index("dphi")]
+        P[pendulum, :] = 0.0
+        P[:, pendulum] = 0.0
+        P[pendulum, pendulum] = np.array([1.0, 9.81 / new.length]) * PENDULUM_UNKNOWN ** 2
+        C, V = new.Cm, new.V
+        for _, yk, uk, _ in self._history:
+            gain = P @ C.T @ np.linalg.inv(C @ P @ C.T + V)
+            xhat = x + gain @ (yk - C @ x)
+            P = P - gain @ C @ P
+            x = new.Ad @ xhat + new.Bd[:, 0] * uk
+            P = new.Ad @ P @ new.Ad.T + new.W
+        gain = P @ C.T @ np.linalg.inv(C @ P @ C.T + V)
+        return x + gain @ (y - C @ x)
 
     def update_outputs(self, time: float) -> None:
         key = (time, self.payload_position_measured, self.payload_orientation_measured, self.hub_rate_measured,
@@ -193,6 +249,9 @@ class LqgController(Model):
         now = self._pending[1]
         self._pending = None
         d = self._bank[now["active"]]
+        if self._history.maxlen:
+            self._history.append((self._xpred, now["y"], now["u"], self._active))
+        self._since_switch = SAMPLE_TIME if now["switched"] else self._since_switch + SAMPLE_TIME
         self._active = now["active"]
         self._xpred = d.Ad @ now["xhat"] + d.Bd[:, 0] * now["u"]
         self._xf = d.Af @ self._xf + d.Bf[:, 0] * now["u"]
