@@ -158,6 +158,11 @@ def test_adaptive_report_over_frequencies_and_seeds(tmp_path, project_fmus):
     assert all(s["adaptation_delay"]["worst"] == pytest.approx(1.3, abs=0.02) for s in cases)
     assert all(s["frequency_error_percent"]["worst"] < 3.0 for s in cases)
     assert fb["slew"]["frequency_error_percent"]["worst"] < 3.0 and fb["disturbance"]["adapted"] == 0
+    # the estimate handed over at the swap: less left from the swap + 3 s, the payload thrown further first
+    carried, handed = fb["drop_noise_free"]["1.5"], fb["handover"]["handed over, 0.5 s"]["noise_free"]["1.5"]
+    assert handed["payload_after_swap_mm"]["median"] < 0.6 * carried["payload_after_swap_mm"]["median"]
+    assert handed["payload_swap_throw_mm"]["median"] > 1.2 * carried["payload_swap_throw_mm"]["median"]
+    assert "| carried over (the default) |" in text
     # the first table: every target against the worst run of each identifier, with its verdict
     targets = text[text.index("## Against the targets"):text.index("## Identification and the pendulum")]
     adaptation = next(line for line in targets.splitlines() if line.startswith("| adaptation after the release"))

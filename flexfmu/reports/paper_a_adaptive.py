@@ -176,7 +176,8 @@ class DropMetric:
     name: str
     detection: str = "esprit.detected"  # the signal whose first rise after the release is the detection
     names = ("detection_delay", "adaptation_delay", "frequency_error_percent", "within_5_deg_after_swap",
-             "pendulum_after_swap_deg", "payload_error_mm", "payload_after_swap_mm", "adapted", "readaptations")
+             "pendulum_after_swap_deg", "payload_error_mm", "payload_after_swap_mm", "payload_swap_throw_mm", "adapted",
+             "readaptations")
 
     def __call__(self, result: Any, params: dict[str, Any]) -> float:
         t = result.time
@@ -205,6 +206,11 @@ class DropMetric:
             if not math.isfinite(t_adapt):
                 return math.inf
             return float(1000 * np.max(np.abs(result["arm.payload_position"][t >= t_adapt + AFTER_SWAP])))
+        if self.name == "payload_swap_throw_mm":  # how far the swap throws the payload: in the AFTER_SWAP s after it
+            if not math.isfinite(t_adapt):
+                return math.inf
+            window = (t >= t_adapt) & (t < t_adapt + AFTER_SWAP)
+            return float(1000 * np.max(np.abs(result["arm.payload_position"][window])))
         raise ValueError(self.name)
 
 
@@ -303,7 +309,7 @@ def drop_and_disturbance_runs(out: Path, seeds: int, workers: int | None) -> tup
     return drops, quiet, dist
 
 
-def _drop_cases(out: Path, name: str, cases: dict[str, dict[str, Any]], seeds: int, workers: int | None,
+def drop_cases(out: Path, name: str, cases: dict[str, dict[str, Any]], seeds: int, workers: int | None,
                 system: str = "adaptive_drop.ssd", detection: str = "esprit.detected", outputs: tuple = OUTPUTS
                 ) -> dict[str, dict[str, dict[str, float]]]:
     """`system` (adaptive_drop) at each case's parameters (seeds each): median and worst of each
@@ -321,19 +327,23 @@ def off_model_runs(out: Path, seeds: int, workers: int | None) -> dict[str, dict
     """adaptive_drop on plants off the design model (OFF_MODEL x OFF_MODEL_HZ x seeds): DropMetric per case."""
     cases = {f"{name}@{f}": {"arm.pendulum_length": length_of(f), **change}
              for name, change in OFF_MODEL.items() for f in OFF_MODEL_HZ}
-    stats = _drop_cases(out, "off_model", cases, seeds, workers)
+    stats = drop_cases(out, "off_model", cases, seeds, workers)
     return {name: {f: stats[f"{name}@{f}"] for f in OFF_MODEL_HZ} for name in OFF_MODEL}
 
 
 def between_runs(out: Path, seeds: int, workers: int | None) -> dict[float, dict[str, dict[str, float]]]:
     """adaptive_drop for the pendulums between the report's (BETWEEN_HZ x seeds)."""
-    stats = _drop_cases(out, "between", {str(f): {"arm.pendulum_length": length_of(f)} for f in BETWEEN_HZ},
+    stats = drop_cases(out, "between", {str(f): {"arm.pendulum_length": length_of(f)} for f in BETWEEN_HZ},
                         seeds, workers)
     return {f: stats[str(f)] for f in BETWEEN_HZ}
 
 
 FILTER_BANK_OUTPUTS = ("arm.pendulum_angle", "arm.payload_position", "supervisor.adapted",
                        "supervisor.pendulum_length_estimate", "supervisor.adaptations", "supervisor.identifying")
+# the controller's handover options measured on the filter bank's drops (the default carries the estimate over)
+HANDOVERS = {"handed over, 0.5 s": {"controller.handover_time": 0.5},
+             "handed over, 0.5 s, pendulum feedback ramped over 0.5 s": {"controller.handover_time": 0.5,
+                                                                         "controller.handover_ramp": 0.5}}
 SLEW_RELEASE, SLEW_HZ = 1.0, 2.0  # adaptive_drop_slew.ssd: the 2.0 Hz pendulum let go at 1 s as the slew begins
 
 
@@ -364,7 +374,7 @@ def filter_bank_runs(out: Path, seeds: int, few: int, workers: int | None) -> di
     from ..sweeps import sweep
 
     def cases(name: str, points: dict[str, dict[str, Any]], n: int) -> dict[str, dict[str, dict[str, float]]]:
-        return _drop_cases(out, f"filter_bank_{name}", points, n, workers, "adaptive_drop_filter_bank.ssd",
+        return drop_cases(out, f"filter_bank_{name}", points, n, workers, "adaptive_drop_filter_bank.ssd",
                            "supervisor.identifying", FILTER_BANK_OUTPUTS)
 
     drops = cases("drop", {str(f): {"arm.pendulum_length": length_of(f)} for f in FREQUENCIES}, seeds)
@@ -387,6 +397,13 @@ def filter_bank_runs(out: Path, seeds: int, few: int, workers: int | None) -> di
     ok = [r for r in dist.rows if r["status"] == "ok"]
     # the let-go found in the data (let_go 'detected'): the drops, and the disturbance test, where a push
     # on the free pendulum is a let-go too
+    # the estimate handed over at the swap (LqgController handover_time, handover_ramp), with and without noise
+    handover = {label: {"noisy": cases(f"handover_{i}", {str(f): {"arm.pendulum_length": length_of(f), **change}
+                                                            for f in FREQUENCIES}, seeds),
+                        "noise_free": cases(f"handover_{i}_noise_free", {
+                            str(f): {"arm.pendulum_length": length_of(f), **change,
+                                     **{f"{sensor}.noise_std": 0.0 for sensor in SENSORS}} for f in FREQUENCIES}, 1)}
+                for i, (label, change) in enumerate(HANDOVERS.items())}
     detected = cases("detected_drop", {str(f): {"arm.pendulum_length": length_of(f), "supervisor.let_go": "detected"}
                                        for f in FREQUENCIES}, seeds)
     pushed = sweep(SYSTEMS / "adaptive_drop_filter_bank.ssd",
@@ -397,6 +414,8 @@ def filter_bank_runs(out: Path, seeds: int, few: int, workers: int | None) -> di
     return {"detected": {f: detected[str(f)] for f in FREQUENCIES},
             "detected_disturbance": _stats([r for r in pushed.rows if r["status"] == "ok"], ImpulseMetric.names),
             "drop": {f: drops[str(f)] for f in FREQUENCIES}, "drop_noise_free": {f: quiet[str(f)] for f in FREQUENCIES},
+            "handover": {label: {kind: {f: runs[str(f)] for f in FREQUENCIES} for kind, runs in by_kind.items()}
+                         for label, by_kind in handover.items()},
             "between": {f: between[str(f)] for f in BETWEEN_HZ},
             "off_model": {name: {f: off[f"{name}@{f}"] for f in OFF_MODEL_HZ} for name in OFF_MODEL},
             "slew": _stats([r for r in slew.rows if r["status"] == "ok"], SlewMetric.names),
@@ -721,6 +740,29 @@ def markdown(data: dict[str, Any], table: list, quiet: dict, reference: dict, no
     md += ["", f"Without sensor noise the payload from the swap + {AFTER_SWAP:g} s is {noise_free}: the swap comes "
            "earlier than ESPRIT's, on a swing as large, and the dynamic design's damping of it has not quite "
            f"settled {AFTER_SWAP:g} s later; the sensor noise adds the rest."]
+    handover = {"carried over (the default)": {"noisy": fb["drop"], "noise_free": fb["drop_noise_free"]},
+                **fb["handover"]}
+    md += ["", "The swap's transient against the estimate the new design starts from (flexfmu/models/lqg_controller.py): "
+           "carried over coordinate by coordinate, the pendulum at zero; or handed over, the new design's estimator "
+           "run over the last 0.5 s as a time-varying Kalman filter, the pendulum unknown at its start "
+           f"(`handover_time`), its pendulum feedback optionally rising from zero (`handover_ramp`). {fb['seeds']} "
+           "seeds; each cell the worst of the five pendulums (for 'within 5 deg' the largest median) and which.", "",
+           f"| estimate at the swap | payload from swap + {AFTER_SWAP:g} s | the same, no sensor noise | payload in the "
+           f"{AFTER_SWAP:g} s after the swap | the same, no sensor noise | pendulum within 5 deg, after the swap | "
+           f"largest pendulum angle from swap + {AFTER_SWAP:g} s |", "|---|---|---|---|---|---|---|"]
+
+    def worst(by_hz: dict, name: str, unit: str, stat: str = "worst") -> str:
+        """The largest `stat` over the pendulums, and which one."""
+        f = max(by_hz, key=lambda f: by_hz[f][name][stat])
+        return f"{by_hz[f][name][stat]:.2f} {unit} ({f:g} Hz)"
+
+    for label, h in handover.items():
+        noisy, quiet_runs = h["noisy"], h["noise_free"]
+        md.append(f"| {label} | {worst(noisy, 'payload_after_swap_mm', 'mm')} | "
+                  f"{worst(quiet_runs, 'payload_after_swap_mm', 'mm')} | {worst(noisy, 'payload_swap_throw_mm', 'mm')} | "
+                  f"{worst(quiet_runs, 'payload_swap_throw_mm', 'mm')} | "
+                  f"{worst(noisy, 'within_5_deg_after_swap', 's', 'median')} | "
+                  f"{worst(noisy, 'pendulum_after_swap_deg', 'deg')} |")
     sl = fb["slew"]
     md += ["", f"Fig. 18's drop during the 60 cm slew ({SLEW_HZ:g} Hz let go at {SLEW_RELEASE:g} s, {fb['few']} seeds): "
            f"adapted {cell(sl['adaptation_delay'])} after the let-go, {percent(sl['frequency_error_percent'])} off; "
