@@ -368,9 +368,9 @@ class SlewMetric:
 
 
 def filter_bank_runs(out: Path, seeds: int, few: int, workers: int | None) -> dict[str, Any]:
-    """adaptive_drop_filter_bank.ssd: the drops over FREQUENCIES (`seeds` each), and `few` seeds each
-    of the pendulums between them, the plants off the design model and the drop during a slew;
-    the disturbance test over `seeds`."""
+    """adaptive_drop_filter_bank.ssd: the drops over FREQUENCIES and BETWEEN_HZ (`seeds` each), and `few`
+    seeds each of the plants off the design model and of the drop during a slew; the disturbance test
+    over `seeds`."""
     from ..sweeps import sweep
 
     def cases(name: str, points: dict[str, dict[str, Any]], n: int) -> dict[str, dict[str, dict[str, float]]]:
@@ -381,7 +381,7 @@ def filter_bank_runs(out: Path, seeds: int, few: int, workers: int | None) -> di
     quiet = cases("drop_noise_free", {str(f): {"arm.pendulum_length": length_of(f),
                                                **{f"{sensor}.noise_std": 0.0 for sensor in SENSORS}}
                                       for f in FREQUENCIES}, 1)
-    between = cases("between", {str(f): {"arm.pendulum_length": length_of(f)} for f in BETWEEN_HZ}, few)
+    between = cases("between", {str(f): {"arm.pendulum_length": length_of(f)} for f in BETWEEN_HZ}, seeds)
     off = cases("off_model", {f"{name}@{f}": {"arm.pendulum_length": length_of(f), **change}
                               for name, change in OFF_MODEL.items() for f in OFF_MODEL_HZ}, few)
     # the experiments of adaptive_drop_slew.ssd and adaptive_disturbance.ssd on the filter bank's system
@@ -633,7 +633,7 @@ def markdown(data: dict[str, Any], table: list, quiet: dict, reference: dict, no
         md.append(f"| {f:.2f} Hz | {n} | {cell(s['detection_delay'])} | {cell(s['adaptation_delay'])} | "
                   f"{percent(s['frequency_error_percent'])} | {cell(s['within_5_deg_after_swap'])} | "
                   f"{cell(s['pendulum_after_swap_deg'], unit='deg')} |")
-    md += ["", f"Between those pendulums ({data['off_model_seeds']} seeds each):", "",
+    md += ["", f"Between those pendulums ({seeds} seeds each):", "",
            "| pendulum | adaptation | frequency error | pendulum within 5 deg, after the swap | "
            f"payload from swap + {AFTER_SWAP:g} s | largest pendulum angle from swap + {AFTER_SWAP:g} s |",
            "|---|---|---|---|---|---|"]
@@ -726,7 +726,7 @@ def markdown(data: dict[str, Any], table: list, quiet: dict, reference: dict, no
            "from 1.2 to 2.8 Hz, on the measured outputs and the commanded hub torque, with every state unknown at "
            "the start; 1.3 s later the least prediction error gives the swing's frequency, corrected for its "
            "amplitude as above. Adaptation is therefore 1.3 s after the release by construction; the columns show "
-           f"what it identifies then ({fb['seeds']} seeds for the five pendulums; {fb['few']} seeds for the others, "
+           f"what it identifies then ({fb['seeds']} seeds for the five pendulums and those between; {fb['few']} for "
            "the off-model plants and the slew).", "",
            "| case | pendulum | adaptation | frequency error | pendulum within 5 deg, after the swap | "
            f"payload from swap + {AFTER_SWAP:g} s | largest pendulum angle from swap + {AFTER_SWAP:g} s |",
@@ -815,7 +815,7 @@ def report(out: Path, seeds: int = 10, workers: int | None = None) -> Path:
     fig18, slew = fig18_drop_and_slew(out)
     off_seeds = min(seeds, 3)
     off = off_model_runs(out, off_seeds, workers)
-    between = between_runs(out, off_seeds, workers)
+    between = between_runs(out, seeds, workers)  # the targets hold for every pendulum, over as many seeds
     readapt = readaptation_runs(out, seeds, workers)
     relock = relock_runs(out, seeds, workers)
     filter_bank = filter_bank_runs(out, seeds, off_seeds, workers)
