@@ -310,8 +310,8 @@ def drop_and_disturbance_runs(out: Path, seeds: int, workers: int | None) -> tup
 
 
 def drop_cases(out: Path, name: str, cases: dict[str, dict[str, Any]], seeds: int, workers: int | None,
-                system: str = "adaptive_drop.ssd", detection: str = "esprit.detected", outputs: tuple = OUTPUTS
-                ) -> dict[str, dict[str, dict[str, float]]]:
+               system: str = "adaptive_drop.ssd", detection: str = "esprit.detected", outputs: tuple = OUTPUTS
+               ) -> dict[str, dict[str, dict[str, float]]]:
     """`system` (adaptive_drop) at each case's parameters (seeds each): median and worst of each
     DropMetric per case."""
     from ..sweeps import sweep
@@ -334,7 +334,7 @@ def off_model_runs(out: Path, seeds: int, workers: int | None) -> dict[str, dict
 def between_runs(out: Path, seeds: int, workers: int | None) -> dict[float, dict[str, dict[str, float]]]:
     """adaptive_drop for the pendulums between the report's (BETWEEN_HZ x seeds)."""
     stats = drop_cases(out, "between", {str(f): {"arm.pendulum_length": length_of(f)} for f in BETWEEN_HZ},
-                        seeds, workers)
+                       seeds, workers)
     return {f: stats[str(f)] for f in BETWEEN_HZ}
 
 
@@ -375,7 +375,7 @@ def filter_bank_runs(out: Path, seeds: int, few: int, workers: int | None) -> di
 
     def cases(name: str, points: dict[str, dict[str, Any]], n: int) -> dict[str, dict[str, dict[str, float]]]:
         return drop_cases(out, f"filter_bank_{name}", points, n, workers, "adaptive_drop_filter_bank.ssd",
-                           "supervisor.identifying", FILTER_BANK_OUTPUTS)
+                          "supervisor.identifying", FILTER_BANK_OUTPUTS)
 
     drops = cases("drop", {str(f): {"arm.pendulum_length": length_of(f)} for f in FREQUENCIES}, seeds)
     quiet = cases("drop_noise_free", {str(f): {"arm.pendulum_length": length_of(f),
@@ -395,15 +395,15 @@ def filter_bank_runs(out: Path, seeds: int, few: int, workers: int | None) -> di
                  metrics={"adapted": DropMetric("adapted", "supervisor.identifying")},
                  outputs=FILTER_BANK_OUTPUTS, workers=workers, stop_time=STOP)
     ok = [r for r in dist.rows if r["status"] == "ok"]
+    # the estimate handed over at the swap (LqgController handover_time, handover_ramp), with and without noise
+    handover = {}
+    for i, (label, change) in enumerate(HANDOVERS.items()):
+        points = {str(f): {"arm.pendulum_length": length_of(f), **change} for f in FREQUENCIES}
+        noise_free = {key: {**point, **{f"{sensor}.noise_std": 0.0 for sensor in SENSORS}} for key, point in points.items()}
+        handover[label] = {"noisy": cases(f"handover_{i}", points, seeds),
+                           "noise_free": cases(f"handover_{i}_noise_free", noise_free, 1)}
     # the let-go found in the data (let_go 'detected'): the drops, and the disturbance test, where a push
     # on the free pendulum is a let-go too
-    # the estimate handed over at the swap (LqgController handover_time, handover_ramp), with and without noise
-    handover = {label: {"noisy": cases(f"handover_{i}", {str(f): {"arm.pendulum_length": length_of(f), **change}
-                                                            for f in FREQUENCIES}, seeds),
-                        "noise_free": cases(f"handover_{i}_noise_free", {
-                            str(f): {"arm.pendulum_length": length_of(f), **change,
-                                     **{f"{sensor}.noise_std": 0.0 for sensor in SENSORS}} for f in FREQUENCIES}, 1)}
-                for i, (label, change) in enumerate(HANDOVERS.items())}
     detected = cases("detected_drop", {str(f): {"arm.pendulum_length": length_of(f), "supervisor.let_go": "detected"}
                                        for f in FREQUENCIES}, seeds)
     pushed = sweep(SYSTEMS / "adaptive_drop_filter_bank.ssd",
