@@ -23,13 +23,12 @@ import numpy as np
 
 from flexfmu import build_fmus, run_system
 from flexfmu.models import EspritIdentifier, FilterBankSupervisor, Supervisor
-from flexfmu.reports.paper_a_adaptive import RELEASE, SENSORS, hz_of, length_of
+from flexfmu.reports.paper_a_adaptive import NOISE_FREE as QUIET, RELEASE, SENSORS, hz_of, length_of
 from flexfmu.reports.paper_a_lqg import SENSOR_NOISE as NOISE
 
 SYSTEM = Path(__file__).resolve().parent.parent / "systems" / "paper_a" / "adaptive_drop.ssd"
 FREQUENCIES = (1.5, 1.625, 1.75, 1.875, 2.0, 2.125, 2.25, 2.375, 2.5)
 MEASURED = [f"{sensor}.measured_value" for sensor in SENSORS]
-QUIET = {f"{sensor}.noise_std": 0.0 for sensor in SENSORS}
 
 
 def record(hz: float, seed: int, quiet: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

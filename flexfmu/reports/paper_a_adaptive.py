@@ -236,6 +236,7 @@ class ReferenceMetric:
 
 
 SENSORS = ("vision_position", "vision_orientation", "hub_rate_sensor")
+NOISE_FREE = {f"{sensor}.noise_std": 0.0 for sensor in SENSORS}  # the parameters of a run without sensor noise
 
 
 def reference_runs(out: Path, seeds: int, workers: int | None, noise: bool = True
@@ -246,7 +247,7 @@ def reference_runs(out: Path, seeds: int, workers: int | None, noise: bool = Tru
     frequencies (pendulum and design length vary together)."""
     from ..sweeps import sweep
 
-    quiet = {f"{sensor}.noise_std": 0.0 for sensor in SENSORS} if not noise else {}
+    quiet = NOISE_FREE if not noise else {}
     points = [{"arm.pendulum_length": length_of(f), "controller.design_length": length_of(f),
                "scenario.table": f"0 0 0; {RELEASE} 0 0; {RELEASE} 0 1", **quiet} for f in FREQUENCIES]
     runs = sweep(SYSTEMS / "pendulum_release.ssd", points, seeds if noise else 1,
@@ -378,8 +379,7 @@ def filter_bank_runs(out: Path, seeds: int, few: int, workers: int | None) -> di
                           "supervisor.identifying", FILTER_BANK_OUTPUTS)
 
     drops = cases("drop", {str(f): {"arm.pendulum_length": length_of(f)} for f in FREQUENCIES}, seeds)
-    quiet = cases("drop_noise_free", {str(f): {"arm.pendulum_length": length_of(f),
-                                               **{f"{sensor}.noise_std": 0.0 for sensor in SENSORS}}
+    quiet = cases("drop_noise_free", {str(f): {"arm.pendulum_length": length_of(f), **NOISE_FREE}
                                       for f in FREQUENCIES}, 1)
     between = cases("between", {str(f): {"arm.pendulum_length": length_of(f)} for f in BETWEEN_HZ}, seeds)
     off = cases("off_model", {f"{name}@{f}": {"arm.pendulum_length": length_of(f), **change}
@@ -399,7 +399,7 @@ def filter_bank_runs(out: Path, seeds: int, few: int, workers: int | None) -> di
     handover = {}
     for i, (label, change) in enumerate(HANDOVERS.items()):
         points = {str(f): {"arm.pendulum_length": length_of(f), **change} for f in FREQUENCIES}
-        noise_free = {key: {**point, **{f"{sensor}.noise_std": 0.0 for sensor in SENSORS}} for key, point in points.items()}
+        noise_free = {key: {**point, **NOISE_FREE} for key, point in points.items()}
         handover[label] = {"noisy": cases(f"handover_{i}", points, seeds),
                            "noise_free": cases(f"handover_{i}_noise_free", noise_free, 1)}
     # the let-go found in the data (let_go 'detected'): the drops, and the disturbance test, where a push
