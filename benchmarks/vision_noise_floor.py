@@ -25,11 +25,11 @@ import time
 from pathlib import Path
 
 from flexfmu import build_fmus
-from flexfmu.reports.paper_a_adaptive import (BETWEEN_HZ, FILTER_BANK_OUTPUTS, FREQUENCIES, TARGETS,
+from flexfmu.reports.paper_a_adaptive import (BETWEEN_HZ, FILTER_BANK_OUTPUTS, FREQUENCIES, OUTPUTS, TARGETS,
                                               drop_cases, length_of)
 
 IDENTIFIERS = {  # name: (system, the signal whose rise is the detection, outputs)
-    "ESPRIT and the supervisor": ("adaptive_drop.ssd", "esprit.detected", None),
+    "ESPRIT and the supervisor": ("adaptive_drop.ssd", "esprit.detected", OUTPUTS),
     "filter bank, told of the let-go": ("adaptive_drop_filter_bank.ssd", "supervisor.identifying", FILTER_BANK_OUTPUTS),
 }
 UNITS = {"adaptation_delay": "s", "frequency_error_percent": "%", "pendulum_after_swap_deg": "deg",
@@ -62,7 +62,7 @@ def main() -> None:
             cases = {str(f): {"arm.pendulum_length": length_of(f), "vision_position.noise_std": mm / 1000, **controller}
                      for f in pendulums}
             stats = drop_cases(args.out, f"{Path(system).stem}_{mm:g}mm_{args.handover:g}_{args.ramp:g}", cases,
-                               args.seeds, args.workers, system, detection, *((outputs,) if outputs else ()))
+                               args.seeds, args.workers, system, detection, outputs)
             cells = []
             for name, bound in TARGETS.items():
                 worst = max(s[name]["worst"] for s in stats.values())
