@@ -331,11 +331,11 @@ def _swap_on_a_swinging_pendulum(hz: float, handover_time: float, handover_ramp:
     from flexfmu.models import LqgController, PendulumArm, Sensor
     from flexfmu.models.pendulum_loop import PendulumLoop
 
-    length = 9.81 / (2 * math.pi * hz) ** 2
+    pendulum_length = length(hz)
     arm = PendulumArm()
-    arm.pendulum_length, arm.pendulum_locked = length, False
+    arm.pendulum_length, arm.pendulum_locked = pendulum_length, False
     controller = LqgController()
-    controller.design_lengths, controller.design_selection = repr(length), "nearest"
+    controller.design_lengths, controller.design_selection = repr(pendulum_length), "nearest"
     controller.handover_time, controller.handover_ramp = handover_time, handover_ramp
     sensors = [Sensor() for _ in range(3)]
     for sensor, delay in zip(sensors, (0.03, 0.03, 0.0)):
@@ -346,7 +346,7 @@ def _swap_on_a_swinging_pendulum(hz: float, handover_time: float, handover_ramp:
 
     def sample(now: float) -> None:
         if now >= swap - 1e-9 and not controller.design_length:
-            controller.design_length = length
+            controller.design_length = pendulum_length
             controller.update_outputs(now)
             d = controller._bank[controller.active_design_length]
             estimate["phi"] = controller._pending[1]["xhat"][d.coordinates.index("phi")]
