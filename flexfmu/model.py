@@ -28,13 +28,15 @@ class Model:
 
     variables: ClassVar[tuple[Variable, ...]] = ()
     # The FMU's DefaultExperiment: how long a run shows what the model does, and the communication
-    # step the model is designed for (None: it takes any step). Tools that run an FMU with its
-    # defaults (fmpy.simulate_fmu, a container builder) read these.
+    # step the model is designed for (None: any step). Tools that run an FMU with its defaults
+    # (fmpy.simulate_fmu, a container builder) read these.
     default_stop_time: ClassVar[float] = 1.0
     fixed_step: ClassVar[float | None] = None
-    # False: the model takes no other step than `fixed_step` (it raises): the FMU declares
-    # canHandleVariableCommunicationStepSize="false", and a master ends a run on that step's grid.
-    variable_step: ClassVar[bool] = True
+    # A sampled model (a discrete-time controller or identifier) acts only at its sample instants
+    # start + k * sample_period(), and its `step` takes exactly one sample period. Its FMU still
+    # takes any communication step: it runs each sample instant the step contains, with the inputs
+    # held, and holds its outputs between sample instants (flexfmu/sampling.py).
+    sampled: ClassVar[bool] = False
     # Modules the model imports only on some parameter values (not on its defaults): a portable
     # FMU (flexfmu build --portable) bundles what a run on the defaults imports, and these.
     runtime_imports: ClassVar[tuple[str, ...]] = ()
@@ -59,6 +61,14 @@ class Model:
     def step(self, time: float, step_size: float) -> None:
         """Advance from `time` to `time + step_size` with the inputs held."""
         raise NotImplementedError
+
+    def sample_period(self) -> float:
+        """A sampled model's time between sample instants (s): its `sample_time` parameter where it
+        has one, else `fixed_step`."""
+        period = getattr(self, "sample_time", self.fixed_step)
+        if period is None:
+            raise TypeError(f"{type(self).__name__} is sampled but declares neither sample_time nor fixed_step")
+        return float(period)
 
     def get_state(self) -> dict[str, Any]:
         """A deep copy of everything this instance holds."""

@@ -11,6 +11,11 @@ from dataclasses import dataclass, field
 CAUSALITIES = ("parameter", "input", "output")
 TYPES = {float: "Real", int: "Integer", bool: "Boolean", str: "String"}
 
+# An FMU's resources file of start values that differ from its model's declared ones (written by
+# `flexfmu export --ssp` for a component's bound values: flexfmu/master/start_values.py), applied to
+# the model at instantiation (flexfmu/fmi/slave.py).
+START_VALUES_RESOURCE = "flexfmu_start_values.json"
+
 # SI base-unit exponents (kg, m, s, A, K, mol, cd, rad) of every unit a flexfmu model may declare.
 UNITS: dict[str, dict[str, int]] = {
     "": {},

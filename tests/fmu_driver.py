@@ -19,7 +19,8 @@ INTERESTING = {
     "PendulumArm": {"pendulum_locked": False, "release_angle": 0.5},
     "LqgController": {"design_lengths": "0.0621", "design_length": 0.0621},
     "EspritIdentifier": {"window": 36, "block_rows": 6, "update_every": 3},
-    "Supervisor": {"persistence": 45, "tolerance": 10.0},
+    # samples every 1/60 s whatever the step: adapts on its 6th detection, after the tests' first 40 steps of 2 ms
+    "Supervisor": {"persistence": 6, "tolerance": 10.0},
     # decides 60 samples after the start (free from the start), inside the tests' stepping
     "FilterBankSupervisor": {"decision_time": 1.0},
     # the Butterworth prefilter: scipy.signal, which a portable build bundles as a declared runtime import
@@ -32,7 +33,7 @@ INTERESTING = {
 # Real inputs left at their start values instead of following sin(7 t): a catch held above 0.5 would
 # keep the supervisor from ever adapting, and a release rising and falling would restart the filter bank.
 UNDRIVEN = {"Supervisor": ("pendulum_lock",), "FilterBankSupervisor": ("pendulum_lock", "pendulum_release")}
-# Communication steps for FMUs that accept only their own (the others take any).
+# The sample periods of the sampled FMUs, at which the tests step them (every FMU takes any step).
 STEP_SIZE = {"LqgController": 1 / 60, "EspritIdentifier": 1 / 60, "FilterBankSupervisor": 1 / 60,
              "TipController": 0.002}
 

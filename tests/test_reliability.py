@@ -221,8 +221,19 @@ def test_an_fmu_without_a_binary_for_this_platform_is_named(tmp_path, project_fm
             if not item.filename.startswith("binaries/linux64/"):
                 b.writestr(item, a.read(item))
     path = ssd.write(tmp_path / "s.ssd", [ssd.component("sensor", windows_only, "0.01")])
-    with pytest.raises(InputError, match=r"Sensor.fmu has no binary for this platform \(linux64\): it has win64"):
+    with pytest.raises(InputError, match=r"Sensor.fmu has no binary for this platform \(linux64\): it has none"):
         load_system(path)
+
+
+def test_our_fmus_ship_only_the_binaries_that_are_tested(project_fmus):
+    """pythonfmu packs its stock win64 binary (without our loader shim and its fixes); only the
+    linux64 binaries run in the tests, so only they ship."""
+    import zipfile
+
+    for name, fmu in project_fmus.items():
+        with zipfile.ZipFile(fmu) as z:
+            platforms = {n.split("/")[1] for n in z.namelist() if n.startswith("binaries/") and n.count("/") > 1}
+        assert platforms == {"linux64"}, name
 
 
 def test_an_ssp_archive_is_bounded_and_its_extraction_removed(tmp_path, project_fmus, monkeypatch):
@@ -261,14 +272,31 @@ def test_a_long_step_is_shortened_to_the_stop_time(tmp_path, project_fmus):
     assert list(r.time) == [0.0, 3.0] and r["ramp.signal_1"][-1] == pytest.approx(3.0)
 
 
-def test_a_stop_time_off_a_fixed_step_components_grid_is_refused(project_fmus):
-    from flexfmu import load_system
+def test_a_stop_time_off_a_fixed_step_fmus_grid_is_refused(tmp_path, project_fmus):
+    """Our sampled FMUs take any step (the controller's last, shortened step holds its output); an
+    FMU that declares canHandleVariableCommunicationStepSize false cannot end off its grid."""
+    import zipfile
+
+    from flexfmu import load_system, run_system
+    from flexfmu.master import ssd_writer as ssd
     from flexfmu.master.errors import InputError
 
+    r = run_system(PROJECT / "systems" / "paper_a" / "adaptive_drop.ssd", stop_time=0.101,
+                   outputs=["controller.hub_torque"])
+    assert r.time[-1] == 0.101 and r["controller.hub_torque"][-1] == r["controller.hub_torque"][-2]
+    fixed = tmp_path / "Scenario.fmu"
+    with zipfile.ZipFile(project_fmus["Scenario"]) as a, zipfile.ZipFile(fixed, "w") as b:
+        for item in a.infolist():
+            data = a.read(item)
+            if item.filename == "modelDescription.xml":
+                data = data.replace(b'canHandleVariableCommunicationStepSize="true"',
+                                    b'canHandleVariableCommunicationStepSize="false"')
+            b.writestr(item, data)
+    path = ssd.write(tmp_path / "s.ssd", [ssd.component("command", fixed, "1/60")], stop=1.0)
     with pytest.raises(InputError) as info:
-        load_system(PROJECT / "systems" / "paper_a" / "adaptive_drop.ssd", stop_time=3.001)
+        load_system(path, stop_time=3.001)
     text = str(info.value)
-    assert "Component 'controller'" in text and "canHandleVariableCommunicationStepSize=false" in text
+    assert "Component 'command'" in text and "canHandleVariableCommunicationStepSize=false" in text
     assert "such as 3 or 3.01666667 s" in text
 
 

@@ -10,6 +10,7 @@ shim), and the importer may still free the instance or restore a saved state.
 from __future__ import annotations
 
 import functools
+import json
 import os
 import operator
 import pickle
@@ -21,6 +22,8 @@ from pythonfmu.enums import Fmi2Status
 
 from .. import __version__
 from ..model import Model, StepDiscarded
+from ..variables import START_VALUES_RESOURCE
+from ..sampling import SampleClock
 from . import blas
 
 # pythonfmu 0.7.0's binary, to find the slave class, runs the FMU's entry module once more in the
@@ -69,6 +72,18 @@ class _Reported(Exception):
     """An exception of the model's code, already logged by `ModelSlave._report`."""
 
 
+class _Held:
+    """What a sampled model shows between its sample instants: the outputs of the last one, every
+    other variable as the model has it."""
+
+    def __init__(self, model: Model, outputs: dict[str, Any]) -> None:
+        self.__dict__.update(outputs)
+        self._model = model
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._model, name)
+
+
 _EMPTY = {"Real": 0.0, "Integer": 0, "Boolean": False, "String": ""}
 
 
@@ -112,10 +127,16 @@ class ModelSlave(Fmi2Slave):
         self.model = cls()
         if hasattr(self.model, "resource_dir"):
             self.model.resource_dir = self.resources
+        self._apply_start_values(cls)
         self._time = 0.0
         self._start_time = 0.0
         self._stale = True  # outputs do not yet reflect the latest inputs or time
         self._has_feedthrough = any(v.depends_on for v in cls.variables)
+        self._outputs = tuple(v.name for v in cls.variables if v.causality == "output")
+        # a sampled model: its sample instants, and the outputs it shows between them (None: the model's own)
+        self._clock: SampleClock | None = None
+        self._held: dict[str, Any] | None = None
+        self._warned_held = False
         for v in cls.variables:
             self.register_variable(self._fmi_variable(v), nested=False)
         # vr -> (name, is output) per FMI type, and per list of value references the importer asks
@@ -126,6 +147,17 @@ class ModelSlave(Fmi2Slave):
             self._by_type[type(var).__name__][vr] = (var.name, var.causality == Fmi2Causality.output)
         self._reads: dict[tuple[str, tuple[int, ...]], tuple[Any, bool, bool]] = {}
 
+    def _apply_start_values(self, cls: type[Model]) -> None:
+        """Start from the values of resources/START_VALUES_RESOURCE where the FMU has one: a copy of
+        this FMU made for one component of a system (flexfmu/master/start_values.py)."""
+        path = os.path.join(self.resources, START_VALUES_RESOURCE)
+        if not os.path.isfile(path):
+            return
+        with open(path, encoding="utf-8") as f:
+            values = json.load(f)
+        for name, value in values.items():
+            setattr(self.model, name, _CONVERT[cls.variable(name).type_name](value))
+
     def _fmi_variable(self, v: Any) -> Any:
         convert = _CONVERT[v.type_name]
         model = self.model
@@ -134,7 +166,7 @@ class ModelSlave(Fmi2Slave):
         if v.causality == "output":
             def getter(name: str = v.name) -> Any:
                 self._refresh()
-                return getattr(model, name)
+                return getattr(self._view(), name)
         else:
             def getter(name: str = v.name) -> Any:
                 return getattr(model, name)
@@ -164,6 +196,9 @@ class ModelSlave(Fmi2Slave):
                 self._reads[key] = plan
         return plan
 
+    def _view(self) -> Any:
+        return self.model if self._held is None else _Held(self.model, self._held)
+
     def _get(self, kind: str, vrs: list[int]) -> list[Any]:
         read, single, outputs = self._read_plan(kind, vrs)
         if read is None:
@@ -171,7 +206,8 @@ class ModelSlave(Fmi2Slave):
         if outputs and self._stale:
             self._refresh()
         convert = _CONVERT[kind]
-        return [convert(read(self.model))] if single else [convert(x) for x in read(self.model)]
+        view = self._view() if outputs else self.model
+        return [convert(read(view))] if single else [convert(x) for x in read(view)]
 
     def _set(self, kind: str, vrs: list[int], values: list[Any]) -> None:
         table, convert, model = self._by_type[kind], _CONVERT[kind], self.model
@@ -228,12 +264,18 @@ class ModelSlave(Fmi2Slave):
     @_fmi_call("fmi2ExitInitializationMode")
     def exit_initialization_mode(self) -> None:
         self._run("initialize", self.model.initialize, self._start_time)
+        if type(self).model_class.sampled:
+            self._run("initialize", self._start_clock)
         self._run("initialize", blas.limit)
         self._initializing = False
         self._stale = False
 
+    def _start_clock(self) -> None:
+        self._clock = SampleClock(self._start_time, self.model.sample_period())
+        self._held = None
+
     def _refresh(self) -> None:
-        if not self._stale:
+        if not self._stale or self._held is not None:  # between sample instants the outputs are held
             return
         if getattr(self, "_initializing", False):
             self._run("initialize", self.model.initialize, self._start_time)
@@ -243,6 +285,9 @@ class ModelSlave(Fmi2Slave):
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         try:
+            if self._clock is not None:
+                self._step_sampled(current_time, step_size)
+                return True
             self._time = current_time
             self._refresh()
             self.model.step(current_time, step_size)
@@ -257,6 +302,34 @@ class ModelSlave(Fmi2Slave):
         except Exception as exc:  # logged with status Error: the loader shim returns Error (pythonfmu Discard)
             self._report(exc, "do_step", current_time)
             return False
+
+    def _step_sampled(self, current_time: float, step_size: float) -> None:
+        """Run the sample instants of [current_time, current_time + step_size) with the inputs held
+        (flexfmu/sampling.py); the outputs are then the last instant's until the next one."""
+        clock = self._clock
+        assert clock is not None
+        due = clock.due(current_time, step_size)
+        if len(due) > 1 and not self._warned_held:
+            self._warned_held = True
+            self.log(f"{self.instance_name}: a step of {step_size:.6g} s spans {len(due)} samples of "
+                     f"{clock.period:.6g} s at t={current_time:.9g} s: each ran with the inputs held from the "
+                     "step's start (warned once)", Fmi2Status.warning)
+        outputs: dict[str, Any] = {}
+        for i, time in enumerate(due):
+            self._time = time
+            if self._held is not None or time != current_time:
+                self._held, self._stale = None, True  # a sample instant: outputs follow its inputs
+            self._refresh()
+            outputs = {name: getattr(self.model, name) for name in self._outputs}
+            one = step_size if len(due) == 1 and abs(step_size - clock.period) <= 1e-9 * clock.period \
+                else clock.period
+            self.model.step(time, one)
+            clock.next += 1
+        self._time = current_time + step_size
+        if clock.at_next(self._time):
+            self._held, self._stale = None, True
+        elif due:
+            self._held = outputs
 
     def _run(self, what: str, fn: Any, *args: Any) -> None:
         try:
@@ -274,7 +347,8 @@ class ModelSlave(Fmi2Slave):
     @_fmi_call("fmi2GetFMUstate", lambda: b"")
     def _get_fmu_state(self) -> bytes:  # type: ignore[override]
         slave = {"time": self._time, "start": self._start_time, "stale": self._stale,
-                 "initializing": getattr(self, "_initializing", False)}
+                 "initializing": getattr(self, "_initializing", False), "clock": self._clock,
+                 "held": self._held, "warned_held": self._warned_held}
         return pickle.dumps({"model": self.model.get_state(), "slave": slave}, protocol=4)
 
     @_fmi_call("fmi2SetFMUstate")
@@ -284,6 +358,7 @@ class ModelSlave(Fmi2Slave):
         s = data["slave"]
         self._time, self._start_time, self._stale, self._initializing = (
             s["time"], s["start"], s["stale"], s["initializing"])
+        self._clock, self._held, self._warned_held = s["clock"], s["held"], s["warned_held"]
 
     @staticmethod
     def _fmu_state_to_bytes(state: bytes) -> bytes:  # type: ignore[override]

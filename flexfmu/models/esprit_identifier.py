@@ -32,7 +32,7 @@ class EspritIdentifier(Model):
 
     default_stop_time = 5.0
     fixed_step = 1 / 60  # the sample time it is designed for
-    variable_step = False
+    sampled = True
     variables = (
         Variable("window", "parameter", 120, "", "Samples in the window (120: 2 s at 60 Hz)"),
         Variable("update_every", "parameter", 6, "", "Samples between updates (6: 10 Hz at 60 Hz)"),

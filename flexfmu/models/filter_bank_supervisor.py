@@ -44,7 +44,7 @@ class FilterBankSupervisor(Model):
 
     default_stop_time = 5.0
     fixed_step = 1 / 60
-    variable_step = False
+    sampled = True
     # the build stores the bank and the swing correction for the default parameters; others are
     # computed at start-up (the arm's modes, matrix exponentials, the calibration's rigid design)
     runtime_imports = ("control", "scipy.linalg")

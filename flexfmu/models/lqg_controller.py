@@ -86,7 +86,7 @@ class LqgController(Model):
 
     default_stop_time = 5.0
     fixed_step = SAMPLE_TIME  # the sample time it is designed for
-    variable_step = False
+    sampled = True
     # the build stores the designs for the default parameters; others are designed at start-up
     runtime_imports = ("control", "scipy.linalg")
     variables = (

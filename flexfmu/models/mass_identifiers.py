@@ -76,6 +76,7 @@ class AlgebraicMassIdentifier(Model):
 
     default_stop_time = 2.0
     fixed_step = 0.002  # the sample time it is designed for
+    sampled = True
     variables = (
         *_COMMON,
         Variable("delta", "parameter", 0.015, "", "Convergence tolerance Δ on σ/|E| (eq. 18)"),
@@ -225,6 +226,7 @@ class LeastSquaresMassIdentifier(Model):
 
     default_stop_time = 2.0
     fixed_step = 0.002  # the sample time it is designed for
+    sampled = True
     runtime_imports = ("scipy.signal",)  # the Butterworth prefilter, at a cut-off the build did not store
     precompute_cases = ({"cutoff_frequency": 10.0},)  # the paper's filtered least squares (Figs 8-10)
     variables = (

@@ -41,6 +41,7 @@ class Supervisor(Model):
 
     default_stop_time = 5.0
     fixed_step = 1 / 60  # the identifier's sample time, at which it reads the detections
+    sampled = True
     # the build stores the designs for the default parameters; others are designed at start-up
     runtime_imports = ("control", "scipy.linalg")
     variables = (

@@ -40,7 +40,7 @@ class TipController(Model):
 
     default_stop_time = 2.0  # 1000 steps: fmpy's simulate_fmu steps at stepSize up to 1000 of them
     fixed_step = 0.002
-    variable_step = False
+    sampled = True
     runtime_imports = ("control",)  # a design for a mass the build did not store
     variables = (
         Variable("tip_mass", "parameter", 1.69, "kg", "Tip mass the controller is designed for at the start "

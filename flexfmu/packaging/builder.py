@@ -50,7 +50,7 @@ DEFAULT_OUT = PROJECT / "build" / "fmus"
 PORTABLE_OUT = PROJECT / "build" / "portable_fmus"
 SHIM = Path(__file__).resolve().parent / "shim.c"
 BUILD_FORMAT = 4  # bump when the pipeline changes what it writes
-RUNTIME_PARTS = ("__init__.py", "variables.py", "model.py", "integrate.py", "precompute.py", "models", "control",
+RUNTIME_PARTS = ("__init__.py", "variables.py", "model.py", "sampling.py", "integrate.py", "precompute.py", "models", "control",
                  "physics", "gateway", "fmi")
 RUNTIME_DEPENDENCIES = ("numpy", "scipy", "control")
 BUILD_FILE = "flexfmu_build.json"
@@ -331,8 +331,9 @@ def _build_one(definition: Definition, fmu: Path, shim_binary: Path, portable: b
                 data = src.read(item)
                 if item.filename == "modelDescription.xml":
                     data = model_description.complete(data, model_class.variables, description,
-                                                      model_class.default_stop_time, model_class.fixed_step,
-                                                      model_class.variable_step)
+                                                      model_class.default_stop_time, model_class.fixed_step)
+                elif item.filename.startswith("binaries/") and not item.filename.startswith("binaries/linux64/"):
+                    continue  # pythonfmu's stock binaries for other platforms: never run with our shim, untested
                 elif item.filename == f"binaries/linux64/{definition.name}.so":
                     dst.writestr(f"binaries/linux64/{REAL_BINARY}", elf_patch.patch_exit_finalizer(data))
                     data = shim_binary.read_bytes()

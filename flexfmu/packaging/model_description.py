@@ -16,12 +16,13 @@ _ORDER = ["ModelExchange", "CoSimulation", "UnitDefinitions", "TypeDefinitions",
 
 
 def complete(xml: bytes, variables: tuple[Variable, ...], description: str, stop_time: float = 1.0,
-             step_size: float | None = None, variable_step: bool = True) -> bytes:
+             step_size: float | None = None) -> bytes:
     """Return `xml` with units, descriptions, a DefaultExperiment (0 to `stop_time`, with the
-    `step_size` of a fixed-rate model), canHandleVariableCommunicationStepSize as the model says,
+    `step_size` of a sampled model: its sample period), canHandleVariableCommunicationStepSize
+    true (every model takes any step; a sampled one acts at its own sample instants inside it),
     and a correct ModelStructure."""
     root = ET.fromstring(xml)
-    root.find("CoSimulation").set("canHandleVariableCommunicationStepSize", "true" if variable_step else "false")
+    root.find("CoSimulation").set("canHandleVariableCommunicationStepSize", "true")
     for element in root.iter():  # drop pythonfmu's indentation; it is pretty-printed anew below
         element.text = element.text.strip() or None if element.text else None
         element.tail = None
