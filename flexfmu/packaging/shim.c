@@ -184,12 +184,41 @@ static void load_real(void) {
  * knows already (a Python host's) are left alone. */
 static __thread int thread_checked = 0;
 
+/* A kept thread state is never deleted, and that must not keep a Python host from exiting. When a
+ * host's main thread has not imported `threading` (a script that only drives a C++ master such as
+ * libcosim), the FMU's code imports it on the host's worker thread, and `threading` takes that
+ * thread for the main thread: it waits at exit (threading._shutdown) until that thread's state is
+ * deleted, which a kept state never is, and the process hangs. So `threading` is imported here,
+ * on the new thread state, and a main thread it finds to be this foreign thread is not waited for:
+ * like every thread a C library starts, which is what CPython intends for this case (bpo-1596321). */
+static const char *NOT_WAITED_FOR =
+    "import threading as t\n"
+    "locks = getattr(t, '_shutdown_locks', None)\n"
+    "if t._main_thread.ident == t.get_ident() and locks is not None:\n"
+    "    with t._shutdown_locks_lock:\n"
+    "        locks.discard(t._main_thread._tstate_lock)\n";
+
+static void not_waited_for(void) {
+    void *(*dict_new)(void) = (void *(*)(void))dlsym(RTLD_DEFAULT, "PyDict_New");
+    void *(*run)(const char *, int, void *, void *, void *) =
+        (void *(*)(const char *, int, void *, void *, void *))dlsym(RTLD_DEFAULT, "PyRun_StringFlags");
+    void (*decref)(void *) = (void (*)(void *))dlsym(RTLD_DEFAULT, "Py_DecRef");
+    void (*clear)(void) = (void (*)(void))dlsym(RTLD_DEFAULT, "PyErr_Clear");
+    if (!dict_new || !run || !decref || !clear) return;
+    void *globals = dict_new();
+    if (globals == NULL) { clear(); return; }
+    void *done = run(NOT_WAITED_FOR, 257 /* Py_file_input */, globals, globals, NULL);
+    if (done == NULL) clear(); else decref(done);
+    decref(globals);
+}
+
 static void keep_thread_state(void) {
     void *(*this_thread)(void) = (void *(*)(void))dlsym(RTLD_DEFAULT, "PyGILState_GetThisThreadState");
     int (*ensure)(void) = (int (*)(void))dlsym(RTLD_DEFAULT, "PyGILState_Ensure");
     void *(*save_thread)(void) = (void *(*)(void))dlsym(RTLD_DEFAULT, "PyEval_SaveThread");
     if (this_thread && ensure && save_thread && this_thread() == NULL) {
         ensure();
+        not_waited_for();
         save_thread();
     }
 }
