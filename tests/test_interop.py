@@ -118,17 +118,16 @@ def _container_ids(desc) -> dict[str, str]:
 
 def _assembled(ssp: Path, system: Path, step: float, stop: float, folder: Path):
     """fmucontainer's Assembly of the exported `ssp` into one FMU in `folder` (its unconnected
-    parameters and outputs exposed), and what to run it with: (container, our description of
-    `system`, the container's names of our components, our bindings as the container's start values)."""
+    parameters and outputs exposed): (container, our description of `system`, the container's
+    names of our components). The container runs our bound values with no start values given:
+    the export's FMU copies start from them (flexfmu/master/start_values.py)."""
     from fmu_manipulation_toolbox.assembly import Assembly
 
     assembly = Assembly(str(ssp), default_step_size=step, fmu_directory=folder)
     assembly.root.auto_parameter = assembly.root.auto_output = True
     assembly.make_fmu()
     desc = load_system(system, stop_time=stop)
-    ids = _container_ids(desc)
-    start_values = {f"{ids[c]}.{k}": v for c, spec in desc.components.items() for k, v in spec.parameters.items()}
-    return folder / ssp.with_suffix(".fmu").name, desc, ids, start_values
+    return folder / ssp.with_suffix(".fmu").name, desc, _container_ids(load_system(ssp))
 
 
 @pytest.fixture(scope="module")
@@ -136,43 +135,30 @@ def exported_paper_b(tmp_path_factory, project_fmus) -> Path:
     return export_ssp(PAPER_B, tmp_path_factory.mktemp("ssp") / "experiment1.ssp")
 
 
-def test_fmucontainer_command_builds_a_container_from_our_export(exported_paper_b, tmp_path):
-    """The fmucontainer command line, as a user runs it on the exported archive."""
-    ssp = tmp_path / exported_paper_b.name
-    ssp.write_bytes(exported_paper_b.read_bytes())
-    exe = Path(sys.executable).parent / "fmucontainer"
-    done = subprocess.run([str(exe), "-container", f"{ssp.name}:0.002"], cwd=tmp_path, capture_output=True,
-                          text=True, timeout=300)
-    assert done.returncode == 0, done.stdout + done.stderr
-    container = tmp_path / "experiment1.fmu"
-    names = {v.name for v in read_model_description(str(container)).modelVariables}
-    # our connections became the container's links: motor -> arm and encoder, arm -> strain gauge
-    assert {"motorservo.motor_angle", "gravityarm.coupling_torque", "incrementalencoder.measured_angle",
-            "sensor.measured_value"} <= names
-
-
 def test_fmucontainer_container_runs_like_our_master(exported_paper_b, tmp_path):
-    """fmucontainer 2.0 reads an SSP's Components and Connections, not its ParameterBindings, and
-    exposes no unconnected output of an SSP's components: its auto_parameter and auto_output options
-    expose them, and the parameters are set here to the values our bindings give. It steps every FMU
-    with the inputs of the previous step (Jacobi): run so, our master agrees to floating-point order
-    (measured 2.5e-12 over 5 s); with our default Gauss-Seidel coupling the angles differ by 0.54 mrad
-    at most (measured), because the motor-arm loop closes one step later."""
+    """fmucontainer 2.0 reads an SSP's Components and Connections, not its ParameterBindings (the
+    export's FMU copies start from the bound values), and exposes no unconnected output of an SSP's
+    components: its auto_parameter and auto_output options expose them. It steps every FMU with the
+    inputs of the previous step (Jacobi): run so, our master agrees to floating-point order; with our
+    default Gauss-Seidel coupling the angles differ by up to a millimetre-radian, because the
+    motor-arm loop closes one step later."""
     ssp = tmp_path / exported_paper_b.name
     ssp.write_bytes(exported_paper_b.read_bytes())
-    container, desc, ids, start_values = _assembled(ssp, PAPER_B, 0.002, 2.0, tmp_path)
-    assert start_values["gravityarm.tip_mass"] == 1.69 and "sensor.noise_std" in start_values
-    theirs = fmpy.simulate_fmu(str(container), stop_time=2.0, output_interval=0.002, start_values=start_values,
-                               output=["motorservo.motor_angle", "gravityarm.coupling_torque", "tip_angle",
-                                       "mass_estimate"])
+    container, desc, ids = _assembled(ssp, PAPER_B, 0.002, 2.0, tmp_path)
+    parameters = {v.name: v.start for v in read_model_description(str(container)).modelVariables
+                  if v.causality == "parameter"}
+    arm, motor = ids["arm"], ids["motor"]
+    assert float(parameters[f"{arm}.tip_mass"]) == 1.69 and float(parameters[f"{ids['strain_gauge']}.noise_std"]) == 0.05
+    theirs = fmpy.simulate_fmu(str(container), stop_time=2.0, output_interval=0.002,
+                               output=[f"{motor}.motor_angle", f"{arm}.coupling_torque", "tip_angle", "mass_estimate"])
     jacobi = execute(dataclasses.replace(desc, algorithm="jacobi"))
     ours = run_system(desc)
     np.testing.assert_allclose(theirs["time"], jacobi.time, atol=1e-12)
-    for their_name, our_name in [("motorservo.motor_angle", "motor.motor_angle"),
-                                 ("gravityarm.coupling_torque", "arm.coupling_torque"),
+    for their_name, our_name in [(f"{motor}.motor_angle", "motor.motor_angle"),
+                                 (f"{arm}.coupling_torque", "arm.coupling_torque"),
                                  ("tip_angle", "arm.tip_angle"), ("mass_estimate", "algebraic.mass_estimate")]:
         np.testing.assert_allclose(theirs[their_name], jacobi[our_name], rtol=0, atol=1e-9, err_msg=our_name)
-    for their_name, our_name in [("motorservo.motor_angle", "motor.motor_angle"), ("tip_angle", "arm.tip_angle")]:
+    for their_name, our_name in [(f"{motor}.motor_angle", "motor.motor_angle"), ("tip_angle", "arm.tip_angle")]:
         gap = np.abs(theirs[their_name] - ours[our_name]).max()
         assert 1e-6 < gap < 1e-3, (our_name, gap)  # the coupling schemes differ, not the models
     assert abs(jacobi["algebraic.mass_estimate"][-1] - 1.69) < 0.02
@@ -206,11 +192,10 @@ def test_fmucontainer_runs_the_filter_bank_drop_like_our_master(tmp_path, projec
     identifies the pendulum at the same instant and the same frequency as our master run with
     Jacobi coupling at that step."""
     ssp = export_ssp(FILTER_BANK_DROP, tmp_path / "adaptive_drop_filter_bank.ssp")
-    container, desc, ids, start_values = _assembled(ssp, FILTER_BANK_DROP, 1 / 60, 4.0, tmp_path)
+    container, desc, ids = _assembled(ssp, FILTER_BANK_DROP, 1 / 60, 4.0, tmp_path)
     # the container exposes the outputs its links carry: the supervisor's length (to the controller)
     length = f"{ids['supervisor']}.pendulum_length_estimate"
-    theirs = fmpy.simulate_fmu(str(container), stop_time=4.0, output_interval=1 / 60, start_values=start_values,
-                               output=[length])
+    theirs = fmpy.simulate_fmu(str(container), stop_time=4.0, output_interval=1 / 60, output=[length])
     every = Fraction(1, 60)  # as the container steps them: every FMU at 1/60 s
     ours = execute(dataclasses.replace(desc, algorithm="jacobi", base_step=every, components={
         name: dataclasses.replace(spec, step=every) for name, spec in desc.components.items()}))

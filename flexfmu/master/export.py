@@ -2,28 +2,44 @@
 
 The archive holds SystemStructure.ssd (the system's own description, its FMU and parameter-set
 sources rewritten to resources/, and every connector its connections, bindings and events use
-declared with kind, type and unit), the FMUs and the .ssv files under resources/. It is checked
-before it is written: our parser loads it, and fmpy.ssp.ssd.read_ssd reads it against the SSP schema.
+declared with kind, type and unit), the FMUs and the .ssv files under resources/. A component with
+bound values gets its own copy of its FMU, resources/MODEL_COMPONENT.fmu, whose start values are
+those values (flexfmu/master/start_values.py), so that tools that read no ParameterBindings run the
+same system; the bindings stay, for the tools that read them. It is checked before it is written:
+our parser loads it, and fmpy.ssp.ssd.read_ssd reads it against the SSP schema.
 """
 from __future__ import annotations
 
+import logging
 import os
+import re
+import tempfile
 import zipfile
 from pathlib import Path
 
 from lxml import etree
 
-from . import connectors
+from . import connectors, start_values
 from .errors import InputError, Problem
 from .ssp import NS, _resolve_source, load_system
+
+log = logging.getLogger(__name__)
 
 
 def export_ssp(system: str | Path, out: str | Path, portable: bool = False) -> Path:
     """Write OUT.ssp; with `portable`, this project's FMUs go in as portable builds."""
     system, out = Path(system), Path(out)
     desc = load_system(system)  # valid, and its FMUs built, before anything is written
+    for spec in desc.components.values():
+        for lost in start_values.lost_by_tools(spec):
+            log.warning("%s: %s", system, lost)
     tree = etree.parse(str(system))
     connectors.complete(tree, desc)
+    with tempfile.TemporaryDirectory(prefix="flexfmu_export_") as copies:
+        return _write(system, out, desc, tree, Path(copies), portable)
+
+
+def _write(system: Path, out: Path, desc, tree, copies: Path, portable: bool) -> Path:
     files: dict[Path, str] = {}  # source file -> name in the archive
 
     def archived(path: Path) -> str:
@@ -41,7 +57,17 @@ def export_ssp(system: str | Path, out: str | Path, portable: bool = False) -> P
             from ..packaging.builder import portable_counterpart
 
             source = portable_counterpart(source)
-        comp.set("source", archived(source))
+        spec = desc.components[comp.get("name")]
+        if spec.info.ours and spec.parameters:  # its own copy, starting from its bound values
+            # a file name of its own: fmucontainer tells embedded FMUs apart by file name alone
+            name = f"{source.stem}_{re.sub(r'[^A-Za-z0-9_.-]', '_', spec.name)}"
+            while f"resources/{name}.fmu" in files.values():
+                name += "_"
+            copy = start_values.write_copy(source, spec.parameters, copies / f"{name}.fmu")
+            files[copy] = f"resources/{name}.fmu"
+            comp.set("source", files[copy])
+        else:
+            comp.set("source", archived(source))
     for binding in tree.getroot().iter(f"{{{NS['ssd']}}}ParameterBinding"):
         if binding.get("source"):
             binding.set("source", archived(_resolve_source(binding.get("source"), system.parent)))
