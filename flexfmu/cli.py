@@ -5,6 +5,7 @@ import argparse
 import logging
 import sys
 import time
+from fractions import Fraction
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
@@ -112,7 +113,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
         print(f"{args.system}: declared {added} more connectors" if added else
               f"{args.system}: every connector it uses was declared already")
     desc = load_system(args.system, stop_time=args.stop_time, parameters=_parse_sets(args.set), seed=args.seed,
-                       max_ticks=None if args.force else MAX_TICKS)
+                       max_ticks=None if args.force else MAX_TICKS, step=args.step)
     for w in desc.warnings:
         print(f"warning: {w}")
     order = graph.feedthrough_order(desc.components, desc.connections)
@@ -134,7 +135,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     before_load = _since_process_start()
     desc = load_system(args.system, stop_time=args.stop_time, parameters=_parse_sets(args.set), seed=args.seed,
-                       max_ticks=None if args.force else MAX_TICKS)
+                       max_ticks=None if args.force else MAX_TICKS, step=args.step)
     for w in desc.warnings:
         logging.getLogger("flexfmu").warning(w)
     load = _since_process_start() - before_load
@@ -280,11 +281,11 @@ def cmd_export(args: argparse.Namespace) -> int:
     if args.ssp:
         from .master.export import export_ssp
 
-        print(f"wrote {export_ssp(args.system, args.ssp, portable=args.portable)}")
+        print(f"wrote {export_ssp(args.system, args.ssp, portable=args.portable, step=args.step)}")
     else:
         from .master.container_export import export_fmu
 
-        print(f"wrote {export_fmu(args.system, args.fmu, args.output or None, args.input or (), portable=args.portable)}")
+        print(f"wrote {export_fmu(args.system, args.fmu, args.output or None, args.input or (), portable=args.portable, step=args.step)}")
     return EXIT_OK
 
 
@@ -340,8 +341,25 @@ def _print_summary(summary, kinds: dict, finals: bool) -> None:
                                else f"not within ±{bound:g} by the end"))
 
 
+def _step(text: str) -> Fraction:
+    """An argparse type: a communication step in s, a decimal or a fraction such as 1/300."""
+    from .master.ssp import parse_step
+
+    try:
+        return parse_step(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(f"{e}: give a positive step in s, such as 0.002 or 1/300") from None
+
+
+def _step_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--step", type=_step, metavar="H",
+                   help="communication step (s, e.g. 0.002 or 1/300) of every component that no fx:Stepping, "
+                        "defaultStep or FMU DefaultExperiment stepSize gives one")
+
+
 def _system_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("system", help="system description: an .ssd file or an .ssp archive")
+    _step_argument(p)
     p.add_argument("--stop-time", type=float, help="stop time (s), overriding the DefaultExperiment")
     p.add_argument("--set", action="append", default=[], metavar="COMPONENT.VARIABLE=VALUE",
                    help="set a parameter or an unconnected input (repeatable)")
@@ -422,6 +440,7 @@ def make_parser() -> argparse.ArgumentParser:
 
     p = add("export", help="export a system for other tools")
     p.add_argument("system", help="system description (.ssd)")
+    _step_argument(p)
     target = p.add_mutually_exclusive_group(required=True)
     target.add_argument("--ssp", type=Path, help="write an SSP 1.0 archive with its FMUs and parameter sets")
     target.add_argument("--fmu", type=Path, help="write the whole system as one FMI 2.0 co-simulation FMU "

@@ -150,3 +150,72 @@ def test_third_party_fmu_needs_no_flexfmu_annotation(tmp_path, project_fmus, for
         np.testing.assert_array_equal(original[name], theirs[name][rows], err_msg=name)
     np.testing.assert_array_equal(theirs["foreign.measured_value"], 2 * theirs["command.signal_1"])
     assert np.ptp(theirs["foreign.measured_value"]) > 0.5
+
+
+# -- a standard-only system whose FMU declares no step: --step ---------------------------------------------
+def _standard_only(tmp_path: Path, fmu: Path) -> Path:
+    """One foreign FMU with no DefaultExperiment stepSize, in an SSD with no flexfmu annotation."""
+    path = tmp_path / "alone.ssd"
+    path.write_text(ssd.HEAD.format(name="alone") + f"""    <ssd:Elements>
+      <ssd:Component name="sensor" source="{fmu}">
+        <ssd:Connectors><ssd:Connector name="measured_value" kind="output"><ssc:Real/></ssd:Connector></ssd:Connectors>
+      </ssd:Component>
+    </ssd:Elements>
+  </ssd:System>
+  <ssd:DefaultExperiment startTime="0" stopTime="1.0"/>
+</ssd:SystemStructureDescription>
+""")
+    return path
+
+
+def test_a_system_that_names_no_step_runs_with_the_step_option(tmp_path, foreign_fmu, capsys):
+    from flexfmu.cli import main
+
+    path = _standard_only(tmp_path, foreign_fmu)
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "no communication step" in err and "Fix: run with --step H" in err
+    csv = tmp_path / "alone.csv"
+    assert main(["run", str(path), "--step", "1/100", "--output", str(csv)]) == 0
+    times = [float(line.split(",")[0]) for line in csv.read_text().splitlines()[1:] if not line.startswith("#")]
+    assert len(times) == 101 and times[1] == pytest.approx(0.01)
+
+
+@pytest.mark.parametrize("bad", ["inf", "nan", "0", "-0.01", "1/0", "fast"])
+def test_a_step_option_that_is_no_positive_finite_step_is_refused(tmp_path, foreign_fmu, capsys, bad):
+    from flexfmu.cli import main
+
+    with pytest.raises(SystemExit) as info:
+        main(["run", str(_standard_only(tmp_path, foreign_fmu)), f"--step={bad}"])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert "argument --step" in err and "give a positive step in s, such as 0.002 or 1/300" in err
+
+
+def test_an_export_with_the_step_option_writes_the_step_it_took(tmp_path, foreign_fmu):
+    from flexfmu import load_system
+    from flexfmu.master.export import export_ssp
+    from fractions import Fraction
+
+    archive = export_ssp(_standard_only(tmp_path, foreign_fmu), tmp_path / "alone.ssp", step=Fraction(1, 50))
+    assert load_system(archive).components["sensor"].step == Fraction(1, 50)  # no --step needed any more
+
+
+def test_an_export_names_each_bound_value_only_its_binding_carries(tmp_path, project_fmus, foreign_fmu, caplog):
+    """Our FMUs' copies in an export start from their bound values; a foreign FMU's code does not
+    read its XML's start values, so a tool that reads no ParameterBindings would run its defaults:
+    the export says so, parameter by parameter."""
+    import logging
+    import zipfile as zf
+
+    from flexfmu.master.export import export_ssp
+
+    with caplog.at_level(logging.WARNING, logger="flexfmu"):
+        archive = export_ssp(system(tmp_path, project_fmus, foreign_fmu, "mixed"), tmp_path / "mixed.ssp")
+    lost = [r.getMessage() for r in caplog.records if "was not built by flexfmu" in r.getMessage()]
+    assert any("vision.delay = 0.03: ForeignSensor.fmu was not built by flexfmu" in m for m in lost)
+    assert any("encoder.quantization = 0.01" in m for m in lost) and len(lost) == 5
+    assert "kept in the ParameterBinding only" in lost[0]
+    with zf.ZipFile(archive) as z:
+        names = set(z.namelist())
+    assert "resources/Scenario_command.fmu" in names and "resources/ForeignSensor.fmu" in names

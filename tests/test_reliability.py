@@ -362,3 +362,19 @@ def test_two_sweeps_into_one_folder_do_not_race(tmp_path, project_fmus):
     finally:
         proc.send_signal(signal.SIGTERM)
         proc.communicate(timeout=60)
+
+
+def test_components_whose_steps_share_no_useful_step_are_refused(tmp_path, project_fmus):
+    """1/60 s written as 0.0166667 beside 2 ms: their largest common step is 1e-7 s, 20 000 base steps
+    per 2 ms step; the error names the steps and the fix instead of running ten million ticks a second."""
+    from flexfmu import load_system
+    from flexfmu.master import ssd_writer as ssd
+    from flexfmu.master.errors import InputError
+
+    path = ssd.write(tmp_path / "s.ssd", [ssd.component("a", project_fmus["Scenario"], "0.0166667"),
+                                          ssd.component("b", project_fmus["Scenario"], "0.002")], stop=1.0)
+    with pytest.raises(InputError) as info:
+        load_system(path)
+    text = str(info.value)
+    assert "share no step coarser than 1e-07 s (b 1/500 s, a 166667/10000000 s)" in text
+    assert "fractions such as 1/60 and 1/300" in text

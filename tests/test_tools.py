@@ -209,3 +209,21 @@ def test_libcosim_runs_experiment1_and_its_process_exits(exported, tmp_path):
                  "filtered_least_squares.mass_estimate"):
         assert last[name] == pytest.approx(ours[name][-1], rel=1e-9, abs=1e-12), name
     assert took < 60, f"the libcosim script took {took:.1f} s"
+
+
+def test_a_copys_start_values_and_guid_are_its_own(project_fmus, tmp_path):
+    from fmpy import read_model_description
+
+    from flexfmu.master import start_values
+
+    copy = start_values.write_copy(project_fmus["Sensor"], {"noise_std": 0.05, "seed": 7, "sample_period": 1 / 60},
+                                   tmp_path / "Sensor_strain_gauge.fmu")
+    original, ours = (read_model_description(str(f)) for f in (project_fmus["Sensor"], copy))
+    starts = {v.name: v.start for v in ours.modelVariables}
+    assert (starts["noise_std"], starts["seed"], starts["sample_period"]) == ("0.05", "7", "0.016666666666666666")
+    assert ours.guid != original.guid
+    again = start_values.write_copy(project_fmus["Sensor"], {"noise_std": 0.05, "seed": 7, "sample_period": 1 / 60},
+                                    tmp_path / "again.fmu")
+    assert read_model_description(str(again)).guid == ours.guid  # derived, not random
+    result = fmpy.simulate_fmu(str(copy), stop_time=1.0, output_interval=1 / 60, start_values={"true_value": 1.0})
+    assert 0.03 < np.std(result["measured_value"]) < 0.07  # it starts from the copy's noise, not from none

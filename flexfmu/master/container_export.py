@@ -16,6 +16,7 @@ import shutil
 import tempfile
 import uuid
 import zipfile
+from fractions import Fraction
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
@@ -30,12 +31,12 @@ _BINARY = Path(fmpy.__file__).parent / "container_fmu" / "binaries" / "x86_64-li
 
 
 def export_fmu(system: str | Path, out: str | Path, outputs: list[str] | None = None,
-               inputs: list[str] = (), portable: bool = False) -> Path:
+               inputs: list[str] = (), portable: bool = False, step: Fraction | None = None) -> Path:
     """Write OUT.fmu; `outputs` ('component.variable') default to every Real output of the system;
     `inputs` are unconnected inputs of components, exposed as the container's inputs; with
     `portable`, this project's FMUs go in as portable builds."""
     system, out = Path(system), Path(out)
-    desc = load_system(system)
+    desc = load_system(system, step=step)
     problems = _single_rate_problems(desc, system)
     if problems:
         raise InputError(problems)

@@ -15,28 +15,50 @@ import os
 import re
 import tempfile
 import zipfile
+from fractions import Fraction
 from pathlib import Path
+from typing import Any
 
 from lxml import etree
 
 from . import connectors, start_values
 from .errors import InputError, Problem
-from .ssp import NS, _resolve_source, load_system
+from .ssp import NS, _annotation, _resolve_source, load_system
 
 log = logging.getLogger(__name__)
 
 
-def export_ssp(system: str | Path, out: str | Path, portable: bool = False) -> Path:
-    """Write OUT.ssp; with `portable`, this project's FMUs go in as portable builds."""
+def export_ssp(system: str | Path, out: str | Path, portable: bool = False, step: Fraction | None = None) -> Path:
+    """Write OUT.ssp; with `portable`, this project's FMUs go in as portable builds. `step` (the
+    CLI's --step) is written as the fx:Stepping of every component that had none to take."""
     system, out = Path(system), Path(out)
-    desc = load_system(system)  # valid, and its FMUs built, before anything is written
+    desc = load_system(system, step=step)  # valid, and its FMUs built, before anything is written
     for spec in desc.components.values():
         for lost in start_values.lost_by_tools(spec):
             log.warning("%s: %s", system, lost)
     tree = etree.parse(str(system))
     connectors.complete(tree, desc)
+    if step is not None:
+        _write_steps(tree, desc)
     with tempfile.TemporaryDirectory(prefix="flexfmu_export_") as copies:
         return _write(system, out, desc, tree, Path(copies), portable)
+
+
+def _write_steps(tree: Any, desc: Any) -> None:
+    """An fx:Stepping on each component whose step came from --step (no fx:Stepping, defaultStep or
+    DefaultExperiment stepSize gave it one), so that the archive configures the same steps."""
+    master = _annotation(tree.getroot().find("ssd:System", NS), "Master")
+    if master is not None and master.get("defaultStep"):
+        return
+    for comp in tree.getroot().iter(f"{{{NS['ssd']}}}Component"):
+        name = comp.get("name")
+        if _annotation(comp, "Stepping") is not None or desc.components[name].info.default_step:
+            continue
+        annotations = comp.find("ssd:Annotations", NS)
+        if annotations is None:
+            annotations = etree.SubElement(comp, f"{{{NS['ssd']}}}Annotations")
+        annotation = etree.SubElement(annotations, f"{{{NS['ssc']}}}Annotation", type="org.flexfmu")
+        etree.SubElement(annotation, f"{{{NS['fx']}}}Stepping", stepSize=str(desc.components[name].step))
 
 
 def _write(system: Path, out: Path, desc, tree, copies: Path, portable: bool) -> Path:

@@ -76,7 +76,10 @@ def parse_step(text: str) -> Fraction:
     """'0.002' or '1/60' -> an exact fraction of a second (a decimal to the nearest fraction with a
     denominator up to 10^9)."""
     text = text.strip()
-    exact = Fraction(text)
+    try:
+        exact = Fraction(text)
+    except (ValueError, ZeroDivisionError):
+        raise ValueError(f"step {text!r} is not a finite number of seconds") from None
     if exact <= 0:
         raise ValueError(f"step {text!r} must be positive")
     if exact < MIN_STEP:
@@ -293,10 +296,28 @@ def _component_step(el: etree._Element, name: str, info: FmuInfo, default_step: 
     return None
 
 
+MAX_TICKS_PER_STEP = 10 ** 4  # a component step of more base steps than this is a mistake, not a design
+
+
+def _shared_step(steps: dict[str, Fraction], components: dict[str, ComponentSpec], c: _Collector) -> Fraction:
+    """The largest step that divides every component's step, refused (a problem in `c`) when it
+    is far finer than all of them: steps such as 1/60 written as 0.0166667 share no useful step."""
+    base = Fraction(math.gcd(*(s.numerator for s in steps.values())), math.lcm(*(s.denominator for s in steps.values())))
+    finest = min(steps.values())
+    if finest / base > MAX_TICKS_PER_STEP:
+        shown = ", ".join(f"{n} {s} s" for n, s in sorted(steps.items(), key=lambda kv: kv[1]))
+        c.add(components[min(steps, key=steps.get)].where,
+              f"the components' steps share no step coarser than {float(base):.3g} s ({shown}): the fastest would "
+              f"take {float(finest / base):.3g} base steps per step",
+              "give steps that are whole multiples of one step (fractions such as 1/60 and 1/300 rather than rounded "
+              "decimals), or set baseStep in the system's <fx:Master/>")
+    return base
+
+
 def load_system(path: str | Path, *, stop_time: float | None = None,
                 parameters: Mapping[str, Any] | None = None, seed: int | None = None,
                 build: bool = True, check_connectors: bool = True,
-                max_ticks: int | None = MAX_TICKS) -> SystemDescription:
+                max_ticks: int | None = MAX_TICKS, step: Fraction | None = None) -> SystemDescription:
     """Read, check and return the system at `path`. Raises InputError listing every problem.
 
     `parameters` maps "component.variable" to a value for a parameter or an unconnected input;
@@ -304,7 +325,9 @@ def load_system(path: str | Path, *, stop_time: float | None = None,
     Nothing is instantiated; FMUs of this project that are missing or stale are built when `build`.
     `check_connectors=False` accepts connections and bindings to undeclared connectors (for the
     code that adds them, flexfmu.master.connectors). A run of more than WARN_TICKS base steps is
-    warned of, one of more than `max_ticks` refused (None: no bound; the CLI's --force).
+    warned of, one of more than `max_ticks` refused (None: no bound; the CLI's --force). `step`
+    (the CLI's --step) is the communication step of every component that no fx:Stepping, defaultStep
+    or DefaultExperiment stepSize gives one; without it they take the system's base step.
     """
     path = Path(path)
     c = _Collector(path)
@@ -395,15 +418,15 @@ def load_system(path: str | Path, *, stop_time: float | None = None,
             c.add(w, f"{source.name} has no binary for this platform ({PLATFORM}): it has "
                   f"{', '.join(info.platforms) or 'none'}", f"use a build of the FMU for {PLATFORM}")
             continue
-        step = _component_step(el, cname, info, default_step, c)
-        if step is False:
+        own_step = _component_step(el, cname, info, default_step, c)
+        if own_step is False:
             continue
-        if step is None:
+        if own_step is None:
             unstepped.append(cname)
         rejected.discard(cname)
         declared[cname] = checks.connectors(el, info, w, c, NS)
         raw_bindings[cname] = _bindings(el, base, c, f"{cname!r}")
-        components[cname] = ComponentSpec(cname, source, info, step or Fraction(0), {}, w)
+        components[cname] = ComponentSpec(cname, source, info, own_step or Fraction(0), {}, w)
 
     for name_, value, w in _bindings(system, base, c, "the system"):
         comp, _, var = name_.partition(".")
@@ -490,15 +513,21 @@ def load_system(path: str | Path, *, stop_time: float | None = None,
 
     # -- the step grid -----------------------------------------------------------------------------------
     steps = {n: s.step for n, s in components.items() if n not in unstepped}
+    if step is not None:
+        for n in unstepped:
+            log.info("%s: no fx:Stepping and no DefaultExperiment stepSize in %s: steps with --step %s s", n,
+                     components[n].source.name, step)
+            components[n] = replace(components[n], step=step)
+            steps[n] = step
+        unstepped = []
     if base_step is None and steps:
-        base_step = Fraction(math.gcd(*(s.numerator for s in steps.values())),
-                             math.lcm(*(s.denominator for s in steps.values())))
+        base_step = _shared_step(steps, components, c)
     for n in unstepped:
         if base_step is None:
             c.add(components[n].where, "no communication step: no fx:Stepping, no DefaultExperiment stepSize in "
                   "the FMU, and no other component or baseStep to take the system's base step from",
-                  "add <fx:Stepping stepSize=.../> to the component or baseStep/defaultStep to the system's "
-                  "<fx:Master/>")
+                  "run with --step H (a step in s, such as 0.002 or 1/60), or add <fx:Stepping stepSize=.../> to "
+                  "the component or baseStep/defaultStep to the system's <fx:Master/>")
             continue
         log.info("%s: no fx:Stepping and no DefaultExperiment stepSize in %s: steps with the system's base step "
                  "%s s (its fastest rate)", n, components[n].source.name, base_step)
