@@ -24,7 +24,9 @@ def test_ssp_export_reads_in_fmpy_and_runs_like_the_source(tmp_path, project_fmu
     out = export_ssp(PAPER_B, tmp_path / "e1.ssp")
     with zipfile.ZipFile(out) as z:
         names = set(z.namelist())
-    assert {"SystemStructure.ssd", "resources/GravityArm.fmu", "resources/encoder.ssv"} <= names
+    # a component with bound values gets its own copy of its FMU, starting from them (flexfmu/master/start_values.py)
+    assert {"SystemStructure.ssd", "resources/GravityArm_arm.fmu", "resources/MotorServo.fmu",
+            "resources/encoder.ssv"} <= names
     assert [e.name for e in read_ssd(str(out)).system.elements][:3] == ["trajectory", "motor", "arm"]
     a = run_system(out, stop_time=1.0, seed=3)
     b = run_system(PAPER_B, stop_time=1.0, seed=3)

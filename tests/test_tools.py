@@ -227,3 +227,23 @@ def test_a_copys_start_values_and_guid_are_its_own(project_fmus, tmp_path):
     assert read_model_description(str(again)).guid == ours.guid  # derived, not random
     result = fmpy.simulate_fmu(str(copy), stop_time=1.0, output_interval=1 / 60, start_values={"true_value": 1.0})
     assert 0.03 < np.std(result["measured_value"]) < 0.07  # it starts from the copy's noise, not from none
+
+
+def test_fmucontainer_command_line_container_runs_the_adaptive_drop(exported, tmp_path, project_fmus):
+    """Paper A's adaptive drop through fmucontainer's command line at 1/60 s, run by fmpy with its
+    defaults: the supervisor's length, which the container links to the controller, is scheduled at
+    our Jacobi run's instant and value."""
+    ssp = tmp_path / "adaptive_drop.ssp"
+    shutil.copy(exported["adaptive_drop"], ssp)
+    exe = Path(sys.executable).parent / "fmucontainer"
+    done = subprocess.run([str(exe), "-container", f"{ssp.name}:{1 / 60!r}"], cwd=tmp_path, capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr
+    theirs = fmpy.simulate_fmu(str(tmp_path / "adaptive_drop.fmu"), stop_time=5.0, output_interval=1 / 60,
+                               output=["supervisor.pendulum_length_estimate"])
+    _, ours = _jacobi(ssp, 5.0, Fraction(1, 60))
+    length = np.asarray(theirs["supervisor.pendulum_length_estimate"])
+    ours_length = np.asarray(ours["supervisor.pendulum_length_estimate"])
+    assert length[-1] > 0, "the container's pendulum is released and identified"
+    assert theirs["time"][np.argmax(length > 0)] == pytest.approx(ours.time[np.argmax(ours_length > 0)], abs=1e-9)
+    assert length[-1] == pytest.approx(ours_length[-1], rel=1e-9)

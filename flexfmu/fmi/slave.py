@@ -308,6 +308,15 @@ class ModelSlave(Fmi2Slave):
         (flexfmu/sampling.py); the outputs are then the last instant's until the next one."""
         clock = self._clock
         assert clock is not None
+        if self._held is None and abs(step_size - clock.period) <= 1e-9 * clock.period and clock.at_next(current_time):
+            # the common case, a step of one period from a sample instant to the next: a plain step
+            self._time = current_time
+            self._refresh()
+            self.model.step(current_time, step_size)
+            clock.next += 1
+            self._time = current_time + step_size
+            self._stale = True
+            return
         due = clock.due(current_time, step_size)
         if len(due) > 1 and not self._warned_held:
             self._warned_held = True
