@@ -107,7 +107,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
         from .master.errors import InputError, Problem
 
         try:
-            added = complete_file(Path(args.system))
+            added = complete_file(Path(args.system), step=args.step)
         except ValueError as e:
             raise InputError(Problem(args.system, "file", str(e), "give the .ssd file")) from None
         print(f"{args.system}: declared {added} more connectors" if added else
@@ -302,19 +302,19 @@ def cmd_report(args: argparse.Namespace) -> int:
             print(f"error: unknown noise level {', '.join(unknown)}; give some of {', '.join(NOISE_LEVELS)}",
                   file=sys.stderr)
             return EXIT_BAD_INPUT
-        path = report(args.out, seeds=args.seeds, workers=args.workers, levels=levels, horizon=args.horizon,
+        path = report(args.out, seeds=args.seeds or 20, workers=args.workers, levels=levels, horizon=args.horizon,
                       cutoff_seeds=args.cutoff_seeds)
         print(f"wrote {path}")
         return EXIT_OK
     if args.paper == "paper-a-adaptive":
         from .reports.paper_a_adaptive import report as report_adaptive
 
-        print(f"wrote {report_adaptive(args.out, seeds=args.seeds if args.seeds != 20 else 10, workers=args.workers)}")
+        print(f"wrote {report_adaptive(args.out, seeds=args.seeds or 10, workers=args.workers)}")
         return EXIT_OK
     if args.paper == "adaptive-b":
         from .reports.adaptive_b import report as report_adaptive_b
 
-        print(f"wrote {report_adaptive_b(args.out, seeds=args.seeds, workers=args.workers)}")
+        print(f"wrote {report_adaptive_b(args.out, seeds=args.seeds or 20, workers=args.workers)}")
         return EXIT_OK
     if args.paper == "paper-a-lqg":
         from .reports.paper_a_lqg import report as report_a
@@ -390,7 +390,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_build)
 
     p = add("info", help="list the variables of an FMU")
-    p.add_argument("fmu")
+    p.add_argument("fmu", help="an .fmu file")
     p.set_defaults(func=cmd_info)
 
     p = add("validate", help="check a system without running it")
@@ -427,7 +427,7 @@ def make_parser() -> argparse.ArgumentParser:
 
     p = add("device", help="serve a model over UDP for a UdpGateway FMU, as a rig would")
     p.add_argument("model", help="model name, e.g. sensor")
-    p.add_argument("--port", type=_port, required=True)
+    p.add_argument("--port", type=_port, required=True, help="UDP port to serve on (a UdpGateway's device_port)")
     p.add_argument("--key-file", help="file holding a key shared with the gateways: every datagram is then "
                    "authenticated (default: $FLEXFMU_DEVICE_KEY, else none)")
     p.add_argument("--max-step", type=float, default=1.0, help="longest STEP a client may ask, s (default 1)")
@@ -456,7 +456,7 @@ def make_parser() -> argparse.ArgumentParser:
     p = add("report", help="rebuild a paper's tables and figures from co-simulation")
     p.add_argument("paper", choices=["adaptive-b", "paper-a-adaptive", "paper-a-lqg", "paper-b"])
     p.add_argument("--out", type=Path, required=True, help="directory for report.md, figures and JSON")
-    p.add_argument("--seeds", type=int, default=20, help="noise seeds per case (default 20; paper-a-adaptive 10)")
+    p.add_argument("--seeds", type=_positive, help="noise seeds per case (default 20; paper-a-adaptive 10)")
     p.add_argument("--workers", type=_positive, help="worker processes (default: one per core)")
     p.add_argument("--levels", help="noise levels, comma separated (default: low,default,high)")
     p.add_argument("--horizon", type=float, default=5.0, help="simulated seconds per run (default 5)")

@@ -1,6 +1,8 @@
 """Shared fixtures: the project's FMUs (built once, incrementally), test-only FMUs, the C importer."""
 from __future__ import annotations
 
+import inspect
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -18,8 +20,9 @@ VERSION = f"python{sys.version_info.major}.{sys.version_info.minor}"
 
 
 @pytest.fixture(scope="session")
-def project_fmus() -> dict[str, Path]:
-    """Every FMU defined in fmus/, built into build/fmus (where systems/ expect them)."""
+def project_fmus(sensor_device) -> dict[str, Path]:
+    """Every FMU defined in fmus/, built into build/fmus (where systems/ expect them); the
+    UdpGateway among them runs against the session's `flexfmu device sensor`."""
     return {p.stem: p for p in builder.build_fmus()}
 
 
@@ -73,10 +76,33 @@ def host_environments(decoy_python) -> dict[str, tuple[dict[str, str], Path | No
     }
 
 
+# An integration test builds or runs real FMUs: it uses one of these fixtures, or calls one of
+# these functions (which build the project's FMUs when they are missing or stale). The others test
+# models and algorithms alone: `pytest -m "not integration"` is that inner loop.
+REAL_FMUS = {"project_fmus", "test_fmus", "c_importer", "host_environments"}
+RUNS_FMUS = re.compile(r"\b(run_system|load_system|execute|export_ssp|export_fmu|build_fmus|sweep|report\w*|"
+                       r"main|flexfmu)\(")
+
+
+def _runs_fmus(item) -> bool:
+    if REAL_FMUS & set(getattr(item, "fixturenames", ())):
+        return True
+    try:
+        return bool(RUNS_FMUS.search(inspect.getsource(item.function)))
+    except (OSError, TypeError, AttributeError):
+        return False
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if _runs_fmus(item):
+            item.add_marker(pytest.mark.integration)
+
+
 DEVICE_PORT = 50600  # the UdpGateway FMU's default device_port, so generic tests run it with defaults
 
 
-@pytest.fixture(scope="session", autouse=True)
+@pytest.fixture(scope="session")
 def sensor_device():
     """`flexfmu device sensor` on 127.0.0.1:50600 for the whole session: every generic test of the
     FMUs in fmus/ then runs the UdpGateway against it. Always stopped at the end."""

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..physics.gravity_link import GRAVITY, LINK_DAMPING, LINK_LENGTH, STIFFNESS
 from ..precompute import precomputed
 
 
@@ -65,8 +66,8 @@ def continuous_model(mass: float, length: float, stiffness: float, link_damping:
 
 
 @precomputed
-def tip_design(mass: float, damping_ratio: float = 0.7, bandwidth_ratio: float = 1.0, length: float = 1.045,
-               stiffness: float = 2498.2, link_damping: float = 0.2, gravity: float = 9.81,
+def tip_design(mass: float, damping_ratio: float = 0.7, bandwidth_ratio: float = 1.0, length: float = LINK_LENGTH,
+               stiffness: float = STIFFNESS, link_damping: float = LINK_DAMPING, gravity: float = GRAVITY,
                angle: float = math.pi / 4, inertia: float = 0.12, friction: float = 0.5, kp: float = 3000.0,
                ki: float = 15000.0, kd: float = 40.0, encoder_step: float = 2 * math.pi / 4096,
                torque_noise: float = 0.05, disturbance: float = 1.0, sample_time: float = 0.002) -> TipDesign:

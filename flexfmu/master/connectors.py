@@ -9,6 +9,7 @@ declared are kept as they are (`checks.connectors` compares them with the FMU).
 """
 from __future__ import annotations
 
+from fractions import Fraction
 from pathlib import Path
 
 from lxml import etree
@@ -115,12 +116,13 @@ def _number(v: float) -> str:
     return str(int(v)) if float(v).is_integer() else repr(float(v))
 
 
-def complete_file(path: Path) -> int:
-    """Add the missing connectors to the .ssd at `path` in place (comments and layout kept)."""
+def complete_file(path: Path, step: Fraction | None = None) -> int:
+    """Add the missing connectors to the .ssd at `path` in place (comments and layout kept); `step`
+    as for load_system, for a system whose FMUs name no step."""
     path = Path(path)
     if path.suffix != ".ssd":
         raise ValueError(f"{path}: connectors are added to .ssd files; unpack the archive or export it anew")
-    desc = load_system(path, build=False, check_connectors=False)
+    desc = load_system(path, build=False, check_connectors=False, step=step)
     tree = etree.parse(str(path))
     added = complete(tree, desc)
     if added:

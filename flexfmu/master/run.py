@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import signal
 import time as clock
+from fractions import Fraction
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
@@ -34,19 +35,21 @@ def recordable(system: SystemDescription) -> list[str]:
 def run_system(system: str | Path | SystemDescription, *, stop_time: float | None = None,
                parameters: Mapping[str, Any] | None = None, seed: int | None = None,
                outputs: Sequence[str] | None = None, csv: str | Path | None = None, check: bool = True,
-               progress: Callable[[float], None] | None = None, logging_on: bool = False) -> Result:
+               progress: Callable[[float], None] | None = None, logging_on: bool = False,
+               step: Fraction | str | None = None) -> Result:
     """Run a system and return its recorded outputs.
 
     `system` is a path to an .ssd or .ssp, or a description from `load_system` (then `stop_time`,
-    `parameters` and `seed` must be given to `load_system` instead). `outputs` limits what is
-    recorded ('component.variable'); `csv` also writes the rows to a file as the run goes.
+    `parameters`, `seed` and `step` must be given to `load_system` instead). `outputs` limits what
+    is recorded ('component.variable'); `csv` also writes the rows to a file as the run goes.
+    `step` ('0.01', '1/300') is the step of components that nothing else gives one (--step).
     """
     if isinstance(system, SystemDescription):
-        if stop_time is not None or parameters or seed is not None:
-            raise TypeError("pass stop_time, parameters and seed to load_system for a loaded description")
+        if stop_time is not None or parameters or seed is not None or step is not None:
+            raise TypeError("pass stop_time, parameters, seed and step to load_system for a loaded description")
         desc = system
     else:
-        desc = load_system(system, stop_time=stop_time, parameters=parameters, seed=seed)
+        desc = load_system(system, stop_time=stop_time, parameters=parameters, seed=seed, step=step)
     return execute(desc, outputs=outputs, csv=csv, check=check, progress=progress, logging_on=logging_on)
 
 

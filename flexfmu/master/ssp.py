@@ -317,7 +317,7 @@ def _shared_step(steps: dict[str, Fraction], components: dict[str, ComponentSpec
 def load_system(path: str | Path, *, stop_time: float | None = None,
                 parameters: Mapping[str, Any] | None = None, seed: int | None = None,
                 build: bool = True, check_connectors: bool = True,
-                max_ticks: int | None = MAX_TICKS, step: Fraction | None = None) -> SystemDescription:
+                max_ticks: int | None = MAX_TICKS, step: Fraction | str | None = None) -> SystemDescription:
     """Read, check and return the system at `path`. Raises InputError listing every problem.
 
     `parameters` maps "component.variable" to a value for a parameter or an unconnected input;
@@ -331,6 +331,12 @@ def load_system(path: str | Path, *, stop_time: float | None = None,
     """
     path = Path(path)
     c = _Collector(path)
+    if step is not None and not isinstance(step, Fraction):
+        try:
+            step = parse_step(str(step))
+        except ValueError as e:
+            c.add("step", str(e), "give a positive step in s, such as 0.002 or 1/300")
+            step = None
     ssd_path, tree = _open(path, c)
     _schema(tree, c)
     _annotation_schema(tree, c)

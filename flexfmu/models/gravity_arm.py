@@ -11,7 +11,7 @@ Within a step the ODE is integrated with `substeps` classical Runge-Kutta steps 
 against 16, experiment 1's tip angle differs by at most 4e-8 rad and Γ by 5e-5 N.m, a thousandth
 of the strain-gauge noise; the same holds for MotorServo's 2). At the start the
 link rests in static equilibrium, c (θm − θt) = m g l cos θt, solved by Newton's method.
-Table 1 of the paper: l = 1.045 m, c = 2498.2 N.m/rad, ν = 0.2 N.m.s/rad.
+The defaults are Table 1 of the paper (flexfmu/physics/gravity_link.py).
 """
 from __future__ import annotations
 
@@ -19,6 +19,7 @@ import math
 
 from ..integrate import rk4
 from ..model import Model
+from ..physics.gravity_link import GRAVITY, LINK_DAMPING, LINK_LENGTH, STIFFNESS
 from ..variables import Variable
 
 
@@ -27,10 +28,10 @@ class GravityArm(Model):
 
     variables = (
         Variable("tip_mass", "parameter", 1.690, "kg", "Tip (payload) mass m at the start"),
-        Variable("link_length", "parameter", 1.045, "m", "Link length l"),
-        Variable("stiffness", "parameter", 2498.2, "N.m/rad", "Rotational stiffness c of the link"),
-        Variable("damping", "parameter", 0.2, "N.m.s/rad", "Viscous damping ν of the tip motion"),
-        Variable("gravity", "parameter", 9.81, "m/s2", "Acceleration of gravity g"),
+        Variable("link_length", "parameter", LINK_LENGTH, "m", "Link length l"),
+        Variable("stiffness", "parameter", STIFFNESS, "N.m/rad", "Rotational stiffness c of the link"),
+        Variable("damping", "parameter", LINK_DAMPING, "N.m.s/rad", "Viscous damping ν of the tip motion"),
+        Variable("gravity", "parameter", GRAVITY, "m/s2", "Acceleration of gravity g"),
         Variable("substeps", "parameter", 2, "", "Runge-Kutta steps per communication step"),
         Variable("motor_angle", "input", math.pi / 2, "rad", "Motor angle θm at the base of the link"),
         Variable("motor_rate", "input", 0.0, "rad/s", "Motor rate θm', to extrapolate θm within a step"),

@@ -35,6 +35,7 @@ from collections import deque
 
 
 from ..model import Model
+from ..physics.gravity_link import GRAVITY, LINK_LENGTH, STIFFNESS
 from ..precompute import precomputed
 from ..variables import Variable
 
@@ -53,9 +54,9 @@ def _solve(a11: float, a12: float, a22: float, b1: float, b2: float) -> tuple[fl
 
 
 _COMMON = (
-    Variable("link_length", "parameter", 1.045, "m", "Link length l"),
-    Variable("stiffness", "parameter", 2498.2, "N.m/rad", "Rotational stiffness c of the link"),
-    Variable("gravity", "parameter", 9.81, "m/s2", "Acceleration of gravity g"),
+    Variable("link_length", "parameter", LINK_LENGTH, "m", "Link length l"),
+    Variable("stiffness", "parameter", STIFFNESS, "N.m/rad", "Rotational stiffness c of the link"),
+    Variable("gravity", "parameter", GRAVITY, "m/s2", "Acceleration of gravity g"),
     Variable("sample_time", "parameter", 0.002, "s", "Sample time Ts; the component must step at it"),
     Variable("initial_estimate", "parameter", 0.0, "kg", "Estimate shown until the data identify the mass"),
     Variable("identify_from", "parameter", 0.0, "s",

@@ -30,6 +30,7 @@ import dataclasses
 import math
 
 from ..model import Model
+from ..physics.gravity_link import GRAVITY, LINK_DAMPING, LINK_LENGTH, STIFFNESS
 from ..variables import Variable
 
 _FEED = ("reference", "motor_angle", "coupling_torque")
@@ -47,10 +48,10 @@ class TipController(Model):
                  "(gains of the bank's nearest design, within 1 %)"),
         Variable("damping_ratio", "parameter", 0.7, "", "Damping ratio of the link mode in closed loop"),
         Variable("bandwidth_ratio", "parameter", 1.0, "", "Closed-loop link frequency / open-loop link frequency"),
-        Variable("link_length", "parameter", 1.045, "m", "Link length l"),
-        Variable("stiffness", "parameter", 2498.2, "N.m/rad", "Rotational stiffness c of the link"),
-        Variable("link_damping", "parameter", 0.2, "N.m.s/rad", "Viscous damping ν of the tip motion"),
-        Variable("gravity", "parameter", 9.81, "m/s2", "Acceleration of gravity g"),
+        Variable("link_length", "parameter", LINK_LENGTH, "m", "Link length l"),
+        Variable("stiffness", "parameter", STIFFNESS, "N.m/rad", "Rotational stiffness c of the link"),
+        Variable("link_damping", "parameter", LINK_DAMPING, "N.m.s/rad", "Viscous damping ν of the tip motion"),
+        Variable("gravity", "parameter", GRAVITY, "m/s2", "Acceleration of gravity g"),
         Variable("design_angle", "parameter", math.pi / 4, "rad", "Angle about which gravity is linearised"),
         Variable("servo_inertia", "parameter", 0.12, "kg.m2", "Reflected motor inertia n² J_m of the servo"),
         Variable("servo_friction", "parameter", 0.5, "N.m.s/rad", "Viscous friction b of the servo"),

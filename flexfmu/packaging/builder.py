@@ -72,31 +72,38 @@ class Definition:
         return out_dir / f"{self.name}.fmu"
 
 
+def definition(path: Path) -> Definition:
+    """The definition in the file `path`: its one ModelSlave subclass."""
+    try:
+        tree = ast.parse(path.read_text(), filename=str(path))
+    except (OSError, SyntaxError, UnicodeDecodeError) as e:
+        raise BuildError(f"{path}: cannot read it as a Python FMU definition: {e}") from None
+    classes = [n.name for n in tree.body if isinstance(n, ast.ClassDef)
+               and any(ast.unparse(b).endswith("ModelSlave") for b in n.bases)]
+    if len(classes) != 1:
+        raise BuildError(f"{path}: an FMU definition holds exactly one ModelSlave subclass; found {classes}")
+    return Definition(path.resolve(), classes[0])
+
+
 def find_definitions(fmus_dir: Path = DEFAULT_FMUS) -> list[Definition]:
     """Every definition in `fmus_dir`, sorted by name."""
     if not fmus_dir.is_dir():
         raise BuildError(f"{fmus_dir}: no such directory of FMU definitions")
-    found = []
-    for path in sorted(fmus_dir.glob("*.py")):
-        if path.name.startswith("_"):
-            continue
-        tree = ast.parse(path.read_text(), filename=str(path))
-        classes = [n.name for n in tree.body if isinstance(n, ast.ClassDef)
-                   and any(ast.unparse(b).endswith("ModelSlave") for b in n.bases)]
-        if len(classes) != 1:
-            raise BuildError(f"{path}: an FMU definition holds exactly one ModelSlave subclass; found {classes}")
-        found.append(Definition(path, classes[0]))
-    return found
+    return [definition(path) for path in sorted(fmus_dir.glob("*.py")) if not path.name.startswith("_")]
 
 
 def select(definitions: list[Definition], names: list[str]) -> list[Definition]:
-    """The definitions named by class name or file stem (case-insensitive); all when `names` is empty."""
+    """The definitions named by class name or file stem (case-insensitive), or given as the path of
+    a definition file (`my_fmus/lag.py`, anywhere); all when `names` is empty."""
     if not names:
         return definitions
     by_name = {}
     for d in definitions:
         by_name[d.name.lower()] = d
         by_name[d.path.stem.lower()] = d
+    for n in names:
+        if n.endswith(".py") and Path(n).is_file():
+            by_name[n.lower()] = definition(Path(n))
     unknown = [n for n in names if n.lower() not in by_name]
     if unknown:
         known = ", ".join(d.name for d in definitions)

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from ..physics.gravity_link import SAMPLE_TIME, STIFFNESS
 from ..plot import pyplot, save_figure
 
 SYSTEMS = Path(__file__).resolve().parent.parent.parent / "systems" / "paper_b"
@@ -346,7 +347,7 @@ def fig3_signals(out: Path, seed: int = 0) -> str:
     r = run_system(SYSTEMS / "experiment1.ssd", stop_time=HORIZON, seed=seed, parameters={"arm.tip_mass": 1.690},
                    outputs=["encoder.measured_angle", "strain_gauge.measured_value"])
     t, gamma = r.time, r["strain_gauge.measured_value"]
-    ts, c, n = 0.002, 2498.2, 20
+    ts, c, n = SAMPLE_TIME, STIFFNESS, 20
     theta = r["encoder.measured_angle"] - gamma / c
     fig, axes = plt.subplots(4, 1, sharex=True, figsize=(8, 9))
     axes[0].plot(t, np.degrees(theta), linewidth=1)
