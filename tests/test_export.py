@@ -49,18 +49,28 @@ def test_export_command(tmp_path, project_fmus, capsys):
 
 
 @pytest.mark.parametrize("factor", [1.0, 4.0])
-def test_realtime_pacing_holds_simulated_time_to_the_clock(project_fmus, factor):
-    # 0.6 s of wall clock at every factor: the 0.15 s run at 4x missed the median once in a full suite and
-    # once in 43 runs with the other core busy; over 0.6 s one stall of the machine is a smaller part
+def test_realtime_pacing_holds_simulated_time_to_the_clock(tmp_path, project_fmus, factor):
+    """The pacer never runs ahead of the clock, and it does not fall behind: its lateness does not
+    grow over the run. Both hold on a busy machine, where single instants are late by whatever
+    the scheduler does (a median of 10 ms was seen once with both cores loaded by a report beside
+    the suite, 2 ms otherwise); how late it is on a quiet machine is `flexfmu run --realtime`'s
+    printed figure, not a test's bound. A pacer that sleeps a frame too long (16.7 ms) or drifts
+    (lateness growing by a step each instant) fails."""
+    from flexfmu.master import ssd_writer as ssd
+
+    # one light FMU, so that the run itself is many times faster than 4x real time even with the
+    # other core busy (paper B experiment 1 steps at about 3x real time then, and must fall behind)
+    system = ssd.write(tmp_path / "paced.ssd", [ssd.component("command", project_fmus["Scenario"], "0.002",
+                                                              table="0 0; 10 1", interpolation="linear")], stop=1.0)
     pacer = RealTimePacer(factor)
-    desc = load_system(PAPER_B, stop_time=0.6 * factor)
+    desc = load_system(system, stop_time=0.6 * factor)
     started = time.perf_counter()
     execute(desc, observers=[pacer])
     wall = time.perf_counter() - started
-    assert wall >= 0.6 - 0.01
+    assert wall >= 0.6 - 0.005  # never ahead of the clock
     summary = pacer.summary()
     assert summary["instants"] == round(300 * factor)
-    # 2 ms held in a quiet suite and with the other core busy, but a full suite with both cores loaded by a
-    # 2-worker report beside it measured 2.13 ms at 4x; 5 ms still fails a pacer that drifts behind the clock
-    # (its lateness grows over the run) or sleeps a frame too long (16.7 ms)
-    assert summary["median_lateness_s"] < 0.005
+    late = np.array(pacer.lateness)
+    third = len(late) // 3
+    assert np.median(late[-third:]) - np.median(late[:third]) < 0.015  # no drift over the run
+    assert np.median(late) < 0.015  # no frame (16.7 ms) slept too long
