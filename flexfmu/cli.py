@@ -197,7 +197,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.plot:
         from .plot import plot_result
 
-        print(f"wrote {plot_result(result, args.plot, args.signal or None)}")
+        discrete = [n for n, v in kinds.items() if v is not None and v.type in ("Boolean", "Integer")]
+        shown = args.signal or [g for g in desc.plot if all(n in result.signals for n in g.split("+"))] or \
+            [n for n in result.signals if not (kinds.get(n) and kinds[n].type == "Integer")]  # no counts by default
+        print(f"wrote {plot_result(result, args.plot, shown, degrees=args.degrees or desc.plot_degrees, discrete=discrete)}")
     if result.failure is not None:
         print(f"FAILED: {result.failure}", file=sys.stderr)
         return EXIT_FAILED
@@ -403,7 +406,9 @@ def make_parser() -> argparse.ArgumentParser:
     p = add("run", help="run a system")
     _system_arguments(p)
     p.add_argument("--output", type=Path, help="CSV file of the recorded signals")
-    p.add_argument("--plot", type=Path, help="PNG plot of the recorded signals, one axis per unit")
+    p.add_argument("--plot", type=Path, help="PNG plot of the --signal list, else of the system's fx:Plot signals, "
+                   "else of every recorded signal but counts; one quantity per axis")
+    p.add_argument("--degrees", action="store_true", help="plot angles (rad, rad/s) in degrees")
     p.add_argument("--signal", action="append", default=[], metavar="COMPONENT.VARIABLE",
                    help="record (and plot) only these outputs (repeatable)")
     p.add_argument("--realtime", type=float, nargs="?", const=1.0, metavar="FACTOR",

@@ -1,4 +1,4 @@
-"""Plots of a run (the chosen signals, one axis per unit) and the figure helpers the reports share."""
+"""Plots of a run (the chosen signals, one quantity per axis) and the figure helpers the reports share."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -32,24 +32,38 @@ def save_figure(fig: Any, out: Path, name: str, dpi: int = 100) -> str:
     return name
 
 
+# units shown in degrees with `degrees`: (unit, factor, shown unit)
+_DEGREES = {"rad": (180 / 3.141592653589793, "deg"), "rad/s": (180 / 3.141592653589793, "deg/s")}
+
+
 def plot_result(result: Result, path: str | Path, signals: Sequence[str] | None = None,
-                title: str | None = None) -> Path:
-    """Write a PNG of `signals` (default: every recorded signal) against time, one axis per unit."""
+                title: str | None = None, degrees: bool = False, discrete: Sequence[str] = ()) -> Path:
+    """Write a PNG of `signals` (default: every recorded signal) against time: one quantity per
+    axis, in its unit (angles in degrees with `degrees`), 'a.x+b.y' for signals of one quantity
+    on one axis; the `discrete` ones (flags and counts) on low axes at the bottom."""
     plt = pyplot()
-    names = list(signals) if signals else list(result.signals)
-    missing = [n for n in names if n not in result.signals]
+    groups = [g.split("+") for g in (signals or result.signals)]
+    missing = [n for g in groups for n in g if n not in result.signals]
     if missing:
         raise KeyError(f"cannot plot {', '.join(missing)}: not recorded (recorded: {', '.join(result.signals)})")
-    by_unit: dict[str, list[str]] = {}
-    for n in names:
-        by_unit.setdefault(result.units.get(n) or "", []).append(n)
-    fig, axes = plt.subplots(len(by_unit), 1, sharex=True, figsize=(9, 2.6 * len(by_unit) + 0.6), squeeze=False)
-    for ax, (unit, group) in zip(axes[:, 0], by_unit.items()):
+    low = [g for g in groups if all(n in set(discrete) for n in g)]
+    groups = [g for g in groups if g not in low] + low
+    heights = [0.45 if g in low else 1.0 for g in groups]
+    fig, axes = plt.subplots(len(groups), 1, sharex=True, figsize=(9, 2.3 * sum(heights) + 0.8), squeeze=False,
+                             gridspec_kw={"height_ratios": heights})
+    for ax, group in zip(axes[:, 0], groups):
+        units = []
         for n in group:
-            ax.step(result.time, result[n], where="post", label=n, linewidth=1.1)
-        ax.set_ylabel(unit or "(no unit)")
+            unit = result.units.get(n) or ""
+            factor, shown = _DEGREES.get(unit, (1.0, unit)) if degrees else (1.0, unit)
+            ax.step(result.time, result[n] * factor, where="post", linewidth=1.1, label=n)
+            units.append(shown)
+        shown = ", ".join(dict.fromkeys(u for u in units if u))
+        ax.set_ylabel((group[0] if len(group) == 1 else group[0].split(".", 1)[1]) + (f"\n({shown})" if shown else ""),
+                      fontsize=8)
+        if len(group) > 1:
+            ax.legend(loc="best", fontsize=7)
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
     axes[-1, 0].set_xlabel("time (s)")
     status = "" if result.ok else f"  [FAILED at t={result.failure.time:.4g} s]"
     fig.suptitle((title or result.system) + status)

@@ -184,3 +184,19 @@ def test_add_connectors_declares_them_in_place_and_keeps_comments(tmp_path, proj
     assert '<ssc:Unit name="s"><ssc:BaseUnit s="1"/></ssc:Unit>' in after
     assert main(["validate", str(path), "--add-connectors"]) == 0
     assert "every connector it uses was declared already" in capsys.readouterr().out
+
+
+def test_a_default_plot_names_outputs_of_components(tmp_path, project_fmus):
+    """fx:Plot names the axes of `flexfmu run --plot`; a name that is no component's output is an
+    error that says how to write them, and every shipped system's axes are outputs."""
+    from flexfmu import load_system
+    from flexfmu.master import ssd_writer as ssd
+    from flexfmu.master.errors import InputError
+
+    path = ssd.write(tmp_path / "s.ssd", [ssd.component("command", project_fmus["Scenario"], "0.01")], stop=1.0,
+                     system_annotations='<fx:Plot signals="command.signal_1+command.signal_2 command.table"/>')
+    with pytest.raises(InputError, match=r"'command.table' is not an output of a component.*'\+' between those"):
+        load_system(path)
+    shipped = load_system(Path(__file__).parent.parent / "systems" / "paper_b" / "experiment1.ssd")
+    assert "algebraic.mass_estimate+least_squares.mass_estimate+filtered_least_squares.mass_estimate" \
+           "+arm.actual_tip_mass" in shipped.plot and shipped.plot_degrees

@@ -575,7 +575,29 @@ def load_system(path: str | Path, *, stop_time: float | None = None,
             c.warn("stop time", f"t = {start:g} .. {stop:g} s is {ticks:.3g} base steps of {float(base_step):g} s: "
                    f"up to {ticks:.3g} rows, about {ticks * 20 * (1 + outputs) / 2**30:.1f} GiB of CSV with "
                    f"every output")
+    plot, degrees = _plot(system, components, rejected, c)
     c.raise_if_any()
     checks.algebraic_loops(components, connections, path)
     return SystemDescription(path, name, start, float(stop), base_step or Fraction(1), components, connections,
-                             sorted(typed_events, key=lambda e: e.time), c.warnings, algorithm, list(c.files))
+                             sorted(typed_events, key=lambda e: e.time), c.warnings, algorithm, list(c.files),
+                             plot, degrees)
+
+
+def _plot(system: etree._Element, components: dict[str, ComponentSpec], rejected: set[str],
+          c: _Collector) -> tuple[tuple[str, ...], bool]:
+    """The axes of the system's default plot (fx:Plot): outputs of components, 'a.x+b.y' on one axis."""
+    plot = _annotation(system, "Plot")
+    if plot is None:
+        return (), False
+    w = _where(plot, "flexfmu Plot annotation")
+    signals = tuple((plot.get("signals") or "").split())
+    for signal in (one for group in signals for one in group.split("+")):
+        comp, _, var = signal.partition(".")
+        if comp in rejected:
+            continue
+        spec = components.get(comp)
+        v = spec.info.variables.get(var) if spec is not None else None
+        if v is None or v.causality != "output":
+            c.add(w, f"{signal!r} is not an output of a component",
+                  "name outputs as component.variable, separated by spaces ('+' between those that share an axis)")
+    return signals, (plot.get("degrees") or "false").strip() in ("true", "1")

@@ -85,6 +85,8 @@ class SystemDescription:
     warnings: list[str] = field(default_factory=list)
     algorithm: str = "gauss-seidel"  # or "jacobi"
     parameter_files: list[Path] = field(default_factory=list)  # the .ssv files its bindings read
+    plot: tuple[str, ...] = ()  # the axes of its default plot (fx:Plot): 'component.variable', 'a.x+b.y'
+    plot_degrees: bool = False  # that plot shows angles in degrees
 
     def decimation(self, component: str) -> int:
         """Base ticks per communication step of `component`."""
