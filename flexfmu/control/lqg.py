@@ -18,16 +18,14 @@ The dynamic designs' weights trade the pendulum's damping against the payload er
 noise leaves (ClosedLoop.payload_noise_rms, the steady-state RMS by a discrete Lyapunov equation).
 Sensor noise reaches the payload through the pendulum feedback: the noisy pendulum-rate estimate
 becomes torque noise, which the arm's rigid body integrates into a slow wander that a soft position
-loop lets grow (0.15 m Bryson weight: 6.8 mm RMS at 1.5 Hz, from 1 mm of vision noise, 2 mrad/s of
-hub-rate noise). The dynamic designs therefore have a stiff position loop (0.015 m), weigh the hub
+loop lets grow. The dynamic designs therefore have a stiff position loop (0.015 m), weigh the hub
 rate as 10 mrad/s and the bob's force as 0.015 N, and see the reference through a critically damped
 prefilter at 0.27 Hz, so that their step still rises in 2 s as the paper's. Their estimators weigh
-the vision orientation as 20 mrad, four times the sensor's noise: at its own 5 mrad it carried 0.71
-of the 0.89 mm RMS at 1.5 Hz (and, without the delay in the estimator, it made the 2.5 Hz design
-unstable). The short pendulums had the least damped pendulum (6.5 % at 2.5 Hz), so from 2.0 to 2.5 Hz
-the bob force noise goes from 0.015 to 0.025 N (`Weights.bob_force_noise_for`): 0.52-0.57 mm RMS
-over 1.5-2.5 Hz, with the pendulum root at 17 % to 7.4 % damping (`flexfmu report paper-a-lqg` shows
-the trade-off).
+the vision orientation as 20 mrad, four times the sensor's noise, which keeps most of that noise
+out of the payload. The short pendulums are the least damped, so from 2.0 to 2.5 Hz the bob force
+noise rises from 0.015 to 0.025 N (`Weights.bob_force_noise_for`). What these choices give (noise
+RMS, pendulum damping, robustness to an arm off the model): `flexfmu report paper-a-lqg` and
+docs/paper_a.md.
 """
 from __future__ import annotations
 

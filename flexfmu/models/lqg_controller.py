@@ -8,32 +8,28 @@ state (flexfmu/control/lqg.py); the dynamic designs see the reference through th
 `design_length` picks the design: 0 (or less) the rigid design, otherwise (`design_selection`
 'robust') the dynamic design whose pendulum root stays damped most over the estimate's frequency
 ± `frequency_uncertainty` (each design's root over 1.2-3.0 Hz is tabulated at build), or ('nearest')
-the one whose length is nearest. The identified frequency is off by up to 4.6 % (report
-paper-a-adaptive), the bank's designs are 0.0625 Hz apart, and a design below the pendulum's
-frequency loses its damping fast: at 2.5 Hz 7.4 % on its own pendulum, 2.8 % on one 4 % higher,
-6.5 % on one 4 % lower. So 'robust' mostly takes the design at or just above the estimate. Measured
-(10 seeds x 1.5-2.5 Hz): the largest pendulum angle from swap + 3 s, worst seed, 2.7-7.5 deg with
-the nearest of nine designs, 4.2-6.8 deg with the nearest of these seventeen, 3.2-5.2 deg 'robust'.
+the one whose length is nearest. The identified frequency carries an error of a few per cent,
+the bank's designs are 0.0625 Hz apart, and a design below the pendulum's frequency loses its
+damping faster than one above it, so 'robust' mostly takes the design at or just above the
+estimate.
 
 On a change the estimate carries over coordinate by coordinate (the pendulum's start at zero), a
 prefilter the old design lacked starts at rest on the present reference, and the difference between
 the old and the new design's torque at that instant decays with time constant `bump_time_constant`.
-That decaying torque is an impulse on the air bearing's free rigid body: 0.1 s, not longer, because
-the rigid design's soft position loop let the 0.3 s one drift the payload by up to 11.6 mm while a
-caught pendulum was held (systems/paper_a/adaptive_relock.ssd, 10 seeds; 3.5 mm at 0.1 s, 3.1 mm
-without), while at the first swap 0 and 0.3 s left the same payload from the swap + 3 s.
+That decaying torque is an impulse on the air bearing's free rigid body, so it is kept short (0.1 s):
+under the rigid design's soft position loop a longer one drifts the payload while a caught pendulum
+is held (systems/paper_a/adaptive_relock.ssd).
 `delay_in_estimator` false builds the bank as the paper did, without the vision delay in the Kalman
 filter's model.
 
 `handover_time` > 0 hands a switch to a dynamic design the pendulum's state instead of zero: the new
 design's estimator is started that long before the switch, on the old design's prediction then with
 the pendulum unknown (PENDULUM_UNKNOWN), and run as a time-varying Kalman filter over the
-measurements and torques recorded since (the issue's "candidate estimator in parallel"). The design
+measurements and torques recorded since (a candidate estimator run in parallel). The design
 then acts at once on the swing it finds; `handover_ramp` raises its pendulum feedback from zero over
-that many seconds. Both are off by default: on the filter bank's drops (report paper-a-adaptive,
-10 seeds of five pendulums) 0.5 s takes the payload from the swap + 3 s from 2.30 to 1.97 mm in the
-worst seed (at 1.5 Hz without noise from 1.13 to 0.42 mm), but the swap then throws the payload up
-to 50 mm in the 3 s after it, against 12 mm.
+that many seconds. Both are off by default: a handover settles the payload sooner after the swap
+but makes the swap itself throw the payload much further (the trade-off, measured: report
+paper-a-adaptive and docs/paper_a.md).
 """
 from __future__ import annotations
 
@@ -49,8 +45,8 @@ from ..variables import Variable
 SAMPLE_TIME = 1 / 60
 _FEED = ("payload_position_measured", "payload_orientation_measured", "hub_rate_measured", "reference",
          "design_length")
-# sqrt(g/l) from 1.5 to 2.5 Hz in steps of 0.0625 Hz (at 0.125 Hz the worst seeds' pendulum, 2.25-2.5 Hz, still
-# swung at 6-7 deg 3 s after the swap: report paper-a-adaptive)
+# sqrt(g/l) from 1.5 to 2.5 Hz in steps of 0.0625 Hz (at 0.125 Hz apart the worst seeds' pendulum still swung
+# at 6-7 deg 3 s after the swap: report paper-a-adaptive)
 # the pendulum's standard deviation at a handover's start (rad; the rate's is this times sqrt(g/l)): about the
 # 45 deg release, so the filter takes the swing from the data
 PENDULUM_UNKNOWN = 0.8

@@ -14,9 +14,9 @@ length whose pendulum frequency differs from the scheduled one by more than `tol
 scheduled in turn (a pendulum that has changed), one within it changes nothing. Only detections
 damped at most `readapt_damping` (the running design's own pendulum root is damped 7 % and more)
 whose mode moves the payload by at least `readapt_amplitude` count then: after a catch, or with
-the right design, ESPRIT fits small modes of the noise floor into the region (measured between the
-first adaptation and the second drop of adaptive_length_change, 10 seeds: 0.03-1.41 mm, against up
-to 8.5 mm for a changed pendulum swinging from 45 deg). A detection damped less than
+the right design, ESPRIT fits small modes of the noise floor into the region, far smaller in the
+payload than a changed pendulum swinging from 45 deg (the figures: docs/paper_a.md). A detection
+damped less than
 `steady_damping` (a growing pole: the window holds the onset of the swing, and its frequency is
 still settling) neither counts towards the persistence nor breaks it.
 
