@@ -79,9 +79,11 @@ def cmd_info(args: argparse.Namespace) -> int:
     if not path.is_file():
         raise InputError(Problem(str(path), "file", "is a directory" if path.is_dir() else "no such file",
                                  "give the path of an .fmu file"))
+    from lxml.etree import XMLSyntaxError
+
     try:
         info = FmuInfo.read(path)
-    except (zipfile.BadZipFile, KeyError, ValueError, OSError) as e:
+    except (zipfile.BadZipFile, KeyError, ValueError, OSError, XMLSyntaxError) as e:
         raise InputError(Problem(str(path), "file", f"is not an FMI 2.0 co-simulation FMU ({e})",
                                  "give an .fmu archive of FMI 2.0 co-simulation")) from None
     print(f"{info.path}: {info.model_identifier} (FMI 2.0 co-simulation, guid {info.guid})")
@@ -192,6 +194,11 @@ def cmd_run(args: argparse.Namespace) -> int:
               f"(late by more than {1000 * pacer.tolerance:g} ms), lateness median {1000 * p['median_lateness_s']:.2f} ms, "
               f"99 % {1000 * p['p99_lateness_s']:.2f} ms, max {1000 * p['max_lateness_s']:.2f} ms")
     _print_summary(summary, kinds, finals=bool(args.signal))
+    for name, spec in desc.components.items():  # a hardware gateway that lost replies says so
+        lost = f"{name}.lost"
+        if spec.info.model_identifier == "UdpGateway" and lost in result.signals and len(result.time):
+            count = int(result[lost][-1])
+            print(f"  {name}: {count} device replies lost" + (" (outputs held meanwhile)" if count else ""))
     if args.output:
         print(f"wrote {args.output}")
     if args.plot:
@@ -200,7 +207,13 @@ def cmd_run(args: argparse.Namespace) -> int:
         discrete = [n for n, v in kinds.items() if v is not None and v.type in ("Boolean", "Integer")]
         shown = args.signal or [g for g in desc.plot if all(n in result.signals for n in g.split("+"))] or \
             [n for n in result.signals if not (kinds.get(n) and kinds[n].type == "Integer")]  # no counts by default
-        print(f"wrote {plot_result(result, args.plot, shown, degrees=args.degrees or desc.plot_degrees, discrete=discrete)}")
+        try:
+            print(f"wrote {plot_result(result, args.plot, shown, degrees=args.degrees or desc.plot_degrees, discrete=discrete)}")
+        except OSError as e:  # the place was checked before the run; it can still refuse the write
+            kept = f"; {args.output} keeps every row" if args.output else ""
+            print(f"error: {args.plot}: cannot write the plot: {e.strerror or e}. Fix: give --plot a file in a "
+                  f"folder you can write{kept}", file=sys.stderr)
+            return EXIT_FAILED
     if result.failure is not None:
         print(f"FAILED: {result.failure}", file=sys.stderr)
         return EXIT_FAILED

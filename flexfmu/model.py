@@ -70,6 +70,15 @@ class Model:
             raise TypeError(f"{type(self).__name__} is sampled but declares neither sample_time nor fixed_step")
         return float(period)
 
+    def warn(self, message: str) -> None:
+        """Say something its user must be told, without stopping: the FMU logs it with status
+        Warning (a master shows it on stderr) after the call in which it was said."""
+        self.__dict__.setdefault("_warnings", []).append(message)
+
+    def take_warnings(self) -> list[str]:
+        """The warnings said since the last call, now taken."""
+        return self.__dict__.pop("_warnings", [])
+
     def get_state(self) -> dict[str, Any]:
         """A deep copy of everything this instance holds."""
         return copy.deepcopy(self.__dict__)

@@ -232,11 +232,34 @@ def _only_sweep_into(out: Path) -> Iterator[None]:
 
 
 def read_index(out: str | Path) -> list[dict[str, str]]:
+    """The rows of OUT/index.csv (none when there is no such file); a file that is no sweep index
+    (damaged, or another program's) is an InputError naming it and the fix."""
+    from .master.errors import InputError, Problem
+
     path = Path(out) / "index.csv"
     if not path.is_file():
         return []
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
+    try:
+        with open(path, newline="") as f:
+            rows = list(csv.DictReader(f))
+    except (UnicodeDecodeError, csv.Error) as e:
+        rows, problem = [], f"cannot be read as CSV ({e})"
+    else:
+        problem = "" if all(r.get("run") and r.get("status") for r in rows) and \
+            (not rows or {"run", "status"} <= set(rows[0])) else "is not a sweep's index: a row without run or status"
+    if problem:
+        raise InputError(Problem(str(path), "index.csv", problem,
+                                 "delete it (the sweep then runs its runs again) or give another --out"))
+    return rows
+
+
+def _number(text: str | None) -> bool:
+    """Whether an index cell holds a metric's value (a number, NaN included)."""
+    try:
+        float(text or "")
+    except ValueError:
+        return False
+    return True
 
 
 def _progress(done: int, total: int, failed: int, started: float) -> None:
@@ -330,7 +353,7 @@ def sweep(system: str | Path, grid: Grid | None = None, seeds: int | Sequence[in
             old = previous.get(run)
             # reused only if it finished and has every metric asked for now (one added since is computed by
             # running it again, not reported as NaN)
-            if (old is not None and old["status"] == "ok" and all(old.get(m) not in (None, "") for m in metric_names)
+            if (old is not None and old["status"] == "ok" and all(_number(old.get(m)) for m in metric_names)
                     and _finished(out / "runs" / f"{run}.npz")):
                 rows[run] = {"run": run, "status": "ok", "seed": seed, "parameters": combo, "error": "",
                              "metrics": {m: float(old[m]) for m in metric_names}}

@@ -93,6 +93,9 @@ def test_hold_policy_keeps_the_last_outputs_and_counts_lost_replies(limited_devi
         t += h
     assert gw.lost == 2 * 5  # the last five steps lost both replies
     assert gw.y_1 == 10.0  # the output of the tenth step, held
+    warnings = gw.take_warnings()  # said once, at the first lost reply, for the FMU to log as a Warning
+    assert len(warnings) == 1 and f"device at 127.0.0.1:{port} did not answer the request for outputs at t=0.1" \
+        in warnings[0] and "policy 'hold' keeps its last outputs" in warnings[0]
 
 
 def test_discard_policy_fails_the_run_and_keeps_what_was_recorded(tmp_path, project_fmus, limited_device):

@@ -250,9 +250,10 @@ def test_faster_rigid_design_goes_unstable_near_1_hz():
 def test_design_switch_is_bumpless(tmp_path, project_fmus):
     """Rigid design first, the dynamic one from 2 s on (as a supervisor would switch it)."""
     text = (SYSTEMS / "pendulum_release.ssd").read_text().replace("../../build", str(SYSTEMS.parent.parent / "build"))
-    text = text.replace('  </ssd:System>', '    <ssd:Annotations><ssc:Annotation type="org.flexfmu"><fx:Events>'
+    text = text.replace('    </ssd:Annotations>\n  </ssd:System>', '      <ssc:Annotation type="org.flexfmu"><fx:Events>'
                         '<fx:Set time="2.0" variable="controller.design_length" value="0.0621"/></fx:Events>'
-                        '</ssc:Annotation></ssd:Annotations>\n  </ssd:System>')
+                        '</ssc:Annotation>\n    </ssd:Annotations>\n  </ssd:System>')
+    assert "fx:Events" in text
     for name in ("vision_position", "vision_orientation", "hub_rate_sensor"):
         text = text.replace(f'source="{name}.ssv"', f'source="{SYSTEMS / (name + ".ssv")}"')
     path = tmp_path / "switch.ssd"

@@ -378,3 +378,60 @@ def test_components_whose_steps_share_no_useful_step_are_refused(tmp_path, proje
     text = str(info.value)
     assert "share no step coarser than 1e-07 s (b 1/500 s, a 166667/10000000 s)" in text
     assert "fractions such as 1/60 and 1/300" in text
+
+
+# -- tracebacks that became clear errors -----------------------------------------------------------------------
+def _cli(tmp: Path, *args: str) -> tuple[int, str, str]:
+    proc = flexfmu(*args, tmp=tmp)
+    out, err = proc.communicate(timeout=300)
+    return proc.returncode, out, err
+
+
+def test_info_of_an_fmu_whose_model_description_has_trailing_garbage_is_a_clear_error(tmp_path, project_fmus):
+    import zipfile
+
+    bad = tmp_path / "BAD.fmu"
+    with zipfile.ZipFile(project_fmus["Sensor"]) as a, zipfile.ZipFile(bad, "w") as b:
+        for item in a.infolist():
+            data = a.read(item)
+            b.writestr(item, data + b"<garbage" if item.filename == "modelDescription.xml" else data)
+    code, _, err = _cli(tmp_path, "info", str(bad))
+    assert code == 2 and "Traceback" not in err
+    assert "BAD.fmu" in err and "is not an FMI 2.0 co-simulation FMU" in err
+
+
+def test_validate_of_an_fmu_says_a_system_is_expected(tmp_path, project_fmus):
+    code, _, err = _cli(tmp_path, "validate", str(project_fmus["Sensor"]))
+    assert code == 2 and "Traceback" not in err
+    assert "is an FMU, where a system (.ssd or .ssp) is expected" in err and "flexfmu info" in err
+
+
+def test_an_ssp_archive_exports_anew(tmp_path, project_fmus):
+    from flexfmu import load_system
+    from flexfmu.master.export import export_ssp
+
+    first = export_ssp(EXPERIMENT1, tmp_path / "e1.ssp")
+    code, _, err = _cli(tmp_path, "export", str(first), "--ssp", str(tmp_path / "again.ssp"))
+    assert code == 0, err
+    again = load_system(tmp_path / "again.ssp")
+    assert again.components["arm"].parameters["tip_mass"] == 1.69
+
+
+def test_an_unwritable_plot_or_archive_after_the_checks_is_a_clear_error(tmp_path, project_fmus):
+    """/sys passes the checks made before a run (it exists and is a folder) and refuses the write."""
+    code, _, err = _cli(tmp_path, "run", str(EXPERIMENT1), "--stop-time", "0.1", "--output", str(tmp_path / "r.csv"),
+                        "--plot", "/sys/x.png")
+    assert code == 1 and "Traceback" not in err
+    assert "/sys/x.png: cannot write the plot" in err and "keeps every row" in err
+    assert len((tmp_path / "r.csv").read_text().splitlines()) == 52  # header and 51 rows, 0 .. 0.1 s
+    code, _, err = _cli(tmp_path, "export", str(EXPERIMENT1), "--ssp", "/sys/x.ssp")
+    assert code == 2 and "Traceback" not in err and "cannot write the archive" in err
+
+
+def test_a_damaged_sweep_index_names_the_file_and_the_fix(tmp_path, project_fmus):
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "index.csv").write_bytes(b"\x00\xff garbage, not an index\nmore garbage\n")
+    code, _, err = _cli(tmp_path, "sweep", str(EXPERIMENT1), "--grid", "arm.tip_mass=1.15", "--stop-time", "0.05",
+                        "--out", str(tmp_path / "out"), "--workers", "1")
+    assert code == 2 and "Traceback" not in err and "error: run" not in err
+    assert "index.csv" in err and "Fix: delete it (the sweep then runs its runs again)" in err

@@ -146,23 +146,28 @@ def test_ecos_runs_the_adaptive_drop_as_our_master(ecos, exported, tmp_path, per
 
 
 # -- fmucontainer's command line -------------------------------------------------------------------------
+def _fmucontainer(export: Path, folder: Path, step: float) -> Path:
+    """`fmucontainer -container NAME.ssp:STEP` in `folder`, as a user runs it: the container FMU."""
+    ssp = folder / export.name
+    shutil.copy(export, ssp)
+    exe = Path(sys.executable).parent / "fmucontainer"
+    done = subprocess.run([str(exe), "-container", f"{ssp.name}:{step!r}"], cwd=folder, capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr
+    return ssp.with_suffix(".fmu")
+
+
 def test_fmucontainer_command_line_container_runs_our_bound_values(exported, tmp_path, project_fmus):
     """`fmucontainer -container e1.ssp:0.002` with nothing else: fmucontainer reads no
     ParameterBindings, and its container, run by fmpy with no start values, still runs our bound
     strain-gauge noise and encoder: the signals it links agree with our Jacobi run to 1e-9."""
-    ssp = tmp_path / "experiment1.ssp"
-    shutil.copy(exported["experiment1"], ssp)
-    exe = Path(sys.executable).parent / "fmucontainer"
-    done = subprocess.run([str(exe), "-container", f"{ssp.name}:0.002"], cwd=tmp_path, capture_output=True,
-                          text=True, timeout=300)
-    assert done.returncode == 0, done.stdout + done.stderr
+    container = _fmucontainer(exported["experiment1"], tmp_path, 0.002)
     # fmucontainer names an FMU by its file name; the export's copy of a component's FMU is MODEL_COMPONENT.fmu
     pairs = {"motorservo.motor_angle": "motor.motor_angle", "gravityarm_arm.coupling_torque": "arm.coupling_torque",
              "sensor_strain_gauge.measured_value": "strain_gauge.measured_value",
              "incrementalencoder_encoder.measured_angle": "encoder.measured_angle"}
-    theirs = fmpy.simulate_fmu(str(tmp_path / "experiment1.fmu"), stop_time=2.0, output_interval=0.002,
-                               output=list(pairs))
-    _, ours = _jacobi(ssp, 2.0)
+    theirs = fmpy.simulate_fmu(str(container), stop_time=2.0, output_interval=0.002, output=list(pairs))
+    _, ours = _jacobi(exported["experiment1"], 2.0)
     np.testing.assert_allclose(theirs["time"], ours.time, atol=1e-12)
     for their_name, our_name in pairs.items():
         np.testing.assert_allclose(theirs[their_name], ours[our_name], rtol=0, atol=1e-9, err_msg=our_name)
@@ -233,15 +238,10 @@ def test_fmucontainer_command_line_container_runs_the_adaptive_drop(exported, tm
     """Paper A's adaptive drop through fmucontainer's command line at 1/60 s, run by fmpy with its
     defaults: the supervisor's length, which the container links to the controller, is scheduled at
     our Jacobi run's instant and value."""
-    ssp = tmp_path / "adaptive_drop.ssp"
-    shutil.copy(exported["adaptive_drop"], ssp)
-    exe = Path(sys.executable).parent / "fmucontainer"
-    done = subprocess.run([str(exe), "-container", f"{ssp.name}:{1 / 60!r}"], cwd=tmp_path, capture_output=True,
-                          text=True, timeout=300)
-    assert done.returncode == 0, done.stdout + done.stderr
-    theirs = fmpy.simulate_fmu(str(tmp_path / "adaptive_drop.fmu"), stop_time=5.0, output_interval=1 / 60,
+    container = _fmucontainer(exported["adaptive_drop"], tmp_path, 1 / 60)
+    theirs = fmpy.simulate_fmu(str(container), stop_time=5.0, output_interval=1 / 60,
                                output=["supervisor.pendulum_length_estimate"])
-    _, ours = _jacobi(ssp, 5.0, Fraction(1, 60))
+    _, ours = _jacobi(exported["adaptive_drop"], 5.0, Fraction(1, 60))
     length = np.asarray(theirs["supervisor.pendulum_length_estimate"])
     ours_length = np.asarray(ours["supervisor.pendulum_length_estimate"])
     assert length[-1] > 0, "the container's pendulum is released and identified"

@@ -282,17 +282,24 @@ class ModelSlave(Fmi2Slave):
         elif self._has_feedthrough:
             self._run("update_outputs", self.model.update_outputs, self._time)
         self._stale = False
+        self._pass_warnings()
+
+    def _pass_warnings(self) -> None:
+        for message in self.model.take_warnings():
+            self.log(f"{self.instance_name}: {message}", Fmi2Status.warning)
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         try:
             if self._clock is not None:
                 self._step_sampled(current_time, step_size)
+                self._pass_warnings()
                 return True
             self._time = current_time
             self._refresh()
             self.model.step(current_time, step_size)
             self._time = current_time + step_size
             self._stale = True
+            self._pass_warnings()
             return True
         except _Reported:
             return False

@@ -124,6 +124,10 @@ class UdpGateway(Model):
         """Count a lost reply; under 'discard' return the error that fails the step."""
         self.lost += 1
         if self.policy == "hold":
+            if self.lost == 1:
+                self.warn(f"the device at {self.device_address}:{self.device_port} did not answer the {what} at "
+                          f"t={time:.6g} s within {self.timeout:g} s: policy 'hold' keeps its last outputs from "
+                          "now on, and the output 'lost' counts the replies missing (warned once)")
             return None
         return DeviceTimeout(f"the device at {self.device_address}:{self.device_port} did not answer the {what} "
                              f"at t={time:.6g} s within {self.timeout:g} s (policy 'discard')")

@@ -32,6 +32,12 @@ def export_ssp(system: str | Path, out: str | Path, portable: bool = False, step
     """Write OUT.ssp; with `portable`, this project's FMUs go in as portable builds. `step` (the
     CLI's --step) is written as the fx:Stepping of every component that had none to take."""
     system, out = Path(system), Path(out)
+    if system.suffix == ".ssp":  # an archive exported anew: from its own SystemStructure.ssd
+        with tempfile.TemporaryDirectory(prefix="flexfmu_reexport_") as folder:
+            load_system(system, step=step)  # its problems named as the archive's
+            with zipfile.ZipFile(system) as z:
+                z.extractall(folder)
+            return export_ssp(Path(folder) / "SystemStructure.ssd", out, portable, step)
     desc = load_system(system, step=step)  # valid, and its FMUs built, before anything is written
     for spec in desc.components.values():
         for lost in start_values.lost_by_tools(spec):
@@ -93,12 +99,17 @@ def _write(system: Path, out: Path, desc, tree, copies: Path, portable: bool) ->
     for binding in tree.getroot().iter(f"{{{NS['ssd']}}}ParameterBinding"):
         if binding.get("source"):
             binding.set("source", archived(_resolve_source(binding.get("source"), system.parent)))
-    out.parent.mkdir(parents=True, exist_ok=True)
     partial = out.with_suffix(".ssp.part")
-    with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
-        z.writestr("SystemStructure.ssd", etree.tostring(tree, xml_declaration=True, encoding="UTF-8"))
-        for path, name in files.items():
-            z.write(path, name)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
+            z.writestr("SystemStructure.ssd", etree.tostring(tree, xml_declaration=True, encoding="UTF-8"))
+            for path, name in files.items():
+                z.write(path, name)
+    except OSError as e:
+        partial.unlink(missing_ok=True) if partial.parent.is_dir() else None
+        raise InputError(Problem(str(out), "--ssp", f"cannot write the archive: {e.strerror or e}",
+                                 "give --ssp a file in a folder you can write, on a disk with room")) from None
     try:
         from fmpy.ssp.ssd import read_ssd
 

@@ -115,6 +115,10 @@ def _open(path: Path, c: _Collector) -> tuple[Path, etree._ElementTree]:
     if path.is_dir():
         c.add("file", "is a directory", "give the path of an .ssd file or an .ssp archive")
         c.raise_if_any()
+    if path.suffix == ".fmu":
+        c.add("file", "is an FMU, where a system (.ssd or .ssp) is expected",
+              f"run 'flexfmu info {path}' to see the FMU, or put it in a system's Component")
+        c.raise_if_any()
     if path.suffix == ".ssp":
         try:
             with zipfile.ZipFile(path) as z:
