@@ -41,6 +41,11 @@ class SampleClock:
         """Whether `time` is the next sample instant (so outputs there follow the inputs there)."""
         return abs(time - self.instant(self.next)) <= TOLERANCE * self.period
 
+    def one_period(self, time: float, step_size: float) -> bool:
+        """Whether [time, time + step_size) is exactly the next sample's period: the step a
+        step-by-period importer makes, run as one plain step of the model."""
+        return abs(step_size - self.period) <= 1e-9 * self.period and self.at_next(time)
+
     def due(self, time: float, step_size: float) -> list[float]:
         """The sample instants in [time, time + step_size) not yet run, oldest first: the first
         is `time` itself when `time` is a sample instant (the importer's time, to the bit)."""

@@ -129,3 +129,10 @@ def test_the_adaptive_drop_adapts_at_the_same_instant_when_everything_steps_at_1
     everything = stepped(set(desc.components))
     assert adapted(everything)[0] == adapted(ours)[0] and 3.9 < adapted(ours)[0] < 4.2
     assert adapted(everything)[1] == pytest.approx(adapted(ours)[1], rel=1e-4)
+
+
+def test_a_step_of_one_period_from_an_instant_is_the_plain_step():
+    clock = SampleClock(0.0, 1 / 60)
+    assert clock.one_period(0.0, 1 / 60) and not clock.one_period(0.0, 1 / 300)
+    clock.next = 1
+    assert clock.one_period(1 / 60, 1 / 60) and not clock.one_period(1 / 120, 1 / 60)

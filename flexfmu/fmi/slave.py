@@ -290,15 +290,18 @@ class ModelSlave(Fmi2Slave):
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         try:
-            if self._clock is not None:
+            clock = self._clock
+            if clock is None or (self._held is None and clock.one_period(current_time, step_size)):
+                # unsampled, or sampled and stepped by its period from a sample instant: a plain step
+                self._time = current_time
+                self._refresh()
+                self.model.step(current_time, step_size)
+                self._time = current_time + step_size
+                self._stale = True
+                if clock is not None:
+                    clock.next += 1
+            else:
                 self._step_sampled(current_time, step_size)
-                self._pass_warnings()
-                return True
-            self._time = current_time
-            self._refresh()
-            self.model.step(current_time, step_size)
-            self._time = current_time + step_size
-            self._stale = True
             self._pass_warnings()
             return True
         except _Reported:
@@ -315,15 +318,6 @@ class ModelSlave(Fmi2Slave):
         (flexfmu/sampling.py); the outputs are then the last instant's until the next one."""
         clock = self._clock
         assert clock is not None
-        if self._held is None and abs(step_size - clock.period) <= 1e-9 * clock.period and clock.at_next(current_time):
-            # the common case, a step of one period from a sample instant to the next: a plain step
-            self._time = current_time
-            self._refresh()
-            self.model.step(current_time, step_size)
-            clock.next += 1
-            self._time = current_time + step_size
-            self._stale = True
-            return
         due = clock.due(current_time, step_size)
         if len(due) > 1 and not self._warned_held:
             self._warned_held = True
@@ -337,9 +331,7 @@ class ModelSlave(Fmi2Slave):
                 self._held, self._stale = None, True  # a sample instant: outputs follow its inputs
             self._refresh()
             outputs = {name: getattr(self.model, name) for name in self._outputs}
-            one = step_size if len(due) == 1 and abs(step_size - clock.period) <= 1e-9 * clock.period \
-                else clock.period
-            self.model.step(time, one)
+            self.model.step(time, clock.period)
             clock.next += 1
         self._time = current_time + step_size
         if clock.at_next(self._time):
