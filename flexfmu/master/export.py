@@ -10,6 +10,7 @@ our parser loads it, and fmpy.ssp.ssd.read_ssd reads it against the SSP schema.
 """
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import re
@@ -107,7 +108,8 @@ def _write(system: Path, out: Path, desc, tree, copies: Path, portable: bool) ->
             for path, name in files.items():
                 z.write(path, name)
     except OSError as e:
-        partial.unlink(missing_ok=True) if partial.parent.is_dir() else None
+        with contextlib.suppress(OSError):
+            partial.unlink(missing_ok=True)
         raise InputError(Problem(str(out), "--ssp", f"cannot write the archive: {e.strerror or e}",
                                  "give --ssp a file in a folder you can write, on a disk with room")) from None
     try:
