@@ -201,23 +201,30 @@ def cmd_run(args: argparse.Namespace) -> int:
             print(f"  {name}: {count} device replies lost" + (" (outputs held meanwhile)" if count else ""))
     if args.output:
         print(f"wrote {args.output}")
-    if args.plot:
-        from .plot import plot_result
-
-        discrete = [n for n, v in kinds.items() if v is not None and v.type in ("Boolean", "Integer")]
-        shown = args.signal or [g for g in desc.plot if all(n in result.signals for n in g.split("+"))] or \
-            [n for n in result.signals if not (kinds.get(n) and kinds[n].type == "Integer")]  # no counts by default
-        try:
-            print(f"wrote {plot_result(result, args.plot, shown, degrees=args.degrees or desc.plot_degrees, discrete=discrete)}")
-        except OSError as e:  # the place was checked before the run; it can still refuse the write
-            kept = f"; {args.output} keeps every row" if args.output else ""
-            print(f"error: {args.plot}: cannot write the plot: {e.strerror or e}. Fix: give --plot a file in a "
-                  f"folder you can write{kept}", file=sys.stderr)
-            return EXIT_FAILED
+    if args.plot and not _write_plot(args, desc, result, kinds):
+        return EXIT_FAILED
     if result.failure is not None:
         print(f"FAILED: {result.failure}", file=sys.stderr)
         return EXIT_FAILED
     return EXIT_OK
+
+
+def _write_plot(args: argparse.Namespace, desc: Any, result: Any, kinds: dict) -> bool:
+    """The run's plot: the --signal list, else the system's fx:Plot axes, else every recorded signal
+    but counts. False (and why, on stderr) when the file cannot be written after the run."""
+    from .plot import plot_result
+
+    discrete = [n for n, v in kinds.items() if v is not None and v.type in ("Boolean", "Integer")]
+    shown = args.signal or [g for g in desc.plot if all(n in result.signals for n in g.split("+"))] or \
+        [n for n in result.signals if not (kinds.get(n) and kinds[n].type == "Integer")]
+    try:
+        print(f"wrote {plot_result(result, args.plot, shown, degrees=args.degrees or desc.plot_degrees, discrete=discrete)}")
+    except OSError as e:  # the place was checked before the run; it can still refuse the write
+        kept = f"; {args.output} keeps every row" if args.output else ""
+        print(f"error: {args.plot}: cannot write the plot: {e.strerror or e}. Fix: give --plot a file in a "
+              f"folder you can write{kept}", file=sys.stderr)
+        return False
+    return True
 
 
 def _whole_number(low: int, high: int, problem: str) -> Callable[[str], int]:
