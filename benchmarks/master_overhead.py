@@ -15,7 +15,7 @@ from pathlib import Path
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from flexfmu.master import ssd_writer as ssd
+from flexfmu.ssp import ssd_writer as ssd
 
 from flexfmu import build_fmus, run_system
 

@@ -21,7 +21,7 @@ from flexfmu import build_fmus
 from flexfmu import models
 from flexfmu.master.algorithm import FixedStepAlgorithm
 from flexfmu.master.component import Component
-from flexfmu.master.ssp import load_system
+from flexfmu.api import load_system
 from flexfmu.master.system import ComponentSpec, SystemDescription
 
 PROJECT = Path(__file__).resolve().parent.parent

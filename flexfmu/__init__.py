@@ -13,8 +13,8 @@ __all__ = ["__version__", "build_fmus", "run_system", "load_system", "Result", "
 
 _LAZY = {
     "build_fmus": (".packaging.builder", "build_fmus"),
-    "run_system": (".master.run", "run_system"),
-    "load_system": (".master.ssp", "load_system"),
+    "run_system": (".api", "run_system"),
+    "load_system": (".api", "load_system"),
     "Result": (".master.result", "Result"),
     "sweep": (".sweeps", "sweep"),
 }

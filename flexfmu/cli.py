@@ -101,13 +101,15 @@ def cmd_info(args: argparse.Namespace) -> int:
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
+    from .api import build_missing, load_system
     from .master import graph
-    from .master.ssp import MAX_TICKS, load_system
+    from .ssp import MAX_TICKS
 
     if args.add_connectors:
-        from .master.connectors import complete_file
         from .master.errors import InputError, Problem
+        from .ssp.connectors import complete_file
 
+        build_missing(args.system)
         try:
             added = complete_file(Path(args.system), step=args.step)
         except ValueError as e:
@@ -132,8 +134,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .master import outputs
     from .master.errors import InputError, Problem
     from .master.observers import SummaryObserver
+    from .api import load_system
     from .master.run import execute, recordable
-    from .master.ssp import MAX_TICKS, load_system
+    from .ssp import MAX_TICKS
 
     before_load = _since_process_start()
     desc = load_system(args.system, stop_time=args.stop_time, parameters=_parse_sets(args.set), seed=args.seed,
@@ -301,14 +304,19 @@ def cmd_export(args: argparse.Namespace) -> int:
 
     outputs.output_file(args.ssp or args.fmu, "--ssp" if args.ssp else "--fmu", [args.system],
                         "system.ssp" if args.ssp else "system.fmu")
+    from .api import build_missing
+    from .packaging.builder import portable_counterpart
+
+    build_missing(args.system)
+    fmu_for = portable_counterpart if args.portable else None
     if args.ssp:
-        from .master.export import export_ssp
+        from .ssp.export import export_ssp
 
-        print(f"wrote {export_ssp(args.system, args.ssp, portable=args.portable, step=args.step)}")
+        print(f"wrote {export_ssp(args.system, args.ssp, fmu_for=fmu_for, step=args.step)}")
     else:
-        from .master.container_export import export_fmu
+        from .ssp.container_export import export_fmu
 
-        print(f"wrote {export_fmu(args.system, args.fmu, args.output or None, args.input or (), portable=args.portable, step=args.step)}")
+        print(f"wrote {export_fmu(args.system, args.fmu, args.output or None, args.input or (), fmu_for=fmu_for, step=args.step)}")
     return EXIT_OK
 
 
@@ -366,7 +374,7 @@ def _print_summary(summary, kinds: dict, finals: bool) -> None:
 
 def _step(text: str) -> Fraction:
     """An argparse type: a communication step in s, a decimal or a fraction such as 1/300."""
-    from .master.ssp import parse_step
+    from .ssp.steps import parse_step
 
     try:
         return parse_step(text)

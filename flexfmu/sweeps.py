@@ -113,7 +113,7 @@ def plan(system: str | Path, grid: Grid, seeds: int | Sequence[int],
          stop_time: float | None = None) -> tuple[list[tuple[dict[str, Any], int | None, str]], Any]:
     """The runs (parameters, seed, run name) of a sweep, checked against the system before anything
     runs, and the system's description."""
-    from .master.ssp import load_system
+    from .api import load_system
 
     from .master.errors import InputError, Problem
 
@@ -157,7 +157,7 @@ def _rss_kb() -> int:
 
 def execute_run(spec: RunSpec) -> dict[str, Any]:
     """Run one point of the sweep (in a worker) and store its signals; never raises."""
-    from .master.run import run_system
+    from .api import run_system
 
     started = time.perf_counter()
     out = {"run": spec.run, "status": "ok", "error": "", "metrics": {}}

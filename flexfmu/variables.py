@@ -12,7 +12,7 @@ CAUSALITIES = ("parameter", "input", "output")
 TYPES = {float: "Real", int: "Integer", bool: "Boolean", str: "String"}
 
 # An FMU's resources file of start values that differ from its model's declared ones (written by
-# `flexfmu export --ssp` for a component's bound values: flexfmu/master/start_values.py), applied to
+# `flexfmu export --ssp` for a component's bound values: flexfmu/ssp/start_values.py), applied to
 # the model at instantiation (flexfmu/fmi/slave.py).
 START_VALUES_RESOURCE = "flexfmu_start_values.json"
 

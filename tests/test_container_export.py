@@ -11,8 +11,8 @@ from fmpy.validation import validate_fmu
 
 from flexfmu import run_system
 from flexfmu.cli import main
-from flexfmu.master.container_export import export_fmu
-from flexfmu.master import ssd_writer as ssd
+from flexfmu.ssp.container_export import export_fmu
+from flexfmu.ssp import ssd_writer as ssd
 from flexfmu.master.errors import InputError
 from test_c_host import STEPS, reference, run_in_c
 

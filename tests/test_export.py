@@ -12,10 +12,10 @@ from fmpy.ssp.ssd import read_ssd
 from flexfmu import run_system
 from flexfmu.cli import main
 from flexfmu.master.errors import InputError
-from flexfmu.master.export import export_ssp
+from flexfmu.ssp.export import export_ssp
 from flexfmu.master.observers import RealTimePacer
 from flexfmu.master.run import execute
-from flexfmu.master.ssp import load_system
+from flexfmu.api import load_system
 
 PAPER_B = Path(__file__).parent.parent / "systems" / "paper_b" / "experiment1.ssd"
 
@@ -24,7 +24,7 @@ def test_ssp_export_reads_in_fmpy_and_runs_like_the_source(tmp_path, project_fmu
     out = export_ssp(PAPER_B, tmp_path / "e1.ssp")
     with zipfile.ZipFile(out) as z:
         names = set(z.namelist())
-    # a component with bound values gets its own copy of its FMU, starting from them (flexfmu/master/start_values.py)
+    # a component with bound values gets its own copy of its FMU, starting from them (flexfmu/ssp/start_values.py)
     assert {"SystemStructure.ssd", "resources/GravityArm_arm.fmu", "resources/MotorServo.fmu",
             "resources/encoder.ssv"} <= names
     assert [e.name for e in read_ssd(str(out)).system.elements][:3] == ["trajectory", "motor", "arm"]
@@ -56,7 +56,7 @@ def test_realtime_pacing_holds_simulated_time_to_the_clock(tmp_path, project_fmu
     the suite, 2 ms otherwise); how late it is on a quiet machine is `flexfmu run --realtime`'s
     printed figure, not a test's bound. A pacer that sleeps a frame too long (16.7 ms) or drifts
     (lateness growing by a step each instant) fails."""
-    from flexfmu.master import ssd_writer as ssd
+    from flexfmu.ssp import ssd_writer as ssd
 
     # one light FMU, so that the run itself is many times faster than 4x real time even with the
     # other core busy (paper B experiment 1 steps at about 3x real time then, and must fall behind)

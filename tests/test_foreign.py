@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
-from flexfmu.master import ssd_writer as ssd
+from flexfmu.ssp import ssd_writer as ssd
 from flexfmu import run_system
 
 VARIABLES = [  # name, causality, variability, start, value reference in foreign_sensor.c
@@ -194,7 +194,7 @@ def test_a_step_option_that_is_no_positive_finite_step_is_refused(tmp_path, fore
 
 def test_an_export_with_the_step_option_writes_the_step_it_took(tmp_path, foreign_fmu):
     from flexfmu import load_system
-    from flexfmu.master.export import export_ssp
+    from flexfmu.ssp.export import export_ssp
     from fractions import Fraction
 
     archive = export_ssp(_standard_only(tmp_path, foreign_fmu), tmp_path / "alone.ssp", step=Fraction(1, 50))
@@ -208,7 +208,7 @@ def test_an_export_names_each_bound_value_only_its_binding_carries(tmp_path, pro
     import logging
     import zipfile as zf
 
-    from flexfmu.master.export import export_ssp
+    from flexfmu.ssp.export import export_ssp
 
     with caplog.at_level(logging.WARNING, logger="flexfmu"):
         archive = export_ssp(system(tmp_path, project_fmus, foreign_fmu, "mixed"), tmp_path / "mixed.ssp")

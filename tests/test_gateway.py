@@ -11,7 +11,7 @@ import pytest
 from flexfmu import run_system
 from flexfmu.gateway import protocol
 from flexfmu.gateway.device import free_port, serve, spawn, stop
-from flexfmu.master import ssd_writer as ssd
+from flexfmu.ssp import ssd_writer as ssd
 from flexfmu.master.errors import ComponentFailure
 from flexfmu.models import UdpGateway
 from flexfmu.gateway.udp_gateway import DeviceTimeout

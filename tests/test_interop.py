@@ -18,10 +18,10 @@ from lxml import etree
 
 from flexfmu import load_system, run_system
 from flexfmu.packaging import builder
-from flexfmu.master import ssd_writer as ssd
-from flexfmu.master.export import export_ssp
+from flexfmu.ssp import ssd_writer as ssd
+from flexfmu.ssp.export import export_ssp
 from flexfmu.master.run import execute
-from flexfmu.master.ssp import NS
+from flexfmu.ssp import NS
 
 PAPER_B = Path(__file__).parent.parent / "systems" / "paper_b" / "experiment1.ssd"
 
@@ -120,7 +120,7 @@ def _assembled(ssp: Path, system: Path, step: float, stop: float, folder: Path):
     """fmucontainer's Assembly of the exported `ssp` into one FMU in `folder` (its unconnected
     parameters and outputs exposed): (container, our description of `system`, the container's
     names of our components). The container runs our bound values with no start values given:
-    the export's FMU copies start from them (flexfmu/master/start_values.py)."""
+    the export's FMU copies start from them (flexfmu/ssp/start_values.py)."""
     from fmu_manipulation_toolbox.assembly import Assembly
 
     assembly = Assembly(str(ssp), default_step_size=step, fmu_directory=folder)

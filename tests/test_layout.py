@@ -51,7 +51,7 @@ def test_no_import_circle_between_files():
         if module not in state:
             visit(module, [module])
     assert circles == [], "import circles: " + "; ".join(" -> ".join(c) for c in circles)
-    assert "flexfmu.master.ssp" in graph["flexfmu.master.run"]  # the checker does see imports
+    assert "flexfmu.ssp.resolving" in graph["flexfmu.api"]  # the checker does see imports
 
 
 def test_the_design_never_imports_the_models():
@@ -65,3 +65,15 @@ def test_the_design_never_imports_the_models():
         if module.startswith("flexfmu.physics"):
             assert all(t.startswith("flexfmu.physics") for t in targets), module
     assert "flexfmu.physics.linear_plant" in graph["flexfmu.control.lqg"]  # the design's model, seen
+
+
+def test_the_master_imports_nothing_of_ssp_or_packaging():
+    """flexfmu/master runs a loaded description: reading SSP files (flexfmu/ssp) and building FMUs
+    (flexfmu/packaging) happen before, where a command starts (flexfmu/api.py), as in libcosim an
+    execution is handed its configuration and never parses."""
+    graph = imports()
+    for module, targets in graph.items():
+        if module.startswith("flexfmu.master"):
+            assert not {t for t in targets if t.startswith(("flexfmu.ssp", "flexfmu.packaging"))}, module
+    assert "flexfmu.master.system" in graph["flexfmu.ssp.resolving"]  # the other way is seen
+

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flexfmu.master import ssd_writer as ssd
+from flexfmu.ssp import ssd_writer as ssd
 from flexfmu import load_system, run_system
 from flexfmu.cli import main
 from flexfmu.master import component as component_module

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.signal import detrend, find_peaks
 
-from flexfmu.master import ssd_writer as ssd
+from flexfmu.ssp import ssd_writer as ssd
 from flexfmu import run_system
 from flexfmu.control.lqg import (Weights, closed_loop, delay_range, design, open_loop_pendulum_hz, pendulum_root,
                                  step_metrics)

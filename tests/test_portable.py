@@ -20,7 +20,7 @@ import pytest
 from conftest import ORDINARY_PATH
 from flexfmu import load_system, run_system
 from flexfmu.packaging import builder
-from flexfmu.master.container_export import export_fmu
+from flexfmu.ssp.container_export import export_fmu
 from fmu_driver import INTERESTING, STEP_SIZE
 from test_c_host import STEP, STEPS, reference, run_in_c
 
@@ -89,7 +89,7 @@ def test_normal_fmu_fails_there_with_a_clear_message(c_importer, project_fmus, w
 def test_whole_system_of_portable_fmus_runs_without_python(c_importer, tmp_path, project_fmus, without_python):
     """Paper B experiment 1 as one container FMU of portable FMUs: eight FMUs in one C process
     share the interpreter the first one starts; the outputs are the normal container's in fmpy."""
-    portable = export_fmu(PAPER_B, tmp_path / "portable.fmu", portable=True)
+    portable = export_fmu(PAPER_B, tmp_path / "portable.fmu", fmu_for=builder.portable_counterpart)
     normal = export_fmu(PAPER_B, tmp_path / "normal.fmu")
     done = run_in_c(c_importer, portable, {}, 0.002, {"PATH": ORDINARY_PATH}, prefix=without_python)
     assert done.returncode == 0, done.stderr
@@ -132,7 +132,7 @@ def test_portable_fmu_holds_no_path_of_the_build_machine(portable_fmus):
 def test_portable_and_normal_fmus_share_a_python_host(tmp_path, project_fmus, portable_fmus):
     """In a Python host (our master) a portable FMU uses the host's interpreter and packages (the
     same releases): a system mixing portable and normal FMUs gives the normal system's signals."""
-    from flexfmu.master import ssd_writer as ssd
+    from flexfmu.ssp import ssd_writer as ssd
 
     def system(sensor: Path, name: str) -> Path:
         return ssd.write(tmp_path / f"{name}.ssd", [

@@ -212,7 +212,7 @@ def test_an_fmu_without_a_binary_for_this_platform_is_named(tmp_path, project_fm
     import zipfile
 
     from flexfmu import load_system
-    from flexfmu.master import ssd_writer as ssd
+    from flexfmu.ssp import ssd_writer as ssd
     from flexfmu.master.errors import InputError
 
     windows_only = tmp_path / "Sensor.fmu"
@@ -238,9 +238,9 @@ def test_our_fmus_ship_only_the_binaries_that_are_tested(project_fmus):
 
 def test_an_ssp_archive_is_bounded_and_its_extraction_removed(tmp_path, project_fmus, monkeypatch):
     from flexfmu import load_system
-    from flexfmu.master import ssp
+    from flexfmu.ssp import reading as ssp
     from flexfmu.master.errors import InputError
-    from flexfmu.master.export import export_ssp
+    from flexfmu.ssp.export import export_ssp
 
     archive = export_ssp(PROJECT / "systems" / "demo" / "sensor_chain.ssd", tmp_path / "demo.ssp")
     monkeypatch.setattr(ssp, "SSP_MAX_BYTES", 1000)
@@ -264,7 +264,7 @@ def test_the_run_ends_exactly_at_its_stop_time(tmp_path, project_fmus):
 
 def test_a_long_step_is_shortened_to_the_stop_time(tmp_path, project_fmus):
     from flexfmu import run_system
-    from flexfmu.master import ssd_writer as ssd
+    from flexfmu.ssp import ssd_writer as ssd
 
     path = ssd.write(tmp_path / "s.ssd", [ssd.component("ramp", project_fmus["Scenario"], "5", table="0 0; 10 10",
                                                          interpolation="linear")], stop=3.0)
@@ -278,7 +278,7 @@ def test_a_stop_time_off_a_fixed_step_fmus_grid_is_refused(tmp_path, project_fmu
     import zipfile
 
     from flexfmu import load_system, run_system
-    from flexfmu.master import ssd_writer as ssd
+    from flexfmu.ssp import ssd_writer as ssd
     from flexfmu.master.errors import InputError
 
     r = run_system(PROJECT / "systems" / "paper_a" / "adaptive_drop.ssd", stop_time=0.101,
@@ -368,7 +368,7 @@ def test_components_whose_steps_share_no_useful_step_are_refused(tmp_path, proje
     """1/60 s written as 0.0166667 beside 2 ms: their largest common step is 1e-7 s, 20 000 base steps
     per 2 ms step; the error names the steps and the fix instead of running ten million ticks a second."""
     from flexfmu import load_system
-    from flexfmu.master import ssd_writer as ssd
+    from flexfmu.ssp import ssd_writer as ssd
     from flexfmu.master.errors import InputError
 
     path = ssd.write(tmp_path / "s.ssd", [ssd.component("a", project_fmus["Scenario"], "0.0166667"),
@@ -408,7 +408,7 @@ def test_validate_of_an_fmu_says_a_system_is_expected(tmp_path, project_fmus):
 
 def test_an_ssp_archive_exports_anew(tmp_path, project_fmus):
     from flexfmu import load_system
-    from flexfmu.master.export import export_ssp
+    from flexfmu.ssp.export import export_ssp
 
     first = export_ssp(EXPERIMENT1, tmp_path / "e1.ssp")
     code, _, err = _cli(tmp_path, "export", str(first), "--ssp", str(tmp_path / "again.ssp"))

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flexfmu.master import ssd_writer as ssd
+from flexfmu.ssp import ssd_writer as ssd
 from flexfmu import sweep
 from flexfmu.master.errors import InputError
 from flexfmu.sweeps import SignalMetric, parse_metric, read_index

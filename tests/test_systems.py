@@ -32,7 +32,7 @@ def test_system_validates_and_runs(tmp_path, project_fmus, path):
 def test_system_exports_as_a_standard_ssp(tmp_path, project_fmus, path):
     from fmpy.ssp.ssd import read_ssd
 
-    from flexfmu.master.export import export_ssp
+    from flexfmu.ssp.export import export_ssp
 
     archive = export_ssp(path, tmp_path / f"{path.stem}.ssp")
     system = read_ssd(str(archive)).system

@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 from flexfmu import load_system
-from flexfmu.master.export import export_ssp
+from flexfmu.ssp.export import export_ssp
 from flexfmu.master.run import execute
 
 pytestmark = pytest.mark.integration
@@ -219,7 +219,7 @@ def test_libcosim_runs_experiment1_and_its_process_exits(exported, tmp_path):
 def test_a_copys_start_values_and_guid_are_its_own(project_fmus, tmp_path):
     from fmpy import read_model_description
 
-    from flexfmu.master import start_values
+    from flexfmu.ssp import start_values
 
     copy = start_values.write_copy(project_fmus["Sensor"], {"noise_std": 0.05, "seed": 7, "sample_period": 1 / 60},
                                    tmp_path / "Sensor_strain_gauge.fmu")

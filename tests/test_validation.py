@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from flexfmu.master import ssd_writer as ssd
+from flexfmu.ssp import ssd_writer as ssd
 from flexfmu import load_system
 from flexfmu.cli import main
 from flexfmu.master import component as component_module
@@ -190,7 +190,7 @@ def test_a_default_plot_names_outputs_of_components(tmp_path, project_fmus):
     """fx:Plot names the axes of `flexfmu run --plot`; a name that is no component's output is an
     error that says how to write them, and every shipped system's axes are outputs."""
     from flexfmu import load_system
-    from flexfmu.master import ssd_writer as ssd
+    from flexfmu.ssp import ssd_writer as ssd
     from flexfmu.master.errors import InputError
 
     path = ssd.write(tmp_path / "s.ssd", [ssd.component("command", project_fmus["Scenario"], "0.01")], stop=1.0,

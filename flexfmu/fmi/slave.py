@@ -149,7 +149,7 @@ class ModelSlave(Fmi2Slave):
 
     def _apply_start_values(self, cls: type[Model]) -> None:
         """Start from the values of resources/START_VALUES_RESOURCE where the FMU has one: a copy of
-        this FMU made for one component of a system (flexfmu/master/start_values.py)."""
+        this FMU made for one component of a system (flexfmu/ssp/start_values.py)."""
         path = os.path.join(self.resources, START_VALUES_RESOURCE)
         if not os.path.isfile(path):
             return

@@ -1,4 +1,4 @@
-"""`run_system`: load (or take) a system description, execute it, return the result.
+"""`execute`: run a loaded system description and return the result.
 
 A component failure stops the run: every FMU is released as the FMI status rules allow, every row
 recorded so far is kept (CSV and in memory), and the failure is raised (`check=True`) or returned
@@ -8,9 +8,8 @@ from __future__ import annotations
 
 import signal
 import time as clock
-from fractions import Fraction
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -22,7 +21,6 @@ from .execution import Execution
 from .manipulators import ScenarioManipulator
 from .observers import CsvObserver, MemoryObserver, Observer
 from .result import Result
-from .ssp import load_system
 from .system import SystemDescription
 
 
@@ -30,27 +28,6 @@ def recordable(system: SystemDescription) -> list[str]:
     """Every numeric output, as 'component.variable'."""
     return [f"{n}.{o}" for n, s in system.components.items() for o in s.info.outputs()
             if s.info.variables[o].type != "String"]
-
-
-def run_system(system: str | Path | SystemDescription, *, stop_time: float | None = None,
-               parameters: Mapping[str, Any] | None = None, seed: int | None = None,
-               outputs: Sequence[str] | None = None, csv: str | Path | None = None, check: bool = True,
-               progress: Callable[[float], None] | None = None, logging_on: bool = False,
-               step: Fraction | str | None = None) -> Result:
-    """Run a system and return its recorded outputs.
-
-    `system` is a path to an .ssd or .ssp, or a description from `load_system` (then `stop_time`,
-    `parameters`, `seed` and `step` must be given to `load_system` instead). `outputs` limits what
-    is recorded ('component.variable'); `csv` also writes the rows to a file as the run goes.
-    `step` ('0.01', '1/300') is the step of components that nothing else gives one (--step).
-    """
-    if isinstance(system, SystemDescription):
-        if stop_time is not None or parameters or seed is not None or step is not None:
-            raise TypeError("pass stop_time, parameters, seed and step to load_system for a loaded description")
-        desc = system
-    else:
-        desc = load_system(system, stop_time=stop_time, parameters=parameters, seed=seed, step=step)
-    return execute(desc, outputs=outputs, csv=csv, check=check, progress=progress, logging_on=logging_on)
 
 
 def execute(desc: SystemDescription, *, outputs: Sequence[str] | None = None, csv: str | Path | None = None,

@@ -36,7 +36,7 @@ import tempfile
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Iterator
+from typing import Callable, Iterable, Iterator
 
 from .. import __version__
 from ..fmi.dependencies import HOST_FILE
@@ -382,6 +382,18 @@ def _bundle(definition: Definition, stage: Path, modules: dict[str, str | None])
         raise BuildError(f"{definition.path}: cannot be built portable: {e}") from None
     (stage / bundling.BUNDLE_FILE).write_bytes(bundling.manifest(bundle))
     return bundle
+
+
+def ensure_built(fmus: Iterable[Path]) -> list[Path]:
+    """Build, in one go, the FMUs among `fmus` that are builds of this project's definitions
+    (build/fmus/NAME.fmu) and are missing or stale; return the paths built. Raises BuildError when
+    the build folder cannot be written."""
+    try:
+        definitions = {d.name: d for f in fmus if (d := project_definition(f)) is not None}
+    except BuildError:
+        return []
+    stale = [name for name, d in definitions.items() if not is_current(d, DEFAULT_OUT)]
+    return build_fmus(stale, out_dir=DEFAULT_OUT) if stale else []
 
 
 def project_definition(fmu: Path) -> Definition | None:

@@ -42,7 +42,7 @@ OUTPUTS = ("arm.tip_angle", "trajectory.angle_command", "controller.design_mass"
 def variant(system: Path, controller: str, out: Path) -> Path:
     """`system` with the controller's mass input taken from the source of `controller`, written to
     `out` (FMU and parameter-file paths made absolute, connectors declared)."""
-    from ..master.connectors import complete_file
+    from ..ssp.connectors import complete_file
 
     source = CONTROLLERS[controller]
     text = system.read_text()

@@ -82,7 +82,7 @@ RELOCK_STOP = 20.0  # s, the relock and length-change systems' stop time
 def scenario_of(system: str, *arm: str) -> dict[str, Any]:
     """The scenario table (and the `arm` parameters) that systems/paper_a/`system` binds: to run
     another system (the filter bank's) through the same experiment, the values read from the file."""
-    from ..master.ssp import load_system
+    from ..api import load_system
 
     components = load_system(SYSTEMS / system).components
     return {"scenario.table": components["scenario"].parameters["table"],
@@ -502,7 +502,7 @@ def fig17_disturbance(out: Path, dist: Any) -> str:
 def fig18_drop_and_slew(out: Path) -> tuple[str, dict[str, float]]:
     """Fig. 18: the pendulum let go at 1 s as a 60 cm slew begins (systems/paper_a/adaptive_drop_slew.ssd,
     seed 0), and what it measures: the hub's sweep, the adaptation, the payload at the end."""
-    from ..master.run import run_system
+    from ..api import run_system
 
     plt = pyplot()
     r = run_system(SYSTEMS / "adaptive_drop_slew.ssd", seed=0,

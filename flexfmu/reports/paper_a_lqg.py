@@ -76,7 +76,7 @@ def mismatch(design_hz: float, factors: np.ndarray, weights: Weights = Weights()
 
 
 def _run(name: str, **parameters: Any):
-    from ..master.run import run_system
+    from ..api import run_system
 
     return run_system(SYSTEMS / f"{name}.ssd", parameters=parameters or None)
 
@@ -84,8 +84,8 @@ def _run(name: str, **parameters: Any):
 def _open_loop_release(out: Path) -> tuple[float, Any]:
     """The pendulum released from 45 deg with no control: time to stay within 5 deg."""
     from ..packaging.builder import DEFAULT_OUT
-    from ..master import ssd_writer
-    from ..master.run import run_system
+    from ..ssp import ssd_writer
+    from ..api import run_system
 
     path = ssd_writer.write(out / "open_loop_release.ssd", [ssd_writer.component(
         "arm", DEFAULT_OUT / "PendulumArm.fmu", "1/60", pendulum_locked=False, pendulum_length=length(2.0))],

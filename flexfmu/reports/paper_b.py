@@ -341,7 +341,7 @@ def fig3_signals(out: Path, seed: int = 0) -> str:
     """Fig. 3 from a co-simulated type-1 run (m2, default sensors): θt estimate (eq. 3), its first and
     second numerical derivatives at Ts (the paper's "important discontinuities" from the encoder),
     beside the central differences over ±20 samples that our least squares uses, and Γ."""
-    from ..master.run import run_system
+    from ..api import run_system
 
     plt = pyplot()
     r = run_system(SYSTEMS / "experiment1.ssd", stop_time=HORIZON, seed=seed, parameters={"arm.tip_mass": 1.690},

@@ -18,12 +18,13 @@ import uuid
 import zipfile
 from fractions import Fraction
 from pathlib import Path
+from typing import Callable
 from xml.sax.saxutils import quoteattr
 
 import fmpy
 
-from .errors import InputError, Problem
-from .ssp import load_system
+from ..master.errors import InputError, Problem
+from .resolving import load_system
 
 _JSON_TYPE = {"Real": "Float64", "Integer": "Int32", "Enumeration": "Int32", "Boolean": "Boolean",
               "String": "String"}
@@ -31,10 +32,11 @@ _BINARY = Path(fmpy.__file__).parent / "container_fmu" / "binaries" / "x86_64-li
 
 
 def export_fmu(system: str | Path, out: str | Path, outputs: list[str] | None = None,
-               inputs: list[str] = (), portable: bool = False, step: Fraction | None = None) -> Path:
+               inputs: list[str] = (), fmu_for: Callable[[Path], Path] | None = None,
+               step: Fraction | None = None) -> Path:
     """Write OUT.fmu; `outputs` ('component.variable') default to every Real output of the system;
-    `inputs` are unconnected inputs of components, exposed as the container's inputs; with
-    `portable`, this project's FMUs go in as portable builds."""
+    `inputs` are unconnected inputs of components, exposed as the container's inputs. `fmu_for`
+    gives the FMU file to pack for a component's (the CLI's --portable passes the portable builds)."""
     system, out = Path(system), Path(out)
     desc = load_system(system, step=step)
     problems = _single_rate_problems(desc, system)
@@ -78,10 +80,8 @@ def export_fmu(system: str | Path, out: str | Path, outputs: list[str] | None = 
         guid = "{" + str(uuid.uuid4()) + "}"
         for c in comps:
             source = c.info.path
-            if portable:
-                from ..packaging.builder import portable_counterpart
-
-                source = portable_counterpart(source)
+            if fmu_for is not None:
+                source = fmu_for(source)
             with zipfile.ZipFile(source) as z:
                 z.extractall(root / "resources" / c.name)
         (root / "binaries" / "linux64").mkdir(parents=True)

@@ -1,16 +1,16 @@
 """Checks of a system description against the FMUs' interfaces; each finding names the file, the
-element and the fix. `c` is the parser's problem collector (ssp._Collector)."""
+element and the fix, in the resolver's problem collector `c`."""
 from __future__ import annotations
 
 from pathlib import Path
 from typing import Any
 
-from . import graph
-from .errors import InputError, Problem
-from .fmu_info import FmuInfo
-from .system import ComponentSpec, ConnectionSpec, Event, Ref, Value, convert
-
-_SSC_TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary")
+from ..master import graph
+from ..master.errors import InputError, Problem
+from ..master.fmu_info import FmuInfo
+from ..master.system import ComponentSpec, ConnectionSpec, Event, Ref, Value, convert
+from .problems import ProblemCollector
+from .reading import Connector
 
 
 def _names(info: FmuInfo, causality: str) -> str:
@@ -18,38 +18,31 @@ def _names(info: FmuInfo, causality: str) -> str:
     return ", ".join(found) if found else "(none)"
 
 
-def connectors(el: Any, info: FmuInfo, where: str, c: Any, ns: dict[str, str]) -> set[str] | None:
+def connectors(declared: list[Connector] | None, info: FmuInfo, c: ProblemCollector) -> set[str] | None:
     """Declared connectors must exist in the FMU with the same kind, type and unit. Returns the
     declared names, or None when the component declares no ssd:Connectors at all."""
-    declared_el = el.find("ssd:Connectors", ns)
-    if declared_el is None:
+    if declared is None:
         return None
-    declared = set()
-    for conn in declared_el.findall("ssd:Connector", ns):
-        name, kind = conn.get("name"), conn.get("kind")
-        declared.add(name)
-        w = f"{where}, Connector {name!r} (line {conn.sourceline})"
-        v = info.variables.get(name)
+    for conn in declared:
+        w = conn.where
+        v = info.variables.get(conn.name)
         if v is None:
-            c.add(w, f"the FMU {info.path.name} has no variable {name!r}", "use a variable name the FMU declares")
+            c.add(w, f"the FMU {info.path.name} has no variable {conn.name!r}", "use a variable name the FMU declares")
             continue
-        if kind in ("input", "output", "parameter", "calculatedParameter") and kind != v.causality:
-            c.add(w, f"declared as {kind} but the FMU's variable is {v.causality}", f"declare kind=\"{v.causality}\"")
-        for t in _SSC_TYPES:
-            typed = conn.find(f"ssc:{t}", ns)
-            if typed is None:
-                continue
+        if conn.kind in ("input", "output", "parameter", "calculatedParameter") and conn.kind != v.causality:
+            c.add(w, f"declared as {conn.kind} but the FMU's variable is {v.causality}", f"declare kind=\"{v.causality}\"")
+        for t, unit in conn.types:
             if t != v.type:
                 c.add(w, f"declared as {t} but the FMU's variable is {v.type}", f"declare <ssc:{v.type}/>")
-            elif t == "Real" and typed.get("unit") and typed.get("unit") != v.unit:
-                c.add(w, f"declared with unit {typed.get('unit')!r} but the FMU's variable has unit {v.unit or '(none)'!r}",
+            elif t == "Real" and unit and unit != v.unit:
+                c.add(w, f"declared with unit {unit!r} but the FMU's variable has unit {v.unit or '(none)'!r}",
                       f"declare <ssc:Real unit=\"{v.unit}\"/>" if v.unit else "remove the unit attribute")
-    return declared
+    return {conn.name for conn in declared}
 
 
 def declared_connectors(components: dict[str, ComponentSpec], declared: dict[str, set[str] | None],
                         bindings: dict[str, list[tuple[str, str, str]]], conns: list[ConnectionSpec],
-                        events: list[Event], file: Path, c: Any) -> None:
+                        events: list[Event], file: Path, c: ProblemCollector) -> None:
     """Every variable a connection, binding or event names must be a declared connector of its
     component (SSP 1.0). A component that declares none is accepted with a warning (files of tools
     that leave them out). `bindings`: component -> (variable, value, where) from the file."""
@@ -78,7 +71,7 @@ def declared_connectors(components: dict[str, ComponentSpec], declared: dict[str
                       f"to its ssd:Connectors, or {fix_all}")
 
 
-def connections(components: dict[str, ComponentSpec], conns: list[ConnectionSpec], c: Any,
+def connections(components: dict[str, ComponentSpec], conns: list[ConnectionSpec], c: ProblemCollector,
                 rejected: set[str] = frozenset()) -> None:
     """Connections between existing variables, output into input, one source per input. A connection
     of a component that was already rejected (its own problem reported) is not reported again."""
@@ -118,7 +111,7 @@ def connections(components: dict[str, ComponentSpec], conns: list[ConnectionSpec
             fed[cn.target] = cn.where
 
 
-def setting(spec: ComponentSpec, var: str, value: Any, where: str, connected: bool, c: Any) -> Value | None:
+def setting(spec: ComponentSpec, var: str, value: Any, where: str, connected: bool, c: ProblemCollector) -> Value | None:
     """A parameter or start value for `spec`, converted to the variable's type, or None (and a problem)."""
     v = spec.info.variables.get(var)
     if v is None:
@@ -141,7 +134,7 @@ def setting(spec: ComponentSpec, var: str, value: Any, where: str, connected: bo
         return None
 
 
-def event_target(spec: ComponentSpec, e: Event, connected: bool, c: Any) -> Value | None:
+def event_target(spec: ComponentSpec, e: Event, connected: bool, c: ProblemCollector) -> Value | None:
     var = e.target[1]
     v = spec.info.variables.get(var)
     if v is None:

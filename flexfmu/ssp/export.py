@@ -4,7 +4,7 @@ The archive holds SystemStructure.ssd (the system's own description, its FMU and
 sources rewritten to resources/, and every connector its connections, bindings and events use
 declared with kind, type and unit), the FMUs and the .ssv files under resources/. A component with
 bound values gets its own copy of its FMU, resources/MODEL_COMPONENT.fmu, whose start values are
-those values (flexfmu/master/start_values.py), so that tools that read no ParameterBindings run the
+those values (flexfmu/ssp/start_values.py), so that tools that read no ParameterBindings run the
 same system; the bindings stay, for the tools that read them. It is checked before it is written:
 our parser loads it, and fmpy.ssp.ssd.read_ssd reads it against the SSP schema.
 """
@@ -18,28 +18,31 @@ import tempfile
 import zipfile
 from fractions import Fraction
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 from lxml import etree
 
 from . import connectors, start_values
-from .errors import InputError, Problem
-from .ssp import NS, _annotation, _resolve_source, load_system
+from ..master.errors import InputError, Problem
+from .reading import NS, annotation, resolve_source
+from .resolving import load_system
 
 log = logging.getLogger(__name__)
 
 
-def export_ssp(system: str | Path, out: str | Path, portable: bool = False, step: Fraction | None = None) -> Path:
-    """Write OUT.ssp; with `portable`, this project's FMUs go in as portable builds. `step` (the
-    CLI's --step) is written as the fx:Stepping of every component that had none to take."""
+def export_ssp(system: str | Path, out: str | Path, fmu_for: Callable[[Path], Path] | None = None,
+               step: Fraction | None = None) -> Path:
+    """Write OUT.ssp. `fmu_for` gives the FMU file to pack for a component's source (the CLI's
+    --portable passes the portable builds); `step` (the CLI's --step) is written as the fx:Stepping
+    of every component that had none to take."""
     system, out = Path(system), Path(out)
     if system.suffix == ".ssp":  # an archive exported anew: from its own SystemStructure.ssd
         with tempfile.TemporaryDirectory(prefix="flexfmu_reexport_") as folder:
             load_system(system, step=step)  # its problems named as the archive's
             with zipfile.ZipFile(system) as z:
                 z.extractall(folder)
-            return export_ssp(Path(folder) / "SystemStructure.ssd", out, portable, step)
-    desc = load_system(system, step=step)  # valid, and its FMUs built, before anything is written
+            return export_ssp(Path(folder) / "SystemStructure.ssd", out, fmu_for, step)
+    desc = load_system(system, step=step)  # valid before anything is written
     for spec in desc.components.values():
         for lost in start_values.lost_by_tools(spec):
             log.warning("%s: %s", system, lost)
@@ -48,27 +51,27 @@ def export_ssp(system: str | Path, out: str | Path, portable: bool = False, step
     if step is not None:
         _write_steps(tree, desc)
     with tempfile.TemporaryDirectory(prefix="flexfmu_export_") as copies:
-        return _write(system, out, desc, tree, Path(copies), portable)
+        return _write(system, out, desc, tree, Path(copies), fmu_for)
 
 
 def _write_steps(tree: Any, desc: Any) -> None:
     """An fx:Stepping on each component whose step came from --step (no fx:Stepping, defaultStep or
     DefaultExperiment stepSize gave it one), so that the archive configures the same steps."""
-    master = _annotation(tree.getroot().find("ssd:System", NS), "Master")
+    master = annotation(tree.getroot().find("ssd:System", NS), "Master")
     if master is not None and master.get("defaultStep"):
         return
     for comp in tree.getroot().iter(f"{{{NS['ssd']}}}Component"):
         name = comp.get("name")
-        if _annotation(comp, "Stepping") is not None or desc.components[name].info.default_step:
+        if annotation(comp, "Stepping") is not None or desc.components[name].info.default_step:
             continue
         annotations = comp.find("ssd:Annotations", NS)
         if annotations is None:
             annotations = etree.SubElement(comp, f"{{{NS['ssd']}}}Annotations")
-        annotation = etree.SubElement(annotations, f"{{{NS['ssc']}}}Annotation", type="org.flexfmu")
-        etree.SubElement(annotation, f"{{{NS['fx']}}}Stepping", stepSize=str(desc.components[name].step))
+        note = etree.SubElement(annotations, f"{{{NS['ssc']}}}Annotation", type="org.flexfmu")
+        etree.SubElement(note, f"{{{NS['fx']}}}Stepping", stepSize=str(desc.components[name].step))
 
 
-def _write(system: Path, out: Path, desc, tree, copies: Path, portable: bool) -> Path:
+def _write(system: Path, out: Path, desc, tree, copies: Path, fmu_for: Callable[[Path], Path] | None) -> Path:
     files: dict[Path, str] = {}  # source file -> name in the archive
 
     def archived(path: Path) -> str:
@@ -81,11 +84,9 @@ def _write(system: Path, out: Path, desc, tree, copies: Path, portable: bool) ->
         return files[path]
 
     for comp in tree.getroot().iter(f"{{{NS['ssd']}}}Component"):
-        source = _resolve_source(comp.get("source"), system.parent)
-        if portable:
-            from ..packaging.builder import portable_counterpart
-
-            source = portable_counterpart(source)
+        source = resolve_source(comp.get("source"), system.parent)
+        if fmu_for is not None:
+            source = fmu_for(source)
         spec = desc.components[comp.get("name")]
         if spec.info.ours and spec.parameters:  # its own copy, starting from its bound values
             # a file name of its own: fmucontainer tells embedded FMUs apart by file name alone
@@ -99,7 +100,7 @@ def _write(system: Path, out: Path, desc, tree, copies: Path, portable: bool) ->
             comp.set("source", archived(source))
     for binding in tree.getroot().iter(f"{{{NS['ssd']}}}ParameterBinding"):
         if binding.get("source"):
-            binding.set("source", archived(_resolve_source(binding.get("source"), system.parent)))
+            binding.set("source", archived(resolve_source(binding.get("source"), system.parent)))
     partial = out.with_suffix(".ssp.part")
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -133,6 +134,6 @@ def _load_copy(partial: Path) -> None:
     copy = partial.with_name(partial.name.replace(".part", ".check.ssp"))
     copy.write_bytes(partial.read_bytes())
     try:
-        load_system(copy, build=False)
+        load_system(copy)
     finally:
         copy.unlink(missing_ok=True)

@@ -1,5 +1,5 @@
 """Write small SSP system descriptions (tests, reports and benchmarks build systems with it), with
-the connectors they use declared as SSP 1.0 tools need them (flexfmu.master.connectors)."""
+the connectors they use declared as SSP 1.0 tools need them (flexfmu.ssp.connectors)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -59,7 +59,7 @@ def write(path: Path, components: Sequence[str], connections: Sequence[str] = ()
             f'</ssd:SystemStructureDescription>\n'
     path.write_text(text)
     from .connectors import complete_file
-    from .errors import InputError
+    from ..master.errors import InputError
 
     try:
         complete_file(path)

@@ -26,7 +26,7 @@ from typing import Any
 from lxml import etree
 
 from ..variables import START_VALUES_RESOURCE
-from .system import ComponentSpec
+from ..master.system import ComponentSpec
 
 START_VALUES_FILE = f"resources/{START_VALUES_RESOURCE}"
 

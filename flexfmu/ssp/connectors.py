@@ -14,8 +14,9 @@ from pathlib import Path
 
 from lxml import etree
 
-from .ssp import NS, load_system
-from .system import SystemDescription
+from ..master.system import SystemDescription
+from .reading import NS
+from .resolving import load_system
 
 SSP_KINDS = ("input", "output", "parameter", "calculatedParameter")  # FMI causalities that are SSP kinds
 TYPED = ("Real", "Integer", "Boolean", "String")  # Enumeration needs a declared enumeration: type left out
@@ -122,7 +123,7 @@ def complete_file(path: Path, step: Fraction | None = None) -> int:
     path = Path(path)
     if path.suffix != ".ssd":
         raise ValueError(f"{path}: connectors are added to .ssd files; unpack the archive or export it anew")
-    desc = load_system(path, build=False, check_connectors=False, step=step)
+    desc = load_system(path, check_connectors=False, step=step)
     tree = etree.parse(str(path))
     added = complete(tree, desc)
     if added:

@@ -1,0 +1,70 @@
+"""The library's entry points, as the commands use them: load a system (building first the FMUs of
+this project that it names and that are missing or stale), and run one.
+
+The parts stay apart: `flexfmu.ssp` reads and checks a system without building anything,
+`flexfmu.packaging` builds FMUs, and `flexfmu.master` runs a loaded description.
+"""
+from __future__ import annotations
+
+from fractions import Fraction
+from pathlib import Path
+from typing import Any, Callable, Mapping, Sequence
+
+from .master.errors import InputError
+from .master.result import Result
+from .master.run import execute
+from .master.system import SystemDescription
+from .ssp.reading import SystemDocument, read_document
+from .ssp.resolving import resolve
+from .ssp.steps import MAX_TICKS
+
+
+def _build_for(doc: SystemDocument) -> None:
+    from .packaging import builder
+
+    builder.ensure_built([e.source for e in doc.components if e.source is not None])
+
+
+def build_missing(system: str | Path) -> None:
+    """Build this project's FMUs that the system file names and that are missing or stale (an
+    unreadable file builds nothing: the load that follows reports it)."""
+    if Path(system).suffix == ".ssp":  # an archive carries its FMUs
+        return
+    try:
+        doc = read_document(system)
+    except InputError:
+        return
+    _build_for(doc)
+
+
+def load_system(path: str | Path, *, stop_time: float | None = None, parameters: Mapping[str, Any] | None = None,
+                seed: int | None = None, build: bool = True, check_connectors: bool = True,
+                max_ticks: int | None = MAX_TICKS, step: Fraction | str | None = None) -> SystemDescription:
+    """Read, check and return the system at `path` (flexfmu.ssp.load_system), after building the
+    FMUs of this project it names that are missing or stale, when `build`."""
+    doc = read_document(path)
+    if build:
+        _build_for(doc)
+    return resolve(doc, stop_time=stop_time, parameters=parameters, seed=seed, check_connectors=check_connectors,
+                   max_ticks=max_ticks, step=step)
+
+
+def run_system(system: str | Path | SystemDescription, *, stop_time: float | None = None,
+               parameters: Mapping[str, Any] | None = None, seed: int | None = None,
+               outputs: Sequence[str] | None = None, csv: str | Path | None = None, check: bool = True,
+               progress: Callable[[float], None] | None = None, logging_on: bool = False,
+               step: Fraction | str | None = None) -> Result:
+    """Run a system and return its recorded outputs.
+
+    `system` is a path to an .ssd or .ssp, or a description from `load_system` (then `stop_time`,
+    `parameters`, `seed` and `step` must be given to `load_system` instead). `outputs` limits what
+    is recorded ('component.variable'); `csv` also writes the rows to a file as the run goes.
+    `step` ('0.01', '1/300') is the step of components that nothing else gives one (--step).
+    """
+    if isinstance(system, SystemDescription):
+        if stop_time is not None or parameters or seed is not None or step is not None:
+            raise TypeError("pass stop_time, parameters, seed and step to load_system for a loaded description")
+        desc = system
+    else:
+        desc = load_system(system, stop_time=stop_time, parameters=parameters, seed=seed, step=step)
+    return execute(desc, outputs=outputs, csv=csv, check=check, progress=progress, logging_on=logging_on)
