@@ -6,6 +6,7 @@ The parts stay apart: `flexfmu.ssp` reads and checks a system without building a
 """
 from __future__ import annotations
 
+import sys
 from fractions import Fraction
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
@@ -20,9 +21,11 @@ from .ssp.steps import MAX_TICKS
 
 
 def _build_for(doc: SystemDocument) -> None:
+    """Build the project's FMUs `doc` names that are missing or stale, saying so on stderr."""
     from .packaging import builder
 
-    builder.ensure_built([e.source for e in doc.components if e.source is not None])
+    builder.ensure_built([e.source for e in doc.components if e.source is not None],
+                         progress=lambda message: print(f"flexfmu build: {message}", file=sys.stderr))
 
 
 def build_missing(system: str | Path) -> None:

@@ -48,7 +48,7 @@ def test_the_variable_sets_or_lifts_the_limit(project_fmus):
 def test_a_bad_value_is_named_with_its_fix(project_fmus):
     """As a user meets it: the run stops at initialization with the variable, its value and the fix."""
     env = {**os.environ, "FLEXFMU_BLAS_THREADS": "many"}
-    done = subprocess.run([sys.executable, "-m", "flexfmu.cli", "run", "systems/demo/sensor_chain.ssd", "--stop-time",
+    done = subprocess.run([sys.executable, "-m", "flexfmu", "run", "systems/demo/sensor_chain.ssd", "--stop-time",
                            "0.1"], env=env, capture_output=True, text=True, timeout=120,
                           cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     assert done.returncode == 1

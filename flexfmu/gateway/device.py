@@ -207,7 +207,7 @@ def free_port(address: str = "127.0.0.1") -> int:
 def spawn(model: str, port: int, address: str = "127.0.0.1", *options: str,
           env: dict[str, str] | None = None) -> subprocess.Popen:
     """`flexfmu device MODEL --port PORT [OPTIONS]` as a child process, returned once its socket is bound."""
-    proc = subprocess.Popen([sys.executable, "-m", "flexfmu.cli", "device", model, "--port", str(port),
+    proc = subprocess.Popen([sys.executable, "-m", "flexfmu", "device", model, "--port", str(port),
                              "--address", address, *options], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, env=env)
     line = proc.stdout.readline()  # printed once the socket is bound

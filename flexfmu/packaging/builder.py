@@ -187,8 +187,15 @@ def is_current(definition: Definition, out_dir: Path, portable: bool = False) ->
 
 @contextlib.contextmanager
 def _locked(out_dir: Path) -> Iterator[None]:
-    out_dir.mkdir(parents=True, exist_ok=True)
-    with open(out_dir / ".build.lock", "w") as lock:
+    """The build folder, held against other builds; BuildError when it cannot be written."""
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        lock = open(out_dir / ".build.lock", "w")
+    except OSError as e:
+        raise BuildError(f"{out_dir}: cannot write the build folder ({e.strerror or e}). Fix: run 'flexfmu build' "
+                         "as a user who can write it, or build into a folder of yours with 'flexfmu build --out DIR' "
+                         "and name those FMUs in the system") from None
+    with lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
         try:
             yield
@@ -384,16 +391,16 @@ def _bundle(definition: Definition, stage: Path, modules: dict[str, str | None])
     return bundle
 
 
-def ensure_built(fmus: Iterable[Path]) -> list[Path]:
+def ensure_built(fmus: Iterable[Path], progress: Callable[[str], None] | None = None) -> list[Path]:
     """Build, in one go, the FMUs among `fmus` that are builds of this project's definitions
-    (build/fmus/NAME.fmu) and are missing or stale; return the paths built. Raises BuildError when
-    the build folder cannot be written."""
+    (build/fmus/NAME.fmu) and are missing or stale; return the paths built. `progress` is told of
+    each build. Raises BuildError when the build folder cannot be written."""
     try:
         definitions = {d.name: d for f in fmus if (d := project_definition(f)) is not None}
     except BuildError:
         return []
     stale = [name for name, d in definitions.items() if not is_current(d, DEFAULT_OUT)]
-    return build_fmus(stale, out_dir=DEFAULT_OUT) if stale else []
+    return build_fmus(stale, out_dir=DEFAULT_OUT, progress=progress) if stale else []
 
 
 def project_definition(fmu: Path) -> Definition | None:

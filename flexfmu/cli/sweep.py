@@ -1,0 +1,55 @@
+"""`flexfmu sweep SYSTEM`: a system over a parameter grid and noise seeds, resumably."""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Sequence
+
+from .common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, positive
+
+
+def add(sub: argparse._SubParsersAction, common: argparse.ArgumentParser) -> None:
+    p = sub.add_parser("sweep", parents=[common], help="run a system over a parameter grid and noise seeds, resumably")
+    p.add_argument("system", help="system description: an .ssd file or an .ssp archive")
+    p.add_argument("--grid", action="append", default=[], metavar="COMPONENT.VARIABLE=V1,V2,...",
+                   help="values of one parameter (repeatable; the sweep runs their cartesian product)")
+    p.add_argument("--seeds", type=int, default=1, help="noise seeds 0..N-1 per grid point (default 1)")
+    p.add_argument("--stop-time", type=float, help="stop time (s), overriding the DefaultExperiment")
+    p.add_argument("--metric", action="append", default=[], metavar="KIND:COMPONENT.VARIABLE",
+                   help="a column of the index: final, max, min, mean or rms of a signal (repeatable)")
+    p.add_argument("--out", type=Path, required=True, help="directory for index.csv and runs/")
+    p.add_argument("--workers", type=positive, help="local worker processes (default: one per core)")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask scheduler instead")
+    p.set_defaults(func=command)
+
+
+def parse_grid(items: Sequence[str]) -> dict[str, list[str]]:
+    """--grid COMPONENT.VARIABLE=V1,V2,... items as a mapping."""
+    from ..master.errors import InputError, Problem
+
+    grid = {}
+    for item in items:
+        key, eq, values = item.partition("=")
+        if not eq or "." not in key or not values:
+            raise InputError(Problem("command line", f"--grid {item}", "not of the form COMPONENT.VARIABLE=V1,V2,...",
+                                     "write e.g. --grid arm.tip_mass=1.15,1.69,2.93"))
+        grid[key.strip()] = [v.strip() for v in values.split(",")]
+    return grid
+
+
+def command(args: argparse.Namespace) -> int:
+    from ..master import outputs
+    from ..sweeps import parse_metric, sweep
+
+    try:
+        metrics = dict(parse_metric(m) for m in args.metric)
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    outputs.output_folder(args.out, "--out")
+    result = sweep(args.system, parse_grid(args.grid), args.seeds, out=args.out, metrics=metrics,
+                   stop_time=args.stop_time, workers=args.workers, scheduler=args.scheduler)
+    print(f"{len(result.rows)} runs ({result.skipped} already done, {result.ran} run, {len(result.failed)} failed); "
+          f"index: {result.out / 'index.csv'}")
+    return EXIT_FAILED if result.failed else EXIT_OK
