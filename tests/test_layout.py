@@ -77,3 +77,18 @@ def test_the_master_imports_nothing_of_ssp_or_packaging():
             assert not {t for t in targets if t.startswith(("flexfmu.ssp", "flexfmu.packaging"))}, module
     assert "flexfmu.master.system" in graph["flexfmu.ssp.resolving"]  # the other way is seen
 
+
+
+def test_no_function_is_over_60_lines_without_saying_why():
+    """A function of more than 60 lines says why in a comment of its first line ('# long: ...')."""
+
+    long = []
+    for path in LIBRARY.rglob("*.py"):
+        lines = path.read_text().splitlines()
+        for node in ast.walk(ast.parse("\n".join(lines))):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                length = node.end_lineno - node.lineno + 1
+                header = " ".join(lines[node.lineno - 1:node.body[0].lineno - 1])
+                if length > 60 and "# long:" not in header:
+                    long.append(f"{path.relative_to(LIBRARY.parent)}:{node.lineno} {node.name} ({length} lines)")
+    assert long == [], "functions over 60 lines: " + "; ".join(sorted(long))

@@ -286,11 +286,11 @@ class ClosedLoop:
         z = z[np.abs(z) > 1e-9]
         return np.log(z.astype(complex)) / T
 
-    def _estimate_start(self, d: "Design") -> int:
+    def _estimate_start(self, d: Design) -> int:
         """Index in z of the estimate: z = [plant, delay line, estimate, shaping filter, prefilter]."""
         return self.M.shape[0] - d.n_estimator - d.Af.shape[0] - d.Ar.shape[0]
 
-    def noise_torque_rms(self, d: "Design", noise: np.ndarray, steps: int = 3000, seed: int = 0) -> float:
+    def noise_torque_rms(self, d: Design, noise: np.ndarray, steps: int = 3000, seed: int = 0) -> float:
         """RMS hub torque driven by white sensor noise of standard deviations `noise` (position,
         orientation, hub rate), by simulation of the loop."""
         rng = np.random.default_rng(seed)
@@ -303,19 +303,19 @@ class ClosedLoop:
             z[ie:ie + d.n_estimator] += d.L @ (rng.normal(size=3) * noise)
         return float(np.sqrt(np.mean(u[steps // 5:] ** 2)))
 
-    def payload_noise_rms(self, d: "Design", noise: np.ndarray) -> np.ndarray:
+    def payload_noise_rms(self, d: Design, noise: np.ndarray) -> np.ndarray:
         """Steady-state RMS payload position (m) from white noise of standard deviations `noise` on
         each measurement (position, orientation, hub rate), one sensor at a time: the noise enters the
         estimate through the Kalman gain, and X = M X M' + G G' gives its covariance."""
         return self._noise_rms(d, noise, self.payload_position)
 
-    def pendulum_noise_rms(self, d: "Design", noise: np.ndarray) -> np.ndarray:
+    def pendulum_noise_rms(self, d: Design, noise: np.ndarray) -> np.ndarray:
         """The same for the pendulum angle (rad), with the pendulum free."""
         if self.pendulum_angle is None:
             raise ValueError("the plant of this closed loop has the pendulum locked")
         return self._noise_rms(d, noise, self.pendulum_angle)
 
-    def _noise_rms(self, d: "Design", noise: np.ndarray, row: np.ndarray) -> np.ndarray:
+    def _noise_rms(self, d: Design, noise: np.ndarray, row: np.ndarray) -> np.ndarray:
         from scipy.linalg import solve_discrete_lyapunov
 
         ie = self._estimate_start(d)
@@ -340,6 +340,7 @@ class ClosedLoop:
 
 def closed_loop(d: Design, plant_length: float | None, T: float = SAMPLE_TIME,
                 vision_delay_samples: int = VISION_DELAY_SAMPLES, arm: ArmProperties | None = None) -> ClosedLoop:
+    # long: one block matrix, assembled block by block in the order of its state; split, every part would take the indices
     """Design `d` controlling the plant with the pendulum of `plant_length` (None: locked), delays included:
     the vision measurement used at sample k was taken at k − `vision_delay_samples` (2: the 30 ms delay).
     `arm`: the plant's arm where it differs from the design model's (flexfmu/physics/flexible_arm.py)."""

@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import signal
 import time as clock
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -21,7 +22,7 @@ from .execution import Execution
 from .manipulators import ScenarioManipulator
 from .observers import CsvObserver, MemoryObserver, Observer
 from .result import Result
-from .system import SystemDescription
+from .system import ComponentSpec, SystemDescription
 
 
 def recordable(system: SystemDescription) -> list[str]:
@@ -32,33 +33,53 @@ def recordable(system: SystemDescription) -> list[str]:
 
 def execute(desc: SystemDescription, *, outputs: Sequence[str] | None = None, csv: str | Path | None = None,
             check: bool = True, progress: Callable[[float], None] | None = None,
-            logging_on: bool = False, observers: Sequence[Observer] = (), keep_rows: bool = True) -> Result:
+            logging_on: bool = False, observers: Sequence[Observer] = (), keep_rows: bool = True,
+            component_factory: Callable[[ComponentSpec, bool], Any] = Component) -> Result:
     """Run a loaded system. `keep_rows` False keeps no row in memory (the Result then holds none):
     for runs whose rows go to `csv` and the `observers` only, memory stays flat however long.
+    `component_factory` makes each live component (an FMU instance, `Component`; the tests'
+    in-memory `flexfmu.master.fake.FakeComponent` has the same protocol).
 
     SIGINT, SIGTERM and SIGHUP stop the run at the next tick boundary (flexfmu/master/interrupt.py)
     and raise RunInterrupted with `.result`, when called in the main thread where no one else
     handles them."""
     with interrupt.handling_signals(only_if_default=True):
-        return _execute(desc, outputs, csv, check, progress, logging_on, observers, keep_rows)
+        names = _recorded(desc, outputs)
+        memory = MemoryObserver() if keep_rows else None
+        all_observers: list[Observer] = ([memory] if memory is not None else []) + [*observers] + \
+            ([CsvObserver(Path(csv))] if csv else [])
+        components = {n: component_factory(s, logging_on) for n, s in desc.components.items()}
+        for o in all_observers:
+            o.setup(names)
+        failure, stopped, timings = _simulate(desc, components, names, all_observers, memory, progress)
+        time, signals = memory.arrays() if memory is not None else (np.zeros(0), {})
+        units = {n: desc.components[n.split(".", 1)[0]].info.variables[n.split(".", 1)[1]].unit for n in names}
+        result = Result(desc.name, time, signals, units, failure, Path(csv) if csv else None, desc.warnings, timings)
+        if stopped is not None:
+            stopped.result = result
+            raise stopped
+        if failure is not None and check:
+            failure.result = result  # type: ignore[attr-defined]
+            raise failure
+        return result
 
 
-def _execute(desc: SystemDescription, outputs: Sequence[str] | None, csv: str | Path | None, check: bool,
-             progress: Callable[[float], None] | None, logging_on: bool, observers: Sequence[Observer],
-             keep_rows: bool) -> Result:
+def _recorded(desc: SystemDescription, outputs: Sequence[str] | None) -> list[str]:
     available = recordable(desc)
     names = list(outputs) if outputs else available
     unknown = [n for n in names if n not in available]
     if unknown:
         raise InputError(Problem(str(desc.path), "outputs", f"not outputs of the system: {', '.join(unknown)}",
                                  f"record some of: {', '.join(available)}"))
-    memory = MemoryObserver()
-    all_observers: list[Observer] = ([memory] if keep_rows else []) + [*observers] + \
-        ([CsvObserver(Path(csv))] if csv else [])
-    components = {n: Component(s, logging_on) for n, s in desc.components.items()}
+    return names
+
+
+def _simulate(desc: SystemDescription, components: dict[str, Any], names: list[str], observers: list[Observer],
+              memory: MemoryObserver | None, progress: Callable[[float], None] | None
+              ) -> tuple[ComponentFailure | None, interrupt.RunInterrupted | None, dict[str, float]]:
+    """Instantiate, initialize and step the components to the stop time, then release every one and
+    finish the observers, whatever happened: (the failure, the interruption, the phases' seconds)."""
     failure: ComponentFailure | None = None
-    for o in all_observers:
-        o.setup(names)
     stopped: interrupt.RunInterrupted | None = None
     execution: Execution | None = None
     timings: dict[str, float] = {}
@@ -79,9 +100,9 @@ def _execute(desc: SystemDescription, outputs: Sequence[str] | None, csv: str | 
         algorithm.initialize()
         phase("initialize")
         slots = [algorithm.slot_of[tuple(n.split(".", 1))] for n in names]
-        execution = Execution(algorithm, slots, all_observers, [ScenarioManipulator(desc.events)])
+        execution = Execution(algorithm, slots, observers, [ScenarioManipulator(desc.events)])
         n_end = algorithm.n_end
-        if keep_rows:
+        if memory is not None:
             memory.reserve(n_end + 1)  # a row per tick at most, and the final instant
         execution.simulate_until(n_end, progress)
         phase("step")
@@ -94,23 +115,7 @@ def _execute(desc: SystemDescription, outputs: Sequence[str] | None, csv: str | 
     finally:
         for comp in components.values():
             comp.release()
-        for o in all_observers:
+        for o in observers:
             o.finish(failure or stopped)
         phase("terminate")
-    if keep_rows:
-        time, signals = memory.arrays()
-    else:
-        time, signals = np.zeros(0), {}
-    units = {}
-    for n in names:
-        comp, var = n.split(".", 1)
-        units[n] = desc.components[comp].info.variables[var].unit
-    result = Result(desc.name, time, signals, units, failure, Path(csv) if csv else None, desc.warnings,
-                    timings)
-    if stopped is not None:
-        stopped.result = result
-        raise stopped
-    if failure is not None and check:
-        failure.result = result  # type: ignore[attr-defined]
-        raise failure
-    return result
+    return failure, stopped, timings

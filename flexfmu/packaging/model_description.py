@@ -39,28 +39,47 @@ def complete(xml: bytes, variables: tuple[Variable, ...], description: str, stop
         if v.unit and v.type_name == "Real":
             sv.find("Real").set("unit", v.unit)
 
-    used = sorted({v.unit for v in variables if v.unit and v.type_name == "Real"})
-    old = root.find("UnitDefinitions")
-    if old is not None:
-        root.remove(old)
-    if used:
-        units = ET.Element("UnitDefinitions")
-        for name in used:
-            unit = ET.SubElement(units, "Unit", name=name)
-            ET.SubElement(unit, "BaseUnit", {k: str(e) for k, e in UNITS[name].items()})
-        root.append(units)
+    _replace(root, "UnitDefinitions", _unit_definitions(variables))
+    _replace(root, "DefaultExperiment", _default_experiment(stop_time, step_size))
+    _replace(root, "ModelStructure", _model_structure(variables, index))
+    children = sorted(list(root), key=lambda e: _ORDER.index(e.tag) if e.tag in _ORDER else len(_ORDER))
+    for c in list(root):
+        root.remove(c)
+    root.extend(children)
+    text = ET.tostring(root, encoding="unicode")
+    return parseString(text).toprettyxml(indent="  ", encoding="UTF-8")
 
-    old = root.find("DefaultExperiment")
+
+def _replace(root: ET.Element, tag: str, element: ET.Element | None) -> None:
+    """Put `element` (if any) in `root` in place of the child `tag` pythonfmu wrote (if any)."""
+    old = root.find(tag)
     if old is not None:
         root.remove(old)
-    experiment = ET.SubElement(root, "DefaultExperiment", startTime="0", stopTime=repr(float(stop_time)))
+    if element is not None:
+        root.append(element)
+
+
+def _unit_definitions(variables: tuple[Variable, ...]) -> ET.Element | None:
+    used = sorted({v.unit for v in variables if v.unit and v.type_name == "Real"})
+    if not used:
+        return None
+    units = ET.Element("UnitDefinitions")
+    for name in used:
+        unit = ET.SubElement(units, "Unit", name=name)
+        ET.SubElement(unit, "BaseUnit", {k: str(e) for k, e in UNITS[name].items()})
+    return units
+
+
+def _default_experiment(stop_time: float, step_size: float | None) -> ET.Element:
+    experiment = ET.Element("DefaultExperiment", startTime="0", stopTime=repr(float(stop_time)))
     if step_size is not None:
         experiment.set("stepSize", repr(float(step_size)))
+    return experiment
 
-    old = root.find("ModelStructure")
-    if old is not None:
-        root.remove(old)
-    structure = ET.SubElement(root, "ModelStructure")
+
+def _model_structure(variables: tuple[Variable, ...], index: dict[str, int]) -> ET.Element:
+    """Outputs and InitialUnknowns, with each output's direct dependencies."""
+    structure = ET.Element("ModelStructure")
     outputs = [v for v in variables if v.causality == "output"]
     if outputs:
         out_el = ET.SubElement(structure, "Outputs")
@@ -73,10 +92,4 @@ def complete(xml: bytes, variables: tuple[Variable, ...], description: str, stop
             ET.SubElement(out_el, "Unknown", attrib)
             ET.SubElement(init_el, "Unknown", attrib)
         structure.append(init_el)
-
-    children = sorted(list(root), key=lambda e: _ORDER.index(e.tag) if e.tag in _ORDER else len(_ORDER))
-    for c in list(root):
-        root.remove(c)
-    root.extend(children)
-    text = ET.tostring(root, encoding="unicode")
-    return parseString(text).toprettyxml(indent="  ", encoding="UTF-8")
+    return structure

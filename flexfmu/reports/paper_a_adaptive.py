@@ -607,6 +607,7 @@ def pendulum_noise_deg(hz: float) -> float:
 
 def markdown(data: dict[str, Any], table: list, quiet: dict, reference: dict, noise_free: dict, seeds: int,
              figures: list[str]) -> str:
+    # long: the report's prose, a paragraph per f-string in the order it reads; its figures come computed
     """report.md from the tables' data and the figures' names."""
     def cell(s: dict, scale: float = 1.0, unit: str = "s") -> str:
         return f"{s['median'] * scale:.2f} {unit} (worst {s['worst'] * scale:.2f})"
@@ -647,7 +648,7 @@ def markdown(data: dict[str, Any], table: list, quiet: dict, reference: dict, no
            f"| pendulum | from swap + {AFTER_SWAP:g} s | the same, no sensor noise | right design from the start | "
            "last 2 s | right design: last 2 s | right design, no sensor noise: last 2 s |",
            "|---|---|---|---|---|---|---|"]
-    for f, s, n in table:
+    for f, s, _n in table:
         ref, q = reference[f], quiet[f]
         md.append(f"| {f:.2f} Hz | {cell(s['payload_after_swap_mm'], unit='mm')} | "
                   f"{q['payload_after_swap_mm']['median']:.2f} mm | {cell(ref['payload_after_swap_mm'], unit='mm')} | "

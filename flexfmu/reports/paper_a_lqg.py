@@ -10,8 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from ..control.lqg import (Weights, closed_loop, delay_range, design, open_loop_pendulum_hz, pendulum_root,
-                           step_metrics)
+from ..control.lqg import Weights, closed_loop, delay_range, design, open_loop_pendulum_hz, pendulum_root, step_metrics
 from ..control.roots import length_of as length
 from ..plot import pyplot, save_figure
 
@@ -83,9 +82,9 @@ def _run(name: str, **parameters: Any):
 
 def _open_loop_release(out: Path) -> tuple[float, Any]:
     """The pendulum released from 45 deg with no control: time to stay within 5 deg."""
+    from ..api import run_system
     from ..packaging.builder import DEFAULT_OUT
     from ..ssp import ssd_writer
-    from ..api import run_system
 
     path = ssd_writer.write(out / "open_loop_release.ssd", [ssd_writer.component(
         "arm", DEFAULT_OUT / "PendulumArm.fmu", "1/60", pendulum_locked=False, pendulum_length=length(2.0))],
@@ -239,6 +238,7 @@ def delay_table() -> dict[str, list[dict[str, Any]]]:
 
 
 def markdown(data: dict[str, Any]) -> str:
+    # long: the report's prose, a paragraph per f-string in the order it reads; its figures come computed
     """report.md from the figures' and tables' data."""
     def stable_range(rows: list[dict]) -> str:
         """The plant/design frequencies, without a break through 1.0, over which the loop is stable."""

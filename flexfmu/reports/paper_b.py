@@ -113,12 +113,9 @@ METRICS.update({"reset:time": FirstConvergence("time"), "reset:error_percent": F
 OUTPUTS = tuple(f"{i}.mass_estimate" for i in IDENTIFIERS) + ("algebraic.convergence_count",)
 
 
-def run_sweeps(out: Path, seeds: int, workers: int, levels: tuple[str, ...], horizon: float,
-               cutoff_seeds: int) -> list[dict]:
-    """The report's runs, through flexfmu.sweep (resumable: a second report reuses finished runs)."""
-    from ..sweeps import sweep
-
-    plans = []  # (name, system, grid, seeds)
+def _plans(seeds: int, levels: tuple[str, ...], cutoff_seeds: int) -> list[tuple[str, int, dict, int]]:
+    """The report's sweeps: (name, experiment, grid, seeds)."""
+    plans = []
     for e in EXPERIMENTS:
         # type 3: the identifiers start at the hit, and the run lasts the horizon after it
         start = {f"{i}.identify_from": [HIT_TIME] for i in IDENTIFIERS} if e == 3 else {}
@@ -149,6 +146,15 @@ def run_sweeps(out: Path, seeds: int, workers: int, levels: tuple[str, ...], hor
     plans.append(("cutoff", 1, {"arm.tip_mass": [2.930], "strain_gauge.noise_std": [NOISE_LEVELS["default"]],
                                 "filtered_least_squares.cutoff_frequency": [c for c in CUTOFFS if c != 10.0]},
                   cutoff_seeds))
+    return plans
+
+
+def run_sweeps(out: Path, seeds: int, workers: int, levels: tuple[str, ...], horizon: float,
+               cutoff_seeds: int) -> list[dict]:
+    """The report's runs, through flexfmu.sweep (resumable: a second report reuses finished runs)."""
+    from ..sweeps import sweep
+
+    plans = _plans(seeds, levels, cutoff_seeds)
     level_of = {v: k for k, v in NOISE_LEVELS.items()}
     encoder_of = {v: k for k, v in ENCODERS.items()}
 
@@ -414,6 +420,7 @@ def fig7_cutoff_sweep(results: list[dict]) -> dict[float, list[dict[str, float]]
 def markdown(results: list[dict], errors: list[dict], summaries: dict[str, Any], main: dict[str, Any],
              goal: list[dict[str, Any]], figures: list[str], seeds: int, horizon: float,
              levels: tuple[str, ...]) -> str:
+    # long: the report's prose, a paragraph per f-string in the order it reads; its figures come computed
     """report.md: Tables 2-4 per noise level with the paper's cells and their agreement, the 1024-count
     encoder, type 3 at rest, Table 3, the targets, the figures."""
     md = ["# Paper B rebuilt: tip-mass identification of a flexible link under gravity", "",

@@ -16,9 +16,9 @@ import shutil
 import tempfile
 import uuid
 import zipfile
+from collections.abc import Callable
 from fractions import Fraction
 from pathlib import Path
-from typing import Callable
 from xml.sax.saxutils import quoteattr
 
 import fmpy
@@ -47,8 +47,28 @@ def export_fmu(system: str | Path, out: str | Path, outputs: list[str] | None = 
     if outputs is None:
         outputs = [f"{c.name}.{v.name}" for c in comps for v in c.info.variables.values()
                    if v.causality == "output" and v.type == "Real"]
-    variables: list[tuple[str, str, str, str | None, tuple[int, int]]] = []  # name, type, causality, start, map
-    for c in comps:
+    variables = _variables(desc, system, index, outputs, inputs)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="flexfmu_container_") as tmp:
+        partial = _write_archive(desc, Path(tmp), index, variables, fmu_for, out.with_suffix(".fmu.part"))
+    from fmpy.validation import validate_fmu
+
+    errors = validate_fmu(str(partial))
+    if errors:
+        partial.unlink(missing_ok=True)
+        raise InputError(Problem(str(out), "modelDescription.xml", "; ".join(errors),
+                                 "report this: the container export should be standard-clean"))
+    os.replace(partial, out)
+    return out
+
+
+Variable = tuple[str, str, str, "str | None", tuple[int, int]]  # name, type, causality, start, (component, vr)
+
+
+def _variables(desc, system: Path, index: dict[str, int], outputs: list[str], inputs: list[str]) -> list[Variable]:
+    """The container's variables: the components' set parameters, the exposed inputs, the outputs."""
+    variables: list[Variable] = []
+    for c in desc.components.values():
         for name, value in c.parameters.items():
             v = c.info.variables[name]
             if f"{c.name}.{name}" in inputs:
@@ -73,37 +93,29 @@ def export_fmu(system: str | Path, out: str | Path, outputs: list[str] | None = 
                                      "give component.variable of an output (flexfmu info FMU lists them)"))
         v = desc.components[comp].info.variables[name]
         variables.append((ref, v.type, "output", None, (index[comp], v.vr)))
+    return variables
 
-    out.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix="flexfmu_container_") as tmp:
-        root = Path(tmp)
-        guid = "{" + str(uuid.uuid4()) + "}"
-        for c in comps:
-            source = c.info.path
-            if fmu_for is not None:
-                source = fmu_for(source)
-            with zipfile.ZipFile(source) as z:
-                z.extractall(root / "resources" / c.name)
-        (root / "binaries" / "linux64").mkdir(parents=True)
-        shutil.copyfile(_BINARY, root / "binaries" / "linux64" / "container_fmu.so")
-        step = float(comps[0].step)  # one rate: checked above
-        (root / "resources" / "container.json").write_text(
-            json.dumps(_configuration(desc, index, variables, guid, step), indent=1))
-        (root / "modelDescription.xml").write_text(_model_description(desc, variables, guid, step))
-        partial = out.with_suffix(".fmu.part")
-        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
-            for path in sorted(root.rglob("*")):
-                if path.is_file():
-                    z.write(path, path.relative_to(root).as_posix())
-    from fmpy.validation import validate_fmu
 
-    errors = validate_fmu(str(partial))
-    if errors:
-        partial.unlink(missing_ok=True)
-        raise InputError(Problem(str(out), "modelDescription.xml", "; ".join(errors),
-                                 "report this: the container export should be standard-clean"))
-    os.replace(partial, out)
-    return out
+def _write_archive(desc, root: Path, index: dict[str, int], variables: list[Variable],
+                   fmu_for: Callable[[Path], Path] | None, partial: Path) -> Path:
+    """The container FMU, staged in `root` and zipped into `partial`."""
+    guid = "{" + str(uuid.uuid4()) + "}"
+    comps = list(desc.components.values())
+    for c in comps:
+        source = c.info.path if fmu_for is None else fmu_for(c.info.path)
+        with zipfile.ZipFile(source) as z:
+            z.extractall(root / "resources" / c.name)
+    (root / "binaries" / "linux64").mkdir(parents=True)
+    shutil.copyfile(_BINARY, root / "binaries" / "linux64" / "container_fmu.so")
+    step = float(comps[0].step)  # one rate: checked before
+    (root / "resources" / "container.json").write_text(
+        json.dumps(_configuration(desc, index, variables, guid, step), indent=1))
+    (root / "modelDescription.xml").write_text(_model_description(desc, variables, guid, step))
+    with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
+        for path in sorted(root.rglob("*")):
+            if path.is_file():
+                z.write(path, path.relative_to(root).as_posix())
+    return partial
 
 
 def _text(value) -> str:

@@ -1,0 +1,91 @@
+"""The master's algorithm, execution and failure handling on in-memory components
+(flexfmu.master.fake): no FMU is built, so these run in milliseconds."""
+from __future__ import annotations
+
+from fractions import Fraction
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flexfmu.master.errors import ComponentFailure
+from flexfmu.master.fake import FakeModel, fakes
+from flexfmu.master.run import execute
+from flexfmu.master.system import ConnectionSpec, Event, SystemDescription
+
+
+def _clock() -> FakeModel:
+    """y = the time at the end of its last step: no direct feedthrough."""
+    return FakeModel(outputs={"y": 0.0}, step=lambda v, t, h: v.update(y=t + h))
+
+
+def _gain() -> FakeModel:
+    """y = k u, with direct feedthrough: y follows u as soon as u is set."""
+    return FakeModel(inputs={"u": 0.0}, outputs={"y": 0.0}, parameters={"k": 2.0},
+                     feedthrough={"y": ("u",)}, output=lambda v: v.update(y=v["k"] * v["u"]))
+
+
+def _system(models: dict[str, FakeModel], steps: dict[str, Fraction], connections, stop: float = 1.0,
+            events=(), base: Fraction | None = None) -> SystemDescription:
+    components = {n: m.spec(n, steps[n]) for n, m in models.items()}
+    return SystemDescription(Path("fake.ssd"), "fake", 0.0, stop, base or min(steps.values()), components,
+                             [ConnectionSpec(*c) for c in connections], list(events))
+
+
+def test_a_feedthrough_component_sees_its_source_of_the_same_tick():
+    models = {"clock": _clock(), "gain": _gain()}
+    desc = _system(models, {"clock": Fraction(1, 10), "gain": Fraction(1, 10)}, [(("clock", "y"), ("gain", "u"))])
+    result = execute(desc, component_factory=fakes(models))
+    np.testing.assert_allclose(result["clock.y"], result.time)  # t + h after the step that ends at t
+    np.testing.assert_allclose(result["gain.y"], 2 * result["clock.y"])
+    assert len(result.time) == 11
+
+
+def test_each_component_steps_at_its_own_rate_on_the_shared_grid():
+    models = {"fast": _clock(), "slow": _clock()}
+    factory = fakes(models)
+    desc = _system(models, {"fast": Fraction(1, 100), "slow": Fraction(1, 20)}, [], stop=0.5)
+    result = execute(desc, component_factory=factory)
+    steps = {n: [c for c in f.calls if c.startswith("step")] for n, f in factory.made.items()}
+    assert (len(steps["fast"]), len(steps["slow"])) == (50, 10)
+    assert steps["slow"][1] == "step 0.05 0.05"
+    # between its communication points, its output holds the value of the last one, t = 0.05
+    held = result["slow.y"][(result.time > 0.051) & (result.time < 0.099)]
+    np.testing.assert_allclose(held, 0.05)
+    assert len(held) == 4
+
+
+def test_a_scenario_event_writes_at_step_start():
+    models = {"clock": _clock(), "gain": _gain()}
+    desc = _system(models, {"clock": Fraction(1, 10), "gain": Fraction(1, 10)}, [(("clock", "y"), ("gain", "u"))],
+                   events=[Event(0.5, ("gain", "k"), 3.0)])
+    result = execute(desc, component_factory=fakes(models))
+    k = result["gain.y"] / np.where(result["clock.y"] == 0, 1, result["clock.y"])
+    assert np.allclose(k[(result.time > 0.05) & (result.time < 0.45)], 2.0)
+    assert np.allclose(k[result.time > 0.55], 3.0)
+
+
+def test_a_failing_component_stops_the_run_keeps_the_rows_and_releases_everyone(tmp_path):
+    models = {"clock": _clock(), "gain": _gain()}
+    models["gain"].fail_at = 0.5
+    factory = fakes(models)
+    desc = _system(models, {"clock": Fraction(1, 10), "gain": Fraction(1, 10)}, [(("clock", "y"), ("gain", "u"))])
+    csv = tmp_path / "run.csv"
+    result = execute(desc, component_factory=factory, check=False, csv=csv)
+    assert isinstance(result.failure, ComponentFailure) and result.failure.component == "gain"
+    assert result.time[-1] == pytest.approx(0.5)  # the row of t = 0.5 is recorded, then its step fails
+    assert all(f.released for f in factory.made.values())
+    lines = csv.read_text().splitlines()
+    assert lines[-1].startswith("# FAILED") and len(lines) == 1 + 6 + 1
+    with pytest.raises(ComponentFailure, match="the fake fails here"):
+        execute(desc, component_factory=fakes(models))
+
+
+def test_outputs_that_are_no_outputs_are_refused_before_anything_is_instantiated():
+    from flexfmu.master.errors import InputError
+
+    models = {"clock": _clock()}
+    factory = fakes(models)
+    with pytest.raises(InputError, match="not outputs of the system: clock.nope"):
+        execute(_system(models, {"clock": Fraction(1, 10)}, []), outputs=["clock.nope"], component_factory=factory)
+    assert factory.made == {}
