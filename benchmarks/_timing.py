@@ -3,7 +3,7 @@ shared machine)."""
 from __future__ import annotations
 
 import time
-from typing import Callable
+from collections.abc import Callable
 
 
 def best_wall(fn: Callable[[], object], repeat: int) -> float:

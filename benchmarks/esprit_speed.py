@@ -16,12 +16,11 @@ import time
 from pathlib import Path
 
 import numpy as np
+from _timing import best_wall
 
 from flexfmu import build_fmus, run_system
 from flexfmu.fmi import blas
 from flexfmu.models import EspritIdentifier
-
-from _timing import best_wall
 
 SYSTEM = Path(__file__).resolve().parent.parent / "systems" / "paper_a" / "adaptive_drop.ssd"
 

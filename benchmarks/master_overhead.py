@@ -12,14 +12,12 @@ import tempfile
 import time
 from pathlib import Path
 
+from _timing import best_wall
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from flexfmu.ssp import ssd_writer as ssd
-
 from flexfmu import build_fmus, run_system
-
-from _timing import best_wall
+from flexfmu.ssp import ssd_writer as ssd
 
 TABLE = "0 0; 10 10"
 

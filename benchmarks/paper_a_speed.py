@@ -10,11 +10,11 @@ import argparse
 import time
 from pathlib import Path
 
+from _timing import best_wall
+
 from flexfmu import build_fmus, load_system, run_system
 from flexfmu.models import LqgController, PendulumArm, Scenario, Sensor
 from flexfmu.models.pendulum_loop import PendulumLoop
-
-from _timing import best_wall
 
 SYSTEM = Path(__file__).resolve().parent.parent / "systems" / "paper_a" / "pendulum_release.ssd"
 

@@ -10,10 +10,10 @@ import math
 import time
 from pathlib import Path
 
+from _timing import best_wall
+
 from flexfmu import build_fmus, run_system
 from flexfmu.models import AlgebraicMassIdentifier
-
-from _timing import best_wall
 
 SYSTEM = Path(__file__).resolve().parent.parent / "systems" / "paper_b" / "experiment1.ssd"
 

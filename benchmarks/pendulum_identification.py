@@ -23,7 +23,8 @@ import numpy as np
 
 from flexfmu import build_fmus, run_system
 from flexfmu.models import EspritIdentifier, FilterBankSupervisor, Supervisor
-from flexfmu.reports.paper_a_adaptive import NOISE_FREE as QUIET, RELEASE, SENSORS, hz_of, length_of
+from flexfmu.reports.paper_a_adaptive import NOISE_FREE as QUIET
+from flexfmu.reports.paper_a_adaptive import RELEASE, SENSORS, hz_of, length_of
 from flexfmu.reports.paper_a_lqg import SENSOR_NOISE as NOISE
 
 SYSTEM = Path(__file__).resolve().parent.parent / "systems" / "paper_a" / "adaptive_drop.ssd"
@@ -128,7 +129,7 @@ def main() -> None:
             summary(f"  filter bank, decided at {decision:g} s", [(hz, *filter_bank(t, y, u, decision))
                                                                   for hz, t, y, u in drops])
         if quiet:
-            for hz, t, y, u in drops:
+            for hz, t, y, _u in drops:
                 if hz in (1.5, 2.0, 2.5):
                     bounds = ", ".join(f"{100 * b:.2f} % at {d:g} s" for d, b in zip(durations, cramer_rao(t, y, durations)))
                     print(f"  Cramer-Rao bound, {hz} Hz (standard deviation of the frequency): {bounds}")

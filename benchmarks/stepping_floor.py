@@ -14,14 +14,14 @@ from __future__ import annotations
 import argparse
 import operator
 import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any
 
-from flexfmu import build_fmus
-from flexfmu import models
+from flexfmu import build_fmus, models
+from flexfmu.api import load_system
 from flexfmu.master.algorithm import FixedStepAlgorithm
 from flexfmu.master.component import Component
-from flexfmu.api import load_system
 from flexfmu.master.system import ComponentSpec, SystemDescription
 
 PROJECT = Path(__file__).resolve().parent.parent

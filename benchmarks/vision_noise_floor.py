@@ -25,8 +25,15 @@ import time
 from pathlib import Path
 
 from flexfmu import build_fmus
-from flexfmu.reports.paper_a_adaptive import (BETWEEN_HZ, FILTER_BANK_OUTPUTS, FREQUENCIES, OUTPUTS, TARGETS,
-                                              drop_cases, length_of)
+from flexfmu.reports.paper_a_adaptive import (
+    BETWEEN_HZ,
+    FILTER_BANK_OUTPUTS,
+    FREQUENCIES,
+    OUTPUTS,
+    TARGETS,
+    drop_cases,
+    length_of,
+)
 
 IDENTIFIERS = {  # name: (system, the signal whose rise is the detection, outputs)
     "ESPRIT and the supervisor": ("adaptive_drop.ssd", "esprit.detected", OUTPUTS),

@@ -7,9 +7,10 @@ The parts stay apart: `flexfmu.ssp` reads and checks a system without building a
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable, Mapping, Sequence
 from fractions import Fraction
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
 
 from .master.errors import InputError
 from .master.result import Result

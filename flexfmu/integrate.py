@@ -1,7 +1,7 @@
 """Fixed-step integration shared by the models."""
 from __future__ import annotations
 
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 State = tuple[float, ...]
 

@@ -1,8 +1,9 @@
 """Plots of a run (the chosen signals, one quantity per axis) and the figure helpers the reports share."""
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 from .master.result import Result
 

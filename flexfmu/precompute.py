@@ -18,7 +18,8 @@ import functools
 import inspect
 import os
 import pickle
-from typing import Any, Callable, TypeVar
+from collections.abc import Callable
+from typing import Any, TypeVar
 
 PRECOMPUTED_FILE = "precomputed.pickle"
 _PACKAGE = __name__.rpartition(".")[0]  # 'flexfmu', or 'flexfmu_<key>' inside an FMU

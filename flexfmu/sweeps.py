@@ -29,9 +29,10 @@ import math
 import os
 import sys
 import time
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable, Iterator, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -114,7 +115,6 @@ def plan(system: str | Path, grid: Grid, seeds: int | Sequence[int],
     """The runs (parameters, seed, run name) of a sweep, checked against the system before anything
     runs, and the system's description."""
     from .api import load_system
-
     from .master.errors import InputError, Problem
 
     system = Path(system)

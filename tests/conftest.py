@@ -10,8 +10,8 @@ from pathlib import Path
 import fmpy
 import pytest
 
-from flexfmu.packaging import builder
 from flexfmu.gateway import device
+from flexfmu.packaging import builder
 
 TESTS = Path(__file__).parent
 PROJECT = TESTS.parent

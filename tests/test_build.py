@@ -13,9 +13,9 @@ from pathlib import Path
 import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
+from fmu_driver import INTERESTING, STEP_SIZE, instance, step_and_read
 
 from flexfmu.packaging import builder
-from fmu_driver import INTERESTING, STEP_SIZE, instance, step_and_read
 
 DEFINITIONS = [d.name for d in builder.find_definitions()]
 

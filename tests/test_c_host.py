@@ -12,11 +12,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import ORDINARY_PATH
 from fmpy import extract, read_model_description
+from fmu_driver import INTERESTING, STEP_SIZE, instance
 
 from flexfmu.packaging import builder
-from conftest import ORDINARY_PATH
-from fmu_driver import INTERESTING, STEP_SIZE, instance
 
 STEP, STEPS = 0.01, 20
 

@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
+from test_c_host import STEPS, reference, run_in_c
 
 from flexfmu import run_system
 from flexfmu.cli import main
-from flexfmu.ssp.container_export import export_fmu
-from flexfmu.ssp import ssd_writer as ssd
 from flexfmu.master.errors import InputError
-from test_c_host import STEPS, reference, run_in_c
+from flexfmu.ssp import ssd_writer as ssd
+from flexfmu.ssp.container_export import export_fmu
 
 SYSTEMS = Path(__file__).parent.parent / "systems"
 PAPER_B = SYSTEMS / "paper_b" / "experiment1.ssd"

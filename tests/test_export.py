@@ -10,12 +10,12 @@ import pytest
 from fmpy.ssp.ssd import read_ssd
 
 from flexfmu import run_system
+from flexfmu.api import load_system
 from flexfmu.cli import main
 from flexfmu.master.errors import InputError
-from flexfmu.ssp.export import export_ssp
 from flexfmu.master.observers import RealTimePacer
 from flexfmu.master.run import execute
-from flexfmu.api import load_system
+from flexfmu.ssp.export import export_ssp
 
 PAPER_B = Path(__file__).parent.parent / "systems" / "paper_b" / "experiment1.ssd"
 

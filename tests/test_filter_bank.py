@@ -122,7 +122,7 @@ def test_the_onset_detector_stays_quiet_at_rest_and_dates_a_change():
     rng = np.random.default_rng(3)
     noise = [0.001, 0.005, 0.002]
     assert all(detector.update(rng.normal(0, noise), 0.0) is None for _ in range(1200))
-    for k in range(30):
+    for k in range(30):  # noqa: B007 (k, the windows it took, is read after the loop)
         back = detector.update(rng.normal(0, noise) + [0, 0, 0.02], 0.0)
         if back is not None:
             break

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
-from flexfmu.ssp import ssd_writer as ssd
 from flexfmu import run_system
+from flexfmu.ssp import ssd_writer as ssd
 
 VARIABLES = [  # name, causality, variability, start, value reference in foreign_sensor.c
     ("sample_period", "parameter", "fixed", "0", 0), ("delay", "parameter", "fixed", "0", 1),
@@ -193,9 +193,10 @@ def test_a_step_option_that_is_no_positive_finite_step_is_refused(tmp_path, fore
 
 
 def test_an_export_with_the_step_option_writes_the_step_it_took(tmp_path, foreign_fmu):
+    from fractions import Fraction
+
     from flexfmu import load_system
     from flexfmu.ssp.export import export_ssp
-    from fractions import Fraction
 
     archive = export_ssp(_standard_only(tmp_path, foreign_fmu), tmp_path / "alone.ssp", step=Fraction(1, 50))
     assert load_system(archive).components["sensor"].step == Fraction(1, 50)  # no --step needed any more

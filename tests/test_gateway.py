@@ -11,10 +11,9 @@ import pytest
 from flexfmu import run_system
 from flexfmu.gateway import protocol
 from flexfmu.gateway.device import free_port, serve, spawn, stop
-from flexfmu.ssp import ssd_writer as ssd
 from flexfmu.master.errors import ComponentFailure
 from flexfmu.models import UdpGateway
-from flexfmu.gateway.udp_gateway import DeviceTimeout
+from flexfmu.ssp import ssd_writer as ssd
 
 VISION = dict(sample_period=1 / 60, delay=0.03, quantization=0.001, offset=0.0005)
 COMMAND = dict(table="0 0; 0.5 0; 0.5 0.3; 1.5 0.3; 2.5 -0.1", interpolation="linear")
@@ -268,7 +267,7 @@ def test_the_gateway_takes_only_its_own_sessions_reply_from_the_device():
         while not stop_flag.is_set():
             try:
                 data, peer = device.recvfrom(65536)
-            except socket.timeout:
+            except TimeoutError:
                 continue
             d = protocol.decode(data)
             for seq in range(d.seq - 3, d.seq + 4):  # the forger knows the port and guesses around

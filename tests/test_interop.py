@@ -5,9 +5,9 @@ from __future__ import annotations
 import dataclasses
 import math
 import subprocess
-from fractions import Fraction
 import sys
 import zipfile
+from fractions import Fraction
 from pathlib import Path
 
 import fmpy
@@ -17,11 +17,11 @@ from fmpy import read_model_description
 from lxml import etree
 
 from flexfmu import load_system, run_system
+from flexfmu.master.run import execute
 from flexfmu.packaging import builder
+from flexfmu.ssp import NS
 from flexfmu.ssp import ssd_writer as ssd
 from flexfmu.ssp.export import export_ssp
-from flexfmu.master.run import execute
-from flexfmu.ssp import NS
 
 PAPER_B = Path(__file__).parent.parent / "systems" / "paper_b" / "experiment1.ssd"
 

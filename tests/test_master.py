@@ -8,11 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flexfmu.ssp import ssd_writer as ssd
 from flexfmu import load_system, run_system
 from flexfmu.cli import main
 from flexfmu.master import component as component_module
 from flexfmu.master.errors import ComponentFailure
+from flexfmu.ssp import ssd_writer as ssd
 
 RAMP = {"table": "0 0; 10 10", "interpolation": "linear"}
 

@@ -9,12 +9,20 @@ import numpy as np
 import pytest
 from scipy.signal import detrend, find_peaks
 
-from flexfmu.ssp import ssd_writer as ssd
 from flexfmu import run_system
-from flexfmu.control.lqg import (Weights, closed_loop, delay_range, design, open_loop_pendulum_hz, pendulum_root,
-                                 step_metrics)
-from flexfmu.reports.paper_a_lqg import FIRST_TUNING as BEFORE, SENSOR_NOISE
+from flexfmu.control.lqg import (
+    Weights,
+    closed_loop,
+    delay_range,
+    design,
+    open_loop_pendulum_hz,
+    pendulum_root,
+    step_metrics,
+)
 from flexfmu.physics.flexible_arm import DEFAULT_ARM, TARGET_HZ, fit_arm, locked_frequencies, scaled_arm
+from flexfmu.reports.paper_a_lqg import FIRST_TUNING as BEFORE
+from flexfmu.reports.paper_a_lqg import SENSOR_NOISE
+from flexfmu.ssp import ssd_writer as ssd
 
 SYSTEMS = Path(__file__).parent.parent / "systems" / "paper_a"
 
@@ -162,7 +170,7 @@ def test_payload_noise_rms_agrees_with_a_simulated_loop():
     rng = np.random.default_rng(7)
     ie = cl._estimate_start(d)
     z, y = np.zeros(cl.M.shape[0]), []
-    for k in range(120_000):  # 2000 s at 60 Hz
+    for _ in range(120_000):  # 2000 s at 60 Hz
         y.append(cl.payload_position @ z)
         z = cl.M @ z
         z[ie:ie + d.n_estimator] += d.L @ (rng.normal(size=3) * SENSOR_NOISE)

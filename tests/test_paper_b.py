@@ -169,7 +169,7 @@ def test_table_3_our_convergence_test_within_0_9_s_and_5_percent_the_papers_late
         ours.append(replay_convergence(r, mass, 110, 0.02))  # systems/paper_b/convergence_test.ssv
         assert ours[-1][0] == pytest.approx(first)  # the FMU in the system is the model replayed
         papers.append(replay_convergence(r, mass, 150, 0.015))  # the paper's Δ and M
-    (t_ours, e_ours), (t_paper, _) = np.median(ours, axis=0), np.median(papers, axis=0)
+    (t_ours, _), (t_paper, _) = np.median(ours, axis=0), np.median(papers, axis=0)
     assert t_ours <= 0.9 and max(e for _, e in ours) < 5.0  # Table 3's claims
     assert t_paper > t_ours + 0.05  # the paper's test waits longer on our identifier (0.91-1.00 s)
 

@@ -16,13 +16,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import ORDINARY_PATH
+from fmu_driver import INTERESTING, STEP_SIZE
+from test_c_host import STEP, STEPS, reference, run_in_c
+
 from flexfmu import load_system, run_system
 from flexfmu.packaging import builder
 from flexfmu.ssp.container_export import export_fmu
-from fmu_driver import INTERESTING, STEP_SIZE
-from test_c_host import STEP, STEPS, reference, run_in_c
 
 PAPER_B = Path(__file__).parent.parent / "systems" / "paper_b" / "experiment1.ssd"
 NAMES = [d.name for d in builder.find_definitions()]

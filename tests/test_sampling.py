@@ -11,11 +11,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fmpy import read_model_description
+from fmu_driver import INTERESTING, UNDRIVEN, instance, real_inputs, real_outputs
 
 from flexfmu.packaging import builder
 from flexfmu.sampling import SampleClock
-
-from fmu_driver import INTERESTING, UNDRIVEN, instance, real_inputs, real_outputs
 
 PROJECT = Path(__file__).parent.parent
 SAMPLED = [d.name for d in builder.find_definitions() if builder._model_class(d).sampled]

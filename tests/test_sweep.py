@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flexfmu.ssp import ssd_writer as ssd
 from flexfmu import sweep
 from flexfmu.master.errors import InputError
+from flexfmu.ssp import ssd_writer as ssd
 from flexfmu.sweeps import SignalMetric, parse_metric, read_index
 
 METRICS = {"max_vision": SignalMetric("max", "vision.measured_value"),

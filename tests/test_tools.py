@@ -22,8 +22,8 @@ import numpy as np
 import pytest
 
 from flexfmu import load_system
-from flexfmu.ssp.export import export_ssp
 from flexfmu.master.run import execute
+from flexfmu.ssp.export import export_ssp
 
 pytestmark = pytest.mark.integration
 

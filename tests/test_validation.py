@@ -7,11 +7,11 @@ from pathlib import Path
 
 import pytest
 
-from flexfmu.ssp import ssd_writer as ssd
 from flexfmu import load_system
 from flexfmu.cli import main
 from flexfmu.master import component as component_module
 from flexfmu.master.errors import InputError
+from flexfmu.ssp import ssd_writer as ssd
 
 
 @pytest.fixture
@@ -190,8 +190,8 @@ def test_a_default_plot_names_outputs_of_components(tmp_path, project_fmus):
     """fx:Plot names the axes of `flexfmu run --plot`; a name that is no component's output is an
     error that says how to write them, and every shipped system's axes are outputs."""
     from flexfmu import load_system
-    from flexfmu.ssp import ssd_writer as ssd
     from flexfmu.master.errors import InputError
+    from flexfmu.ssp import ssd_writer as ssd
 
     path = ssd.write(tmp_path / "s.ssd", [ssd.component("command", project_fmus["Scenario"], "0.01")], stop=1.0,
                      system_annotations='<fx:Plot signals="command.signal_1+command.signal_2 command.table"/>')

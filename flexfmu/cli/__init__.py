@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 from . import build, device, export, info, report, run, sweep, validate
 from .common import EXIT_BAD_INPUT, EXIT_BROKEN_PIPE

@@ -3,8 +3,8 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 from .common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, positive
 

@@ -11,19 +11,20 @@ from __future__ import annotations
 
 import functools
 import json
-import os
 import operator
+import os
 import pickle
 import traceback
-from typing import Any, Callable, ClassVar, TypeVar
+from collections.abc import Callable
+from typing import Any, ClassVar, TypeVar
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
 from .. import __version__
 from ..model import Model, StepDiscarded
-from ..variables import START_VALUES_RESOURCE
 from ..sampling import SampleClock
+from ..variables import START_VALUES_RESOURCE
 from . import blas
 
 # pythonfmu 0.7.0's binary, to find the slave class, runs the FMU's entry module once more in the
@@ -94,7 +95,7 @@ def _fmi_call(name: str, fallback: Callable[..., Any] = lambda *args: None) -> C
     `fallback(*args)`; the instance stays whole."""
     def wrap(method: F) -> F:
         @functools.wraps(method)
-        def guarded(self: "ModelSlave", *args: Any) -> Any:
+        def guarded(self: ModelSlave, *args: Any) -> Any:
             try:
                 return method(self, *args)
             except _Reported:
@@ -325,7 +326,7 @@ class ModelSlave(Fmi2Slave):
                      f"{clock.period:.6g} s at t={current_time:.9g} s: each ran with the inputs held from the "
                      "step's start (warned once)", Fmi2Status.warning)
         outputs: dict[str, Any] = {}
-        for i, time in enumerate(due):
+        for time in due:
             self._time = time
             if self._held is not None or time != current_time:
                 self._held, self._stale = None, True  # a sample instant: outputs follow its inputs

@@ -18,8 +18,9 @@ import socket
 import subprocess
 import sys
 import time as clock
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 from .. import models
 from ..model import Model
@@ -163,7 +164,7 @@ def serve(model: str, port: int, address: str = "127.0.0.1", requests: int | Non
         while requests is None or served < requests:
             try:
                 data, peer = sock.recvfrom(65536)
-            except socket.timeout:
+            except TimeoutError:
                 data = peer = None
             now = clock.monotonic()
             for gone in [p for p, d in devices.items() if now - d.seen > limits.idle_timeout]:

@@ -24,9 +24,9 @@ import secrets
 import socket
 from typing import Any
 
-from . import protocol
 from ..model import Model, StepDiscarded
 from ..variables import Variable
+from . import protocol
 
 N = 4
 GATEWAY_KEY_VARIABLE = "FLEXFMU_GATEWAY_KEY"
@@ -96,7 +96,7 @@ class UdpGateway(Model):
         while True:
             try:
                 data = self._sock.recv(65536)
-            except (socket.timeout, ConnectionRefusedError):
+            except (TimeoutError, ConnectionRefusedError):
                 if refused is not None:  # the device answered, and not in a way that can be trusted
                     raise RuntimeError(f"the device at {self.device_address}:{self.device_port} answered, but {refused}: "
                                        "give the gateway (key_file or $FLEXFMU_GATEWAY_KEY) and the device the same "

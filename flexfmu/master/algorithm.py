@@ -14,8 +14,9 @@ The algorithm moves values and steps components; it records nothing and reads no
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from typing import Any
 
 from . import graph
 from .component import Component

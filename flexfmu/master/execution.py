@@ -3,7 +3,7 @@ observers read what was moved (the values of t_n), then the algorithm steps the 
 A step that fails therefore leaves the row of its start time recorded."""
 from __future__ import annotations
 
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 from . import interrupt
 from .algorithm import FixedStepAlgorithm

@@ -41,7 +41,7 @@ class FmuInfo:
     platforms: tuple[str, ...] = ()  # binaries/<platform>/ folders that hold the model's shared library
 
     @classmethod
-    def read(cls, path: Path) -> "FmuInfo":
+    def read(cls, path: Path) -> FmuInfo:
         md = read_model_description(str(path), validate=False)
         if md.fmiVersion != "2.0":
             raise ValueError(f"FMI version {md.fmiVersion}: only FMI 2.0 is supported")

@@ -1,7 +1,7 @@
 """Manipulators write, and only at step start: scenario events are data applied here."""
 from __future__ import annotations
 
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 from .system import Event, Ref, Value
 

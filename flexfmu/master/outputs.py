@@ -3,8 +3,8 @@ its first second with the path and the fix, not after the last step with a trace
 from __future__ import annotations
 
 import os
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Iterable
 
 from .errors import InputError, Problem
 

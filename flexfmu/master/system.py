@@ -10,11 +10,11 @@ import math
 from dataclasses import dataclass, field
 from fractions import Fraction
 from pathlib import Path
-from typing import Any, Union
+from typing import Any
 
 from .fmu_info import FmuInfo
 
-Value = Union[float, int, bool, str]
+Value = float | int | bool | str
 Ref = tuple[str, str]  # (component, variable)
 INT32 = (-2 ** 31, 2 ** 31 - 1)  # an FMI 2.0 Integer
 

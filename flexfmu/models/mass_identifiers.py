@@ -33,7 +33,6 @@ from __future__ import annotations
 import math
 from collections import deque
 
-
 from ..model import Model
 from ..physics.gravity_link import GRAVITY, LINK_LENGTH, STIFFNESS
 from ..precompute import precomputed

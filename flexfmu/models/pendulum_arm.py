@@ -30,9 +30,9 @@ import numpy as np
 from scipy.linalg import expm
 
 from ..model import Model
-from ..variables import Variable
 from ..physics.flexible_arm import scaled_arm
 from ..physics.linear_plant import GRAVITY, plant_matrices
+from ..variables import Variable
 
 
 def _augmented_exponential(A: np.ndarray, B: np.ndarray, h: float) -> np.ndarray:

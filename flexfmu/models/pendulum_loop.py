@@ -6,8 +6,8 @@ the models themselves (flexfmu/models/swing_calibration.py) and for the benchmar
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 from .lqg_controller import LqgController
 from .pendulum_arm import PendulumArm

@@ -34,9 +34,9 @@ import sys
 import sysconfig
 import tempfile
 import zipfile
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Iterable, Iterator
 
 from .. import __version__
 from ..fmi.dependencies import HOST_FILE
@@ -380,7 +380,7 @@ def _lean_pythonfmu_init(data: bytes) -> bytes:
     return data.replace(_EAGER_BUILDER, _LAZY_BUILDER) if data.count(_EAGER_BUILDER) == 1 else data
 
 
-def _bundle(definition: Definition, stage: Path, modules: dict[str, str | None]) -> "bundling.Bundle":
+def _bundle(definition: Definition, stage: Path, modules: dict[str, str | None]) -> bundling.Bundle:
     """What a portable FMU of `definition` carries: what the probe saw the staged FMU import."""
     try:
         bundle = bundling.collect(modules, stage)

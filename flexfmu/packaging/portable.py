@@ -34,7 +34,6 @@ import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..fmi.dependencies import BUNDLE_FILE
 from . import bytecode, elf_patch
 
 VERSION = f"{sys.version_info.major}.{sys.version_info.minor}"

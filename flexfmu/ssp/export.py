@@ -16,14 +16,15 @@ import os
 import re
 import tempfile
 import zipfile
+from collections.abc import Callable
 from fractions import Fraction
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from lxml import etree
 
-from . import connectors, start_values
 from ..master.errors import InputError, Problem
+from . import connectors, start_values
 from .reading import NS, annotation, resolve_source
 from .resolving import load_system
 

@@ -14,10 +14,11 @@ from __future__ import annotations
 import logging
 import math
 import zlib
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from fractions import Fraction
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 from fmpy import platform as PLATFORM  # the binaries/<platform> folder FMUs need here
 

@@ -2,8 +2,9 @@
 the connectors they use declared as SSP 1.0 tools need them (flexfmu.ssp.connectors)."""
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 HEAD = """<?xml version="1.0" encoding="UTF-8"?>
 <ssd:SystemStructureDescription version="1.0" name="{name}"
@@ -58,8 +59,8 @@ def write(path: Path, components: Sequence[str], connections: Sequence[str] = ()
     text += f'  </ssd:System>\n  <ssd:DefaultExperiment startTime="{start}" stopTime="{stop}"/>\n' \
             f'</ssd:SystemStructureDescription>\n'
     path.write_text(text)
-    from .connectors import complete_file
     from ..master.errors import InputError
+    from .connectors import complete_file
 
     try:
         complete_file(path)

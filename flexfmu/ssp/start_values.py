@@ -25,8 +25,8 @@ from typing import Any
 
 from lxml import etree
 
-from ..variables import START_VALUES_RESOURCE
 from ..master.system import ComponentSpec
+from ..variables import START_VALUES_RESOURCE
 
 START_VALUES_FILE = f"resources/{START_VALUES_RESOURCE}"
 
@@ -53,7 +53,7 @@ def with_start_values(xml: bytes, values: dict[str, Any]) -> bytes:
     if missing:
         raise ValueError(f"modelDescription.xml has no variables {sorted(missing)}")
     fingerprint = json.dumps(sorted((k, _xml_value(v)) for k, v in values.items()))
-    root.set("guid", "{%s}" % uuid.uuid5(uuid.UUID(root.get("guid").strip("{}")), fingerprint))
+    root.set("guid", f"{{{uuid.uuid5(uuid.UUID(root.get('guid').strip('{}')), fingerprint)}}}")
     return etree.tostring(root, xml_declaration=True, encoding="UTF-8")
 
 
