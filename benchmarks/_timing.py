@@ -1,5 +1,6 @@
 """Shared by the benchmark scripts: the best wall time of repeated calls (the least disturbed one on a
 shared machine)."""
+
 from __future__ import annotations
 
 import time

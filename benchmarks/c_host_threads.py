@@ -10,6 +10,7 @@ the difference of a long and a short run (start-up cancels), best of 3.
 
     python benchmarks/c_host_threads.py
 """
+
 from __future__ import annotations
 
 import subprocess
@@ -28,8 +29,19 @@ SHORT, LONG = 1000, 21000
 
 def importer(out: Path) -> Path:
     exe = out / "importer"
-    subprocess.run(["gcc", "-O2", f"-I{Path(fmpy.__file__).parent / 'c-code'}", "-o", str(exe),
-                    str(PROJECT / "tests" / "c" / "importer.c"), "-ldl", "-lpthread"], check=True)
+    subprocess.run(
+        [
+            "gcc",
+            "-O2",
+            f"-I{Path(fmpy.__file__).parent / 'c-code'}",
+            "-o",
+            str(exe),
+            str(PROJECT / "tests" / "c" / "importer.c"),
+            "-ldl",
+            "-lpthread",
+        ],
+        check=True,
+    )
     return exe
 
 
@@ -40,8 +52,9 @@ def wall(exe: Path, fmu: Path, steps: int, threaded: bool) -> float:
     best = float("inf")
     for _ in range(3):
         started = time.perf_counter()
-        subprocess.run(args + (["@thread=1"] if threaded else []), check=True, capture_output=True,
-                       env={"PATH": "/usr/bin:/bin"})
+        subprocess.run(
+            args + (["@thread=1"] if threaded else []), check=True, capture_output=True, env={"PATH": "/usr/bin:/bin"}
+        )
         best = min(best, time.perf_counter() - started)
     return best
 
@@ -80,9 +93,11 @@ def main() -> None:
             for threaded in (False, True):
                 per_step[threaded] = (wall(exe, fmu, LONG, threaded) - wall(exe, fmu, SHORT, threaded)) / (LONG - SHORT)
             master = in_master(fmu, LONG - SHORT)
-            print(f"{name:<12} C host: main thread {per_step[False] * 1e6:6.1f} us/step, worker thread "
-                  f"{per_step[True] * 1e6:6.1f} us/step (ratio worker/main {per_step[True] / per_step[False]:.2f}); "
-                  f"our master {master * 1e6:6.1f} us/step (ratio C worker/master {per_step[True] / master:.2f})")
+            print(
+                f"{name:<12} C host: main thread {per_step[False] * 1e6:6.1f} us/step, worker thread "
+                f"{per_step[True] * 1e6:6.1f} us/step (ratio worker/main {per_step[True] / per_step[False]:.2f}); "
+                f"our master {master * 1e6:6.1f} us/step (ratio C worker/master {per_step[True] / master:.2f})"
+            )
 
 
 if __name__ == "__main__":

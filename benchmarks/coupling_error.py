@@ -13,6 +13,7 @@ coupling torque (the value passed to the motor), and the algebraic identifier's 
 
     python benchmarks/coupling_error.py [--stop 5]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -72,8 +73,7 @@ def reference(desc, step: Fraction, stop: float) -> dict[str, np.ndarray]:
     for k in range(n):
         t = k * h
         command, tip_torque = trajectory.command_at(t)
-        x = solve_ivp(rhs, (t, t + h), x, method="DOP853", rtol=1e-10, atol=1e-12,
-                      args=(command, tip_torque)).y[:, -1]
+        x = solve_ivp(rhs, (t, t + h), x, method="DOP853", rtol=1e-10, atol=1e-12, args=(command, tip_torque)).y[:, -1]
         rows[k + 1] = ((k + 1) * h, x[0], x[3], c * (x[0] - x[3]))
     return {"time": rows[:, 0], "motor": rows[:, 1], "tip": rows[:, 2], "coupling": rows[:, 3]}
 
@@ -107,10 +107,16 @@ def identified(desc, ref: dict[str, np.ndarray], step: Fraction, seed: int) -> t
 def cosimulation(desc, algorithm: str, step: Fraction, seed: int) -> dict[str, np.ndarray]:
     components = {n: dataclasses.replace(s, step=step) for n, s in desc.components.items()}
     components["strain_gauge"] = dataclasses.replace(
-        components["strain_gauge"], parameters={**components["strain_gauge"].parameters, "seed": seed})
+        components["strain_gauge"], parameters={**components["strain_gauge"].parameters, "seed": seed}
+    )
     run = execute(dataclasses.replace(desc, algorithm=algorithm, base_step=step, components=components))
-    return {"time": run.time, "motor": np.asarray(run["motor.motor_angle"]), "tip": np.asarray(run["arm.tip_angle"]),
-            "coupling": np.asarray(run["arm.coupling_torque"]), "estimate": np.asarray(run["algebraic.mass_estimate"])}
+    return {
+        "time": run.time,
+        "motor": np.asarray(run["motor.motor_angle"]),
+        "tip": np.asarray(run["arm.tip_angle"]),
+        "coupling": np.asarray(run["arm.coupling_torque"]),
+        "estimate": np.asarray(run["algebraic.mass_estimate"]),
+    }
 
 
 def main() -> int:
@@ -120,18 +126,23 @@ def main() -> int:
     args = parser.parse_args()
     desc = load_system(EXPERIMENT1, stop_time=args.stop)
     mass = float(desc.components["arm"].parameters["tip_mass"])
-    print(f"paper B experiment 1, {mass} kg, 0 .. {args.stop:g} s, seed 0; errors against the monolithic reference "
-          "(motor and tip angle in mrad, coupling torque in N.m); the algebraic identifier's time to 5 %, median and "
-          f"range over {args.seeds} strain-gauge seeds, and its median change against the reference's")
-    print(f"{'scheme':<13} {'step':>6} | {'motor max':>9} {'rms':>7} | {'tip max':>8} {'rms':>7} | "
-          f"{'coupling max':>12} {'rms':>7} | {'to 5 %, median (range)':>24} {'change':>7}")
+    print(
+        f"paper B experiment 1, {mass} kg, 0 .. {args.stop:g} s, seed 0; errors against the monolithic reference "
+        "(motor and tip angle in mrad, coupling torque in N.m); the algebraic identifier's time to 5 %, median and "
+        f"range over {args.seeds} strain-gauge seeds, and its median change against the reference's"
+    )
+    print(
+        f"{'scheme':<13} {'step':>6} | {'motor max':>9} {'rms':>7} | {'tip max':>8} {'rms':>7} | "
+        f"{'coupling max':>12} {'rms':>7} | {'to 5 %, median (range)':>24} {'change':>7}"
+    )
     for step in STEPS:
         started = time.perf_counter()
         ref = reference(desc, step, args.stop)
         ref_times = [convergence_time(*identified(desc, ref, step, seed), mass, 0.05) for seed in range(args.seeds)]
         took = time.perf_counter() - started
-        print(f"{'reference':<13} {float(step) * 1e3:4.1f}ms | {'':>57} | {_times(ref_times)} "
-              f"({took:.0f} s to compute)")
+        print(
+            f"{'reference':<13} {float(step) * 1e3:4.1f}ms | {'':>57} | {_times(ref_times)} ({took:.0f} s to compute)"
+        )
         for algorithm in ("gauss-seidel", "jacobi"):
             times = []
             for seed in range(args.seeds):
@@ -142,10 +153,12 @@ def main() -> int:
                     cells = []
                     for name, scale in (("motor", 1e3), ("tip", 1e3), ("coupling", 1.0)):
                         error = (run[name] - ref[name]) * scale
-                        cells.append(f"{np.abs(error).max():9.4f} {np.sqrt(np.mean(error ** 2)):7.4f}")
+                        cells.append(f"{np.abs(error).max():9.4f} {np.sqrt(np.mean(error**2)):7.4f}")
             change = np.median([(a - b) / b for a, b in zip(times, ref_times)]) * 100
-            print(f"{algorithm:<13} {float(step) * 1e3:4.1f}ms | {cells[0]} | {cells[1][1:]} | "
-                  f"{cells[2]:>20} | {_times(times)} {change:+6.1f}%")
+            print(
+                f"{algorithm:<13} {float(step) * 1e3:4.1f}ms | {cells[0]} | {cells[1][1:]} | "
+                f"{cells[2]:>20} | {_times(times)} {change:+6.1f}%"
+            )
     return 0
 
 

@@ -8,6 +8,7 @@ FMU gives its model (one by default, flexfmu/fmi/blas.py).
 
 Run: python benchmarks/esprit_speed.py [--updates 200]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -25,8 +26,9 @@ from flexfmu.models import EspritIdentifier
 SYSTEM = Path(__file__).resolve().parent.parent / "systems" / "paper_a" / "adaptive_drop.ssd"
 
 
-def update_time(rows: int, max_order: int, updates: int, moving_reference: bool = True
-                ) -> tuple[float, EspritIdentifier]:
+def update_time(
+    rows: int, max_order: int, updates: int, moving_reference: bool = True
+) -> tuple[float, EspritIdentifier]:
     """Seconds per update of an EspritIdentifier holding a window of a noisy 2.1 Hz swing, with a
     reference step in the window (the inputs are projected out) or a constant reference."""
     rng = np.random.default_rng(0)
@@ -38,8 +40,10 @@ def update_time(rows: int, max_order: int, updates: int, moving_reference: bool 
         swing = [math.exp(-0.1 * t) * math.cos(2 * math.pi * 2.1 * t + i) for i in range(3)]
         model.reference = 1.0 if k >= 60 and moving_reference else 0.0
         model.payload_position_measured, model.payload_orientation_measured, model.hub_rate_measured = (
-            0.01 * swing[0] + rng.normal(0, 0.001), 0.05 * swing[1] + rng.normal(0, 0.005),
-            0.5 * swing[2] + rng.normal(0, 0.002))
+            0.01 * swing[0] + rng.normal(0, 0.001),
+            0.05 * swing[1] + rng.normal(0, 0.005),
+            0.5 * swing[2] + rng.normal(0, 0.002),
+        )
         model.step(t, 1 / 60)
     model._update()
     started = time.perf_counter()
@@ -57,14 +61,18 @@ def main() -> None:
     for rows, max_order in ((30, 20), (20, 12)):  # the defaults; the earlier, faster and less accurate choice
         for moving in (True, False):
             per, model = update_time(rows, max_order, args.updates, moving)
-            print(f"EspritIdentifier update, {model.window} samples x 3 outputs + 1 input "
-                  f"({'a reference step' if moving else 'constant reference'}), {rows} block rows, "
-                  f"order {model.order} (max {max_order}): {1000 * per:.2f} ms per update (target <= 1 ms)")
+            print(
+                f"EspritIdentifier update, {model.window} samples x 3 outputs + 1 input "
+                f"({'a reference step' if moving else 'constant reference'}), {rows} block rows, "
+                f"order {model.order} (max {max_order}): {1000 * per:.2f} ms per update (target <= 1 ms)"
+            )
     build_fmus()
     run_system(SYSTEM, stop_time=0.1)
     wall = best_wall(lambda: run_system(SYSTEM, stop_time=10.0), 3)  # the system's own stop time is 15 s
-    print(f"adaptive drop, 10 s simulated: {wall:.2f} s with start-up, {10 / wall:.1f}x real time "
-          "(README's stepping target: 30x)")
+    print(
+        f"adaptive drop, 10 s simulated: {wall:.2f} s with start-up, {10 / wall:.1f}x real time "
+        "(README's stepping target: 30x)"
+    )
 
 
 if __name__ == "__main__":

@@ -4,6 +4,7 @@ directly in the same loop. Prints microseconds per step and the ratio.
 
     python benchmarks/gateway_round_trip.py
 """
+
 from __future__ import annotations
 
 from _timing import best_wall

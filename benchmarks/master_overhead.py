@@ -5,6 +5,7 @@ The system is a Scenario feeding two Sensors in a feedthrough chain, all at 1 kH
 the same FMI calls per tick (get, set, get, step); the master also records every output.
 Run: python benchmarks/master_overhead.py [--stop-time 8] [--repeat 3]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -26,8 +27,12 @@ def hand_written(fmus: dict[str, Path], stop: float, step: float) -> float:
     slaves = {}
     for name, fmu in (("ramp", fmus["Scenario"]), ("first", fmus["Sensor"]), ("second", fmus["Sensor"])):
         md = read_model_description(str(fmu))
-        s = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmu)), modelIdentifier=md.coSimulation.modelIdentifier,
-                      instanceName=name)
+        s = FMU2Slave(
+            guid=md.guid,
+            unzipDirectory=extract(str(fmu)),
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName=name,
+        )
         s.instantiate()
         s.setupExperiment(startTime=0.0)
         s.enterInitializationMode()
@@ -64,8 +69,6 @@ def hand_written(fmus: dict[str, Path], stop: float, step: float) -> float:
     return elapsed
 
 
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--stop-time", type=float, default=8.0)
@@ -74,11 +77,16 @@ def main() -> None:
     fmus = {p.stem: p for p in build_fmus()}
     step = 0.001
     with tempfile.TemporaryDirectory() as tmp:
-        path = ssd.write(Path(tmp) / "chain.ssd", [
-            ssd.component("ramp", fmus["Scenario"], str(step), table=TABLE, interpolation="linear"),
-            ssd.component("first", fmus["Sensor"], str(step)),
-            ssd.component("second", fmus["Sensor"], str(step)),
-        ], ["ramp.signal_1->first.true_value", "first.measured_value->second.true_value"], stop=args.stop_time)
+        path = ssd.write(
+            Path(tmp) / "chain.ssd",
+            [
+                ssd.component("ramp", fmus["Scenario"], str(step), table=TABLE, interpolation="linear"),
+                ssd.component("first", fmus["Sensor"], str(step)),
+                ssd.component("second", fmus["Sensor"], str(step)),
+            ],
+            ["ramp.signal_1->first.true_value", "first.measured_value->second.true_value"],
+            stop=args.stop_time,
+        )
         run_system(path, stop_time=0.1)  # warm-up: imports, FMU extraction
         loop = min(hand_written(fmus, args.stop_time, step) for _ in range(args.repeat))
         full = best_wall(lambda: run_system(path, stop_time=args.stop_time), args.repeat)

@@ -3,6 +3,7 @@ the 2 ms sample time) and experiment 1 against real time (target >= 20x).
 
 Run: python benchmarks/paper_b_speed.py [--samples 50000] [--repeat 3]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -41,8 +42,10 @@ def main() -> None:
     print(f"algebraic identifier, plain Python model: {1e6 * per:.1f} us per sample (target <= 20 us)")
     run_system(SYSTEM, stop_time=0.1)  # warm-up
     wall = best_wall(lambda: run_system(SYSTEM, stop_time=5.0, seed=1), args.repeat)
-    print(f"experiment 1 (8 FMUs, 2 ms, 5 s simulated): {wall:.2f} s wall, {5.0 / wall:.1f}x real time "
-          f"(target >= 20x); {1e6 * wall / (2500 * 8):.0f} us per component per tick")
+    print(
+        f"experiment 1 (8 FMUs, 2 ms, 5 s simulated): {wall:.2f} s wall, {5.0 / wall:.1f}x real time "
+        f"(target >= 20x); {1e6 * wall / (2500 * 8):.0f} us per component per tick"
+    )
 
 
 if __name__ == "__main__":

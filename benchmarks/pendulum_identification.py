@@ -13,6 +13,7 @@ first seconds after the release. The bound is a floor for any unbiased estimator
 
 Run: python benchmarks/pendulum_identification.py [--seeds 6]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -34,8 +35,7 @@ MEASURED = [f"{sensor}.measured_value" for sensor in SENSORS]
 
 def record(hz: float, seed: int, quiet: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(times, measured outputs (samples, 3), hub torque) at the 60 Hz samples of a 6 s drop."""
-    params = {"arm.pendulum_length": length_of(hz), "supervisor.persistence": 100000,
-              **(QUIET if quiet else {})}
+    params = {"arm.pendulum_length": length_of(hz), "supervisor.persistence": 100000, **(QUIET if quiet else {})}
     r = run_system(SYSTEM, stop_time=6.0, seed=seed, parameters=params, outputs=MEASURED + ["controller.hub_torque"])
     keep = np.abs(r.time * 60 - np.round(r.time * 60)) < 1e-6
     return r.time[keep], np.column_stack([r[name] for name in MEASURED])[keep], r["controller.hub_torque"][keep]
@@ -47,8 +47,9 @@ def esprit(t: np.ndarray, y: np.ndarray) -> tuple[float, float]:
     identifier.initialize(0.0)
     supervisor.initialize(0.0)
     for k in range(len(t)):
-        identifier.payload_position_measured, identifier.payload_orientation_measured, \
-            identifier.hub_rate_measured = y[k]
+        identifier.payload_position_measured, identifier.payload_orientation_measured, identifier.hub_rate_measured = y[
+            k
+        ]
         identifier.step(t[k], 1 / 60)
         for name in ("detected", "critical_frequency", "critical_damping", "critical_amplitude", "updates"):
             setattr(supervisor, name, getattr(identifier, name))
@@ -81,8 +82,13 @@ def cramer_rao(t: np.ndarray, y: np.ndarray, durations: tuple[float, ...]) -> li
     best = None  # the swing's frequency and decay: least squares over a grid
     for f in np.linspace(1.2, 2.8, 641):
         for sigma in np.linspace(-0.6, 0.0, 13):
-            basis = np.column_stack([np.exp(sigma * tt[fit]) * np.cos(2 * math.pi * f * tt[fit]),
-                                     np.exp(sigma * tt[fit]) * np.sin(2 * math.pi * f * tt[fit]), np.ones(fit.sum())])
+            basis = np.column_stack(
+                [
+                    np.exp(sigma * tt[fit]) * np.cos(2 * math.pi * f * tt[fit]),
+                    np.exp(sigma * tt[fit]) * np.sin(2 * math.pi * f * tt[fit]),
+                    np.ones(fit.sum()),
+                ]
+            )
             coef = np.linalg.lstsq(basis, yy[fit], rcond=None)[0]
             cost = float(np.sum(((yy[fit] - basis @ coef) / NOISE) ** 2))
             if best is None or cost < best[0]:
@@ -108,9 +114,11 @@ def summary(name: str, rows: list[tuple[float, float, float]]) -> None:
     """rows: (true Hz, adaptation delay, identified Hz)."""
     delay = np.array([r[1] for r in rows])
     error = np.array([100 * (r[2] - r[0]) / r[0] for r in rows])
-    print(f"{name:34s} adaptation {np.median(delay):.2f} s (worst {np.max(delay):.2f}); frequency error median "
-          f"{np.nanmedian(error):+.2f} %, standard deviation {np.nanstd(error, ddof=1):.2f} %, worst "
-          f"{np.nanmax(np.abs(error)):.2f} %  ({len(rows)} drops)")
+    print(
+        f"{name:34s} adaptation {np.median(delay):.2f} s (worst {np.max(delay):.2f}); frequency error median "
+        f"{np.nanmedian(error):+.2f} %, standard deviation {np.nanstd(error, ddof=1):.2f} %, worst "
+        f"{np.nanmax(np.abs(error)):.2f} %  ({len(rows)} drops)"
+    )
 
 
 def main() -> None:
@@ -126,12 +134,16 @@ def main() -> None:
         print(f"{len(FREQUENCIES)} pendulums, 1.5-2.5 Hz, {label}:")
         summary("  ESPRIT + Supervisor", [(hz, *esprit(t, y)) for hz, t, y, u in drops])
         for decision in decisions:
-            summary(f"  filter bank, decided at {decision:g} s", [(hz, *filter_bank(t, y, u, decision))
-                                                                  for hz, t, y, u in drops])
+            summary(
+                f"  filter bank, decided at {decision:g} s",
+                [(hz, *filter_bank(t, y, u, decision)) for hz, t, y, u in drops],
+            )
         if quiet:
             for hz, t, y, _u in drops:
                 if hz in (1.5, 2.0, 2.5):
-                    bounds = ", ".join(f"{100 * b:.2f} % at {d:g} s" for d, b in zip(durations, cramer_rao(t, y, durations)))
+                    bounds = ", ".join(
+                        f"{100 * b:.2f} % at {d:g} s" for d, b in zip(durations, cramer_rao(t, y, durations))
+                    )
                     print(f"  Cramer-Rao bound, {hz} Hz (standard deviation of the frequency): {bounds}")
 
 

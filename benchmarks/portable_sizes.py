@@ -7,6 +7,7 @@ own code, pythonfmu's files and binaries). Builds what is missing or stale first
 
     python benchmarks/portable_sizes.py
 """
+
 from __future__ import annotations
 
 import collections

@@ -6,6 +6,7 @@ flat, within 5 %.
 
     python benchmarks/recording_memory.py [--long 600]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -38,8 +39,9 @@ print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, code)
 
 
 def cli_peak_mb(stop: float, csv: Path) -> float:
-    out = subprocess.run([sys.executable, "-c", CLI, str(SYSTEM), str(stop), str(csv)], check=True,
-                         capture_output=True, text=True).stdout.split()
+    out = subprocess.run(
+        [sys.executable, "-c", CLI, str(SYSTEM), str(stop), str(csv)], check=True, capture_output=True, text=True
+    ).stdout.split()
     if out[-1] != "0":
         raise SystemExit(f"flexfmu run failed: {out}")
     return float(out[-2])
@@ -54,12 +56,16 @@ def main() -> None:
             (short, rows_s, n), (long, rows_l, _) = peak_mb(10.0, csv), peak_mb(60.0, csv)
             per_second = (long - short) / 50.0
             ideal = (rows_l - rows_s) / 50.0 * (n + 1) * 8 / 2**20
-            print(f"{label:<11} peak RSS 10 s: {short:6.1f} MB, 60 s: {long:6.1f} MB; growth {per_second:.3f} MB per "
-                  f"simulated s ({ideal:.3f} MB/s is 8 bytes per value)")
+            print(
+                f"{label:<11} peak RSS 10 s: {short:6.1f} MB, 60 s: {long:6.1f} MB; growth {per_second:.3f} MB per "
+                f"simulated s ({ideal:.3f} MB/s is 8 bytes per value)"
+            )
         csv = Path(tmp) / "cli.csv"
         short, long = cli_peak_mb(10.0, csv), cli_peak_mb(args.long, csv)
-        print(f"flexfmu run --output: peak RSS 10 s: {short:6.1f} MB, {args.long:g} s: {long:6.1f} MB "
-              f"({100 * (long / short - 1):+.1f} %; target within ±5 %), CSV {csv.stat().st_size / 2**20:.0f} MB")
+        print(
+            f"flexfmu run --output: peak RSS 10 s: {short:6.1f} MB, {args.long:g} s: {long:6.1f} MB "
+            f"({100 * (long / short - 1):+.1f} %; target within ±5 %), CSV {csv.stat().st_size / 2**20:.0f} MB"
+        )
 
 
 if __name__ == "__main__":

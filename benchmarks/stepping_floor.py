@@ -9,6 +9,7 @@ the first line: a target beyond "no FMI at all" cannot be met by the master.
 
 Run: python benchmarks/stepping_floor.py [--repeat 3]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -25,7 +26,10 @@ from flexfmu.master.component import Component
 from flexfmu.master.system import ComponentSpec, SystemDescription
 
 PROJECT = Path(__file__).resolve().parent.parent
-CASES = {"experiment1": ("systems/paper_b/experiment1.ssd", 5.0), "adaptive_drop": ("systems/paper_a/adaptive_drop.ssd", 10.0)}
+CASES = {
+    "experiment1": ("systems/paper_b/experiment1.ssd", 5.0),
+    "adaptive_drop": ("systems/paper_a/adaptive_drop.ssd", 10.0),
+}
 
 
 class InProcess:
@@ -61,6 +65,7 @@ class InProcess:
             self._refresh()
             got = get(self.model)
             return [got] if len(names) == 1 else list(got)
+
         return read
 
     def writer(self, type_name: str, vrs: Sequence[int]) -> Callable[[Sequence[Any]], None]:
@@ -70,6 +75,7 @@ class InProcess:
             for name, value in zip(names, values):
                 setattr(self.model, name, value)
             self._stale = True
+
         return write
 
     def stepper(self) -> Callable[[float, float], None]:
@@ -80,6 +86,7 @@ class InProcess:
             self.model.step(t, h)
             self.model_seconds += time.perf_counter() - started
             self.time, self._stale = t + h, True
+
         return do_step
 
     def exit_initialization(self) -> None:
@@ -132,14 +139,22 @@ def main() -> None:
             model.append(inside)
         f, p, m = min(fmi), min(plain), min(model)
         ticks = round(simulated / float(desc.base_step))
-        print(f"{name} ({simulated:g} s simulated, {ticks} base ticks, {len(desc.components)} components), "
-              f"stepping only, best of {args.repeat}:")
-        print(f"  the models' own code alone:            {m:.3f} s ({simulated / m:5.1f}x real time), "
-              f"{1e6 * m / ticks:6.1f} us per tick")
-        print(f"  + the master, no FMI (plain models):   {p:.3f} s ({simulated / p:5.1f}x real time), "
-              f"{1e6 * (p - m) / ticks:6.1f} us per tick of master")
-        print(f"  + FMI (our FMUs, as flexfmu run does): {f:.3f} s ({simulated / f:5.1f}x real time), "
-              f"{1e6 * (f - p) / ticks:6.1f} us per tick of FMI crossing")
+        print(
+            f"{name} ({simulated:g} s simulated, {ticks} base ticks, {len(desc.components)} components), "
+            f"stepping only, best of {args.repeat}:"
+        )
+        print(
+            f"  the models' own code alone:            {m:.3f} s ({simulated / m:5.1f}x real time), "
+            f"{1e6 * m / ticks:6.1f} us per tick"
+        )
+        print(
+            f"  + the master, no FMI (plain models):   {p:.3f} s ({simulated / p:5.1f}x real time), "
+            f"{1e6 * (p - m) / ticks:6.1f} us per tick of master"
+        )
+        print(
+            f"  + FMI (our FMUs, as flexfmu run does): {f:.3f} s ({simulated / f:5.1f}x real time), "
+            f"{1e6 * (f - p) / ticks:6.1f} us per tick of FMI crossing"
+        )
 
 
 if __name__ == "__main__":

@@ -18,6 +18,7 @@ ones are redone.
 Run: python benchmarks/vision_noise_floor.py [--seeds 10] [--noise 1.0 0.9 0.8 0.7] [--handover 0.5]
      [--ramp 0.5] [--workers N]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -39,15 +40,24 @@ IDENTIFIERS = {  # name: (system, the signal whose rise is the detection, output
     "ESPRIT and the supervisor": ("adaptive_drop.ssd", "esprit.detected", OUTPUTS),
     "filter bank, told of the let-go": ("adaptive_drop_filter_bank.ssd", "supervisor.identifying", FILTER_BANK_OUTPUTS),
 }
-UNITS = {"adaptation_delay": "s", "frequency_error_percent": "%", "pendulum_after_swap_deg": "deg",
-         "payload_after_swap_mm": "mm"}
+UNITS = {
+    "adaptation_delay": "s",
+    "frequency_error_percent": "%",
+    "pendulum_after_swap_deg": "deg",
+    "payload_after_swap_mm": "mm",
+}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seeds", type=int, default=10)
-    parser.add_argument("--noise", type=float, nargs="+", default=[1.0, 0.9, 0.8, 0.7],
-                        help="vision position noise levels, mm (standard deviation at 60 Hz)")
+    parser.add_argument(
+        "--noise",
+        type=float,
+        nargs="+",
+        default=[1.0, 0.9, 0.8, 0.7],
+        help="vision position noise levels, mm (standard deviation at 60 Hz)",
+    )
     parser.add_argument("--handover", type=float, default=0.0, help="controller.handover_time, s")
     parser.add_argument("--ramp", type=float, default=0.0, help="controller.handover_ramp, s")
     parser.add_argument("--workers", type=int, default=None)
@@ -58,18 +68,30 @@ def main() -> None:
     controller = {"controller.handover_time": args.handover, "controller.handover_ramp": args.ramp}
     build_fmus()
     pendulums = sorted((*FREQUENCIES, *BETWEEN_HZ))
-    print(f"{len(pendulums)} pendulums from {pendulums[0]} to {pendulums[-1]} Hz, {args.seeds} seeds each, handover "
-          f"{args.handover:g} s, ramp {args.ramp:g} s; the worst run of each against issue 15's targets")
+    print(
+        f"{len(pendulums)} pendulums from {pendulums[0]} to {pendulums[-1]} Hz, {args.seeds} seeds each, handover "
+        f"{args.handover:g} s, ramp {args.ramp:g} s; the worst run of each against issue 15's targets"
+    )
     header = " | ".join(f"{name} <= {bound:g} {UNITS[name]}" for name, bound in TARGETS.items())
     header += " | payload_swap_throw_mm"
     for label, (system, detection, outputs) in IDENTIFIERS.items():
         print(f"\n{label} ({system}): vision position noise | {header}")
         for mm in args.noise:
             started = time.perf_counter()
-            cases = {str(f): {"arm.pendulum_length": length_of(f), "vision_position.noise_std": mm / 1000, **controller}
-                     for f in pendulums}
-            stats = drop_cases(args.out, f"{Path(system).stem}_{mm:g}mm_{args.handover:g}_{args.ramp:g}", cases,
-                               args.seeds, args.workers, system, detection, outputs)
+            cases = {
+                str(f): {"arm.pendulum_length": length_of(f), "vision_position.noise_std": mm / 1000, **controller}
+                for f in pendulums
+            }
+            stats = drop_cases(
+                args.out,
+                f"{Path(system).stem}_{mm:g}mm_{args.handover:g}_{args.ramp:g}",
+                cases,
+                args.seeds,
+                args.workers,
+                system,
+                detection,
+                outputs,
+            )
             cells = []
             for name, bound in TARGETS.items():
                 worst = max(s[name]["worst"] for s in stats.values())

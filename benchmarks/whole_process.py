@@ -9,6 +9,7 @@ adaptive drop (10 s) whole process <= 1.2 s, stepping >= 30x, also with the othe
 
 Run: python benchmarks/whole_process.py [--repeat 7]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -28,16 +29,23 @@ CASES = {  # name: (arguments, simulated seconds, whole-process target s, steppi
     "experiment1": (["systems/paper_b/experiment1.ssd", "--stop-time", "5"], 5.0, 0.7, 15.0),
     "adaptive_drop": (["systems/paper_a/adaptive_drop.ssd", "--stop-time", "10"], 10.0, 1.2, 30.0),
 }
-PHASES = re.compile(r"python and flexfmu start ([0-9.]+) s, load system ([0-9.]+) s, instantiate ([0-9.]+) s, "
-                    r"initialize ([0-9.]+) s, step ([0-9.]+) s \(([0-9.]+)x real time\), terminate ([0-9.]+) s")
+PHASES = re.compile(
+    r"python and flexfmu start ([0-9.]+) s, load system ([0-9.]+) s, instantiate ([0-9.]+) s, "
+    r"initialize ([0-9.]+) s, step ([0-9.]+) s \(([0-9.]+)x real time\), terminate ([0-9.]+) s"
+)
 NAMES = ("python and flexfmu start", "load system", "instantiate", "initialize", "step", "terminate")
 
 
 def run_once(arguments: list[str], out: Path) -> dict[str, float]:
     env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     started = time.perf_counter()
-    done = subprocess.run([sys.executable, "-m", "flexfmu", "run", *arguments, "--output", str(out)], cwd=PROJECT,
-                          capture_output=True, text=True, env=env)
+    done = subprocess.run(
+        [sys.executable, "-m", "flexfmu", "run", *arguments, "--output", str(out)],
+        cwd=PROJECT,
+        capture_output=True,
+        text=True,
+        env=env,
+    )
     wall = time.perf_counter() - started
     if done.returncode != 0:
         raise SystemExit(f"flexfmu run {' '.join(arguments)} failed:\n{done.stderr}")
@@ -78,10 +86,12 @@ def report(title: str, runs: dict[str, list[dict[str, float]]]) -> None:
     for name, (_, simulated, whole_target, step_target) in CASES.items():
         median = {k: statistics.median(r[k] for r in runs[name]) for k in runs[name][0]}
         stepping = simulated / median["step"]
-        print(f"  {name}: whole process {median['process']:.2f} s (target <= {whole_target:g} s: "
-              f"{'met' if median['process'] <= whole_target else 'missed'}), {simulated / median['process']:.1f}x "
-              f"real time; stepping {stepping:.1f}x (target >= {step_target:g}x: "
-              f"{'met' if stepping >= step_target else 'missed'})")
+        print(
+            f"  {name}: whole process {median['process']:.2f} s (target <= {whole_target:g} s: "
+            f"{'met' if median['process'] <= whole_target else 'missed'}), {simulated / median['process']:.1f}x "
+            f"real time; stepping {stepping:.1f}x (target >= {step_target:g}x: "
+            f"{'met' if stepping >= step_target else 'missed'})"
+        )
         print("    " + ", ".join(f"{k} {median[k]:.3f} s" for k in NAMES))
 
 

@@ -3,6 +3,7 @@
 The runtime part (models, variables, fmi) is what an FMU carries; it imports nothing of the master
 or of fmpy. The master and build tools are loaded on first use.
 """
+
 from __future__ import annotations
 
 from typing import Any

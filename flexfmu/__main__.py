@@ -1,4 +1,5 @@
 """`python -m flexfmu ...`: the same command line as the `flexfmu` console script."""
+
 import sys
 
 from .cli import main

@@ -4,6 +4,7 @@ this project that it names and that are missing or stale), and run one.
 The parts stay apart: `flexfmu.ssp` reads and checks a system without building anything,
 `flexfmu.packaging` builds FMUs, and `flexfmu.master` runs a loaded description.
 """
+
 from __future__ import annotations
 
 import sys
@@ -25,8 +26,10 @@ def _build_for(doc: SystemDocument) -> None:
     """Build the project's FMUs `doc` names that are missing or stale, saying so on stderr."""
     from .packaging import builder
 
-    builder.ensure_built([e.source for e in doc.components if e.source is not None],
-                         progress=lambda message: print(f"flexfmu build: {message}", file=sys.stderr))
+    builder.ensure_built(
+        [e.source for e in doc.components if e.source is not None],
+        progress=lambda message: print(f"flexfmu build: {message}", file=sys.stderr),
+    )
 
 
 def build_missing(system: str | Path) -> None:
@@ -41,23 +44,46 @@ def build_missing(system: str | Path) -> None:
     _build_for(doc)
 
 
-def load_system(path: str | Path, *, stop_time: float | None = None, parameters: Mapping[str, Any] | None = None,
-                seed: int | None = None, build: bool = True, check_connectors: bool = True,
-                max_ticks: int | None = MAX_TICKS, step: Fraction | str | None = None) -> SystemDescription:
+def load_system(
+    path: str | Path,
+    *,
+    stop_time: float | None = None,
+    parameters: Mapping[str, Any] | None = None,
+    seed: int | None = None,
+    build: bool = True,
+    check_connectors: bool = True,
+    max_ticks: int | None = MAX_TICKS,
+    step: Fraction | str | None = None,
+) -> SystemDescription:
     """Read, check and return the system at `path` (flexfmu.ssp.load_system), after building the
     FMUs of this project it names that are missing or stale, when `build`."""
     doc = read_document(path)
     if build:
         _build_for(doc)
-    return resolve(doc, stop_time=stop_time, parameters=parameters, seed=seed, check_connectors=check_connectors,
-                   max_ticks=max_ticks, step=step)
+    return resolve(
+        doc,
+        stop_time=stop_time,
+        parameters=parameters,
+        seed=seed,
+        check_connectors=check_connectors,
+        max_ticks=max_ticks,
+        step=step,
+    )
 
 
-def run_system(system: str | Path | SystemDescription, *, stop_time: float | None = None,
-               parameters: Mapping[str, Any] | None = None, seed: int | None = None,
-               outputs: Sequence[str] | None = None, csv: str | Path | None = None, check: bool = True,
-               progress: Callable[[float], None] | None = None, logging_on: bool = False,
-               step: Fraction | str | None = None) -> Result:
+def run_system(
+    system: str | Path | SystemDescription,
+    *,
+    stop_time: float | None = None,
+    parameters: Mapping[str, Any] | None = None,
+    seed: int | None = None,
+    outputs: Sequence[str] | None = None,
+    csv: str | Path | None = None,
+    check: bool = True,
+    progress: Callable[[float], None] | None = None,
+    logging_on: bool = False,
+    step: Fraction | str | None = None,
+) -> Result:
     """Run a system and return its recorded outputs.
 
     `system` is a path to an .ssd or .ssp, or a description from `load_system` (then `stop_time`,

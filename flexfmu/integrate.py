@@ -1,4 +1,5 @@
 """Fixed-step integration shared by the models."""
+
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
@@ -6,8 +7,7 @@ from collections.abc import Callable, Sequence
 State = tuple[float, ...]
 
 
-def rk4(derivatives: Callable[[float, State], Sequence[float]], state: State, step_size: float,
-        substeps: int) -> State:
+def rk4(derivatives: Callable[[float, State], Sequence[float]], state: State, step_size: float, substeps: int) -> State:
     """Integrate x' = derivatives(s, x) over one step with `substeps` classical Runge-Kutta steps;
     s is the time since the start of the step."""
     h = step_size / substeps

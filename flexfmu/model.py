@@ -1,4 +1,5 @@
 """Base class of flexfmu's plain-Python models (no FMI in here)."""
+
 from __future__ import annotations
 
 import copy

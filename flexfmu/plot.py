@@ -1,4 +1,5 @@
 """Plots of a run (the chosen signals, one quantity per axis) and the figure helpers the reports share."""
+
 from __future__ import annotations
 
 from collections.abc import Sequence
@@ -37,8 +38,14 @@ def save_figure(fig: Any, out: Path, name: str, dpi: int = 100) -> str:
 _DEGREES = {"rad": (180 / 3.141592653589793, "deg"), "rad/s": (180 / 3.141592653589793, "deg/s")}
 
 
-def plot_result(result: Result, path: str | Path, signals: Sequence[str] | None = None,
-                title: str | None = None, degrees: bool = False, discrete: Sequence[str] = ()) -> Path:
+def plot_result(
+    result: Result,
+    path: str | Path,
+    signals: Sequence[str] | None = None,
+    title: str | None = None,
+    degrees: bool = False,
+    discrete: Sequence[str] = (),
+) -> Path:
     """Write a PNG of `signals` (default: every recorded signal) against time: one quantity per
     axis, in its unit (angles in degrees with `degrees`), 'a.x+b.y' for signals of one quantity
     on one axis; the `discrete` ones (flags and counts) on low axes at the bottom."""
@@ -50,8 +57,14 @@ def plot_result(result: Result, path: str | Path, signals: Sequence[str] | None 
     low = [g for g in groups if all(n in set(discrete) for n in g)]
     groups = [g for g in groups if g not in low] + low
     heights = [0.45 if g in low else 1.0 for g in groups]
-    fig, axes = plt.subplots(len(groups), 1, sharex=True, figsize=(9, 2.3 * sum(heights) + 0.8), squeeze=False,
-                             gridspec_kw={"height_ratios": heights})
+    fig, axes = plt.subplots(
+        len(groups),
+        1,
+        sharex=True,
+        figsize=(9, 2.3 * sum(heights) + 0.8),
+        squeeze=False,
+        gridspec_kw={"height_ratios": heights},
+    )
     for ax, group in zip(axes[:, 0], groups):
         units = []
         for n in group:
@@ -60,8 +73,9 @@ def plot_result(result: Result, path: str | Path, signals: Sequence[str] | None 
             ax.step(result.time, result[n] * factor, where="post", linewidth=1.1, label=n)
             units.append(shown)
         shown = ", ".join(dict.fromkeys(u for u in units if u))
-        ax.set_ylabel((group[0] if len(group) == 1 else group[0].split(".", 1)[1]) + (f"\n({shown})" if shown else ""),
-                      fontsize=8)
+        ax.set_ylabel(
+            (group[0] if len(group) == 1 else group[0].split(".", 1)[1]) + (f"\n({shown})" if shown else ""), fontsize=8
+        )
         if len(group) > 1:
             ax.legend(loc="best", fontsize=7)
         ax.grid(True, alpha=0.3)

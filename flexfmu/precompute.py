@@ -12,6 +12,7 @@ worker or a system of several instances computes it once.
 Values are pickled: numpy arrays, plain Python values, and instances of this package's classes.
 The stored file is read with an unpickler that admits nothing else.
 """
+
 from __future__ import annotations
 
 import functools
@@ -56,7 +57,7 @@ def precomputed(fn: F) -> F:
     signature = inspect.signature(fn)
     module = fn.__module__
     if module.startswith(_PACKAGE + "."):  # the same key in flexfmu and in an FMU's flexfmu_<key>
-        module = module[len(_PACKAGE) + 1:]
+        module = module[len(_PACKAGE) + 1 :]
     name = f"{module}.{fn.__qualname__}"
     cache: dict[str, Any] = {}
 

@@ -12,6 +12,7 @@ t_k = start + k * period. An importer may step it with any communication step h:
 A step equal to the period therefore runs exactly the calls a step-by-period importer makes.
 No FMI in here: the FMU slaves (FMI 2.0 and later 3.0) drive a model through this.
 """
+
 from __future__ import annotations
 
 import math

@@ -18,6 +18,7 @@ failed and missing ones, and those that lack a metric asked for now; a run that 
 and the sweep goes on; the index is rewritten after every run, so an interrupted sweep keeps every
 finished run.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -30,7 +31,7 @@ import os
 import sys
 import time
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -58,8 +59,15 @@ class SignalMetric:
         x = np.asarray(result[self.signal], dtype=float)
         if x.size == 0:
             return math.nan
-        return float({"final": lambda: x[-1], "max": x.max, "min": x.min, "mean": x.mean,
-                      "rms": lambda: np.sqrt(np.mean(x * x))}[self.kind]())
+        return float(
+            {
+                "final": lambda: x[-1],
+                "max": x.max,
+                "min": x.min,
+                "mean": x.mean,
+                "rms": lambda: np.sqrt(np.mean(x * x)),
+            }[self.kind]()
+        )
 
 
 def parse_metric(text: str) -> tuple[str, Metric]:
@@ -110,8 +118,9 @@ def grid_points(grid: Grid) -> tuple[list[str], list[dict[str, Any]]]:
     return list(dict.fromkeys(name for point in points for name in point)), points
 
 
-def plan(system: str | Path, grid: Grid, seeds: int | Sequence[int],
-         stop_time: float | None = None) -> tuple[list[tuple[dict[str, Any], int | None, str]], Any]:
+def plan(
+    system: str | Path, grid: Grid, seeds: int | Sequence[int], stop_time: float | None = None
+) -> tuple[list[tuple[dict[str, Any], int | None, str]], Any]:
     """The runs (parameters, seed, run name) of a sweep, checked against the system before anything
     runs, and the system's description."""
     from .api import load_system
@@ -119,8 +128,14 @@ def plan(system: str | Path, grid: Grid, seeds: int | Sequence[int],
 
     system = Path(system)
     if isinstance(seeds, int) and seeds < 1:
-        raise InputError(Problem("sweep", "--seeds", f"{seeds} seeds: a sweep runs each grid point once per seed",
-                                 "give --seeds 1 or more"))
+        raise InputError(
+            Problem(
+                "sweep",
+                "--seeds",
+                f"{seeds} seeds: a sweep runs each grid point once per seed",
+                "give --seeds 1 or more",
+            )
+        )
     seed_list = list(range(seeds)) if isinstance(seeds, int) else list(seeds)
     _, combos = grid_points(grid)
     desc = load_system(system, stop_time=stop_time, parameters=combos[0], seed=seed_list[0] if seed_list else None)
@@ -141,10 +156,21 @@ def _check_metrics(metrics: Mapping[str, Metric], outputs: Sequence[str] | None,
     from .master.run import recordable
 
     recorded = list(outputs) if outputs else recordable(desc)
-    unknown = [(name, m.signal) for name, m in metrics.items() if isinstance(m, SignalMetric) and m.signal not in recorded]
+    unknown = [
+        (name, m.signal) for name, m in metrics.items() if isinstance(m, SignalMetric) and m.signal not in recorded
+    ]
     if unknown:
-        raise InputError([Problem(str(desc.path), f"--metric {name}", f"{signal!r} is not recorded",
-                                  f"measure one of: {', '.join(recorded)}") for name, signal in unknown])
+        raise InputError(
+            [
+                Problem(
+                    str(desc.path),
+                    f"--metric {name}",
+                    f"{signal!r} is not recorded",
+                    f"measure one of: {', '.join(recorded)}",
+                )
+                for name, signal in unknown
+            ]
+        )
 
 
 def _rss_kb() -> int:
@@ -162,8 +188,14 @@ def execute_run(spec: RunSpec) -> dict[str, Any]:
     started = time.perf_counter()
     out = {"run": spec.run, "status": "ok", "error": "", "metrics": {}}
     try:
-        result = run_system(spec.system, stop_time=spec.stop_time, parameters=spec.parameters, seed=spec.seed,
-                            outputs=list(spec.outputs) if spec.outputs else None, check=False)
+        result = run_system(
+            spec.system,
+            stop_time=spec.stop_time,
+            parameters=spec.parameters,
+            seed=spec.seed,
+            outputs=list(spec.outputs) if spec.outputs else None,
+            check=False,
+        )
         if result.failure is not None:
             out["status"], out["error"] = "failed", str(result.failure)
         for name, metric in spec.metrics.items():
@@ -175,9 +207,13 @@ def execute_run(spec: RunSpec) -> dict[str, Any]:
         runs = Path(spec.out) / "runs"
         runs.mkdir(parents=True, exist_ok=True)
         partial = runs / f"{spec.run}.part.npz"
-        np.savez_compressed(partial, time=result.time, parameters=json.dumps(spec.parameters, default=str),
-                            seed=-1 if spec.seed is None else spec.seed,
-                            **{f"signal:{n}": v for n, v in result.signals.items()})
+        np.savez_compressed(
+            partial,
+            time=result.time,
+            parameters=json.dumps(spec.parameters, default=str),
+            seed=-1 if spec.seed is None else spec.seed,
+            **{f"signal:{n}": v for n, v in result.signals.items()},
+        )
         os.replace(partial, runs / f"{spec.run}.npz")
     except Exception as e:  # bad input reaches here only if the system changed since planning
         out["status"], out["error"] = "failed", f"{type(e).__name__}: {e}"
@@ -186,8 +222,13 @@ def execute_run(spec: RunSpec) -> dict[str, Any]:
     return out
 
 
-def _write_index(path: Path, rows: list[dict[str, Any]], params: list[str], metrics: list[str],
-                 earlier: Sequence[dict[str, str]] = ()) -> None:
+def _write_index(
+    path: Path,
+    rows: list[dict[str, Any]],
+    params: list[str],
+    metrics: list[str],
+    earlier: Sequence[dict[str, str]] = (),
+) -> None:
     """index.csv: this sweep's rows, then the `earlier` rows of the file that this sweep does not
     plan (another grid into the same folder), with their own columns."""
     others = [k for r in earlier for k in r if k not in ("run", "status", "seed", "error", *params, *metrics)]
@@ -197,10 +238,17 @@ def _write_index(path: Path, rows: list[dict[str, Any]], params: list[str], metr
         w = csv.writer(f)
         w.writerow(columns)
         for r in rows:
-            w.writerow([r["run"], r["status"], "" if r["seed"] is None else r["seed"],
-                        *(r["parameters"].get(p, "") for p in params),
-                        *(repr(r["metrics"].get(m, math.nan)) for m in metrics), *("" for _ in dict.fromkeys(others)),
-                        r["error"]])
+            w.writerow(
+                [
+                    r["run"],
+                    r["status"],
+                    "" if r["seed"] is None else r["seed"],
+                    *(r["parameters"].get(p, "") for p in params),
+                    *(repr(r["metrics"].get(m, math.nan)) for m in metrics),
+                    *("" for _ in dict.fromkeys(others)),
+                    r["error"],
+                ]
+            )
         for r in earlier:
             w.writerow([r.get(c, "") for c in columns])
     os.replace(partial, path)
@@ -226,8 +274,14 @@ def _only_sweep_into(out: Path) -> Iterator[None]:
         try:
             fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
-            raise InputError(Problem(str(out), "--out", "another sweep is writing into this folder",
-                                     "wait for it to finish, or give another --out")) from None
+            raise InputError(
+                Problem(
+                    str(out),
+                    "--out",
+                    "another sweep is writing into this folder",
+                    "wait for it to finish, or give another --out",
+                )
+            ) from None
         yield
 
 
@@ -245,11 +299,17 @@ def read_index(out: str | Path) -> list[dict[str, str]]:
     except (UnicodeDecodeError, csv.Error) as e:
         rows, problem = [], f"cannot be read as CSV ({e})"
     else:
-        problem = "" if all(r.get("run") and r.get("status") for r in rows) and \
-            (not rows or {"run", "status"} <= set(rows[0])) else "is not a sweep's index: a row without run or status"
+        problem = (
+            ""
+            if all(r.get("run") and r.get("status") for r in rows) and (not rows or {"run", "status"} <= set(rows[0]))
+            else "is not a sweep's index: a row without run or status"
+        )
     if problem:
-        raise InputError(Problem(str(path), "index.csv", problem,
-                                 "delete it (the sweep then runs its runs again) or give another --out"))
+        raise InputError(
+            Problem(
+                str(path), "index.csv", problem, "delete it (the sweep then runs its runs again) or give another --out"
+            )
+        )
     return rows
 
 
@@ -266,8 +326,9 @@ def _progress(done: int, total: int, failed: int, started: float) -> None:
     elapsed = time.monotonic() - started
     eta = elapsed / done * (total - done) if done else math.nan
     bar = "#" * int(30 * done / max(total, 1))
-    sys.stderr.write(f"\r  [{bar:<30}] {done}/{total} runs, {failed} failed, "
-                     f"{'?' if math.isnan(eta) else f'{eta:.0f} s'} left ")
+    sys.stderr.write(
+        f"\r  [{bar:<30}] {done}/{total} runs, {failed} failed, {'?' if math.isnan(eta) else f'{eta:.0f} s'} left "
+    )
     if done == total:
         sys.stderr.write("\n")
     sys.stderr.flush()
@@ -307,8 +368,9 @@ def _outcomes(specs: list[RunSpec], workers: int, scheduler: str | None, recycle
         return
     import multiprocessing
 
-    pool = multiprocessing.get_context("spawn").Pool(max(workers, 1), initializer=_worker_signals,
-                                                     maxtasksperchild=recycle or None)
+    pool = multiprocessing.get_context("spawn").Pool(
+        max(workers, 1), initializer=_worker_signals, maxtasksperchild=recycle or None
+    )
     finished = False
     try:
         outcomes, remaining = pool.imap_unordered(execute_run, specs), len(specs)
@@ -330,11 +392,21 @@ def _outcomes(specs: list[RunSpec], workers: int, scheduler: str | None, recycle
         pool.join()
 
 
-def sweep(system: str | Path, grid: Grid | None = None, seeds: int | Sequence[int] = 1, *,
-          out: str | Path, metrics: Mapping[str, Metric] | None = None, stop_time: float | None = None,
-          outputs: Sequence[str] | None = None, workers: int | None = None, scheduler: str | None = None,
-          recycle: int = 50, progress: bool = True,
-          on_result: Callable[[dict[str, Any]], None] | None = None) -> SweepResult:
+def sweep(
+    system: str | Path,
+    grid: Grid | None = None,
+    seeds: int | Sequence[int] = 1,
+    *,
+    out: str | Path,
+    metrics: Mapping[str, Metric] | None = None,
+    stop_time: float | None = None,
+    outputs: Sequence[str] | None = None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    recycle: int = 50,
+    progress: bool = True,
+    on_result: Callable[[dict[str, Any]], None] | None = None,
+) -> SweepResult:
     """Run `system` over grid × seeds; see the module's documentation for what is stored where."""
     grid = grid or {}
     out = Path(out)
@@ -347,44 +419,94 @@ def sweep(system: str | Path, grid: Grid | None = None, seeds: int | Sequence[in
         previous = {r["run"]: r for r in read_index(out)}
         planned = {run for _, _, run in runs}
         earlier = [r for name, r in previous.items() if name not in planned]
-        rows: dict[str, dict[str, Any]] = {}
-        todo = []
-        for combo, seed, run in runs:
-            old = previous.get(run)
-            # reused only if it finished and has every metric asked for now (one added since is computed by
-            # running it again, not reported as NaN)
-            if (old is not None and old["status"] == "ok" and all(_number(old.get(m)) for m in metric_names)
-                    and _finished(out / "runs" / f"{run}.npz")):
-                rows[run] = {"run": run, "status": "ok", "seed": seed, "parameters": combo, "error": "",
-                             "metrics": {m: float(old[m]) for m in metric_names}}
-            else:
-                rows[run] = {"run": run, "status": "pending", "seed": seed, "parameters": combo, "error": "", "metrics": {}}
-                todo.append(RunSpec(str(Path(system).resolve()), combo, seed, stop_time,
-                                    tuple(outputs) if outputs else None, metrics, str(out.resolve()), run))
+        spec = RunSpec(
+            str(Path(system).resolve()),
+            {},
+            0,
+            stop_time,
+            tuple(outputs) if outputs else None,
+            metrics,
+            str(out.resolve()),
+            "",
+        )
+        rows, todo = _reuse_or_plan(runs, previous, metric_names, out, spec)
         result = SweepResult(out, skipped=len(runs) - len(todo))
         order = [run for _, _, run in runs]
         index = out / "index.csv"
         _write_index(index, [rows[r] for r in order], params, metric_names, earlier)
-        started, failed = time.monotonic(), 0
-        workers = workers or os.cpu_count() or 1
         try:
-            for done, outcome in enumerate(_outcomes(todo, workers, scheduler, recycle), 1):
-                row = rows[outcome["run"]]
-                row.update(status=outcome["status"], error=outcome["error"], metrics=outcome["metrics"])
-                failed += outcome["status"] != "ok"
-                result.ran += 1
-                _write_index(index, [rows[r] for r in order], params, metric_names, earlier)
-                if on_result is not None:
-                    on_result(outcome)
-                if progress:
-                    _progress(done, len(todo), failed, started)
-                if interrupt.pending is not None:
-                    break
-            if interrupt.pending is not None:  # a signal (flexfmu/master/interrupt.py): the finished runs are kept
-                stopped = interrupt.RunInterrupted(interrupt.pending)
-                stopped.result = result
-                raise stopped
+            _run(
+                todo,
+                rows,
+                result,
+                workers or os.cpu_count() or 1,
+                scheduler,
+                recycle,
+                progress,
+                on_result,
+                lambda: _write_index(index, [rows[r] for r in order], params, metric_names, earlier),
+            )
         finally:
             _write_index(index, [rows[r] for r in order], params, metric_names, earlier)
             result.rows = [rows[r] for r in order]
         return result
+
+
+def _reuse_or_plan(
+    runs: list[tuple[dict[str, Any], int | None, str]],
+    previous: dict[str, dict[str, Any]],
+    metric_names: list[str],
+    out: Path,
+    spec: RunSpec,
+) -> tuple[dict[str, dict[str, Any]], list[RunSpec]]:
+    """The index rows of `runs` (a finished run of an earlier sweep reused) and the runs to do."""
+    rows: dict[str, dict[str, Any]] = {}
+    todo = []
+    for combo, seed, run in runs:
+        old = previous.get(run)
+        row = {"run": run, "status": "pending", "seed": seed, "parameters": combo, "error": "", "metrics": {}}
+        # reused only if it finished and has every metric asked for now (one added since is computed by
+        # running it again, not reported as NaN)
+        if (
+            old is not None
+            and old["status"] == "ok"
+            and all(_number(old.get(m)) for m in metric_names)
+            and _finished(out / "runs" / f"{run}.npz")
+        ):
+            row.update(status="ok", metrics={m: float(old[m]) for m in metric_names})
+        else:
+            todo.append(replace(spec, parameters=combo, seed=seed, run=run))
+        rows[run] = row
+    return rows, todo
+
+
+def _run(
+    todo: list[RunSpec],
+    rows: dict[str, dict[str, Any]],
+    result: SweepResult,
+    workers: int,
+    scheduler: str | None,
+    recycle: int,
+    progress: bool,
+    on_result: Callable[[dict[str, Any]], None] | None,
+    write_index: Callable[[], None],
+) -> None:
+    """Run `todo`, recording each outcome in its row and the index as it comes; a signal stops
+    after the runs under way (RunInterrupted, the finished runs kept)."""
+    started, failed = time.monotonic(), 0
+    for done, outcome in enumerate(_outcomes(todo, workers, scheduler, recycle), 1):
+        row = rows[outcome["run"]]
+        row.update(status=outcome["status"], error=outcome["error"], metrics=outcome["metrics"])
+        failed += outcome["status"] != "ok"
+        result.ran += 1
+        write_index()
+        if on_result is not None:
+            on_result(outcome)
+        if progress:
+            _progress(done, len(todo), failed, started)
+        if interrupt.pending is not None:
+            break
+    if interrupt.pending is not None:  # a signal (flexfmu/master/interrupt.py): the finished runs are kept
+        stopped = interrupt.RunInterrupted(interrupt.pending)
+        stopped.result = result
+        raise stopped

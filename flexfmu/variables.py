@@ -4,6 +4,7 @@ A model lists its parameters, inputs and outputs as `Variable` entries. The FMU 
 them with pythonfmu and the build step writes their units, descriptions and output dependencies
 into the modelDescription.xml.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field

@@ -1,4 +1,5 @@
 """Paper B algebraic on-line identifier of the tip mass."""
+
 from flexfmu import fmi, models
 
 

@@ -1,4 +1,5 @@
 """Paper A ESPRIT identifier detecting a lightly damped pole in the critical region."""
+
 from flexfmu import fmi, models
 
 

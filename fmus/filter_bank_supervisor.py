@@ -1,4 +1,5 @@
 """Paper A self-tuning supervisor identifying the pendulum with a bank of Kalman filters from its let-go."""
+
 from flexfmu import fmi, models
 
 

@@ -1,4 +1,5 @@
 """Paper B plant: a flexible link with a tip mass under gravity."""
+
 from flexfmu import fmi, models
 
 

@@ -1,4 +1,5 @@
 """IncrementalEncoder FMU: the angle as an incremental encoder's counter reads it (lines, decoding, edge phase)."""
+
 from flexfmu import fmi, models
 
 

@@ -1,4 +1,5 @@
 """Paper B least-squares identifier of the tip mass, optionally prefiltered."""
+
 from flexfmu import fmi, models
 
 

@@ -1,4 +1,5 @@
 """Paper A frequency-shaped LQG end-point controller with a bank of designs."""
+
 from flexfmu import fmi, models
 
 

@@ -1,4 +1,5 @@
 """Paper B base motor under position control, loaded by the link."""
+
 from flexfmu import fmi, models
 
 

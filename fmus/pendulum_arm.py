@@ -1,4 +1,5 @@
 """Paper A plant: very flexible arm on an air bearing with a pendulum payload."""
+
 from flexfmu import fmi, models
 
 

@@ -1,4 +1,5 @@
 """Scenario FMU: time-table signals (steps, ramps, pulses, held values) as outputs."""
+
 from flexfmu import fmi, models
 
 

@@ -1,4 +1,5 @@
 """Sensor FMU: sample-and-hold, transport delay, quantization, offset, saturation, seeded noise."""
+
 from flexfmu import fmi, models
 
 

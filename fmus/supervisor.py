@@ -1,4 +1,5 @@
 """Paper A self-tuning supervisor mapping the critical pole to a pendulum length."""
+
 from flexfmu import fmi, models
 
 

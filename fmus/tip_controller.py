@@ -1,4 +1,5 @@
 """TipController FMU: vibration control of paper B's link for the tip mass it is given (issue 16)."""
+
 from flexfmu import fmi, models
 
 

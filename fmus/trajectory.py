@@ -1,4 +1,5 @@
 """Paper B motor commands and tip hits of experiment types 1 to 3."""
+
 from flexfmu import fmi, models
 
 

@@ -1,4 +1,5 @@
 """UdpGateway FMU: exchanges inputs and outputs with a device over UDP (hardware in the loop)."""
+
 from flexfmu import fmi, models
 
 

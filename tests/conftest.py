@@ -1,4 +1,5 @@
 """Shared fixtures: the project's FMUs (built once, incrementally), test-only FMUs, the C importer."""
+
 from __future__ import annotations
 
 import inspect
@@ -38,8 +39,21 @@ def c_importer(tmp_path_factory) -> Path:
     """A plain C FMI 2.0 importer that links nothing of Python."""
     exe = tmp_path_factory.mktemp("c_importer") / "importer"
     headers = Path(fmpy.__file__).parent / "c-code"
-    subprocess.run(["gcc", "-O1", "-Wall", "-Werror", f"-I{headers}", "-o", str(exe),
-                    str(TESTS / "c" / "importer.c"), "-ldl", "-lpthread"], check=True)
+    subprocess.run(
+        [
+            "gcc",
+            "-O1",
+            "-Wall",
+            "-Werror",
+            f"-I{headers}",
+            "-o",
+            str(exe),
+            str(TESTS / "c" / "importer.c"),
+            "-ldl",
+            "-lpthread",
+        ],
+        check=True,
+    )
     return exe
 
 
@@ -71,8 +85,16 @@ def host_environments(decoy_python) -> dict[str, tuple[dict[str, str], Path | No
     return {
         "bare": ({}, None),
         "ordinary": ({"PATH": ORDINARY_PATH, "HOME": str(Path.home()), "LANG": "C.UTF-8"}, None),
-        "hostile": ({"PATH": f"{decoy / 'bin'}:{ORDINARY_PATH}", "PYTHONHOME": str(decoy),
-                     "PYTHONPATH": str(decoy / "lib" / VERSION), "PYTHONNOUSERSITE": "", "LANG": "C.UTF-8"}, decoy),
+        "hostile": (
+            {
+                "PATH": f"{decoy / 'bin'}:{ORDINARY_PATH}",
+                "PYTHONHOME": str(decoy),
+                "PYTHONPATH": str(decoy / "lib" / VERSION),
+                "PYTHONNOUSERSITE": "",
+                "LANG": "C.UTF-8",
+            },
+            decoy,
+        ),
     }
 
 
@@ -80,8 +102,10 @@ def host_environments(decoy_python) -> dict[str, tuple[dict[str, str], Path | No
 # these functions (which build the project's FMUs when they are missing or stale). The others test
 # models and algorithms alone: `pytest -m "not integration"` is that inner loop.
 REAL_FMUS = {"project_fmus", "test_fmus", "c_importer", "host_environments"}
-RUNS_FMUS = re.compile(r"\b(run_system|load_system|execute|export_ssp|export_fmu|build_fmus|sweep|report\w*|"
-                       r"main|flexfmu)\(")
+RUNS_FMUS = re.compile(
+    r"\b(run_system|load_system|execute|export_ssp|export_fmu|build_fmus|sweep|report\w*|"
+    r"main|flexfmu)\("
+)
 
 
 def _runs_fmus(item) -> bool:

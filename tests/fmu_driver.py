@@ -1,4 +1,5 @@
 """Drive one FMU through fmpy's FMU2Slave directly, the way tests/c/importer.c does."""
+
 from __future__ import annotations
 
 import contextlib
@@ -14,8 +15,14 @@ from fmpy.fmi2 import FMU2Slave
 # Settings that give each FMU of fmus/ a non-trivial state and output (delay lines, noise,
 # interpolated tables). An FMU without an entry runs with its defaults.
 INTERESTING = {
-    "Sensor": {"delay": 0.03, "noise_std": 0.1, "sample_period": 0.01, "quantization": 0.001,
-               "seed": 7, "true_value": 0.25},
+    "Sensor": {
+        "delay": 0.03,
+        "noise_std": 0.1,
+        "sample_period": 0.01,
+        "quantization": 0.001,
+        "seed": 7,
+        "true_value": 0.25,
+    },
     "Scenario": {"table": "0 0 1; 0.1 1 1; 0.2 -1 2", "interpolation": "linear,hold,hold,hold"},
     "PendulumArm": {"pendulum_locked": False, "release_angle": 0.5},
     "LqgController": {"design_lengths": "0.0621", "design_length": 0.0621},
@@ -35,8 +42,12 @@ INTERESTING = {
 # keep the supervisor from ever adapting, and a release rising and falling would restart the filter bank.
 UNDRIVEN = {"Supervisor": ("pendulum_lock",), "FilterBankSupervisor": ("pendulum_lock", "pendulum_release")}
 # The sample periods of the sampled FMUs, at which the tests step them (every FMU takes any step).
-STEP_SIZE = {"LqgController": 1 / 60, "EspritIdentifier": 1 / 60, "FilterBankSupervisor": 1 / 60,
-             "TipController": 0.002}
+STEP_SIZE = {
+    "LqgController": 1 / 60,
+    "EspritIdentifier": 1 / 60,
+    "FilterBankSupervisor": 1 / 60,
+    "TipController": 0.002,
+}
 
 
 @contextlib.contextmanager
@@ -45,8 +56,9 @@ def instance(fmu: Path, settings: dict[str, Any] | None = None, logger=None, nam
     md = read_model_description(str(fmu))
     folder = tempfile.TemporaryDirectory(prefix="fmu_driver_")  # removed once the instance is freed
     unzipped = extract(str(fmu), folder.name)
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
-                      instanceName=name)
+    slave = FMU2Slave(
+        guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name
+    )
     callbacks = None
     if logger is not None:
         from fmpy import calloc, free
@@ -68,8 +80,12 @@ def instance(fmu: Path, settings: dict[str, Any] | None = None, logger=None, nam
         variables = {v.name: v for v in md.modelVariables}
         for key, value in (settings or {}).items():
             v = variables[key]
-            {"Real": slave.setReal, "Integer": slave.setInteger, "Boolean": slave.setBoolean,
-             "String": slave.setString}[v.type]([v.valueReference], [value])
+            {
+                "Real": slave.setReal,
+                "Integer": slave.setInteger,
+                "Boolean": slave.setBoolean,
+                "String": slave.setString,
+            }[v.type]([v.valueReference], [value])
         slave.exitInitializationMode()
         yield slave, md
     finally:

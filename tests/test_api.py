@@ -1,4 +1,5 @@
 """The public API is what __all__ says, and every name in it exists."""
+
 import flexfmu
 
 

@@ -1,5 +1,6 @@
 """One BLAS thread inside every FMU by default (flexfmu/fmi/blas.py), FLEXFMU_BLAS_THREADS to change it.
 Each case runs in a fresh Python process: the limit is process-wide."""
+
 from __future__ import annotations
 
 import json
@@ -26,8 +27,9 @@ def blas_threads(fmu, value: str | None) -> dict:
     env = {k: v for k, v in os.environ.items() if k != "FLEXFMU_BLAS_THREADS"}
     if value is not None:
         env["FLEXFMU_BLAS_THREADS"] = value
-    done = subprocess.run([sys.executable, "-c", SCRIPT, str(fmu)], env=env, capture_output=True, text=True,
-                          timeout=120)
+    done = subprocess.run(
+        [sys.executable, "-c", SCRIPT, str(fmu)], env=env, capture_output=True, text=True, timeout=120
+    )
     assert done.returncode == 0, done.stderr
     return json.loads(done.stdout.splitlines()[-1])
 
@@ -48,9 +50,16 @@ def test_the_variable_sets_or_lifts_the_limit(project_fmus):
 def test_a_bad_value_is_named_with_its_fix(project_fmus):
     """As a user meets it: the run stops at initialization with the variable, its value and the fix."""
     env = {**os.environ, "FLEXFMU_BLAS_THREADS": "many"}
-    done = subprocess.run([sys.executable, "-m", "flexfmu", "run", "systems/demo/sensor_chain.ssd", "--stop-time",
-                           "0.1"], env=env, capture_output=True, text=True, timeout=120,
-                          cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    done = subprocess.run(
+        [sys.executable, "-m", "flexfmu", "run", "systems/demo/sensor_chain.ssd", "--stop-time", "0.1"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+    )
     assert done.returncode == 1
-    assert "FLEXFMU_BLAS_THREADS='many': give a number of BLAS threads (1 or more), or 0 to leave them as they " \
-           "are" in done.stderr
+    assert (
+        "FLEXFMU_BLAS_THREADS='many': give a number of BLAS threads (1 or more), or 0 to leave them as they "
+        "are" in done.stderr
+    )

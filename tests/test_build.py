@@ -1,5 +1,6 @@
 """The FMU build: standard-clean, complete model descriptions, incremental, self-contained,
 complete state, visible errors, no cross-talk between FMUs in one process."""
+
 from __future__ import annotations
 
 import json
@@ -88,7 +89,7 @@ sys.meta_path.insert(0, Block())
 def test_fmu_runs_where_flexfmu_is_not_importable(project_fmus):
     script = BLOCK_FLEXFMU + textwrap.dedent(f"""
         from fmpy import simulate_fmu
-        r = simulate_fmu({str(project_fmus['Sensor'])!r}, stop_time=0.1, step_size=0.01,
+        r = simulate_fmu({str(project_fmus["Sensor"])!r}, stop_time=0.1, step_size=0.01,
                          start_values={{'true_value': 1.234, 'quantization': 0.1}})
         print(r['measured_value'][-1])
     """)
@@ -165,9 +166,13 @@ sys.stdout.flush()
 """
 
 
-@pytest.mark.parametrize("what, message", [
-    ("set output", "Variable 'measured_value' (valueReference={measured_value}) is an output: it cannot be set"),
-    ("wrong type", "Variable with valueReference={delay} is not of type Boolean!")])
+@pytest.mark.parametrize(
+    "what, message",
+    [
+        ("set output", "Variable 'measured_value' (valueReference={measured_value}) is an output: it cannot be set"),
+        ("wrong type", "Variable with valueReference={delay} is not of type Boolean!"),
+    ],
+)
 def test_an_output_cannot_be_set_and_a_wrong_type_is_named(project_fmus, what, message):
     fmu = project_fmus["Sensor"]
     vr = {v.name: v.valueReference for v in read_model_description(str(fmu)).modelVariables}
@@ -207,8 +212,7 @@ for path in sys.argv[1:]:
 
 
 def _outputs_in_one_process(*fmus: Path) -> list[float]:
-    out = subprocess.run([sys.executable, "-c", LOAD_BOTH, *map(str, fmus)], capture_output=True, text=True,
-                         check=True)
+    out = subprocess.run([sys.executable, "-c", LOAD_BOTH, *map(str, fmus)], capture_output=True, text=True, check=True)
     return [float(x) for x in out.stdout.split()]
 
 
@@ -227,8 +231,11 @@ def test_two_versions_of_the_library_do_not_cross_talk(tmp_path, project_fmus, m
     library = tmp_path / "lib" / "flexfmu"
     shutil.copytree(builder.LIBRARY, library, ignore=shutil.ignore_patterns("__pycache__"))
     sensor = library / "models" / "sensor.py"
-    sensor.write_text(sensor.read_text().replace("y = self.gain * u + self.offset + noise",
-                                                 "y = self.gain * u + self.offset + noise + 10.0"))
+    sensor.write_text(
+        sensor.read_text().replace(
+            "y = self.gain * u + self.offset + noise", "y = self.gain * u + self.offset + noise + 10.0"
+        )
+    )
     monkeypatch.setattr(builder, "LIBRARY", library)
     other = builder.build_fmus(["Sensor"], out_dir=tmp_path / "out")[0]
     ours = project_fmus["Sensor"]
@@ -239,7 +246,8 @@ for path in sys.argv[1:]:
     print(simulate_fmu(path, stop_time=0.02, step_size=0.01, start_values={'true_value': 1.0})['measured_value'][-1])
 """
     for order in ((ours, other), (other, ours)):
-        out = subprocess.run([sys.executable, "-c", script, *map(str, order)], capture_output=True, text=True,
-                             check=True)
+        out = subprocess.run(
+            [sys.executable, "-c", script, *map(str, order)], capture_output=True, text=True, check=True
+        )
         values = dict(zip(order, map(float, out.stdout.split())))
         assert values == {ours: 1.0, other: 11.0}

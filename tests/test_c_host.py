@@ -3,6 +3,7 @@ an empty environment, an ordinary PATH on which /usr/bin/python3 is another Pyth
 3.11 where installed), and a hostile one: a decoy python3 of the same minor version first on PATH
 whose standard library refuses to import, PYTHONHOME and PYTHONPATH pointing at it, and the decoy
 as the current directory. The shim must start the installation the FMU was built with each time."""
+
 from __future__ import annotations
 
 import subprocess
@@ -21,8 +22,15 @@ from flexfmu.packaging import builder
 STEP, STEPS = 0.01, 20
 
 
-def run_in_c(importer: Path, fmu: Path, settings: dict, step: float = STEP, env: dict[str, str] | None = None,
-             cwd: Path | None = None, prefix: list[str] = ()) -> subprocess.CompletedProcess:
+def run_in_c(
+    importer: Path,
+    fmu: Path,
+    settings: dict,
+    step: float = STEP,
+    env: dict[str, str] | None = None,
+    cwd: Path | None = None,
+    prefix: list[str] = (),
+) -> subprocess.CompletedProcess:
     """Run `fmu` in the C importer (under `prefix`, a command that runs another: see test_portable)."""
     md = read_model_description(str(fmu))
     variables = {v.name: v for v in md.modelVariables}
@@ -39,9 +47,24 @@ def run_in_c(importer: Path, fmu: Path, settings: dict, step: float = STEP, env:
             args.append(f"{v.valueReference}={value!r}")
     with tempfile.TemporaryDirectory(prefix="c_host_") as unzipped:  # a whole system with portable FMUs is 0.5 GB
         extract(str(fmu), unzipped)
-        return subprocess.run([*prefix, str(importer), unzipped, md.coSimulation.modelIdentifier, md.guid, repr(step),
-                               str(STEPS), ",".join(str(v.valueReference) for v in outputs), *args],
-                              env={} if env is None else env, cwd=cwd, capture_output=True, text=True, timeout=120)
+        return subprocess.run(
+            [
+                *prefix,
+                str(importer),
+                unzipped,
+                md.coSimulation.modelIdentifier,
+                md.guid,
+                repr(step),
+                str(STEPS),
+                ",".join(str(v.valueReference) for v in outputs),
+                *args,
+            ],
+            env={} if env is None else env,
+            cwd=cwd,
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
 
 
 def reference(fmu: Path, settings: dict, step: float = STEP) -> list[list[float]]:
@@ -72,8 +95,12 @@ def test_debian_python_on_the_ordinary_path_is_another_installation():
     debian = Path("/usr/bin/python3")
     if not debian.exists():
         pytest.skip("no /usr/bin/python3 on this machine: the 'ordinary' host finds no other Python")
-    prefix = subprocess.run([str(debian), "-c", "import sys; print(sys.base_prefix)"], capture_output=True,
-                            text=True, env={"PATH": ORDINARY_PATH}).stdout.strip()
+    prefix = subprocess.run(
+        [str(debian), "-c", "import sys; print(sys.base_prefix)"],
+        capture_output=True,
+        text=True,
+        env={"PATH": ORDINARY_PATH},
+    ).stdout.strip()
     assert Path(prefix).resolve() != Path(sys.base_prefix).resolve()
 
 
@@ -97,5 +124,7 @@ def test_fmu_runs_in_a_c_host_started_as_tools_start_it(c_importer, project_fmus
 def test_step_exception_is_logged_in_the_c_host_with_percent_intact(c_importer, test_fmus):
     done = run_in_c(c_importer, test_fmus["Faulty"], {"fail_at": 0.05})
     assert done.returncode == 7  # fmi2DoStep returned Error
-    assert "[c_importer][3][logStatusError] c_importer: ValueError in do_step at t=0.05 s: " \
-           "deliberate failure: 100% broken at t=0.05" in done.stderr
+    assert (
+        "[c_importer][3][logStatusError] c_importer: ValueError in do_step at t=0.05 s: "
+        "deliberate failure: 100% broken at t=0.05" in done.stderr
+    )

@@ -1,4 +1,5 @@
 """The command line as a user meets it."""
+
 from __future__ import annotations
 
 import re
@@ -15,19 +16,37 @@ DEMO = Path(__file__).parent.parent / "systems" / "demo" / "sensor_chain.ssd"
 
 def test_console_script_runs_the_demo_with_results_and_a_plot(tmp_path, project_fmus):
     csv, png = tmp_path / "r.csv", tmp_path / "r.png"
-    done = subprocess.run([Path(sys.executable).parent / "flexfmu", "run", str(DEMO), "--output", str(csv),
-                           "--plot", str(png), "--stop-time", "1"], capture_output=True, text=True)
+    done = subprocess.run(
+        [
+            Path(sys.executable).parent / "flexfmu",
+            "run",
+            str(DEMO),
+            "--output",
+            str(csv),
+            "--plot",
+            str(png),
+            "--stop-time",
+            "1",
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert done.returncode == 0, done.stderr
     # the rate of running and the rate a user sees, start-up included
-    found = re.search(r"simulated 1 s in ([0-9.]+) s of running \(([0-9.]+)x real time\), ([0-9.]+) s since the "
-                      r"command started \(([0-9.]+)x real time\)", done.stdout)
+    found = re.search(
+        r"simulated 1 s in ([0-9.]+) s of running \(([0-9.]+)x real time\), ([0-9.]+) s since the "
+        r"command started \(([0-9.]+)x real time\)",
+        done.stdout,
+    )
     assert found, done.stdout
     running, whole = float(found.group(1)), float(found.group(3))
     assert whole > running and float(found.group(4)) == pytest.approx(1 / whole, rel=0.05, abs=0.06)
     # where the time went, phase by phase, adding up to the whole
-    phases = re.search(r"python and flexfmu start ([0-9.]+) s, load system ([0-9.]+) s, instantiate ([0-9.]+) s, "
-                       r"initialize ([0-9.]+) s, step ([0-9.]+) s \(([0-9.]+)x real time\), terminate ([0-9.]+) s",
-                       done.stdout)
+    phases = re.search(
+        r"python and flexfmu start ([0-9.]+) s, load system ([0-9.]+) s, instantiate ([0-9.]+) s, "
+        r"initialize ([0-9.]+) s, step ([0-9.]+) s \(([0-9.]+)x real time\), terminate ([0-9.]+) s",
+        done.stdout,
+    )
     assert phases, done.stdout
     spent = [float(phases.group(i)) for i in (1, 2, 3, 4, 5, 7)]
     assert sum(spent) <= whole + 0.04 and sum(spent[2:]) <= running + 0.03
@@ -37,12 +56,14 @@ def test_console_script_runs_the_demo_with_results_and_a_plot(tmp_path, project_
 
 
 def test_python_dash_m_flexfmu_is_the_same_command(tmp_path, project_fmus):
-    done = subprocess.run([sys.executable, "-m", "flexfmu", "run", str(DEMO), "--stop-time", "0.2"],
-                          capture_output=True, text=True)
+    done = subprocess.run(
+        [sys.executable, "-m", "flexfmu", "run", str(DEMO), "--stop-time", "0.2"], capture_output=True, text=True
+    )
     assert done.returncode == 0, done.stderr
     assert "simulated 0.2 s" in done.stdout
-    bad = subprocess.run([sys.executable, "-m", "flexfmu", "run", str(tmp_path / "none.ssd")], capture_output=True,
-                         text=True)
+    bad = subprocess.run(
+        [sys.executable, "-m", "flexfmu", "run", str(tmp_path / "none.ssd")], capture_output=True, text=True
+    )
     assert bad.returncode == 2 and "none.ssd" in bad.stderr
 
 

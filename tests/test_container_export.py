@@ -1,4 +1,5 @@
 """`flexfmu export --fmu`: a whole single-rate system as one FMI 2.0 FMU (fmpy's container_fmu)."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -48,8 +49,11 @@ def test_container_runs_in_the_c_host(c_importer, paper_b_fmu, host_environments
 
 def test_multi_rate_system_is_refused_and_nothing_written(tmp_path, project_fmus):
     out = tmp_path / "step_rigid.fmu"
-    with pytest.raises(InputError, match=r"step_rigid.ssd: Stepping: components step at different rates .*"
-                                         r"Fix: give every component the same stepSize, or export with --ssp"):
+    with pytest.raises(
+        InputError,
+        match=r"step_rigid.ssd: Stepping: components step at different rates .*"
+        r"Fix: give every component the same stepSize, or export with --ssp",
+    ):
         export_fmu(SYSTEMS / "paper_a" / "step_rigid.ssd", out)
     assert not out.exists() and not list(tmp_path.iterdir())
 
@@ -61,37 +65,63 @@ def test_unknown_output_is_named(tmp_path, project_fmus):
 
 def test_export_fmu_command_with_chosen_outputs(tmp_path, project_fmus, capsys):
     out = tmp_path / "e1.fmu"
-    assert main(["export", str(PAPER_B), "--fmu", str(out), "--output", "arm.tip_angle",
-                 "--output", "algebraic.mass_estimate"]) == 0
+    assert (
+        main(
+            [
+                "export",
+                str(PAPER_B),
+                "--fmu",
+                str(out),
+                "--output",
+                "arm.tip_angle",
+                "--output",
+                "algebraic.mass_estimate",
+            ]
+        )
+        == 0
+    )
     assert f"wrote {out}" in capsys.readouterr().out
     md = read_model_description(str(out))
-    assert [v.name for v in md.modelVariables if v.causality == "output"] == ["arm.tip_angle", "algebraic.mass_estimate"]
+    assert [v.name for v in md.modelVariables if v.causality == "output"] == [
+        "arm.tip_angle",
+        "algebraic.mass_estimate",
+    ]
     assert any(v.causality == "parameter" and v.name.startswith("encoder.") for v in md.modelVariables)
 
 
 def test_container_parameters_reach_the_nested_fmus(paper_b_fmu):
-    heavier = fmpy.simulate_fmu(str(paper_b_fmu), stop_time=1.0, output_interval=0.002,
-                                start_values={"arm.tip_mass": 2.5})
+    heavier = fmpy.simulate_fmu(
+        str(paper_b_fmu), stop_time=1.0, output_interval=0.002, start_values={"arm.tip_mass": 2.5}
+    )
     master = run_system(PAPER_B, stop_time=1.0, parameters={"arm.tip_mass": 2.5})
     np.testing.assert_allclose(heavier["arm.actual_tip_mass"], 2.5)
     np.testing.assert_allclose(heavier["algebraic.mass_estimate"], master["algebraic.mass_estimate"], atol=1e-9)
 
 
 def sensor_only(tmp_path: Path, fmus: dict) -> Path:
-    return ssd.write(tmp_path / "vision.ssd", [ssd.component("vision", fmus["Sensor"], "0.002", delay=0.03,
-                                                             sample_period=0.01, quantization=0.001)], stop=1.0)
+    return ssd.write(
+        tmp_path / "vision.ssd",
+        [ssd.component("vision", fmus["Sensor"], "0.002", delay=0.03, sample_period=0.01, quantization=0.001)],
+        stop=1.0,
+    )
 
 
 def test_exposed_input_drives_the_nested_component(tmp_path, project_fmus):
-    out = export_fmu(sensor_only(tmp_path, project_fmus), tmp_path / "vision.fmu", ["vision.measured_value"],
-                     ["vision.true_value"])
+    out = export_fmu(
+        sensor_only(tmp_path, project_fmus), tmp_path / "vision.fmu", ["vision.measured_value"], ["vision.true_value"]
+    )
     assert validate_fmu(str(out)) == []
-    signal = np.array([(0.0, 0.0), (0.3, 0.0), (0.3, 0.5), (1.0, 0.5)],
-                      dtype=[("time", float), ("vision.true_value", float)])
+    signal = np.array(
+        [(0.0, 0.0), (0.3, 0.0), (0.3, 0.5), (1.0, 0.5)], dtype=[("time", float), ("vision.true_value", float)]
+    )
     container = fmpy.simulate_fmu(str(out), stop_time=1.0, output_interval=0.002, input=signal)
-    alone = fmpy.simulate_fmu(str(project_fmus["Sensor"]), stop_time=1.0, output_interval=0.002,
-                              input=signal.astype([("time", float), ("true_value", float)]),
-                              start_values={"delay": 0.03, "sample_period": 0.01, "quantization": 0.001})
+    alone = fmpy.simulate_fmu(
+        str(project_fmus["Sensor"]),
+        stop_time=1.0,
+        output_interval=0.002,
+        input=signal.astype([("time", float), ("true_value", float)]),
+        start_values={"delay": 0.03, "sample_period": 0.01, "quantization": 0.001},
+    )
     np.testing.assert_array_equal(container["vision.measured_value"], alone["measured_value"])
     assert container["vision.measured_value"][-1] == 0.5
 

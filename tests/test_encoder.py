@@ -1,4 +1,5 @@
 """IncrementalEncoder: lines, decoding factor, edge phase and quadrature phase error."""
+
 from __future__ import annotations
 
 import math
@@ -67,13 +68,16 @@ def test_the_quadrature_phase_error_makes_counts_unequal():
     assert counts[-1] - counts[0] == 8  # still four counts per pulse
 
 
-@pytest.mark.parametrize("parameters,words", [
-    ({"counts_per_pulse": 3}, "give 1, 2 or 4"),
-    ({"pulses_per_revolution": 0}, "at least 1"),
-    ({"edge_offset": 0.0}, "(0, 1]"),
-    ({"quadrature_phase_error": 95.0}, "less than 90"),
-    ({"counts_per_pulse": 1, "quadrature_phase_error": 10.0}, "only with counts_per_pulse = 4"),
-])
+@pytest.mark.parametrize(
+    "parameters,words",
+    [
+        ({"counts_per_pulse": 3}, "give 1, 2 or 4"),
+        ({"pulses_per_revolution": 0}, "at least 1"),
+        ({"edge_offset": 0.0}, "(0, 1]"),
+        ({"quadrature_phase_error": 95.0}, "less than 90"),
+        ({"counts_per_pulse": 1, "quadrature_phase_error": 10.0}, "only with counts_per_pulse = 4"),
+    ],
+)
 def test_bad_parameters_are_named(parameters, words):
     with pytest.raises(ValueError) as info:
         encoder(**parameters)

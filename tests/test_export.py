@@ -1,4 +1,5 @@
 """Systems out to other tools (SSP archive) and real-time pacing for hardware in the loop."""
+
 from __future__ import annotations
 
 import time
@@ -25,8 +26,12 @@ def test_ssp_export_reads_in_fmpy_and_runs_like_the_source(tmp_path, project_fmu
     with zipfile.ZipFile(out) as z:
         names = set(z.namelist())
     # a component with bound values gets its own copy of its FMU, starting from them (flexfmu/ssp/start_values.py)
-    assert {"SystemStructure.ssd", "resources/GravityArm_arm.fmu", "resources/MotorServo.fmu",
-            "resources/encoder.ssv"} <= names
+    assert {
+        "SystemStructure.ssd",
+        "resources/GravityArm_arm.fmu",
+        "resources/MotorServo.fmu",
+        "resources/encoder.ssv",
+    } <= names
     assert [e.name for e in read_ssd(str(out)).system.elements][:3] == ["trajectory", "motor", "arm"]
     a = run_system(out, stop_time=1.0, seed=3)
     b = run_system(PAPER_B, stop_time=1.0, seed=3)
@@ -60,8 +65,11 @@ def test_realtime_pacing_holds_simulated_time_to_the_clock(tmp_path, project_fmu
 
     # one light FMU, so that the run itself is many times faster than 4x real time even with the
     # other core busy (paper B experiment 1 steps at about 3x real time then, and must fall behind)
-    system = ssd.write(tmp_path / "paced.ssd", [ssd.component("command", project_fmus["Scenario"], "0.002",
-                                                              table="0 0; 10 1", interpolation="linear")], stop=1.0)
+    system = ssd.write(
+        tmp_path / "paced.ssd",
+        [ssd.component("command", project_fmus["Scenario"], "0.002", table="0 0; 10 1", interpolation="linear")],
+        stop=1.0,
+    )
     pacer = RealTimePacer(factor)
     desc = load_system(system, stop_time=0.6 * factor)
     started = time.perf_counter()

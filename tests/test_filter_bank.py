@@ -1,5 +1,6 @@
 """The filter-bank supervisor: prediction-error identification of the pendulum from its let-go
 (flexfmu/control/filter_bank.py, flexfmu/models/filter_bank_supervisor.py) and its system."""
+
 from __future__ import annotations
 
 import math
@@ -12,9 +13,17 @@ from flexfmu import run_system
 from flexfmu.models import FilterBankSupervisor
 
 SYSTEM = Path(__file__).parent.parent / "systems" / "paper_a" / "adaptive_drop_filter_bank.ssd"
-OUTPUTS = ["arm.pendulum_angle", "arm.payload_position", "supervisor.adapted", "supervisor.identifying",
-           "supervisor.pendulum_length_estimate", "supervisor.pendulum_frequency", "supervisor.swing_amplitude",
-           "supervisor.adaptations", "controller.active_design_length"]
+OUTPUTS = [
+    "arm.pendulum_angle",
+    "arm.payload_position",
+    "supervisor.adapted",
+    "supervisor.identifying",
+    "supervisor.pendulum_length_estimate",
+    "supervisor.pendulum_frequency",
+    "supervisor.swing_amplitude",
+    "supervisor.adaptations",
+    "controller.active_design_length",
+]
 
 
 def hz_of(length: float) -> float:
@@ -65,17 +74,22 @@ def test_nothing_is_scheduled_while_held_nor_for_a_pendulum_that_does_not_swing(
     s.pendulum_release = 1.0
     rng = np.random.default_rng(1)
     for k in range(120, 120 + 100):  # let go, hanging still: only sensor noise
-        s.payload_position_measured, s.payload_orientation_measured, s.hub_rate_measured = (
-            rng.normal(0, [0.001, 0.005, 0.002]))
+        s.payload_position_measured, s.payload_orientation_measured, s.hub_rate_measured = rng.normal(
+            0, [0.001, 0.005, 0.002]
+        )
         s.step(k / 60, 1 / 60)
     assert not s.identifying and not s.adapted and s.adaptations == 0
     assert 0 < s.swing_amplitude < s.min_swing
 
 
-@pytest.mark.parametrize("name, value, message", [
-    ("decision_time", 0.05, "'decision_time' = 0.05 s: give 0.2 to 5 s"),
-    ("sample_time", 0.01, "'sample_time' = 0.01: the filters are sampled at 1/60 s"),
-    ("torque_noise", 0.0, "'torque_noise' and 'bob_noise' must be above 0")])
+@pytest.mark.parametrize(
+    "name, value, message",
+    [
+        ("decision_time", 0.05, "'decision_time' = 0.05 s: give 0.2 to 5 s"),
+        ("sample_time", 0.01, "'sample_time' = 0.01: the filters are sampled at 1/60 s"),
+        ("torque_noise", 0.0, "'torque_noise' and 'bob_noise' must be above 0"),
+    ],
+)
 def test_bad_parameters_are_refused_by_name(name, value, message):
     s = FilterBankSupervisor()
     setattr(s, name, value)
@@ -87,8 +101,7 @@ def test_bad_parameters_are_refused_by_name(name, value, message):
 def test_a_drop_is_identified_within_the_issues_targets(project_fmus, hz, seed):
     """Between the report's pendulums, noisy sensors: adapted at most 1.5 s after the let-go (the
     paper: 1.8 s), frequency within 3 %, and the pendulum damped after it."""
-    r = run_system(SYSTEM, seed=seed, stop_time=9.0, parameters={"arm.pendulum_length": length_of(hz)},
-                   outputs=OUTPUTS)
+    r = run_system(SYSTEM, seed=seed, stop_time=9.0, parameters={"arm.pendulum_length": length_of(hz)}, outputs=OUTPUTS)
     t = r.time
     adapted = t[np.argmax(r["supervisor.adapted"] > 0)]
     assert 2.2 + 1.2 < adapted <= 2.2 + 1.5
@@ -101,8 +114,13 @@ def test_a_drop_is_identified_within_the_issues_targets(project_fmus, hz, seed):
 def test_a_caught_pendulum_brings_back_the_rigid_design_and_is_identified_again_when_let_go(project_fmus):
     """2.0 Hz dropped at 2.2 s, caught at 6 s and shortened to 2.4 Hz while held, let go at 7 s."""
     table = "0 0 0 0 0; 2.2 0 0 0 0; 2.2 0 1 0 0; 6 0 1 0 0; 6 0 1 0 1; 7 0 1 0 1; 7 0 1 0 0"
-    r = run_system(SYSTEM, seed=2, stop_time=11.0, outputs=OUTPUTS,
-                   parameters={"scenario.table": table, "arm.relocked_length": length_of(2.4)})
+    r = run_system(
+        SYSTEM,
+        seed=2,
+        stop_time=11.0,
+        outputs=OUTPUTS,
+        parameters={"scenario.table": table, "arm.relocked_length": length_of(2.4)},
+    )
     t = r.time
     schedules = t[np.nonzero(np.diff(r["supervisor.adaptations"]) > 0)[0] + 1]
     assert len(schedules) == 3
@@ -138,8 +156,13 @@ def test_bad_let_go_mode_is_refused():
 
 def test_a_let_go_found_in_the_data_is_identified_within_the_issues_targets(project_fmus):
     """let_go 'detected': nobody tells it of the release at 2.2 s."""
-    r = run_system(SYSTEM, seed=4, stop_time=5.0, outputs=OUTPUTS,
-                   parameters={"arm.pendulum_length": length_of(2.2), "supervisor.let_go": "detected"})
+    r = run_system(
+        SYSTEM,
+        seed=4,
+        stop_time=5.0,
+        outputs=OUTPUTS,
+        parameters={"arm.pendulum_length": length_of(2.2), "supervisor.let_go": "detected"},
+    )
     t = r.time
     started = t[np.argmax(r["supervisor.identifying"] > 0)]
     adapted = t[np.argmax(r["supervisor.adapted"] > 0)]
@@ -152,9 +175,13 @@ def test_with_the_let_go_found_in_the_data_a_push_on_the_free_pendulum_is_identi
     let go hanging still (4 s), a push with it free (7 s). Only the last is a pendulum swinging."""
     from flexfmu.reports.paper_a_adaptive import scenario_of
 
-    r = run_system(SYSTEM, seed=1, stop_time=9.5, outputs=OUTPUTS,
-                   parameters={**scenario_of("adaptive_disturbance.ssd", "release_angle"),
-                               "supervisor.let_go": "detected"})
+    r = run_system(
+        SYSTEM,
+        seed=1,
+        stop_time=9.5,
+        outputs=OUTPUTS,
+        parameters={**scenario_of("adaptive_disturbance.ssd", "release_angle"), "supervisor.let_go": "detected"},
+    )
     t = r.time
     assert np.any(r["supervisor.identifying"][t < 3.0] > 0)  # the first push did start an identification
     adapted = t[np.argmax(r["supervisor.adapted"] > 0)]

@@ -1,4 +1,5 @@
 """Swapping a component for another tool's FMU: a C sensor built here from the FMI 2.0 headers."""
+
 from __future__ import annotations
 
 import subprocess
@@ -14,10 +15,14 @@ from flexfmu import run_system
 from flexfmu.ssp import ssd_writer as ssd
 
 VARIABLES = [  # name, causality, variability, start, value reference in foreign_sensor.c
-    ("sample_period", "parameter", "fixed", "0", 0), ("delay", "parameter", "fixed", "0", 1),
-    ("gain", "parameter", "fixed", "1", 2), ("offset", "parameter", "fixed", "0", 3),
-    ("quantization", "parameter", "fixed", "0", 4), ("saturation_min", "parameter", "fixed", "-1e12", 5),
-    ("saturation_max", "parameter", "fixed", "1e12", 6), ("true_value", "input", "continuous", "0", 7),
+    ("sample_period", "parameter", "fixed", "0", 0),
+    ("delay", "parameter", "fixed", "0", 1),
+    ("gain", "parameter", "fixed", "1", 2),
+    ("offset", "parameter", "fixed", "0", 3),
+    ("quantization", "parameter", "fixed", "0", 4),
+    ("saturation_min", "parameter", "fixed", "-1e12", 5),
+    ("saturation_max", "parameter", "fixed", "1e12", 6),
+    ("true_value", "input", "continuous", "0", 7),
     ("measured_value", "output", "continuous", None, 8),
 ]
 
@@ -26,14 +31,16 @@ def model_description(step_size: float | None = None) -> str:
     rows = []
     for name, causality, variability, start, vr in VARIABLES:
         start_attr = f' start="{start}"' if start is not None else ""
-        rows.append(f'<ScalarVariable name="{name}" valueReference="{vr}" causality="{causality}" '
-                    f'variability="{variability}"><Real{start_attr}/></ScalarVariable>')
+        rows.append(
+            f'<ScalarVariable name="{name}" valueReference="{vr}" causality="{causality}" '
+            f'variability="{variability}"><Real{start_attr}/></ScalarVariable>'
+        )
     return f"""<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="2.0" modelName="ForeignSensor" guid="{{7b1f5b54-0000-4000-8000-000000000001}}"
     generationTool="hand-written C" variableNamingConvention="flat">
   <CoSimulation modelIdentifier="foreign_sensor" canHandleVariableCommunicationStepSize="true"/>
-  {'' if step_size is None else f'<DefaultExperiment stepSize="{step_size!r}"/>'}
-  <ModelVariables>{''.join(rows)}</ModelVariables>
+  {"" if step_size is None else f'<DefaultExperiment stepSize="{step_size!r}"/>'}
+  <ModelVariables>{"".join(rows)}</ModelVariables>
   <ModelStructure>
     <Outputs><Unknown index="9" dependencies="8" dependenciesKind="dependent"/></Outputs>
     <InitialUnknowns><Unknown index="9" dependencies="8" dependenciesKind="dependent"/></InitialUnknowns>
@@ -46,8 +53,22 @@ def model_description(step_size: float | None = None) -> str:
 def foreign_binary(tmp_path_factory) -> Path:
     binary = tmp_path_factory.mktemp("foreign") / "foreign_sensor.so"
     headers = Path(fmpy.__file__).parent / "c-code"
-    subprocess.run(["gcc", "-shared", "-fPIC", "-O2", "-Wall", "-Wno-unused-parameter", f"-I{headers}", "-o",
-                    str(binary), str(Path(__file__).parent / "c" / "foreign_sensor.c"), "-lm"], check=True)
+    subprocess.run(
+        [
+            "gcc",
+            "-shared",
+            "-fPIC",
+            "-O2",
+            "-Wall",
+            "-Wno-unused-parameter",
+            f"-I{headers}",
+            "-o",
+            str(binary),
+            str(Path(__file__).parent / "c" / "foreign_sensor.c"),
+            "-lm",
+        ],
+        check=True,
+    )
     return binary
 
 
@@ -65,12 +86,22 @@ def foreign_fmu(foreign_binary) -> Path:
 
 def system(tmp_path: Path, fmus: dict, sensor_fmu: Path, name: str) -> Path:
     vision = dict(sample_period=1 / 60, delay=0.03, quantization=0.001, offset=0.0005)
-    return ssd.write(tmp_path / f"{name}.ssd", [
-        ssd.component("command", fmus["Scenario"], "0.002", table="0 0; 0.5 0; 0.5 0.3; 1.5 0.3; 2.5 -0.1",
-                      interpolation="linear"),
-        ssd.component("vision", sensor_fmu, "0.002", **vision),
-        ssd.component("encoder", sensor_fmu, "1/60", quantization=0.01),
-    ], ["command.signal_1->vision.true_value", "command.signal_1->encoder.true_value"], stop=3.0)
+    return ssd.write(
+        tmp_path / f"{name}.ssd",
+        [
+            ssd.component(
+                "command",
+                fmus["Scenario"],
+                "0.002",
+                table="0 0; 0.5 0; 0.5 0.3; 1.5 0.3; 2.5 -0.1",
+                interpolation="linear",
+            ),
+            ssd.component("vision", sensor_fmu, "0.002", **vision),
+            ssd.component("encoder", sensor_fmu, "1/60", quantization=0.01),
+        ],
+        ["command.signal_1->vision.true_value", "command.signal_1->encoder.true_value"],
+        stop=3.0,
+    )
 
 
 def test_foreign_fmu_is_standard_clean(foreign_fmu):
@@ -137,8 +168,11 @@ def test_third_party_fmu_needs_no_flexfmu_annotation(tmp_path, project_fmus, for
         desc = load_system(spliced)
     expected = Fraction(1, 1500) if declared_step is None else Fraction(1, 500)
     assert desc.components["foreign"].step == expected
-    said = "steps with the system's base step 1/1500 s" if declared_step is None else \
-        "steps with the DefaultExperiment stepSize of Foreign.fmu, 0.002 s"
+    said = (
+        "steps with the system's base step 1/1500 s"
+        if declared_step is None
+        else "steps with the DefaultExperiment stepSize of Foreign.fmu, 0.002 s"
+    )
     assert any(said in r.getMessage() for r in caplog.records), [r.getMessage() for r in caplog.records]
     original = run_system(spliced_sensor_chain(tmp_path, None))
     theirs = run_system(desc)
@@ -156,7 +190,9 @@ def test_third_party_fmu_needs_no_flexfmu_annotation(tmp_path, project_fmus, for
 def _standard_only(tmp_path: Path, fmu: Path) -> Path:
     """One foreign FMU with no DefaultExperiment stepSize, in an SSD with no flexfmu annotation."""
     path = tmp_path / "alone.ssd"
-    path.write_text(ssd.HEAD.format(name="alone") + f"""    <ssd:Elements>
+    path.write_text(
+        ssd.HEAD.format(name="alone")
+        + f"""    <ssd:Elements>
       <ssd:Component name="sensor" source="{fmu}">
         <ssd:Connectors><ssd:Connector name="measured_value" kind="output"><ssc:Real/></ssd:Connector></ssd:Connectors>
       </ssd:Component>
@@ -164,7 +200,8 @@ def _standard_only(tmp_path: Path, fmu: Path) -> Path:
   </ssd:System>
   <ssd:DefaultExperiment startTime="0" stopTime="1.0"/>
 </ssd:SystemStructureDescription>
-""")
+"""
+    )
     return path
 
 

@@ -1,5 +1,6 @@
 """UdpGateway FMU and `flexfmu device`: a component swapped for a process behind UDP (hardware in
 the loop). Everything runs on 127.0.0.1; every device process or thread is ended by its test."""
+
 from __future__ import annotations
 
 import socket
@@ -25,12 +26,16 @@ def vision_system(tmp_path, fmus, port: int | None, stop: float = 3.0, **gateway
         wire = "vision.true_value"
     else:
         params = ";".join(f"{k}={v!r}" for k, v in VISION.items())
-        vision = ssd.component("vision", fmus["UdpGateway"], "0.002", device_port=port, device_parameters=params,
-                               **gateway)
+        vision = ssd.component(
+            "vision", fmus["UdpGateway"], "0.002", device_port=port, device_parameters=params, **gateway
+        )
         wire = "vision.u_1"
-    return ssd.write(tmp_path / f"vision_{port}.ssd", [
-        ssd.component("command", fmus["Scenario"], "0.002", **COMMAND), vision], [f"command.signal_1->{wire}"],
-        stop=stop)
+    return ssd.write(
+        tmp_path / f"vision_{port}.ssd",
+        [ssd.component("command", fmus["Scenario"], "0.002", **COMMAND), vision],
+        [f"command.signal_1->{wire}"],
+        stop=stop,
+    )
 
 
 @pytest.fixture
@@ -43,8 +48,12 @@ def limited_device():
         # taken by another socket before the device binds it (seen once in CI: EADDRINUSE)
         bound: list[int] = []
         ready = threading.Event()
-        t = threading.Thread(target=serve, args=("sensor", 0), daemon=True,
-                             kwargs={"requests": requests, "on_bound": lambda port: (bound.append(port), ready.set())})
+        t = threading.Thread(
+            target=serve,
+            args=("sensor", 0),
+            daemon=True,
+            kwargs={"requests": requests, "on_bound": lambda port: (bound.append(port), ready.set())},
+        )
         t.start()
         threads.append(t)
         assert ready.wait(10), "the device thread did not bind a port"
@@ -93,8 +102,11 @@ def test_hold_policy_keeps_the_last_outputs_and_counts_lost_replies(limited_devi
     assert gw.lost == 2 * 5  # the last five steps lost both replies
     assert gw.y_1 == 10.0  # the output of the tenth step, held
     warnings = gw.take_warnings()  # said once, at the first lost reply, for the FMU to log as a Warning
-    assert len(warnings) == 1 and f"device at 127.0.0.1:{port} did not answer the request for outputs at t=0.1" \
-        in warnings[0] and "policy 'hold' keeps its last outputs" in warnings[0]
+    assert (
+        len(warnings) == 1
+        and f"device at 127.0.0.1:{port} did not answer the request for outputs at t=0.1" in warnings[0]
+        and "policy 'hold' keeps its last outputs" in warnings[0]
+    )
 
 
 def test_discard_policy_fails_the_run_and_keeps_what_was_recorded(tmp_path, project_fmus, limited_device):
@@ -163,6 +175,7 @@ def test_too_many_signals_are_refused():
 
 # -- trust: only the device answers, in its session; the device takes only what a client may ask ----------
 
+
 class RawClient:
     """A UDP client speaking the protocol by hand, as a careless or hostile program would."""
 
@@ -172,10 +185,22 @@ class RawClient:
         self.sock.settimeout(5.0)
         self.key = key
 
-    def ask(self, kind: int, seq: int, session: int = 7, time: float = 0.0, value: float = 0.0, values=(),
-            text: str = "", key: bytes | None | bool = True) -> protocol.Datagram:
-        self.sock.send(protocol.Datagram(kind, seq, time, value, tuple(values), text, session)
-                       .encode(self.key if key is True else key or None))
+    def ask(
+        self,
+        kind: int,
+        seq: int,
+        session: int = 7,
+        time: float = 0.0,
+        value: float = 0.0,
+        values=(),
+        text: str = "",
+        key: bytes | None | bool = True,
+    ) -> protocol.Datagram:
+        self.sock.send(
+            protocol.Datagram(kind, seq, time, value, tuple(values), text, session).encode(
+                self.key if key is True else key or None
+            )
+        )
         return protocol.decode(self.sock.recv(65536), self.key)
 
     def close(self) -> None:
@@ -191,8 +216,12 @@ def device_thread():
         from flexfmu.gateway.device import Limits
 
         port = free_port()
-        t = threading.Thread(target=serve, args=("sensor", port), kwargs={"key": key, "limits": Limits(**limits),
-                                                                          "requests": 40}, daemon=True)
+        t = threading.Thread(
+            target=serve,
+            args=("sensor", port),
+            kwargs={"key": key, "limits": Limits(**limits), "requests": 40},
+            daemon=True,
+        )
         t.start()
         threads.append((t, port, key))
         threading.Event().wait(0.2)
@@ -217,8 +246,10 @@ def test_the_device_refuses_replays_disorder_gaps_huge_and_nan_steps(device_thre
         assert "not newer" in client.ask(protocol.STEP, 5, time=0.01, value=0.01).text  # out of order
         gap = client.ask(protocol.STEP, 12, time=0.5, value=0.01)
         assert "a STEP from t=0.5 s, and the device is at t=0.01 s" in gap.text
-        assert "step size 100000.0 s: give one above 0 and at most 0.5 s" in client.ask(
-            protocol.STEP, 13, time=0.01, value=1e5).text
+        assert (
+            "step size 100000.0 s: give one above 0 and at most 0.5 s"
+            in client.ask(protocol.STEP, 13, time=0.01, value=1e5).text
+        )
         assert "must be finite" in client.ask(protocol.STEP, 14, time=0.01, value=float("nan")).text
         assert "no such session" in client.ask(protocol.STEP, 15, session=8, time=0.01, value=0.01).text
         assert client.ask(protocol.SAVE, 16).kind == client.ask(protocol.SAVE, 17).kind == protocol.REPLY
@@ -272,10 +303,16 @@ def test_the_gateway_takes_only_its_own_sessions_reply_from_the_device():
             d = protocol.decode(data)
             for seq in range(d.seq - 3, d.seq + 4):  # the forger knows the port and guesses around
                 forger.sendto(protocol.Datagram(protocol.REPLY, seq, values=(666.0,), session=d.session).encode(), peer)
-            device.sendto(protocol.Datagram(protocol.REPLY, d.seq, values=(666.0,), session=d.session ^ 1).encode(), peer)
-            device.sendto(protocol.Datagram(protocol.REPLY, d.seq + 1, values=(666.0,), session=d.session).encode(), peer)
-            device.sendto(protocol.Datagram(protocol.REPLY, d.seq, values=(float(d.seq % 1000),),
-                                            session=d.session).encode(), peer)
+            device.sendto(
+                protocol.Datagram(protocol.REPLY, d.seq, values=(666.0,), session=d.session ^ 1).encode(), peer
+            )
+            device.sendto(
+                protocol.Datagram(protocol.REPLY, d.seq + 1, values=(666.0,), session=d.session).encode(), peer
+            )
+            device.sendto(
+                protocol.Datagram(protocol.REPLY, d.seq, values=(float(d.seq % 1000),), session=d.session).encode(),
+                peer,
+            )
 
     t = threading.Thread(target=fake_device, daemon=True)
     t.start()

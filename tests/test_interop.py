@@ -1,5 +1,6 @@
 """Other tools with our FMUs and systems: fmpy's defaults, FMU-Manipulation-Toolbox's fmucontainer
 on our exported .ssp, and a plain pythonfmu FMU whose own error text must reach the user."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -68,11 +69,14 @@ def test_fmpy_can_simulate_an_fmu_twice_in_one_process(project_fmus, name):
     the deleted folder: the second run failed ('no attribute ...'), and a module first imported then
     (ESPRIT's identifier, after the 2 s window fills) was not found. The second run must give what
     a run in a fresh process gives."""
+
     def run(script: str) -> list:
-        done = subprocess.run([sys.executable, "-c", script, str(project_fmus[name])], capture_output=True, text=True,
-                              timeout=300)
+        done = subprocess.run(
+            [sys.executable, "-c", script, str(project_fmus[name])], capture_output=True, text=True, timeout=300
+        )
         assert done.returncode == 0, done.stderr[-2000:]
         return __import__("json").loads(done.stdout.splitlines()[-1])
+
     first, second = run(TWICE)
     alone = run(TWICE.replace("(0.1, None)", "(None,)"))[0]
     assert second == alone and first[0] == pytest.approx(0.1)
@@ -90,17 +94,25 @@ def raising_fmu(tmp_path_factory) -> Path:
 def test_a_third_party_fmus_own_error_text_reaches_the_user(tmp_path, project_fmus, raising_fmu, capsys):
     from flexfmu.cli import main
 
-    path = ssd.write(tmp_path / "raising.ssd", [
-        ssd.component("command", project_fmus["Scenario"], "0.01", table="0 1; 1 1"),
-        ssd.component("gain", raising_fmu, "0.01")], ["command.signal_1->gain.u"], stop=1.0)
+    path = ssd.write(
+        tmp_path / "raising.ssd",
+        [
+            ssd.component("command", project_fmus["Scenario"], "0.01", table="0 1; 1 1"),
+            ssd.component("gain", raising_fmu, "0.01"),
+        ],
+        ["command.signal_1->gain.u"],
+        stop=1.0,
+    )
     result = run_system(path, check=False)
     assert result.failure.component == "gain" and result.failure.time == pytest.approx(0.5)
     assert "RuntimeError('deliberate failure at t=0.5')" in result.failure.message
     np.testing.assert_array_equal(result["gain.y"][1:50], 2.0)  # everything before the failure is kept
     assert main(["run", str(path)]) == 1
     err = capsys.readouterr().err
-    assert "FAILED: component 'gain' failed in fmi2DoStep at t=0.5 s with status Fatal: " \
-           "RuntimeError('deliberate failure at t=0.5')" in err
+    assert (
+        "FAILED: component 'gain' failed in fmi2DoStep at t=0.5 s with status Fatal: "
+        "RuntimeError('deliberate failure at t=0.5')" in err
+    )
 
 
 # -- FMU-Manipulation-Toolbox: a container FMU built from our exported .ssp -----------------------------
@@ -145,18 +157,28 @@ def test_fmucontainer_container_runs_like_our_master(exported_paper_b, tmp_path)
     ssp = tmp_path / exported_paper_b.name
     ssp.write_bytes(exported_paper_b.read_bytes())
     container, desc, ids = _assembled(ssp, PAPER_B, 0.002, 2.0, tmp_path)
-    parameters = {v.name: v.start for v in read_model_description(str(container)).modelVariables
-                  if v.causality == "parameter"}
+    parameters = {
+        v.name: v.start for v in read_model_description(str(container)).modelVariables if v.causality == "parameter"
+    }
     arm, motor = ids["arm"], ids["motor"]
-    assert float(parameters[f"{arm}.tip_mass"]) == 1.69 and float(parameters[f"{ids['strain_gauge']}.noise_std"]) == 0.05
-    theirs = fmpy.simulate_fmu(str(container), stop_time=2.0, output_interval=0.002,
-                               output=[f"{motor}.motor_angle", f"{arm}.coupling_torque", "tip_angle", "mass_estimate"])
+    assert (
+        float(parameters[f"{arm}.tip_mass"]) == 1.69 and float(parameters[f"{ids['strain_gauge']}.noise_std"]) == 0.05
+    )
+    theirs = fmpy.simulate_fmu(
+        str(container),
+        stop_time=2.0,
+        output_interval=0.002,
+        output=[f"{motor}.motor_angle", f"{arm}.coupling_torque", "tip_angle", "mass_estimate"],
+    )
     jacobi = execute(dataclasses.replace(desc, algorithm="jacobi"))
     ours = run_system(desc)
     np.testing.assert_allclose(theirs["time"], jacobi.time, atol=1e-12)
-    for their_name, our_name in [(f"{motor}.motor_angle", "motor.motor_angle"),
-                                 (f"{arm}.coupling_torque", "arm.coupling_torque"),
-                                 ("tip_angle", "arm.tip_angle"), ("mass_estimate", "algebraic.mass_estimate")]:
+    for their_name, our_name in [
+        (f"{motor}.motor_angle", "motor.motor_angle"),
+        (f"{arm}.coupling_torque", "arm.coupling_torque"),
+        ("tip_angle", "arm.tip_angle"),
+        ("mass_estimate", "algebraic.mass_estimate"),
+    ]:
         np.testing.assert_allclose(theirs[their_name], jacobi[our_name], rtol=0, atol=1e-9, err_msg=our_name)
     for their_name, our_name in [(f"{motor}.motor_angle", "motor.motor_angle"), ("tip_angle", "arm.tip_angle")]:
         gap = np.abs(theirs[their_name] - ours[our_name]).max()
@@ -169,8 +191,10 @@ def test_exported_archive_declares_every_connector_and_unit(exported_paper_b):
     and a unit defined in ssd:Units for every unit a connector names."""
     with zipfile.ZipFile(exported_paper_b) as z:
         root = etree.fromstring(z.read("SystemStructure.ssd"))
-    declared = {(c.getparent().getparent().get("name"), c.get("name"))
-                for c in root.iterfind(".//ssd:Component/ssd:Connectors/ssd:Connector", NS)}
+    declared = {
+        (c.getparent().getparent().get("name"), c.get("name"))
+        for c in root.iterfind(".//ssd:Component/ssd:Connectors/ssd:Connector", NS)
+    }
     for cn in root.iterfind(".//ssd:Connection", NS):
         assert (cn.get("startElement"), cn.get("startConnector")) in declared
         assert (cn.get("endElement"), cn.get("endConnector")) in declared
@@ -197,8 +221,14 @@ def test_fmucontainer_runs_the_filter_bank_drop_like_our_master(tmp_path, projec
     length = f"{ids['supervisor']}.pendulum_length_estimate"
     theirs = fmpy.simulate_fmu(str(container), stop_time=4.0, output_interval=1 / 60, output=[length])
     every = Fraction(1, 60)  # as the container steps them: every FMU at 1/60 s
-    ours = execute(dataclasses.replace(desc, algorithm="jacobi", base_step=every, components={
-        name: dataclasses.replace(spec, step=every) for name, spec in desc.components.items()}))
+    ours = execute(
+        dataclasses.replace(
+            desc,
+            algorithm="jacobi",
+            base_step=every,
+            components={name: dataclasses.replace(spec, step=every) for name, spec in desc.components.items()},
+        )
+    )
     adapted_theirs = theirs["time"][np.argmax(theirs[length] > 0)]
     adapted_ours = ours.time[np.argmax(ours["supervisor.pendulum_length_estimate"] > 0)]
     assert adapted_theirs == pytest.approx(adapted_ours, abs=1e-9) and 3.45 < adapted_ours < 3.55

@@ -1,5 +1,6 @@
 """The house: no import circle between files of flexfmu/ (counting imports inside functions too),
 so that every module can be read, tested and imported on its own."""
+
 from __future__ import annotations
 
 import ast
@@ -24,7 +25,7 @@ def imports() -> dict[str, set[str]]:
         for node in ast.walk(ast.parse(path.read_text())):
             targets = []
             if isinstance(node, ast.ImportFrom) and node.level:
-                parts = package.split(".")[:len(package.split(".")) - node.level + 1]
+                parts = package.split(".")[: len(package.split(".")) - node.level + 1]
                 base = ".".join(parts + ([node.module] if node.module else []))
                 targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in modules else base for a in node.names]
             elif isinstance(node, ast.Import):
@@ -42,7 +43,7 @@ def test_no_import_circle_between_files():
         state[module] = 1
         for other in sorted(graph.get(module, ())):
             if state.get(other) == 1:
-                circles.append(path[path.index(other):] + [other])
+                circles.append(path[path.index(other) :] + [other])
             elif other not in state:
                 visit(other, path + [other])
         state[module] = 2
@@ -78,7 +79,6 @@ def test_the_master_imports_nothing_of_ssp_or_packaging():
     assert "flexfmu.master.system" in graph["flexfmu.ssp.resolving"]  # the other way is seen
 
 
-
 def test_no_function_is_over_60_lines_without_saying_why():
     """A function of more than 60 lines says why in a comment of its first line ('# long: ...')."""
 
@@ -88,7 +88,7 @@ def test_no_function_is_over_60_lines_without_saying_why():
         for node in ast.walk(ast.parse("\n".join(lines))):
             if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
                 length = node.end_lineno - node.lineno + 1
-                header = " ".join(lines[node.lineno - 1:node.body[0].lineno - 1])
+                header = " ".join(lines[node.lineno - 1 : node.body[0].lineno - 1])
                 if length > 60 and "# long:" not in header:
                     long.append(f"{path.relative_to(LIBRARY.parent)}:{node.lineno} {node.name} ({length} lines)")
     assert long == [], "functions over 60 lines: " + "; ".join(sorted(long))

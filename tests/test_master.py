@@ -1,4 +1,5 @@
 """The master on real FMUs: multi-rate sampling, ordering, initialization, events, seeds, failures."""
+
 from __future__ import annotations
 
 import shutil
@@ -18,10 +19,14 @@ RAMP = {"table": "0 0; 10 10", "interpolation": "linear"}
 
 
 def ramp_into_sensor(tmp_path: Path, fmus: dict, ramp_step: str, sensor_step: str, **sensor: object) -> Path:
-    return ssd.write(tmp_path / "multirate.ssd", [
-        ssd.component("ramp", fmus["Scenario"], ramp_step, **RAMP),
-        ssd.component("sensor", fmus["Sensor"], sensor_step, **sensor),
-    ], ["ramp.signal_1->sensor.true_value"])
+    return ssd.write(
+        tmp_path / "multirate.ssd",
+        [
+            ssd.component("ramp", fmus["Scenario"], ramp_step, **RAMP),
+            ssd.component("sensor", fmus["Sensor"], sensor_step, **sensor),
+        ],
+        ["ramp.signal_1->sensor.true_value"],
+    )
 
 
 def test_60_hz_component_fed_by_a_500_hz_one_holds_exact_samples(tmp_path, project_fmus):
@@ -50,12 +55,16 @@ def test_500_hz_component_fed_by_a_60_hz_one_sees_held_values(tmp_path, project_
 
 def chain(tmp_path: Path, fmus: dict, algorithm: str) -> Path:
     # declared downstream first: the order must come from the feedthrough graph, not the file
-    return ssd.write(tmp_path / f"chain_{algorithm}.ssd", [
-        ssd.component("second", fmus["Sensor"], "0.01"),
-        ssd.component("first", fmus["Sensor"], "0.01"),
-        ssd.component("ramp", fmus["Scenario"], "0.01", **RAMP),
-    ], ["ramp.signal_1->first.true_value", "first.measured_value->second.true_value"],
-        system_annotations=f'<fx:Master algorithm="{algorithm}"/>')
+    return ssd.write(
+        tmp_path / f"chain_{algorithm}.ssd",
+        [
+            ssd.component("second", fmus["Sensor"], "0.01"),
+            ssd.component("first", fmus["Sensor"], "0.01"),
+            ssd.component("ramp", fmus["Scenario"], "0.01", **RAMP),
+        ],
+        ["ramp.signal_1->first.true_value", "first.measured_value->second.true_value"],
+        system_annotations=f'<fx:Master algorithm="{algorithm}"/>',
+    )
 
 
 def test_gauss_seidel_passes_feedthrough_values_within_the_tick(tmp_path, project_fmus):
@@ -71,19 +80,25 @@ def test_jacobi_passes_feedthrough_values_a_tick_late(tmp_path, project_fmus):
 
 
 def test_initial_outputs_reach_inputs_before_the_first_step(tmp_path, project_fmus):
-    path = ssd.write(tmp_path / "init.ssd", [
-        ssd.component("level", project_fmus["Scenario"], "0.01", table="0 5"),
-        ssd.component("sensor", project_fmus["Sensor"], "0.01", delay=0.1),
-    ], ["level.signal_1->sensor.true_value"])
+    path = ssd.write(
+        tmp_path / "init.ssd",
+        [
+            ssd.component("level", project_fmus["Scenario"], "0.01", table="0 5"),
+            ssd.component("sensor", project_fmus["Sensor"], "0.01", delay=0.1),
+        ],
+        ["level.signal_1->sensor.true_value"],
+    )
     r = run_system(path, stop_time=0.05)
     # before its first delayed sample arrives the sensor shows its initial input: 5, not 0
     assert np.all(r["sensor.measured_value"] == 5.0)
 
 
 def test_events_write_unconnected_inputs_at_step_start(tmp_path, project_fmus):
-    path = ssd.write(tmp_path / "events.ssd", [ssd.component("sensor", project_fmus["Sensor"], "0.002")],
-                     system_annotations='<fx:Events><fx:Set time="0.25" variable="sensor.true_value" value="2"/>'
-                                        '</fx:Events>')
+    path = ssd.write(
+        tmp_path / "events.ssd",
+        [ssd.component("sensor", project_fmus["Sensor"], "0.002")],
+        system_annotations='<fx:Events><fx:Set time="0.25" variable="sensor.true_value" value="2"/></fx:Events>',
+    )
     r = run_system(path, stop_time=0.5)
     t, y = r.time, r["sensor.measured_value"]
     assert t[np.argmax(y == 2.0)] == pytest.approx(0.25, abs=1e-12)
@@ -91,10 +106,13 @@ def test_events_write_unconnected_inputs_at_step_start(tmp_path, project_fmus):
 
 
 def noisy_pair(tmp_path: Path, fmus: dict) -> Path:
-    return ssd.write(tmp_path / "noise.ssd", [
-        ssd.component("a", fmus["Sensor"], "0.01", noise_std=1.0),
-        ssd.component("b", fmus["Sensor"], "0.01", noise_std=1.0),
-    ])
+    return ssd.write(
+        tmp_path / "noise.ssd",
+        [
+            ssd.component("a", fmus["Sensor"], "0.01", noise_std=1.0),
+            ssd.component("b", fmus["Sensor"], "0.01", noise_std=1.0),
+        ],
+    )
 
 
 def test_seed_gives_reproducible_and_distinct_noise(tmp_path, project_fmus):
@@ -113,8 +131,12 @@ def test_explicit_setting_wins_over_the_seed(tmp_path, project_fmus):
 
 def test_outputs_selects_the_recorded_signals_and_csv_matches(tmp_path, project_fmus):
     csv = tmp_path / "out.csv"
-    r = run_system(ramp_into_sensor(tmp_path, project_fmus, "0.01", "0.01"), stop_time=0.1,
-                   outputs=["sensor.measured_value"], csv=csv)
+    r = run_system(
+        ramp_into_sensor(tmp_path, project_fmus, "0.01", "0.01"),
+        stop_time=0.1,
+        outputs=["sensor.measured_value"],
+        csv=csv,
+    )
     assert list(r.signals) == ["sensor.measured_value"]
     data = np.loadtxt(csv, delimiter=",", skiprows=1)
     assert csv.read_text().splitlines()[0] == "time,sensor.measured_value"
@@ -123,10 +145,15 @@ def test_outputs_selects_the_recorded_signals_and_csv_matches(tmp_path, project_
 
 
 def faulty_system(tmp_path: Path, fmus: dict, test_fmus: dict, **faulty: object) -> Path:
-    return ssd.write(tmp_path / "faulty.ssd", [
-        ssd.component("ramp", fmus["Scenario"], "0.01", **RAMP),
-        ssd.component("faulty", test_fmus["Faulty"], "0.01", **faulty),
-    ], ["ramp.signal_1->faulty.u"], stop=2.0)
+    return ssd.write(
+        tmp_path / "faulty.ssd",
+        [
+            ssd.component("ramp", fmus["Scenario"], "0.01", **RAMP),
+            ssd.component("faulty", test_fmus["Faulty"], "0.01", **faulty),
+        ],
+        ["ramp.signal_1->faulty.u"],
+        stop=2.0,
+    )
 
 
 @pytest.fixture
@@ -165,8 +192,7 @@ def test_failure_is_raised_with_the_partial_result(tmp_path, project_fmus, test_
     assert failure.result.time[-1] == pytest.approx(0.3)
 
 
-def test_exception_in_initialization_is_error_and_the_instance_is_freed(tmp_path, project_fmus, test_fmus,
-                                                                        monkeypatch):
+def test_exception_in_initialization_is_error_and_the_instance_is_freed(tmp_path, project_fmus, test_fmus, monkeypatch):
     """pythonfmu reports every exception of Python code as Fatal (the instance may then not even be
     freed); the loader shim returns and logs it as Error: the model's exception left the instance
     intact, and the master frees it."""

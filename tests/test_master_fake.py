@@ -1,5 +1,6 @@
 """The master's algorithm, execution and failure handling on in-memory components
 (flexfmu.master.fake): no FMU is built, so these run in milliseconds."""
+
 from __future__ import annotations
 
 from fractions import Fraction
@@ -21,15 +22,34 @@ def _clock() -> FakeModel:
 
 def _gain() -> FakeModel:
     """y = k u, with direct feedthrough: y follows u as soon as u is set."""
-    return FakeModel(inputs={"u": 0.0}, outputs={"y": 0.0}, parameters={"k": 2.0},
-                     feedthrough={"y": ("u",)}, output=lambda v: v.update(y=v["k"] * v["u"]))
+    return FakeModel(
+        inputs={"u": 0.0},
+        outputs={"y": 0.0},
+        parameters={"k": 2.0},
+        feedthrough={"y": ("u",)},
+        output=lambda v: v.update(y=v["k"] * v["u"]),
+    )
 
 
-def _system(models: dict[str, FakeModel], steps: dict[str, Fraction], connections, stop: float = 1.0,
-            events=(), base: Fraction | None = None) -> SystemDescription:
+def _system(
+    models: dict[str, FakeModel],
+    steps: dict[str, Fraction],
+    connections,
+    stop: float = 1.0,
+    events=(),
+    base: Fraction | None = None,
+) -> SystemDescription:
     components = {n: m.spec(n, steps[n]) for n, m in models.items()}
-    return SystemDescription(Path("fake.ssd"), "fake", 0.0, stop, base or min(steps.values()), components,
-                             [ConnectionSpec(*c) for c in connections], list(events))
+    return SystemDescription(
+        Path("fake.ssd"),
+        "fake",
+        0.0,
+        stop,
+        base or min(steps.values()),
+        components,
+        [ConnectionSpec(*c) for c in connections],
+        list(events),
+    )
 
 
 def test_a_feedthrough_component_sees_its_source_of_the_same_tick():
@@ -57,8 +77,12 @@ def test_each_component_steps_at_its_own_rate_on_the_shared_grid():
 
 def test_a_scenario_event_writes_at_step_start():
     models = {"clock": _clock(), "gain": _gain()}
-    desc = _system(models, {"clock": Fraction(1, 10), "gain": Fraction(1, 10)}, [(("clock", "y"), ("gain", "u"))],
-                   events=[Event(0.5, ("gain", "k"), 3.0)])
+    desc = _system(
+        models,
+        {"clock": Fraction(1, 10), "gain": Fraction(1, 10)},
+        [(("clock", "y"), ("gain", "u"))],
+        events=[Event(0.5, ("gain", "k"), 3.0)],
+    )
     result = execute(desc, component_factory=fakes(models))
     k = result["gain.y"] / np.where(result["clock.y"] == 0, 1, result["clock.y"])
     assert np.allclose(k[(result.time > 0.05) & (result.time < 0.45)], 2.0)

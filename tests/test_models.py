@@ -1,4 +1,5 @@
 """Unit tests of the plain-Python models (no FMI involved)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -100,12 +101,15 @@ def test_scenario_holds_and_interpolates():
     assert sc.signal_1 == pytest.approx(0.5)
 
 
-@pytest.mark.parametrize("text, message", [
-    ("", "empty"),
-    ("0 1; x 2", "not a list of numbers"),
-    ("1 0; 0 1", "must not decrease"),
-    ("0 1 2 3 4 5", "at most time and 4 signals"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("", "empty"),
+        ("0 1; x 2", "not a list of numbers"),
+        ("1 0; 0 1", "must not decrease"),
+        ("0 1 2 3 4 5", "at most time and 4 signals"),
+    ],
+)
 def test_scenario_table_errors(text, message):
     with pytest.raises(ValueError, match=message):
         parse_table(text)

@@ -1,4 +1,5 @@
 """Paper A: the flexible arm with a pendulum payload, the vision delay, the frequency-shaped LQG."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -46,18 +47,24 @@ def spectrum_peaks(time: np.ndarray, y: np.ndarray, dt: float) -> list[float]:
     peaks, _ = find_peaks(np.log(Y + 1e-300), prominence=2)
     out = []
     for i in peaks:  # parabolic interpolation of the log spectrum
-        a, b, c = np.log(Y[i - 1:i + 2])
+        a, b, c = np.log(Y[i - 1 : i + 2])
         out.append(f[i] + 0.5 * (a - c) / (a - 2 * b + c) * (f[1] - f[0]))
     return out
 
 
 def impulse_response(tmp_path: Path, fmus: dict, **arm) -> tuple[np.ndarray, np.ndarray]:
-    path = ssd.write(tmp_path / "impulse.ssd", [
-        # a small kick: the free pendulum's cubic terms would add intermodulation lines (3 f1, 2 f1 + f2, ...)
-        ssd.component("kick", fmus["Scenario"], "1/60",
-                      table="0 0; 0.5 0; 0.5 0.01; 0.5333333333 0.01; 0.5333333333 0"),
-        ssd.component("arm", fmus["PendulumArm"], "1/60", **arm),
-    ], ["kick.signal_1->arm.hub_torque"], stop=40.0)
+    path = ssd.write(
+        tmp_path / "impulse.ssd",
+        [
+            # a small kick: the free pendulum's cubic terms would add intermodulation lines (3 f1, 2 f1 + f2, ...)
+            ssd.component(
+                "kick", fmus["Scenario"], "1/60", table="0 0; 0.5 0; 0.5 0.01; 0.5333333333 0.01; 0.5333333333 0"
+            ),
+            ssd.component("arm", fmus["PendulumArm"], "1/60", **arm),
+        ],
+        ["kick.signal_1->arm.hub_torque"],
+        stop=40.0,
+    )
     r = run_system(path, outputs=["arm.payload_position"])
     keep = r.time > 1.0
     return r.time[keep], r["arm.payload_position"][keep]
@@ -72,8 +79,9 @@ def test_modal_frequencies_identified_from_the_fmus_impulse_response(tmp_path, p
 
 @pytest.mark.parametrize("hz", [1.5, 2.0, 2.5])
 def test_free_pendulum_adds_one_mode_between_1_5_and_2_7_hz(tmp_path, project_fmus, hz):
-    t, y = impulse_response(tmp_path, project_fmus, pendulum_locked=False, release_angle=0.0,
-                            pendulum_length=length(hz))
+    t, y = impulse_response(
+        tmp_path, project_fmus, pendulum_locked=False, release_angle=0.0, pendulum_length=length(hz)
+    )
     peaks = [f for f in spectrum_peaks(t, y, 1 / 60) if f < 15]
     assert len(peaks) == 4
     extra = [f for f in peaks if min(abs(f - g) / g for g in TARGET_HZ) > 0.05]
@@ -85,8 +93,12 @@ def test_free_pendulum_adds_one_mode_between_1_5_and_2_7_hz(tmp_path, project_fm
 
 
 def test_vision_delay_is_exactly_30_ms(project_fmus):
-    r = run_system(SYSTEMS / "step_rigid.ssd", stop_time=3.0, parameters={"vision_position.noise_std": 0.0},
-                   outputs=["arm.payload_position", "vision_position.measured_value"])
+    r = run_system(
+        SYSTEMS / "step_rigid.ssd",
+        stop_time=3.0,
+        parameters={"vision_position.noise_std": 0.0},
+        outputs=["arm.payload_position", "vision_position.measured_value"],
+    )
     t, true, seen = r.time, r["arm.payload_position"], r["vision_position.measured_value"]
     assert np.all(np.isclose(np.diff(t), 1 / 300))  # recorded on every tick of the vision sensor
     moving = t > 1.2
@@ -155,10 +167,12 @@ def test_less_torque_process_noise_trades_the_sensor_noise_against_an_arm_off_th
     hz = 2.5
     ours, trusting = design(length(hz)), design(length(hz), Weights(torque_noise=0.005))
     mine, theirs = closed_loop(ours, length(hz)), closed_loop(trusting, length(hz))
-    assert np.linalg.norm(theirs.payload_noise_rms(trusting, SENSOR_NOISE)) < \
-        0.95 * np.linalg.norm(mine.payload_noise_rms(ours, SENSOR_NOISE))
-    assert np.linalg.norm(theirs.pendulum_noise_rms(trusting, SENSOR_NOISE)) < \
-        0.9 * np.linalg.norm(mine.pendulum_noise_rms(ours, SENSOR_NOISE))
+    assert np.linalg.norm(theirs.payload_noise_rms(trusting, SENSOR_NOISE)) < 0.95 * np.linalg.norm(
+        mine.payload_noise_rms(ours, SENSOR_NOISE)
+    )
+    assert np.linalg.norm(theirs.pendulum_noise_rms(trusting, SENSOR_NOISE)) < 0.9 * np.linalg.norm(
+        mine.pendulum_noise_rms(ours, SENSOR_NOISE)
+    )
     assert np.max(closed_loop(ours, length(hz), arm=off).poles().real) < -0.15
     assert np.max(closed_loop(trusting, length(hz), arm=off).poles().real) > 0
 
@@ -173,7 +187,7 @@ def test_payload_noise_rms_agrees_with_a_simulated_loop():
     for _ in range(120_000):  # 2000 s at 60 Hz
         y.append(cl.payload_position @ z)
         z = cl.M @ z
-        z[ie:ie + d.n_estimator] += d.L @ (rng.normal(size=3) * SENSOR_NOISE)
+        z[ie : ie + d.n_estimator] += d.L @ (rng.normal(size=3) * SENSOR_NOISE)
     assert np.sqrt(np.mean(np.square(y[6000:]))) == pytest.approx(predicted, rel=0.1)
 
 
@@ -216,10 +230,18 @@ def test_co_simulated_the_paper_s_unmodelled_delay_leaves_a_pendulum_10_percent_
     # paper's estimator, so after 25 s its pendulum still swings at degrees where ours has damped it
     swing = {}
     for modelled in (True, False):
-        r = run_system(SYSTEMS / "pendulum_release.ssd", stop_time=30.0, seed=0,
-                       parameters={"arm.pendulum_length": length(2.2), "controller.design_lengths": f"{length(2.0):.5f}",
-                                   "controller.design_length": length(2.0), "controller.delay_in_estimator": modelled},
-                       outputs=["arm.pendulum_angle"])
+        r = run_system(
+            SYSTEMS / "pendulum_release.ssd",
+            stop_time=30.0,
+            seed=0,
+            parameters={
+                "arm.pendulum_length": length(2.2),
+                "controller.design_lengths": f"{length(2.0):.5f}",
+                "controller.design_length": length(2.0),
+                "controller.delay_in_estimator": modelled,
+            },
+            outputs=["arm.pendulum_angle"],
+        )
         swing[modelled] = np.degrees(np.max(np.abs(r["arm.pendulum_angle"][r.time > 25.0])))
     assert swing[True] < 5.0 and swing[False] > 8.0
 
@@ -229,7 +251,8 @@ def test_delay_samples_of_the_closed_loop_are_the_sensor_delay():
     d = design(length(2.0))
     nominal = closed_loop(d, length(2.0))
     assert np.max(closed_loop(d, length(2.0), vision_delay_samples=2).poles().real) == pytest.approx(
-        np.max(nominal.poles().real))
+        np.max(nominal.poles().real)
+    )
     assert np.max(closed_loop(d, length(2.0), vision_delay_samples=6).poles().real) > 0
 
 
@@ -258,19 +281,29 @@ def test_faster_rigid_design_goes_unstable_near_1_hz():
 def test_design_switch_is_bumpless(tmp_path, project_fmus):
     """Rigid design first, the dynamic one from 2 s on (as a supervisor would switch it)."""
     text = (SYSTEMS / "pendulum_release.ssd").read_text().replace("../../build", str(SYSTEMS.parent.parent / "build"))
-    text = text.replace('    </ssd:Annotations>\n  </ssd:System>', '      <ssc:Annotation type="org.flexfmu"><fx:Events>'
-                        '<fx:Set time="2.0" variable="controller.design_length" value="0.0621"/></fx:Events>'
-                        '</ssc:Annotation>\n    </ssd:Annotations>\n  </ssd:System>')
+    text = text.replace(
+        "    </ssd:Annotations>\n  </ssd:System>",
+        '      <ssc:Annotation type="org.flexfmu"><fx:Events>'
+        '<fx:Set time="2.0" variable="controller.design_length" value="0.0621"/></fx:Events>'
+        "</ssc:Annotation>\n    </ssd:Annotations>\n  </ssd:System>",
+    )
     assert "fx:Events" in text
     for name in ("vision_position", "vision_orientation", "hub_rate_sensor"):
         text = text.replace(f'source="{name}.ssv"', f'source="{SYSTEMS / (name + ".ssv")}"')
     path = tmp_path / "switch.ssd"
     path.write_text(text)
+
     def torque_steps(bump_time_constant: float) -> tuple[float, float, float]:
-        s = run_system(path, stop_time=3.0, parameters={"controller.design_length": 0.0,
-                                                        "controller.design_selection": "nearest",
-                                                        "controller.bump_time_constant": bump_time_constant},
-                       outputs=["controller.hub_torque", "controller.active_design_length"])
+        s = run_system(
+            path,
+            stop_time=3.0,
+            parameters={
+                "controller.design_length": 0.0,
+                "controller.design_selection": "nearest",
+                "controller.bump_time_constant": bump_time_constant,
+            },
+            outputs=["controller.hub_torque", "controller.active_design_length"],
+        )
         switched = int(np.argmax(s["controller.active_design_length"] > 0))
         assert s.time[switched] == pytest.approx(2.0)
         assert s["controller.active_design_length"][switched] == pytest.approx(0.06212)
@@ -278,7 +311,7 @@ def test_design_switch_is_bumpless(tmp_path, project_fmus):
         t, u = s.time[frames], s["controller.hub_torque"][frames]
         k = int(np.argmin(np.abs(t - 2.0)))
         usual = np.abs(np.diff(u[(t > 1.5) & (t < 2.0 - 1e-9)])).max()
-        return abs(u[k] - u[k - 1]), np.abs(np.diff(u[k - 1:k + 3])).max(), usual
+        return abs(u[k] - u[k - 1]), np.abs(np.diff(u[k - 1 : k + 3])).max(), usual
 
     at_switch, after, usual = torque_steps(0.3)
     assert at_switch <= 1.5 * usual  # the switching sample moves no more than the usual sample-to-sample
@@ -367,9 +400,13 @@ def _swap_on_a_swinging_pendulum(hz: float, handover_time: float, handover_ramp:
     loop.run(swap + 6.0, sample)
     t, payload = np.array(t), 1000 * np.abs(payload)
     outside = t[np.degrees(np.abs(pendulum)) > 5]
-    return {"estimate_error_deg": math.degrees(abs(estimate["phi"] - estimate["true"])),
-            "swing_deg": math.degrees(abs(estimate["true"])), "throw_mm": payload[t < swap + 3].max(),
-            "after_mm": payload[t >= swap + 3].max(), "within_5_deg": outside[-1] - swap}
+    return {
+        "estimate_error_deg": math.degrees(abs(estimate["phi"] - estimate["true"])),
+        "swing_deg": math.degrees(abs(estimate["true"])),
+        "throw_mm": payload[t < swap + 3].max(),
+        "after_mm": payload[t >= swap + 3].max(),
+        "within_5_deg": outside[-1] - swap,
+    }
 
 
 def test_a_handover_gives_the_new_design_the_swing_and_the_payload_pays_for_it():

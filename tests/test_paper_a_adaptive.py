@@ -1,4 +1,5 @@
 """Paper A's self-tuning regulator: ESPRIT, the critical region, the supervisor and its systems."""
+
 from __future__ import annotations
 
 import math
@@ -23,8 +24,13 @@ def two_modes(noise: float, seed: int = 0) -> np.ndarray:
         w = 2 * math.pi * f
         return a * np.exp(-z * w * t) * np.cos(w * math.sqrt(1 - z * z) * t + ph)
 
-    y = np.column_stack([mode(2.0, 0.01, 1, 0) + mode(0.6, 0.2, 2, 1), mode(2.0, 0.01, 0.5, 1) + mode(0.6, 0.2, 1, 0),
-                         mode(2.0, 0.01, 0.3, 2)])
+    y = np.column_stack(
+        [
+            mode(2.0, 0.01, 1, 0) + mode(0.6, 0.2, 2, 1),
+            mode(2.0, 0.01, 0.5, 1) + mode(0.6, 0.2, 1, 0),
+            mode(2.0, 0.01, 0.3, 2),
+        ]
+    )
     return y + rng.normal(0, noise, y.shape)
 
 
@@ -52,8 +58,12 @@ def test_order_selection_finds_the_two_modes(noise, rule):
 
 
 def test_critical_region_constants_are_derived_from_the_model():
-    assert adaptation.critical_region() == (adaptation.REGION_F_MIN, adaptation.REGION_F_MAX,
-                                            adaptation.REGION_ZETA_MIN, adaptation.REGION_ZETA_MAX)
+    assert adaptation.critical_region() == (
+        adaptation.REGION_F_MIN,
+        adaptation.REGION_F_MAX,
+        adaptation.REGION_ZETA_MIN,
+        adaptation.REGION_ZETA_MAX,
+    )
 
 
 def test_eq_13_table_maps_the_rigid_design_root_back_to_the_length():
@@ -61,8 +71,14 @@ def test_eq_13_table_maps_the_rigid_design_root_back_to_the_length():
         assert adaptation.length_from_pole(row[2]) == pytest.approx(row[1], rel=1e-3)
 
 
-OUTPUTS = ["arm.pendulum_angle", "arm.payload_position", "supervisor.adapted", "supervisor.pendulum_length_estimate",
-           "supervisor.identified_frequency", "esprit.detected"]
+OUTPUTS = [
+    "arm.pendulum_angle",
+    "arm.payload_position",
+    "supervisor.adapted",
+    "supervisor.pendulum_length_estimate",
+    "supervisor.identified_frequency",
+    "esprit.detected",
+]
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
@@ -113,10 +129,29 @@ def test_drop_during_a_slew_is_detected_and_damped_before_the_slew_ends(project_
 def test_main_job_prints_detection_identification_and_settling(tmp_path, project_fmus, capsys):
     from flexfmu.cli import main
 
-    assert main(["run", str(SYSTEMS / "adaptive_drop.ssd"), "--output", str(tmp_path / "r.csv"), "--plot",
-                 str(tmp_path / "r.png"), "--signal", "arm.pendulum_angle", "--signal", "esprit.detected",
-                 "--signal", "supervisor.adapted", "--signal", "supervisor.pendulum_length_estimate",
-                 "--settle", "arm.pendulum_angle=0.0873"]) == 0
+    assert (
+        main(
+            [
+                "run",
+                str(SYSTEMS / "adaptive_drop.ssd"),
+                "--output",
+                str(tmp_path / "r.csv"),
+                "--plot",
+                str(tmp_path / "r.png"),
+                "--signal",
+                "arm.pendulum_angle",
+                "--signal",
+                "esprit.detected",
+                "--signal",
+                "supervisor.adapted",
+                "--signal",
+                "supervisor.pendulum_length_estimate",
+                "--settle",
+                "arm.pendulum_angle=0.0873",
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     assert "esprit.detected: first true at" in out and "supervisor.adapted: first true at" in out
     assert "supervisor.pendulum_length_estimate: final 0.0" in out
@@ -153,8 +188,11 @@ def test_adaptive_report_over_frequencies_and_seeds(tmp_path, project_fmus):
     assert "## Re-locking: the pendulum caught and let go again" in text
     fb = data["filter_bank"]  # ESPRIT and the supervisor replaced by the bank of Kalman filters
     assert set(fb["drop"]) == set(data["frequencies"]) and "## The filter bank in ESPRIT's place" in text
-    cases = [*fb["drop"].values(), *fb["between"].values(), *(s for by_hz in fb["off_model"].values()
-                                                              for s in by_hz.values())]
+    cases = [
+        *fb["drop"].values(),
+        *fb["between"].values(),
+        *(s for by_hz in fb["off_model"].values() for s in by_hz.values()),
+    ]
     assert all(s["adaptation_delay"]["worst"] == pytest.approx(1.3, abs=0.02) for s in cases)
     assert all(s["frequency_error_percent"]["worst"] < 3.0 for s in cases)
     assert fb["slew"]["frequency_error_percent"]["worst"] < 3.0 and fb["disturbance"]["adapted"] == 0
@@ -164,7 +202,7 @@ def test_adaptive_report_over_frequencies_and_seeds(tmp_path, project_fmus):
     assert handed["payload_swap_throw_mm"]["median"] > 1.2 * carried["payload_swap_throw_mm"]["median"]
     assert "| carried over (the default) |" in text
     # the first table: every target against the worst run of each identifier, with its verdict
-    targets = text[text.index("## Against the targets"):text.index("## Identification and the pendulum")]
+    targets = text[text.index("## Against the targets") : text.index("## Identification and the pendulum")]
     adaptation = next(line for line in targets.splitlines() if line.startswith("| adaptation after the release"))
     _, esprit_cell, told_cell, detected_cell = adaptation.strip(" |").split(" | ")
     assert told_cell == "1.30 s: met" and detected_cell.endswith(": met") and esprit_cell.endswith(("met", "missed"))
@@ -194,8 +232,12 @@ def test_complement_projects_out_exactly_the_reference_row_space(reference, rank
     from flexfmu.control.esprit import complement, hankel
 
     t = np.arange(120) * T
-    u = {"step": (t >= 1.0) * 1.0, "random": np.random.default_rng(0).normal(size=120), "ramp": t,
-         "late step": (t >= 1.9) * 1.0}[reference]
+    u = {
+        "step": (t >= 1.0) * 1.0,
+        "random": np.random.default_rng(0).normal(size=120),
+        "ramp": t,
+        "late step": (t >= 1.9) * 1.0,
+    }[reference]
     U = hankel((u - u.mean())[:, None], 30)
     N = complement(U)
     assert N.shape == (91, 91 - rank)
@@ -232,7 +274,7 @@ def test_a_large_swing_maps_to_a_shorter_pendulum():
     assert swinging < linear
     theta = 0.004 / adaptation.rigid_design_roots()[20, 4]
     # the length goes as 1/f^2 near the root: the observed frequency was raised by 1/(1 - c theta^2)
-    assert math.sqrt(linear / swinging) == pytest.approx(1 / (1 - c * theta ** 2), rel=0.01)
+    assert math.sqrt(linear / swinging) == pytest.approx(1 / (1 - c * theta**2), rel=0.01)
 
 
 def test_swing_slowdown_is_measured_on_the_nonlinear_models():
@@ -249,7 +291,7 @@ def test_swing_slowdown_is_measured_on_the_nonlinear_models():
         assert len(measured) >= 3
         for f, amplitude in measured:
             assert math.radians(25) < amplitude < math.radians(45)
-            assert f == pytest.approx(linear * (1 - c * amplitude ** 2), rel=0.003)
+            assert f == pytest.approx(linear * (1 - c * amplitude**2), rel=0.003)
 
 
 @pytest.mark.parametrize("seed", range(3))
@@ -308,9 +350,17 @@ def test_esprit_outputs_are_zero_when_nothing_is_detected():
 def test_a_plant_off_the_design_model_by_5_percent_is_still_identified_and_damped(project_fmus):
     """Hub inertia +5 %, beam EI -5 %, pad mass +5 %: the designs, eq. 13 and the swing correction all
     come from the fitted arm; at 2.0 Hz the pendulum is still identified within 3 % and damped."""
-    r = run_system(SYSTEMS / "adaptive_drop.ssd", seed=0, parameters={
-        "arm.pendulum_length": 9.81 / (2 * math.pi * 2.0) ** 2, "arm.hub_inertia_factor": 1.05,
-        "arm.bending_stiffness_factor": 0.95, "arm.pad_mass_factor": 1.05}, outputs=OUTPUTS)
+    r = run_system(
+        SYSTEMS / "adaptive_drop.ssd",
+        seed=0,
+        parameters={
+            "arm.pendulum_length": 9.81 / (2 * math.pi * 2.0) ** 2,
+            "arm.hub_inertia_factor": 1.05,
+            "arm.bending_stiffness_factor": 0.95,
+            "arm.pad_mass_factor": 1.05,
+        },
+        outputs=OUTPUTS,
+    )
     t = r.time
     adapted = t[np.argmax(r["supervisor.adapted"] > 0)]
     length = r["supervisor.pendulum_length_estimate"][-1]
@@ -353,8 +403,11 @@ def test_a_caught_pendulum_is_held_and_let_go_again_with_its_new_length():
 def test_a_changed_pendulum_is_identified_again_without_a_false_adaptation(project_fmus):
     """systems/paper_a/adaptive_length_change.ssd: 2.0 Hz dropped at 2.2 s, caught at 9 s, lengthened to
     1.6 Hz, dropped again at 10 s."""
-    r = run_system(SYSTEMS / "adaptive_length_change.ssd", seed=0,
-                   outputs=["supervisor.adaptations", "supervisor.pendulum_length_estimate", "arm.pendulum_angle"])
+    r = run_system(
+        SYSTEMS / "adaptive_length_change.ssd",
+        seed=0,
+        outputs=["supervisor.adaptations", "supervisor.pendulum_length_estimate", "arm.pendulum_angle"],
+    )
     t, n = r.time, r["supervisor.adaptations"]
     switches = t[np.nonzero(np.diff(n) > 0)[0] + 1]
     assert len(switches) == 2 and switches[0] < 5.0 and 10.0 < switches[1] < 13.0  # none at the catch
@@ -362,8 +415,12 @@ def test_a_changed_pendulum_is_identified_again_without_a_false_adaptation(proje
     assert hz == pytest.approx(1.6, rel=0.07)
     phi = np.degrees(np.abs(r["arm.pendulum_angle"]))
     assert t[phi > 5][-1] < 17.0
-    quiet = run_system(SYSTEMS / "adaptive_length_change.ssd", seed=0, parameters={"supervisor.readapt": False},
-                       outputs=["supervisor.adaptations"])
+    quiet = run_system(
+        SYSTEMS / "adaptive_length_change.ssd",
+        seed=0,
+        parameters={"supervisor.readapt": False},
+        outputs=["supervisor.adaptations"],
+    )
     assert quiet["supervisor.adaptations"][-1] == 1
 
 
@@ -377,7 +434,13 @@ def test_supervisor_told_of_a_catch_brings_back_the_rigid_design_and_identifies_
     def update(time, detected=True, f=2.12, zeta=0.005):
         nonlocal k
         k += 1
-        s.detected, s.critical_frequency, s.critical_damping, s.critical_amplitude, s.updates = detected, f, zeta, 0.004, k
+        s.detected, s.critical_frequency, s.critical_damping, s.critical_amplitude, s.updates = (
+            detected,
+            f,
+            zeta,
+            0.004,
+            k,
+        )
         s.step(time, 1 / 60)
 
     for i in range(5):
@@ -399,8 +462,11 @@ def test_supervisor_told_of_a_catch_brings_back_the_rigid_design_and_identifies_
 
 def test_a_caught_pendulum_brings_back_the_rigid_design_in_a_system(project_fmus):
     """systems/paper_a/adaptive_relock.ssd: 2.0 Hz dropped at 2.2 s, caught at 9 s, let go at 12 s."""
-    r = run_system(SYSTEMS / "adaptive_relock.ssd", seed=0,
-                   outputs=["controller.active_design_length", "supervisor.pendulum_length_estimate"])
+    r = run_system(
+        SYSTEMS / "adaptive_relock.ssd",
+        seed=0,
+        outputs=["controller.active_design_length", "supervisor.pendulum_length_estimate"],
+    )
     t, design = r.time, r["controller.active_design_length"]
     changes = t[np.nonzero(np.diff(design) != 0)[0] + 1]
     assert len(changes) == 3 and changes[0] < 5.0

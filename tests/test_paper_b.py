@@ -1,4 +1,5 @@
 """Paper B: the flexible link under gravity, its motor, trajectories and the tip-mass identifiers."""
+
 from __future__ import annotations
 
 import math
@@ -16,7 +17,7 @@ from flexfmu.reports.paper_b import convergence_time
 SYSTEMS = Path(__file__).parent.parent / "systems" / "paper_b"
 MASSES = (1.150, 1.690, 2.930)
 C, L, G = 2498.2, 1.045, 9.81
-IDEAL_ENCODER = 10 ** 9  # lines: a count of 1.6e-9 rad
+IDEAL_ENCODER = 10**9  # lines: a count of 1.6e-9 rad
 
 
 @pytest.mark.parametrize("mass", MASSES)
@@ -56,17 +57,26 @@ def test_arm_integration_matches_a_fine_reference():
         gamma = C * (a + r * (t - k * h) - y[0])
         return [y[1], (gamma - 0.2 * y[1] - m * G * L * math.cos(y[0])) / (m * L * L)]
 
-    ref = solve_ivp(held_rate, (0, n * h), x0, t_eval=np.arange(1, n + 1) * h, rtol=1e-11, atol=1e-12,
-                    max_step=h / 8).y[0]
+    ref = solve_ivp(
+        held_rate, (0, n * h), x0, t_eval=np.arange(1, n + 1) * h, rtol=1e-11, atol=1e-12, max_step=h / 8
+    ).y[0]
     assert np.max(np.abs(np.array(ours) - ref)) < 1e-6
     assert np.ptp(ref) > 0.3
 
 
 def blocked_and_hit(mass: float, **extra):
-    return run_system(SYSTEMS / "experiment3.ssd", stop_time=2.0,
-                      parameters={"arm.tip_mass": mass, "strain_gauge.noise_std": 0.0, **extra},
-                      outputs=["arm.tip_angle", "arm.coupling_torque", "motor.motor_angle",
-                               "algebraic.mass_estimate", "least_squares.mass_estimate"])
+    return run_system(
+        SYSTEMS / "experiment3.ssd",
+        stop_time=2.0,
+        parameters={"arm.tip_mass": mass, "strain_gauge.noise_std": 0.0, **extra},
+        outputs=[
+            "arm.tip_angle",
+            "arm.coupling_torque",
+            "motor.motor_angle",
+            "algebraic.mass_estimate",
+            "least_squares.mass_estimate",
+        ],
+    )
 
 
 @pytest.mark.parametrize("mass", MASSES)
@@ -83,9 +93,17 @@ def test_link_frequency_at_the_horizontal_is_sqrt_c_over_m_l2(mass):
 
 
 def noise_free(system: str, mass: float, stop: float = 2.0):
-    return run_system(SYSTEMS / system, stop_time=stop, parameters={
-        "arm.tip_mass": mass, "encoder.pulses_per_revolution": IDEAL_ENCODER, "strain_gauge.noise_std": 0.0,
-        "strain_gauge.offset": 0.0}, outputs=["algebraic.mass_estimate", "least_squares.mass_estimate"])
+    return run_system(
+        SYSTEMS / system,
+        stop_time=stop,
+        parameters={
+            "arm.tip_mass": mass,
+            "encoder.pulses_per_revolution": IDEAL_ENCODER,
+            "strain_gauge.noise_std": 0.0,
+            "strain_gauge.offset": 0.0,
+        },
+        outputs=["algebraic.mass_estimate", "least_squares.mass_estimate"],
+    )
 
 
 @pytest.mark.parametrize("mass", MASSES)
@@ -96,8 +114,13 @@ def test_algebraic_identifier_recovers_the_mass_from_noise_free_data_by_0_3_s(ma
 
 def test_least_squares_converges_with_the_quadrature_encoder_within_2x_of_table_4():
     # type 1, 1.69 kg, default sensors (4096 counts/rev): the paper's LS reaches 10 % at 2.15 s
-    r = run_system(SYSTEMS / "experiment1.ssd", stop_time=5.0, seed=0, parameters={"arm.tip_mass": 1.69},
-                   outputs=["least_squares.mass_estimate"])
+    r = run_system(
+        SYSTEMS / "experiment1.ssd",
+        stop_time=5.0,
+        seed=0,
+        parameters={"arm.tip_mass": 1.69},
+        outputs=["least_squares.mass_estimate"],
+    )
     assert 2.15 / 2 <= convergence_time(r.time, r["least_squares.mass_estimate"], 1.69, 0.10) <= 2 * 2.15
 
 
@@ -114,9 +137,13 @@ def test_least_squares_on_one_sample_differences_is_biased_to_zero_by_the_encode
 
 def test_type_3_is_identified_from_the_hit():
     ids = ("algebraic", "least_squares")
-    r = run_system(SYSTEMS / "experiment3.ssd", stop_time=1.0, seed=0,
-                   parameters={"arm.tip_mass": 2.93, **{f"{i}.identify_from": 0.2 for i in ids}},
-                   outputs=[f"{i}.mass_estimate" for i in ids] + ["algebraic.time_since_reset"])
+    r = run_system(
+        SYSTEMS / "experiment3.ssd",
+        stop_time=1.0,
+        seed=0,
+        parameters={"arm.tip_mass": 2.93, **{f"{i}.identify_from": 0.2 for i in ids}},
+        outputs=[f"{i}.mass_estimate" for i in ids] + ["algebraic.time_since_reset"],
+    )
     before = r.time < 0.2 - 1e-9
     for i in ids:
         assert np.all(r[f"{i}.mass_estimate"][before] == 0.0)  # no sample taken before the hit
@@ -127,18 +154,33 @@ def test_type_3_is_identified_from_the_hit():
 
 # The report's default-noise medians (flexfmu report paper-b, 20 seeds; README), held with 3 seeds:
 # algebraic to 5 % (types 1, 2) and least squares to 10 %, within 0.1 s.
-REPORTED = {(1, 1.150): (0.75, 1.84), (1, 1.690): (0.73, 1.86), (1, 2.930): (0.67, 1.84),
-            (2, 1.150): (0.47, 1.55), (2, 1.690): (0.49, 1.52), (2, 2.930): (0.34, 1.53)}
+REPORTED = {
+    (1, 1.150): (0.75, 1.84),
+    (1, 1.690): (0.73, 1.86),
+    (1, 2.930): (0.67, 1.84),
+    (2, 1.150): (0.47, 1.55),
+    (2, 1.690): (0.49, 1.52),
+    (2, 2.930): (0.34, 1.53),
+}
 
 
 @pytest.mark.parametrize("experiment,mass", sorted(REPORTED))
 def test_table_2_and_4_numbers_hold(experiment, mass):
     times = []
     for seed in range(3):
-        r = run_system(SYSTEMS / f"experiment{experiment}.ssd", stop_time=5.0, seed=seed,
-                       parameters={"arm.tip_mass": mass}, outputs=["algebraic.mass_estimate", "least_squares.mass_estimate"])
-        times.append((convergence_time(r.time, r["algebraic.mass_estimate"], mass, 0.05),
-                      convergence_time(r.time, r["least_squares.mass_estimate"], mass, 0.10)))
+        r = run_system(
+            SYSTEMS / f"experiment{experiment}.ssd",
+            stop_time=5.0,
+            seed=seed,
+            parameters={"arm.tip_mass": mass},
+            outputs=["algebraic.mass_estimate", "least_squares.mass_estimate"],
+        )
+        times.append(
+            (
+                convergence_time(r.time, r["algebraic.mass_estimate"], mass, 0.05),
+                convergence_time(r.time, r["least_squares.mass_estimate"], mass, 0.10),
+            )
+        )
     algebraic, least_squares = np.median(times, axis=0)
     assert algebraic <= 0.84  # the paper's claim, beaten in every type 1-2 case
     assert algebraic == pytest.approx(REPORTED[experiment, mass][0], abs=0.1)
@@ -163,8 +205,13 @@ def replay_convergence(r, mass: float, window: int, delta: float) -> tuple[float
 def test_table_3_our_convergence_test_within_0_9_s_and_5_percent_the_papers_later(mass):
     ours, papers = [], []
     for seed in range(3):
-        r = run_system(SYSTEMS / "experiment1.ssd", stop_time=1.5, seed=seed, parameters={"arm.tip_mass": mass},
-                       outputs=["encoder.measured_angle", "strain_gauge.measured_value", "algebraic.convergence_count"])
+        r = run_system(
+            SYSTEMS / "experiment1.ssd",
+            stop_time=1.5,
+            seed=seed,
+            parameters={"arm.tip_mass": mass},
+            outputs=["encoder.measured_angle", "strain_gauge.measured_value", "algebraic.convergence_count"],
+        )
         first = r.time[np.argmax(r["algebraic.convergence_count"] > 0)]
         ours.append(replay_convergence(r, mass, 110, 0.02))  # systems/paper_b/convergence_test.ssv
         assert ours[-1][0] == pytest.approx(first)  # the FMU in the system is the model replayed
@@ -175,8 +222,11 @@ def test_table_3_our_convergence_test_within_0_9_s_and_5_percent_the_papers_late
 
 
 def test_pick_and_place_mass_step_is_tracked_within_5_percent_in_under_1_5_s():
-    r = run_system(SYSTEMS / "pick_and_place.ssd", seed=4,
-                   outputs=["arm.actual_tip_mass", "algebraic.mass_estimate", "algebraic.convergence_count"])
+    r = run_system(
+        SYSTEMS / "pick_and_place.ssd",
+        seed=4,
+        outputs=["arm.actual_tip_mass", "algebraic.mass_estimate", "algebraic.convergence_count"],
+    )
     change = r.time[np.argmax(r["arm.actual_tip_mass"] > 2.0)]
     assert change == pytest.approx(3.0)
     before = r.time < change
@@ -249,15 +299,39 @@ def test_report_writes_tables_figures_and_json(tmp_path):
 
     from flexfmu.cli import main
 
-    assert main(["report", "paper-b", "--out", str(tmp_path), "--seeds", "1", "--levels", "default",
-                 "--horizon", "2.5", "--cutoff-seeds", "1", "--workers", "2"]) == 0
+    assert (
+        main(
+            [
+                "report",
+                "paper-b",
+                "--out",
+                str(tmp_path),
+                "--seeds",
+                "1",
+                "--levels",
+                "default",
+                "--horizon",
+                "2.5",
+                "--cutoff-seeds",
+                "1",
+                "--workers",
+                "2",
+            ]
+        )
+        == 0
+    )
     text = (tmp_path / "report.md").read_text()
     assert "## Table 2: algebraic identifier, noise default" in text
     assert "| 1.690 kg, paper | 0.33 s | 0.61 s | 1.27 s |" in text  # the paper's numbers beside ours
     assert "## Table 3" in text and "## Targets" in text
     assert "## Agreement with the paper" in text and "not reproduced" in text
-    for fig in ("fig3_signals.png", "fig7_cutoff.png", "fig8_experiment1.png", "fig9_experiment2.png",
-                "fig10_experiment3.png"):
+    for fig in (
+        "fig3_signals.png",
+        "fig7_cutoff.png",
+        "fig8_experiment1.png",
+        "fig9_experiment2.png",
+        "fig10_experiment3.png",
+    ):
         assert (tmp_path / fig).read_bytes()[:4] == b"\x89PNG"
     data = json.loads((tmp_path / "paper_b.json").read_text())
     assert len(data["targets"]) == 9 and not data["errors"]
@@ -267,5 +341,6 @@ def test_report_writes_tables_figures_and_json(tmp_path):
     assert "## The cells not reproduced, and the measured variants that reproduce them" in text
     assert "| 1.150 kg | paper's, Δ 0.015, M 150 |" in text  # Table 3 with both tests
     for row in data["unreproduced"]["least_squares"]:
-        assert "not reproduced" in paper_b.within_factor_2(math.inf if row["ours"] == "inf" else row["ours"],
-                                                           None if row["paper"] is None else row["paper"])
+        assert "not reproduced" in paper_b.within_factor_2(
+            math.inf if row["ours"] == "inf" else row["ours"], None if row["paper"] is None else row["paper"]
+        )

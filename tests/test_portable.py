@@ -2,6 +2,7 @@
 a private mount namespace in which every Python installation is hidden behind an empty directory
 (the build interpreter's prefix, the virtual environment, /usr/lib/python3*, /usr/local/lib/python3*),
 started with PATH=/usr/bin:/bin."""
+
 from __future__ import annotations
 
 import glob
@@ -50,7 +51,7 @@ def without_python(tmp_path_factory) -> list[str]:
     empty.mkdir()
     script = root / "hide_python.sh"
     binds = "".join(f'mount --bind "{empty}" "{p}"\n' for p in _hidden_pythons())
-    script.write_text(f"#!/bin/sh\nset -e\n{binds}exec \"$@\"\n")
+    script.write_text(f'#!/bin/sh\nset -e\n{binds}exec "$@"\n')
     script.chmod(0o755)
     return ["unshare", "--mount", "--propagation", "private", str(script)]
 
@@ -61,18 +62,22 @@ def settings_of(name: str) -> dict:
 
 def test_the_namespace_really_hides_python(without_python):
     check = "".join(f'[ -z "$(ls -A {p})" ] || echo "{p} is not empty"; ' for p in _hidden_pythons())
-    done = subprocess.run([*without_python, "sh", "-c", check + "python3 -c 1"],
-                          env={"PATH": ORDINARY_PATH}, capture_output=True, text=True)
+    done = subprocess.run(
+        [*without_python, "sh", "-c", check + "python3 -c 1"],
+        env={"PATH": ORDINARY_PATH},
+        capture_output=True,
+        text=True,
+    )
     assert done.returncode != 0 and done.stdout.strip() == ""  # every hidden directory is empty
     assert "No module named 'encodings'" in done.stderr or "not found" in done.stderr
 
 
 @pytest.mark.parametrize("name", NAMES)
-def test_portable_fmu_runs_without_python_bit_for_bit(c_importer, project_fmus, portable_fmus, without_python,
-                                                       name):
+def test_portable_fmu_runs_without_python_bit_for_bit(c_importer, project_fmus, portable_fmus, without_python, name):
     step = STEP_SIZE.get(name, STEP)
-    done = run_in_c(c_importer, portable_fmus[name], settings_of(name), step, {"PATH": ORDINARY_PATH},
-                    prefix=without_python)
+    done = run_in_c(
+        c_importer, portable_fmus[name], settings_of(name), step, {"PATH": ORDINARY_PATH}, prefix=without_python
+    )
     assert done.returncode == 0, done.stderr
     rows = np.array([[float(x) for x in line.split(",")] for line in done.stdout.split()])
     assert rows.shape[0] == STEPS + 1
@@ -113,8 +118,10 @@ def test_portable_fmu_holds_no_path_of_the_build_machine(portable_fmus):
         # version string ("...versions/3.11.7" ends in "3.11.7"): it cannot be blanked, and is unused
         # since the shim sets the interpreter's home
         if found is not None:
-            assert where.endswith(builder.libpython().name) and found.group().decode() == sys.base_prefix, \
-                (where, found.group())
+            assert where.endswith(builder.libpython().name) and found.group().decode() == sys.base_prefix, (
+                where,
+                found.group(),
+            )
         if data[:4] == b"\x7fELF":
             assert all(v.startswith(b"$ORIGIN") for _, v in elf_patch.runpaths(data)), where
 
@@ -135,10 +142,15 @@ def test_portable_and_normal_fmus_share_a_python_host(tmp_path, project_fmus, po
     from flexfmu.ssp import ssd_writer as ssd
 
     def system(sensor: Path, name: str) -> Path:
-        return ssd.write(tmp_path / f"{name}.ssd", [
-            ssd.component("command", project_fmus["Scenario"], "0.002", table="0 0; 0.5 1; 1 -1"),
-            ssd.component("vision", sensor, "0.002", delay=0.03, noise_std=0.01, seed=4, sample_period=0.01)],
-            ["command.signal_1->vision.true_value"], stop=1.0)
+        return ssd.write(
+            tmp_path / f"{name}.ssd",
+            [
+                ssd.component("command", project_fmus["Scenario"], "0.002", table="0 0; 0.5 1; 1 -1"),
+                ssd.component("vision", sensor, "0.002", delay=0.03, noise_std=0.01, seed=4, sample_period=0.01),
+            ],
+            ["command.signal_1->vision.true_value"],
+            stop=1.0,
+        )
 
     normal = run_system(system(project_fmus["Sensor"], "normal"))
     mixed = run_system(system(portable_fmus["Sensor"], "mixed"))
@@ -159,19 +171,19 @@ def test_portable_fmu_bundles_only_what_its_model_imports(portable_fmus):
 
 
 @pytest.mark.parametrize("name", ["Sensor", "PendulumArm", "LqgController"])
-def test_portable_state_save_serialize_and_restore_replays_the_run(c_importer, project_fmus, portable_fmus,
-                                                                   without_python, name):
+def test_portable_state_save_serialize_and_restore_replays_the_run(
+    c_importer, project_fmus, portable_fmus, without_python, name
+):
     """fmi2GetFMUstate after step 10, serialized, then deserialized and set after step 20: steps
     11-20 come out again, bit for bit, as they do with the normal FMU."""
     step = STEP_SIZE.get(name, STEP)
     settings = {**settings_of(name), "@state": 10}
-    portable = run_in_c(c_importer, portable_fmus[name], settings, step, {"PATH": ORDINARY_PATH},
-                        prefix=without_python)
+    portable = run_in_c(c_importer, portable_fmus[name], settings, step, {"PATH": ORDINARY_PATH}, prefix=without_python)
     normal = run_in_c(c_importer, project_fmus[name], settings, step, {"PATH": ORDINARY_PATH})
     assert portable.returncode == 0 and normal.returncode == 0, portable.stderr + normal.stderr
     rows = np.array([[float(x) for x in line.split(",")] for line in portable.stdout.split()])
     assert rows.shape[0] == STEPS + 1 + (STEPS - 10)
-    np.testing.assert_array_equal(rows[STEPS + 1:], rows[11:STEPS + 1])
+    np.testing.assert_array_equal(rows[STEPS + 1 :], rows[11 : STEPS + 1])
     assert np.ptp(rows[11:, 1:]) > 0  # the replayed part moves
     assert portable.stdout == normal.stdout
 
@@ -181,10 +193,13 @@ def test_portable_fmu_reports_a_model_error_as_the_normal_one(c_importer, test_f
     done = run_in_c(c_importer, portable[0], {"fail_at": 0.05}, STEP, {"PATH": ORDINARY_PATH}, prefix=without_python)
     normal = run_in_c(c_importer, test_fmus["Faulty"], {"fail_at": 0.05}, STEP, {"PATH": ORDINARY_PATH})
     assert done.returncode == normal.returncode == 7
+
     def without_key(text: str) -> str:  # the entry module is named after its build's key
         return re.sub(r"_[0-9a-f]{12}\.py:", ".py:", text)
 
-    message = "[c_importer][3][logStatusError] c_importer: ValueError in do_step at t=0.05 s: " \
-              "deliberate failure: 100% broken at t=0.05 (faulty.py:"
+    message = (
+        "[c_importer][3][logStatusError] c_importer: ValueError in do_step at t=0.05 s: "
+        "deliberate failure: 100% broken at t=0.05 (faulty.py:"
+    )
     assert message in without_key(done.stderr)
     assert without_key(done.stderr) == without_key(normal.stderr)

@@ -1,5 +1,6 @@
 """Bad inputs and faults, tried from outside as a careless or hostile user would (issue 18): each
 gives a clear error with its exit code, loses nothing recorded, never hangs, leaves nothing behind."""
+
 from __future__ import annotations
 
 import csv
@@ -19,8 +20,15 @@ EXPERIMENT1 = PROJECT / "systems" / "paper_b" / "experiment1.ssd"
 def flexfmu(*args: str, tmp: Path, **kwargs) -> subprocess.Popen:
     """`python -m flexfmu ARGS` with its temporary folders in `tmp` (to see what it leaves)."""
     env = {**os.environ, "TMPDIR": str(tmp)}
-    return subprocess.Popen([sys.executable, "-m", "flexfmu", *args], cwd=PROJECT, env=env, text=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, **kwargs)
+    return subprocess.Popen(
+        [sys.executable, "-m", "flexfmu", *args],
+        cwd=PROJECT,
+        env=env,
+        text=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        **kwargs,
+    )
 
 
 def wait_for(condition, timeout: float = 60.0) -> None:
@@ -36,6 +44,7 @@ def lines(path: Path) -> list[str]:
 
 
 # -- interrupted runs ------------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143), (signal.SIGHUP, 129)])
 def test_a_signal_stops_the_run_at_a_tick_with_every_row_and_a_marker(tmp_path, project_fmus, signum, code):
@@ -76,12 +85,26 @@ def test_a_second_signal_stops_at_once_and_still_leaves_whole_rows(tmp_path, pro
 def test_an_interrupted_sweep_keeps_its_finished_runs_and_leaves_no_folders(tmp_path, project_fmus):
     out, scratch = tmp_path / "sweep", tmp_path / "tmp"
     scratch.mkdir()
-    proc = flexfmu("sweep", str(EXPERIMENT1), "--grid", "arm.tip_mass=1.15,1.69,2.93", "--seeds", "6",
-                   "--stop-time", "4", "--workers", "2", "--out", str(out), tmp=scratch)
+    proc = flexfmu(
+        "sweep",
+        str(EXPERIMENT1),
+        "--grid",
+        "arm.tip_mass=1.15,1.69,2.93",
+        "--seeds",
+        "6",
+        "--stop-time",
+        "4",
+        "--workers",
+        "2",
+        "--out",
+        str(out),
+        tmp=scratch,
+    )
 
     def finished() -> int:
         with open(out / "index.csv", newline="") as f:
             return sum(r["status"] == "ok" for r in csv.DictReader(f)) if (out / "index.csv").exists() else 0
+
     wait_for(lambda: (out / "index.csv").exists() and finished() >= 1, timeout=120)
     proc.send_signal(signal.SIGINT)
     _, stderr = proc.communicate(timeout=60)
@@ -99,14 +122,26 @@ def test_an_interrupted_sweep_keeps_its_finished_runs_and_leaves_no_folders(tmp_
 def test_a_finished_sweep_leaves_no_extraction_folders(tmp_path, project_fmus):
     out, scratch = tmp_path / "sweep", tmp_path / "tmp"
     scratch.mkdir()
-    proc = flexfmu("sweep", str(EXPERIMENT1), "--grid", "arm.tip_mass=1.15,2.93", "--stop-time", "0.2",
-                   "--workers", "2", "--out", str(out), tmp=scratch)
+    proc = flexfmu(
+        "sweep",
+        str(EXPERIMENT1),
+        "--grid",
+        "arm.tip_mass=1.15,2.93",
+        "--stop-time",
+        "0.2",
+        "--workers",
+        "2",
+        "--out",
+        str(out),
+        tmp=scratch,
+    )
     _, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 0, stderr
     assert list(scratch.iterdir()) == []
 
 
 # -- bad outputs and files: exit 2 with the path and the fix, before anything runs --------------------
+
 
 def _cases(tmp: Path) -> dict[str, tuple[list[str], str]]:
     system = str(EXPERIMENT1)
@@ -116,11 +151,15 @@ def _cases(tmp: Path) -> dict[str, tuple[list[str], str]]:
     a_file.write_text("")
     return {
         "--output a directory": (["run", system, "--output", str(tmp)], "--output: is a directory"),
-        "--output a full disk": (["run", system, "--output", "/dev/full"],
-                                 "/dev/full: --output: cannot be written: No space left on device"),
+        "--output a full disk": (
+            ["run", system, "--output", "/dev/full"],
+            "/dev/full: --output: cannot be written: No space left on device",
+        ),
         "--output the system file": (["run", system, "--output", system], "writing would destroy it"),
-        "--output = --plot": (["run", system, "--output", str(tmp / "x.png"), "--plot", str(tmp / "x.png")],
-                              "is also given as --output: one would overwrite the other"),
+        "--output = --plot": (
+            ["run", system, "--output", str(tmp / "x.png"), "--plot", str(tmp / "x.png")],
+            "is also given as --output: one would overwrite the other",
+        ),
         "--plot no image": (["run", system, "--plot", str(tmp / "x.cvs")], ".cvs is no image format"),
         "--stop-time inf": (["run", system, "--stop-time", "inf"], "a run needs finite times"),
         "--seed -1": (["run", system, "--seed", "-1"], "--seed: -1 is not a seed. Fix: give an integer of 0 or more"),
@@ -131,18 +170,34 @@ def _cases(tmp: Path) -> dict[str, tuple[list[str], str]]:
         "validate a directory": (["validate", str(tmp)], "file: is a directory"),
         "sweep --out a file": (["sweep", system, "--out", str(a_file)], "--out: is a file, not a folder"),
         "sweep --seeds 0": (["sweep", system, "--out", str(tmp / "s"), "--seeds", "0"], "give --seeds 1 or more"),
-        "sweep --metric unknown": (["sweep", system, "--out", str(tmp / "s"), "--metric", "final:arm.nope"],
-                                   "--metric final:arm.nope: 'arm.nope' is not recorded"),
+        "sweep --metric unknown": (
+            ["sweep", system, "--out", str(tmp / "s"), "--metric", "final:arm.nope"],
+            "--metric final:arm.nope: 'arm.nope' is not recorded",
+        ),
         "export to a directory": (["export", system, "--ssp", str(tmp)], "--ssp: is a directory"),
         "report --out a file": (["report", "paper-b", "--out", str(a_file)], "--out: is a file, not a folder"),
     }
 
 
 CASE_NAMES = [
-    "--output a directory", "--output a full disk", "--output the system file", "--output = --plot", "--plot no image",
-    "--stop-time inf", "--seed -1", "--settle unknown", "info on a non-FMU", "info on a directory", "info on nothing",
-    "validate a directory", "sweep --out a file", "sweep --seeds 0", "sweep --metric unknown", "export to a directory",
-    "report --out a file"]
+    "--output a directory",
+    "--output a full disk",
+    "--output the system file",
+    "--output = --plot",
+    "--plot no image",
+    "--stop-time inf",
+    "--seed -1",
+    "--settle unknown",
+    "info on a non-FMU",
+    "info on a directory",
+    "info on nothing",
+    "validate a directory",
+    "sweep --out a file",
+    "sweep --seeds 0",
+    "sweep --metric unknown",
+    "export to a directory",
+    "report --out a file",
+]
 
 
 @pytest.mark.parametrize("case", CASE_NAMES)
@@ -184,8 +239,13 @@ def test_device_port_out_of_range_or_taken(capsys):
 
 
 def test_a_reader_that_leaves_is_no_traceback(project_fmus):
-    proc = subprocess.Popen([sys.executable, "-m", "flexfmu", "info", str(project_fmus["PendulumArm"])], cwd=PROJECT,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "flexfmu", "info", str(project_fmus["PendulumArm"])],
+        cwd=PROJECT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     proc.stdout.close()  # as `| head -0` does
     err = proc.stderr.read()
     assert proc.wait(timeout=60) == 141 and err == ""
@@ -196,9 +256,11 @@ def test_a_disk_that_fills_mid_run_keeps_whole_rows_and_a_failed_line(tmp_path, 
     if subprocess.run(["unshare", "--mount", "true"], capture_output=True).returncode != 0:
         pytest.skip("unshare --mount is not permitted here")
     out = tmp_path / "kept.csv"
-    script = (f"mkdir -p {tmp_path}/small && mount -t tmpfs -o size=512k tmpfs {tmp_path}/small && "
-              f"{sys.executable} -m flexfmu run {EXPERIMENT1} --stop-time 20 --output {tmp_path}/small/rows.csv; "
-              f"code=$?; cp {tmp_path}/small/rows.csv {out}; exit $code")
+    script = (
+        f"mkdir -p {tmp_path}/small && mount -t tmpfs -o size=512k tmpfs {tmp_path}/small && "
+        f"{sys.executable} -m flexfmu run {EXPERIMENT1} --stop-time 20 --output {tmp_path}/small/rows.csv; "
+        f"code=$?; cp {tmp_path}/small/rows.csv {out}; exit $code"
+    )
     done = subprocess.run(["unshare", "--mount", "sh", "-c", script], cwd=PROJECT, capture_output=True, text=True)
     assert done.returncode == 1, done.stderr
     assert "Traceback" not in done.stderr and "writing" in done.stderr and "No space left on device" in done.stderr
@@ -255,6 +317,7 @@ def test_an_ssp_archive_is_bounded_and_its_extraction_removed(tmp_path, project_
 
 # -- results that were silently wrong ------------------------------------------------------------------
 
+
 def test_the_run_ends_exactly_at_its_stop_time(tmp_path, project_fmus):
     from flexfmu import run_system
 
@@ -266,8 +329,11 @@ def test_a_long_step_is_shortened_to_the_stop_time(tmp_path, project_fmus):
     from flexfmu import run_system
     from flexfmu.ssp import ssd_writer as ssd
 
-    path = ssd.write(tmp_path / "s.ssd", [ssd.component("ramp", project_fmus["Scenario"], "5", table="0 0; 10 10",
-                                                         interpolation="linear")], stop=3.0)
+    path = ssd.write(
+        tmp_path / "s.ssd",
+        [ssd.component("ramp", project_fmus["Scenario"], "5", table="0 0; 10 10", interpolation="linear")],
+        stop=3.0,
+    )
     r = run_system(path)
     assert list(r.time) == [0.0, 3.0] and r["ramp.signal_1"][-1] == pytest.approx(3.0)
 
@@ -281,16 +347,18 @@ def test_a_stop_time_off_a_fixed_step_fmus_grid_is_refused(tmp_path, project_fmu
     from flexfmu.master.errors import InputError
     from flexfmu.ssp import ssd_writer as ssd
 
-    r = run_system(PROJECT / "systems" / "paper_a" / "adaptive_drop.ssd", stop_time=0.101,
-                   outputs=["controller.hub_torque"])
+    r = run_system(
+        PROJECT / "systems" / "paper_a" / "adaptive_drop.ssd", stop_time=0.101, outputs=["controller.hub_torque"]
+    )
     assert r.time[-1] == 0.101 and r["controller.hub_torque"][-1] == r["controller.hub_torque"][-2]
     fixed = tmp_path / "Scenario.fmu"
     with zipfile.ZipFile(project_fmus["Scenario"]) as a, zipfile.ZipFile(fixed, "w") as b:
         for item in a.infolist():
             data = a.read(item)
             if item.filename == "modelDescription.xml":
-                data = data.replace(b'canHandleVariableCommunicationStepSize="true"',
-                                    b'canHandleVariableCommunicationStepSize="false"')
+                data = data.replace(
+                    b'canHandleVariableCommunicationStepSize="true"', b'canHandleVariableCommunicationStepSize="false"'
+                )
             b.writestr(item, data)
     path = ssd.write(tmp_path / "s.ssd", [ssd.component("command", fixed, "1/60")], stop=1.0)
     with pytest.raises(InputError) as info:
@@ -315,8 +383,7 @@ def test_an_unrelated_parameter_file_does_not_redo_a_sweep(tmp_path, project_fmu
     again = sweep(system, {"arm.tip_mass": [1.15]}, 1, out=tmp_path / "out", stop_time=0.1, workers=1, progress=False)
     assert (first.ran, again.ran, again.skipped) == (1, 0, 1)
     (folder / "encoder.ssv").write_text((folder / "encoder.ssv").read_text().replace('value="1024"', 'value="1000"'))
-    changed = sweep(system, {"arm.tip_mass": [1.15]}, 1, out=tmp_path / "out", stop_time=0.1, workers=1,
-                    progress=False)
+    changed = sweep(system, {"arm.tip_mass": [1.15]}, 1, out=tmp_path / "out", stop_time=0.1, workers=1, progress=False)
     assert changed.ran == 1  # a file the system reads does count
 
 
@@ -330,6 +397,7 @@ def test_a_truncated_run_file_is_run_again(tmp_path, project_fmus):
     again = sweep(EXPERIMENT1, {"arm.tip_mass": [1.15, 2.93]}, 1, out=out, stop_time=0.1, workers=1, progress=False)
     assert (again.ran, again.skipped) == (1, 1)
     import numpy as np
+
     with np.load(victim) as data:
         assert len(data["time"]) == 51
 
@@ -343,7 +411,10 @@ def test_another_grid_into_the_same_folder_keeps_the_earlier_rows(tmp_path, proj
     sweep(EXPERIMENT1, {"strain_gauge.noise_std": [0.01]}, 1, out=out, stop_time=0.1, workers=1, progress=False)
     index = read_index(out)
     assert len(index) == 2 and {r["status"] for r in index} == {"ok"}
-    assert [r["arm.tip_mass"] for r in index] == ["", "1.15"] and [r["strain_gauge.noise_std"] for r in index] == ["0.01", ""]
+    assert [r["arm.tip_mass"] for r in index] == ["", "1.15"] and [r["strain_gauge.noise_std"] for r in index] == [
+        "0.01",
+        "",
+    ]
 
 
 def test_two_sweeps_into_one_folder_do_not_race(tmp_path, project_fmus):
@@ -353,8 +424,21 @@ def test_two_sweeps_into_one_folder_do_not_race(tmp_path, project_fmus):
     out = tmp_path / "out"
     scratch = tmp_path / "tmp"
     scratch.mkdir()
-    proc = flexfmu("sweep", str(EXPERIMENT1), "--grid", "arm.tip_mass=1.15,1.69,2.93", "--seeds", "4",
-                   "--stop-time", "2", "--workers", "1", "--out", str(out), tmp=scratch)
+    proc = flexfmu(
+        "sweep",
+        str(EXPERIMENT1),
+        "--grid",
+        "arm.tip_mass=1.15,1.69,2.93",
+        "--seeds",
+        "4",
+        "--stop-time",
+        "2",
+        "--workers",
+        "1",
+        "--out",
+        str(out),
+        tmp=scratch,
+    )
     try:
         wait_for(lambda: (out / "index.csv").exists())
         with pytest.raises(InputError, match="another sweep is writing into this folder"):
@@ -371,8 +455,14 @@ def test_components_whose_steps_share_no_useful_step_are_refused(tmp_path, proje
     from flexfmu.master.errors import InputError
     from flexfmu.ssp import ssd_writer as ssd
 
-    path = ssd.write(tmp_path / "s.ssd", [ssd.component("a", project_fmus["Scenario"], "0.0166667"),
-                                          ssd.component("b", project_fmus["Scenario"], "0.002")], stop=1.0)
+    path = ssd.write(
+        tmp_path / "s.ssd",
+        [
+            ssd.component("a", project_fmus["Scenario"], "0.0166667"),
+            ssd.component("b", project_fmus["Scenario"], "0.002"),
+        ],
+        stop=1.0,
+    )
     with pytest.raises(InputError) as info:
         load_system(path)
     text = str(info.value)
@@ -419,8 +509,17 @@ def test_an_ssp_archive_exports_anew(tmp_path, project_fmus):
 
 def test_an_unwritable_plot_or_archive_after_the_checks_is_a_clear_error(tmp_path, project_fmus):
     """/sys passes the checks made before a run (it exists and is a folder) and refuses the write."""
-    code, _, err = _cli(tmp_path, "run", str(EXPERIMENT1), "--stop-time", "0.1", "--output", str(tmp_path / "r.csv"),
-                        "--plot", "/sys/x.png")
+    code, _, err = _cli(
+        tmp_path,
+        "run",
+        str(EXPERIMENT1),
+        "--stop-time",
+        "0.1",
+        "--output",
+        str(tmp_path / "r.csv"),
+        "--plot",
+        "/sys/x.png",
+    )
     assert code == 1 and "Traceback" not in err
     assert "/sys/x.png: cannot write the plot" in err and "keeps every row" in err
     assert len((tmp_path / "r.csv").read_text().splitlines()) == 52  # header and 51 rows, 0 .. 0.1 s
@@ -431,7 +530,18 @@ def test_an_unwritable_plot_or_archive_after_the_checks_is_a_clear_error(tmp_pat
 def test_a_damaged_sweep_index_names_the_file_and_the_fix(tmp_path, project_fmus):
     (tmp_path / "out").mkdir()
     (tmp_path / "out" / "index.csv").write_bytes(b"\x00\xff garbage, not an index\nmore garbage\n")
-    code, _, err = _cli(tmp_path, "sweep", str(EXPERIMENT1), "--grid", "arm.tip_mass=1.15", "--stop-time", "0.05",
-                        "--out", str(tmp_path / "out"), "--workers", "1")
+    code, _, err = _cli(
+        tmp_path,
+        "sweep",
+        str(EXPERIMENT1),
+        "--grid",
+        "arm.tip_mass=1.15",
+        "--stop-time",
+        "0.05",
+        "--out",
+        str(tmp_path / "out"),
+        "--workers",
+        "1",
+    )
     assert code == 2 and "Traceback" not in err and "error: run" not in err
     assert "index.csv" in err and "Fix: delete it (the sweep then runs its runs again)" in err

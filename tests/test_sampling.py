@@ -1,6 +1,7 @@
 """Sampled FMUs at any communication step: a step shorter than the sample period changes nothing
 until it reaches a sample instant, a longer one runs each sample it spans with the inputs held (and
 warns once), and a step equal to the period gives what it always gave."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -25,8 +26,8 @@ def test_the_instants_a_step_contains():
     assert clock.due(0.0, 0.1) == [0.0]
     assert clock.due(0.0, 0.05) == [0.0]
     clock.next = 1
-    assert clock.due(0.05, 0.04) == []          # short of the next instant
-    assert clock.due(0.05, 0.05) == []          # ends on it: it runs in the next step
+    assert clock.due(0.05, 0.04) == []  # short of the next instant
+    assert clock.due(0.05, 0.05) == []  # ends on it: it runs in the next step
     assert clock.due(0.1 + 1e-12, 0.3) == pytest.approx([0.1, 0.2, 0.3])
     assert clock.due(0.1 + 1e-12, 0.3)[0] == 0.1 + 1e-12  # the importer's own time at an instant
     assert clock.at_next(0.1 - 1e-9) and not clock.at_next(0.1 - 1e-6)
@@ -35,12 +36,20 @@ def test_the_instants_a_step_contains():
 
 
 def test_every_model_with_a_sample_time_is_sampled():
-    assert set(SAMPLED) == {"LqgController", "EspritIdentifier", "Supervisor", "FilterBankSupervisor",
-                            "AlgebraicMassIdentifier", "LeastSquaresMassIdentifier", "TipController"}
+    assert set(SAMPLED) == {
+        "LqgController",
+        "EspritIdentifier",
+        "Supervisor",
+        "FilterBankSupervisor",
+        "AlgebraicMassIdentifier",
+        "LeastSquaresMassIdentifier",
+        "TipController",
+    }
 
 
-def _run(fmu: Path, name: str, step: float, period: float, samples: int, hold_every: int = 1,
-         logger=None) -> tuple[list[float], list[list[float]], list]:
+def _run(
+    fmu: Path, name: str, step: float, period: float, samples: int, hold_every: int = 1, logger=None
+) -> tuple[list[float], list[list[float]], list]:
     """Step `fmu` from 0 with `step` over `samples` sample periods. At each step start t the inputs
     are set from t (Real inputs sin(7 t), Integer inputs the index of the sample instant, Boolean
     true), rounded down to a multiple of `hold_every` periods, then the Real outputs are read and
@@ -91,8 +100,14 @@ def test_a_sampled_fmu_takes_steps_finer_and_coarser_than_its_period(project_fmu
     # two periods: the inputs of every second instant held over two samples, as the step holds them
     log: list[tuple[int, str]] = []
     _, held = _run(fmu, name, period, period, samples, hold_every=2)
-    _, coarse = _run(fmu, name, 2 * period, period, samples,
-                     logger=lambda env, inst, status, cat, msg: log.append((status, msg.decode())))
+    _, coarse = _run(
+        fmu,
+        name,
+        2 * period,
+        period,
+        samples,
+        logger=lambda env, inst, status, cat, msg: log.append((status, msg.decode())),
+    )
     np.testing.assert_allclose(coarse, held[::2], rtol=1e-13, atol=0)
     warnings = [m for s, m in log if "spans 2 samples" in m]
     assert len(warnings) == 1 and "inputs held" in warnings[0] and log[0][0] == 1  # fmi2Warning, once
@@ -114,8 +129,14 @@ def test_the_adaptive_drop_adapts_at_the_same_instant_when_everything_steps_at_1
     fine = Fraction(1, 300)
 
     def stepped(names) -> object:
-        return execute(dataclasses.replace(desc, components={
-            n: dataclasses.replace(s, step=fine) if n in names else s for n, s in desc.components.items()}))
+        return execute(
+            dataclasses.replace(
+                desc,
+                components={
+                    n: dataclasses.replace(s, step=fine) if n in names else s for n, s in desc.components.items()
+                },
+            )
+        )
 
     def adapted(r) -> tuple[float, float]:
         i = int(np.argmax(r["supervisor.adapted"] > 0))

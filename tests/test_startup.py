@@ -2,6 +2,7 @@
 importing python-control or scipy.signal to compute it again, it runs bytecode compiled by the build,
 and it computes afresh, with the same result, whatever the build did not store. Each case runs in a
 fresh Python process, as a tool that loads the FMU would: imports are process-wide."""
+
 from __future__ import annotations
 
 import json
@@ -53,16 +54,37 @@ print(json.dumps({"rows": rows, "heavy": heavy}))
 """
 
 # inputs that exercise each model: measurements that move, a design switch, identifier signals
-CONTROLLER_INPUTS = [{"payload_position_measured": 0.01 * k, "hub_rate_measured": -0.02 * k, "reference": 0.1,
-                      "design_length": 0.0 if k < 5 else 0.06} for k in range(10)]
-IDENTIFIER_INPUTS = [{"motor_angle": 0.3 + 0.01 * k * k, "coupling_torque": 2.0 + 0.1 * k}
-                     for k in range(80)]  # least squares estimates from its 41st sample on (±20)
-SUPERVISOR_INPUTS = [{"detected": True, "critical_frequency": 2.0, "critical_damping": 0.01,
-                      "critical_amplitude": 0.01, "updates": k + 1} for k in range(8)]
+CONTROLLER_INPUTS = [
+    {
+        "payload_position_measured": 0.01 * k,
+        "hub_rate_measured": -0.02 * k,
+        "reference": 0.1,
+        "design_length": 0.0 if k < 5 else 0.06,
+    }
+    for k in range(10)
+]
+IDENTIFIER_INPUTS = [
+    {"motor_angle": 0.3 + 0.01 * k * k, "coupling_torque": 2.0 + 0.1 * k} for k in range(80)
+]  # least squares estimates from its 41st sample on (±20)
+SUPERVISOR_INPUTS = [
+    {
+        "detected": True,
+        "critical_frequency": 2.0,
+        "critical_damping": 0.01,
+        "critical_amplitude": 0.01,
+        "updates": k + 1,
+    }
+    for k in range(8)
+]
 # a swing from the start (the pendulum free), decided on at the 78th sample (1.3 s)
-SWING_INPUTS = [{"payload_position_measured": 0.005 * math.sin(4 * math.pi * k / 60),
-                 "payload_orientation_measured": 0.01 * math.sin(4 * math.pi * k / 60 + 1),
-                 "hub_rate_measured": 0.05 * math.cos(4 * math.pi * k / 60)} for k in range(85)]
+SWING_INPUTS = [
+    {
+        "payload_position_measured": 0.005 * math.sin(4 * math.pi * k / 60),
+        "payload_orientation_measured": 0.01 * math.sin(4 * math.pi * k / 60 + 1),
+        "hub_rate_measured": 0.05 * math.cos(4 * math.pi * k / 60),
+    }
+    for k in range(85)
+]
 CASES = {  # FMU: (settings, inputs, step, what the stored values spare it)
     # its filters' models: the arm's modes and the matrix exponentials (and the swing calibration's runs)
     "FilterBankSupervisor": ({}, SWING_INPUTS, 1 / 60, "scipy.linalg"),
@@ -73,8 +95,12 @@ CASES = {  # FMU: (settings, inputs, step, what the stored values spare it)
 
 
 def drive(folder: Path, settings: dict, inputs: list[dict], step: float) -> dict:
-    done = subprocess.run([sys.executable, "-c", DRIVER, str(folder), json.dumps(settings), json.dumps(inputs),
-                           repr(step)], capture_output=True, text=True, timeout=300)
+    done = subprocess.run(
+        [sys.executable, "-c", DRIVER, str(folder), json.dumps(settings), json.dumps(inputs), repr(step)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert done.returncode == 0, done.stderr[-3000:]
     return json.loads(done.stdout.splitlines()[-1])
 
@@ -147,7 +173,10 @@ def test_every_python_file_an_fmu_carries_is_byte_compiled_and_edits_still_count
     assert sorted(p.name for p in folder.rglob("*.pyc")) == before  # nothing compiled at run time
     # an edited source replaces its bytecode: the check is by the source's hash, not its date
     model = next(folder.glob("resources/flexfmu_*/models/sensor.py"))
-    model.write_text(model.read_text().replace("y = self.gain * u + self.offset + noise",
-                                               "y = self.gain * u + self.offset + noise + 1.0"))
+    model.write_text(
+        model.read_text().replace(
+            "y = self.gain * u + self.offset + noise", "y = self.gain * u + self.offset + noise + 1.0"
+        )
+    )
     edited = drive(folder, settings, [{}] * 3, 0.01)
     assert [row[0] for row in edited["rows"]] == [row[0] + 1.0 for row in plain["rows"]]

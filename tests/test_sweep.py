@@ -1,4 +1,5 @@
 """Sweeps: grid by seeds on local workers and on a Dask LocalCluster, resumable, failures kept."""
+
 from __future__ import annotations
 
 import csv
@@ -13,13 +14,17 @@ from flexfmu.master.errors import InputError
 from flexfmu.ssp import ssd_writer as ssd
 from flexfmu.sweeps import SignalMetric, parse_metric, read_index
 
-METRICS = {"max_vision": SignalMetric("max", "vision.measured_value"),
-           "final_ramp": SignalMetric("final", "ramp.signal_1")}
+METRICS = {
+    "max_vision": SignalMetric("max", "vision.measured_value"),
+    "final_ramp": SignalMetric("final", "ramp.signal_1"),
+}
 
 
 def system(tmp_path: Path, fmus: dict, test_fmus: dict | None = None) -> Path:
-    comps = [ssd.component("ramp", fmus["Scenario"], "0.01", table="0 0; 1 1", interpolation="linear"),
-             ssd.component("vision", fmus["Sensor"], "0.01", delay=0.0)]
+    comps = [
+        ssd.component("ramp", fmus["Scenario"], "0.01", table="0 0; 1 1", interpolation="linear"),
+        ssd.component("vision", fmus["Sensor"], "0.01", delay=0.0),
+    ]
     conns = ["ramp.signal_1->vision.true_value"]
     if test_fmus:
         comps.append(ssd.component("faulty", test_fmus["Faulty"], "0.01"))
@@ -29,8 +34,15 @@ def system(tmp_path: Path, fmus: dict, test_fmus: dict | None = None) -> Path:
 
 def test_local_sweep_runs_the_grid_by_seeds_and_stores_every_run(tmp_path, project_fmus):
     out = tmp_path / "out"
-    r = sweep(system(tmp_path, project_fmus), {"vision.gain": [1.0, 2.0], "vision.noise_std": [0.0, 0.01]}, 3,
-              out=out, metrics=METRICS, workers=2, progress=False)
+    r = sweep(
+        system(tmp_path, project_fmus),
+        {"vision.gain": [1.0, 2.0], "vision.noise_std": [0.0, 0.01]},
+        3,
+        out=out,
+        metrics=METRICS,
+        workers=2,
+        progress=False,
+    )
     assert len(r.rows) == 12 and r.ran == 12 and not r.failed
     index = read_index(out)
     assert [row["vision.gain"] for row in index] == ["1.0"] * 6 + ["2.0"] * 6
@@ -58,8 +70,9 @@ def test_a_grid_of_points_varies_parameters_together(tmp_path, project_fmus):
     for row in index:
         top = np.load(out / "runs" / f"{row['run']}.npz")["signal:vision.measured_value"].max()
         assert top == pytest.approx(float(row["vision.gain"]) * 0.5 + float(row["vision.offset"]))
-    again = sweep(path, {"vision.gain": [2.0], "vision.offset": [0.5]}, 2, out=out, metrics=METRICS, workers=1,
-                  progress=False)
+    again = sweep(
+        path, {"vision.gain": [2.0], "vision.offset": [0.5]}, 2, out=out, metrics=METRICS, workers=1, progress=False
+    )
     assert (again.ran, again.skipped) == (0, 2)
 
 
@@ -78,8 +91,15 @@ def test_a_metric_added_since_is_computed_not_left_nan(tmp_path, project_fmus):
     """The same sweep again with one more metric: its runs are redone for it (they were reported with
     NaN for it before); with the same metrics a third time, all are reused."""
     path, out = system(tmp_path, project_fmus), tmp_path / "out"
-    sweep(path, {"vision.gain": [1.0, 2.0]}, 1, out=out, metrics={"max_vision": METRICS["max_vision"]}, workers=1,
-          progress=False)
+    sweep(
+        path,
+        {"vision.gain": [1.0, 2.0]},
+        1,
+        out=out,
+        metrics={"max_vision": METRICS["max_vision"]},
+        workers=1,
+        progress=False,
+    )
     again = sweep(path, {"vision.gain": [1.0, 2.0]}, 1, out=out, metrics=METRICS, workers=1, progress=False)
     assert (again.ran, again.skipped) == (2, 0)
     assert [r["metrics"]["final_ramp"] for r in again.rows] == [pytest.approx(0.5)] * 2
@@ -135,10 +155,12 @@ def test_dask_local_cluster_gives_the_same_index_as_local_workers(tmp_path, proj
     path = system(tmp_path, project_fmus)
     grid = {"vision.noise_std": [0.0, 0.01]}
     local = sweep(path, grid, 2, out=tmp_path / "local", metrics=METRICS, workers=2, progress=False)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address=None) as cluster:
-        remote = sweep(path, grid, 2, out=tmp_path / "dask", metrics=METRICS, scheduler=cluster.scheduler_address,
-                       progress=False)
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as cluster:
+        remote = sweep(
+            path, grid, 2, out=tmp_path / "dask", metrics=METRICS, scheduler=cluster.scheduler_address, progress=False
+        )
     assert remote.ran == local.ran == 4
     with open(tmp_path / "local" / "index.csv") as a, open(tmp_path / "dask" / "index.csv") as b:
         assert list(csv.reader(a)) == list(csv.reader(b))

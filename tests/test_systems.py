@@ -1,5 +1,6 @@
 """Every system configuration in systems/ validates (its SSP connectors declared, as other SSP tools
 need them), exports as an .ssp that fmpy's SSP reader accepts, and runs a short horizon."""
+
 from __future__ import annotations
 
 from pathlib import Path

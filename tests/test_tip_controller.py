@@ -1,4 +1,5 @@
 """The tip controller of paper B's arm (issue 16): its design, its closed loop, its adaptation."""
+
 from __future__ import annotations
 
 import math
@@ -24,7 +25,7 @@ def test_the_link_mode_is_placed_at_the_designed_damping_and_frequency(mass):
     link = s[np.argmin(np.abs(s - wn * complex(-0.7, math.sqrt(1 - 0.49))))]
     assert -link.real / abs(link) == pytest.approx(0.7, abs=1e-6)
     assert abs(link) == pytest.approx(wn, rel=1e-6)
-    assert d.link_hz == pytest.approx(math.sqrt(2498.2 / (mass * 1.045 ** 2)) / (2 * math.pi), rel=0.02)
+    assert d.link_hz == pytest.approx(math.sqrt(2498.2 / (mass * 1.045**2)) / (2 * math.pi), rel=0.02)
     assert np.all(np.abs(d.observer_poles) < 1)
     # behind the servo alone the link mode is lightly damped (ζ 0.01-0.07 from 2.93 to 1.15 kg): the controller damps it
     open_loop = z_to_s(np.linalg.eigvals(d.Ad))
@@ -82,12 +83,24 @@ def test_the_controller_tracks_the_tip_and_damps_the_link_where_the_servo_alone_
 
 
 def test_the_controller_adapts_to_the_grasped_mass_without_a_torque_jump():
-    outputs = ["controller.motor_command", "controller.redesigns", "controller.design_mass", "motor.drive_torque",
-               "algebraic.mass_estimate", "algebraic.converged", "arm.tip_angle", "trajectory.angle_command"]
+    outputs = [
+        "controller.motor_command",
+        "controller.redesigns",
+        "controller.design_mass",
+        "motor.drive_torque",
+        "algebraic.mass_estimate",
+        "algebraic.converged",
+        "arm.tip_angle",
+        "trajectory.angle_command",
+    ]
     steps = {}
     for blend in (0.1, 0.0):
-        r = run_system(SYSTEMS / "adaptive_pick_and_place.ssd", seed=0, parameters={"controller.blend_time": blend},
-                       outputs=outputs)
+        r = run_system(
+            SYSTEMS / "adaptive_pick_and_place.ssd",
+            seed=0,
+            parameters={"controller.blend_time": blend},
+            outputs=outputs,
+        )
         t = r.time
         assert np.all(r["controller.design_mass"][t < 0.5] == pytest.approx(1.15))  # before the grasp
         switch = t[np.argmax(r["controller.redesigns"] > 0)]

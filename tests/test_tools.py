@@ -3,6 +3,7 @@ nothing but --stopTime and --stepSize, fmucontainer's command line with its defa
 SSP loader from a Python script. Each must compute the system our master computes with the same
 coupling: these tools all couple as `algorithm="jacobi"` does (every output read, then every input
 set, then every component stepped)."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -35,8 +36,10 @@ ADAPTIVE_DROP = PROJECT / "systems" / "paper_a" / "adaptive_drop.ssd"
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory, project_fmus) -> dict[str, Path]:
     out = tmp_path_factory.mktemp("exports")
-    return {"experiment1": export_ssp(EXPERIMENT1, out / "experiment1.ssp"),
-            "adaptive_drop": export_ssp(ADAPTIVE_DROP, out / "adaptive_drop.ssp")}
+    return {
+        "experiment1": export_ssp(EXPERIMENT1, out / "experiment1.ssp"),
+        "adaptive_drop": export_ssp(ADAPTIVE_DROP, out / "adaptive_drop.ssp"),
+    }
 
 
 def _jacobi(system: Path, stop: float, step: Fraction | None = None):
@@ -44,8 +47,9 @@ def _jacobi(system: Path, stop: float, step: Fraction | None = None):
     when one is given (as a tool with one step size runs it)."""
     desc = dataclasses.replace(load_system(system, stop_time=stop), algorithm="jacobi")
     if step is not None:
-        desc = dataclasses.replace(desc, base_step=step, components={
-            n: dataclasses.replace(s, step=step) for n, s in desc.components.items()})
+        desc = dataclasses.replace(
+            desc, base_step=step, components={n: dataclasses.replace(s, step=step) for n, s in desc.components.items()}
+        )
     return desc, execute(desc)
 
 
@@ -90,8 +94,13 @@ def _ecos_csv(path: Path) -> dict[str, np.ndarray]:
 def _run_ecos(ecos: Path, ssp: Path, folder: Path, stop: float, step: float) -> dict[str, np.ndarray]:
     folder.mkdir(parents=True, exist_ok=True)
     shutil.copy(ssp, folder / ssp.name)
-    done = subprocess.run([str(ecos), "simulate", "--path", ssp.name, "--stopTime", repr(stop),
-                           "--stepSize", repr(step)], cwd=folder, capture_output=True, text=True, timeout=300)
+    done = subprocess.run(
+        [str(ecos), "simulate", "--path", ssp.name, "--stopTime", repr(stop), "--stepSize", repr(step)],
+        cwd=folder,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     return _ecos_csv(folder / ssp.with_suffix(".csv").name)
 
@@ -114,8 +123,9 @@ def test_ecos_runs_experiment1_as_our_master(ecos, exported, tmp_path):
         for output, depends in spec.info.output_dependencies.items():
             name = f"{cname}.{output}"
             if depends == () and name in ours.signals and spec.info.variables[output].type == "Real":
-                np.testing.assert_allclose(theirs[name], np.asarray(ours[name])[rows], rtol=0, atol=1.0001e-6,
-                                           err_msg=name)
+                np.testing.assert_allclose(
+                    theirs[name], np.asarray(ours[name])[rows], rtol=0, atol=1.0001e-6, err_msg=name
+                )
                 compared += 1
     assert compared >= 6  # trajectory, motor (angle, rate, torque), arm (tip angle, rate)
     converged = theirs["algebraic.converged"] > 0
@@ -142,7 +152,8 @@ def test_ecos_runs_the_adaptive_drop_as_our_master(ecos, exported, tmp_path, per
     ours_at = adapted(ours.time, np.asarray(ours["supervisor.adapted"]))
     assert abs(theirs_at - ours_at) <= 1 / 60 + 1e-9 and 3.9 < ours_at < 4.5
     assert theirs["supervisor.pendulum_length_estimate"][-1] == pytest.approx(
-        ours["supervisor.pendulum_length_estimate"][-1], rel=1e-4)
+        ours["supervisor.pendulum_length_estimate"][-1], rel=1e-4
+    )
 
 
 # -- fmucontainer's command line -------------------------------------------------------------------------
@@ -151,8 +162,9 @@ def _fmucontainer(export: Path, folder: Path, step: float) -> Path:
     ssp = folder / export.name
     shutil.copy(export, ssp)
     exe = Path(sys.executable).parent / "fmucontainer"
-    done = subprocess.run([str(exe), "-container", f"{ssp.name}:{step!r}"], cwd=folder, capture_output=True,
-                          text=True, timeout=300)
+    done = subprocess.run(
+        [str(exe), "-container", f"{ssp.name}:{step!r}"], cwd=folder, capture_output=True, text=True, timeout=300
+    )
     assert done.returncode == 0, done.stdout + done.stderr
     return ssp.with_suffix(".fmu")
 
@@ -163,9 +175,12 @@ def test_fmucontainer_command_line_container_runs_our_bound_values(exported, tmp
     strain-gauge noise and encoder: the signals it links agree with our Jacobi run to 1e-9."""
     container = _fmucontainer(exported["experiment1"], tmp_path, 0.002)
     # fmucontainer names an FMU by its file name; the export's copy of a component's FMU is MODEL_COMPONENT.fmu
-    pairs = {"motorservo.motor_angle": "motor.motor_angle", "gravityarm_arm.coupling_torque": "arm.coupling_torque",
-             "sensor_strain_gauge.measured_value": "strain_gauge.measured_value",
-             "incrementalencoder_encoder.measured_angle": "encoder.measured_angle"}
+    pairs = {
+        "motorservo.motor_angle": "motor.motor_angle",
+        "gravityarm_arm.coupling_torque": "arm.coupling_torque",
+        "sensor_strain_gauge.measured_value": "strain_gauge.measured_value",
+        "incrementalencoder_encoder.measured_angle": "encoder.measured_angle",
+    }
     theirs = fmpy.simulate_fmu(str(container), stop_time=2.0, output_interval=0.002, output=list(pairs))
     _, ours = _jacobi(exported["experiment1"], 2.0)
     np.testing.assert_allclose(theirs["time"], ours.time, atol=1e-12)
@@ -203,15 +218,19 @@ def test_libcosim_runs_experiment1_and_its_process_exits(exported, tmp_path):
     with zipfile.ZipFile(exported["experiment1"]) as z:
         z.extractall(folder)
     started = time.monotonic()
-    done = subprocess.run([sys.executable, "-c", LIBCOSIM, str(folder)], capture_output=True, text=True,
-                          timeout=120)
+    done = subprocess.run([sys.executable, "-c", LIBCOSIM, str(folder)], capture_output=True, text=True, timeout=120)
     took = time.monotonic() - started
     assert done.returncode == 0, done.stderr[-3000:]
     last = json.loads(done.stdout.splitlines()[-1])
     _, ours = _jacobi(exported["experiment1"], 2.0)
     assert last["strain_gauge.noise_std"] == 0.05 and last["arm.tip_mass"] == 1.69
-    for name in ("motor.motor_angle", "arm.tip_angle", "arm.coupling_torque", "algebraic.mass_estimate",
-                 "filtered_least_squares.mass_estimate"):
+    for name in (
+        "motor.motor_angle",
+        "arm.tip_angle",
+        "arm.coupling_torque",
+        "algebraic.mass_estimate",
+        "filtered_least_squares.mass_estimate",
+    ):
         assert last[name] == pytest.approx(ours[name][-1], rel=1e-9, abs=1e-12), name
     assert took < 60, f"the libcosim script took {took:.1f} s"
 
@@ -221,14 +240,18 @@ def test_a_copys_start_values_and_guid_are_its_own(project_fmus, tmp_path):
 
     from flexfmu.ssp import start_values
 
-    copy = start_values.write_copy(project_fmus["Sensor"], {"noise_std": 0.05, "seed": 7, "sample_period": 1 / 60},
-                                   tmp_path / "Sensor_strain_gauge.fmu")
+    copy = start_values.write_copy(
+        project_fmus["Sensor"],
+        {"noise_std": 0.05, "seed": 7, "sample_period": 1 / 60},
+        tmp_path / "Sensor_strain_gauge.fmu",
+    )
     original, ours = (read_model_description(str(f)) for f in (project_fmus["Sensor"], copy))
     starts = {v.name: v.start for v in ours.modelVariables}
     assert (starts["noise_std"], starts["seed"], starts["sample_period"]) == ("0.05", "7", "0.016666666666666666")
     assert ours.guid != original.guid
-    again = start_values.write_copy(project_fmus["Sensor"], {"noise_std": 0.05, "seed": 7, "sample_period": 1 / 60},
-                                    tmp_path / "again.fmu")
+    again = start_values.write_copy(
+        project_fmus["Sensor"], {"noise_std": 0.05, "seed": 7, "sample_period": 1 / 60}, tmp_path / "again.fmu"
+    )
     assert read_model_description(str(again)).guid == ours.guid  # derived, not random
     result = fmpy.simulate_fmu(str(copy), stop_time=1.0, output_interval=1 / 60, start_values={"true_value": 1.0})
     assert 0.03 < np.std(result["measured_value"]) < 0.07  # it starts from the copy's noise, not from none
@@ -239,8 +262,9 @@ def test_fmucontainer_command_line_container_runs_the_adaptive_drop(exported, tm
     defaults: the supervisor's length, which the container links to the controller, is scheduled at
     our Jacobi run's instant and value."""
     container = _fmucontainer(exported["adaptive_drop"], tmp_path, 1 / 60)
-    theirs = fmpy.simulate_fmu(str(container), stop_time=5.0, output_interval=1 / 60,
-                               output=["supervisor.pendulum_length_estimate"])
+    theirs = fmpy.simulate_fmu(
+        str(container), stop_time=5.0, output_interval=1 / 60, output=["supervisor.pendulum_length_estimate"]
+    )
     _, ours = _jacobi(exported["adaptive_drop"], 5.0, Fraction(1, 60))
     length = np.asarray(theirs["supervisor.pendulum_length_estimate"])
     ours_length = np.asarray(ours["supervisor.pendulum_length_estimate"])

@@ -1,5 +1,6 @@
 """README's "Write your own component", followed literally: its files written as they stand there,
 its commands run in a shell, in an empty folder."""
+
 from __future__ import annotations
 
 import os
@@ -33,8 +34,14 @@ def test_the_write_your_own_component_walkthrough_runs_as_written(tmp_path):
             (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
             (tmp_path / name).write_text(text)
     env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}"}
-    done = subprocess.run(["bash", "-e", "-x", "-c", blocks["commands"]], cwd=tmp_path, env=env,
-                          capture_output=True, text=True, timeout=600)
+    done = subprocess.run(
+        ["bash", "-e", "-x", "-c", blocks["commands"]],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     assert "1 passed" in done.stdout and "lag.y: final 1.99" in done.stdout
     assert (tmp_path / "build" / "Lag.fmu").is_file() and (tmp_path / "lag.png").read_bytes()[:4] == b"\x89PNG"

@@ -1,5 +1,6 @@
 """The `flexfmu` command: one module a subcommand (its parser and its function), and `main`, which
 parses, dispatches and turns the project's errors into one line and an exit status."""
+
 from __future__ import annotations
 
 import argparse
@@ -17,10 +18,15 @@ INTERRUPTIBLE = ("run", "sweep", "report")  # stop cleanly on SIGINT, SIGTERM, S
 
 def make_parser() -> argparse.ArgumentParser:
     common = argparse.ArgumentParser(add_help=False)
-    common.add_argument("--log-level", default=argparse.SUPPRESS, choices=["debug", "info", "warning", "error"],
-                        help="what to log, FMU messages included (debug also turns FMU logging on)")
-    parser = argparse.ArgumentParser(prog="flexfmu", description="FMI co-simulation of flexible-link arms",
-                                     parents=[common])
+    common.add_argument(
+        "--log-level",
+        default=argparse.SUPPRESS,
+        choices=["debug", "info", "warning", "error"],
+        help="what to log, FMU messages included (debug also turns FMU logging on)",
+    )
+    parser = argparse.ArgumentParser(
+        prog="flexfmu", description="FMI co-simulation of flexible-link arms", parents=[common]
+    )
     parser.set_defaults(log_level="warning")
     sub = parser.add_subparsers(dest="command", required=True)
     for subcommand in SUBCOMMANDS:  # every subcommand takes --log-level too
@@ -43,8 +49,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     from ..packaging.builder import BuildError
 
     args = make_parser().parse_args(argv)
-    logging.basicConfig(level=getattr(logging, args.log_level.upper()), format="%(levelname)s %(message)s",
-                        force=True)  # to the stderr of now (main may be called more than once in a process)
+    logging.basicConfig(
+        level=getattr(logging, args.log_level.upper()), format="%(levelname)s %(message)s", force=True
+    )  # to the stderr of now (main may be called more than once in a process)
     try:
         if args.command in INTERRUPTIBLE:
             from ..master.interrupt import handling_signals

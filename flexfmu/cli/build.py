@@ -1,4 +1,5 @@
 """`flexfmu build`: the FMUs defined in fmus/ (or in definition files given), rebuilt when changed."""
+
 from __future__ import annotations
 
 import argparse
@@ -12,9 +13,12 @@ def add(sub: argparse._SubParsersAction, common: argparse.ArgumentParser) -> Non
     p.add_argument("names", nargs="*", help="FMU names or definition files (default: all)")
     p.add_argument("--out", type=Path, help="output directory (default: build/fmus, or build/portable_fmus)")
     p.add_argument("--force", action="store_true", help="rebuild even when up to date")
-    p.add_argument("--portable", action="store_true",
-                   help="FMUs that carry their Python and packages and run where none is installed "
-                        "(Linux x86_64; default --out build/portable_fmus)")
+    p.add_argument(
+        "--portable",
+        action="store_true",
+        help="FMUs that carry their Python and packages and run where none is installed "
+        "(Linux x86_64; default --out build/portable_fmus)",
+    )
     p.set_defaults(func=command)
 
 

@@ -1,4 +1,5 @@
 """What the subcommands share: exit codes, argument types and arguments, the progress bar."""
+
 from __future__ import annotations
 
 import argparse
@@ -57,14 +58,21 @@ def parse_sets(items: Sequence[str]) -> dict[str, str]:
     for item in items:
         key, eq, value = item.partition("=")
         if not eq or "." not in key:
-            raise InputError(Problem("command line", f"--set {item}", "not of the form COMPONENT.VARIABLE=VALUE",
-                                     "write e.g. --set arm.tip_mass=2.93"))
+            raise InputError(
+                Problem(
+                    "command line",
+                    f"--set {item}",
+                    "not of the form COMPONENT.VARIABLE=VALUE",
+                    "write e.g. --set arm.tip_mass=2.93",
+                )
+            )
         out[key.strip()] = value.strip()
     return out
 
 
 def whole_number(low: int, high: int, problem: str) -> Callable[[str], int]:
     """An argparse type: an integer from `low` to `high`, else `problem` (after the text given)."""
+
     def parse(text: str) -> int:
         try:
             number = int(text)
@@ -73,6 +81,7 @@ def whole_number(low: int, high: int, problem: str) -> Callable[[str], int]:
         if not low <= number <= high:
             raise argparse.ArgumentTypeError(f"{text!r}{problem}")
         return number
+
     return parse
 
 
@@ -91,9 +100,13 @@ def step(text: str) -> Fraction:
 
 
 def step_argument(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--step", type=step, metavar="H",
-                   help="communication step (s, e.g. 0.002 or 1/300) of every component that no fx:Stepping, "
-                        "defaultStep or FMU DefaultExperiment stepSize gives one")
+    p.add_argument(
+        "--step",
+        type=step,
+        metavar="H",
+        help="communication step (s, e.g. 0.002 or 1/300) of every component that no fx:Stepping, "
+        "defaultStep or FMU DefaultExperiment stepSize gives one",
+    )
 
 
 def system_arguments(p: argparse.ArgumentParser) -> None:
@@ -101,11 +114,19 @@ def system_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("system", help="system description: an .ssd file or an .ssp archive")
     step_argument(p)
     p.add_argument("--stop-time", type=float, help="stop time (s), overriding the DefaultExperiment")
-    p.add_argument("--set", action="append", default=[], metavar="COMPONENT.VARIABLE=VALUE",
-                   help="set a parameter or an unconnected input (repeatable)")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="COMPONENT.VARIABLE=VALUE",
+        help="set a parameter or an unconnected input (repeatable)",
+    )
     p.add_argument("--seed", type=int, help="derive a distinct, reproducible seed for every component with a seed")
-    p.add_argument("--force", action="store_true",
-                   help="run a system of more than 1e9 base steps (refused otherwise, as a likely mistake)")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="run a system of more than 1e9 base steps (refused otherwise, as a likely mistake)",
+    )
 
 
 def load(args: argparse.Namespace) -> Any:
@@ -113,5 +134,11 @@ def load(args: argparse.Namespace) -> Any:
     from ..api import load_system
     from ..ssp import MAX_TICKS
 
-    return load_system(args.system, stop_time=args.stop_time, parameters=parse_sets(args.set), seed=args.seed,
-                       max_ticks=None if args.force else MAX_TICKS, step=args.step)
+    return load_system(
+        args.system,
+        stop_time=args.stop_time,
+        parameters=parse_sets(args.set),
+        seed=args.seed,
+        max_ticks=None if args.force else MAX_TICKS,
+        step=args.step,
+    )

@@ -1,4 +1,5 @@
 """`flexfmu export SYSTEM --ssp OUT.ssp | --fmu OUT.fmu`: a system for other tools."""
+
 from __future__ import annotations
 
 import argparse
@@ -13,14 +14,28 @@ def add(sub: argparse._SubParsersAction, common: argparse.ArgumentParser) -> Non
     step_argument(p)
     target = p.add_mutually_exclusive_group(required=True)
     target.add_argument("--ssp", type=Path, help="write an SSP 1.0 archive with its FMUs and parameter sets")
-    target.add_argument("--fmu", type=Path, help="write the whole system as one FMI 2.0 co-simulation FMU "
-                        "(single-rate systems; fmpy's container_fmu)")
-    p.add_argument("--output", action="append", metavar="C.V",
-                   help="with --fmu: an output of the exported FMU (repeat; default every Real output)")
-    p.add_argument("--input", action="append", metavar="C.V",
-                   help="with --fmu: an unconnected input of a component, exposed as an input (repeat)")
-    p.add_argument("--portable", action="store_true",
-                   help="put portable builds of this project's FMUs in the export (flexfmu build --portable)")
+    target.add_argument(
+        "--fmu",
+        type=Path,
+        help="write the whole system as one FMI 2.0 co-simulation FMU (single-rate systems; fmpy's container_fmu)",
+    )
+    p.add_argument(
+        "--output",
+        action="append",
+        metavar="C.V",
+        help="with --fmu: an output of the exported FMU (repeat; default every Real output)",
+    )
+    p.add_argument(
+        "--input",
+        action="append",
+        metavar="C.V",
+        help="with --fmu: an unconnected input of a component, exposed as an input (repeat)",
+    )
+    p.add_argument(
+        "--portable",
+        action="store_true",
+        help="put portable builds of this project's FMUs in the export (flexfmu build --portable)",
+    )
     p.set_defaults(func=command)
 
 
@@ -29,8 +44,12 @@ def command(args: argparse.Namespace) -> int:
     from ..master import outputs
     from ..packaging.builder import portable_counterpart
 
-    outputs.output_file(args.ssp or args.fmu, "--ssp" if args.ssp else "--fmu", [args.system],
-                        "system.ssp" if args.ssp else "system.fmu")
+    outputs.output_file(
+        args.ssp or args.fmu,
+        "--ssp" if args.ssp else "--fmu",
+        [args.system],
+        "system.ssp" if args.ssp else "system.fmu",
+    )
     build_missing(args.system)
     fmu_for = portable_counterpart if args.portable else None
     if args.ssp:
@@ -40,5 +59,7 @@ def command(args: argparse.Namespace) -> int:
     else:
         from ..ssp.container_export import export_fmu
 
-        print(f"wrote {export_fmu(args.system, args.fmu, args.output or None, args.input or (), fmu_for=fmu_for, step=args.step)}")
+        print(
+            f"wrote {export_fmu(args.system, args.fmu, args.output or None, args.input or (), fmu_for=fmu_for, step=args.step)}"
+        )
     return EXIT_OK

@@ -1,4 +1,5 @@
 """`flexfmu info FMU`: an FMU's variables, with units and output dependencies."""
+
 from __future__ import annotations
 
 import argparse
@@ -22,13 +23,25 @@ def command(args: argparse.Namespace) -> int:
 
     path = Path(args.fmu)
     if not path.is_file():
-        raise InputError(Problem(str(path), "file", "is a directory" if path.is_dir() else "no such file",
-                                 "give the path of an .fmu file"))
+        raise InputError(
+            Problem(
+                str(path),
+                "file",
+                "is a directory" if path.is_dir() else "no such file",
+                "give the path of an .fmu file",
+            )
+        )
     try:
         info = FmuInfo.read(path)
     except (zipfile.BadZipFile, KeyError, ValueError, OSError, XMLSyntaxError) as e:
-        raise InputError(Problem(str(path), "file", f"is not an FMI 2.0 co-simulation FMU ({e})",
-                                 "give an .fmu archive of FMI 2.0 co-simulation")) from None
+        raise InputError(
+            Problem(
+                str(path),
+                "file",
+                f"is not an FMI 2.0 co-simulation FMU ({e})",
+                "give an .fmu archive of FMI 2.0 co-simulation",
+            )
+        ) from None
     print(f"{info.path}: {info.model_identifier} (FMI 2.0 co-simulation, guid {info.guid})")
     rows = [("name", "causality", "variability", "type", "start", "unit", "depends on", "description")]
     for v in info.variables.values():

@@ -1,4 +1,5 @@
 """`flexfmu report PAPER --out DIR`: a paper's tables and figures rebuilt from co-simulation."""
+
 from __future__ import annotations
 
 import argparse
@@ -38,11 +39,18 @@ def _paper_b(args: argparse.Namespace) -> Path | None:
     levels = tuple(args.levels.split(",")) if args.levels else tuple(NOISE_LEVELS)
     unknown = [lv for lv in levels if lv not in NOISE_LEVELS]
     if unknown:
-        print(f"error: unknown noise level {', '.join(unknown)}; give some of {', '.join(NOISE_LEVELS)}",
-              file=sys.stderr)
+        print(
+            f"error: unknown noise level {', '.join(unknown)}; give some of {', '.join(NOISE_LEVELS)}", file=sys.stderr
+        )
         return None
-    return report(args.out, seeds=args.seeds or 20, workers=args.workers, levels=levels, horizon=args.horizon,
-                  cutoff_seeds=args.cutoff_seeds)
+    return report(
+        args.out,
+        seeds=args.seeds or 20,
+        workers=args.workers,
+        levels=levels,
+        horizon=args.horizon,
+        cutoff_seeds=args.cutoff_seeds,
+    )
 
 
 def _paper_a_adaptive(args: argparse.Namespace) -> Path:

@@ -1,4 +1,5 @@
 """`flexfmu run SYSTEM`: run a system, write its CSV and plot, and print a summary."""
+
 from __future__ import annotations
 
 import argparse
@@ -15,15 +16,35 @@ def add(sub: argparse._SubParsersAction, common: argparse.ArgumentParser) -> Non
     p = sub.add_parser("run", parents=[common], help="run a system")
     system_arguments(p)
     p.add_argument("--output", type=Path, help="CSV file of the recorded signals")
-    p.add_argument("--plot", type=Path, help="PNG plot of the --signal list, else of the system's fx:Plot signals, "
-                   "else of every recorded signal but counts; one quantity per axis")
+    p.add_argument(
+        "--plot",
+        type=Path,
+        help="PNG plot of the --signal list, else of the system's fx:Plot signals, "
+        "else of every recorded signal but counts; one quantity per axis",
+    )
     p.add_argument("--degrees", action="store_true", help="plot angles (rad, rad/s) in degrees")
-    p.add_argument("--signal", action="append", default=[], metavar="COMPONENT.VARIABLE",
-                   help="record (and plot) only these outputs (repeatable)")
-    p.add_argument("--realtime", type=float, nargs="?", const=1.0, metavar="FACTOR",
-                   help="pace simulated time to wall time (FACTOR times as fast; default 1) and report overruns")
-    p.add_argument("--settle", action="append", default=[], metavar="COMPONENT.VARIABLE=BOUND",
-                   help="report from when |signal| stays within BOUND (repeatable)")
+    p.add_argument(
+        "--signal",
+        action="append",
+        default=[],
+        metavar="COMPONENT.VARIABLE",
+        help="record (and plot) only these outputs (repeatable)",
+    )
+    p.add_argument(
+        "--realtime",
+        type=float,
+        nargs="?",
+        const=1.0,
+        metavar="FACTOR",
+        help="pace simulated time to wall time (FACTOR times as fast; default 1) and report overruns",
+    )
+    p.add_argument(
+        "--settle",
+        action="append",
+        default=[],
+        metavar="COMPONENT.VARIABLE=BOUND",
+        help="report from when |signal| stays within BOUND (repeatable)",
+    )
     p.set_defaults(func=command)
 
 
@@ -39,15 +60,23 @@ def command(args: argparse.Namespace) -> int:
     _check_output_files(args)
     recorded = args.signal or recordable(desc)
     kinds = {n: desc.components[n.split(".", 1)[0]].info.variables.get(n.split(".", 1)[1]) for n in recorded}
-    summary = SummaryObserver([n for n, v in kinds.items() if v is not None and v.type == "Boolean"],
-                              _settle_bounds(args.settle, recorded))
+    summary = SummaryObserver(
+        [n for n, v in kinds.items() if v is not None and v.type == "Boolean"], _settle_bounds(args.settle, recorded)
+    )
     print(f"running {desc.name} ({len(desc.components)} components) to t = {desc.stop_time:g} s")
     pacers = [RealTimePacer(args.realtime)] if args.realtime is not None else []
     started = time.perf_counter()
     # rows are kept in memory only for the plot: a run written to a file stays flat in memory
-    result = execute(desc, outputs=args.signal or None, csv=args.output, check=False,
-                     progress=None if pacers else progress_printer(), logging_on=args.log_level == "debug",
-                     observers=[summary, *pacers], keep_rows=args.plot is not None)
+    result = execute(
+        desc,
+        outputs=args.signal or None,
+        csv=args.output,
+        check=False,
+        progress=None if pacers else progress_printer(),
+        logging_on=args.log_level == "debug",
+        observers=[summary, *pacers],
+        keep_rows=args.plot is not None,
+    )
     _print_timings(desc, summary, result, time.perf_counter() - started, before_load, loading)
     for pacer in pacers:
         _print_pacing(pacer, args.realtime)
@@ -76,8 +105,14 @@ def _check_output_files(args: argparse.Namespace) -> None:
 
         formats = image_formats()
         if args.plot.suffix.lstrip(".").lower() not in formats:
-            raise InputError(Problem(str(args.plot), "--plot", f"{args.plot.suffix or 'no suffix'} is no image format "
-                                     "a plot can be written in", f"end the name with one of: .{', .'.join(formats)}"))
+            raise InputError(
+                Problem(
+                    str(args.plot),
+                    "--plot",
+                    f"{args.plot.suffix or 'no suffix'} is no image format a plot can be written in",
+                    f"end the name with one of: .{', .'.join(formats)}",
+                )
+            )
     outputs.distinct({"--output": args.output, "--plot": args.plot})
 
 
@@ -91,11 +126,23 @@ def _settle_bounds(items: list[str], recorded: list[str]) -> list[tuple[str, flo
         try:
             settle.append((name, float(bound)))
         except ValueError:
-            raise InputError(Problem("command line", f"--settle {item}", "the bound is not a number",
-                                     "write e.g. --settle arm.payload_position=0.002")) from None
+            raise InputError(
+                Problem(
+                    "command line",
+                    f"--settle {item}",
+                    "the bound is not a number",
+                    "write e.g. --settle arm.payload_position=0.002",
+                )
+            ) from None
         if name not in recorded:
-            raise InputError(Problem("command line", f"--settle {item}", f"{name!r} is not recorded",
-                                     f"settle one of: {', '.join(recorded)}"))
+            raise InputError(
+                Problem(
+                    "command line",
+                    f"--settle {item}",
+                    f"{name!r} is not recorded",
+                    f"settle one of: {', '.join(recorded)}",
+                )
+            )
     return settle
 
 
@@ -104,8 +151,10 @@ def _print_timings(desc: Any, summary: Any, result: Any, wall: float, before_loa
     simulated = (summary.last_time - desc.start_time) if summary.rows else 0.0
     speed = f" ({simulated / wall:.1f}x real time)" if wall > 0 else ""
     overall = f" ({simulated / whole:.1f}x real time)" if whole > 0 else ""
-    print(f"simulated {simulated:g} s in {wall:.2f} s of running{speed}, {whole:.2f} s since the command started"
-          f"{overall}; {summary.rows} rows")
+    print(
+        f"simulated {simulated:g} s in {wall:.2f} s of running{speed}, {whole:.2f} s since the command started"
+        f"{overall}; {summary.rows} rows"
+    )
     phases = {"python and flexfmu start": before_load, "load system": loading, **result.timings}
     stepping = result.timings.get("step", 0.0)
     rate = f" ({simulated / stepping:.1f}x real time)" if stepping > 0 and simulated > 0 else ""
@@ -114,9 +163,11 @@ def _print_timings(desc: Any, summary: Any, result: Any, wall: float, before_loa
 
 def _print_pacing(pacer: Any, factor: float) -> None:
     p = pacer.summary()
-    print(f"paced at {factor:g}x real time: {p['instants']} instants, {p['overruns']} overruns "
-          f"(late by more than {1000 * pacer.tolerance:g} ms), lateness median {1000 * p['median_lateness_s']:.2f} ms, "
-          f"99 % {1000 * p['p99_lateness_s']:.2f} ms, max {1000 * p['max_lateness_s']:.2f} ms")
+    print(
+        f"paced at {factor:g}x real time: {p['instants']} instants, {p['overruns']} overruns "
+        f"(late by more than {1000 * pacer.tolerance:g} ms), lateness median {1000 * p['median_lateness_s']:.2f} ms, "
+        f"99 % {1000 * p['p99_lateness_s']:.2f} ms, max {1000 * p['max_lateness_s']:.2f} ms"
+    )
 
 
 def _print_summary(summary: Any, kinds: dict, finals: bool) -> None:
@@ -131,8 +182,10 @@ def _print_summary(summary: Any, kinds: dict, finals: bool) -> None:
             print(f"  {name}: final {value:.6g} {v.unit if v is not None else ''}".rstrip())
     for name, bound in summary.settle:
         when = summary.settled_from.get(name)
-        print(f"  {name}: " + (f"within ±{bound:g} from {when:.3f} s on" if when is not None
-                               else f"not within ±{bound:g} by the end"))
+        print(
+            f"  {name}: "
+            + (f"within ±{bound:g} from {when:.3f} s on" if when is not None else f"not within ±{bound:g} by the end")
+        )
 
 
 def _print_lost_replies(desc: Any, result: Any) -> None:
@@ -150,13 +203,21 @@ def _write_plot(args: argparse.Namespace, desc: Any, result: Any, kinds: dict) -
     from ..plot import plot_result
 
     discrete = [n for n, v in kinds.items() if v is not None and v.type in ("Boolean", "Integer")]
-    shown = args.signal or [g for g in desc.plot if all(n in result.signals for n in g.split("+"))] or \
-        [n for n in result.signals if not (kinds.get(n) and kinds[n].type == "Integer")]
+    shown = (
+        args.signal
+        or [g for g in desc.plot if all(n in result.signals for n in g.split("+"))]
+        or [n for n in result.signals if not (kinds.get(n) and kinds[n].type == "Integer")]
+    )
     try:
-        print(f"wrote {plot_result(result, args.plot, shown, degrees=args.degrees or desc.plot_degrees, discrete=discrete)}")
+        print(
+            f"wrote {plot_result(result, args.plot, shown, degrees=args.degrees or desc.plot_degrees, discrete=discrete)}"
+        )
     except OSError as e:  # the place was checked before the run; it can still refuse the write
         kept = f"; {args.output} keeps every row" if args.output else ""
-        print(f"error: {args.plot}: cannot write the plot: {e.strerror or e}. Fix: give --plot a file in a "
-              f"folder you can write{kept}", file=sys.stderr)
+        print(
+            f"error: {args.plot}: cannot write the plot: {e.strerror or e}. Fix: give --plot a file in a "
+            f"folder you can write{kept}",
+            file=sys.stderr,
+        )
         return False
     return True

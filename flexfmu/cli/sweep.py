@@ -1,4 +1,5 @@
 """`flexfmu sweep SYSTEM`: a system over a parameter grid and noise seeds, resumably."""
+
 from __future__ import annotations
 
 import argparse
@@ -12,12 +13,22 @@ from .common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, positive
 def add(sub: argparse._SubParsersAction, common: argparse.ArgumentParser) -> None:
     p = sub.add_parser("sweep", parents=[common], help="run a system over a parameter grid and noise seeds, resumably")
     p.add_argument("system", help="system description: an .ssd file or an .ssp archive")
-    p.add_argument("--grid", action="append", default=[], metavar="COMPONENT.VARIABLE=V1,V2,...",
-                   help="values of one parameter (repeatable; the sweep runs their cartesian product)")
+    p.add_argument(
+        "--grid",
+        action="append",
+        default=[],
+        metavar="COMPONENT.VARIABLE=V1,V2,...",
+        help="values of one parameter (repeatable; the sweep runs their cartesian product)",
+    )
     p.add_argument("--seeds", type=int, default=1, help="noise seeds 0..N-1 per grid point (default 1)")
     p.add_argument("--stop-time", type=float, help="stop time (s), overriding the DefaultExperiment")
-    p.add_argument("--metric", action="append", default=[], metavar="KIND:COMPONENT.VARIABLE",
-                   help="a column of the index: final, max, min, mean or rms of a signal (repeatable)")
+    p.add_argument(
+        "--metric",
+        action="append",
+        default=[],
+        metavar="KIND:COMPONENT.VARIABLE",
+        help="a column of the index: final, max, min, mean or rms of a signal (repeatable)",
+    )
     p.add_argument("--out", type=Path, required=True, help="directory for index.csv and runs/")
     p.add_argument("--workers", type=positive, help="local worker processes (default: one per core)")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask scheduler instead")
@@ -32,8 +43,14 @@ def parse_grid(items: Sequence[str]) -> dict[str, list[str]]:
     for item in items:
         key, eq, values = item.partition("=")
         if not eq or "." not in key or not values:
-            raise InputError(Problem("command line", f"--grid {item}", "not of the form COMPONENT.VARIABLE=V1,V2,...",
-                                     "write e.g. --grid arm.tip_mass=1.15,1.69,2.93"))
+            raise InputError(
+                Problem(
+                    "command line",
+                    f"--grid {item}",
+                    "not of the form COMPONENT.VARIABLE=V1,V2,...",
+                    "write e.g. --grid arm.tip_mass=1.15,1.69,2.93",
+                )
+            )
         grid[key.strip()] = [v.strip() for v in values.split(",")]
     return grid
 
@@ -48,8 +65,18 @@ def command(args: argparse.Namespace) -> int:
         print(f"error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
     outputs.output_folder(args.out, "--out")
-    result = sweep(args.system, parse_grid(args.grid), args.seeds, out=args.out, metrics=metrics,
-                   stop_time=args.stop_time, workers=args.workers, scheduler=args.scheduler)
-    print(f"{len(result.rows)} runs ({result.skipped} already done, {result.ran} run, {len(result.failed)} failed); "
-          f"index: {result.out / 'index.csv'}")
+    result = sweep(
+        args.system,
+        parse_grid(args.grid),
+        args.seeds,
+        out=args.out,
+        metrics=metrics,
+        stop_time=args.stop_time,
+        workers=args.workers,
+        scheduler=args.scheduler,
+    )
+    print(
+        f"{len(result.rows)} runs ({result.skipped} already done, {result.ran} run, {len(result.failed)} failed); "
+        f"index: {result.out / 'index.csv'}"
+    )
     return EXIT_FAILED if result.failed else EXIT_OK

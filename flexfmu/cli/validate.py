@@ -1,4 +1,5 @@
 """`flexfmu validate SYSTEM`: check a system without running it, and print its step grid."""
+
 from __future__ import annotations
 
 import argparse
@@ -10,9 +11,12 @@ from .common import EXIT_OK, load, system_arguments
 def add(sub: argparse._SubParsersAction, common: argparse.ArgumentParser) -> None:
     p = sub.add_parser("validate", parents=[common], help="check a system without running it")
     system_arguments(p)
-    p.add_argument("--add-connectors", action="store_true",
-                   help="first declare in the .ssd, in place, every SSP connector its connections, bindings and "
-                        "events use (kind, type and unit from the FMUs)")
+    p.add_argument(
+        "--add-connectors",
+        action="store_true",
+        help="first declare in the .ssd, in place, every SSP connector its connections, bindings and "
+        "events use (kind, type and unit from the FMUs)",
+    )
     p.set_defaults(func=command)
 
 
@@ -25,9 +29,11 @@ def command(args: argparse.Namespace) -> int:
     for w in desc.warnings:
         print(f"warning: {w}")
     order = graph.feedthrough_order(desc.components, desc.connections)
-    print(f"{desc.path}: system {desc.name!r} is valid: {len(desc.components)} components, "
-          f"{len(desc.connections)} connections, {len(desc.events)} events, "
-          f"t = {desc.start_time:g} .. {desc.stop_time:g} s, base step {desc.base_step} s, {desc.algorithm}")
+    print(
+        f"{desc.path}: system {desc.name!r} is valid: {len(desc.components)} components, "
+        f"{len(desc.connections)} connections, {len(desc.events)} events, "
+        f"t = {desc.start_time:g} .. {desc.stop_time:g} s, base step {desc.base_step} s, {desc.algorithm}"
+    )
     for name in order:
         spec = desc.components[name]
         print(f"  {name:<20} {spec.info.model_identifier:<28} step {spec.step} s ({desc.decimation(name)} ticks)")
@@ -44,5 +50,8 @@ def _add_connectors(args: argparse.Namespace) -> None:
         added = complete_file(Path(args.system), step=args.step)
     except ValueError as e:
         raise InputError(Problem(args.system, "file", str(e), "give the .ssd file")) from None
-    print(f"{args.system}: declared {added} more connectors" if added else
-          f"{args.system}: every connector it uses was declared already")
+    print(
+        f"{args.system}: declared {added} more connectors"
+        if added
+        else f"{args.system}: every connector it uses was declared already"
+    )

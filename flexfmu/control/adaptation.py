@@ -1,6 +1,7 @@
 """The self-tuning regulator's model knowledge (paper A, section 4): the critical region of the
 s-plane and the map from a critical pole to a pendulum length (eq. 13), both from the closed loop
 of the rigid design with the free pendulum (flexfmu/control/lqg.py)."""
+
 from __future__ import annotations
 
 import math
@@ -14,12 +15,12 @@ from .roots import length_of, rigid_design_roots  # noqa: F401 (re-exported: the
 PENDULUM_RANGE_HZ = (1.5, 2.5)  # sqrt(g/l) of the pendulums the experiment can set
 
 
-
 ONSET_DAMPING = -0.15  # lowest damping of the region: see critical_region
 
 
-def critical_region(position_weight: float = Weights().payload_position, margin_hz: float = 0.2,
-                    zeta_margin: float = 0.03) -> tuple[float, float, float, float]:
+def critical_region(
+    position_weight: float = Weights().payload_position, margin_hz: float = 0.2, zeta_margin: float = 0.03
+) -> tuple[float, float, float, float]:
     """(f_min, f_max, ζ_min, ζ_max): the rigid design's pendulum roots over PENDULUM_RANGE_HZ with
     margins, stopping short of the arm's closed-loop modes (the second one sits near 3.2 Hz).
 
@@ -34,12 +35,21 @@ def critical_region(position_weight: float = Weights().payload_position, margin_
     arm = locked[(locked.imag > 0) & (-locked.real / np.abs(locked) < 0.1)].imag / (2 * math.pi)
     f_min = inside[:, 2].min() - margin_hz
     f_max = min(inside[:, 2].max() + margin_hz, arm[arm > inside[:, 2].max()].min() - 0.15)
-    return (round(float(f_min), 2), round(float(f_max), 2), ONSET_DAMPING,
-            round(float(inside[:, 3].max() + zeta_margin), 2))
+    return (
+        round(float(f_min), 2),
+        round(float(f_max), 2),
+        ONSET_DAMPING,
+        round(float(inside[:, 3].max() + zeta_margin), 2),
+    )
 
 
-def length_from_pole(frequency_hz: float, position_weight: float = Weights().payload_position,
-                     payload_amplitude: float = 0.0, slowdown: float = 0.0, table: np.ndarray | None = None) -> float:
+def length_from_pole(
+    frequency_hz: float,
+    position_weight: float = Weights().payload_position,
+    payload_amplitude: float = 0.0,
+    slowdown: float = 0.0,
+    table: np.ndarray | None = None,
+) -> float:
     """Eq. 13 inverted: the pendulum length whose root has this frequency, under the rigid design (or
     under the design whose `table` is given, control.roots.dynamic_design_roots).
 

@@ -13,6 +13,7 @@ From a window of N samples of inputs u and outputs y (means removed):
 For a closed loop, u is the commanded reference, not the hub torque: the torque depends on past
 outputs through the feedback, and projecting it out would remove the free response itself.
 """
+
 from __future__ import annotations
 
 import math
@@ -38,7 +39,7 @@ def hankel(signal: np.ndarray, rows: int) -> np.ndarray:
     cols = samples - rows + 1
     H = np.empty((rows * channels, cols))
     for i in range(rows):
-        H[i * channels:(i + 1) * channels] = signal[i:i + cols].T
+        H[i * channels : (i + 1) * channels] = signal[i : i + cols].T
     return H
 
 
@@ -62,7 +63,7 @@ def complement(U: np.ndarray, tolerance: float = 1e-10) -> np.ndarray:
         Q, R = np.linalg.qr(U.T, mode="complete")
         d = np.abs(np.diagonal(R))
         if d.size and d.min() > QR_RANK_MARGIN * d.max():
-            return Q[:, U.shape[0]:]
+            return Q[:, U.shape[0] :]
     W, sv, _ = np.linalg.svd(U.T, full_matrices=True)
     rank = int(np.count_nonzero(sv > tolerance * sv[0])) if sv.size and sv[0] > 0 else 0
     return W[:, rank:]
@@ -71,7 +72,7 @@ def complement(U: np.ndarray, tolerance: float = 1e-10) -> np.ndarray:
 def order_by_floor(s: np.ndarray, floor_factor: float = 4.0, max_order: int = 12) -> int:
     """Singular values above `floor_factor` times the noise floor (the median of the lower half).
     `s` is in descending order, so the median is read off the middle (np.median sorts again)."""
-    lower = s[len(s) // 2:]
+    lower = s[len(s) // 2 :]
     m = len(lower)
     floor = 0.5 * (lower[(m - 1) // 2] + lower[m // 2]) if len(s) > 1 else 0.0
     return int(min(np.count_nonzero(s > floor_factor * floor), max_order))
@@ -79,7 +80,7 @@ def order_by_floor(s: np.ndarray, floor_factor: float = 4.0, max_order: int = 12
 
 def order_by_gap(s: np.ndarray, max_order: int = 12, min_ratio: float = 3.0) -> int:
     """The order before the largest ratio of consecutive singular values (0 if no gap reaches min_ratio)."""
-    top = s[:max_order + 1]
+    top = s[: max_order + 1]
     ratios = top[:-1] / np.maximum(top[1:], 1e-300)
     k = int(np.argmax(ratios))
     return k + 1 if ratios[k] >= min_ratio else 0
@@ -130,8 +131,9 @@ class EspritResult:
     shares: np.ndarray = None  # fraction of the window's (projected) energy carried by each pole's mode
     amplitudes: np.ndarray = None  # each mode's amplitude in output channel 0 at the window's end
 
-    def in_region(self, f_min: float, f_max: float, zeta_max: float, zeta_min: float = -1.0,
-                  min_share: float = 0.0) -> np.ndarray:
+    def in_region(
+        self, f_min: float, f_max: float, zeta_max: float, zeta_min: float = -1.0, min_share: float = 0.0
+    ) -> np.ndarray:
         f = self.poles.imag / (2 * math.pi)
         zeta = -self.poles.real / np.maximum(np.abs(self.poles), 1e-12)
         shares = self.shares if self.shares is not None else np.ones(len(self.poles))
@@ -139,8 +141,9 @@ class EspritResult:
         return self.poles[keep]
 
 
-def mode_shares(P: np.ndarray, s: np.ndarray, Vt: np.ndarray, A: np.ndarray, channels: int
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def mode_shares(
+    P: np.ndarray, s: np.ndarray, Vt: np.ndarray, A: np.ndarray, channels: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Eigenvalues of A, the share of the window's energy each mode carries, and each mode's
     amplitude in the first output channel at the window's last sample: the data's rank-n part
     P S Vᵀ split into rank-one modal parts (P t_k)(z_k), z = T⁻¹ S Vᵀ. The last sample is the last
@@ -155,8 +158,15 @@ def mode_shares(P: np.ndarray, s: np.ndarray, Vt: np.ndarray, A: np.ndarray, cha
     return z, energy / energy.sum(), amplitude
 
 
-def esprit(y: np.ndarray, u: np.ndarray | None, sample_time: float, rows: int = 30, rule: str = "floor",
-           floor_factor: float = 4.0, max_order: int = 20) -> EspritResult:
+def esprit(
+    y: np.ndarray,
+    u: np.ndarray | None,
+    sample_time: float,
+    rows: int = 30,
+    rule: str = "floor",
+    floor_factor: float = 4.0,
+    max_order: int = 20,
+) -> EspritResult:
     """The excited poles of the window (y: samples x outputs, u: samples x inputs or None). The
     defaults are the EspritIdentifier's (for 120 samples of three outputs at 60 Hz)."""
     y = np.asarray(y, dtype=float)

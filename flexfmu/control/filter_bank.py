@@ -18,6 +18,7 @@ Unlike ESPRIT (flexfmu/control/esprit.py) the bank needs the let-go instant and 
 return it identifies from the first samples after the release, as a linear model of the whole arm,
 where ESPRIT's 2 s windows hold the quiet samples before it.
 """
+
 from __future__ import annotations
 
 import math
@@ -36,19 +37,25 @@ AMPLITUDE_WINDOW = 0.5  # s: a swing's amplitude is its pendulum-angle estimate'
 class Bank:
     """The candidates' sampled models, ready for `gains` and for running."""
 
-    frequencies: np.ndarray   # (K,) sqrt(g/l)/2π of each candidate, Hz, ascending and evenly spaced
-    Ae: np.ndarray            # (K, n, n)
-    Be: np.ndarray            # (K, n) hub torque input
-    Cm: np.ndarray            # (3, n) measured outputs, the same for every candidate
-    W: np.ndarray             # (K, n, n) process noise covariance
-    R: np.ndarray             # (3, 3) sensor noise covariance
-    P0: np.ndarray            # (n, n) initial state covariance at the let-go
+    frequencies: np.ndarray  # (K,) sqrt(g/l)/2π of each candidate, Hz, ascending and evenly spaced
+    Ae: np.ndarray  # (K, n, n)
+    Be: np.ndarray  # (K, n) hub torque input
+    Cm: np.ndarray  # (3, n) measured outputs, the same for every candidate
+    W: np.ndarray  # (K, n, n) process noise covariance
+    R: np.ndarray  # (3, 3) sensor noise covariance
+    P0: np.ndarray  # (n, n) initial state covariance at the let-go
     pendulum_angle: np.ndarray  # (n,) row of the pendulum angle in the state
-    gravity: float            # m/s², of the model: a frequency's length is gravity / (2π f)²
+    gravity: float  # m/s², of the model: a frequency's length is gravity / (2π f)²
 
 
-def _bank_of(frequencies: list[float], lengths: list[float], free: bool, process_noise: list[float],
-             sensor_noise: list[float], initial_spread: float) -> Bank:
+def _bank_of(
+    frequencies: list[float],
+    lengths: list[float],
+    free: bool,
+    process_noise: list[float],
+    sensor_noise: list[float],
+    initial_spread: float,
+) -> Bank:
     """A Bank of the arm with the pendulum of each length free (or locked), with the given process
     noise (hub torque, and on the bob when free) and sensor noise, standard deviations."""
     from ..physics.linear_plant import GRAVITY, plant_matrices
@@ -66,31 +73,56 @@ def _bank_of(frequencies: list[float], lengths: list[float], free: bool, process
     angle = np.zeros(n)
     if free:
         Cy, names = plant.outputs()
-        angle[:Cy.shape[1]] = Cy[names.index("pendulum_angle")]
-    return Bank(np.array(frequencies, dtype=float), np.array(Ae), np.array(Be), Cm, np.array(W),
-                np.diag(np.square(sensor_noise)), np.eye(n) * initial_spread ** 2, angle, GRAVITY)
+        angle[: Cy.shape[1]] = Cy[names.index("pendulum_angle")]
+    return Bank(
+        np.array(frequencies, dtype=float),
+        np.array(Ae),
+        np.array(Be),
+        Cm,
+        np.array(W),
+        np.diag(np.square(sensor_noise)),
+        np.eye(n) * initial_spread**2,
+        angle,
+        GRAVITY,
+    )
 
 
 @precomputed
-def bank(torque_noise: float = 0.0005, bob_noise: float = 0.002, position_noise: float = Weights().position_noise,
-         orientation_noise: float = Weights().orientation_noise, rate_noise: float = Weights().rate_noise,
-         initial_spread: float = 10.0) -> Bank:
+def bank(
+    torque_noise: float = 0.0005,
+    bob_noise: float = 0.002,
+    position_noise: float = Weights().position_noise,
+    orientation_noise: float = Weights().orientation_noise,
+    rate_noise: float = Weights().rate_noise,
+    initial_spread: float = 10.0,
+) -> Bank:
     """The candidates of CANDIDATE_HZ with the given process and sensor noise (standard deviations)."""
     from ..physics.linear_plant import GRAVITY
 
-    return _bank_of(list(CANDIDATE_HZ), [GRAVITY / (2 * math.pi * hz) ** 2 for hz in CANDIDATE_HZ], True,
-                    [torque_noise, bob_noise], [position_noise, orientation_noise, rate_noise], initial_spread)
+    return _bank_of(
+        list(CANDIDATE_HZ),
+        [GRAVITY / (2 * math.pi * hz) ** 2 for hz in CANDIDATE_HZ],
+        True,
+        [torque_noise, bob_noise],
+        [position_noise, orientation_noise, rate_noise],
+        initial_spread,
+    )
 
 
 @precomputed
-def locked_bank(torque_noise: float = 0.0005, position_noise: float = Weights().position_noise,
-                orientation_noise: float = Weights().orientation_noise, rate_noise: float = Weights().rate_noise,
-                initial_spread: float = 10.0) -> Bank:
+def locked_bank(
+    torque_noise: float = 0.0005,
+    position_noise: float = Weights().position_noise,
+    orientation_noise: float = Weights().orientation_noise,
+    rate_noise: float = Weights().rate_noise,
+    initial_spread: float = 10.0,
+) -> Bank:
     """The one model a swing is weighed against: the arm with the pendulum locked (the bob's mass on
     the pad, as the rigid design sees it), the same noise and the same unknown initial state. Its
     `frequencies` is [NaN]."""
-    return _bank_of([math.nan], [0.07], False, [torque_noise], [position_noise, orientation_noise, rate_noise],
-                    initial_spread)
+    return _bank_of(
+        [math.nan], [0.07], False, [torque_noise], [position_noise, orientation_noise, rate_noise], initial_spread
+    )
 
 
 @dataclass
@@ -159,13 +191,13 @@ def gains(b: Bank, steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     s_inv = np.empty((K, steps, 3, 3))
     log_det = np.empty((K, steps))
     for k in range(steps):
-        PC = P @ C.T                          # (K, n, 3)
-        S = C @ PC + b.R                      # (K, 3, 3)
+        PC = P @ C.T  # (K, n, 3)
+        S = C @ PC + b.R  # (K, 3, 3)
         Si = np.linalg.inv(S)
         G = PC @ Si
         gain[:, k], s_inv[:, k] = G, Si
         log_det[:, k] = np.linalg.slogdet(S)[1]
-        P = P - G @ PC.transpose(0, 2, 1)     # (I - G C) P
+        P = P - G @ PC.transpose(0, 2, 1)  # (I - G C) P
         P = b.Ae @ P @ b.Ae.transpose(0, 2, 1) + b.W
         P = (P + P.transpose(0, 2, 1)) / 2
     return gain, s_inv, log_det
@@ -188,8 +220,13 @@ class Identification:
     """One identification from a let-go: every candidate's filter run sample by sample, `steps`
     samples (the decision), with the largest pendulum-angle estimate over the last `amplitude_samples`."""
 
-    def __init__(self, b: Bank, steps: int, amplitude_samples: int,
-                 tables: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None):
+    def __init__(
+        self,
+        b: Bank,
+        steps: int,
+        amplitude_samples: int,
+        tables: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+    ):
         self.bank = b
         self.gain, self.s_inv, self.log_det = tables if tables is not None else gains(b, steps)
         if self.gain.shape[1] < steps:

@@ -27,11 +27,12 @@ noise rises from 0.015 to 0.025 N (`Weights.bob_force_noise_for`). What these ch
 RMS, pendulum damping, robustness to an arm off the model): `flexfmu report paper-a-lqg` and
 docs/paper_a.md.
 """
+
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -51,27 +52,27 @@ VISION_DELAY_SAMPLES = 2
 class Weights:
     """Bryson-style weights: the largest acceptable value of each controlled output, and so on."""
 
-    payload_position: float = 0.15      # m (the rigid design)
+    payload_position: float = 0.15  # m (the rigid design)
     dynamic_payload_position: float = 0.015  # m (the dynamic designs: a stiff loop, see the module)
-    payload_orientation: float = 0.6    # rad
-    orientation_rate: float = 0.15      # rad/s
-    pendulum_angle: float = 0.2         # rad (dynamic designs)
-    pendulum_rate: float = 0.7          # rad/s (dynamic designs)
-    reference_filter_hz: float = 0.27   # natural frequency of the dynamic designs' reference prefilter
-    torque: float = 0.5                 # N.m, the weight of the shaped control
+    payload_orientation: float = 0.6  # rad
+    orientation_rate: float = 0.15  # rad/s
+    pendulum_angle: float = 0.2  # rad (dynamic designs)
+    pendulum_rate: float = 0.7  # rad/s (dynamic designs)
+    reference_filter_hz: float = 0.27  # natural frequency of the dynamic designs' reference prefilter
+    torque: float = 0.5  # N.m, the weight of the shaped control
     shaping_corner_hz: float = 5.0
     shaping_roll_hz: float = 20.0
-    torque_noise: float = 0.05          # N.m, process noise
-    bob_force_noise: float = 0.015      # N, process noise on the bob, of dynamic designs (long pendulums)
+    torque_noise: float = 0.05  # N.m, process noise
+    bob_force_noise: float = 0.015  # N, process noise on the bob, of dynamic designs (long pendulums)
     short_bob_force_noise: float = 0.025  # N, the same from schedule_hz[1]
     # sqrt(g/l) (Hz) between which the bob force noise goes linearly from the long to the short value
     schedule_hz: tuple[float, float] = (2.0, 2.5)
-    position_noise: float = 0.001       # m, vision
-    orientation_noise: float = 0.005    # rad, vision
-    rate_noise: float = 0.002           # rad/s, hub rate sensor (the rigid design)
-    dynamic_rate_noise: float = 0.01    # rad/s, hub rate sensor as the dynamic designs weigh it
+    position_noise: float = 0.001  # m, vision
+    orientation_noise: float = 0.005  # rad, vision
+    rate_noise: float = 0.002  # rad/s, hub rate sensor (the rigid design)
+    dynamic_rate_noise: float = 0.01  # rad/s, hub rate sensor as the dynamic designs weigh it
     dynamic_orientation_noise: float = 0.02  # rad, vision orientation as the dynamic designs weigh it
-    model_vision_delay: bool = True     # the estimator carries the 30 ms delay; False: the paper's, without
+    model_vision_delay: bool = True  # the estimator carries the 30 ms delay; False: the paper's, without
 
     def bob_force_noise_for(self, length: float) -> float:
         """The bob force noise of the dynamic design for a pendulum of `length`: the long pendulums'
@@ -88,16 +89,16 @@ class Weights:
 class Design:
     """One controller of the bank: estimator and regulator matrices, and what they were built for."""
 
-    length: float | None          # pendulum length of the model, None for the rigid design
-    Ad: np.ndarray                # estimator model: plant and delay states
+    length: float | None  # pendulum length of the model, None for the rigid design
+    Ad: np.ndarray  # estimator model: plant and delay states
     Bd: np.ndarray
-    Cm: np.ndarray                # measured outputs [position, orientation, hub rate] of the estimator state
-    L: np.ndarray                 # Kalman gain of the measurement update (current estimator)
-    K: np.ndarray                 # regulator gain on [plant states, filter states]
-    Af: np.ndarray                # shaping filter
+    Cm: np.ndarray  # measured outputs [position, orientation, hub rate] of the estimator state
+    L: np.ndarray  # Kalman gain of the measurement update (current estimator)
+    K: np.ndarray  # regulator gain on [plant states, filter states]
+    Af: np.ndarray  # shaping filter
     Bf: np.ndarray
-    n_plant: int                  # plant states (modal coordinates and rates)
-    reference: np.ndarray         # plant state per metre of commanded payload position
+    n_plant: int  # plant states (modal coordinates and rates)
+    reference: np.ndarray  # plant state per metre of commanded payload position
     coordinates: list[str] = field(default_factory=list)  # names of the plant states, to map designs
     # reference prefilter x_r[k+1] = Ar x_r + Br r, r_f = Cr x_r (dynamic designs; none: 0 states, r_f = r)
     Ar: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
@@ -169,8 +170,9 @@ def _filter_riccati(A: np.ndarray, C: np.ndarray, W: np.ndarray, V: np.ndarray) 
     raise ValueError("the Kalman filter's Riccati equation did not converge")
 
 
-def estimator_model(plant: PlantMatrices, T: float = SAMPLE_TIME, vision_delay: bool = True
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def estimator_model(
+    plant: PlantMatrices, T: float = SAMPLE_TIME, vision_delay: bool = True
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(Ae, Be, G, Cm) of the sampled plant as a Kalman filter sees it: x[k+1] = Ae x[k] + Be u[k] +
     G w[k], measured [payload position, orientation, hub rate] = Cm x[k]. With `vision_delay` the
     state carries two samples of the vision outputs (the 30 ms delay). G's columns: the hub torque,
@@ -186,8 +188,8 @@ def estimator_model(plant: PlantMatrices, T: float = SAMPLE_TIME, vision_delay: 
     Ae = np.zeros((n + nd, n + nd))
     Ae[:n, :n] = Ad
     if nd:
-        Ae[n:n + 2, :n] = Cv
-        Ae[n + 2:n + 4, n:n + 2] = np.eye(2)
+        Ae[n : n + 2, :n] = Cv
+        Ae[n + 2 : n + 4, n : n + 2] = np.eye(2)
     Be = np.vstack([bu, np.zeros((nd, 1))])
     if plant.free:
         _, bb = _c2d(A, plant.bob_force()[:, None], T)
@@ -196,7 +198,7 @@ def estimator_model(plant: PlantMatrices, T: float = SAMPLE_TIME, vision_delay: 
         G = np.vstack([bu, np.zeros((nd, 1))])
     Cm = np.zeros((3, n + nd))
     if nd:
-        Cm[0:2, n + 2:n + 4] = np.eye(2)
+        Cm[0:2, n + 2 : n + 4] = np.eye(2)
     else:
         Cm[0:2, :n] = Cv
     Cm[2, :n] = row["hub_rate"]
@@ -205,8 +207,6 @@ def estimator_model(plant: PlantMatrices, T: float = SAMPLE_TIME, vision_delay: 
 
 def design(length: float | None, w: Weights = Weights(), T: float = SAMPLE_TIME) -> Design:
     """The rigid design (length None: pendulum locked) or the dynamic design for a pendulum of `length`."""
-    import control
-
     free = length is not None
     plant = _plant_matrices(length if free else 0.07, free)
     Cy, names = plant.outputs()
@@ -217,45 +217,86 @@ def design(length: float | None, w: Weights = Weights(), T: float = SAMPLE_TIME)
     Ae, Be, G, Cm = estimator_model(plant, T, w.model_vision_delay)
     Ad, bu = Ae[:n, :n], Be[:n]
 
-    # regulator: plant + shaping filter, cross-weighted (eq. 5 in the time domain)
+    Af, Bf, K = _regulator(plant, row, Ad, bu, w, free, T)
+    m = len(plant.modal.tip)
+    L, GQG, Rn, P = _current_estimator(Ae, Cm, G, w, length)
+    reference = np.zeros(n)
+    reference[0] = 1 / plant.modal.tip[0]  # the rigid rotation that puts the payload 1 m over
+    coordinates = [f"q{i}" for i in range(m)] + (["phi"] if free else [])
+    coordinates += [f"d{c}" for c in coordinates]
+    Ar, Br, Cr = reference_filter(w.reference_filter_hz if free else 0.0, T)
+    return Design(
+        length,
+        Ae,
+        Be,
+        Cm,
+        np.asarray(L),
+        np.asarray(K),
+        Af,
+        Bf,
+        n,
+        reference,
+        coordinates,
+        Ar,
+        Br,
+        Cr,
+        GQG,
+        Rn,
+        np.asarray(P),
+    )
+
+
+def _regulator(
+    plant: Any, row: dict, Ad: np.ndarray, bu: np.ndarray, w: Weights, free: bool, T: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The shaping filter (Af, Bf) and the gain K of the regulator: plant + shaping filter,
+    cross-weighted (eq. 5 in the time domain)."""
+    import control
+
+    n = Ad.shape[0]
     Af, Bf, Cf, Df = shaping_filter(w, T)
     nf = Af.shape[0]
     rate_row = np.zeros(n)
     m = len(plant.modal.tip)
-    rate_row[n // 2:n // 2 + m] = plant.modal.slope  # payload orientation rate
+    rate_row[n // 2 : n // 2 + m] = plant.modal.slope  # payload orientation rate
     controlled = [row["payload_position"], row["payload_orientation"], rate_row]
     scales = [w.dynamic_payload_position if free else w.payload_position, w.payload_orientation, w.orientation_rate]
     if free:
         controlled += [row["pendulum_angle"], row["pendulum_rate"]]
         scales += [w.pendulum_angle, w.pendulum_rate]
     Cc = np.array(controlled)
-    Q = np.diag([1 / s ** 2 for s in scales])
-    r = 1 / w.torque ** 2
+    Q = np.diag([1 / s**2 for s in scales])
+    r = 1 / w.torque**2
     AX = np.block([[Ad, np.zeros((n, nf))], [np.zeros((nf, n)), Af]])
     BX = np.vstack([bu, Bf])
     QX = np.block([[Cc.T @ Q @ Cc, np.zeros((n, nf))], [np.zeros((nf, n)), r * Cf.T @ Cf]])
     RX = r * Df.T @ Df
     NX = np.vstack([np.zeros((n, 1)), r * Cf.T @ Df])
     K, _, _ = control.dlqr(AX, BX, (QX + QX.T) / 2, RX, NX)
+    return Af, Bf, K
 
-    Qn = np.diag([w.torque_noise ** 2] + ([w.bob_force_noise_for(length) ** 2] if free else []))
-    Rn = np.diag([w.position_noise ** 2, (w.dynamic_orientation_noise if free else w.orientation_noise) ** 2,
-                  (w.dynamic_rate_noise if free else w.rate_noise) ** 2])
-    # The current estimator (a measurement update of the prediction, so that u[k] uses y[k]) has the
-    # gain P C' (C P C' + R)^-1 with P the prediction covariance of the filter's Riccati equation.
-    # (control.dlqe returns the predictor's gain A P C' (...)^-1 and rejects G Qn G' when rounding
-    # leaves it a hair from symmetric, so the equation is solved here with scipy.)
+
+def _current_estimator(
+    Ae: np.ndarray, Cm: np.ndarray, G: np.ndarray, w: Weights, length: float | None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(L, G Qn G', Rn, P) of the current estimator, which updates the prediction with the
+    measurement so that u[k] uses y[k]: the gain P C' (C P C' + R)^-1, with P the prediction
+    covariance of the filter's Riccati equation. (control.dlqe returns the predictor's gain
+    A P C' (...)^-1 and rejects G Qn G' when rounding leaves it a hair from symmetric, so the
+    equation is solved here with scipy.)"""
+    free = length is not None
+    Qn = np.diag([w.torque_noise**2] + ([w.bob_force_noise_for(length) ** 2] if free else []))
+    Rn = np.diag(
+        [
+            w.position_noise**2,
+            (w.dynamic_orientation_noise if free else w.orientation_noise) ** 2,
+            (w.dynamic_rate_noise if free else w.rate_noise) ** 2,
+        ]
+    )
     GQG = G @ Qn @ G.T
     P = _filter_riccati(Ae, Cm, (GQG + GQG.T) / 2, Rn)
     L = P @ Cm.T @ np.linalg.inv(Cm @ P @ Cm.T + Rn)
-
-    reference = np.zeros(n)
-    reference[0] = 1 / plant.modal.tip[0]  # the rigid rotation that puts the payload 1 m over
-    coordinates = [f"q{i}" for i in range(m)] + (["phi"] if free else [])
-    coordinates += [f"d{c}" for c in coordinates]
-    Ar, Br, Cr = reference_filter(w.reference_filter_hz if free else 0.0, T)
-    return Design(length, Ae, Be, Cm, np.asarray(L), np.asarray(K), Af, Bf, n, reference, coordinates, Ar, Br, Cr,
-                  (GQG + GQG.T) / 2, Rn, np.asarray(P))
+    return L, (GQG + GQG.T) / 2, Rn, P
 
 
 def reference_filter(natural_hz: float, T: float = SAMPLE_TIME) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -276,7 +317,7 @@ class ClosedLoop:
     M: np.ndarray
     b: np.ndarray
     payload_position: np.ndarray  # row of z
-    torque: np.ndarray            # u[k] = torque @ z[k] + torque_ref * r
+    torque: np.ndarray  # u[k] = torque @ z[k] + torque_ref * r
     torque_ref: float
     pendulum_angle: np.ndarray | None
 
@@ -300,8 +341,8 @@ class ClosedLoop:
         for k in range(steps):
             u[k] = self.torque @ z
             z = self.M @ z
-            z[ie:ie + d.n_estimator] += d.L @ (rng.normal(size=3) * noise)
-        return float(np.sqrt(np.mean(u[steps // 5:] ** 2)))
+            z[ie : ie + d.n_estimator] += d.L @ (rng.normal(size=3) * noise)
+        return float(np.sqrt(np.mean(u[steps // 5 :] ** 2)))
 
     def payload_noise_rms(self, d: Design, noise: np.ndarray) -> np.ndarray:
         """Steady-state RMS payload position (m) from white noise of standard deviations `noise` on
@@ -322,7 +363,7 @@ class ClosedLoop:
         out = []
         for i, sigma in enumerate(noise):
             G = np.zeros((self.M.shape[0], 1))
-            G[ie:ie + d.n_estimator, 0] = d.L[:, i] * sigma
+            G[ie : ie + d.n_estimator, 0] = d.L[:, i] * sigma
             X = solve_discrete_lyapunov(self.M, G @ G.T)
             out.append(math.sqrt(max(float(row @ X @ row), 0.0)))
         return np.array(out)
@@ -338,8 +379,13 @@ class ClosedLoop:
         return y, u
 
 
-def closed_loop(d: Design, plant_length: float | None, T: float = SAMPLE_TIME,
-                vision_delay_samples: int = VISION_DELAY_SAMPLES, arm: ArmProperties | None = None) -> ClosedLoop:
+def closed_loop(
+    d: Design,
+    plant_length: float | None,
+    T: float = SAMPLE_TIME,
+    vision_delay_samples: int = VISION_DELAY_SAMPLES,
+    arm: ArmProperties | None = None,
+) -> ClosedLoop:
     # long: one block matrix, assembled block by block in the order of its state; split, every part would take the indices
     """Design `d` controlling the plant with the pendulum of `plant_length` (None: locked), delays included:
     the vision measurement used at sample k was taken at k − `vision_delay_samples` (2: the 30 ms delay).
@@ -353,7 +399,7 @@ def closed_loop(d: Design, plant_length: float | None, T: float = SAMPLE_TIME,
     n = Ap.shape[0]
     Cv = np.array([row["payload_position"], row["payload_orientation"]])
     ne, nf, nr = d.n_estimator, d.Af.shape[0], d.Ar.shape[0]
-    Kx, Kf = d.K[0, :d.n_plant], d.K[0, d.n_plant:]
+    Kx, Kf = d.K[0, : d.n_plant], d.K[0, d.n_plant :]
     D = int(vision_delay_samples)
     if D < 0:
         raise ValueError(f"vision_delay_samples = {D}: give 0 or more")
@@ -362,52 +408,52 @@ def closed_loop(d: Design, plant_length: float | None, T: float = SAMPLE_TIME,
     ix, id1, ie = 0, n, n + 2 * nb
     iff, ir = ie + ne, ie + ne + nf
     sel = np.zeros(size)  # u[k] = sel @ z[k] + ref * r
-    sel[ie:ie + d.n_plant] = -Kx
-    sel[iff:iff + nf] = -Kf
+    sel[ie : ie + d.n_plant] = -Kx
+    sel[iff : iff + nf] = -Kf
     ref = float(Kx @ d.reference)
     if nr:  # the reference reaches the regulator through the prefilter
-        sel[ir:ir + nr] = ref * d.Cr[0]
+        sel[ir : ir + nr] = ref * d.Cr[0]
         ref = 0.0
     M = np.zeros((size, size))
     b = np.zeros(size)
-    M[ix:ix + n, ix:ix + n] = Ap
-    M[ix:ix + n] += np.outer(Bp[:, 0], sel)
-    b[ix:ix + n] += Bp[:, 0] * ref
+    M[ix : ix + n, ix : ix + n] = Ap
+    M[ix : ix + n] += np.outer(Bp[:, 0], sel)
+    b[ix : ix + n] += Bp[:, 0] * ref
     for j in range(nb):  # block j holds Cv x[k - 1 - j]
         if j == 0:
-            M[id1:id1 + 2, ix:ix + n] = Cv
+            M[id1 : id1 + 2, ix : ix + n] = Cv
         else:
-            M[id1 + 2 * j:id1 + 2 * j + 2, id1 + 2 * j - 2:id1 + 2 * j] = np.eye(2)
+            M[id1 + 2 * j : id1 + 2 * j + 2, id1 + 2 * j - 2 : id1 + 2 * j] = np.eye(2)
     # the measurement at k+1 from the state at k (vision: Cv x[k + 1 - D]), then the current estimator's update
     Y = np.zeros((3, size))
     yb = np.zeros(3)
     if D >= 2:
-        Y[0:2, id1 + 2 * (D - 2):id1 + 2 * (D - 1)] = np.eye(2)
+        Y[0:2, id1 + 2 * (D - 2) : id1 + 2 * (D - 1)] = np.eye(2)
     elif D == 1:
-        Y[0:2, ix:ix + n] = Cv
+        Y[0:2, ix : ix + n] = Cv
     else:
-        Y[0:2] = Cv @ M[ix:ix + n]
-        yb[0:2] = Cv @ b[ix:ix + n]
-    Y[2] = row["hub_rate"] @ M[ix:ix + n]
-    yb[2] = row["hub_rate"] @ b[ix:ix + n]
+        Y[0:2] = Cv @ M[ix : ix + n]
+        yb[0:2] = Cv @ b[ix : ix + n]
+    Y[2] = row["hub_rate"] @ M[ix : ix + n]
+    yb[2] = row["hub_rate"] @ b[ix : ix + n]
     IL = np.eye(ne) - d.L @ d.Cm
     pred = np.zeros((ne, size))
-    pred[:, ie:ie + ne] = d.Ad
+    pred[:, ie : ie + ne] = d.Ad
     pred += np.outer(d.Bd[:, 0], sel)
-    M[ie:ie + ne] = IL @ pred + d.L @ Y
-    b[ie:ie + ne] = IL @ (d.Bd[:, 0] * ref) + d.L @ yb
-    M[iff:iff + nf, iff:iff + nf] = d.Af
-    M[iff:iff + nf] += np.outer(d.Bf[:, 0], sel)
-    b[iff:iff + nf] = d.Bf[:, 0] * ref
+    M[ie : ie + ne] = IL @ pred + d.L @ Y
+    b[ie : ie + ne] = IL @ (d.Bd[:, 0] * ref) + d.L @ yb
+    M[iff : iff + nf, iff : iff + nf] = d.Af
+    M[iff : iff + nf] += np.outer(d.Bf[:, 0], sel)
+    b[iff : iff + nf] = d.Bf[:, 0] * ref
     if nr:
-        M[ir:ir + nr, ir:ir + nr] = d.Ar
-        b[ir:ir + nr] = d.Br[:, 0]
+        M[ir : ir + nr, ir : ir + nr] = d.Ar
+        b[ir : ir + nr] = d.Br[:, 0]
     out = np.zeros(size)
-    out[ix:ix + n] = row["payload_position"]
+    out[ix : ix + n] = row["payload_position"]
     phi = None
     if free:
         phi = np.zeros(size)
-        phi[ix:ix + n] = row["pendulum_angle"]
+        phi[ix : ix + n] = row["pendulum_angle"]
     return ClosedLoop(M, b, out, sel, ref, phi)
 
 
@@ -415,6 +461,7 @@ def delay_range(d: Design, plant_length: float | None, most: int = 12) -> tuple[
     """The vision delays, in samples of 1/60 s, from the shortest to the longest, over which design `d`
     holds the plant stable without a break through the nominal 2 samples (the 30 ms delay); None if it
     is unstable at the nominal delay."""
+
     def stable(k: int) -> bool:
         return bool(np.max(closed_loop(d, plant_length, vision_delay_samples=k).poles().real) < 0)
 
@@ -436,6 +483,7 @@ def closed_loop_poles(d: Design, plant_length: float | None, T: float = SAMPLE_T
 def open_loop_pendulum_hz(length: float) -> float:
     """Frequency (Hz) of the free plant's pendulum mode: the coupled pendulum frequency, 5-9 % above
     sqrt(g/l)/2π because the pivot moves. It is the free plant's mode that the locked plant lacks."""
+
     def hz(free: bool) -> np.ndarray:
         A, _ = _plant_matrices(length, free).first_order()
         w = np.linalg.eigvals(A)

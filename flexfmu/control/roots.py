@@ -3,6 +3,7 @@ from (flexfmu/control/adaptation.py) and the linear frequencies a large swing is
 (flexfmu/models/swing_calibration.py), stored in the supervisor's FMU at build time
 (flexfmu/precompute.py). Under a dynamic design, on a pendulum that has changed: the table a second
 adaptation is read from, computed when first needed."""
+
 from __future__ import annotations
 
 import math
@@ -45,8 +46,9 @@ def dynamic_root_table(d, points: int = 37) -> np.ndarray:
 
 
 @precomputed
-def dynamic_design_roots(design_length: float, position_weight: float = Weights().payload_position,
-                         points: int = 37) -> np.ndarray:
+def dynamic_design_roots(
+    design_length: float, position_weight: float = Weights().payload_position, points: int = 37
+) -> np.ndarray:
     """dynamic_root_table of the dynamic design for `design_length`, on plants whose pendulum is
     another. Away from its own pendulum the design leaves the root lightly damped, or growing, near
     the new pendulum's frequency, in the critical region."""

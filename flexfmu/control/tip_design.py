@@ -16,6 +16,7 @@ Kalman filter (control.dlqe) estimates the states from the encoder (its quantiza
 noise of variance q²/12) and the strain gauges, with a white torque disturbance on the link as
 process noise; the controller uses the current estimate, x̂ + M (y − C x̂).
 """
+
 from __future__ import annotations
 
 import math
@@ -47,30 +48,61 @@ def link_frequency(mass: float, length: float, stiffness: float, gravity: float,
     return math.sqrt((stiffness - mass * gravity * length * math.sin(angle)) / (mass * length * length))
 
 
-def continuous_model(mass: float, length: float, stiffness: float, link_damping: float, gravity: float,
-                     angle: float, inertia: float, friction: float, kp: float, ki: float, kd: float
-                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def continuous_model(
+    mass: float,
+    length: float,
+    stiffness: float,
+    link_damping: float,
+    gravity: float,
+    angle: float,
+    inertia: float,
+    friction: float,
+    kp: float,
+    ki: float,
+    kd: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(A, B = [B_u B_w], C) of the linearised plant behind the servo, continuous time."""
     c, inertia_link = stiffness, mass * length * length
-    A = np.array([
-        [0.0, 1.0, 0.0, 0.0, 0.0],
-        [-(kp + c) / inertia, -(kd + friction) / inertia, ki / inertia, c / inertia, 0.0],
-        [-1.0, 0.0, 0.0, 0.0, 0.0],
-        [0.0, 0.0, 0.0, 0.0, 1.0],
-        [c / inertia_link, 0.0, 0.0, (-c + mass * gravity * length * math.sin(angle)) / inertia_link,
-         -link_damping / inertia_link],
-    ])
+    A = np.array(
+        [
+            [0.0, 1.0, 0.0, 0.0, 0.0],
+            [-(kp + c) / inertia, -(kd + friction) / inertia, ki / inertia, c / inertia, 0.0],
+            [-1.0, 0.0, 0.0, 0.0, 0.0],
+            [0.0, 0.0, 0.0, 0.0, 1.0],
+            [
+                c / inertia_link,
+                0.0,
+                0.0,
+                (-c + mass * gravity * length * math.sin(angle)) / inertia_link,
+                -link_damping / inertia_link,
+            ],
+        ]
+    )
     B = np.array([[0.0, 0.0], [kp / inertia, 0.0], [1.0, 0.0], [0.0, 0.0], [0.0, 1.0 / inertia_link]])
     C = np.array([[1.0, 0.0, 0.0, 0.0, 0.0], [c, 0.0, 0.0, -c, 0.0]])
     return A, B, C
 
 
 @precomputed
-def tip_design(mass: float, damping_ratio: float = 0.7, bandwidth_ratio: float = 1.0, length: float = LINK_LENGTH,
-               stiffness: float = STIFFNESS, link_damping: float = LINK_DAMPING, gravity: float = GRAVITY,
-               angle: float = math.pi / 4, inertia: float = 0.12, friction: float = 0.5, kp: float = 3000.0,
-               ki: float = 15000.0, kd: float = 40.0, encoder_step: float = 2 * math.pi / 4096,
-               torque_noise: float = 0.05, disturbance: float = 1.0, sample_time: float = 0.002) -> TipDesign:
+def tip_design(
+    mass: float,
+    damping_ratio: float = 0.7,
+    bandwidth_ratio: float = 1.0,
+    length: float = LINK_LENGTH,
+    stiffness: float = STIFFNESS,
+    link_damping: float = LINK_DAMPING,
+    gravity: float = GRAVITY,
+    angle: float = math.pi / 4,
+    inertia: float = 0.12,
+    friction: float = 0.5,
+    kp: float = 3000.0,
+    ki: float = 15000.0,
+    kd: float = 40.0,
+    encoder_step: float = 2 * math.pi / 4096,
+    torque_noise: float = 0.05,
+    disturbance: float = 1.0,
+    sample_time: float = 0.002,
+) -> TipDesign:
     """The controller for tip mass `mass` (kg); the defaults are paper B's arm (Table 1), MotorServo's
     servo and the paper's sensors (4096 counts/rev, 0.05 N.m)."""
     import control
@@ -90,15 +122,14 @@ def tip_design(mass: float, damping_ratio: float = 0.7, bandwidth_ratio: float =
     mate = int(np.argmin(np.abs(open_loop - np.conj(open_loop[link])) + (np.arange(len(open_loop)) == link)))
     servo = np.delete(open_loop, [link, mate])
     w_cl = bandwidth_ratio * wn
-    s = w_cl * complex(-damping_ratio, math.sqrt(1 - damping_ratio ** 2))
+    s = w_cl * complex(-damping_ratio, math.sqrt(1 - damping_ratio**2))
     poles = np.concatenate([servo, np.exp(np.array([s, s.conjugate()]) * sample_time)])
     K = np.asarray(control.place(Ad, Bu.reshape(-1, 1), poles)).ravel()
-    R = np.diag([encoder_step ** 2 / 12, torque_noise ** 2])
-    L, P, observer = control.dlqe(Ad, Bw.reshape(-1, 1), C, np.array([[disturbance ** 2]]), R)
+    R = np.diag([encoder_step**2 / 12, torque_noise**2])
+    L, P, observer = control.dlqe(Ad, Bw.reshape(-1, 1), C, np.array([[disturbance**2]]), R)
     P = np.asarray(P)
     M = P @ C.T @ np.linalg.inv(C @ P @ C.T + R)
-    return TipDesign(float(mass), Ad, Bu, Bw, C, K, np.asarray(L), M, poles, np.asarray(observer),
-                     wn / (2 * math.pi))
+    return TipDesign(float(mass), Ad, Bu, Bw, C, K, np.asarray(L), M, poles, np.asarray(observer), wn / (2 * math.pi))
 
 
 GRID_RATIO = 1.02  # consecutive masses of the bank: a design is at most 1 % off the mass it serves
@@ -115,7 +146,7 @@ def design_bank(low: float, high: float, ratio: float, *settings: float) -> dict
     (198 of them for 0.2-10 kg in 2 % steps, 1.4 s to compute, stored in the FMU at build time): an
     adapting controller switches among them without computing or importing anything."""
     first, last = math.ceil(math.log(low) / math.log(ratio)), math.floor(math.log(high) / math.log(ratio))
-    return {k: tip_design(ratio ** k, *settings) for k in range(first, last + 1)}
+    return {k: tip_design(ratio**k, *settings) for k in range(first, last + 1)}
 
 
 def closed_loop_poles(design: TipDesign, plant: TipDesign) -> np.ndarray:

@@ -7,6 +7,7 @@ small and the other core is usually busy (another FMU, a sweep's second worker):
 FMU limits every loaded BLAS to FLEXFMU_BLAS_THREADS threads (default 1; 0 leaves them as they are)
 through threadpoolctl. The limit is process-wide, so it also holds for a Python host's own numpy.
 """
+
 from __future__ import annotations
 
 import os
@@ -23,8 +24,10 @@ def threads() -> int:
     except ValueError:
         n = -1
     if n < 0:
-        raise ValueError(f"{ENVIRONMENT_VARIABLE}={text!r}: give a number of BLAS threads (1 or more), "
-                         "or 0 to leave them as they are")
+        raise ValueError(
+            f"{ENVIRONMENT_VARIABLE}={text!r}: give a number of BLAS threads (1 or more), "
+            "or 0 to leave them as they are"
+        )
     return n
 
 

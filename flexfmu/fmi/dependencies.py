@@ -12,6 +12,7 @@ what is there, and the bundled packages are used where none of them is importabl
 that are importable are the same releases: a bundled package is never mixed with another release
 of a package it was built against.
 """
+
 from __future__ import annotations
 
 import importlib.util
@@ -70,8 +71,10 @@ def _use_bundle(here: str, bundle: dict) -> None:
         return
     for name, (distribution, version) in bundle["binary_packages"].items():
         if name not in missing and _release(distribution) != version:
-            raise ImportError(f"{distribution} {_release(distribution)} is importable in this process, and this "
-                              f"portable FMU's bundled {', '.join(missing)} were built against {distribution} "
-                              f"{version}: it does not mix them; run it in a process without {distribution}, or "
-                              f"install {', '.join(missing)} for it")
+            raise ImportError(
+                f"{distribution} {_release(distribution)} is importable in this process, and this "
+                f"portable FMU's bundled {', '.join(missing)} were built against {distribution} "
+                f"{version}: it does not mix them; run it in a process without {distribution}, or "
+                f"install {', '.join(missing)} for it"
+            )
     sys.path.append(os.path.join(here, bundle["site_packages"]))

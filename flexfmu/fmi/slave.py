@@ -7,6 +7,7 @@ of the model's code, in any FMI call, into an error message with the instance na
 type and its text, logged with status Error: the call then returns fmi2Error (through the loader
 shim), and the importer may still free the instance or restore a saved state.
 """
+
 from __future__ import annotations
 
 import functools
@@ -93,6 +94,7 @@ def _fmi_call(name: str, fallback: Callable[..., Any] = lambda *args: None) -> C
     instance's Python objects, so that freeing the instance crashes the host. An exception is
     logged with status Error instead (the loader shim then returns Error) and the call returns
     `fallback(*args)`; the instance stays whole."""
+
     def wrap(method: F) -> F:
         @functools.wraps(method)
         def guarded(self: ModelSlave, *args: Any) -> Any:
@@ -103,7 +105,9 @@ def _fmi_call(name: str, fallback: Callable[..., Any] = lambda *args: None) -> C
             except Exception as exc:
                 self._report(exc, name, self._time)
                 return fallback(*args)
+
         return guarded  # type: ignore[return-value]
+
     return wrap
 
 
@@ -165,10 +169,12 @@ class ModelSlave(Fmi2Slave):
         causality = getattr(Fmi2Causality, v.causality)
         variability = getattr(Fmi2Variability, v.variability)
         if v.causality == "output":
+
             def getter(name: str = v.name) -> Any:
                 self._refresh()
                 return getattr(self._view(), name)
         else:
+
             def getter(name: str = v.name) -> Any:
                 return getattr(model, name)
 
@@ -177,9 +183,15 @@ class ModelSlave(Fmi2Slave):
             self._stale = True
 
         start = v.start if v.causality != "output" else None
-        return _FMI_TYPES[v.type_name](v.name, start=start, causality=causality, variability=variability,
-                                       description=v.description, getter=getter,
-                                       setter=None if v.causality == "output" else setter)
+        return _FMI_TYPES[v.type_name](
+            v.name,
+            start=start,
+            causality=causality,
+            variability=variability,
+            description=v.description,
+            getter=getter,
+            setter=None if v.causality == "output" else setter,
+        )
 
     # -- fmi2Get*, fmi2Set* ------------------------------------------------------------------------
     def _read_plan(self, kind: str, vrs: list[int]) -> tuple[Any, bool, bool]:
@@ -254,8 +266,9 @@ class ModelSlave(Fmi2Slave):
         self._set("String", vrs, values)
 
     # -- life cycle --------------------------------------------------------------------------------
-    def setup_experiment(self, start_time: float, stop_time: float | None = None,
-                         tolerance: float | None = None) -> None:
+    def setup_experiment(
+        self, start_time: float, stop_time: float | None = None, tolerance: float | None = None
+    ) -> None:
         self._start_time = self._time = float(start_time)
 
     def enter_initialization_mode(self) -> None:
@@ -322,9 +335,12 @@ class ModelSlave(Fmi2Slave):
         due = clock.due(current_time, step_size)
         if len(due) > 1 and not self._warned_held:
             self._warned_held = True
-            self.log(f"{self.instance_name}: a step of {step_size:.6g} s spans {len(due)} samples of "
-                     f"{clock.period:.6g} s at t={current_time:.9g} s: each ran with the inputs held from the "
-                     "step's start (warned once)", Fmi2Status.warning)
+            self.log(
+                f"{self.instance_name}: a step of {step_size:.6g} s spans {len(due)} samples of "
+                f"{clock.period:.6g} s at t={current_time:.9g} s: each ran with the inputs held from the "
+                "step's start (warned once)",
+                Fmi2Status.warning,
+            )
         outputs: dict[str, Any] = {}
         for time in due:
             self._time = time
@@ -349,15 +365,24 @@ class ModelSlave(Fmi2Slave):
 
     def _report(self, exc: Exception, what: str, time: float, status: Fmi2Status = Fmi2Status.error) -> None:
         where = traceback.extract_tb(exc.__traceback__)[-1]
-        self.log(f"{self.instance_name}: {type(exc).__name__} in {what} at t={time:.9g} s: {exc} "
-                 f"({where.filename.rsplit('/', 1)[-1]}:{where.lineno})", status)
+        self.log(
+            f"{self.instance_name}: {type(exc).__name__} in {what} at t={time:.9g} s: {exc} "
+            f"({where.filename.rsplit('/', 1)[-1]}:{where.lineno})",
+            status,
+        )
 
     # -- complete state ----------------------------------------------------------------------------
     @_fmi_call("fmi2GetFMUstate", lambda: b"")
     def _get_fmu_state(self) -> bytes:  # type: ignore[override]
-        slave = {"time": self._time, "start": self._start_time, "stale": self._stale,
-                 "initializing": getattr(self, "_initializing", False), "clock": self._clock,
-                 "held": self._held, "warned_held": self._warned_held}
+        slave = {
+            "time": self._time,
+            "start": self._start_time,
+            "stale": self._stale,
+            "initializing": getattr(self, "_initializing", False),
+            "clock": self._clock,
+            "held": self._held,
+            "warned_held": self._warned_held,
+        }
         return pickle.dumps({"model": self.model.get_state(), "slave": slave}, protocol=4)
 
     @_fmi_call("fmi2SetFMUstate")
@@ -366,7 +391,11 @@ class ModelSlave(Fmi2Slave):
         self.model.set_state(data["model"])
         s = data["slave"]
         self._time, self._start_time, self._stale, self._initializing = (
-            s["time"], s["start"], s["stale"], s["initializing"])
+            s["time"],
+            s["start"],
+            s["stale"],
+            s["initializing"],
+        )
         self._clock, self._held, self._warned_held = s["clock"], s["held"], s["warned_held"]
 
     @staticmethod

@@ -29,6 +29,7 @@ of its own session and to its own last request. With a shared key (`load_key`: a
 environment variable, never a command-line argument) every datagram is authenticated both ways,
 so that no one on the network can drive the device or feed the run false data.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -66,8 +67,12 @@ class Datagram:
         else:
             body = struct.pack(f"<{len(self.values)}d", *self.values)
             count = len(self.values)
-        data = _HEAD.pack(MAGIC, self.kind, AUTHENTICATED if key else 0, self.session, self.seq, self.time,
-                          self.value, count) + body
+        data = (
+            _HEAD.pack(
+                MAGIC, self.kind, AUTHENTICATED if key else 0, self.session, self.seq, self.time, self.value, count
+            )
+            + body
+        )
         return data + hmac.new(key, data, hashlib.sha256).digest() if key else data
 
 
@@ -86,7 +91,7 @@ def decode(data: bytes, key: bytes | None = None) -> Datagram:
             raise Refused("the datagram's authentication does not match the key")
     elif key is not None:
         raise Refused("the datagram is not authenticated, and a key is set here")
-    body = data[_HEAD.size:]
+    body = data[_HEAD.size :]
     if kind in (INIT, ERROR):
         return Datagram(kind, seq, time, value, text=body[:count].decode("utf-8", "replace"), session=session)
     if len(body) < 8 * count:
@@ -118,6 +123,8 @@ def load_key(path: str | None, variable: str) -> bytes | None:
     else:
         return None
     if len(key) < MIN_KEY_BYTES:
-        raise ValueError(f"{where} holds {len(key)} bytes: a key needs at least {MIN_KEY_BYTES} (e.g. the output "
-                         "of `openssl rand -hex 32`)")
+        raise ValueError(
+            f"{where} holds {len(key)} bytes: a key needs at least {MIN_KEY_BYTES} (e.g. the output "
+            "of `openssl rand -hex 32`)"
+        )
     return key

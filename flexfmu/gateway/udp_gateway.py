@@ -18,6 +18,7 @@ device), each INIT starts a session of a random 64-bit number and a random first
 and a reply must carry both. With a shared key (`key_file`, else GATEWAY_KEY_VARIABLE) every
 datagram is authenticated with HMAC-SHA256 both ways: for a device on a real network.
 """
+
 from __future__ import annotations
 
 import secrets
@@ -44,15 +45,33 @@ class UdpGateway(Model):
         Variable("device_address", "parameter", "127.0.0.1", description="IP address of the device"),
         Variable("device_port", "parameter", 50600, "", "UDP port of the device"),
         Variable("timeout", "parameter", 0.05, "s", "Longest wait for a reply"),
-        Variable("policy", "parameter", "hold", description="On a lost reply: 'hold' the outputs or 'discard' the step"),
+        Variable(
+            "policy", "parameter", "hold", description="On a lost reply: 'hold' the outputs or 'discard' the step"
+        ),
         Variable("device_parameters", "parameter", "", description="'name=value;...' sent to the device at start"),
-        Variable("input_signals", "parameter", "", description="device inputs fed by u_1.., comma-separated ('' = the device's order)"),
-        Variable("output_signals", "parameter", "", description="device outputs returned in y_1.., comma-separated ('' = the device's order)"),
-        Variable("key_file", "parameter", "",
-                 description="File holding the key shared with the device ('': $FLEXFMU_GATEWAY_KEY, else none)"),
+        Variable(
+            "input_signals",
+            "parameter",
+            "",
+            description="device inputs fed by u_1.., comma-separated ('' = the device's order)",
+        ),
+        Variable(
+            "output_signals",
+            "parameter",
+            "",
+            description="device outputs returned in y_1.., comma-separated ('' = the device's order)",
+        ),
+        Variable(
+            "key_file",
+            "parameter",
+            "",
+            description="File holding the key shared with the device ('': $FLEXFMU_GATEWAY_KEY, else none)",
+        ),
         *(Variable(f"u_{i}", "input", 0.0, "", f"Signal {i} to the device") for i in range(1, N + 1)),
-        *(Variable(f"y_{i}", "output", 0.0, "", f"Signal {i} from the device", depends_on=_INPUTS)
-          for i in range(1, N + 1)),
+        *(
+            Variable(f"y_{i}", "output", 0.0, "", f"Signal {i} from the device", depends_on=_INPUTS)
+            for i in range(1, N + 1)
+        ),
         Variable("lost", "output", 0, "", "Replies lost or late so far", depends_on=_INPUTS),
     )
 
@@ -76,18 +95,27 @@ class UdpGateway(Model):
         self._seq = secrets.randbits(31)  # unpredictable: a reply cannot be forged by counting
         self._failure: DeviceTimeout | None = None
         self._answered: tuple | None = None
-        reply = self._ask(protocol.Datagram(protocol.INIT, 0, start_time,
-                                                text="\n".join((self.device_parameters, self.input_signals, self.output_signals))))
+        reply = self._ask(
+            protocol.Datagram(
+                protocol.INIT,
+                0,
+                start_time,
+                text="\n".join((self.device_parameters, self.input_signals, self.output_signals)),
+            )
+        )
         if reply is None:
-            raise DeviceTimeout(f"no device answered at {self.device_address}:{self.device_port} within "
-                                f"{self.timeout:g} s: start it first (e.g. flexfmu device sensor --port "
-                                f"{self.device_port})")
+            raise DeviceTimeout(
+                f"no device answered at {self.device_address}:{self.device_port} within "
+                f"{self.timeout:g} s: start it first (e.g. flexfmu device sensor --port "
+                f"{self.device_port})"
+            )
         self._take(reply)
 
     def _ask(self, request: protocol.Datagram) -> protocol.Datagram | None:
         self._seq += 1
-        request = protocol.Datagram(request.kind, self._seq, request.time, request.value, request.values, request.text,
-                                    self._session)
+        request = protocol.Datagram(
+            request.kind, self._seq, request.time, request.value, request.values, request.text, self._session
+        )
         try:
             self._sock.send(request.encode(self._key))
         except ConnectionRefusedError:  # an earlier request found no one listening
@@ -98,9 +126,11 @@ class UdpGateway(Model):
                 data = self._sock.recv(65536)
             except (TimeoutError, ConnectionRefusedError):
                 if refused is not None:  # the device answered, and not in a way that can be trusted
-                    raise RuntimeError(f"the device at {self.device_address}:{self.device_port} answered, but {refused}: "
-                                       "give the gateway (key_file or $FLEXFMU_GATEWAY_KEY) and the device the same "
-                                       "key, or neither") from None
+                    raise RuntimeError(
+                        f"the device at {self.device_address}:{self.device_port} answered, but {refused}: "
+                        "give the gateway (key_file or $FLEXFMU_GATEWAY_KEY) and the device the same "
+                        "key, or neither"
+                    ) from None
                 return None
             try:
                 reply = protocol.decode(data, self._key)
@@ -125,12 +155,16 @@ class UdpGateway(Model):
         self.lost += 1
         if self.policy == "hold":
             if self.lost == 1:
-                self.warn(f"the device at {self.device_address}:{self.device_port} did not answer the {what} at "
-                          f"t={time:.6g} s within {self.timeout:g} s: policy 'hold' keeps its last outputs from "
-                          "now on, and the output 'lost' counts the replies missing (warned once)")
+                self.warn(
+                    f"the device at {self.device_address}:{self.device_port} did not answer the {what} at "
+                    f"t={time:.6g} s within {self.timeout:g} s: policy 'hold' keeps its last outputs from "
+                    "now on, and the output 'lost' counts the replies missing (warned once)"
+                )
             return None
-        return DeviceTimeout(f"the device at {self.device_address}:{self.device_port} did not answer the {what} "
-                             f"at t={time:.6g} s within {self.timeout:g} s (policy 'discard')")
+        return DeviceTimeout(
+            f"the device at {self.device_address}:{self.device_port} did not answer the {what} "
+            f"at t={time:.6g} s within {self.timeout:g} s (policy 'discard')"
+        )
 
     def update_outputs(self, time: float) -> None:
         key = (time, self._inputs())

@@ -11,6 +11,7 @@ Between its steps a component's outputs and inputs are held. With the Jacobi opt
 read before any input is set, so feedthrough values arrive one tick late.
 The algorithm moves values and steps components; it records nothing and reads no scenario.
 """
+
 from __future__ import annotations
 
 import math
@@ -113,8 +114,16 @@ class FixedStepAlgorithm:
             return [_Group(vrs, slots, comp.reader(t, vrs), check_finite=t == "Real") for t, (vrs, slots) in d.items()]
 
         decimation = self.system.decimation(name)
-        return _Plan(comp, decimation, float(spec.step), groups(indep), groups(dep), list(ins.values()),
-                     comp.stepper(), self.n_end - decimation + (1 if self._on_grid else 0))
+        return _Plan(
+            comp,
+            decimation,
+            float(spec.step),
+            groups(indep),
+            groups(dep),
+            list(ins.values()),
+            comp.stepper(),
+            self.n_end - decimation + (1 if self._on_grid else 0),
+        )
 
     # -- value transfer --------------------------------------------------------------------------------
     def _read(self, groups: list[_Group]) -> None:
@@ -131,9 +140,10 @@ class FixedStepAlgorithm:
 
     def _not_finite(self, g: _Group, got: Sequence[float]) -> None:
         slot, x = next((s, x) for s, x in zip(g.slots, got) if not math.isfinite(x))
-        (component, variable), = [ref for ref, s in self.slot_of.items() if s == slot]
-        raise ComponentFailure(component, "fmi2GetReal", self.components[component].time, "NaN/Inf",
-                               f"output {variable!r} is {x}")
+        ((component, variable),) = [ref for ref, s in self.slot_of.items() if s == slot]
+        raise ComponentFailure(
+            component, "fmi2GetReal", self.components[component].time, "NaN/Inf", f"output {variable!r} is {x}"
+        )
 
     def _write(self, plan: _Plan) -> None:
         values = self.values

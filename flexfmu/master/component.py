@@ -10,6 +10,7 @@ nothing, not even why a step failed, unless it is: messages of status Warning an
 user and the failure report; OK-status (debug) messages are shown only when `logging_on` (the CLI's
 --log-level debug).
 """
+
 from __future__ import annotations
 
 import atexit
@@ -93,8 +94,13 @@ class Component:
         text = (message or b"").decode("utf-8", "replace").replace("%%", "%")
         if status >= 2:
             self._messages.append(text)
-        log.log(_LEVEL[status] if 0 <= status < len(_LEVEL) else logging.ERROR,
-                "[%s] %s: %s", self.name, (category or b"").decode(errors="replace"), text)
+        log.log(
+            _LEVEL[status] if 0 <= status < len(_LEVEL) else logging.ERROR,
+            "[%s] %s: %s",
+            self.name,
+            (category or b"").decode(errors="replace"),
+            text,
+        )
 
     def last_message(self) -> str:
         if not self._messages:
@@ -118,8 +124,12 @@ class Component:
 
     def instantiate(self, start_time: float, stop_time: float) -> None:
         info = self.info
-        self._slave = FMU2Slave(guid=info.guid, unzipDirectory=str(unzipped(info.path)),
-                                modelIdentifier=info.model_identifier, instanceName=self.name)
+        self._slave = FMU2Slave(
+            guid=info.guid,
+            unzipDirectory=str(unzipped(info.path)),
+            modelIdentifier=info.model_identifier,
+            instanceName=self.name,
+        )
         cb = fmi2CallbackFunctions()
         cb.logger = fmi2CallbackLoggerTYPE(self._logger)
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
@@ -156,6 +166,7 @@ class Component:
             if status > 1:
                 raise FMICallException(function, status)
             return buffer[:]
+
         return read
 
     def writer(self, type_name: str, vrs: Sequence[int]) -> Callable[[Sequence[Any]], None]:
@@ -174,6 +185,7 @@ class Component:
             status = raw(component, vr, n, buffer)
             if status > 1:
                 raise FMICallException(function, status)
+
         return write
 
     def stepper(self) -> Callable[[float, float], Any]:
@@ -187,6 +199,7 @@ class Component:
             status = raw(component, t, h, 1)
             if status > 1:
                 raise FMICallException("fmi2DoStep", status)
+
         return do_step
 
     def failure(self, error: Exception, call: str = "FMI call") -> ComponentFailure:

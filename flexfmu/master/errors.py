@@ -1,4 +1,5 @@
 """Errors of the master: bad input (exit status 2) and component failures (exit status 1)."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -32,8 +33,7 @@ class ComponentFailure(Exception):
 
     def __init__(self, component: str, call: str, time: float, status: str, message: str):
         self.component, self.call, self.time, self.status, self.message = component, call, time, status, message
-        super().__init__(f"component {component!r} failed in {call} at t={time:.9g} s "
-                         f"with status {status}: {message}")
+        super().__init__(f"component {component!r} failed in {call} at t={time:.9g} s with status {status}: {message}")
 
 
 class OutputFailure(ComponentFailure):

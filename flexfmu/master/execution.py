@@ -1,6 +1,7 @@
 """An execution: the step loop. Manipulators write at step start, the algorithm moves values,
 observers read what was moved (the values of t_n), then the algorithm steps the components.
 A step that fails therefore leaves the row of its start time recorded."""
+
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
@@ -12,8 +13,13 @@ from .observers import Observer
 
 
 class Execution:
-    def __init__(self, algorithm: FixedStepAlgorithm, recorded_slots: Sequence[int],
-                 observers: Sequence[Observer], manipulators: Sequence[Manipulator]):
+    def __init__(
+        self,
+        algorithm: FixedStepAlgorithm,
+        recorded_slots: Sequence[int],
+        observers: Sequence[Observer],
+        manipulators: Sequence[Manipulator],
+    ):
         self.algorithm = algorithm
         self.observers = list(observers)
         self.manipulators = list(manipulators)

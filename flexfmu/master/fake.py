@@ -7,6 +7,7 @@ transport stands beside its real one.
     desc = SystemDescription(..., components={"gain": gain.spec("gain", step=Fraction(1, 100))}, ...)
     execute(desc, component_factory=fakes({"gain": gain}))
 """
+
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
@@ -43,16 +44,24 @@ class FakeModel:
         variables: dict[str, VariableInfo] = {}
         for causality, entries in (("input", self.inputs), ("output", self.outputs), ("parameter", self.parameters)):
             for var, start in entries.items():
-                variables[var] = VariableInfo(var, len(variables), "Real", causality,
-                                              "tunable" if causality == "parameter" else "continuous",
-                                              str(start), "", f"fake {causality}")
+                variables[var] = VariableInfo(
+                    var,
+                    len(variables),
+                    "Real",
+                    causality,
+                    "tunable" if causality == "parameter" else "continuous",
+                    str(start),
+                    "",
+                    f"fake {causality}",
+                )
         deps = {out: tuple(self.feedthrough.get(out, ())) for out in self.outputs}
         return FmuInfo(Path(f"<fake {name}>"), "Fake", f"fake-{name}", variables, deps, None, False, False)
 
     def spec(self, name: str, step: Fraction, parameters: Mapping[str, Value] | None = None) -> ComponentSpec:
         """The component `name` of a system, stepping every `step` s."""
-        return ComponentSpec(name, Path(f"<fake {name}>"), self.info(name), step, dict(parameters or {}),
-                             f"fake component {name!r}")
+        return ComponentSpec(
+            name, Path(f"<fake {name}>"), self.info(name), step, dict(parameters or {}), f"fake component {name!r}"
+        )
 
 
 class FakeComponent:
@@ -84,6 +93,7 @@ class FakeComponent:
             self.values.update(zip(names, values))
             if self.model.output is not None:
                 self.model.output(self.values)
+
         return write
 
     def stepper(self) -> Callable[[float, float], Any]:
@@ -92,6 +102,7 @@ class FakeComponent:
             if self.model.fail_at is not None and t >= self.model.fail_at - 1e-12:
                 raise ComponentFailure(self.name, "fmi2DoStep", t, "Error", "the fake fails here, as told")
             self.model.step(self.values, t, h)
+
         return do_step
 
     def failure(self, error: Exception, call: str = "FMI call") -> ComponentFailure:

@@ -1,9 +1,11 @@
 """What the master needs to know of an FMU, read once from its modelDescription.xml with fmpy."""
+
 from __future__ import annotations
 
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from fmpy import read_model_description
 
@@ -47,33 +49,23 @@ class FmuInfo:
             raise ValueError(f"FMI version {md.fmiVersion}: only FMI 2.0 is supported")
         if md.coSimulation is None:
             raise ValueError("the FMU has no CoSimulation interface")
-        variables = {}
-        for v in md.modelVariables:
-            unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None) or ""
-            variables[v.name] = VariableInfo(v.name, v.valueReference, v.type, v.causality, v.variability,
-                                             None if v.start is None else str(v.start), unit,
-                                             v.description or "")
-        inputs = tuple(n for n, v in variables.items() if v.causality == "input")
-        deps: dict[str, tuple[str, ...] | None] = {n: None for n, v in variables.items() if v.causality == "output"}
-        for u in md.outputs:
-            if u.dependencies is not None:
-                deps[u.variable.name] = tuple(d.name for d in u.dependencies if d.name in inputs)
-        identifier = md.coSimulation.modelIdentifier
+        variables = _variables(md)
         with zipfile.ZipFile(path) as z:
             names = z.namelist()
-            ours = "resources/flexfmu_build.json" in names
-        platforms = tuple(sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") == 2
-                                  and n.split("/")[2].rsplit(".", 1)[0] == identifier}))
         step = md.defaultExperiment.stepSize if md.defaultExperiment is not None else None
-        units = {}
-        for u in md.unitDefinitions:
-            b = u.baseUnit
-            units[u.name] = {} if b is None else {
-                k: getattr(b, k) for k in ("kg", "m", "s", "A", "K", "mol", "cd", "rad", "factor", "offset")
-                if getattr(b, k) != (1.0 if k == "factor" else 0)}
-        return cls(path, md.coSimulation.modelIdentifier, md.guid, variables, deps,
-                   float(step) if step else None, bool(md.coSimulation.canGetAndSetFMUstate), ours, units,
-                   bool(md.coSimulation.canHandleVariableCommunicationStepSize), platforms)
+        return cls(
+            path,
+            md.coSimulation.modelIdentifier,
+            md.guid,
+            variables,
+            _dependencies(md, variables),
+            float(step) if step else None,
+            bool(md.coSimulation.canGetAndSetFMUstate),
+            "resources/flexfmu_build.json" in names,
+            _units(md),
+            bool(md.coSimulation.canHandleVariableCommunicationStepSize),
+            _platforms(names, md.coSimulation.modelIdentifier),
+        )
 
     def inputs(self) -> list[str]:
         return [n for n, v in self.variables.items() if v.causality == "input"]
@@ -85,3 +77,46 @@ class FmuInfo:
         """The inputs that `output` depends on directly (all inputs when undeclared)."""
         d = self.output_dependencies[output]
         return tuple(self.inputs()) if d is None else d
+
+
+def _variables(md: Any) -> dict[str, VariableInfo]:
+    variables = {}
+    for v in md.modelVariables:
+        unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None) or ""
+        start = None if v.start is None else str(v.start)
+        variables[v.name] = VariableInfo(
+            v.name, v.valueReference, v.type, v.causality, v.variability, start, unit, v.description or ""
+        )
+    return variables
+
+
+def _dependencies(md: Any, variables: dict[str, VariableInfo]) -> dict[str, tuple[str, ...] | None]:
+    """The inputs each output depends on directly, as ModelStructure/Outputs declares (None: undeclared)."""
+    inputs = tuple(n for n, v in variables.items() if v.causality == "input")
+    deps: dict[str, tuple[str, ...] | None] = {n: None for n, v in variables.items() if v.causality == "output"}
+    for u in md.outputs:
+        if u.dependencies is not None:
+            deps[u.variable.name] = tuple(d.name for d in u.dependencies if d.name in inputs)
+    return deps
+
+
+def _platforms(names: list[str], identifier: str) -> tuple[str, ...]:
+    """The binaries/<platform>/ folders of the archive `names` that hold the model's shared library."""
+    found = {
+        n.split("/")[1]
+        for n in names
+        if n.startswith("binaries/") and n.count("/") == 2 and n.split("/")[2].rsplit(".", 1)[0] == identifier
+    }
+    return tuple(sorted(found))
+
+
+def _units(md: Any) -> dict[str, dict[str, float]]:
+    """Each UnitDefinition's SI exponents, factor and offset (only those that differ from the default)."""
+    units = {}
+    for u in md.unitDefinitions:
+        b = u.baseUnit
+        keys = ("kg", "m", "s", "A", "K", "mol", "cd", "rad", "factor", "offset")
+        units[u.name] = (
+            {} if b is None else {k: getattr(b, k) for k in keys if getattr(b, k) != (1.0 if k == "factor" else 0)}
+        )
+    return units

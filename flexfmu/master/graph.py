@@ -1,4 +1,5 @@
 """Dependency graphs of a system: algebraic loops and the Gauss-Seidel order of components."""
+
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
@@ -6,8 +7,9 @@ from collections.abc import Iterable, Mapping
 from .system import ComponentSpec, ConnectionSpec, Ref
 
 
-def _variable_graph(components: Mapping[str, ComponentSpec],
-                    connections: Iterable[ConnectionSpec]) -> dict[Ref, list[Ref]]:
+def _variable_graph(
+    components: Mapping[str, ComponentSpec], connections: Iterable[ConnectionSpec]
+) -> dict[Ref, list[Ref]]:
     """Edges output -> input (connections) and input -> output (direct feedthrough)."""
     edges: dict[Ref, list[Ref]] = {}
     for cn in connections:
@@ -19,8 +21,9 @@ def _variable_graph(components: Mapping[str, ComponentSpec],
     return edges
 
 
-def find_algebraic_loop(components: Mapping[str, ComponentSpec],
-                        connections: Iterable[ConnectionSpec]) -> list[Ref] | None:
+def find_algebraic_loop(
+    components: Mapping[str, ComponentSpec], connections: Iterable[ConnectionSpec]
+) -> list[Ref] | None:
     """A cycle of connections and direct-feedthrough dependencies, as a closed path, or None."""
     edges = _variable_graph(components, connections)
     state: dict[Ref, int] = {}  # 1: on the current path, 2: done
@@ -31,7 +34,7 @@ def find_algebraic_loop(components: Mapping[str, ComponentSpec],
         path.append(node)
         for nxt in edges.get(node, ()):
             if state.get(nxt) == 1:
-                return path[path.index(nxt):] + [nxt]
+                return path[path.index(nxt) :] + [nxt]
             if nxt not in state:
                 found = visit(nxt)
                 if found:
@@ -48,8 +51,7 @@ def find_algebraic_loop(components: Mapping[str, ComponentSpec],
     return None
 
 
-def feedthrough_order(components: Mapping[str, ComponentSpec],
-                      connections: Iterable[ConnectionSpec]) -> list[str]:
+def feedthrough_order(components: Mapping[str, ComponentSpec], connections: Iterable[ConnectionSpec]) -> list[str]:
     """Components ordered so that each one comes after every component whose direct-feedthrough
     outputs feed it. Declaration order breaks ties. Raises ValueError on a cycle."""
     names = list(components)

@@ -8,6 +8,7 @@ RunInterrupted is raised. FMU code is never interrupted half-way by the first si
 signal raises RunInterrupted at once, wherever the run is; rows already written stay whole.
 The CLI exits with 128 + the signal's number (130, 143, 129) and one line, no traceback.
 """
+
 from __future__ import annotations
 
 import contextlib

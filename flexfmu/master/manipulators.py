@@ -1,4 +1,5 @@
 """Manipulators write, and only at step start: scenario events are data applied here."""
+
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence

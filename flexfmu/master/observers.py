@@ -1,4 +1,5 @@
 """Observers only read: they record the values the algorithm moved at each tick."""
+
 from __future__ import annotations
 
 import math
@@ -61,17 +62,17 @@ class MemoryObserver(Observer):
         block = np.array(self._rows, dtype=float).reshape(len(self._rows), 1 + len(self.names))
         self._rows = []
         if self._data is not None and self._count + len(block) <= len(self._data):
-            self._data[self._count:self._count + len(block)] = block
+            self._data[self._count : self._count + len(block)] = block
             self._count += len(block)
             return
         if self._data is not None:  # more rows than reserved: on in blocks
-            self._blocks, self._data = [self._data[:self._count]], None
+            self._blocks, self._data = [self._data[: self._count]], None
         self._blocks.append(block)
 
     def arrays(self) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         self._pack()
         if self._data is not None:
-            data = self._data[:self._count]
+            data = self._data[: self._count]
         else:
             data = np.concatenate(self._blocks) if self._blocks else np.zeros((0, 1 + len(self.names)))
             self._blocks = [data]
@@ -99,8 +100,14 @@ class CsvObserver(Observer):
             self._file.flush()
         except OSError as e:
             self._file = None
-            raise InputError(Problem(str(self.path), "--output", f"cannot be written: {e.strerror}",
-                                     "give a file in a folder you can write, on a disk with room")) from None
+            raise InputError(
+                Problem(
+                    str(self.path),
+                    "--output",
+                    f"cannot be written: {e.strerror}",
+                    "give a file in a folder you can write, on a disk with room",
+                )
+            ) from None
         self._whole = self._file.tell()  # bytes on disk that end with a whole row
 
     def step_complete(self, time: float, values: Sequence[Value]) -> None:
@@ -204,6 +211,10 @@ class RealTimePacer(Observer):
 
     def summary(self) -> dict[str, float]:
         late = np.array(self.lateness) if self.lateness else np.zeros(1)
-        return {"instants": len(self.lateness), "overruns": int(np.count_nonzero(late > self.tolerance)),
-                "max_lateness_s": float(late.max()), "p99_lateness_s": float(np.percentile(late, 99)),
-                "median_lateness_s": float(np.median(late))}
+        return {
+            "instants": len(self.lateness),
+            "overruns": int(np.count_nonzero(late > self.tolerance)),
+            "max_lateness_s": float(late.max()),
+            "p99_lateness_s": float(np.percentile(late, 99)),
+            "median_lateness_s": float(np.median(late)),
+        }

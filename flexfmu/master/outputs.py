@@ -1,5 +1,6 @@
 """Output paths checked before any work starts: a run that cannot write its results should fail in
 its first second with the path and the fix, not after the last step with a traceback."""
+
 from __future__ import annotations
 
 import os
@@ -26,8 +27,9 @@ def output_file(path: str | Path, option: str, inputs: Iterable[str | Path] = ()
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as e:
-        raise _problem(path, option, f"cannot create its folder {folder}: {e.strerror}",
-                       "give a path in a folder you can write") from None
+        raise _problem(
+            path, option, f"cannot create its folder {folder}: {e.strerror}", "give a path in a folder you can write"
+        ) from None
     if not os.access(folder, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
         raise _problem(path, option, "is not writable", "give a path in a folder you can write")
     return path
@@ -37,7 +39,9 @@ def output_folder(path: str | Path, option: str) -> Path:
     """`path` as a folder to write into (created)."""
     path = Path(path)
     if path.exists() and not path.is_dir():
-        raise _problem(path, option, "is a file, not a folder", f"give a folder, such as {path.parent / (path.stem + '_out')}")
+        raise _problem(
+            path, option, "is a file, not a folder", f"give a folder, such as {path.parent / (path.stem + '_out')}"
+        )
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as e:
@@ -55,6 +59,10 @@ def distinct(paths: dict[str, Path | None]) -> None:
             continue
         key = Path(os.path.abspath(path))
         if key in seen:
-            raise _problem(path, option, f"is also given as {seen[key]}: one would overwrite the other",
-                           f"give {option} and {seen[key]} different files")
+            raise _problem(
+                path,
+                option,
+                f"is also given as {seen[key]}: one would overwrite the other",
+                f"give {option} and {seen[key]} different files",
+            )
         seen[key] = option

@@ -1,4 +1,5 @@
 """The in-memory result of a run: a time vector and named signals."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field

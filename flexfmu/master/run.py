@@ -4,6 +4,7 @@ A component failure stops the run: every FMU is released as the FMI status rules
 recorded so far is kept (CSV and in memory), and the failure is raised (`check=True`) or returned
 in `Result.failure`.
 """
+
 from __future__ import annotations
 
 import signal
@@ -27,14 +28,26 @@ from .system import ComponentSpec, SystemDescription
 
 def recordable(system: SystemDescription) -> list[str]:
     """Every numeric output, as 'component.variable'."""
-    return [f"{n}.{o}" for n, s in system.components.items() for o in s.info.outputs()
-            if s.info.variables[o].type != "String"]
+    return [
+        f"{n}.{o}"
+        for n, s in system.components.items()
+        for o in s.info.outputs()
+        if s.info.variables[o].type != "String"
+    ]
 
 
-def execute(desc: SystemDescription, *, outputs: Sequence[str] | None = None, csv: str | Path | None = None,
-            check: bool = True, progress: Callable[[float], None] | None = None,
-            logging_on: bool = False, observers: Sequence[Observer] = (), keep_rows: bool = True,
-            component_factory: Callable[[ComponentSpec, bool], Any] = Component) -> Result:
+def execute(
+    desc: SystemDescription,
+    *,
+    outputs: Sequence[str] | None = None,
+    csv: str | Path | None = None,
+    check: bool = True,
+    progress: Callable[[float], None] | None = None,
+    logging_on: bool = False,
+    observers: Sequence[Observer] = (),
+    keep_rows: bool = True,
+    component_factory: Callable[[ComponentSpec, bool], Any] = Component,
+) -> Result:
     """Run a loaded system. `keep_rows` False keeps no row in memory (the Result then holds none):
     for runs whose rows go to `csv` and the `observers` only, memory stays flat however long.
     `component_factory` makes each live component (an FMU instance, `Component`; the tests'
@@ -46,8 +59,9 @@ def execute(desc: SystemDescription, *, outputs: Sequence[str] | None = None, cs
     with interrupt.handling_signals(only_if_default=True):
         names = _recorded(desc, outputs)
         memory = MemoryObserver() if keep_rows else None
-        all_observers: list[Observer] = ([memory] if memory is not None else []) + [*observers] + \
-            ([CsvObserver(Path(csv))] if csv else [])
+        all_observers: list[Observer] = (
+            ([memory] if memory is not None else []) + [*observers] + ([CsvObserver(Path(csv))] if csv else [])
+        )
         components = {n: component_factory(s, logging_on) for n, s in desc.components.items()}
         for o in all_observers:
             o.setup(names)
@@ -69,14 +83,25 @@ def _recorded(desc: SystemDescription, outputs: Sequence[str] | None) -> list[st
     names = list(outputs) if outputs else available
     unknown = [n for n in names if n not in available]
     if unknown:
-        raise InputError(Problem(str(desc.path), "outputs", f"not outputs of the system: {', '.join(unknown)}",
-                                 f"record some of: {', '.join(available)}"))
+        raise InputError(
+            Problem(
+                str(desc.path),
+                "outputs",
+                f"not outputs of the system: {', '.join(unknown)}",
+                f"record some of: {', '.join(available)}",
+            )
+        )
     return names
 
 
-def _simulate(desc: SystemDescription, components: dict[str, Any], names: list[str], observers: list[Observer],
-              memory: MemoryObserver | None, progress: Callable[[float], None] | None
-              ) -> tuple[ComponentFailure | None, interrupt.RunInterrupted | None, dict[str, float]]:
+def _simulate(
+    desc: SystemDescription,
+    components: dict[str, Any],
+    names: list[str],
+    observers: list[Observer],
+    memory: MemoryObserver | None,
+    progress: Callable[[float], None] | None,
+) -> tuple[ComponentFailure | None, interrupt.RunInterrupted | None, dict[str, float]]:
     """Instantiate, initialize and step the components to the stop time, then release every one and
     finish the observers, whatever happened: (the failure, the interruption, the phases' seconds)."""
     failure: ComponentFailure | None = None

@@ -4,6 +4,7 @@ Times of the step grid are exact fractions of a second: every component steps on
 number of base ticks, so a 60 Hz and a 500 Hz component share a grid (tick 1/3000 s) that never
 drifts.
 """
+
 from __future__ import annotations
 
 import math
@@ -16,7 +17,7 @@ from .fmu_info import FmuInfo
 
 Value = float | int | bool | str
 Ref = tuple[str, str]  # (component, variable)
-INT32 = (-2 ** 31, 2 ** 31 - 1)  # an FMI 2.0 Integer
+INT32 = (-(2**31), 2**31 - 1)  # an FMI 2.0 Integer
 
 
 def convert(value: Any, type_name: str) -> Value:

@@ -4,18 +4,26 @@ Each model is imported on first use (`models.Sensor` imports only flexfmu/models
 FMU loads only what its own model needs: a Sensor does not pay for scipy, nor a portable Sensor
 FMU carry it.
 """
+
 from __future__ import annotations
 
 import importlib
 from typing import Any
 
 _MODULES = {
-    "AlgebraicMassIdentifier": "mass_identifiers", "EspritIdentifier": "esprit_identifier",
+    "AlgebraicMassIdentifier": "mass_identifiers",
+    "EspritIdentifier": "esprit_identifier",
     "FilterBankSupervisor": "filter_bank_supervisor",
-    "GravityArm": "gravity_arm", "IncrementalEncoder": "incremental_encoder",
+    "GravityArm": "gravity_arm",
+    "IncrementalEncoder": "incremental_encoder",
     "LeastSquaresMassIdentifier": "mass_identifiers",
-    "LqgController": "lqg_controller", "MotorServo": "motor_servo", "PendulumArm": "pendulum_arm",
-    "Scenario": "scenario", "Sensor": "sensor", "Supervisor": "supervisor", "TipController": "tip_controller",
+    "LqgController": "lqg_controller",
+    "MotorServo": "motor_servo",
+    "PendulumArm": "pendulum_arm",
+    "Scenario": "scenario",
+    "Sensor": "sensor",
+    "Supervisor": "supervisor",
+    "TipController": "tip_controller",
     "Trajectory": "trajectory",
     "UdpGateway": "..gateway.udp_gateway",  # beside the protocol it speaks
 }

@@ -14,6 +14,7 @@ test keeps the spurious poles that a noise-floor order fit places in the region 
 per cent) from counting after large disturbances. The region reaches down to negative damping: a
 window that holds the onset of a swing (the release, an impulse) fits it as a growing mode.
 """
+
 from __future__ import annotations
 
 from collections import deque
@@ -38,12 +39,21 @@ class EspritIdentifier(Model):
         Variable("update_every", "parameter", 6, "", "Samples between updates (6: 10 Hz at 60 Hz)"),
         Variable("block_rows", "parameter", 30, "", "Block rows of the Hankel matrices"),
         Variable("max_order", "parameter", 20, "", "Largest model order the noise floor may give"),
-        Variable("channel_scaling", "parameter", "noise",
-                 description="'noise': each output over its noise level in the window; 'rms': over its RMS"),
+        Variable(
+            "channel_scaling",
+            "parameter",
+            "noise",
+            description="'noise': each output over its noise level in the window; 'rms': over its RMS",
+        ),
         Variable("order_rule", "parameter", "floor", description="'floor' (noise floor) or 'gap' (largest gap)"),
         Variable("floor_factor", "parameter", 4.0, "", "Singular values above this many noise floors count"),
-        Variable("min_share", "parameter", 0.15, "",
-                 "Least share of the window's energy a critical pole's mode must carry to count"),
+        Variable(
+            "min_share",
+            "parameter",
+            0.15,
+            "",
+            "Least share of the window's energy a critical pole's mode must carry to count",
+        ),
         Variable("region_f_min", "parameter", adaptation.REGION_F_MIN, "Hz", "Critical region: lowest frequency"),
         Variable("region_f_max", "parameter", adaptation.REGION_F_MAX, "Hz", "Critical region: highest frequency"),
         Variable("region_zeta_min", "parameter", adaptation.REGION_ZETA_MIN, "", "Critical region: lowest damping"),
@@ -54,16 +64,33 @@ class EspritIdentifier(Model):
         Variable("payload_orientation_measured", "input", 0.0, "rad", "Vision: payload orientation"),
         Variable("hub_rate_measured", "input", 0.0, "rad/s", "Hub rate sensor"),
         Variable("order", "output", 0, "", "Order of the excited dynamics in the last window"),
-        Variable("critical_frequency", "output", 0.0, "Hz",
-                 "Frequency of the pole found in the critical region; 0 when none is (detected = 0)"),
-        Variable("critical_damping", "output", 0.0, "",
-                 "Damping ratio of the pole found in the critical region; 0 when none is"),
-        Variable("critical_amplitude", "output", 0.0, "m",
-                 "Amplitude of that pole's mode in the measured payload position at the window's end; 0 when none"),
+        Variable(
+            "critical_frequency",
+            "output",
+            0.0,
+            "Hz",
+            "Frequency of the pole found in the critical region; 0 when none is (detected = 0)",
+        ),
+        Variable(
+            "critical_damping",
+            "output",
+            0.0,
+            "",
+            "Damping ratio of the pole found in the critical region; 0 when none is",
+        ),
+        Variable(
+            "critical_amplitude",
+            "output",
+            0.0,
+            "m",
+            "Amplitude of that pole's mode in the measured payload position at the window's end; 0 when none",
+        ),
         Variable("detected", "output", False, "", "A pole lies in the critical region"),
         Variable("updates", "output", 0, "", "Updates so far"),
-        *(Variable(f"singular_value_{i}", "output", 0.0, "", f"Singular value {i} of Y U-perp (Fig. 15)")
-          for i in range(1, N_SINGULAR + 1)),
+        *(
+            Variable(f"singular_value_{i}", "output", 0.0, "", f"Singular value {i} of Y U-perp (Fig. 15)")
+            for i in range(1, N_SINGULAR + 1)
+        ),
     )
 
     def initialize(self, start_time: float) -> None:
@@ -76,8 +103,9 @@ class EspritIdentifier(Model):
         if self.order_rule not in ("floor", "gap"):
             raise ValueError(f"parameter 'order_rule' = {self.order_rule!r}: give 'floor' or 'gap'")
         if not self.region_f_min < self.region_f_max or not self.region_zeta_min < self.region_zeta_max:
-            raise ValueError("the critical region is empty: give region_f_min < region_f_max and "
-                             "region_zeta_min < region_zeta_max")
+            raise ValueError(
+                "the critical region is empty: give region_f_min < region_f_max and region_zeta_min < region_zeta_max"
+            )
         self._samples: deque[tuple[float, float, float, float]] = deque(maxlen=int(self.window))
         self._count = 0
 
@@ -105,13 +133,15 @@ class EspritIdentifier(Model):
         if y.shape[1] == 0:  # every channel constant: nothing is excited
             self.order = 0
             return
-        r = esprit(y, u, self.sample_time, int(self.block_rows), self.order_rule, self.floor_factor,
-                   int(self.max_order))
+        r = esprit(
+            y, u, self.sample_time, int(self.block_rows), self.order_rule, self.floor_factor, int(self.max_order)
+        )
         self.order = int(r.order)
         for i in range(N_SINGULAR):
             setattr(self, f"singular_value_{i + 1}", float(r.singular_values[i]) if i < len(r.singular_values) else 0.0)
-        found = r.in_region(self.region_f_min, self.region_f_max, self.region_zeta_max, self.region_zeta_min,
-                            self.min_share)
+        found = r.in_region(
+            self.region_f_min, self.region_f_max, self.region_zeta_max, self.region_zeta_min, self.min_share
+        )
         self.detected = bool(len(found))
         if len(found):
             pole = min(found, key=lambda p: -p.real / abs(p))
@@ -123,8 +153,9 @@ class EspritIdentifier(Model):
     def step(self, time: float, step_size: float) -> None:
         if abs(step_size - self.sample_time) > 1e-9:
             raise ValueError(f"ESPRIT samples at {self.sample_time:.6g} s; it was stepped with {step_size:.6g} s")
-        self._samples.append((self.reference, self.payload_position_measured, self.payload_orientation_measured,
-                              self.hub_rate_measured))
+        self._samples.append(
+            (self.reference, self.payload_position_measured, self.payload_orientation_measured, self.hub_rate_measured)
+        )
         self._count += 1
         if len(self._samples) == int(self.window) and self._count % int(self.update_every) == 0:
             self._update()

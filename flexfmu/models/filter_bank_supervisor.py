@@ -26,6 +26,7 @@ adaptation 1.40-1.42 s after it). It then also identifies a pendulum that a push
 Either way a catch (`pendulum_lock`) brings the rigid design back, and what follows is identified
 afresh.
 """
+
 from __future__ import annotations
 
 import math
@@ -51,30 +52,59 @@ class FilterBankSupervisor(Model):
     variables = (
         Variable("decision_time", "parameter", 1.3, "s", "From the let-go to the identification"),
         Variable("min_swing", "parameter", 0.1, "rad", "Smallest swing amplitude that is identified"),
-        Variable("swing_slowdown", "parameter", -1.0, "",
-                 "c of the large-swing correction 1/(1 - c theta^2); negative: measured on the models"),
+        Variable(
+            "swing_slowdown",
+            "parameter",
+            -1.0,
+            "",
+            "c of the large-swing correction 1/(1 - c theta^2); negative: measured on the models",
+        ),
         Variable("torque_noise", "parameter", 0.0005, "N.m", "Filters' process noise on the hub torque"),
         Variable("bob_noise", "parameter", 0.002, "N", "Filters' process noise on the bob"),
-        Variable("evidence", "parameter", 100.0, "",
-                 "Least log-likelihood ratio of the best free pendulum over the locked arm to identify a swing"),
-        Variable("let_go", "parameter", "told",
-                 description="'told': the let-go is pendulum_release rising above 0.5; 'detected': found in the data"),
+        Variable(
+            "evidence",
+            "parameter",
+            100.0,
+            "",
+            "Least log-likelihood ratio of the best free pendulum over the locked arm to identify a swing",
+        ),
+        Variable(
+            "let_go",
+            "parameter",
+            "told",
+            description="'told': the let-go is pendulum_release rising above 0.5; 'detected': found in the data",
+        ),
         Variable("sample_time", "parameter", 1 / 60, "s", "Sample time; the component must step at it"),
         Variable("payload_position_measured", "input", 0.0, "m", "Vision: payload position"),
         Variable("payload_orientation_measured", "input", 0.0, "rad", "Vision: payload orientation"),
         Variable("hub_rate_measured", "input", 0.0, "rad/s", "Hub rate sensor"),
         Variable("hub_torque", "input", 0.0, "N.m", "Controller: the hub torque it commands"),
-        Variable("pendulum_release", "input", 1.0, "",
-                 "The gripper has let the pendulum go while above 0.5 (unconnected: free from the start)"),
+        Variable(
+            "pendulum_release",
+            "input",
+            1.0,
+            "",
+            "The gripper has let the pendulum go while above 0.5 (unconnected: free from the start)",
+        ),
         Variable("pendulum_lock", "input", 0.0, "", "The gripper holds the pendulum again while above 0.5"),
         Variable("identifying", "output", False, "", "The filters are running (from a let-go to the decision)"),
         Variable("adapted", "output", False, "", "The controller has been scheduled for a pendulum"),
         Variable("pendulum_length_estimate", "output", 0.0, "m", "Identified pendulum length (0: rigid payload)"),
-        Variable("pendulum_frequency", "output", 0.0, "Hz",
-                 "sqrt(g/l)/2pi of the identified pendulum; 0 when none was identified"),
+        Variable(
+            "pendulum_frequency",
+            "output",
+            0.0,
+            "Hz",
+            "sqrt(g/l)/2pi of the identified pendulum; 0 when none was identified",
+        ),
         Variable("swing_amplitude", "output", 0.0, "rad", "Amplitude of the swing at the identification"),
-        Variable("swing_evidence", "output", 0.0, "",
-                 "Log-likelihood ratio of the best free pendulum over the locked arm at the identification"),
+        Variable(
+            "swing_evidence",
+            "output",
+            0.0,
+            "",
+            "Log-likelihood ratio of the best free pendulum over the locked arm at the identification",
+        ),
         Variable("adaptations", "output", 0, "", "How often a design has been scheduled"),
     )
 
@@ -88,8 +118,10 @@ class FilterBankSupervisor(Model):
         if not self.torque_noise > 0 or not self.bob_noise > 0 or not self.min_swing >= 0:
             raise ValueError("parameters 'torque_noise' and 'bob_noise' must be above 0, 'min_swing' at least 0")
         if self.let_go not in ("told", "detected"):
-            raise ValueError(f"parameter 'let_go' = {self.let_go!r}: give 'told' (pendulum_release says when) or "
-                             "'detected' (found in the measurements)")
+            raise ValueError(
+                f"parameter 'let_go' = {self.let_go!r}: give 'told' (pendulum_release says when) or "
+                "'detected' (found in the measurements)"
+            )
         self._steps = round(self.decision_time / self.sample_time)
         self._bank = bank(float(self.torque_noise), float(self.bob_noise))
         self._locked = locked_bank(float(self.torque_noise))
@@ -98,8 +130,9 @@ class FilterBankSupervisor(Model):
         if self.swing_slowdown < 0:
             from .swing_calibration import filter_bank_slowdown
 
-            self._slowdown = filter_bank_slowdown(float(self.decision_time), float(self.torque_noise),
-                                                  float(self.bob_noise))
+            self._slowdown = filter_bank_slowdown(
+                float(self.decision_time), float(self.torque_noise), float(self.bob_noise)
+            )
         else:
             self._slowdown = float(self.swing_slowdown)
         self._runs = None  # (free, locked) identifications under way, from a let-go to the decision
@@ -115,10 +148,10 @@ class FilterBankSupervisor(Model):
 
     def step(self, time: float, step_size: float) -> None:
         if abs(step_size - self.sample_time) > 1e-9:
-            raise ValueError(f"the filter bank samples at {self.sample_time:.6g} s; it was stepped with "
-                             f"{step_size:.6g} s")
-        measured = np.array([self.payload_position_measured, self.payload_orientation_measured,
-                             self.hub_rate_measured])
+            raise ValueError(
+                f"the filter bank samples at {self.sample_time:.6g} s; it was stepped with {step_size:.6g} s"
+            )
+        measured = np.array([self.payload_position_measured, self.payload_orientation_measured, self.hub_rate_measured])
         alarm = None
         if self._detector is not None:  # every sample, so that its estimate is fresh whenever it is needed
             self._recent.append((measured, self.hub_torque))
@@ -148,8 +181,10 @@ class FilterBankSupervisor(Model):
         from ..control.filter_bank import AMPLITUDE_WINDOW, Identification
 
         amplitude_samples = round(AMPLITUDE_WINDOW / self.sample_time)
-        self._runs = (Identification(self._bank, self._steps, amplitude_samples, self._tables[0]),
-                      Identification(self._locked, self._steps, amplitude_samples, self._tables[1]))
+        self._runs = (
+            Identification(self._bank, self._steps, amplitude_samples, self._tables[0]),
+            Identification(self._locked, self._steps, amplitude_samples, self._tables[1]),
+        )
         for measured, torque in lead:
             for run in self._runs:
                 run.update(measured, torque)

@@ -13,6 +13,7 @@ of the strain-gauge noise; the same holds for MotorServo's 2). At the start the
 link rests in static equilibrium, c (θm − θt) = m g l cos θt, solved by Newton's method.
 The defaults are Table 1 of the paper (flexfmu/physics/gravity_link.py).
 """
+
 from __future__ import annotations
 
 import math
@@ -39,10 +40,22 @@ class GravityArm(Model):
         Variable("tip_torque", "input", 0.0, "N.m", "External torque applied at the tip"),
         Variable("tip_angle", "output", 0.0, "rad", "Tip angle θt"),
         Variable("tip_rate", "output", 0.0, "rad/s", "Tip angular rate θt'"),
-        Variable("coupling_torque", "output", 0.0, "N.m", "Coupling torque Γ = c (θm − θt) at the base",
-                 depends_on=("motor_angle",)),
-        Variable("actual_tip_mass", "output", 0.0, "kg", "The tip mass in effect (for evaluation only)",
-                 depends_on=("added_mass",)),
+        Variable(
+            "coupling_torque",
+            "output",
+            0.0,
+            "N.m",
+            "Coupling torque Γ = c (θm − θt) at the base",
+            depends_on=("motor_angle",),
+        ),
+        Variable(
+            "actual_tip_mass",
+            "output",
+            0.0,
+            "kg",
+            "The tip mass in effect (for evaluation only)",
+            depends_on=("added_mass",),
+        ),
     )
 
     def mass(self) -> float:
@@ -88,6 +101,7 @@ class GravityArm(Model):
     def step(self, time: float, step_size: float) -> None:
         if not self.mass() > 0:
             raise ValueError(f"tip mass {self.mass()!r} kg (tip_mass + added_mass) must be > 0")
-        self.tip_angle, self.tip_rate = rk4(self._derivatives, (self.tip_angle, self.tip_rate), step_size,
-                                            int(self.substeps))
+        self.tip_angle, self.tip_rate = rk4(
+            self._derivatives, (self.tip_angle, self.tip_rate), step_size, int(self.substeps)
+        )
         self.update_outputs(time + step_size)

@@ -15,6 +15,7 @@ counts alternate between (1 + φ/90°) q and (1 − φ/90°) q wide; encoder dat
 phase tolerance (e.g. 90° ± 45° electrical). The counter reads the angle of the step start: the
 output is count × q, with direct feedthrough.
 """
+
 from __future__ import annotations
 
 import math
@@ -29,16 +30,39 @@ class IncrementalEncoder(Model):
     """Angle counted by an incremental encoder with N pulses per revolution and decoding factor d."""
 
     variables = (
-        Variable("pulses_per_revolution", "parameter", 1024, "", "Lines N of the code disc: pulses per channel per turn"),
-        Variable("counts_per_pulse", "parameter", 4, "",
-                 "Decoding factor d: 1 (rising edges of A), 2 (both edges of A) or 4 (quadrature)"),
-        Variable("edge_offset", "parameter", 0.5, "",
-                 "First edge after the zero angle, in counts (0 to 1]: 0.5 centres the error, 1 truncates"),
-        Variable("quadrature_phase_error", "parameter", 0.0, "",
-                 "Error of B's 90 deg electrical phase, in electrical degrees (|error| < 90); quadrature only"),
+        Variable(
+            "pulses_per_revolution", "parameter", 1024, "", "Lines N of the code disc: pulses per channel per turn"
+        ),
+        Variable(
+            "counts_per_pulse",
+            "parameter",
+            4,
+            "",
+            "Decoding factor d: 1 (rising edges of A), 2 (both edges of A) or 4 (quadrature)",
+        ),
+        Variable(
+            "edge_offset",
+            "parameter",
+            0.5,
+            "",
+            "First edge after the zero angle, in counts (0 to 1]: 0.5 centres the error, 1 truncates",
+        ),
+        Variable(
+            "quadrature_phase_error",
+            "parameter",
+            0.0,
+            "",
+            "Error of B's 90 deg electrical phase, in electrical degrees (|error| < 90); quadrature only",
+        ),
         Variable("true_angle", "input", 0.0, "rad", "Angle of the shaft"),
-        Variable("measured_angle", "output", 0.0, "rad", "Counted angle: count times the count step",
-                 depends_on=("true_angle",)),
+        Variable(
+            "measured_angle",
+            "output",
+            0.0,
+            "rad",
+            "Counted angle: count times the count step",
+            depends_on=("true_angle",),
+        ),
         Variable("count", "output", 0, "", "Counter value", depends_on=("true_angle",)),
     )
 
@@ -54,8 +78,10 @@ class IncrementalEncoder(Model):
         if not -90 < phase < 90:
             raise ValueError(f"parameter 'quadrature_phase_error' = {phase!r}: give less than 90 electrical degrees")
         if phase and d != 4:
-            raise ValueError(f"parameter 'quadrature_phase_error' = {phase!r}: B's phase counts only with "
-                             "counts_per_pulse = 4; set it to 0")
+            raise ValueError(
+                f"parameter 'quadrature_phase_error' = {phase!r}: B's phase counts only with "
+                "counts_per_pulse = 4; set it to 0"
+            )
         self._step = 2 * math.pi / (int(n) * int(d))
         shift = phase / 90.0
         # edges inside one pulse, in counts from its first edge

@@ -31,6 +31,7 @@ that many seconds. Both are off by default: a handover settles the payload soone
 but makes the swap itself throw the payload much further (the trade-off, measured: report
 paper-a-adaptive and docs/paper_a.md).
 """
+
 from __future__ import annotations
 
 import math
@@ -43,8 +44,7 @@ from ..precompute import precomputed
 from ..variables import Variable
 
 SAMPLE_TIME = 1 / 60
-_FEED = ("payload_position_measured", "payload_orientation_measured", "hub_rate_measured", "reference",
-         "design_length")
+_FEED = ("payload_position_measured", "payload_orientation_measured", "hub_rate_measured", "reference", "design_length")
 # sqrt(g/l) from 1.5 to 2.5 Hz in steps of 0.0625 Hz (at 0.125 Hz apart the worst seeds' pendulum still swung
 # at 6-7 deg 3 s after the swap: report paper-a-adaptive)
 # the pendulum's standard deviation at a handover's start (rad; the rate's is this times sqrt(g/l)): about the
@@ -86,39 +86,79 @@ class LqgController(Model):
     # the build stores the designs for the default parameters; others are designed at start-up
     runtime_imports = ("control", "scipy.linalg")
     variables = (
-        Variable("design_lengths", "parameter", DEFAULT_LENGTHS,
-                 description="Pendulum lengths (m) of the dynamic designs, comma separated"),
+        Variable(
+            "design_lengths",
+            "parameter",
+            DEFAULT_LENGTHS,
+            description="Pendulum lengths (m) of the dynamic designs, comma separated",
+        ),
         Variable("bump_time_constant", "parameter", 0.1, "s", "Decay of the torque difference at a design switch"),
-        Variable("position_weight", "parameter", 0.15, "m",
-                 "Bryson weight of the rigid design's payload position: smaller is a faster, stiffer design"),
-        Variable("design_selection", "parameter", "robust",
-                 description="'robust': the design whose pendulum root is damped most in the worst case over "
-                             "frequency_uncertainty about the estimate; 'nearest': the nearest length"),
-        Variable("frequency_uncertainty", "parameter", 0.02, "",
-                 "Relative error of the estimated pendulum frequency that 'robust' allows for"),
-        Variable("handover_time", "parameter", 0.0, "s",
-                 "At a switch to a dynamic design its estimator starts this long before it, the pendulum unknown "
-                 "(0: the estimate carries over, the pendulum at zero)"),
-        Variable("handover_ramp", "parameter", 0.0, "s",
-                 "After a switch to a dynamic design its pendulum feedback rises from zero over this (0: at once)"),
-        Variable("delay_in_estimator", "parameter", True, "",
-                 "The Kalman filter models the 30 ms vision delay; false: the paper's, without it"),
+        Variable(
+            "position_weight",
+            "parameter",
+            0.15,
+            "m",
+            "Bryson weight of the rigid design's payload position: smaller is a faster, stiffer design",
+        ),
+        Variable(
+            "design_selection",
+            "parameter",
+            "robust",
+            description="'robust': the design whose pendulum root is damped most in the worst case over "
+            "frequency_uncertainty about the estimate; 'nearest': the nearest length",
+        ),
+        Variable(
+            "frequency_uncertainty",
+            "parameter",
+            0.02,
+            "",
+            "Relative error of the estimated pendulum frequency that 'robust' allows for",
+        ),
+        Variable(
+            "handover_time",
+            "parameter",
+            0.0,
+            "s",
+            "At a switch to a dynamic design its estimator starts this long before it, the pendulum unknown "
+            "(0: the estimate carries over, the pendulum at zero)",
+        ),
+        Variable(
+            "handover_ramp",
+            "parameter",
+            0.0,
+            "s",
+            "After a switch to a dynamic design its pendulum feedback rises from zero over this (0: at once)",
+        ),
+        Variable(
+            "delay_in_estimator",
+            "parameter",
+            True,
+            "",
+            "The Kalman filter models the 30 ms vision delay; false: the paper's, without it",
+        ),
         Variable("payload_position_measured", "input", 0.0, "m", "Vision: payload position (delayed)"),
         Variable("payload_orientation_measured", "input", 0.0, "rad", "Vision: payload orientation (delayed)"),
         Variable("hub_rate_measured", "input", 0.0, "rad/s", "Hub rate sensor"),
         Variable("reference", "input", 0.0, "m", "Commanded payload position"),
         Variable("design_length", "input", 0.0, "m", "Pendulum length to design for; 0 selects the rigid design"),
         Variable("hub_torque", "output", 0.0, "N.m", "Hub motor torque command", depends_on=_FEED),
-        Variable("active_design_length", "output", 0.0, "m", "Pendulum length of the active design (0: rigid)",
-                 depends_on=_FEED),
+        Variable(
+            "active_design_length",
+            "output",
+            0.0,
+            "m",
+            "Pendulum length of the active design (0: rigid)",
+            depends_on=_FEED,
+        ),
     )
 
     def initialize(self, start_time: float) -> None:
         try:
             lengths = [float(x) for x in self.design_lengths.split(",") if x.strip()]
         except ValueError:
-            raise ValueError(f"parameter 'design_lengths' = {self.design_lengths!r}: give lengths in m, "
-                             "comma separated") from None
+            raise ValueError(
+                f"parameter 'design_lengths' = {self.design_lengths!r}: give lengths in m, comma separated"
+            ) from None
         if any(not x > 0 for x in lengths):
             raise ValueError("parameter 'design_lengths': every length must be > 0")
         if self.design_selection not in ("robust", "nearest"):
@@ -128,19 +168,24 @@ class LqgController(Model):
         if not self.position_weight > 0:
             raise ValueError(f"parameter 'position_weight' = {self.position_weight!r} m: must be > 0")
         self._bank = _bank(tuple(lengths), float(self.position_weight), bool(self.delay_in_estimator))
-        self._damping = (_damping_tables(tuple(lengths), float(self.position_weight), bool(self.delay_in_estimator))
-                         if self.design_selection == "robust" else None)
+        self._damping = (
+            _damping_tables(tuple(lengths), float(self.position_weight), bool(self.delay_in_estimator))
+            if self.design_selection == "robust"
+            else None
+        )
         self._selected: tuple[float, float] | None = None  # (estimate, design) of the last selection
         self._active = self._select(self.design_length)
         d = self._bank[self._active]
-        self._xpred = np.zeros(d.n_estimator)   # prediction for the current sample
+        self._xpred = np.zeros(d.n_estimator)  # prediction for the current sample
         self._xf = np.zeros(d.Af.shape[0])
         self._xr = d.settled_reference(self.reference)  # reference prefilter (dynamic designs)
         self._bump = 0.0
         self._pending = None
         if not self.handover_time >= 0 or not self.handover_ramp >= 0:
-            raise ValueError(f"parameters 'handover_time' = {self.handover_time!r} s and 'handover_ramp' = "
-                             f"{self.handover_ramp!r} s: give 0 (off) or more")
+            raise ValueError(
+                f"parameters 'handover_time' = {self.handover_time!r} s and 'handover_ramp' = "
+                f"{self.handover_ramp!r} s: give 0 (off) or more"
+            )
         # (prediction, measurements, torque, design) of the last handover_time: what a handover replays
         self._history: deque = deque(maxlen=int(round(self.handover_time / SAMPLE_TIME)))
         self._since_switch = math.inf  # s since the last switch
@@ -155,8 +200,11 @@ class LqgController(Model):
         if self.design_selection == "nearest":
             return min(dynamic, key=lambda x: abs(x - length))
         if self._selected is None or self._selected[0] != length:
-            hz = math.sqrt(9.81 / length) / (2 * math.pi) * np.linspace(1 - self.frequency_uncertainty,
-                                                                         1 + self.frequency_uncertainty, 9)
+            hz = (
+                math.sqrt(9.81 / length)
+                / (2 * math.pi)
+                * np.linspace(1 - self.frequency_uncertainty, 1 + self.frequency_uncertainty, 9)
+            )
             worst = {x: float(np.min(np.interp(hz, t[:, 0], t[:, 3]))) for x, t in self._damping.items()}
             self._selected = (length, max(dynamic, key=lambda x: worst[x]))
         return self._selected[1]
@@ -169,13 +217,13 @@ class LqgController(Model):
         for j, name in enumerate(new.coordinates):
             if name in index:
                 y[j] = x[index[name]]
-        y[new.n_plant:] = x[old.n_plant:]  # the vision delay line
+        y[new.n_plant :] = x[old.n_plant :]  # the vision delay line
         return y
 
     def _torque(self, d, xhat: np.ndarray, xr: np.ndarray, since: float = math.inf) -> float:
-        Kx, Kf = d.K[0, :d.n_plant], d.K[0, d.n_plant:]
+        Kx, Kf = d.K[0, : d.n_plant], d.K[0, d.n_plant :]
         r = float(d.Cr[0] @ xr) if len(xr) else self.reference
-        e = xhat[:d.n_plant] - d.reference * r
+        e = xhat[: d.n_plant] - d.reference * r
         if d.length and self.handover_ramp > 0 and since < self.handover_ramp:
             e = e.copy()
             for name in ("phi", "dphi"):
@@ -193,8 +241,12 @@ class LqgController(Model):
             new = self._bank[wanted]
             if new.Ar.shape != d.Ar.shape:
                 xr = new.settled_reference(self.reference)
-            if wanted > 0 and self._history.maxlen and len(self._history) == self._history.maxlen \
-                    and all(h[3] == active for h in self._history):  # the whole history under the old design
+            if (
+                wanted > 0
+                and self._history.maxlen
+                and len(self._history) == self._history.maxlen
+                and all(h[3] == active for h in self._history)
+            ):  # the whole history under the old design
                 xhat = self._handover(d, new, y)
             else:
                 xpred = self._carry(d, new, xpred)
@@ -217,7 +269,7 @@ class LqgController(Model):
         pendulum = [new.coordinates.index("phi"), new.coordinates.index("dphi")]
         P[pendulum, :] = 0.0
         P[:, pendulum] = 0.0
-        P[pendulum, pendulum] = np.array([1.0, 9.81 / new.length]) * PENDULUM_UNKNOWN ** 2
+        P[pendulum, pendulum] = np.array([1.0, 9.81 / new.length]) * PENDULUM_UNKNOWN**2
         C, V = new.Cm, new.V
         for _, yk, uk, _ in self._history:
             gain = P @ C.T @ np.linalg.inv(C @ P @ C.T + V)
@@ -229,8 +281,14 @@ class LqgController(Model):
         return x + gain @ (y - C @ x)
 
     def update_outputs(self, time: float) -> None:
-        key = (time, self.payload_position_measured, self.payload_orientation_measured, self.hub_rate_measured,
-               self.reference, self.design_length)
+        key = (
+            time,
+            self.payload_position_measured,
+            self.payload_orientation_measured,
+            self.hub_rate_measured,
+            self.reference,
+            self.design_length,
+        )
         if self._pending is None or self._pending[0] != key:
             self._pending = (key, self._compute())
         now = self._pending[1]
@@ -239,8 +297,10 @@ class LqgController(Model):
 
     def step(self, time: float, step_size: float) -> None:
         if abs(step_size - SAMPLE_TIME) > 1e-9:
-            raise ValueError(f"the controller is designed for T = 1/60 s; it was stepped with {step_size:.6g} s "
-                             "(give it stepSize=\"1/60\")")
+            raise ValueError(
+                f"the controller is designed for T = 1/60 s; it was stepped with {step_size:.6g} s "
+                '(give it stepSize="1/60")'
+            )
         self.update_outputs(time)
         now = self._pending[1]
         self._pending = None
@@ -252,5 +312,6 @@ class LqgController(Model):
         self._xpred = d.Ad @ now["xhat"] + d.Bd[:, 0] * now["u"]
         self._xf = d.Af @ self._xf + d.Bf[:, 0] * now["u"]
         self._xr = d.Ar @ now["xr"] + d.Br[:, 0] * self.reference if len(now["xr"]) else now["xr"]
-        self._bump = now["bump"] * math.exp(-SAMPLE_TIME / self.bump_time_constant) \
-            if self.bump_time_constant > 0 else 0.0
+        self._bump = (
+            now["bump"] * math.exp(-SAMPLE_TIME / self.bump_time_constant) if self.bump_time_constant > 0 else 0.0
+        )

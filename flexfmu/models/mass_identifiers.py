@@ -28,6 +28,7 @@ few rad/s²): least squares then ends near 0 kg in experiments 1 and 2 whatever 
 noise. N = 20 (±40 ms) is the shortest of 1, 5, 10, 20 at which it converged there (measured on
 co-simulated records); it attenuates the link's mode (6 Hz for m2) by 17 % in θt''.
 """
+
 from __future__ import annotations
 
 import math
@@ -58,8 +59,13 @@ _COMMON = (
     Variable("gravity", "parameter", GRAVITY, "m/s2", "Acceleration of gravity g"),
     Variable("sample_time", "parameter", 0.002, "s", "Sample time Ts; the component must step at it"),
     Variable("initial_estimate", "parameter", 0.0, "kg", "Estimate shown until the data identify the mass"),
-    Variable("identify_from", "parameter", 0.0, "s",
-             "Time of the first sample taken (before it the identifier waits; e.g. the hit of experiment 3)"),
+    Variable(
+        "identify_from",
+        "parameter",
+        0.0,
+        "s",
+        "Time of the first sample taken (before it the identifier waits; e.g. the hit of experiment 3)",
+    ),
     Variable("motor_angle", "input", 0.0, "rad", "Measured motor angle θm (encoder)"),
     Variable("coupling_torque", "input", 0.0, "N.m", "Measured coupling torque Γ (strain gauges)"),
 )
@@ -84,16 +90,11 @@ class AlgebraicMassIdentifier(Model):
         Variable("resetting", "parameter", False, "", "Hold the estimate and restart the filters on convergence"),
         Variable("max_window", "parameter", 20.0, "s", "Longest time between restarts of the filters"),
         Variable("mass_estimate", "output", 0.0, "kg", "Tip mass estimate", depends_on=_FEED),
-        Variable("running_estimate", "output", 0.0, "kg", "Estimate of the current filter window",
-                 depends_on=_FEED),
-        Variable("damping_estimate", "output", 0.0, "N.m.s/rad", "Estimate of the viscous damping ν",
-                 depends_on=_FEED),
-        Variable("converged", "output", False, "", "The convergence test has been met (eqs 17-18)",
-                 depends_on=_FEED),
-        Variable("convergence_count", "output", 0, "", "How often the convergence test has been met",
-                 depends_on=_FEED),
-        Variable("time_since_reset", "output", 0.0, "s", "Time τ since the filters last restarted",
-                 depends_on=_FEED),
+        Variable("running_estimate", "output", 0.0, "kg", "Estimate of the current filter window", depends_on=_FEED),
+        Variable("damping_estimate", "output", 0.0, "N.m.s/rad", "Estimate of the viscous damping ν", depends_on=_FEED),
+        Variable("converged", "output", False, "", "The convergence test has been met (eqs 17-18)", depends_on=_FEED),
+        Variable("convergence_count", "output", 0, "", "How often the convergence test has been met", depends_on=_FEED),
+        Variable("time_since_reset", "output", 0.0, "s", "Time τ since the filters last restarted", depends_on=_FEED),
     )
 
     def initialize(self, start_time: float) -> None:
@@ -110,8 +111,14 @@ class AlgebraicMassIdentifier(Model):
 
     def _restart(self) -> None:
         # committed state: samples since reset, z1..z8, last filter inputs, A, B, last estimates
-        self._state = {"k": 0, "z": [0.0] * 8, "g": None, "A": (0.0, 0.0, 0.0), "B": (0.0, 0.0),
-                       "est": (self._held, 0.0)}
+        self._state = {
+            "k": 0,
+            "z": [0.0] * 8,
+            "g": None,
+            "A": (0.0, 0.0, 0.0),
+            "B": (0.0, 0.0),
+            "est": (self._held, 0.0),
+        }
         self._history: deque[float] = deque()  # the last window - 1 committed estimates
         self._sums = [0.0, 0.0]  # their sum and sum of squares
 
@@ -234,8 +241,7 @@ class LeastSquaresMassIdentifier(Model):
         Variable("cutoff_frequency", "parameter", 0.0, "Hz", "Cut-off of the Butterworth prefilter; 0: none"),
         Variable("difference_span", "parameter", 20, "", "Half-width N in samples of the central differences"),
         Variable("mass_estimate", "output", 0.0, "kg", "Tip mass estimate", depends_on=_FEED),
-        Variable("damping_estimate", "output", 0.0, "N.m.s/rad", "Estimate of the viscous damping ν",
-                 depends_on=_FEED),
+        Variable("damping_estimate", "output", 0.0, "N.m.s/rad", "Estimate of the viscous damping ν", depends_on=_FEED),
     )
 
     def initialize(self, start_time: float) -> None:
@@ -243,8 +249,10 @@ class LeastSquaresMassIdentifier(Model):
             raise ValueError("parameters 'sample_time' and 'stiffness' must be > 0")
         nyquist = 0.5 / self.sample_time
         if not 0 <= self.cutoff_frequency < nyquist:
-            raise ValueError(f"parameter 'cutoff_frequency' = {self.cutoff_frequency!r} Hz: give 0 (no filter) "
-                             f"or a value below the Nyquist frequency {nyquist:g} Hz")
+            raise ValueError(
+                f"parameter 'cutoff_frequency' = {self.cutoff_frequency!r} Hz: give 0 (no filter) "
+                f"or a value below the Nyquist frequency {nyquist:g} Hz"
+            )
         if int(self.difference_span) < 1:
             raise ValueError(f"parameter 'difference_span' = {self.difference_span!r}: give at least 1 sample")
         self._span = int(self.difference_span)
@@ -252,8 +260,13 @@ class LeastSquaresMassIdentifier(Model):
             self._b, self._a = prefilter_coefficients(float(self.cutoff_frequency), float(self.sample_time))
         else:
             self._b = self._a = None
-        self._state = {"samples": (), "filt": None, "R": (0.0, 0.0, 0.0), "r": (0.0, 0.0),
-                       "est": (self.initial_estimate, 0.0)}
+        self._state = {
+            "samples": (),
+            "filt": None,
+            "R": (0.0, 0.0, 0.0),
+            "r": (0.0, 0.0),
+            "est": (self.initial_estimate, 0.0),
+        }
         self._pending = None
         self.update_outputs(start_time)
 
@@ -276,7 +289,7 @@ class LeastSquaresMassIdentifier(Model):
     def _advance(self, theta_m: float, gamma: float) -> dict:
         s = self._state
         n = self._span
-        samples = (s["samples"] + ((theta_m - gamma / self.stiffness, gamma),))[-(2 * n + 1):]  # eq. 3
+        samples = (s["samples"] + ((theta_m - gamma / self.stiffness, gamma),))[-(2 * n + 1) :]  # eq. 3
         new = dict(s, samples=samples)
         if len(samples) < 2 * n + 1:
             return new
@@ -284,8 +297,9 @@ class LeastSquaresMassIdentifier(Model):
         (first, _), (theta, gamma), (last, _) = samples[0], samples[n], samples[-1]
         rate = (last - first) / (2 * n * ts)
         acc = (last - 2 * theta + first) / (n * ts) ** 2
-        (y, p1, p2), new["filt"] = self._filter(s["filt"], (gamma, l * l * acc + self.gravity * l * math.cos(theta),
-                                                            rate))
+        (y, p1, p2), new["filt"] = self._filter(
+            s["filt"], (gamma, l * l * acc + self.gravity * l * math.cos(theta), rate)
+        )
         r11, r12, r22 = s["R"]
         q1, q2 = s["r"]
         new["R"] = (r11 + p1 * p1, r12 + p1 * p2, r22 + p2 * p2)

@@ -11,6 +11,7 @@ growing while the torque saturates (anti-windup). In blocked mode (`blocked` tru
 type 3) the motor angle is held exactly at `blocked_angle` whatever the load.
 The identifiers do not depend on this model, as in the paper.
 """
+
 from __future__ import annotations
 
 import math
@@ -42,7 +43,7 @@ class MotorServo(Model):
     )
 
     def inertia(self) -> float:
-        return self.rotor_inertia * self.gear_ratio ** 2
+        return self.rotor_inertia * self.gear_ratio**2
 
     def initialize(self, start_time: float) -> None:
         if not self.inertia() > 0:

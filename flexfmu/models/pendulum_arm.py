@@ -22,6 +22,7 @@ from the full mass matrix M(φ), and the linear ones) is integrated with the int
 (Lawson) fourth-order Runge-Kutta method on substeps of at most `max_substep`. With the pendulum
 locked the model is linear and one exponential covers the whole step.
 """
+
 from __future__ import annotations
 
 import math
@@ -48,17 +49,32 @@ class PendulumArm(Model):
     variables = (
         Variable("pendulum_length", "parameter", 0.07, "m", "Pendulum length l (1.5 to 2.5 Hz: 0.11 to 0.04 m)"),
         Variable("pendulum_locked", "parameter", True, "", "The pendulum starts locked (a rigid payload)"),
-        Variable("release_angle", "parameter", math.pi / 4, "rad",
-                 "Angle at which the locked pendulum is held and from which it is let go"),
+        Variable(
+            "release_angle",
+            "parameter",
+            math.pi / 4,
+            "rad",
+            "Angle at which the locked pendulum is held and from which it is let go",
+        ),
         Variable("modal_damping", "parameter", 0.01, "", "Damping ratio of the arm's flexible modes"),
         Variable("pendulum_damping", "parameter", 0.005, "", "Damping ratio of the free pendulum"),
         Variable("max_substep", "parameter", 0.0045, "s", "Longest integration substep while the pendulum swings"),
-        Variable("hub_inertia_factor", "parameter", 1.0, "",
-                 "Hub inertia over the design model's (the fitted arm): a plant off the model"),
+        Variable(
+            "hub_inertia_factor",
+            "parameter",
+            1.0,
+            "",
+            "Hub inertia over the design model's (the fitted arm): a plant off the model",
+        ),
         Variable("bending_stiffness_factor", "parameter", 1.0, "", "Beam EI over the design model's"),
         Variable("pad_mass_factor", "parameter", 1.0, "", "Pad mass (and with it the bob's) over the design model's"),
-        Variable("relocked_length", "parameter", 0.0, "m",
-                 "Pendulum length once it is caught again (pendulum_lock); 0 keeps pendulum_length"),
+        Variable(
+            "relocked_length",
+            "parameter",
+            0.0,
+            "m",
+            "Pendulum length once it is caught again (pendulum_lock); 0 keeps pendulum_length",
+        ),
         Variable("hub_torque", "input", 0.0, "N.m", "Torque of the hub motor"),
         Variable("tip_force", "input", 0.0, "N", "Lateral force on the payload pad (a disturbance)"),
         Variable("pendulum_release", "input", 0.0, "", "Lets the locked pendulum go when above 0.5"),
@@ -75,14 +91,19 @@ class PendulumArm(Model):
             raise ValueError(f"parameter 'pendulum_length' = {self.pendulum_length!r} m: must be > 0")
         if not self.max_substep > 0:
             raise ValueError(f"parameter 'max_substep' = {self.max_substep!r} s: must be > 0")
-        factors = {"hub_inertia": self.hub_inertia_factor, "bending_stiffness": self.bending_stiffness_factor,
-                   "pad_mass": self.pad_mass_factor}
+        factors = {
+            "hub_inertia": self.hub_inertia_factor,
+            "bending_stiffness": self.bending_stiffness_factor,
+            "pad_mass": self.pad_mass_factor,
+        }
         for name, f in factors.items():
             if not (math.isfinite(f) and f > 0):
                 raise ValueError(f"parameter '{name}_factor' = {f!r}: give a positive factor (1: the design model)")
         arm = scaled_arm(factors)
         if not (math.isfinite(self.relocked_length) and self.relocked_length >= 0):
-            raise ValueError(f"parameter 'relocked_length' = {self.relocked_length!r} m: give 0 (unchanged) or a length")
+            raise ValueError(
+                f"parameter 'relocked_length' = {self.relocked_length!r} m: give 0 (unchanged) or a length"
+            )
         self._plant_options = dict(modal_damping=self.modal_damping, pendulum_damping=self.pendulum_damping, arm=arm)
         self._locked_plant = plant_matrices(self.pendulum_length, False, **self._plant_options)
         self._free_plant = plant_matrices(self.pendulum_length, True, **self._plant_options)
@@ -169,7 +190,7 @@ class PendulumArm(Model):
     def _lock(self) -> None:
         """Catch the pendulum: the arm's modal state stays, the bob rides on the pad again."""
         m = self._m
-        self._x = np.concatenate([self._x[:m], self._x[m + 1:2 * m + 1]])
+        self._x = np.concatenate([self._x[:m], self._x[m + 1 : 2 * m + 1]])
         self._free = False
         if self.relocked_length > 0 and self.relocked_length != self._free_plant.length:
             self._free_plant = plant_matrices(self.relocked_length, True, **self._plant_options)
@@ -179,7 +200,7 @@ class PendulumArm(Model):
     def _set_outputs(self) -> None:
         m = self._m
         n = m + (1 if self._free else 0)
-        q, dq = self._x[:m], self._x[n:n + m]
+        q, dq = self._x[:m], self._x[n : n + m]
         modal = self._locked_plant.modal
         self.payload_position = float(modal.tip @ q)
         self.payload_orientation = float(modal.slope @ q)

@@ -4,6 +4,7 @@ the hub-rate Sensor, the LqgController, the PendulumArm and, if given, the Scena
 commanded payload position, signal_2 the pendulum release). For the model knowledge computed from
 the models themselves (flexfmu/models/swing_calibration.py) and for the benchmark against co-simulation.
 """
+
 from __future__ import annotations
 
 from collections.abc import Callable
@@ -39,8 +40,11 @@ class PendulumLoop:
 
     def _measured(self) -> tuple[tuple[Sensor, float], ...]:
         arm = self.arm
-        return ((self.vision_position, arm.payload_position), (self.vision_orientation, arm.payload_orientation),
-                (self.hub_rate_sensor, arm.hub_rate))
+        return (
+            (self.vision_position, arm.payload_position),
+            (self.vision_orientation, arm.payload_orientation),
+            (self.hub_rate_sensor, arm.hub_rate),
+        )
 
     def run(self, stop: float, on_sample: Callable[[float], None] | None = None) -> None:
         """Step to `stop`; `on_sample(t)` after each control sample, with the models at time t."""

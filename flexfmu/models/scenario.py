@@ -9,6 +9,7 @@ The table is the `table` parameter ("0, 0; 1, 0.6; 3, 0.6", rows split by ';' or
 by ',' or blanks) or a CSV file named by `table_file` (same layout, '#' comments allowed; a relative
 path is looked up in the working directory, then in the FMU's resources).
 """
+
 from __future__ import annotations
 
 import os
@@ -34,8 +35,7 @@ def parse_table(text: str, source: str = "table") -> np.ndarray:
         except ValueError:
             raise ValueError(f"{source}: row {lineno} {line!r} is not a list of numbers") from None
         if len(values) > 1 + N_SIGNALS:
-            raise ValueError(
-                f"{source}: row {lineno} has {len(values)} columns; at most time and {N_SIGNALS} signals")
+            raise ValueError(f"{source}: row {lineno} has {len(values)} columns; at most time and {N_SIGNALS} signals")
         rows.append(values + [0.0] * (1 + N_SIGNALS - len(values)))
     if not rows:
         raise ValueError(f"{source}: the table is empty; give at least one row 'time, value, ...'")
@@ -52,11 +52,16 @@ class Scenario(Model):
 
     variables = (
         Variable("table", "parameter", "0, 0", description="Rows 'time, signal_1, ..., signal_4' separated by ';'"),
-        Variable("table_file", "parameter", "", description="CSV file with the table; overrides `table` when not empty"),
-        Variable("interpolation", "parameter", "hold",
-                 description="'hold' or 'linear' for all signals, or one of them per signal, comma separated"),
-        *(Variable(f"signal_{i}", "output", 0.0, description=f"Scenario signal {i}")
-          for i in range(1, N_SIGNALS + 1)),
+        Variable(
+            "table_file", "parameter", "", description="CSV file with the table; overrides `table` when not empty"
+        ),
+        Variable(
+            "interpolation",
+            "parameter",
+            "hold",
+            description="'hold' or 'linear' for all signals, or one of them per signal, comma separated",
+        ),
+        *(Variable(f"signal_{i}", "output", 0.0, description=f"Scenario signal {i}") for i in range(1, N_SIGNALS + 1)),
     )
 
     resource_dir: str | None = None
@@ -72,8 +77,10 @@ class Scenario(Model):
         if len(modes) == 1:
             modes = modes * N_SIGNALS
         if len(modes) != N_SIGNALS or any(m not in ("hold", "linear") for m in modes):
-            raise ValueError(f"parameter 'interpolation' = {self.interpolation!r}: give 'hold' or 'linear', "
-                             f"once or {N_SIGNALS} times separated by commas")
+            raise ValueError(
+                f"parameter 'interpolation' = {self.interpolation!r}: give 'hold' or 'linear', "
+                f"once or {N_SIGNALS} times separated by commas"
+            )
         self._linear = [m == "linear" for m in modes]
         self._set_outputs(start_time)
 

@@ -13,6 +13,7 @@ constant before the start). Inputs are held over a step, so samples inside a ste
 the step start; with delay 0 the output reflects the input of the same instant (direct feedthrough).
 For the delay to be exact to within one base tick, step the sensor at the base rate.
 """
+
 from __future__ import annotations
 
 import math
@@ -40,8 +41,7 @@ class Sensor(Model):
         Variable("saturation_max", "parameter", 1e12, "", "Highest value the sensor can report"),
         Variable("seed", "parameter", 0, "", "Seed of the noise generator"),
         Variable("true_value", "input", 0.0, "", "The quantity being measured"),
-        Variable("measured_value", "output", 0.0, "", "The sampled, delayed measurement",
-                 depends_on=("true_value",)),
+        Variable("measured_value", "output", 0.0, "", "The sampled, delayed measurement", depends_on=("true_value",)),
     )
 
     def initialize(self, start_time: float) -> None:
@@ -50,11 +50,13 @@ class Sensor(Model):
             if not np.isfinite(value) or value < 0:
                 raise ValueError(f"parameter {name!r} = {value!r}: must be finite and >= 0")
         if not self.saturation_min <= self.saturation_max:
-            raise ValueError(f"saturation_min = {self.saturation_min!r} exceeds saturation_max = "
-                             f"{self.saturation_max!r}: give saturation_min <= saturation_max")
+            raise ValueError(
+                f"saturation_min = {self.saturation_min!r} exceeds saturation_max = "
+                f"{self.saturation_max!r}: give saturation_min <= saturation_max"
+            )
         self._rng = np.random.default_rng(int(self.seed))
         self._start = start_time
-        self._next_k = 0                     # index of the next sample instant not yet taken
+        self._next_k = 0  # index of the next sample instant not yet taken
         self._released: deque[tuple[float, int]] = deque()  # (release time, sample index)
         self._committed: dict[int, float] = {}  # measured value of committed samples
         self._shown = self._measure(self.true_value, 0.0)

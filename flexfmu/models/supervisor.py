@@ -26,6 +26,7 @@ input, `pendulum_lock` (the gripper's command, the signal that holds the pendulu
 above 0.5 the supervisor schedules the rigid design (length 0) and ignores ESPRIT; when it falls the
 pendulum is identified afresh through the rigid design's table, as at the first drop.
 """
+
 from __future__ import annotations
 
 import math
@@ -47,25 +48,50 @@ class Supervisor(Model):
     variables = (
         Variable("persistence", "parameter", 5, "", "Consecutive detections needed to adapt (0.5 s at 10 Hz)"),
         Variable("tolerance", "parameter", 0.05, "", "Largest relative spread of the detected frequencies"),
-        Variable("steady_damping", "parameter", STEADY_DAMPING, "",
-                 "Detections damped less than this (growing: a swing's onset) are not identified from"),
+        Variable(
+            "steady_damping",
+            "parameter",
+            STEADY_DAMPING,
+            "",
+            "Detections damped less than this (growing: a swing's onset) are not identified from",
+        ),
         Variable("position_weight", "parameter", 0.15, "m", "Position weight of the rigid design (for eq. 13)"),
         Variable("readapt", "parameter", True, "", "Keep identifying after an adaptation, and adapt again"),
         Variable("hold_off", "parameter", 2.5, "s", "After an adaptation, detections are not used for this long"),
-        Variable("readapt_damping", "parameter", 0.02, "",
-                 "Under a dynamic design only detections damped at most this much count (a changed pendulum)"),
-        Variable("readapt_amplitude", "parameter", 0.002, "m",
-                 "Under a dynamic design only detections whose mode moves the payload at least this much count"),
+        Variable(
+            "readapt_damping",
+            "parameter",
+            0.02,
+            "",
+            "Under a dynamic design only detections damped at most this much count (a changed pendulum)",
+        ),
+        Variable(
+            "readapt_amplitude",
+            "parameter",
+            0.002,
+            "m",
+            "Under a dynamic design only detections whose mode moves the payload at least this much count",
+        ),
         Variable("detected", "input", False, "", "ESPRIT: a pole lies in the critical region"),
         Variable("critical_frequency", "input", 0.0, "Hz", "ESPRIT: frequency of that pole"),
         Variable("critical_damping", "input", 0.0, "", "ESPRIT: damping ratio of that pole"),
         Variable("critical_amplitude", "input", 0.0, "m", "ESPRIT: its mode's amplitude in the payload position"),
         Variable("updates", "input", 0, "", "ESPRIT: updates so far"),
-        Variable("active_design_length", "input", 0.0, "m",
-                 "Controller: the pendulum length of the design it runs (for a second adaptation)"),
-        Variable("pendulum_lock", "input", 0.0, "",
-                 "The gripper holds the pendulum while above 0.5: the rigid design comes back; let go, it is "
-                 "identified afresh"),
+        Variable(
+            "active_design_length",
+            "input",
+            0.0,
+            "m",
+            "Controller: the pendulum length of the design it runs (for a second adaptation)",
+        ),
+        Variable(
+            "pendulum_lock",
+            "input",
+            0.0,
+            "",
+            "The gripper holds the pendulum while above 0.5: the rigid design comes back; let go, it is "
+            "identified afresh",
+        ),
         Variable("adapted", "output", False, "", "The controller has been scheduled for a pendulum"),
         Variable("pendulum_length_estimate", "output", 0.0, "m", "Identified pendulum length (0: rigid payload)"),
         Variable("identified_frequency", "output", 0.0, "Hz", "Mean frequency of the detections that adapted"),
@@ -114,8 +140,9 @@ class Supervisor(Model):
             return
         if self.critical_damping < self.steady_damping:
             return
-        if self.adapted and (self.critical_damping > self.readapt_damping
-                             or self.critical_amplitude < self.readapt_amplitude):
+        if self.adapted and (
+            self.critical_damping > self.readapt_damping or self.critical_amplitude < self.readapt_amplitude
+        ):
             self._recent.clear()  # the design's own, damped root, or a fit of the noise floor
             return
         self._recent.append(self.critical_frequency)

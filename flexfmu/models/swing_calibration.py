@@ -11,6 +11,7 @@ It is the model's knowledge, like eq. 13: on hardware it carries the model's err
 models it runs (the design, flexfmu/control, takes c as a number and never imports the models); the
 supervisor's FMU stores it at build time (flexfmu/precompute.py).
 """
+
 from __future__ import annotations
 
 import math
@@ -43,8 +44,9 @@ def _rigid_loop(length: float, release_angle: float, position_weight: float):
     return loop
 
 
-def _swing(length: float, release_angle: float, position_weight: float, duration: float
-           ) -> tuple[np.ndarray, np.ndarray]:
+def _swing(
+    length: float, release_angle: float, position_weight: float, duration: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Times (s) and pendulum angles (rad) at 60 Hz of a free swing under the rigid design."""
     loop = _rigid_loop(length, release_angle, position_weight)
     times, angles = [], []
@@ -61,7 +63,8 @@ def cycles(times: np.ndarray, angles: np.ndarray) -> list[tuple[float, float]]:
     """(frequency Hz, amplitude rad) of each full cycle between upward zero crossings."""
     rising = np.flatnonzero((angles[:-1] < 0) & (angles[1:] >= 0))
     crossings = times[rising] + (times[rising + 1] - times[rising]) * -angles[rising] / (
-        angles[rising + 1] - angles[rising])
+        angles[rising + 1] - angles[rising]
+    )
     out = []
     for a, b in zip(crossings[:-1], crossings[1:]):
         inside = (times >= a) & (times < b)
@@ -70,8 +73,9 @@ def cycles(times: np.ndarray, angles: np.ndarray) -> list[tuple[float, float]]:
 
 
 @precomputed
-def slowdown_coefficient(position_weight: float = 0.15, release_angle: float = math.pi / 4,
-                         duration: float = 4.0) -> float:
+def slowdown_coefficient(
+    position_weight: float = 0.15, release_angle: float = math.pi / 4, duration: float = 4.0
+) -> float:
     """c in f(θ) = f_linear (1 − c θ²) for the rigid design's pendulum root (see the module)."""
     from ..control.roots import length_of, rigid_design_roots
 
@@ -81,15 +85,20 @@ def slowdown_coefficient(position_weight: float = 0.15, release_angle: float = m
         length = length_of(hz)
         linear = float(np.interp(hz, roots[:, 0], roots[:, 2]))
         for f, amplitude in cycles(*_swing(length, release_angle, position_weight, duration)):
-            x.append(amplitude ** 2)
+            x.append(amplitude**2)
             y.append(1 - f / linear)
     x, y = np.array(x), np.array(y)
     return float(x @ y / (x @ x))
 
 
 @precomputed
-def filter_bank_slowdown(decision_time: float = 1.3, torque_noise: float = 0.0005, bob_noise: float = 0.002,
-                         position_weight: float = 0.15, release_angle: float = math.pi / 4) -> float:
+def filter_bank_slowdown(
+    decision_time: float = 1.3,
+    torque_noise: float = 0.0005,
+    bob_noise: float = 0.002,
+    position_weight: float = 0.15,
+    release_angle: float = math.pi / 4,
+) -> float:
     """c in f(θ) = f_linear (1 − c θ²) as the filter bank sees a swing (flexfmu/control/filter_bank.py,
     the FilterBankSupervisor's identification): its least-cost frequency against sqrt(g/l) and its
     own estimate θ of the swing's amplitude, `decision_time` after the let-go, for pendulums of
@@ -107,14 +116,22 @@ def filter_bank_slowdown(decision_time: float = 1.3, torque_noise: float = 0.000
 
         def sample(t: float) -> None:  # what the controller measured and commanded at the sample just taken
             if not run.done:
-                run.update(np.array([controller.payload_position_measured, controller.payload_orientation_measured,
-                                     controller.hub_rate_measured]), controller.hub_torque)
+                run.update(
+                    np.array(
+                        [
+                            controller.payload_position_measured,
+                            controller.payload_orientation_measured,
+                            controller.hub_rate_measured,
+                        ]
+                    ),
+                    controller.hub_torque,
+                )
 
         loop.run(decision_time + 0.05, sample)
         swing, theta = run.result()
         if not run.done or math.isnan(swing):
             raise RuntimeError(f"the filter bank identified no {hz} Hz pendulum let go at {release_angle} rad")
-        x.append(theta ** 2)
+        x.append(theta**2)
         y.append(1 - swing / hz)
     x, y = np.array(x), np.array(y)
     return float(x @ y / (x @ x))

@@ -24,6 +24,7 @@ from the old design's to the new one's over `blend_time`, both computed from the
 so that the motor command and the drive torque do not jump. With `mass_input` unconnected (0) the
 controller keeps `tip_mass`: the fixed controller.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -44,8 +45,13 @@ class TipController(Model):
     sampled = True
     runtime_imports = ("control",)  # a design for a mass the build did not store
     variables = (
-        Variable("tip_mass", "parameter", 1.69, "kg", "Tip mass the controller is designed for at the start "
-                 "(gains of the bank's nearest design, within 1 %)"),
+        Variable(
+            "tip_mass",
+            "parameter",
+            1.69,
+            "kg",
+            "Tip mass the controller is designed for at the start (gains of the bank's nearest design, within 1 %)",
+        ),
         Variable("damping_ratio", "parameter", 0.7, "", "Damping ratio of the link mode in closed loop"),
         Variable("bandwidth_ratio", "parameter", 1.0, "", "Closed-loop link frequency / open-loop link frequency"),
         Variable("link_length", "parameter", LINK_LENGTH, "m", "Link length l"),
@@ -69,19 +75,36 @@ class TipController(Model):
         Variable("coupling_torque", "input", 0.0, "N.m", "Measured coupling torque Γ (strain gauges)"),
         Variable("mass_input", "input", 0.0, "kg", "Identified tip mass (0: none; keep the design)"),
         Variable("mass_valid", "input", True, "", "The identified mass may be used (e.g. converged)"),
-        Variable("motor_command", "output", math.pi / 2, "rad", "Motor angle command θm* for the servo",
-                 depends_on=_FEED),
+        Variable(
+            "motor_command", "output", math.pi / 2, "rad", "Motor angle command θm* for the servo", depends_on=_FEED
+        ),
         Variable("design_mass", "output", 1.69, "kg", "Tip mass the controller uses (feed-forward; gains within 1 %)"),
-        Variable("tip_angle_estimate", "output", math.pi / 2, "rad", "Estimated tip angle θt",
-                 depends_on=_FEED),
+        Variable("tip_angle_estimate", "output", math.pi / 2, "rad", "Estimated tip angle θt", depends_on=_FEED),
         Variable("redesigns", "output", 0, "", "Designs switched to since the start"),
     )
 
     def _settings(self) -> tuple[float, ...]:
-        return tuple(float(getattr(self, name)) for name in (
-            "damping_ratio", "bandwidth_ratio", "link_length", "stiffness", "link_damping", "gravity",
-            "design_angle", "servo_inertia", "servo_friction", "servo_kp", "servo_ki", "servo_kd",
-            "encoder_step", "torque_noise", "disturbance", "sample_time"))
+        return tuple(
+            float(getattr(self, name))
+            for name in (
+                "damping_ratio",
+                "bandwidth_ratio",
+                "link_length",
+                "stiffness",
+                "link_damping",
+                "gravity",
+                "design_angle",
+                "servo_inertia",
+                "servo_friction",
+                "servo_kp",
+                "servo_ki",
+                "servo_kd",
+                "encoder_step",
+                "torque_noise",
+                "disturbance",
+                "sample_time",
+            )
+        )
 
     def _design(self, mass: float):
         """The bank's design nearest `mass` (within 1 %), or one computed for it outside the bank."""
@@ -127,8 +150,9 @@ class TipController(Model):
         l = self.link_length
         return mass * (l * l * acceleration + self.gravity * l * math.cos(angle)) + self.link_damping * rate
 
-    def _command(self, design, ref: list[float], x: list[float], angle: float, rate: float,
-                 acceleration: float) -> tuple[float, float, float]:
+    def _command(
+        self, design, ref: list[float], x: list[float], angle: float, rate: float, acceleration: float
+    ) -> tuple[float, float, float]:
         """(u, θm*, e*): the command for `design`, and the motor reference and servo error along the
         reference. The servo's error e* = θc* − θm* solves its PID equation along θm*:
         kp e* + ki z* = J θm*'' + (kd + b) θm*' + Γ*, with z*' = e*."""
@@ -187,7 +211,9 @@ class TipController(Model):
 
     def step(self, time: float, step_size: float) -> None:
         if abs(step_size - self.sample_time) > 1e-9:
-            raise ValueError(f"TipController samples at {self.sample_time:.6g} s; it was stepped with {step_size:.6g} s")
+            raise ValueError(
+                f"TipController samples at {self.sample_time:.6g} s; it was stepped with {step_size:.6g} s"
+            )
         self.update_outputs(time)
         x, u, now, old = self._pending[1]
         self._pending = None
@@ -198,8 +224,7 @@ class TipController(Model):
         d = self._active
         # the torque the linear model leaves out: gravity about the design angle, with the design's mass
         w = -d.mass * self.gravity * self.link_length * (math.cos(x[3]) + math.sin(self.design_angle) * x[3])
-        self._x = [sum(a * xj for a, xj in zip(row, x)) + bu * u + bw * w
-                   for row, bu, bw in zip(d.Ad, d.Bu, d.Bw)]
+        self._x = [sum(a * xj for a, xj in zip(row, x)) + bu * u + bw * w for row, bu, bw in zip(d.Ad, d.Bu, d.Bw)]
         self._last_reference = (self.reference, self._last_reference[0])
         if self._previous is not None and time + step_size - self._blend_start >= self.blend_time:
             self._previous = self._previous_ref = None

@@ -9,6 +9,7 @@ Angles from the horizontal; 90 deg is the vertical pose.
   type 3: the motor is held at 0 (blocked), and the tip is hit by a torque pulse of `hit_torque`
           lasting `hit_duration` from `hit_time`.
 """
+
 from __future__ import annotations
 
 import math
@@ -47,7 +48,7 @@ class Trajectory(Model):
         a, b = self.start_angle, self.end_angle
         if self.experiment == 1:
             tau = min(max((t - self.start_time) / self.duration, 0.0), 1.0)
-            return a + (b - a) * (4 * tau ** 3 - 3 * tau ** 4), 0.0
+            return a + (b - a) * (4 * tau**3 - 3 * tau**4), 0.0
         if self.experiment == 2:
             phase = max(t - self.start_time, 0.0) / self.period
             return 0.5 * (a + b) + 0.5 * (a - b) * math.cos(2 * math.pi * phase), 0.0

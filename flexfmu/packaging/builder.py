@@ -18,6 +18,7 @@ For each definition the pipeline
      the FMU runs where no Python is installed.
 The key is a hash of everything that goes in; an FMU whose key is unchanged is not rebuilt.
 """
+
 from __future__ import annotations
 
 import ast
@@ -50,8 +51,19 @@ DEFAULT_OUT = PROJECT / "build" / "fmus"
 PORTABLE_OUT = PROJECT / "build" / "portable_fmus"
 SHIM = Path(__file__).resolve().parent / "shim.c"
 BUILD_FORMAT = 4  # bump when the pipeline changes what it writes
-RUNTIME_PARTS = ("__init__.py", "variables.py", "model.py", "sampling.py", "integrate.py", "precompute.py", "models", "control",
-                 "physics", "gateway", "fmi")
+RUNTIME_PARTS = (
+    "__init__.py",
+    "variables.py",
+    "model.py",
+    "sampling.py",
+    "integrate.py",
+    "precompute.py",
+    "models",
+    "control",
+    "physics",
+    "gateway",
+    "fmi",
+)
 RUNTIME_DEPENDENCIES = ("numpy", "scipy", "control")
 BUILD_FILE = "flexfmu_build.json"
 REAL_BINARY = "libpythonfmu-export.so"
@@ -78,8 +90,11 @@ def definition(path: Path) -> Definition:
         tree = ast.parse(path.read_text(), filename=str(path))
     except (OSError, SyntaxError, UnicodeDecodeError) as e:
         raise BuildError(f"{path}: cannot read it as a Python FMU definition: {e}") from None
-    classes = [n.name for n in tree.body if isinstance(n, ast.ClassDef)
-               and any(ast.unparse(b).endswith("ModelSlave") for b in n.bases)]
+    classes = [
+        n.name
+        for n in tree.body
+        if isinstance(n, ast.ClassDef) and any(ast.unparse(b).endswith("ModelSlave") for b in n.bases)
+    ]
     if len(classes) != 1:
         raise BuildError(f"{path}: an FMU definition holds exactly one ModelSlave subclass; found {classes}")
     return Definition(path.resolve(), classes[0])
@@ -124,8 +139,10 @@ def libpython() -> Path:
     name = sysconfig.get_config_var("INSTSONAME") or sysconfig.get_config_var("LDLIBRARY")
     path = Path(sysconfig.get_config_var("LIBDIR") or "") / (name or "")
     if not sysconfig.get_config_var("Py_ENABLE_SHARED") or not path.is_file():
-        raise BuildError(f"this Python ({sys.executable}) has no shared libpython ({path}); FMUs need one "
-                         "to load in hosts without Python: use a Python built with --enable-shared")
+        raise BuildError(
+            f"this Python ({sys.executable}) has no shared libpython ({path}); FMUs need one "
+            "to load in hosts without Python: use a Python built with --enable-shared"
+        )
     return path
 
 
@@ -135,15 +152,19 @@ def python_installation() -> tuple[Path, Path]:
     home = Path(sys.base_prefix)
     version = f"python{sys.version_info.major}.{sys.version_info.minor}"
     if not (home / "lib" / version / "os.py").is_file():
-        raise BuildError(f"the standard library of this Python is not at {home / 'lib' / version}: FMUs pin the "
-                         "interpreter they start to it; use a Python installed with a lib/pythonX.Y standard library")
+        raise BuildError(
+            f"the standard library of this Python is not at {home / 'lib' / version}: FMUs pin the "
+            "interpreter they start to it; use a Python installed with a lib/pythonX.Y standard library"
+        )
     executable = home / "bin" / version
     if not executable.is_file():
         executable = Path(getattr(sys, "_base_executable", sys.executable))
     for path in (home, executable):
         if any(c in str(path) for c in '"\\\n'):
-            raise BuildError(f"{path}: the Python installation's path holds a quote, backslash or newline; "
-                             "the loader shim cannot embed it: install Python under a plain path")
+            raise BuildError(
+                f"{path}: the Python installation's path holds a quote, backslash or newline; "
+                "the loader shim cannot embed it: install Python under a plain path"
+            )
     return home, executable
 
 
@@ -156,11 +177,24 @@ def _pythonfmu_version() -> str:
 def build_key(definition: Definition, portable: bool = False) -> str:
     """Hash of everything that goes into the FMU."""
     h = hashlib.sha256()
-    for tag in (str(BUILD_FORMAT), __version__, sys.version, _pythonfmu_version(), str(libpython()), sys.base_prefix,
-                "portable" if portable else "normal"):
+    for tag in (
+        str(BUILD_FORMAT),
+        __version__,
+        sys.version,
+        _pythonfmu_version(),
+        str(libpython()),
+        sys.base_prefix,
+        "portable" if portable else "normal",
+    ):
         h.update(tag.encode() + b"\0")
-    pipeline = [Path(__file__), SHIM, Path(elf_patch.__file__), Path(model_description.__file__),
-                Path(probe.__file__), Path(bytecode.__file__)]
+    pipeline = [
+        Path(__file__),
+        SHIM,
+        Path(elf_patch.__file__),
+        Path(model_description.__file__),
+        Path(probe.__file__),
+        Path(bytecode.__file__),
+    ]
     if portable:  # and what it bundles comes from the installed distributions: a new numpy, a new bundle
         from importlib.metadata import distributions
 
@@ -192,9 +226,11 @@ def _locked(out_dir: Path) -> Iterator[None]:
         out_dir.mkdir(parents=True, exist_ok=True)
         lock = open(out_dir / ".build.lock", "w")
     except OSError as e:
-        raise BuildError(f"{out_dir}: cannot write the build folder ({e.strerror or e}). Fix: run 'flexfmu build' "
-                         "as a user who can write it, or build into a folder of yours with 'flexfmu build --out DIR' "
-                         "and name those FMUs in the system") from None
+        raise BuildError(
+            f"{out_dir}: cannot write the build folder ({e.strerror or e}). Fix: run 'flexfmu build' "
+            "as a user who can write it, or build into a folder of yours with 'flexfmu build --out DIR' "
+            "and name those FMUs in the system"
+        ) from None
     with lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
         try:
@@ -203,9 +239,14 @@ def _locked(out_dir: Path) -> Iterator[None]:
             fcntl.flock(lock, fcntl.LOCK_UN)
 
 
-def build_fmus(names: list[str] | None = None, out_dir: Path | str | None = None,
-               fmus_dir: Path | str = DEFAULT_FMUS, force: bool = False,
-               progress: Callable[[str], None] | None = None, portable: bool = False) -> list[Path]:
+def build_fmus(
+    names: list[str] | None = None,
+    out_dir: Path | str | None = None,
+    fmus_dir: Path | str = DEFAULT_FMUS,
+    force: bool = False,
+    progress: Callable[[str], None] | None = None,
+    portable: bool = False,
+) -> list[Path]:
     """Build the named FMU definitions (all when none named); return the FMU paths.
 
     Only FMUs whose sources changed are rebuilt, unless `force`. `portable` FMUs carry their
@@ -242,14 +283,35 @@ def _compile_shim(out_dir: Path, portable: bool = False) -> Path:
     major, minor = sys.version_info[:2]
     defines = [f'-DFLEXFMU_PYTHON_VERSION="{major}.{minor}."']
     if portable:
-        defines += ["-DFLEXFMU_PORTABLE", f'-DFLEXFMU_LIBPYTHON="{libpython().name}"',
-                    f'-DFLEXFMU_PYTHON_ZIP="{major}{minor}.zip"', f'-DFLEXFMU_PYTHON_DIR="{major}.{minor}"']
+        defines += [
+            "-DFLEXFMU_PORTABLE",
+            f'-DFLEXFMU_LIBPYTHON="{libpython().name}"',
+            f'-DFLEXFMU_PYTHON_ZIP="{major}{minor}.zip"',
+            f'-DFLEXFMU_PYTHON_DIR="{major}.{minor}"',
+        ]
     else:
         home, executable = python_installation()
-        defines += [f'-DFLEXFMU_LIBPYTHON="{libpython()}"', f'-DFLEXFMU_PYTHON_HOME="{home}"',
-                    f'-DFLEXFMU_PYTHON_EXECUTABLE="{executable}"']
-    cmd = ["gcc", "-shared", "-fPIC", "-O2", "-Wall", "-Werror", f"-I{headers}", f"-I{sysconfig.get_paths()['include']}",
-           *defines, "-o", str(target), str(SHIM), "-ldl", "-lpthread"]
+        defines += [
+            f'-DFLEXFMU_LIBPYTHON="{libpython()}"',
+            f'-DFLEXFMU_PYTHON_HOME="{home}"',
+            f'-DFLEXFMU_PYTHON_EXECUTABLE="{executable}"',
+        ]
+    cmd = [
+        "gcc",
+        "-shared",
+        "-fPIC",
+        "-O2",
+        "-Wall",
+        "-Werror",
+        f"-I{headers}",
+        f"-I{sysconfig.get_paths()['include']}",
+        *defines,
+        "-o",
+        str(target),
+        str(SHIM),
+        "-ldl",
+        "-lpthread",
+    ]
     try:
         subprocess.run(cmd, check=True, capture_output=True, text=True)
     except FileNotFoundError:
@@ -265,8 +327,10 @@ _IMPORT = re.compile(r"^(\s*)(from|import)\s+flexfmu(?=[\s.])", re.MULTILINE)
 def _prologue(package: str) -> str:
     """The first lines of every entry module (the same for normal and portable builds, so that line
     numbers in messages agree): find the model's packages (flexfmu/fmi/dependencies.py)."""
-    return (f"# Generated by flexfmu build: make the model's packages importable ({package}/fmi/dependencies.py).\n"
-            f"__import__({package + '.fmi.dependencies'!r}, fromlist=['find']).find(__file__)\n")
+    return (
+        f"# Generated by flexfmu build: make the model's packages importable ({package}/fmi/dependencies.py).\n"
+        f"__import__({package + '.fmi.dependencies'!r}, fromlist=['find']).find(__file__)\n"
+    )
 
 
 def _stage(definition: Definition, key: str, stage: Path, portable: bool = False) -> Path:
@@ -281,8 +345,10 @@ def _stage(definition: Definition, key: str, stage: Path, portable: bool = False
         raise BuildError(f"{definition.path}: FMU definitions may not use __future__ imports")
     rewritten = _IMPORT.sub(lambda m: f"{m.group(1)}{m.group(2)} {package}", source)
     script = stage / f"{definition.path.stem}_{key}.py"
-    epilogue = (f"\n\n# Generated by flexfmu build: see {package}.fmi.slave.hold_module_dict.\n"
-                f"__import__({package + '.fmi.slave'!r}, fromlist=['hold_module_dict']).hold_module_dict(globals())\n")
+    epilogue = (
+        f"\n\n# Generated by flexfmu build: see {package}.fmi.slave.hold_module_dict.\n"
+        f"__import__({package + '.fmi.slave'!r}, fromlist=['hold_module_dict']).hold_module_dict(globals())\n"
+    )
     script.write_text(_prologue(package) + rewritten + epilogue)
     if portable:
         return script
@@ -291,7 +357,9 @@ def _stage(definition: Definition, key: str, stage: Path, portable: bool = False
         "python": sys.executable,
         "python_version": sys.version,
         "libpython": str(libpython()),
-        "site_dirs": [p for p in sys.path if p and Path(p).is_dir() and Path(p).name in ("site-packages", "dist-packages")],
+        "site_dirs": [
+            p for p in sys.path if p and Path(p).is_dir() and Path(p).name in ("site-packages", "dist-packages")
+        ],
     }
     (stage / HOST_FILE).write_text(json.dumps(host, indent=2))
     return script
@@ -308,8 +376,6 @@ def _model_class(definition: Definition) -> type:
 
 
 def _build_one(definition: Definition, fmu: Path, shim_binary: Path, portable: bool = False) -> None:
-    from pythonfmu.builder import FmuBuilder
-
     key = build_key(definition, portable)
     model_class = _model_class(definition)
     with tempfile.TemporaryDirectory(prefix="flexfmu_build_") as tmp:
@@ -319,50 +385,81 @@ def _build_one(definition: Definition, fmu: Path, shim_binary: Path, portable: b
         if portable:  # probed as bundled
             (stage / bundling.BUNDLE_FILE).write_bytes(bundling.manifest(bundling.Bundle()))
         try:
-            modules = probe.run(str(stage), f"flexfmu_{key}", script.stem, definition.name, model_class.fixed_step or 0.002)
+            modules = probe.run(
+                str(stage), f"flexfmu_{key}", script.stem, definition.name, model_class.fixed_step or 0.002
+            )
         except probe.ProbeError as e:
             raise BuildError(f"{definition.path}: {e}") from None
         bundle = _bundle(definition, stage, modules) if portable else None
         project_files = [stage / f"flexfmu_{key}", stage / (bundling.BUNDLE_FILE if portable else HOST_FILE)]
-        saved_path, saved_modules = list(sys.path), set(sys.modules)
-        saved_bytecode = sys.dont_write_bytecode
-        sys.dont_write_bytecode = True
-        try:
-            with contextlib.redirect_stdout(io.StringIO()):
-                raw = FmuBuilder.build_FMU(script, dest=Path(tmp) / "raw", project_files=project_files,
-                                           canGetAndSetFMUstate=True, canSerializeFMUstate=True)
-        except Exception as e:
-            raise BuildError(f"{definition.path}: pythonfmu could not package it: {type(e).__name__}: {e}") from e
-        finally:
-            sys.path[:] = saved_path
-            for m in set(sys.modules) - saved_modules:
-                del sys.modules[m]
-            sys.dont_write_bytecode = saved_bytecode
+        raw = _package(definition, script, Path(tmp) / "raw", project_files)
         description = (model_class.__doc__ or definition.name).strip().splitlines()[0]
         partial = fmu.with_suffix(".fmu.part")
-        with zipfile.ZipFile(raw) as src, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as dst:
-            for item in src.infolist():
-                data = src.read(item)
-                if item.filename == "modelDescription.xml":
-                    data = model_description.complete(data, model_class.variables, description,
-                                                      model_class.default_stop_time, model_class.fixed_step)
-                elif item.filename.startswith("binaries/") and not item.filename.startswith("binaries/linux64/"):
-                    continue  # pythonfmu's stock binaries for other platforms: never run with our shim, untested
-                elif item.filename == f"binaries/linux64/{definition.name}.so":
-                    dst.writestr(f"binaries/linux64/{REAL_BINARY}", elf_patch.patch_exit_finalizer(data))
-                    data = shim_binary.read_bytes()
-                elif item.filename.startswith("resources/") and item.filename.endswith(".py"):
-                    if item.filename == "resources/pythonfmu/__init__.py":
-                        data = _lean_pythonfmu_init(data)
-                    dst.writestr(bytecode.cached_name(item.filename), bytecode.compiled(data, item.filename))
-                dst.writestr(item.filename, data)
-            dst.writestr(f"resources/{BUILD_FILE}", json.dumps({
-                "key": key, "flexfmu": __version__, "pythonfmu": _pythonfmu_version(),
-                "definition": definition.path.name, "package": f"flexfmu_{key}", "portable": portable}, indent=2))
+        _rewrite(raw, partial, definition, model_class, description, shim_binary)
+        with zipfile.ZipFile(partial, "a", zipfile.ZIP_DEFLATED) as dst:
+            dst.writestr(f"resources/{BUILD_FILE}", _build_record(definition, key, portable))
             if bundle is not None:
                 for name, data in bundle.files.items():
                     dst.writestr(name, data)
         os.replace(partial, fmu)
+
+
+def _package(definition: Definition, script: Path, dest: Path, project_files: list[Path]) -> Path:
+    """pythonfmu's FMU of the staged `script`, with this process's imports left as they were."""
+    from pythonfmu.builder import FmuBuilder
+
+    saved_path, saved_modules = list(sys.path), set(sys.modules)
+    saved_bytecode = sys.dont_write_bytecode
+    sys.dont_write_bytecode = True
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):
+            return FmuBuilder.build_FMU(
+                script, dest=dest, project_files=project_files, canGetAndSetFMUstate=True, canSerializeFMUstate=True
+            )
+    except Exception as e:
+        raise BuildError(f"{definition.path}: pythonfmu could not package it: {type(e).__name__}: {e}") from e
+    finally:
+        sys.path[:] = saved_path
+        for m in set(sys.modules) - saved_modules:
+            del sys.modules[m]
+        sys.dont_write_bytecode = saved_bytecode
+
+
+def _rewrite(
+    raw: Path, partial: Path, definition: Definition, model_class: type, description: str, shim_binary: Path
+) -> None:
+    """pythonfmu's archive `raw` as ours: the completed modelDescription, the shim in front of its
+    patched binary (linux64 only), lean checked-hash bytecode beside every Python file."""
+    with zipfile.ZipFile(raw) as src, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "modelDescription.xml":
+                data = model_description.complete(
+                    data, model_class.variables, description, model_class.default_stop_time, model_class.fixed_step
+                )
+            elif item.filename.startswith("binaries/") and not item.filename.startswith("binaries/linux64/"):
+                continue  # pythonfmu's stock binaries for other platforms: never run with our shim, untested
+            elif item.filename == f"binaries/linux64/{definition.name}.so":
+                dst.writestr(f"binaries/linux64/{REAL_BINARY}", elf_patch.patch_exit_finalizer(data))
+                data = shim_binary.read_bytes()
+            elif item.filename.startswith("resources/") and item.filename.endswith(".py"):
+                if item.filename == "resources/pythonfmu/__init__.py":
+                    data = _lean_pythonfmu_init(data)
+                dst.writestr(bytecode.cached_name(item.filename), bytecode.compiled(data, item.filename))
+            dst.writestr(item.filename, data)
+
+
+def _build_record(definition: Definition, key: str, portable: bool) -> str:
+    """resources/flexfmu_build.json: what the FMU was built from, for is_current."""
+    record = {
+        "key": key,
+        "flexfmu": __version__,
+        "pythonfmu": _pythonfmu_version(),
+        "definition": definition.path.name,
+        "package": f"flexfmu_{key}",
+        "portable": portable,
+    }
+    return json.dumps(record, indent=2)
 
 
 _EAGER_BUILDER = b"from .builder import FmuBuilder\n"

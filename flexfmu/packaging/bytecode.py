@@ -6,6 +6,7 @@ valid there: unzipping gives every file a new one. These .pyc files are validate
 source instead (PEP 552): checked ones are re-compiled only if the source beside them was edited,
 unchecked ones (for sources that are not shipped editable) are used as they are.
 """
+
 from __future__ import annotations
 
 import importlib.util
@@ -19,8 +20,12 @@ def compiled(source: bytes, name: str, checked: bool = True) -> bytes:
     until the importer sets the real path (it does, for modules loaded from source beside it)."""
     code = compile(source, name, "exec", dont_inherit=True)
     flags = _HASH_BASED | (_CHECKED if checked else 0)
-    return (importlib.util.MAGIC_NUMBER + flags.to_bytes(4, "little") + importlib.util.source_hash(source)
-            + marshal.dumps(code))
+    return (
+        importlib.util.MAGIC_NUMBER
+        + flags.to_bytes(4, "little")
+        + importlib.util.source_hash(source)
+        + marshal.dumps(code)
+    )
 
 
 def cached_name(path: str) -> str:

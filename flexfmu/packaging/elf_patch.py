@@ -8,6 +8,7 @@ corrupted depends on its layout (it reliably is once numpy.random has been used 
 host then aborts in `free(): corrupted unsorted chunks`). The static destructor alone releases the
 state correctly, so `finalizePythonInterpreter` is made to return at once.
 """
+
 from __future__ import annotations
 
 import struct
@@ -36,13 +37,15 @@ def _symbol_offset(elf: bytes, name: bytes) -> int:
     for i in range(sym_size // sym_entsize):
         st_name, _, _, _, st_value, _ = struct.unpack_from("<IBBHQQ", elf, sym_off + i * sym_entsize)
         end = elf.index(b"\0", str_off + st_name)
-        if elf[str_off + st_name:end] == name:
+        if elf[str_off + st_name : end] == name:
             address = st_value
             break
     if not address:
         raise PatchError(f"symbol {name.decode()} not found")
     for i in range(e_phnum):
-        p_type, _, p_offset, p_vaddr, _, p_filesz, _, _ = struct.unpack_from("<IIQQQQQQ", elf, e_phoff + i * e_phentsize)
+        p_type, _, p_offset, p_vaddr, _, p_filesz, _, _ = struct.unpack_from(
+            "<IIQQQQQQ", elf, e_phoff + i * e_phentsize
+        )
         if p_type == 1 and p_vaddr <= address < p_vaddr + p_filesz:  # PT_LOAD
             return address - p_vaddr + p_offset
     raise PatchError(f"symbol {name.decode()} lies in no loadable segment")
@@ -51,12 +54,12 @@ def _symbol_offset(elf: bytes, name: bytes) -> int:
 def patch_exit_finalizer(binary: bytes) -> bytes:
     """Return `binary` with `finalizePythonInterpreter` reduced to a plain return."""
     offset = _symbol_offset(binary, SYMBOL)
-    head = binary[offset:offset + len(ENDBR64)]
+    head = binary[offset : offset + len(ENDBR64)]
     if head[:1] == RET:
         return binary  # already patched
     if head != ENDBR64:
         raise PatchError(f"{SYMBOL.decode()} does not start as pythonfmu 0.7.0's does ({head.hex()})")
-    return binary[:offset] + RET + binary[offset + 1:]
+    return binary[:offset] + RET + binary[offset + 1 :]
 
 
 DT_RPATH, DT_RUNPATH = 15, 29
@@ -78,7 +81,7 @@ def runpaths(elf: bytes) -> list[tuple[int, bytes]]:
             tag, value = struct.unpack_from("<qQ", elf, offset + i * 16)
             if tag in (DT_RPATH, DT_RUNPATH):
                 start = strtab + value
-                found.append((start, elf[start:elf.index(b"\0", start)]))
+                found.append((start, elf[start : elf.index(b"\0", start)]))
     return found
 
 
@@ -89,5 +92,5 @@ def set_runpath(elf: bytes, path: bytes = b"$ORIGIN") -> bytes:
     for start, old in runpaths(elf):
         if len(path) > len(old):
             raise PatchError(f"RUNPATH {old.decode()!r} is shorter than {path.decode()!r}")
-        out[start:start + len(old)] = path + b"\0" * (len(old) - len(path))
+        out[start : start + len(old)] = path + b"\0" * (len(old) - len(path))
     return bytes(out)

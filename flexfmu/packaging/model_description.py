@@ -3,6 +3,7 @@
 pythonfmu 0.7.0 writes no units, no InitialUnknowns and no output dependencies. This module adds
 UnitDefinitions and units, and writes ModelStructure from what each output really depends on.
 """
+
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
@@ -11,12 +12,26 @@ from xml.dom.minidom import parseString
 from ..variables import UNITS, Variable
 
 # FMI 2.0 order of the children of fmiModelDescription
-_ORDER = ["ModelExchange", "CoSimulation", "UnitDefinitions", "TypeDefinitions", "LogCategories",
-          "DefaultExperiment", "VendorAnnotations", "ModelVariables", "ModelStructure"]
+_ORDER = [
+    "ModelExchange",
+    "CoSimulation",
+    "UnitDefinitions",
+    "TypeDefinitions",
+    "LogCategories",
+    "DefaultExperiment",
+    "VendorAnnotations",
+    "ModelVariables",
+    "ModelStructure",
+]
 
 
-def complete(xml: bytes, variables: tuple[Variable, ...], description: str, stop_time: float = 1.0,
-             step_size: float | None = None) -> bytes:
+def complete(
+    xml: bytes,
+    variables: tuple[Variable, ...],
+    description: str,
+    stop_time: float = 1.0,
+    step_size: float | None = None,
+) -> bytes:
     """Return `xml` with units, descriptions, a DefaultExperiment (0 to `stop_time`, with the
     `step_size` of a sampled model: its sample period), canHandleVariableCommunicationStepSize
     true (every model takes any step; a sampled one acts at its own sample instants inside it),

@@ -21,6 +21,7 @@ that list the bundle takes:
 No file keeps a path of the build machine: modules are compiled with archive-relative file names,
 and RUNPATHs are rewritten. glibc, libstdc++ and libgcc_s are taken from the host (see README).
 """
+
 from __future__ import annotations
 
 import io
@@ -40,10 +41,23 @@ VERSION = f"{sys.version_info.major}.{sys.version_info.minor}"
 ZIP_NAME = f"python{sys.version_info.major}{sys.version_info.minor}.zip"
 PYTHON_DIR = "resources/python"
 # Libraries every Linux host that runs C++ programs has; everything else is bundled.
-SYSTEM_LIBRARIES = ("libc.so", "libm.so", "libpthread.so", "libdl.so", "librt.so", "libutil.so", "ld-linux",
-                    "libgcc_s.so", "libstdc++.so", "linux-vdso")
-SKIPPED_PACKAGES = ("pythonfmu",  # pythonfmu packs its own copy into resources/
-                    "_distutils_hack", "__editable__")  # .pth machinery of the build environment
+SYSTEM_LIBRARIES = (
+    "libc.so",
+    "libm.so",
+    "libpthread.so",
+    "libdl.so",
+    "librt.so",
+    "libutil.so",
+    "ld-linux",
+    "libgcc_s.so",
+    "libstdc++.so",
+    "linux-vdso",
+)
+SKIPPED_PACKAGES = (
+    "pythonfmu",  # pythonfmu packs its own copy into resources/
+    "_distutils_hack",
+    "__editable__",
+)  # .pth machinery of the build environment
 SPLIT_PACKAGES = ("scipy",)  # bundled by subpackage: the whole of scipy is 140 MB
 SKIPPED_DIRS = {"tests", "__pycache__"}
 SKIPPED_SUFFIXES = (".pyc", ".pyi", ".pxd", ".pyx", ".h", ".c", ".cpp", ".a")
@@ -67,7 +81,11 @@ class Bundle:
 
 
 def _site_dirs() -> list[Path]:
-    return [Path(p).resolve() for p in sys.path if p and Path(p).is_dir() and Path(p).name in ("site-packages", "dist-packages")]
+    return [
+        Path(p).resolve()
+        for p in sys.path
+        if p and Path(p).is_dir() and Path(p).name in ("site-packages", "dist-packages")
+    ]
 
 
 def _stdlib_dir() -> Path:
@@ -140,8 +158,9 @@ def _native(data: bytes, path: Path, where: str, bundle: Bundle, libdir: str) ->
         name = f"{libdir}/{soname}"
         if name not in bundle.files:
             if not elf_patch.runpaths(data):
-                raise PortableError(f"{where} needs {soname} but has no RUNPATH through which a bundled copy "
-                                    "could be found")
+                raise PortableError(
+                    f"{where} needs {soname} but has no RUNPATH through which a bundled copy could be found"
+                )
             bundle.add(name, elf_patch.set_runpath(_strip(resolved.read_bytes())))
 
 
@@ -179,8 +198,10 @@ def collect(modules: dict[str, str | None], runtime_dir: Path) -> Bundle:
             rel = path.relative_to(stdlib).parts
             stdlib_roots.add(stdlib / rel[0])
             continue
-        raise PortableError(f"module {name} comes from {path}, outside the standard library and the site "
-                            "packages of this Python: it cannot be bundled")
+        raise PortableError(
+            f"module {name} comes from {path}, outside the standard library and the site "
+            "packages of this Python: it cannot be bundled"
+        )
     _add_stdlib(sorted(stdlib_roots), stdlib, bundle)
     _add_site_packages(third_party, bundle)
     return bundle
@@ -252,6 +273,13 @@ def interpreter(bundle: Bundle, libpython: Path) -> None:
 
 def manifest(bundle: Bundle) -> bytes:
     """resources/flexfmu_portable.json: read by flexfmu/fmi/dependencies.py when the FMU starts."""
-    return json.dumps({"python": VERSION, "stdlib": [f"python/lib/{ZIP_NAME}", f"python/lib/python{VERSION}/lib-dynload"],
-                       "site_packages": "python/site-packages", "packages": bundle.packages,
-                       "binary_packages": bundle.binary_packages}, indent=2).encode()
+    return json.dumps(
+        {
+            "python": VERSION,
+            "stdlib": [f"python/lib/{ZIP_NAME}", f"python/lib/python{VERSION}/lib-dynload"],
+            "site_packages": "python/site-packages",
+            "packages": bundle.packages,
+            "binary_packages": bundle.binary_packages,
+        },
+        indent=2,
+    ).encode()

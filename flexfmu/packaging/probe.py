@@ -8,6 +8,7 @@ report) on the model's defaults, then
 usage: python -I probe.py STAGE PACKAGE ENTRY_MODULE SLAVE_CLASS STEP OUT.json
 (-I: no user site directory, no PYTHON* variable; the build's site-packages still count.)
 """
+
 from __future__ import annotations
 
 import importlib
@@ -27,8 +28,13 @@ def run(stage: str, package: str, entry: str, class_name: str, step: float) -> d
     file of every module it loaded."""
     with tempfile.TemporaryDirectory(prefix="flexfmu_probe_") as tmp:
         out = os.path.join(tmp, "modules.json")
-        done = subprocess.run([sys.executable, "-I", os.path.abspath(__file__), str(stage), package, entry, class_name,
-                               repr(step), out], capture_output=True, text=True, timeout=600, cwd=tmp)
+        done = subprocess.run(
+            [sys.executable, "-I", os.path.abspath(__file__), str(stage), package, entry, class_name, repr(step), out],
+            capture_output=True,
+            text=True,
+            timeout=600,
+            cwd=tmp,
+        )
         if done.returncode != 0:
             raise ProbeError(f"importing the FMU to run it on its defaults failed:\n{done.stderr[-3000:]}")
         with open(out) as f:

@@ -12,6 +12,7 @@ pendulum locked, its bob moves with the pad, so the bob mass adds to the pad mas
 the pad mass) so that the first three flexible modes with the pendulum locked are 1.4, 3.4 and
 8.7 Hz (paper A, section 2), with scipy.optimize.least_squares. DEFAULT_ARM holds its result.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
@@ -26,13 +27,13 @@ TARGET_HZ = (1.4, 3.4, 8.7)
 class ArmProperties:
     """Geometry and mass properties. The strip is aluminium, 1.2 m x 50 mm x 1.97 mm."""
 
-    length: float = 1.2            # m
+    length: float = 1.2  # m
     bending_stiffness: float = 2.23  # EI, N.m2
-    beam_mass: float = 0.32        # kg
-    hub_inertia: float = 0.069     # kg.m2
-    pad_mass: float = 0.334        # kg, pad alone
-    pad_inertia: float = 0.0135    # kg.m2
-    bob_fraction: float = 0.15     # pendulum bob mass / pad mass
+    beam_mass: float = 0.32  # kg
+    hub_inertia: float = 0.069  # kg.m2
+    pad_mass: float = 0.334  # kg, pad alone
+    pad_inertia: float = 0.0135  # kg.m2
+    bob_fraction: float = 0.15  # pendulum bob mass / pad mass
     elements: int = 8
 
     @property
@@ -48,10 +49,31 @@ def assemble(p: ArmProperties, tip_mass: float) -> tuple[np.ndarray, np.ndarray,
     n = p.elements
     a = p.length / n
     rho = p.beam_mass / p.length
-    ke = p.bending_stiffness / a ** 3 * np.array([[12, 6 * a, -12, 6 * a], [6 * a, 4 * a * a, -6 * a, 2 * a * a],
-                                                  [-12, -6 * a, 12, -6 * a], [6 * a, 2 * a * a, -6 * a, 4 * a * a]])
-    me = rho * a / 420 * np.array([[156, 22 * a, 54, -13 * a], [22 * a, 4 * a * a, 13 * a, -3 * a * a],
-                                   [54, 13 * a, 156, -22 * a], [-13 * a, -3 * a * a, -22 * a, 4 * a * a]])
+    ke = (
+        p.bending_stiffness
+        / a**3
+        * np.array(
+            [
+                [12, 6 * a, -12, 6 * a],
+                [6 * a, 4 * a * a, -6 * a, 2 * a * a],
+                [-12, -6 * a, 12, -6 * a],
+                [6 * a, 2 * a * a, -6 * a, 4 * a * a],
+            ]
+        )
+    )
+    me = (
+        rho
+        * a
+        / 420
+        * np.array(
+            [
+                [156, 22 * a, 54, -13 * a],
+                [22 * a, 4 * a * a, 13 * a, -3 * a * a],
+                [54, 13 * a, 156, -22 * a],
+                [-13 * a, -3 * a * a, -22 * a, 4 * a * a],
+            ]
+        )
+    )
     size = 2 * (n + 1)
     K, M = np.zeros((size, size)), np.zeros((size, size))
     for e in range(n):
@@ -70,7 +92,7 @@ def locked_frequencies(p: ArmProperties, count: int = 3) -> np.ndarray:
     """The first `count` flexible-mode frequencies (Hz) with the pendulum locked and the hub free."""
     K, M, _ = assemble(p, p.pad_mass + p.bob_mass)
     w2 = eigh(K, M, eigvals_only=True)
-    return np.sqrt(np.clip(w2[1:count + 1], 0, None)) / (2 * np.pi)  # w2[0] is the rigid-body rotation
+    return np.sqrt(np.clip(w2[1 : count + 1], 0, None)) / (2 * np.pi)  # w2[0] is the rigid-body rotation
 
 
 def fit_arm(p: ArmProperties = ArmProperties(), target: tuple[float, ...] = TARGET_HZ) -> ArmProperties:
@@ -78,8 +100,9 @@ def fit_arm(p: ArmProperties = ArmProperties(), target: tuple[float, ...] = TARG
     from scipy.optimize import least_squares
 
     def trial(x: np.ndarray) -> ArmProperties:
-        return replace(p, hub_inertia=float(np.exp(x[0])), pad_mass=float(np.exp(x[1])),
-                       pad_inertia=float(np.exp(x[2])))
+        return replace(
+            p, hub_inertia=float(np.exp(x[0])), pad_mass=float(np.exp(x[1])), pad_inertia=float(np.exp(x[2]))
+        )
 
     def residual(x: np.ndarray) -> np.ndarray:
         return locked_frequencies(trial(x), len(target)) / np.array(target) - 1
@@ -91,8 +114,9 @@ def fit_arm(p: ArmProperties = ArmProperties(), target: tuple[float, ...] = TARG
 
 # fit_arm(ArmProperties()) gives these: hub 0.06964 kg.m2, pad 0.2819 kg (bob 0.0423 kg), pad inertia
 # 0.01350 kg.m2; locked modes 1.400 / 3.400 / 8.700 Hz (tests/test_paper_a.py refits and compares).
-DEFAULT_ARM = ArmProperties(hub_inertia=0.0696419368995101, pad_mass=0.2819133901958874,
-                            pad_inertia=0.01349611365082217)
+DEFAULT_ARM = ArmProperties(
+    hub_inertia=0.0696419368995101, pad_mass=0.2819133901958874, pad_inertia=0.01349611365082217
+)
 
 
 def scaled_arm(factors: dict[str, float], arm: ArmProperties = DEFAULT_ARM) -> ArmProperties:
@@ -108,10 +132,10 @@ class ModalModel:
     give the hub angle, tip position and tip slope as shapes[row] @ q.
     """
 
-    frequencies: np.ndarray   # rad/s
-    hub: np.ndarray           # hub angle per unit q
-    tip: np.ndarray           # tip (payload) position per unit q
-    slope: np.ndarray         # tip (payload orientation) per unit q
+    frequencies: np.ndarray  # rad/s
+    hub: np.ndarray  # hub angle per unit q
+    tip: np.ndarray  # tip (payload) position per unit q
+    slope: np.ndarray  # tip (payload orientation) per unit q
 
 
 def modal_model(p: ArmProperties, modes: int = 6) -> ModalModel:

@@ -2,6 +2,7 @@
 the pendulum on it, free or locked, in second-order form. The simulator (flexfmu/models/pendulum_arm.py)
 steps it exactly and adds the pendulum's nonlinearity; the controller design (flexfmu/control/lqg.py)
 takes it as its model."""
+
 from __future__ import annotations
 
 import math
@@ -43,7 +44,7 @@ class PlantMatrices:
         """First-order input column of a lateral force on the bob (the pad's, when locked)."""
         n = self.M.shape[0]
         f = np.zeros(n)
-        f[:len(self.modal.tip)] = self.modal.tip
+        f[: len(self.modal.tip)] = self.modal.tip
         if self.free:
             f[-1] = self.length
         return np.concatenate([np.zeros(n), np.linalg.solve(self.M, f)])
@@ -56,11 +57,15 @@ class PlantMatrices:
 
         def row(coeff: np.ndarray, rate: bool) -> np.ndarray:
             r = np.zeros(2 * n)
-            r[(n if rate else 0):(n if rate else 0) + m] = coeff
+            r[(n if rate else 0) : (n if rate else 0) + m] = coeff
             return r
 
-        rows += [row(self.modal.tip, False), row(self.modal.slope, False), row(self.modal.hub, False),
-                 row(self.modal.hub, True)]
+        rows += [
+            row(self.modal.tip, False),
+            row(self.modal.slope, False),
+            row(self.modal.hub, False),
+            row(self.modal.hub, True),
+        ]
         names += ["payload_position", "payload_orientation", "hub_angle", "hub_rate"]
         if self.free:
             for rate, name in ((False, "pendulum_angle"), (True, "pendulum_rate")):
@@ -71,14 +76,20 @@ class PlantMatrices:
         return np.array(rows), names
 
 
-def plant_matrices(length: float, free: bool, arm: ArmProperties = DEFAULT_ARM, modal_damping: float = 0.01,
-                   pendulum_damping: float = 0.005, modes: int = MODES) -> PlantMatrices:
+def plant_matrices(
+    length: float,
+    free: bool,
+    arm: ArmProperties = DEFAULT_ARM,
+    modal_damping: float = 0.01,
+    pendulum_damping: float = 0.005,
+    modes: int = MODES,
+) -> PlantMatrices:
     """The linearized arm with the pendulum of `length` free or locked."""
     mm = modal_model(arm, modes)
     t, h = mm.tip, mm.hub
     mb = arm.bob_mass
     m = len(t)
-    Kq = np.diag(mm.frequencies ** 2)
+    Kq = np.diag(mm.frequencies**2)
     Cq = np.diag(2 * modal_damping * mm.frequencies)
     Fq = np.column_stack([h, t])
     Mq = np.eye(m) + mb * np.outer(t, t)
@@ -88,12 +99,12 @@ def plant_matrices(length: float, free: bool, arm: ArmProperties = DEFAULT_ARM, 
     M = np.zeros((m + 1, m + 1))
     M[:m, :m] = Mq
     M[:m, m] = M[m, :m] = mb * length * t
-    M[m, m] = mb * length ** 2
+    M[m, m] = mb * length**2
     K = np.zeros_like(M)
     K[:m, :m] = Kq
     K[m, m] = mb * GRAVITY * length
     C = np.zeros_like(M)
     C[:m, :m] = Cq
-    C[m, m] = 2 * pendulum_damping * mb * length ** 2 * wp
+    C[m, m] = 2 * pendulum_damping * mb * length**2 * wp
     F = np.vstack([Fq, np.zeros((1, 2))])
     return PlantMatrices(M, C, K, F, mm, True, mb, length)

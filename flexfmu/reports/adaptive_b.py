@@ -12,6 +12,7 @@ controllers, each a change of one connection into the same TipController:
 Per run: the tip-angle tracking error RMS during the move, and the residual vibration after it (peak
 to peak of the tip angle, a straight line removed, from 0.5 s after the move to the end).
 """
+
 from __future__ import annotations
 
 import json
@@ -27,16 +28,26 @@ import numpy as np
 from ..plot import pyplot, save_figure
 
 SYSTEMS = Path(__file__).resolve().parent.parent.parent / "systems" / "paper_b"
-CONTROLLERS = {"fixed": "", "algebraic": None, "least_squares": "least_squares.mass_estimate",
-               "oracle": "arm.actual_tip_mass"}  # the source of the controller's mass_input (None: as in the file)
+CONTROLLERS = {
+    "fixed": "",
+    "algebraic": None,
+    "least_squares": "least_squares.mass_estimate",
+    "oracle": "arm.actual_tip_mass",
+}  # the source of the controller's mass_input (None: as in the file)
 START_MASS = 1.15
 FINAL_MASSES = (1.690, 2.200, 2.930)  # after the grasp (before the release): two of the paper's masses, an unseen one
 CASES = {  # system: (move start, move end), s
     "adaptive_pick_and_place": (1.5, 3.5),
     "adaptive_release": (0.5, 2.5),
 }
-OUTPUTS = ("arm.tip_angle", "trajectory.angle_command", "controller.design_mass", "controller.redesigns",
-           "algebraic.mass_estimate", "arm.actual_tip_mass")
+OUTPUTS = (
+    "arm.tip_angle",
+    "trajectory.angle_command",
+    "controller.design_mass",
+    "controller.redesigns",
+    "algebraic.mass_estimate",
+    "arm.actual_tip_mass",
+)
 
 
 def variant(system: Path, controller: str, out: Path) -> Path:
@@ -56,10 +67,16 @@ def variant(system: Path, controller: str, out: Path) -> Path:
             text = text.replace(mass.group(0), "")
         else:
             element, connector = source.split(".")
-            text = text.replace(mass.group(0), mass.group(0).replace(
-                'startElement="algebraic" startConnector="mass_estimate"',
-                f'startElement="{element}" startConnector="{connector}"'))
-    text = re.sub(r'source="([^"]+\.(?:fmu|ssv))"', lambda m: f'source="{(system.parent / m.group(1)).resolve()}"', text)
+            text = text.replace(
+                mass.group(0),
+                mass.group(0).replace(
+                    'startElement="algebraic" startConnector="mass_estimate"',
+                    f'startElement="{element}" startConnector="{connector}"',
+                ),
+            )
+    text = re.sub(
+        r'source="([^"]+\.(?:fmu|ssv))"', lambda m: f'source="{(system.parent / m.group(1)).resolve()}"', text
+    )
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(text)
     complete_file(out)
@@ -110,29 +127,59 @@ def run_sweeps(out: Path, seeds: int, workers: int) -> list[dict]:
 
     rows = []
     for system, (start, end) in CASES.items():
-        metrics = {"tracking": Tracking(start, end), "residual": Residual(end + 0.5),
-                   "design_mass": Final("controller.design_mass"), "redesigns": Final("controller.redesigns")}
+        metrics = {
+            "tracking": Tracking(start, end),
+            "residual": Residual(end + 0.5),
+            "design_mass": Final("controller.design_mass"),
+            "redesigns": Final("controller.redesigns"),
+        }
         for controller in CONTROLLERS:
             path = variant(SYSTEMS / f"{system}.ssd", controller, out / "systems" / f"{system}_{controller}.ssd")
-            if system == "adaptive_pick_and_place":  # grasped: START_MASS to each final mass
-                grid = [{"arm.tip_mass": START_MASS, "controller.tip_mass": START_MASS,
-                         "gripper.table": f"0 0; 0.5 0; 0.5 {m - START_MASS!r}"} for m in FINAL_MASSES]
-            else:  # released: each mass down to START_MASS
-                grid = [{"arm.tip_mass": m, "controller.tip_mass": m,
-                         "gripper.table": f"0 0; 1.5 0; 1.5 {START_MASS - m!r}"} for m in FINAL_MASSES]
+            grid = _grid(system)
             print(f"  {system}, {controller}: {len(grid) * seeds} runs")
-            sw = sweep(path, grid, seeds, out=out / "runs" / f"{system}_{controller}", metrics=metrics,
-                       outputs=OUTPUTS, workers=workers)
-            for row in sw.rows:
-                p = row["parameters"]
-                changed = float(p["gripper.table"].split()[-1])
-                case = {"system": system, "controller": controller, "seed": row["seed"],
-                        "mass": round(float(p["arm.tip_mass"]) + changed if system == "adaptive_pick_and_place"
-                                      else float(p["arm.tip_mass"]), 3),
-                        "store": str(sw.out / "runs" / f"{row['run']}.npz")}
-                rows.append({"case": case, **({"error": row["error"]} if row["status"] != "ok" else
-                                              {"metrics": row["metrics"]})})
+            sw = sweep(
+                path,
+                grid,
+                seeds,
+                out=out / "runs" / f"{system}_{controller}",
+                metrics=metrics,
+                outputs=OUTPUTS,
+                workers=workers,
+            )
+            rows += [_row(system, controller, sw.out, row) for row in sw.rows]
     return rows
+
+
+def _grid(system: str) -> list[dict[str, Any]]:
+    """The runs of a system: grasped, START_MASS to each final mass; released, each down to START_MASS."""
+    if system == "adaptive_pick_and_place":
+        return [
+            {
+                "arm.tip_mass": START_MASS,
+                "controller.tip_mass": START_MASS,
+                "gripper.table": f"0 0; 0.5 0; 0.5 {m - START_MASS!r}",
+            }
+            for m in FINAL_MASSES
+        ]
+    return [
+        {"arm.tip_mass": m, "controller.tip_mass": m, "gripper.table": f"0 0; 1.5 0; 1.5 {START_MASS - m!r}"}
+        for m in FINAL_MASSES
+    ]
+
+
+def _row(system: str, controller: str, out: Path, row: dict[str, Any]) -> dict[str, Any]:
+    """One run of the sweep as the report keeps it: its case, and its metrics or error."""
+    p = row["parameters"]
+    changed = float(p["gripper.table"].split()[-1])
+    mass = float(p["arm.tip_mass"]) + changed if system == "adaptive_pick_and_place" else float(p["arm.tip_mass"])
+    case = {
+        "system": system,
+        "controller": controller,
+        "seed": row["seed"],
+        "mass": round(mass, 3),
+        "store": str(out / "runs" / f"{row['run']}.npz"),
+    }
+    return {"case": case, **({"error": row["error"]} if row["status"] != "ok" else {"metrics": row["metrics"]})}
 
 
 def summarise(rows: list[dict]) -> dict[str, Any]:
@@ -141,11 +188,18 @@ def summarise(rows: list[dict]) -> dict[str, Any]:
     for system in CASES:
         for m in FINAL_MASSES:
             for c in CONTROLLERS:
-                ok = [r["metrics"] for r in rows if "metrics" in r and r["case"]["system"] == system
-                      and r["case"]["controller"] == c and r["case"]["mass"] == round(m, 3)]
-                table[f"{system}/{m}/{c}"] = {k: float(np.median([x[k] for x in ok])) if ok else math.nan
-                                              for k in ("tracking", "residual", "design_mass", "redesigns")} | {
-                    "n": len(ok)}
+                ok = [
+                    r["metrics"]
+                    for r in rows
+                    if "metrics" in r
+                    and r["case"]["system"] == system
+                    and r["case"]["controller"] == c
+                    and r["case"]["mass"] == round(m, 3)
+                ]
+                table[f"{system}/{m}/{c}"] = {
+                    k: float(np.median([x[k] for x in ok])) if ok else math.nan
+                    for k in ("tracking", "residual", "design_mass", "redesigns")
+                } | {"n": len(ok)}
     return table
 
 
@@ -156,11 +210,20 @@ def targets(table: dict[str, Any]) -> list[dict[str, Any]]:
     for system in CASES:
         for m in FINAL_MASSES:
             a, o, f = (table[f"{system}/{m}/{c}"] for c in ("algebraic", "oracle", "fixed"))
-            rows.append({"system": system, "mass": m,
-                         "residual_vs_oracle": a["residual"] / o["residual"], "residual_vs_fixed": a["residual"] / f["residual"],
-                         "tracking_vs_oracle": a["tracking"] / o["tracking"],
-                         "met": bool(a["residual"] <= 1.2 * o["residual"] and a["residual"] <= f["residual"] / 3
-                                     and a["tracking"] <= 1.2 * o["tracking"])})
+            rows.append(
+                {
+                    "system": system,
+                    "mass": m,
+                    "residual_vs_oracle": a["residual"] / o["residual"],
+                    "residual_vs_fixed": a["residual"] / f["residual"],
+                    "tracking_vs_oracle": a["tracking"] / o["tracking"],
+                    "met": bool(
+                        a["residual"] <= 1.2 * o["residual"]
+                        and a["residual"] <= f["residual"] / 3
+                        and a["tracking"] <= 1.2 * o["tracking"]
+                    ),
+                }
+            )
     return rows
 
 
@@ -180,8 +243,14 @@ def robustness() -> list[dict[str, Any]]:
             poles = closed_loop_poles(tip_design(m * err), plant)
             s = z_to_s(poles)
             link = s[np.argmin(np.abs(s - designed_link))]
-            rows.append({"mass": m, "error": err, "max_modulus": float(np.max(np.abs(poles))),
-                         "link_damping": float(-link.real / abs(link))})
+            rows.append(
+                {
+                    "mass": m,
+                    "error": err,
+                    "max_modulus": float(np.max(np.abs(poles))),
+                    "link_damping": float(-link.real / abs(link)),
+                }
+            )
     return rows
 
 
@@ -190,8 +259,18 @@ def figure(rows: list[dict], out: Path) -> str:
     plt = pyplot()
     fig, axes = plt.subplots(2, 1, sharex=True, figsize=(8, 6))
     for c in CONTROLLERS:
-        run = next((r for r in rows if "metrics" in r and r["case"]["system"] == "adaptive_pick_and_place"
-                    and r["case"]["controller"] == c and r["case"]["mass"] == 2.93 and r["case"]["seed"] == 0), None)
+        run = next(
+            (
+                r
+                for r in rows
+                if "metrics" in r
+                and r["case"]["system"] == "adaptive_pick_and_place"
+                and r["case"]["controller"] == c
+                and r["case"]["mass"] == 2.93
+                and r["case"]["seed"] == 0
+            ),
+            None,
+        )
         if run is None:
             continue
         data = np.load(run["case"]["store"])
@@ -206,45 +285,80 @@ def figure(rows: list[dict], out: Path) -> str:
     for ax in axes:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
-    fig.suptitle("Adaptive pick and place: 1.15 kg, 1.78 kg grasped at 0.5 s, lifted 45 to 90 deg from 1.5 s",
-                 fontsize=9)
+    fig.suptitle(
+        "Adaptive pick and place: 1.15 kg, 1.78 kg grasped at 0.5 s, lifted 45 to 90 deg from 1.5 s", fontsize=9
+    )
     return save_figure(fig, out, "adaptive_pick_and_place.png")
 
 
-def markdown(rows: list[dict], table: dict[str, Any], goal: list[dict[str, Any]], margin: list[dict[str, Any]],
-             figures: list[str], seeds: int) -> str:
+def markdown(
+    rows: list[dict],
+    table: dict[str, Any],
+    goal: list[dict[str, Any]],
+    margin: list[dict[str, Any]],
+    figures: list[str],
+    seeds: int,
+) -> str:
+    # long: the report's prose, a paragraph per f-string in the order it reads; its figures come computed
     errors = [r for r in rows if "error" in r]
-    md = ["# Adaptive vibration control of paper B's arm from the identified tip mass", "",
-          f"{len(rows)} co-simulations ({len(errors)} failed), {seeds} noise seeds per case, sensors as "
-          "systems/paper_b (4096 counts/rev, 0.05 N.m). Cells: medians over seeds. Tracking: RMS of tip angle "
-          "− reference during the move; residual: peak to peak of the tip angle from 0.5 s after the move "
-          "(a line removed). Controllers: TipController (flexfmu/models/tip_controller.py), the link mode "
-          "placed at ζ = 0.7 for the mass it is given; its mass from nowhere (fixed: the start mass), the "
-          "algebraic identifier (once converged), least squares, or the true mass (oracle).", ""]
-    titles = {"adaptive_pick_and_place": "Pick and place: 1.15 kg held, the rest grasped at 0.5 s, lifted "
-                                         "45 to 90 deg from 1.5 s to 3.5 s",
-              "adaptive_release": "Release mid-move: the mass lowered 90 to 45 deg from 0.5 s to 2.5 s, all but "
-                                  "1.15 kg let go at 1.5 s"}
+    md = [
+        "# Adaptive vibration control of paper B's arm from the identified tip mass",
+        "",
+        f"{len(rows)} co-simulations ({len(errors)} failed), {seeds} noise seeds per case, sensors as "
+        "systems/paper_b (4096 counts/rev, 0.05 N.m). Cells: medians over seeds. Tracking: RMS of tip angle "
+        "− reference during the move; residual: peak to peak of the tip angle from 0.5 s after the move "
+        "(a line removed). Controllers: TipController (flexfmu/models/tip_controller.py), the link mode "
+        "placed at ζ = 0.7 for the mass it is given; its mass from nowhere (fixed: the start mass), the "
+        "algebraic identifier (once converged), least squares, or the true mass (oracle).",
+        "",
+    ]
+    titles = {
+        "adaptive_pick_and_place": "Pick and place: 1.15 kg held, the rest grasped at 0.5 s, lifted "
+        "45 to 90 deg from 1.5 s to 3.5 s",
+        "adaptive_release": "Release mid-move: the mass lowered 90 to 45 deg from 0.5 s to 2.5 s, all but "
+        "1.15 kg let go at 1.5 s",
+    }
     for system in CASES:
-        md += [f"## {titles[system]}", "",
-               "| mass | " + " | ".join(f"{c.replace('_', ' ')} tracking / residual (mrad)" for c in CONTROLLERS) +
-               " | algebraic's final mass |", "|---|" + "---|" * (len(CONTROLLERS) + 1)]
+        md += [
+            f"## {titles[system]}",
+            "",
+            "| mass | "
+            + " | ".join(f"{c.replace('_', ' ')} tracking / residual (mrad)" for c in CONTROLLERS)
+            + " | algebraic's final mass |",
+            "|---|" + "---|" * (len(CONTROLLERS) + 1),
+        ]
         for m in FINAL_MASSES:
-            cells = [f"{1e3 * table[f'{system}/{m}/{c}']['tracking']:.3f} / {1e3 * table[f'{system}/{m}/{c}']['residual']:.3f}"
-                     for c in CONTROLLERS]
-            md.append(f"| {m:.2f} kg | " + " | ".join(cells) +
-                      f" | {table[f'{system}/{m}/algebraic']['design_mass']:.3f} kg |")
+            cells = [
+                f"{1e3 * table[f'{system}/{m}/{c}']['tracking']:.3f} / {1e3 * table[f'{system}/{m}/{c}']['residual']:.3f}"
+                for c in CONTROLLERS
+            ]
+            md.append(
+                f"| {m:.2f} kg | "
+                + " | ".join(cells)
+                + f" | {table[f'{system}/{m}/algebraic']['design_mass']:.3f} kg |"
+            )
         md.append("")
-    md += ["## Targets: algebraic-fed residual ≤ 1.2 × oracle and ≤ fixed / 3, tracking ≤ 1.2 × oracle", "",
-           "| case | residual / oracle | residual / fixed | tracking / oracle | met |", "|---|---|---|---|---|"]
+    md += [
+        "## Targets: algebraic-fed residual ≤ 1.2 × oracle and ≤ fixed / 3, tracking ≤ 1.2 × oracle",
+        "",
+        "| case | residual / oracle | residual / fixed | tracking / oracle | met |",
+        "|---|---|---|---|---|",
+    ]
     for g in goal:
-        md.append(f"| {g['system']}, {g['mass']:.2f} kg | {g['residual_vs_oracle']:.2f} | {g['residual_vs_fixed']:.2f} | "
-                  f"{g['tracking_vs_oracle']:.2f} | {'yes' if g['met'] else 'no'} |")
-    md += ["", "## Stability with a wrong mass (design for identified = error × true)", "",
-           "Closed loop of the linear plant at the true mass under the design for the wrong one: largest pole "
-           "modulus (below 1: stable) and the link mode's damping ratio (0.70 designed).", "",
-           "| true mass | " + " | ".join(f"× {e:g}: largest pole modulus / ζ link" for e in MASS_ERRORS) + " |",
-           "|---|" + "---|" * len(MASS_ERRORS)]
+        md.append(
+            f"| {g['system']}, {g['mass']:.2f} kg | {g['residual_vs_oracle']:.2f} | {g['residual_vs_fixed']:.2f} | "
+            f"{g['tracking_vs_oracle']:.2f} | {'yes' if g['met'] else 'no'} |"
+        )
+    md += [
+        "",
+        "## Stability with a wrong mass (design for identified = error × true)",
+        "",
+        "Closed loop of the linear plant at the true mass under the design for the wrong one: largest pole "
+        "modulus (below 1: stable) and the link mode's damping ratio (0.70 designed).",
+        "",
+        "| true mass | " + " | ".join(f"× {e:g}: largest pole modulus / ζ link" for e in MASS_ERRORS) + " |",
+        "|---|" + "---|" * len(MASS_ERRORS),
+    ]
     for m in (START_MASS, *FINAL_MASSES):
         cells = [f"{r['max_modulus']:.4f} / {r['link_damping']:.2f}" for r in margin if r["mass"] == m]
         md.append(f"| {m:.2f} kg | " + " | ".join(cells) + " |")
@@ -265,6 +379,7 @@ def report(out: Path, seeds: int = 20, workers: int | None = None) -> Path:
     margin = robustness()
     figures = [figure(rows, out)]
     (out / "report.md").write_text(markdown(rows, table, goal, margin, figures, seeds))
-    (out / "adaptive_b.json").write_text(json.dumps({"summary": table, "targets": goal, "robustness": margin,
-                                                     "runs": rows}, indent=1, default=str))
+    (out / "adaptive_b.json").write_text(
+        json.dumps({"summary": table, "targets": goal, "robustness": margin, "runs": rows}, indent=1, default=str)
+    )
     return out / "report.md"

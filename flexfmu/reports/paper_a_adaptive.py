@@ -1,5 +1,6 @@
 """`flexfmu report paper-a-adaptive`: the self-tuning regulator over pendulum frequencies and noise
 seeds (paper A, Figs 15-18), through flexfmu.sweep."""
+
 from __future__ import annotations
 
 import json
@@ -47,8 +48,13 @@ class ReadaptMetric:
     """One number of an adaptive_length_change run: the second adaptation, and any other."""
 
     name: str
-    names = ("adaptations", "at_the_catch", "readaptation_delay", "readapted_error_percent",
-             "within_5_deg_after_second_drop")
+    names = (
+        "adaptations",
+        "at_the_catch",
+        "readaptation_delay",
+        "readapted_error_percent",
+        "within_5_deg_after_second_drop",
+    )
 
     def __call__(self, result: Any, params: dict[str, Any]) -> float:
         t = result.time
@@ -69,11 +75,23 @@ def readaptation_runs(out: Path, seeds: int, workers: int | None) -> dict[str, d
     """adaptive_length_change over seeds: ReadaptMetric's median and worst."""
     from ..sweeps import sweep
 
-    runs = sweep(SYSTEMS / "adaptive_length_change.ssd", {}, seeds, out=out / "runs" / "length_change",
-                 metrics={n: ReadaptMetric(n) for n in ReadaptMetric.names},
-                 outputs=("supervisor.adaptations", "supervisor.pendulum_length_estimate", "arm.pendulum_angle",
-                          "arm.payload_position"), workers=workers)
+    runs = sweep(
+        SYSTEMS / "adaptive_length_change.ssd",
+        {},
+        seeds,
+        out=out / "runs" / "length_change",
+        metrics={n: ReadaptMetric(n) for n in ReadaptMetric.names},
+        outputs=(
+            "supervisor.adaptations",
+            "supervisor.pendulum_length_estimate",
+            "arm.pendulum_angle",
+            "arm.payload_position",
+        ),
+        workers=workers,
+    )
     return _stats([r for r in runs.rows if r["status"] == "ok"], ReadaptMetric.names)
+
+
 # systems/paper_a/adaptive_relock.ssd: 2.0 Hz dropped at 2.2 s, caught at 9 s (the supervisor told), let go at 12 s
 LET_GO, RELOCK_HZ = 12.0, 2.0
 RELOCK_STOP = 20.0  # s, the relock and length-change systems' stop time
@@ -85,8 +103,10 @@ def scenario_of(system: str, *arm: str) -> dict[str, Any]:
     from ..api import load_system
 
     components = load_system(SYSTEMS / system).components
-    return {"scenario.table": components["scenario"].parameters["table"],
-            **{f"arm.{name}": components["arm"].parameters[name] for name in arm}}
+    return {
+        "scenario.table": components["scenario"].parameters["table"],
+        **{f"arm.{name}": components["arm"].parameters[name] for name in arm},
+    }
 
 
 @dataclass(frozen=True)
@@ -96,8 +116,15 @@ class RelockMetric:
     name: str
     let_go: float = LET_GO
     true_hz: float = RELOCK_HZ  # of the pendulum let go (changed while held, if relocked_length is set)
-    names = ("adaptations", "rigid_after_catch", "false_while_held", "readaptation_delay", "readapted_error_percent",
-             "payload_while_held_mm", "payload_after_let_go_mm")
+    names = (
+        "adaptations",
+        "rigid_after_catch",
+        "false_while_held",
+        "readaptation_delay",
+        "readapted_error_percent",
+        "payload_while_held_mm",
+        "payload_after_let_go_mm",
+    )
 
     def __call__(self, result: Any, params: dict[str, Any]) -> float:
         t, let_go = result.time, self.let_go
@@ -125,26 +152,53 @@ def relock_runs(out: Path, seeds: int, workers: int | None) -> dict[str, dict[st
 
     rows = {}
     for name, system, parameters, let_go, hz in (
-            ("told", "adaptive_relock.ssd", {}, LET_GO, RELOCK_HZ),
-            # the same catch in adaptive_length_change, whose supervisor is not told of it
-            ("not told", "adaptive_length_change.ssd",
-             {**scenario_of("adaptive_relock.ssd"), "arm.relocked_length": 0.0}, LET_GO, RELOCK_HZ),
-            ("filter bank", "adaptive_drop_filter_bank.ssd", scenario_of("adaptive_relock.ssd"), LET_GO, RELOCK_HZ),
-            # adaptive_length_change's catch at 9 s and let-go of the 1.6 Hz pendulum at 10 s
-            (f"filter bank, {SECOND_HZ:g} Hz let go", "adaptive_drop_filter_bank.ssd",
-             scenario_of("adaptive_length_change.ssd", "relocked_length"), SECOND_DROP, SECOND_HZ)):
-        runs = sweep(SYSTEMS / system, {k: [v] for k, v in parameters.items()}, seeds,
-                     out=out / "runs" / f"relock_{name.replace(' ', '_').replace(',', '')}",
-                     metrics={n: RelockMetric(n, let_go, hz) for n in RelockMetric.names},
-                     outputs=("supervisor.adaptations", "supervisor.pendulum_length_estimate", "arm.payload_position",
-                              "controller.active_design_length"), workers=workers, stop_time=RELOCK_STOP)
+        ("told", "adaptive_relock.ssd", {}, LET_GO, RELOCK_HZ),
+        # the same catch in adaptive_length_change, whose supervisor is not told of it
+        (
+            "not told",
+            "adaptive_length_change.ssd",
+            {**scenario_of("adaptive_relock.ssd"), "arm.relocked_length": 0.0},
+            LET_GO,
+            RELOCK_HZ,
+        ),
+        ("filter bank", "adaptive_drop_filter_bank.ssd", scenario_of("adaptive_relock.ssd"), LET_GO, RELOCK_HZ),
+        # adaptive_length_change's catch at 9 s and let-go of the 1.6 Hz pendulum at 10 s
+        (
+            f"filter bank, {SECOND_HZ:g} Hz let go",
+            "adaptive_drop_filter_bank.ssd",
+            scenario_of("adaptive_length_change.ssd", "relocked_length"),
+            SECOND_DROP,
+            SECOND_HZ,
+        ),
+    ):
+        runs = sweep(
+            SYSTEMS / system,
+            {k: [v] for k, v in parameters.items()},
+            seeds,
+            out=out / "runs" / f"relock_{name.replace(' ', '_').replace(',', '')}",
+            metrics={n: RelockMetric(n, let_go, hz) for n in RelockMetric.names},
+            outputs=(
+                "supervisor.adaptations",
+                "supervisor.pendulum_length_estimate",
+                "arm.payload_position",
+                "controller.active_design_length",
+            ),
+            workers=workers,
+            stop_time=RELOCK_STOP,
+        )
         rows[name] = _stats([r for r in runs.rows if r["status"] == "ok"], RelockMetric.names)
     return rows
 
 
-OUTPUTS = ("arm.pendulum_angle", "arm.payload_position", "supervisor.adapted", "supervisor.pendulum_length_estimate",
-           "supervisor.adaptations",
-           "esprit.detected", "esprit.critical_frequency") + tuple(f"esprit.singular_value_{i}" for i in range(1, 7))
+OUTPUTS = (
+    "arm.pendulum_angle",
+    "arm.payload_position",
+    "supervisor.adapted",
+    "supervisor.pendulum_length_estimate",
+    "supervisor.adaptations",
+    "esprit.detected",
+    "esprit.critical_frequency",
+) + tuple(f"esprit.singular_value_{i}" for i in range(1, 7))
 
 
 def hz_of(length: float) -> float:
@@ -175,9 +229,18 @@ class DropMetric:
 
     name: str
     detection: str = "esprit.detected"  # the signal whose first rise after the release is the detection
-    names = ("detection_delay", "adaptation_delay", "frequency_error_percent", "within_5_deg_after_swap",
-             "pendulum_after_swap_deg", "payload_error_mm", "payload_after_swap_mm", "payload_swap_throw_mm", "adapted",
-             "readaptations")
+    names = (
+        "detection_delay",
+        "adaptation_delay",
+        "frequency_error_percent",
+        "within_5_deg_after_swap",
+        "pendulum_after_swap_deg",
+        "payload_error_mm",
+        "payload_after_swap_mm",
+        "payload_swap_throw_mm",
+        "adapted",
+        "readaptations",
+    )
 
     def __call__(self, result: Any, params: dict[str, Any]) -> float:
         t = result.time
@@ -239,8 +302,9 @@ SENSORS = ("vision_position", "vision_orientation", "hub_rate_sensor")
 NOISE_FREE = {f"{sensor}.noise_std": 0.0 for sensor in SENSORS}  # the parameters of a run without sensor noise
 
 
-def reference_runs(out: Path, seeds: int, workers: int | None, noise: bool = True
-                   ) -> dict[float, dict[str, dict[str, float]]]:
+def reference_runs(
+    out: Path, seeds: int, workers: int | None, noise: bool = True
+) -> dict[float, dict[str, dict[str, float]]]:
     """ReferenceMetric over FREQUENCIES x seeds: pendulum_release.ssd released at RELEASE with the
     controller fixed on the design for the true length, as long as the adaptive drop; with
     `noise` False the sensors are noise-free (and one seed is enough). One sweep, its points the
@@ -248,23 +312,46 @@ def reference_runs(out: Path, seeds: int, workers: int | None, noise: bool = Tru
     from ..sweeps import sweep
 
     quiet = NOISE_FREE if not noise else {}
-    points = [{"arm.pendulum_length": length_of(f), "controller.design_length": length_of(f),
-               "scenario.table": f"0 0 0; {RELEASE} 0 0; {RELEASE} 0 1", **quiet} for f in FREQUENCIES]
-    runs = sweep(SYSTEMS / "pendulum_release.ssd", points, seeds if noise else 1,
-                 out=out / "runs" / ("reference" if noise else "reference_noise_free"),
-                 metrics={n: ReferenceMetric(n) for n in ReferenceMetric.names}, stop_time=STOP,
-                 outputs=("arm.pendulum_angle", "arm.payload_position"), workers=workers)
-    return {f: _stats([r for r in runs.rows if r["status"] == "ok"
-                       and abs(r["parameters"]["arm.pendulum_length"] - length_of(f)) < 1e-12], ReferenceMetric.names)
-            for f in FREQUENCIES}
+    points = [
+        {
+            "arm.pendulum_length": length_of(f),
+            "controller.design_length": length_of(f),
+            "scenario.table": f"0 0 0; {RELEASE} 0 0; {RELEASE} 0 1",
+            **quiet,
+        }
+        for f in FREQUENCIES
+    ]
+    runs = sweep(
+        SYSTEMS / "pendulum_release.ssd",
+        points,
+        seeds if noise else 1,
+        out=out / "runs" / ("reference" if noise else "reference_noise_free"),
+        metrics={n: ReferenceMetric(n) for n in ReferenceMetric.names},
+        stop_time=STOP,
+        outputs=("arm.pendulum_angle", "arm.payload_position"),
+        workers=workers,
+    )
+    return {
+        f: _stats(
+            [
+                r
+                for r in runs.rows
+                if r["status"] == "ok" and abs(r["parameters"]["arm.pendulum_length"] - length_of(f)) < 1e-12
+            ],
+            ReferenceMetric.names,
+        )
+        for f in FREQUENCIES
+    }
 
 
 def _stats(rows: list[dict], names: tuple[str, ...]) -> dict[str, dict[str, float]]:
     stats = {}
     for n in names:
         v = np.array([r["metrics"][n] for r in rows], dtype=float)
-        stats[n] = {"median": float(np.median(v)) if len(v) else math.nan,
-                    "worst": float(np.max(np.abs(v))) if len(v) else math.nan}
+        stats[n] = {
+            "median": float(np.median(v)) if len(v) else math.nan,
+            "worst": float(np.max(np.abs(v))) if len(v) else math.nan,
+        }
     return stats
 
 
@@ -299,52 +386,103 @@ def drop_and_disturbance_runs(out: Path, seeds: int, workers: int | None) -> tup
 
     metrics = {n: DropMetric(n) for n in DropMetric.names}
     grid = {"arm.pendulum_length": [length_of(f) for f in FREQUENCIES]}
-    drops = sweep(SYSTEMS / "adaptive_drop.ssd", grid, seeds, out=out / "runs" / "drop", metrics=metrics,
-                  outputs=OUTPUTS, workers=workers, stop_time=STOP)
-    quiet = sweep(SYSTEMS / "adaptive_drop.ssd", {**grid, **{f"{s}.noise_std": [0.0] for s in SENSORS}}, 1,
-                  out=out / "runs" / "drop_noise_free", metrics=metrics, outputs=OUTPUTS, workers=workers,
-                  stop_time=STOP)
-    dist = sweep(SYSTEMS / "adaptive_disturbance.ssd", {}, seeds, out=out / "runs" / "disturbance",
-                 metrics={f"push_{n}": ImpulseMetric(n) for n in ImpulseMetric.names},
-                 outputs=OUTPUTS, workers=workers)
+    drops = sweep(
+        SYSTEMS / "adaptive_drop.ssd",
+        grid,
+        seeds,
+        out=out / "runs" / "drop",
+        metrics=metrics,
+        outputs=OUTPUTS,
+        workers=workers,
+        stop_time=STOP,
+    )
+    quiet = sweep(
+        SYSTEMS / "adaptive_drop.ssd",
+        {**grid, **{f"{s}.noise_std": [0.0] for s in SENSORS}},
+        1,
+        out=out / "runs" / "drop_noise_free",
+        metrics=metrics,
+        outputs=OUTPUTS,
+        workers=workers,
+        stop_time=STOP,
+    )
+    dist = sweep(
+        SYSTEMS / "adaptive_disturbance.ssd",
+        {},
+        seeds,
+        out=out / "runs" / "disturbance",
+        metrics={f"push_{n}": ImpulseMetric(n) for n in ImpulseMetric.names},
+        outputs=OUTPUTS,
+        workers=workers,
+    )
     return drops, quiet, dist
 
 
-def drop_cases(out: Path, name: str, cases: dict[str, dict[str, Any]], seeds: int, workers: int | None,
-               system: str = "adaptive_drop.ssd", detection: str = "esprit.detected", outputs: tuple = OUTPUTS
-               ) -> dict[str, dict[str, dict[str, float]]]:
+def drop_cases(
+    out: Path,
+    name: str,
+    cases: dict[str, dict[str, Any]],
+    seeds: int,
+    workers: int | None,
+    system: str = "adaptive_drop.ssd",
+    detection: str = "esprit.detected",
+    outputs: tuple = OUTPUTS,
+) -> dict[str, dict[str, dict[str, float]]]:
     """`system` (adaptive_drop) at each case's parameters (seeds each): median and worst of each
     DropMetric per case."""
     from ..sweeps import sweep
 
-    runs = sweep(SYSTEMS / system, list(cases.values()), seeds, out=out / "runs" / name,
-                 metrics={n: DropMetric(n, detection) for n in DropMetric.names}, outputs=outputs, workers=workers,
-                 stop_time=STOP)
-    return {key: _stats([r for r in runs.rows if r["status"] == "ok" and r["parameters"] == point], DropMetric.names)
-            for key, point in cases.items()}
+    runs = sweep(
+        SYSTEMS / system,
+        list(cases.values()),
+        seeds,
+        out=out / "runs" / name,
+        metrics={n: DropMetric(n, detection) for n in DropMetric.names},
+        outputs=outputs,
+        workers=workers,
+        stop_time=STOP,
+    )
+    return {
+        key: _stats([r for r in runs.rows if r["status"] == "ok" and r["parameters"] == point], DropMetric.names)
+        for key, point in cases.items()
+    }
 
 
 def off_model_runs(out: Path, seeds: int, workers: int | None) -> dict[str, dict[float, dict[str, dict[str, float]]]]:
     """adaptive_drop on plants off the design model (OFF_MODEL x OFF_MODEL_HZ x seeds): DropMetric per case."""
-    cases = {f"{name}@{f}": {"arm.pendulum_length": length_of(f), **change}
-             for name, change in OFF_MODEL.items() for f in OFF_MODEL_HZ}
+    cases = {
+        f"{name}@{f}": {"arm.pendulum_length": length_of(f), **change}
+        for name, change in OFF_MODEL.items()
+        for f in OFF_MODEL_HZ
+    }
     stats = drop_cases(out, "off_model", cases, seeds, workers)
     return {name: {f: stats[f"{name}@{f}"] for f in OFF_MODEL_HZ} for name in OFF_MODEL}
 
 
 def between_runs(out: Path, seeds: int, workers: int | None) -> dict[float, dict[str, dict[str, float]]]:
     """adaptive_drop for the pendulums between the report's (BETWEEN_HZ x seeds)."""
-    stats = drop_cases(out, "between", {str(f): {"arm.pendulum_length": length_of(f)} for f in BETWEEN_HZ},
-                       seeds, workers)
+    stats = drop_cases(
+        out, "between", {str(f): {"arm.pendulum_length": length_of(f)} for f in BETWEEN_HZ}, seeds, workers
+    )
     return {f: stats[str(f)] for f in BETWEEN_HZ}
 
 
-FILTER_BANK_OUTPUTS = ("arm.pendulum_angle", "arm.payload_position", "supervisor.adapted",
-                       "supervisor.pendulum_length_estimate", "supervisor.adaptations", "supervisor.identifying")
+FILTER_BANK_OUTPUTS = (
+    "arm.pendulum_angle",
+    "arm.payload_position",
+    "supervisor.adapted",
+    "supervisor.pendulum_length_estimate",
+    "supervisor.adaptations",
+    "supervisor.identifying",
+)
 # the controller's handover options measured on the filter bank's drops (the default carries the estimate over)
-HANDOVERS = {"handed over, 0.5 s": {"controller.handover_time": 0.5},
-             "handed over, 0.5 s, pendulum feedback ramped over 0.5 s": {"controller.handover_time": 0.5,
-                                                                         "controller.handover_ramp": 0.5}}
+HANDOVERS = {
+    "handed over, 0.5 s": {"controller.handover_time": 0.5},
+    "handed over, 0.5 s, pendulum feedback ramped over 0.5 s": {
+        "controller.handover_time": 0.5,
+        "controller.handover_ramp": 0.5,
+    },
+}
 SLEW_RELEASE, SLEW_HZ = 1.0, 2.0  # adaptive_drop_slew.ssd: the 2.0 Hz pendulum let go at 1 s as the slew begins
 
 
@@ -375,66 +513,118 @@ def filter_bank_runs(out: Path, seeds: int, few: int, workers: int | None) -> di
     from ..sweeps import sweep
 
     def cases(name: str, points: dict[str, dict[str, Any]], n: int) -> dict[str, dict[str, dict[str, float]]]:
-        return drop_cases(out, f"filter_bank_{name}", points, n, workers, "adaptive_drop_filter_bank.ssd",
-                          "supervisor.identifying", FILTER_BANK_OUTPUTS)
+        return drop_cases(
+            out,
+            f"filter_bank_{name}",
+            points,
+            n,
+            workers,
+            "adaptive_drop_filter_bank.ssd",
+            "supervisor.identifying",
+            FILTER_BANK_OUTPUTS,
+        )
 
     drops = cases("drop", {str(f): {"arm.pendulum_length": length_of(f)} for f in FREQUENCIES}, seeds)
-    quiet = cases("drop_noise_free", {str(f): {"arm.pendulum_length": length_of(f), **NOISE_FREE}
-                                      for f in FREQUENCIES}, 1)
+    quiet = cases(
+        "drop_noise_free", {str(f): {"arm.pendulum_length": length_of(f), **NOISE_FREE} for f in FREQUENCIES}, 1
+    )
     between = cases("between", {str(f): {"arm.pendulum_length": length_of(f)} for f in BETWEEN_HZ}, seeds)
-    off = cases("off_model", {f"{name}@{f}": {"arm.pendulum_length": length_of(f), **change}
-                              for name, change in OFF_MODEL.items() for f in OFF_MODEL_HZ}, few)
+    off = cases(
+        "off_model",
+        {
+            f"{name}@{f}": {"arm.pendulum_length": length_of(f), **change}
+            for name, change in OFF_MODEL.items()
+            for f in OFF_MODEL_HZ
+        },
+        few,
+    )
     # the experiments of adaptive_drop_slew.ssd and adaptive_disturbance.ssd on the filter bank's system
-    slew = sweep(SYSTEMS / "adaptive_drop_filter_bank.ssd",
-                 {k: [v] for k, v in scenario_of("adaptive_drop_slew.ssd", "release_angle").items()}, few,
-                 out=out / "runs" / "filter_bank_slew", metrics={n: SlewMetric(n) for n in SlewMetric.names},
-                 outputs=FILTER_BANK_OUTPUTS + ("scenario.signal_1",), workers=workers, stop_time=STOP)
-    dist = sweep(SYSTEMS / "adaptive_drop_filter_bank.ssd",
-                 {k: [v] for k, v in scenario_of("adaptive_disturbance.ssd", "release_angle").items()}, seeds,
-                 out=out / "runs" / "filter_bank_disturbance",
-                 metrics={"adapted": DropMetric("adapted", "supervisor.identifying")},
-                 outputs=FILTER_BANK_OUTPUTS, workers=workers, stop_time=STOP)
+    slew = sweep(
+        SYSTEMS / "adaptive_drop_filter_bank.ssd",
+        {k: [v] for k, v in scenario_of("adaptive_drop_slew.ssd", "release_angle").items()},
+        few,
+        out=out / "runs" / "filter_bank_slew",
+        metrics={n: SlewMetric(n) for n in SlewMetric.names},
+        outputs=FILTER_BANK_OUTPUTS + ("scenario.signal_1",),
+        workers=workers,
+        stop_time=STOP,
+    )
+    dist = sweep(
+        SYSTEMS / "adaptive_drop_filter_bank.ssd",
+        {k: [v] for k, v in scenario_of("adaptive_disturbance.ssd", "release_angle").items()},
+        seeds,
+        out=out / "runs" / "filter_bank_disturbance",
+        metrics={"adapted": DropMetric("adapted", "supervisor.identifying")},
+        outputs=FILTER_BANK_OUTPUTS,
+        workers=workers,
+        stop_time=STOP,
+    )
     ok = [r for r in dist.rows if r["status"] == "ok"]
     # the estimate handed over at the swap (LqgController handover_time, handover_ramp), with and without noise
     handover = {}
     for i, (label, change) in enumerate(HANDOVERS.items()):
         points = {str(f): {"arm.pendulum_length": length_of(f), **change} for f in FREQUENCIES}
         noise_free = {key: {**point, **NOISE_FREE} for key, point in points.items()}
-        handover[label] = {"noisy": cases(f"handover_{i}", points, seeds),
-                           "noise_free": cases(f"handover_{i}_noise_free", noise_free, 1)}
+        handover[label] = {
+            "noisy": cases(f"handover_{i}", points, seeds),
+            "noise_free": cases(f"handover_{i}_noise_free", noise_free, 1),
+        }
     # the let-go found in the data (let_go 'detected'): the drops, and the disturbance test, where a push
     # on the free pendulum is a let-go too
-    detected = cases("detected_drop", {str(f): {"arm.pendulum_length": length_of(f), "supervisor.let_go": "detected"}
-                                       for f in FREQUENCIES}, seeds)
-    pushed = sweep(SYSTEMS / "adaptive_drop_filter_bank.ssd",
-                   {**{k: [v] for k, v in scenario_of("adaptive_disturbance.ssd", "release_angle").items()},
-                    "supervisor.let_go": ["detected"]}, seeds, out=out / "runs" / "filter_bank_detected_disturbance",
-                   metrics={n: ImpulseMetric(n) for n in ImpulseMetric.names}, outputs=FILTER_BANK_OUTPUTS,
-                   workers=workers, stop_time=STOP)
-    return {"detected": {f: detected[str(f)] for f in FREQUENCIES},
-            "detected_disturbance": _stats([r for r in pushed.rows if r["status"] == "ok"], ImpulseMetric.names),
-            "drop": {f: drops[str(f)] for f in FREQUENCIES}, "drop_noise_free": {f: quiet[str(f)] for f in FREQUENCIES},
-            "handover": {label: {kind: {f: runs[str(f)] for f in FREQUENCIES} for kind, runs in by_kind.items()}
-                         for label, by_kind in handover.items()},
-            "between": {f: between[str(f)] for f in BETWEEN_HZ},
-            "off_model": {name: {f: off[f"{name}@{f}"] for f in OFF_MODEL_HZ} for name in OFF_MODEL},
-            "slew": _stats([r for r in slew.rows if r["status"] == "ok"], SlewMetric.names),
-            "disturbance": {"runs": len(ok), "adapted": int(sum(r["metrics"]["adapted"] for r in ok))},
-            "seeds": seeds, "few": few}
+    detected = cases(
+        "detected_drop",
+        {str(f): {"arm.pendulum_length": length_of(f), "supervisor.let_go": "detected"} for f in FREQUENCIES},
+        seeds,
+    )
+    pushed = sweep(
+        SYSTEMS / "adaptive_drop_filter_bank.ssd",
+        {
+            **{k: [v] for k, v in scenario_of("adaptive_disturbance.ssd", "release_angle").items()},
+            "supervisor.let_go": ["detected"],
+        },
+        seeds,
+        out=out / "runs" / "filter_bank_detected_disturbance",
+        metrics={n: ImpulseMetric(n) for n in ImpulseMetric.names},
+        outputs=FILTER_BANK_OUTPUTS,
+        workers=workers,
+        stop_time=STOP,
+    )
+    return {
+        "detected": {f: detected[str(f)] for f in FREQUENCIES},
+        "detected_disturbance": _stats([r for r in pushed.rows if r["status"] == "ok"], ImpulseMetric.names),
+        "drop": {f: drops[str(f)] for f in FREQUENCIES},
+        "drop_noise_free": {f: quiet[str(f)] for f in FREQUENCIES},
+        "handover": {
+            label: {kind: {f: runs[str(f)] for f in FREQUENCIES} for kind, runs in by_kind.items()}
+            for label, by_kind in handover.items()
+        },
+        "between": {f: between[str(f)] for f in BETWEEN_HZ},
+        "off_model": {name: {f: off[f"{name}@{f}"] for f in OFF_MODEL_HZ} for name in OFF_MODEL},
+        "slew": _stats([r for r in slew.rows if r["status"] == "ok"], SlewMetric.names),
+        "disturbance": {"runs": len(ok), "adapted": int(sum(r["metrics"]["adapted"] for r in ok))},
+        "seeds": seeds,
+        "few": few,
+    }
 
 
 def drop_table(drops: Any) -> list[tuple[float, dict[str, dict[str, float]], int]]:
     """(frequency, median and worst of each DropMetric, runs) per pendulum frequency."""
     table = []
     for f in FREQUENCIES:
-        rows = [r for r in drops.rows if r["status"] == "ok" and abs(r["parameters"]["arm.pendulum_length"] - length_of(f)) < 1e-12]
+        rows = [
+            r
+            for r in drops.rows
+            if r["status"] == "ok" and abs(r["parameters"]["arm.pendulum_length"] - length_of(f)) < 1e-12
+        ]
         table.append((f, _stats(rows, DropMetric.names), len(rows)))
     return table
 
 
 def _example_drop(drops: Any) -> Any:
     """The recorded signals of the drop the figures show: 2.0 Hz, seed 0."""
-    pick = next(r for r in drops.rows if r["seed"] == 0 and abs(r["parameters"]["arm.pendulum_length"] - length_of(2.0)) < 1e-12)
+    pick = next(
+        r for r in drops.rows if r["seed"] == 0 and abs(r["parameters"]["arm.pendulum_length"] - length_of(2.0)) < 1e-12
+    )
     return np.load(drops.out / "runs" / f"{pick['run']}.npz")
 
 
@@ -505,9 +695,18 @@ def fig18_drop_and_slew(out: Path) -> tuple[str, dict[str, float]]:
     from ..api import run_system
 
     plt = pyplot()
-    r = run_system(SYSTEMS / "adaptive_drop_slew.ssd", seed=0,
-                   outputs=["arm.pendulum_angle", "arm.payload_position", "arm.hub_angle", "supervisor.adapted",
-                            "supervisor.pendulum_length_estimate", "scenario.signal_1"])
+    r = run_system(
+        SYSTEMS / "adaptive_drop_slew.ssd",
+        seed=0,
+        outputs=[
+            "arm.pendulum_angle",
+            "arm.payload_position",
+            "arm.hub_angle",
+            "supervisor.adapted",
+            "supervisor.pendulum_length_estimate",
+            "scenario.signal_1",
+        ],
+    )
     t, adapted = r.time, r["supervisor.adapted"] > 0
     hub = np.degrees(r["arm.hub_angle"])
     fig, axes = plt.subplots(3, 1, sharex=True, figsize=(8, 8))
@@ -527,16 +726,23 @@ def fig18_drop_and_slew(out: Path) -> tuple[str, dict[str, float]]:
     fig.suptitle("Fig. 18: drop and slew (pendulum let go at 1 s as the 60 cm slew begins)")
     name = save_figure(fig, out, "fig18_drop_and_slew.png")
     t_adapt = float(t[np.argmax(adapted)]) if adapted.any() else math.inf
-    return name, {"hub_sweep_deg": float(np.max(hub) - np.min(hub)), "slew_cm": float(100 * np.ptp(r["scenario.signal_1"])),
-                  "adaptation_time": t_adapt,
-                  "identified_hz": hz_of(float(r["supervisor.pendulum_length_estimate"][-1])),
-                  "pendulum_within_5_deg_s": float(t[np.abs(np.degrees(r["arm.pendulum_angle"])) > 5][-1]),
-                  "payload_error_end_mm": float(1000 * abs(r["arm.payload_position"][-1] - r["scenario.signal_1"][-1]))}
+    return name, {
+        "hub_sweep_deg": float(np.max(hub) - np.min(hub)),
+        "slew_cm": float(100 * np.ptp(r["scenario.signal_1"])),
+        "adaptation_time": t_adapt,
+        "identified_hz": hz_of(float(r["supervisor.pendulum_length_estimate"][-1])),
+        "pendulum_within_5_deg_s": float(t[np.abs(np.degrees(r["arm.pendulum_angle"])) > 5][-1]),
+        "payload_error_end_mm": float(1000 * abs(r["arm.payload_position"][-1] - r["scenario.signal_1"][-1])),
+    }
 
 
 # issue 15's "Done when" (paper A, Fig. 16): at most, over every seed of every pendulum from 1.5 to 2.5 Hz
-TARGETS = {"adaptation_delay": 1.5, "frequency_error_percent": 3.0, "pendulum_after_swap_deg": 5.0,
-           "payload_after_swap_mm": 2.0}
+TARGETS = {
+    "adaptation_delay": 1.5,
+    "frequency_error_percent": 3.0,
+    "pendulum_after_swap_deg": 5.0,
+    "payload_after_swap_mm": 2.0,
+}
 
 
 def target_lines(data: dict[str, Any]) -> list[str]:
@@ -544,56 +750,85 @@ def target_lines(data: dict[str, Any]) -> list[str]:
     of ESPRIT and the supervisor and of the filter bank, told of the let-go or finding it."""
     fb = data["filter_bank"]
     # the worst over the five pendulums and those between them (the detected let-go ran on the five only)
-    cases = {"ESPRIT and the supervisor": [*data["frequencies"].values(), *data["between"].values()],
-             "filter bank, told of the let-go": [*fb["drop"].values(), *fb["between"].values()],
-             "filter bank, let-go detected": list(fb["detected"].values())}
-    labels = {"adaptation_delay": ("adaptation after the release", "s"),
-              "frequency_error_percent": ("identified frequency off by", "%"),
-              "pendulum_after_swap_deg": (f"pendulum from the swap + {AFTER_SWAP:g} s", "deg"),
-              "payload_after_swap_mm": (f"payload from the swap + {AFTER_SWAP:g} s", "mm")}
+    cases = {
+        "ESPRIT and the supervisor": [*data["frequencies"].values(), *data["between"].values()],
+        "filter bank, told of the let-go": [*fb["drop"].values(), *fb["between"].values()],
+        "filter bank, let-go detected": list(fb["detected"].values()),
+    }
+    labels = {
+        "adaptation_delay": ("adaptation after the release", "s"),
+        "frequency_error_percent": ("identified frequency off by", "%"),
+        "pendulum_after_swap_deg": (f"pendulum from the swap + {AFTER_SWAP:g} s", "deg"),
+        "payload_after_swap_mm": (f"payload from the swap + {AFTER_SWAP:g} s", "mm"),
+    }
 
     def verdict(value: float, bound: float) -> str:
         return "met" if value <= bound else "missed"
 
-    lines = ["## Against the targets", "",
-             "The worst run of each, over every seed of the pendulums from 1.5 to 2.5 Hz in the tables below (the "
-             f"let-go detected: the five pendulums, {fb['seeds']} seeds), against issue 15's targets.", "",
-             "| target | " + " | ".join(cases) + " |", "|---|" + "---|" * len(cases)]
+    lines = [
+        "## Against the targets",
+        "",
+        "The worst run of each, over every seed of the pendulums from 1.5 to 2.5 Hz in the tables below (the "
+        f"let-go detected: the five pendulums, {fb['seeds']} seeds), against issue 15's targets.",
+        "",
+        "| target | " + " | ".join(cases) + " |",
+        "|---|" + "---|" * len(cases),
+    ]
     for name, bound in TARGETS.items():
         label, unit = labels[name]
         worst = [max(s[name]["worst"] for s in stats) for stats in cases.values()]
-        lines.append(f"| {label}: at most {bound:g} {unit} | "
-                     + " | ".join(f"{w:.2f} {unit}: {verdict(w, bound)}" for w in worst) + " |")
+        lines.append(
+            f"| {label}: at most {bound:g} {unit} | "
+            + " | ".join(f"{w:.2f} {unit}: {verdict(w, bound)}" for w in worst)
+            + " |"
+        )
     dist = data["disturbance"]
     second = sum(1 for s in data["frequencies"].values() if s["readaptations"]["worst"] > 0)
-    false = [(dist["false_adaptations"] + second,
-              f"{dist['false_adaptations']} in {dist['runs']} disturbance runs, a second adaptation at {second} of "
-              f"{len(data['frequencies'])} pendulums"),
-             (fb["disturbance"]["adapted"], f"{fb['disturbance']['adapted']} in {fb['disturbance']['runs']} disturbance runs"),
-             (fb["detected_disturbance"]["false"]["worst"],
-              f"{'none' if fb['detected_disturbance']['false']['worst'] == 0 else 'some'} before the push, "
-              f"{fb['seeds']} disturbance runs")]
-    lines.append("| false adaptations: none | " + " | ".join(f"{text}: {'met' if n == 0 else 'missed'}"
-                                                              for n, text in false) + " |")
+    false = [
+        (
+            dist["false_adaptations"] + second,
+            f"{dist['false_adaptations']} in {dist['runs']} disturbance runs, a second adaptation at {second} of "
+            f"{len(data['frequencies'])} pendulums",
+        ),
+        (
+            fb["disturbance"]["adapted"],
+            f"{fb['disturbance']['adapted']} in {fb['disturbance']['runs']} disturbance runs",
+        ),
+        (
+            fb["detected_disturbance"]["false"]["worst"],
+            f"{'none' if fb['detected_disturbance']['false']['worst'] == 0 else 'some'} before the push, "
+            f"{fb['seeds']} disturbance runs",
+        ),
+    ]
+    lines.append(
+        "| false adaptations: none | "
+        + " | ".join(f"{text}: {'met' if n == 0 else 'missed'}" for n, text in false)
+        + " |"
+    )
 
     def again(s: dict) -> str:
         delay, error = s["readaptation_delay"]["worst"], s["readapted_error_percent"]["worst"]
         if not math.isfinite(delay):
             return "not in every seed: missed"
-        return (f"{delay:.2f} s after the let-go, {error:.1f} % off: "
-                f"{verdict(error, TARGETS['frequency_error_percent'])}")
+        return (
+            f"{delay:.2f} s after the let-go, {error:.1f} % off: {verdict(error, TARGETS['frequency_error_percent'])}"
+        )
 
     relock = data["relock"]
-    lines += [f"| identified again after re-locking, in every seed, within 3 % (worst delay, error) | "
-              f"{again(relock['told'])} | {again(relock['filter bank'])} | - |",
-              f"| identified again after a length change while held, the same | {again(data['readaptation'])} | "
-              f"{again(relock['filter bank, 1.6 Hz let go'])} | - |", "",
-              "The noise floor under these targets: with the right design from the start and no swap, the largest "
-              f"|payload| from the release + {2 + AFTER_SWAP:g} s is "
-              f"{max(r['payload_after_swap_mm']['worst'] for r in data['reference'].values()):.2f} mm in the worst "
-              f"seed (the payload table), and the sensor noise keeps the 2.5 Hz pendulum swinging at "
-              f"{pendulum_noise_deg(2.5):.2f} deg RMS (its design's closed loop, ClosedLoop.pendulum_noise_rms; "
-              "`report paper-a-lqg` has the trade-off).", ""]
+    lines += [
+        f"| identified again after re-locking, in every seed, within 3 % (worst delay, error) | "
+        f"{again(relock['told'])} | {again(relock['filter bank'])} | - |",
+        f"| identified again after a length change while held, the same | {again(data['readaptation'])} | "
+        f"{again(relock['filter bank, 1.6 Hz let go'])} | - |",
+        "",
+        "The noise floor under these targets: with the right design from the start and no swap, the largest "
+        f"|payload| from the release + {2 + AFTER_SWAP:g} s is "
+        f"{max(r['payload_after_swap_mm']['worst'] for r in data['reference'].values()):.2f} mm in the worst "
+        f"seed (the payload table), and the sensor noise keeps the 2.5 Hz pendulum swinging at "
+        f"{pendulum_noise_deg(2.5):.2f} deg RMS (its design's closed loop, ClosedLoop.pendulum_noise_rms; "
+        "`report paper-a-lqg` has the trade-off).",
+        "",
+    ]
     return lines
 
 
@@ -605,10 +840,12 @@ def pendulum_noise_deg(hz: float) -> float:
     return math.degrees(float(np.linalg.norm(closed_loop(d, length_of(hz)).pendulum_noise_rms(d, SENSOR_NOISE))))
 
 
-def markdown(data: dict[str, Any], table: list, quiet: dict, reference: dict, noise_free: dict, seeds: int,
-             figures: list[str]) -> str:
+def markdown(
+    data: dict[str, Any], table: list, quiet: dict, reference: dict, noise_free: dict, seeds: int, figures: list[str]
+) -> str:
     # long: the report's prose, a paragraph per f-string in the order it reads; its figures come computed
     """report.md from the tables' data and the figures' names."""
+
     def cell(s: dict, scale: float = 1.0, unit: str = "s") -> str:
         return f"{s['median'] * scale:.2f} {unit} (worst {s['worst'] * scale:.2f})"
 
@@ -617,140 +854,207 @@ def markdown(data: dict[str, Any], table: list, quiet: dict, reference: dict, no
 
     def after_swap(s: dict) -> str:
         """adaptation | frequency error | within 5 deg after the swap | payload from the swap + AFTER_SWAP"""
-        return (f"{cell(s['adaptation_delay'])} | {percent(s['frequency_error_percent'])} | "
-                f"{cell(s['within_5_deg_after_swap'])} | {cell(s['payload_after_swap_mm'], unit='mm')}")
+        return (
+            f"{cell(s['adaptation_delay'])} | {percent(s['frequency_error_percent'])} | "
+            f"{cell(s['within_5_deg_after_swap'])} | {cell(s['payload_after_swap_mm'], unit='mm')}"
+        )
 
-    md = ["# Paper A rebuilt: the self-tuning regulator", "",
-          f"adaptive_drop over pendulum frequencies (sqrt(g/l)) x {seeds} noise seeds, {STOP:g} s each; "
-          f"adaptive_disturbance over {seeds} seeds. Median (worst over seeds). Targets: adaptation at most 1.5 s "
-          "after the release, identified frequency within 3 %, pendulum within 5 deg and payload within 2 mm from "
-          f"the swap + {AFTER_SWAP:g} s (paper A, Fig. 16), no false adaptation. Sensor noise: vision 1 mm and 5 mrad "
-          "at 60 Hz, 30 ms late; hub rate 2 mrad/s (systems/paper_a/*.ssv).", "", *target_lines(data),
-          "## Identification and the pendulum", "",
-          "| pendulum | runs | detection | adaptation | frequency error | pendulum within 5 deg, after the swap | "
-          f"largest pendulum angle from swap + {AFTER_SWAP:g} s |",
-          "|---|---|---|---|---|---|---|"]
+    md = [
+        "# Paper A rebuilt: the self-tuning regulator",
+        "",
+        f"adaptive_drop over pendulum frequencies (sqrt(g/l)) x {seeds} noise seeds, {STOP:g} s each; "
+        f"adaptive_disturbance over {seeds} seeds. Median (worst over seeds). Targets: adaptation at most 1.5 s "
+        "after the release, identified frequency within 3 %, pendulum within 5 deg and payload within 2 mm from "
+        f"the swap + {AFTER_SWAP:g} s (paper A, Fig. 16), no false adaptation. Sensor noise: vision 1 mm and 5 mrad "
+        "at 60 Hz, 30 ms late; hub rate 2 mrad/s (systems/paper_a/*.ssv).",
+        "",
+        *target_lines(data),
+        "## Identification and the pendulum",
+        "",
+        "| pendulum | runs | detection | adaptation | frequency error | pendulum within 5 deg, after the swap | "
+        f"largest pendulum angle from swap + {AFTER_SWAP:g} s |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for f, s, n in table:
-        md.append(f"| {f:.2f} Hz | {n} | {cell(s['detection_delay'])} | {cell(s['adaptation_delay'])} | "
-                  f"{percent(s['frequency_error_percent'])} | {cell(s['within_5_deg_after_swap'])} | "
-                  f"{cell(s['pendulum_after_swap_deg'], unit='deg')} |")
-    md += ["", f"Between those pendulums ({seeds} seeds each):", "",
-           "| pendulum | adaptation | frequency error | pendulum within 5 deg, after the swap | "
-           f"payload from swap + {AFTER_SWAP:g} s | largest pendulum angle from swap + {AFTER_SWAP:g} s |",
-           "|---|---|---|---|---|---|"]
+        md.append(
+            f"| {f:.2f} Hz | {n} | {cell(s['detection_delay'])} | {cell(s['adaptation_delay'])} | "
+            f"{percent(s['frequency_error_percent'])} | {cell(s['within_5_deg_after_swap'])} | "
+            f"{cell(s['pendulum_after_swap_deg'], unit='deg')} |"
+        )
+    md += [
+        "",
+        f"Between those pendulums ({seeds} seeds each):",
+        "",
+        "| pendulum | adaptation | frequency error | pendulum within 5 deg, after the swap | "
+        f"payload from swap + {AFTER_SWAP:g} s | largest pendulum angle from swap + {AFTER_SWAP:g} s |",
+        "|---|---|---|---|---|---|",
+    ]
     for f, s in data["between"].items():
         md.append(f"| {f:.3f} Hz | {after_swap(s)} | {cell(s['pendulum_after_swap_deg'], unit='deg')} |")
-    md += ["", "## The payload", "",
-           f"Largest |payload position| from the swap + {AFTER_SWAP:g} s to the end, with and without sensor noise; "
-           "the same for the dynamic design of the true pendulum known from the start (pendulum_release, released "
-           f"at the same time, same seeds; from the release + {2 + AFTER_SWAP:g} s, where the adaptive runs' swap + "
-           f"{AFTER_SWAP:g} s lies); and the largest in the run's last 2 s.", "",
-           f"| pendulum | from swap + {AFTER_SWAP:g} s | the same, no sensor noise | right design from the start | "
-           "last 2 s | right design: last 2 s | right design, no sensor noise: last 2 s |",
-           "|---|---|---|---|---|---|---|"]
+    md += [
+        "",
+        "## The payload",
+        "",
+        f"Largest |payload position| from the swap + {AFTER_SWAP:g} s to the end, with and without sensor noise; "
+        "the same for the dynamic design of the true pendulum known from the start (pendulum_release, released "
+        f"at the same time, same seeds; from the release + {2 + AFTER_SWAP:g} s, where the adaptive runs' swap + "
+        f"{AFTER_SWAP:g} s lies); and the largest in the run's last 2 s.",
+        "",
+        f"| pendulum | from swap + {AFTER_SWAP:g} s | the same, no sensor noise | right design from the start | "
+        "last 2 s | right design: last 2 s | right design, no sensor noise: last 2 s |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for f, s, _n in table:
         ref, q = reference[f], quiet[f]
-        md.append(f"| {f:.2f} Hz | {cell(s['payload_after_swap_mm'], unit='mm')} | "
-                  f"{q['payload_after_swap_mm']['median']:.2f} mm | {cell(ref['payload_after_swap_mm'], unit='mm')} | "
-                  f"{cell(s['payload_error_mm'], unit='mm')} | {cell(ref['payload_error_mm'], unit='mm')} | "
-                  f"{noise_free[f]['payload_error_mm']['median']:.2f} mm |")
+        md.append(
+            f"| {f:.2f} Hz | {cell(s['payload_after_swap_mm'], unit='mm')} | "
+            f"{q['payload_after_swap_mm']['median']:.2f} mm | {cell(ref['payload_after_swap_mm'], unit='mm')} | "
+            f"{cell(s['payload_error_mm'], unit='mm')} | {cell(ref['payload_error_mm'], unit='mm')} | "
+            f"{noise_free[f]['payload_error_mm']['median']:.2f} mm |"
+        )
     off = data["off_model"]
-    md += ["", "## A plant off the design model", "",
-           "The designs, the eq. 13 table and the swing correction all come from the fitted arm. Here the plant's arm "
-           f"differs from it by a few per cent ({data['off_model_seeds']} seeds each, same sensor noise):", "",
-           "| plant | pendulum | adaptation | frequency error | pendulum within 5 deg, after the swap | "
-           f"payload from swap + {AFTER_SWAP:g} s |", "|---|---|---|---|---|---|"]
+    md += [
+        "",
+        "## A plant off the design model",
+        "",
+        "The designs, the eq. 13 table and the swing correction all come from the fitted arm. Here the plant's arm "
+        f"differs from it by a few per cent ({data['off_model_seeds']} seeds each, same sensor noise):",
+        "",
+        "| plant | pendulum | adaptation | frequency error | pendulum within 5 deg, after the swap | "
+        f"payload from swap + {AFTER_SWAP:g} s |",
+        "|---|---|---|---|---|---|",
+    ]
     for name, by_hz in off.items():
         for f, s in by_hz.items():
             md.append(f"| {name} | {f:.2f} Hz | {after_swap(s)} |")
     readapted = sum(1 for _, s, _ in table if s["readaptations"]["worst"] > 0)
-    md += ["", f"Disturbance test: {data['disturbance']['false_adaptations']} false adaptations in "
-           f"{data['disturbance']['runs']} runs. The supervisor keeps identifying after it adapts (below); in the "
-           f"{sum(n for _, _, n in table)} drop runs, pendulums with a second, false adaptation in any seed: "
-           f"{readapted} of {len(table)}.", "",
-           "Detection and adaptation delays are after the release; 'within 5 deg' is the last time the pendulum is "
-           "outside 5 deg, after the swap. A 45 deg swing runs slower than the linear closed loop, by c theta^2 with c "
-           "measured on the nonlinear models (flexfmu/models/swing_calibration.py); the supervisor corrects for it "
-           "from the mode's amplitude. Where the noise-free column is small and the right design from the start "
-           "does no better, the payload error is the sensor noise's, not the swap's.", ""]
+    md += [
+        "",
+        f"Disturbance test: {data['disturbance']['false_adaptations']} false adaptations in "
+        f"{data['disturbance']['runs']} runs. The supervisor keeps identifying after it adapts (below); in the "
+        f"{sum(n for _, _, n in table)} drop runs, pendulums with a second, false adaptation in any seed: "
+        f"{readapted} of {len(table)}.",
+        "",
+        "Detection and adaptation delays are after the release; 'within 5 deg' is the last time the pendulum is "
+        "outside 5 deg, after the swap. A 45 deg swing runs slower than the linear closed loop, by c theta^2 with c "
+        "measured on the nonlinear models (flexfmu/models/swing_calibration.py); the supervisor corrects for it "
+        "from the mode's amplitude. Where the noise-free column is small and the right design from the start "
+        "does no better, the payload error is the sensor noise's, not the swap's.",
+        "",
+    ]
     ra = data["readaptation"]
-    md += ["## Re-adaptation: the pendulum caught, lengthened and let go again", "",
-           f"systems/paper_a/adaptive_length_change.ssd ({data['readaptation_seeds']} seeds): 2.0 Hz dropped at "
-           f"{RELEASE:g} s, caught at {CATCH:g} s, lengthened to {SECOND_HZ:g} Hz while held, dropped again at "
-           f"{SECOND_DROP:g} s. The supervisor keeps identifying under the dynamic design (its table of the running "
-           "design's roots on other pendulums) and counts only detections that move the payload by 2 mm or more and "
-           "are damped at most 2 %.", "",
-           "| adaptations | at the catch (false) | second adaptation, after the second drop | its frequency error | "
-           "pendulum within 5 deg, after the second drop |", "|---|---|---|---|---|",
-           f"| {ra['adaptations']['median']:.0f} (worst {ra['adaptations']['worst']:.0f}) | "
-           f"{ra['at_the_catch']['worst']:.0f} | {cell(ra['readaptation_delay'])} | "
-           f"{percent(ra['readapted_error_percent'])} | "
-           f"{cell(ra['within_5_deg_after_second_drop'])} |", "",
-           "A pendulum caught again is not detected: under the dynamic design the locked plant leaves no lightly "
-           "damped pole in the region (the design's pendulum estimate rings at 12-20 % damping), so the design for "
-           "the pendulum stays in place; it holds the locked plant stable.", ""]
+    md += [
+        "## Re-adaptation: the pendulum caught, lengthened and let go again",
+        "",
+        f"systems/paper_a/adaptive_length_change.ssd ({data['readaptation_seeds']} seeds): 2.0 Hz dropped at "
+        f"{RELEASE:g} s, caught at {CATCH:g} s, lengthened to {SECOND_HZ:g} Hz while held, dropped again at "
+        f"{SECOND_DROP:g} s. The supervisor keeps identifying under the dynamic design (its table of the running "
+        "design's roots on other pendulums) and counts only detections that move the payload by 2 mm or more and "
+        "are damped at most 2 %.",
+        "",
+        "| adaptations | at the catch (false) | second adaptation, after the second drop | its frequency error | "
+        "pendulum within 5 deg, after the second drop |",
+        "|---|---|---|---|---|",
+        f"| {ra['adaptations']['median']:.0f} (worst {ra['adaptations']['worst']:.0f}) | "
+        f"{ra['at_the_catch']['worst']:.0f} | {cell(ra['readaptation_delay'])} | "
+        f"{percent(ra['readapted_error_percent'])} | "
+        f"{cell(ra['within_5_deg_after_second_drop'])} |",
+        "",
+        "A pendulum caught again is not detected: under the dynamic design the locked plant leaves no lightly "
+        "damped pole in the region (the design's pendulum estimate rings at 12-20 % damping), so the design for "
+        "the pendulum stays in place; it holds the locked plant stable.",
+        "",
+    ]
     rl, untold = data["relock"]["told"], data["relock"]["not told"]
-    md += ["## Re-locking: the pendulum caught and let go again", "",
-           f"systems/paper_a/adaptive_relock.ssd ({data['readaptation_seeds']} seeds): 2.0 Hz dropped at {RELEASE:g} s, "
-           f"caught at {CATCH:g} s and held, let go at {LET_GO:g} s. A held pendulum cannot be identified (above), so "
-           "the supervisor is told of the catch: its `pendulum_lock` input is wired to the signal that holds the "
-           "pendulum. It brings back the rigid design while the pendulum is held and identifies it afresh, through "
-           "the rigid design's table, once it is let go. 'Not told': the same catch in adaptive_length_change, whose "
-           "supervisor keeps the dynamic design.", "",
-           "| supervisor | adaptations | rigid design after the catch | false, while held | adaptation after the "
-           "let-go | its frequency error | payload while held | payload after the let-go |",
-           "|---|---|---|---|---|---|---|---|",
-           f"| told | {rl['adaptations']['median']:.0f} (worst {rl['adaptations']['worst']:.0f}) | "
-           f"{cell(rl['rigid_after_catch'])} | {rl['false_while_held']['worst']:.0f} | "
-           f"{cell(rl['readaptation_delay'])} | {percent(rl['readapted_error_percent'])} | "
-           f"{cell(rl['payload_while_held_mm'], unit='mm')} | {cell(rl['payload_after_let_go_mm'], unit='mm')} |",
-           f"| not told | {untold['adaptations']['median']:.0f} (worst {untold['adaptations']['worst']:.0f}) | - | "
-           f"{untold['false_while_held']['worst']:.0f} | - | - | {cell(untold['payload_while_held_mm'], unit='mm')} | "
-           f"{cell(untold['payload_after_let_go_mm'], unit='mm')} |",
-           *[f"| {name} | {r['adaptations']['median']:.0f} (worst {r['adaptations']['worst']:.0f}) | "
-             f"{cell(r['rigid_after_catch'])} | {r['false_while_held']['worst']:.0f} | "
-             f"{cell(r['readaptation_delay'])} | {percent(r['readapted_error_percent'])} | "
-             f"{cell(r['payload_while_held_mm'], unit='mm')} | {cell(r['payload_after_let_go_mm'], unit='mm')} |"
-             for name, r in data["relock"].items() if name.startswith("filter bank")], "",
-           "The filter bank rows: the same catch on adaptive_drop_filter_bank.ssd, whose supervisor is told of the "
-           f"catch and of the let-go: the pendulum let go at {LET_GO:g} s as it was, or lengthened to {SECOND_HZ:g} Hz "
-           f"while held and let go at {SECOND_DROP:g} s (adaptive_length_change's scenario).", "",
-           "The payload columns are the largest |payload position| while held and from the let-go to the end. The "
-           "switch's decaying torque difference (controller.bump_time_constant) is an impulse on the free rigid body, "
-           "which the rigid design's soft position loop lets drift: it is 0.1 s for that reason "
-           "(flexfmu/models/lqg_controller.py).", ""]
+    md += [
+        "## Re-locking: the pendulum caught and let go again",
+        "",
+        f"systems/paper_a/adaptive_relock.ssd ({data['readaptation_seeds']} seeds): 2.0 Hz dropped at {RELEASE:g} s, "
+        f"caught at {CATCH:g} s and held, let go at {LET_GO:g} s. A held pendulum cannot be identified (above), so "
+        "the supervisor is told of the catch: its `pendulum_lock` input is wired to the signal that holds the "
+        "pendulum. It brings back the rigid design while the pendulum is held and identifies it afresh, through "
+        "the rigid design's table, once it is let go. 'Not told': the same catch in adaptive_length_change, whose "
+        "supervisor keeps the dynamic design.",
+        "",
+        "| supervisor | adaptations | rigid design after the catch | false, while held | adaptation after the "
+        "let-go | its frequency error | payload while held | payload after the let-go |",
+        "|---|---|---|---|---|---|---|---|",
+        f"| told | {rl['adaptations']['median']:.0f} (worst {rl['adaptations']['worst']:.0f}) | "
+        f"{cell(rl['rigid_after_catch'])} | {rl['false_while_held']['worst']:.0f} | "
+        f"{cell(rl['readaptation_delay'])} | {percent(rl['readapted_error_percent'])} | "
+        f"{cell(rl['payload_while_held_mm'], unit='mm')} | {cell(rl['payload_after_let_go_mm'], unit='mm')} |",
+        f"| not told | {untold['adaptations']['median']:.0f} (worst {untold['adaptations']['worst']:.0f}) | - | "
+        f"{untold['false_while_held']['worst']:.0f} | - | - | {cell(untold['payload_while_held_mm'], unit='mm')} | "
+        f"{cell(untold['payload_after_let_go_mm'], unit='mm')} |",
+        *[
+            f"| {name} | {r['adaptations']['median']:.0f} (worst {r['adaptations']['worst']:.0f}) | "
+            f"{cell(r['rigid_after_catch'])} | {r['false_while_held']['worst']:.0f} | "
+            f"{cell(r['readaptation_delay'])} | {percent(r['readapted_error_percent'])} | "
+            f"{cell(r['payload_while_held_mm'], unit='mm')} | {cell(r['payload_after_let_go_mm'], unit='mm')} |"
+            for name, r in data["relock"].items()
+            if name.startswith("filter bank")
+        ],
+        "",
+        "The filter bank rows: the same catch on adaptive_drop_filter_bank.ssd, whose supervisor is told of the "
+        f"catch and of the let-go: the pendulum let go at {LET_GO:g} s as it was, or lengthened to {SECOND_HZ:g} Hz "
+        f"while held and let go at {SECOND_DROP:g} s (adaptive_length_change's scenario).",
+        "",
+        "The payload columns are the largest |payload position| while held and from the let-go to the end. The "
+        "switch's decaying torque difference (controller.bump_time_constant) is an impulse on the free rigid body, "
+        "which the rigid design's soft position loop lets drift: it is 0.1 s for that reason "
+        "(flexfmu/models/lqg_controller.py).",
+        "",
+    ]
     fb = data["filter_bank"]
-    md += ["## The filter bank in ESPRIT's place", "",
-           "systems/paper_a/adaptive_drop_filter_bank.ssd: the same drop, with ESPRIT and the supervisor replaced by "
-           "the FilterBankSupervisor (flexfmu/control/filter_bank.py). It is told of the let-go (the release signal, "
-           "as the supervisor is told of a catch) and from that sample runs 65 Kalman filters, one per pendulum "
-           "from 1.2 to 2.8 Hz, on the measured outputs and the commanded hub torque, with every state unknown at "
-           "the start; 1.3 s later the least prediction error gives the swing's frequency, corrected for its "
-           "amplitude as above. Adaptation is therefore 1.3 s after the release by construction; the columns show "
-           f"what it identifies then ({fb['seeds']} seeds for the five pendulums and those between; {fb['few']} for "
-           "the off-model plants and the slew).", "",
-           "| case | pendulum | adaptation | frequency error | pendulum within 5 deg, after the swap | "
-           f"payload from swap + {AFTER_SWAP:g} s | largest pendulum angle from swap + {AFTER_SWAP:g} s |",
-           "|---|---|---|---|---|---|---|"]
-    rows = ([("drop", f, st) for f, st in fb["drop"].items()] + [("between", f, st) for f, st in fb["between"].items()]
-            + [(name, f, st) for name, by_hz in fb["off_model"].items() for f, st in by_hz.items()])
+    md += [
+        "## The filter bank in ESPRIT's place",
+        "",
+        "systems/paper_a/adaptive_drop_filter_bank.ssd: the same drop, with ESPRIT and the supervisor replaced by "
+        "the FilterBankSupervisor (flexfmu/control/filter_bank.py). It is told of the let-go (the release signal, "
+        "as the supervisor is told of a catch) and from that sample runs 65 Kalman filters, one per pendulum "
+        "from 1.2 to 2.8 Hz, on the measured outputs and the commanded hub torque, with every state unknown at "
+        "the start; 1.3 s later the least prediction error gives the swing's frequency, corrected for its "
+        "amplitude as above. Adaptation is therefore 1.3 s after the release by construction; the columns show "
+        f"what it identifies then ({fb['seeds']} seeds for the five pendulums and those between; {fb['few']} for "
+        "the off-model plants and the slew).",
+        "",
+        "| case | pendulum | adaptation | frequency error | pendulum within 5 deg, after the swap | "
+        f"payload from swap + {AFTER_SWAP:g} s | largest pendulum angle from swap + {AFTER_SWAP:g} s |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    rows = (
+        [("drop", f, st) for f, st in fb["drop"].items()]
+        + [("between", f, st) for f, st in fb["between"].items()]
+        + [(name, f, st) for name, by_hz in fb["off_model"].items() for f, st in by_hz.items()]
+    )
     for case, f, st in rows:
         md.append(f"| {case} | {f:.3f} Hz | {after_swap(st)} | {cell(st['pendulum_after_swap_deg'], unit='deg')} |")
-    noise_free = ", ".join(f"{q['payload_after_swap_mm']['median']:.2f} mm at {f:g} Hz"
-                           for f, q in fb["drop_noise_free"].items())
-    md += ["", f"Without sensor noise the payload from the swap + {AFTER_SWAP:g} s is {noise_free}: the swap comes "
-           "earlier than ESPRIT's, on a swing as large, and the dynamic design's damping of it has not quite "
-           f"settled {AFTER_SWAP:g} s later; the sensor noise adds the rest."]
-    handover = {"carried over (the default)": {"noisy": fb["drop"], "noise_free": fb["drop_noise_free"]},
-                **fb["handover"]}
-    md += ["", "The swap's transient against the estimate the new design starts from (flexfmu/models/lqg_controller.py): "
-           "carried over coordinate by coordinate, the pendulum at zero; or handed over, the new design's estimator "
-           "run over the last 0.5 s as a time-varying Kalman filter, the pendulum unknown at its start "
-           f"(`handover_time`), its pendulum feedback optionally rising from zero (`handover_ramp`). {fb['seeds']} "
-           "seeds; each cell the worst of the five pendulums (for 'within 5 deg' the largest median) and which.", "",
-           f"| estimate at the swap | payload from swap + {AFTER_SWAP:g} s | the same, no sensor noise | payload in the "
-           f"{AFTER_SWAP:g} s after the swap | the same, no sensor noise | pendulum within 5 deg, after the swap | "
-           f"largest pendulum angle from swap + {AFTER_SWAP:g} s |", "|---|---|---|---|---|---|---|"]
+    noise_free = ", ".join(
+        f"{q['payload_after_swap_mm']['median']:.2f} mm at {f:g} Hz" for f, q in fb["drop_noise_free"].items()
+    )
+    md += [
+        "",
+        f"Without sensor noise the payload from the swap + {AFTER_SWAP:g} s is {noise_free}: the swap comes "
+        "earlier than ESPRIT's, on a swing as large, and the dynamic design's damping of it has not quite "
+        f"settled {AFTER_SWAP:g} s later; the sensor noise adds the rest.",
+    ]
+    handover = {
+        "carried over (the default)": {"noisy": fb["drop"], "noise_free": fb["drop_noise_free"]},
+        **fb["handover"],
+    }
+    md += [
+        "",
+        "The swap's transient against the estimate the new design starts from (flexfmu/models/lqg_controller.py): "
+        "carried over coordinate by coordinate, the pendulum at zero; or handed over, the new design's estimator "
+        "run over the last 0.5 s as a time-varying Kalman filter, the pendulum unknown at its start "
+        f"(`handover_time`), its pendulum feedback optionally rising from zero (`handover_ramp`). {fb['seeds']} "
+        "seeds; each cell the worst of the five pendulums (for 'within 5 deg' the largest median) and which.",
+        "",
+        f"| estimate at the swap | payload from swap + {AFTER_SWAP:g} s | the same, no sensor noise | payload in the "
+        f"{AFTER_SWAP:g} s after the swap | the same, no sensor noise | pendulum within 5 deg, after the swap | "
+        f"largest pendulum angle from swap + {AFTER_SWAP:g} s |",
+        "|---|---|---|---|---|---|---|",
+    ]
 
     def worst(by_hz: dict, name: str, unit: str, stat: str = "worst") -> str:
         """The largest `stat` over the pendulums, and which one."""
@@ -759,42 +1063,62 @@ def markdown(data: dict[str, Any], table: list, quiet: dict, reference: dict, no
 
     for label, h in handover.items():
         noisy, quiet_runs = h["noisy"], h["noise_free"]
-        md.append(f"| {label} | {worst(noisy, 'payload_after_swap_mm', 'mm')} | "
-                  f"{worst(quiet_runs, 'payload_after_swap_mm', 'mm')} | {worst(noisy, 'payload_swap_throw_mm', 'mm')} | "
-                  f"{worst(quiet_runs, 'payload_swap_throw_mm', 'mm')} | "
-                  f"{worst(noisy, 'within_5_deg_after_swap', 's', 'median')} | "
-                  f"{worst(noisy, 'pendulum_after_swap_deg', 'deg')} |")
+        md.append(
+            f"| {label} | {worst(noisy, 'payload_after_swap_mm', 'mm')} | "
+            f"{worst(quiet_runs, 'payload_after_swap_mm', 'mm')} | {worst(noisy, 'payload_swap_throw_mm', 'mm')} | "
+            f"{worst(quiet_runs, 'payload_swap_throw_mm', 'mm')} | "
+            f"{worst(noisy, 'within_5_deg_after_swap', 's', 'median')} | "
+            f"{worst(noisy, 'pendulum_after_swap_deg', 'deg')} |"
+        )
     sl = fb["slew"]
-    md += ["", f"Fig. 18's drop during the 60 cm slew ({SLEW_HZ:g} Hz let go at {SLEW_RELEASE:g} s, {fb['few']} seeds): "
-           f"adapted {cell(sl['adaptation_delay'])} after the let-go, {percent(sl['frequency_error_percent'])} off; "
-           f"pendulum within 5 deg {cell(sl['within_5_deg_after_swap'])} after the swap; payload "
-           f"{cell(sl['payload_error_end_mm'], unit='mm')} from the command at the end."]
-    md += ["", f"Disturbance test on the same system ({fb['disturbance']['runs']} seeds; the pendulum let go hanging "
-           f"still at 4 s, an impulse at 7 s): adapted in {fb['disturbance']['adapted']}. At the let-go the locked "
-           "arm explains the samples as well as any free pendulum, and a push is no let-go it is told of.", "",
-           "With the let-go found in the data (`supervisor.let_go = detected`: a CUSUM of a locked-arm Kalman "
-           "filter's innovations alarms, and the identification starts 3 samples before the alarm), "
-           f"{fb['seeds']} seeds:", "",
-           "| pendulum | adaptation | frequency error | pendulum within 5 deg, after the swap | "
-           f"payload from swap + {AFTER_SWAP:g} s | largest pendulum angle from swap + {AFTER_SWAP:g} s |",
-           "|---|---|---|---|---|---|"]
+    md += [
+        "",
+        f"Fig. 18's drop during the 60 cm slew ({SLEW_HZ:g} Hz let go at {SLEW_RELEASE:g} s, {fb['few']} seeds): "
+        f"adapted {cell(sl['adaptation_delay'])} after the let-go, {percent(sl['frequency_error_percent'])} off; "
+        f"pendulum within 5 deg {cell(sl['within_5_deg_after_swap'])} after the swap; payload "
+        f"{cell(sl['payload_error_end_mm'], unit='mm')} from the command at the end.",
+    ]
+    md += [
+        "",
+        f"Disturbance test on the same system ({fb['disturbance']['runs']} seeds; the pendulum let go hanging "
+        f"still at 4 s, an impulse at 7 s): adapted in {fb['disturbance']['adapted']}. At the let-go the locked "
+        "arm explains the samples as well as any free pendulum, and a push is no let-go it is told of.",
+        "",
+        "With the let-go found in the data (`supervisor.let_go = detected`: a CUSUM of a locked-arm Kalman "
+        "filter's innovations alarms, and the identification starts 3 samples before the alarm), "
+        f"{fb['seeds']} seeds:",
+        "",
+        "| pendulum | adaptation | frequency error | pendulum within 5 deg, after the swap | "
+        f"payload from swap + {AFTER_SWAP:g} s | largest pendulum angle from swap + {AFTER_SWAP:g} s |",
+        "|---|---|---|---|---|---|",
+    ]
     for f, st in fb["detected"].items():
         md.append(f"| {f:.2f} Hz | {after_swap(st)} | {cell(st['pendulum_after_swap_deg'], unit='deg')} |")
     dd = fb["detected_disturbance"]
     esprit_push = data["disturbance"]["after_the_push"]
-    md += ["", f"Its disturbance test: {'no' if dd['false']['worst'] == 0 else 'a'} false adaptation before the push "
-           f"at {IMPULSE:g} s (on the locked pendulum at 1 s, or at the let-go hanging still at 4 s); adapted "
-           f"{cell(dd['delay'])} after the push on the free pendulum, {percent(dd['error_percent'])} off. ESPRIT's "
-           f"supervisor on the same test: {cell(esprit_push['delay'])} after the push, "
-           f"{percent(esprit_push['error_percent'])} off.", ""]
+    md += [
+        "",
+        f"Its disturbance test: {'no' if dd['false']['worst'] == 0 else 'a'} false adaptation before the push "
+        f"at {IMPULSE:g} s (on the locked pendulum at 1 s, or at the let-go hanging still at 4 s); adapted "
+        f"{cell(dd['delay'])} after the push on the free pendulum, {percent(dd['error_percent'])} off. ESPRIT's "
+        f"supervisor on the same test: {cell(esprit_push['delay'])} after the push, "
+        f"{percent(esprit_push['error_percent'])} off.",
+        "",
+    ]
     slew = data["drop_and_slew"]
-    md += ["## Fig. 18: drop and slew", "",
-           f"The slew commands {slew['slew_cm']:.0f} cm; the hub sweeps {slew['hub_sweep_deg']:.1f} deg (the paper: "
-           f"more than 40 deg). Adapted at {slew['adaptation_time']:.2f} s to {slew['identified_hz']:.2f} Hz "
-           f"(true 2.00 Hz); pendulum within 5 deg from {slew['pendulum_within_5_deg_s']:.2f} s; payload "
-           f"{slew['payload_error_end_mm']:.2f} mm from the command at the end. 60 cm at the pad of a 1.2 m arm is "
-           "28.6 deg of rigid rotation: more than 40 deg needs an arm of at most 0.86 m, or a hub that leads the pad "
-           "by 11 deg and more.", "", *[f"![{f}]({f})" for f in figures], ""]
+    md += [
+        "## Fig. 18: drop and slew",
+        "",
+        f"The slew commands {slew['slew_cm']:.0f} cm; the hub sweeps {slew['hub_sweep_deg']:.1f} deg (the paper: "
+        f"more than 40 deg). Adapted at {slew['adaptation_time']:.2f} s to {slew['identified_hz']:.2f} Hz "
+        f"(true 2.00 Hz); pendulum within 5 deg from {slew['pendulum_within_5_deg_s']:.2f} s; payload "
+        f"{slew['payload_error_end_mm']:.2f} mm from the command at the end. 60 cm at the pad of a 1.2 m arm is "
+        "28.6 deg of rigid rotation: more than 40 deg needs an arm of at most 0.86 m, or a hub that leads the pad "
+        "by 11 deg and more.",
+        "",
+        *[f"![{f}]({f})" for f in figures],
+        "",
+    ]
     return "\n".join(md)
 
 
@@ -811,8 +1135,14 @@ def report(out: Path, seeds: int = 10, workers: int | None = None) -> Path:
     table = drop_table(drops)
     quiet = {f: stats for f, stats, _ in drop_table(quiet_drops)}
     false = [r["metrics"]["push_false"] for r in dist.rows if r["status"] == "ok"]  # adapted before the push
-    push = _stats([{"metrics": {n: r["metrics"][f"push_{n}"] for n in ImpulseMetric.names}}
-                   for r in dist.rows if r["status"] == "ok"], ImpulseMetric.names)
+    push = _stats(
+        [
+            {"metrics": {n: r["metrics"][f"push_{n}"] for n in ImpulseMetric.names}}
+            for r in dist.rows
+            if r["status"] == "ok"
+        ],
+        ImpulseMetric.names,
+    )
     fig18, slew = fig18_drop_and_slew(out)
     off_seeds = min(seeds, 3)
     off = off_model_runs(out, off_seeds, workers)
@@ -820,13 +1150,21 @@ def report(out: Path, seeds: int = 10, workers: int | None = None) -> Path:
     readapt = readaptation_runs(out, seeds, workers)
     relock = relock_runs(out, seeds, workers)
     filter_bank = filter_bank_runs(out, seeds, off_seeds, workers)
-    data = {"frequencies": {str(f): stats for f, stats, _ in table},
-            "noise_free": {str(f): v for f, v in quiet.items()},
-            "disturbance": {"runs": len(false), "false_adaptations": int(sum(false)), "after_the_push": push},
-            "reference": {str(f): v for f, v in reference.items()},
-            "reference_noise_free": {str(f): v for f, v in noise_free.items()}, "drop_and_slew": slew,
-            "off_model": off, "off_model_seeds": off_seeds, "between": between, "readaptation": readapt,
-            "readaptation_seeds": seeds, "relock": relock, "filter_bank": filter_bank}
+    data = {
+        "frequencies": {str(f): stats for f, stats, _ in table},
+        "noise_free": {str(f): v for f, v in quiet.items()},
+        "disturbance": {"runs": len(false), "false_adaptations": int(sum(false)), "after_the_push": push},
+        "reference": {str(f): v for f, v in reference.items()},
+        "reference_noise_free": {str(f): v for f, v in noise_free.items()},
+        "drop_and_slew": slew,
+        "off_model": off,
+        "off_model_seeds": off_seeds,
+        "between": between,
+        "readaptation": readapt,
+        "readaptation_seeds": seeds,
+        "relock": relock,
+        "filter_bank": filter_bank,
+    }
     figures = [fig16_drop(out, drops), fig15_singular_values(out, drops), fig17_disturbance(out, dist), fig18]
     (out / "report.md").write_text(markdown(data, table, quiet, reference, noise_free, seeds, figures))
     (out / "paper_a_adaptive.json").write_text(json.dumps(data, indent=1, default=float))

@@ -1,6 +1,7 @@
 """SSP 1.0 systems: reading (.ssd/.ssp to a `SystemDocument`), resolving (its FMUs, the step
 grid and the checks, to a `SystemDescription`), writing (ssd_writer, connectors) and export (the
 .ssp archive, the whole-system FMU, the FMU copies that carry bound values)."""
+
 from __future__ import annotations
 
 from .reading import NS, SystemDocument, read_document

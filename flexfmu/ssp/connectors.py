@@ -7,6 +7,7 @@ element 'trajectory'"). `complete` adds what is missing to a parsed tree (the ex
 report writers, and `flexfmu validate --add-connectors` all go through it); connectors already
 declared are kept as they are (`checks.connectors` compares them with the FMU).
 """
+
 from __future__ import annotations
 
 from fractions import Fraction
@@ -68,8 +69,11 @@ def complete(tree: etree._ElementTree, desc: SystemDescription) -> int:
             continue
         conns = el.find("ssd:Connectors", NS)
         declared = set() if conns is None else {c.get("name") for c in conns.findall("ssd:Connector", NS)}
-        missing = [spec.info.variables[n] for n in names[spec.name] if n not in declared
-                   and spec.info.variables[n].causality in SSP_KINDS]
+        missing = [
+            spec.info.variables[n]
+            for n in names[spec.name]
+            if n not in declared and spec.info.variables[n].causality in SSP_KINDS
+        ]
         indent = _indent_of(el)
         if conns is None and missing:
             conns = etree.Element(_q("ssd", "Connectors"))
@@ -131,7 +135,7 @@ def complete_file(path: Path, step: Fraction | None = None) -> int:
         # and take the rest from the tree.
         original = path.read_text()
         body = etree.tostring(tree.getroot(), encoding="unicode")
-        path.write_text(original[:_end_of_start_tag(original)] + body[body.index(">") + 1:] + "\n")
+        path.write_text(original[: _end_of_start_tag(original)] + body[body.index(">") + 1 :] + "\n")
     return added
 
 

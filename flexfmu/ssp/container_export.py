@@ -8,6 +8,7 @@ configuration here: connection types must be FMI 3 names ("Float64", not "Real")
 reference 0 is the container's time, so variables[i] of container.json is value reference i + 1.
 Start values in container.json must be strings.
 """
+
 from __future__ import annotations
 
 import json
@@ -26,14 +27,18 @@ import fmpy
 from ..master.errors import InputError, Problem
 from .resolving import load_system
 
-_JSON_TYPE = {"Real": "Float64", "Integer": "Int32", "Enumeration": "Int32", "Boolean": "Boolean",
-              "String": "String"}
+_JSON_TYPE = {"Real": "Float64", "Integer": "Int32", "Enumeration": "Int32", "Boolean": "Boolean", "String": "String"}
 _BINARY = Path(fmpy.__file__).parent / "container_fmu" / "binaries" / "x86_64-linux" / "container_fmu.so"
 
 
-def export_fmu(system: str | Path, out: str | Path, outputs: list[str] | None = None,
-               inputs: list[str] = (), fmu_for: Callable[[Path], Path] | None = None,
-               step: Fraction | None = None) -> Path:
+def export_fmu(
+    system: str | Path,
+    out: str | Path,
+    outputs: list[str] | None = None,
+    inputs: list[str] = (),
+    fmu_for: Callable[[Path], Path] | None = None,
+    step: Fraction | None = None,
+) -> Path:
     """Write OUT.fmu; `outputs` ('component.variable') default to every Real output of the system;
     `inputs` are unconnected inputs of components, exposed as the container's inputs. `fmu_for`
     gives the FMU file to pack for a component's (the CLI's --portable passes the portable builds)."""
@@ -45,8 +50,12 @@ def export_fmu(system: str | Path, out: str | Path, outputs: list[str] | None = 
     comps = list(desc.components.values())
     index = {c.name: i for i, c in enumerate(comps)}
     if outputs is None:
-        outputs = [f"{c.name}.{v.name}" for c in comps for v in c.info.variables.values()
-                   if v.causality == "output" and v.type == "Real"]
+        outputs = [
+            f"{c.name}.{v.name}"
+            for c in comps
+            for v in c.info.variables.values()
+            if v.causality == "output" and v.type == "Real"
+        ]
     variables = _variables(desc, system, index, outputs, inputs)
     out.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="flexfmu_container_") as tmp:
@@ -56,8 +65,14 @@ def export_fmu(system: str | Path, out: str | Path, outputs: list[str] | None = 
     errors = validate_fmu(str(partial))
     if errors:
         partial.unlink(missing_ok=True)
-        raise InputError(Problem(str(out), "modelDescription.xml", "; ".join(errors),
-                                 "report this: the container export should be standard-clean"))
+        raise InputError(
+            Problem(
+                str(out),
+                "modelDescription.xml",
+                "; ".join(errors),
+                "report this: the container export should be standard-clean",
+            )
+        )
     os.replace(partial, out)
     return out
 
@@ -79,25 +94,49 @@ def _variables(desc, system: Path, index: dict[str, int], outputs: list[str], in
         comp, _, name = ref.partition(".")
         v = desc.components[comp].info.variables.get(name) if comp in index else None
         if v is None or v.causality != "input":
-            raise InputError(Problem(str(system), f"input {ref!r}", "no such component input",
-                                     "give component.variable of an input (flexfmu info FMU lists them)"))
+            raise InputError(
+                Problem(
+                    str(system),
+                    f"input {ref!r}",
+                    "no such component input",
+                    "give component.variable of an input (flexfmu info FMU lists them)",
+                )
+            )
         if (comp, name) in connected:
-            raise InputError(Problem(str(system), f"input {ref!r}", "is connected inside the system",
-                                     "expose only unconnected inputs, or remove the connection"))
+            raise InputError(
+                Problem(
+                    str(system),
+                    f"input {ref!r}",
+                    "is connected inside the system",
+                    "expose only unconnected inputs, or remove the connection",
+                )
+            )
         start = desc.components[comp].parameters.get(name, v.start if v.start is not None else "0")
         variables.append((ref, v.type, "input", _text(start), (index[comp], v.vr)))
     for ref in outputs:
         comp, _, name = ref.partition(".")
         if comp not in index or name not in desc.components[comp].info.variables:
-            raise InputError(Problem(str(system), f"output {ref!r}", "no such component variable",
-                                     "give component.variable of an output (flexfmu info FMU lists them)"))
+            raise InputError(
+                Problem(
+                    str(system),
+                    f"output {ref!r}",
+                    "no such component variable",
+                    "give component.variable of an output (flexfmu info FMU lists them)",
+                )
+            )
         v = desc.components[comp].info.variables[name]
         variables.append((ref, v.type, "output", None, (index[comp], v.vr)))
     return variables
 
 
-def _write_archive(desc, root: Path, index: dict[str, int], variables: list[Variable],
-                   fmu_for: Callable[[Path], Path] | None, partial: Path) -> Path:
+def _write_archive(
+    desc,
+    root: Path,
+    index: dict[str, int],
+    variables: list[Variable],
+    fmu_for: Callable[[Path], Path] | None,
+    partial: Path,
+) -> Path:
     """The container FMU, staged in `root` and zipped into `partial`."""
     guid = "{" + str(uuid.uuid4()) + "}"
     comps = list(desc.components.values())
@@ -109,7 +148,8 @@ def _write_archive(desc, root: Path, index: dict[str, int], variables: list[Vari
     shutil.copyfile(_BINARY, root / "binaries" / "linux64" / "container_fmu.so")
     step = float(comps[0].step)  # one rate: checked before
     (root / "resources" / "container.json").write_text(
-        json.dumps(_configuration(desc, index, variables, guid, step), indent=1))
+        json.dumps(_configuration(desc, index, variables, guid, step), indent=1)
+    )
     (root / "modelDescription.xml").write_text(_model_description(desc, variables, guid, step))
     with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
         for path in sorted(root.rglob("*")):
@@ -128,16 +168,34 @@ def _single_rate_problems(desc, system: Path) -> list[Problem]:
     steps = {c.step for c in desc.components.values()}
     if len(steps) > 1:
         rates = ", ".join(f"{c.name} {float(c.step):g} s" for c in desc.components.values())
-        problems.append(Problem(str(system), "Stepping", f"components step at different rates ({rates}); a container "
-                                "FMU couples all of them with one fixed step",
-                                "give every component the same stepSize, or export with --ssp"))
+        problems.append(
+            Problem(
+                str(system),
+                "Stepping",
+                f"components step at different rates ({rates}); a container "
+                "FMU couples all of them with one fixed step",
+                "give every component the same stepSize, or export with --ssp",
+            )
+        )
     for c in desc.connections:
         if (c.factor, c.offset) != (1.0, 0.0):
-            problems.append(Problem(str(system), c.where or "Connection", "a scaled connection (LinearTransformation) "
-                                    "cannot be expressed in a container FMU", "scale inside a component, or use --ssp"))
+            problems.append(
+                Problem(
+                    str(system),
+                    c.where or "Connection",
+                    "a scaled connection (LinearTransformation) cannot be expressed in a container FMU",
+                    "scale inside a component, or use --ssp",
+                )
+            )
     if desc.events:
-        problems.append(Problem(str(system), desc.events[0].where or "events", "scenario events cannot be "
-                                "expressed in a container FMU", "put them in a Scenario component, or use --ssp"))
+        problems.append(
+            Problem(
+                str(system),
+                desc.events[0].where or "events",
+                "scenario events cannot be expressed in a container FMU",
+                "put them in a Scenario component, or use --ssp",
+            )
+        )
     return problems
 
 
@@ -146,43 +204,72 @@ def _configuration(desc, index, variables, guid, step: float) -> dict:
         return desc.components[ref[0]].info.variables[ref[1]]
 
     return {
-        "containerVersion": "0.1.0", "instantiationToken": guid, "fixedStepSize": step, "parallelDoStep": False,
-        "components": [{"fmiMajorVersion": "2", "name": c.name, "instantiationToken": c.info.guid,
-                        "modelIdentifier": c.info.model_identifier, "path": c.name} for c in desc.components.values()],
+        "containerVersion": "0.1.0",
+        "instantiationToken": guid,
+        "fixedStepSize": step,
+        "parallelDoStep": False,
+        "components": [
+            {
+                "fmiMajorVersion": "2",
+                "name": c.name,
+                "instantiationToken": c.info.guid,
+                "modelIdentifier": c.info.model_identifier,
+                "path": c.name,
+            }
+            for c in desc.components.values()
+        ],
         # variables[i] is value reference i + 1 (0 is time)
-        "variables": [{"variableType": _JSON_TYPE[t], "mappings": [list(m)], **({"start": [s]} if s is not None else {})}
-                      for _, t, _, s, m in variables],
-        "connections": [{
-            "variableType": _JSON_TYPE[end(c.source).type],
-            "srcComponent": index[c.source[0]], "dstComponent": index[c.target[0]],
-            "srcValueReferences": [end(c.source).vr], "dstValueReferences": [end(c.target).vr],
-            "size": 1} for c in desc.connections],
+        "variables": [
+            {"variableType": _JSON_TYPE[t], "mappings": [list(m)], **({"start": [s]} if s is not None else {})}
+            for _, t, _, s, m in variables
+        ],
+        "connections": [
+            {
+                "variableType": _JSON_TYPE[end(c.source).type],
+                "srcComponent": index[c.source[0]],
+                "dstComponent": index[c.target[0]],
+                "srcValueReferences": [end(c.source).vr],
+                "dstValueReferences": [end(c.target).vr],
+                "size": 1,
+            }
+            for c in desc.connections
+        ],
     }
 
 
 def _model_description(desc, variables, guid, step: float) -> str:
-    rows = ['<ScalarVariable name="time" valueReference="0" causality="independent" variability="continuous">'
-            '<Real/></ScalarVariable>']
+    rows = [
+        '<ScalarVariable name="time" valueReference="0" causality="independent" variability="continuous">'
+        "<Real/></ScalarVariable>"
+    ]
     outputs = []
     for i, (name, t, causality, start, _) in enumerate(variables, start=1):
         fmi_type = "Integer" if t == "Enumeration" else t
         if causality == "parameter":
-            rows.append(f'<ScalarVariable name={quoteattr(name)} valueReference="{i}" causality="parameter" '
-                        f'variability="fixed" initial="exact"><{fmi_type} start={quoteattr(start)}/></ScalarVariable>')
+            rows.append(
+                f'<ScalarVariable name={quoteattr(name)} valueReference="{i}" causality="parameter" '
+                f'variability="fixed" initial="exact"><{fmi_type} start={quoteattr(start)}/></ScalarVariable>'
+            )
         elif causality == "input":
-            rows.append(f'<ScalarVariable name={quoteattr(name)} valueReference="{i}" causality="input" '
-                        f'variability="{"continuous" if fmi_type == "Real" else "discrete"}">'
-                        f'<{fmi_type} start={quoteattr(start)}/></ScalarVariable>')
+            rows.append(
+                f'<ScalarVariable name={quoteattr(name)} valueReference="{i}" causality="input" '
+                f'variability="{"continuous" if fmi_type == "Real" else "discrete"}">'
+                f"<{fmi_type} start={quoteattr(start)}/></ScalarVariable>"
+            )
         else:
-            rows.append(f'<ScalarVariable name={quoteattr(name)} valueReference="{i}" causality="output" '
-                        f'variability="{"continuous" if fmi_type == "Real" else "discrete"}"><{fmi_type}/></ScalarVariable>')
+            rows.append(
+                f'<ScalarVariable name={quoteattr(name)} valueReference="{i}" causality="output" '
+                f'variability="{"continuous" if fmi_type == "Real" else "discrete"}"><{fmi_type}/></ScalarVariable>'
+            )
             outputs.append(i + 1)  # ModelVariables index (1-based; time is 1)
     unknowns = "".join(f'<Unknown index="{k}"/>' for k in outputs)
     variable = "true" if all(c.info.variable_step for c in desc.components.values()) else "false"
-    return (f'<?xml version="1.0" encoding="UTF-8"?>\n<fmiModelDescription fmiVersion="2.0" modelName={quoteattr(desc.name)} '
-            f'guid="{guid}" generationTool="flexfmu export --fmu (fmpy container_fmu)" variableNamingConvention="structured">\n'
-            f'<CoSimulation modelIdentifier="container_fmu" canHandleVariableCommunicationStepSize="{variable}"/>\n'
-            f'<DefaultExperiment startTime="{desc.start_time!r}" stopTime="{desc.stop_time!r}" stepSize="{step!r}"/>\n'
-            f'<ModelVariables>\n' + "\n".join(rows) + '\n</ModelVariables>\n'
-            f'<ModelStructure><Outputs>{unknowns}</Outputs><InitialUnknowns>{unknowns}</InitialUnknowns></ModelStructure>\n'
-            '</fmiModelDescription>\n')
+    return (
+        f'<?xml version="1.0" encoding="UTF-8"?>\n<fmiModelDescription fmiVersion="2.0" modelName={quoteattr(desc.name)} '
+        f'guid="{guid}" generationTool="flexfmu export --fmu (fmpy container_fmu)" variableNamingConvention="structured">\n'
+        f'<CoSimulation modelIdentifier="container_fmu" canHandleVariableCommunicationStepSize="{variable}"/>\n'
+        f'<DefaultExperiment startTime="{desc.start_time!r}" stopTime="{desc.stop_time!r}" stepSize="{step!r}"/>\n'
+        f"<ModelVariables>\n" + "\n".join(rows) + "\n</ModelVariables>\n"
+        f"<ModelStructure><Outputs>{unknowns}</Outputs><InitialUnknowns>{unknowns}</InitialUnknowns></ModelStructure>\n"
+        "</fmiModelDescription>\n"
+    )

@@ -8,6 +8,7 @@ those values (flexfmu/ssp/start_values.py), so that tools that read no Parameter
 same system; the bindings stay, for the tools that read them. It is checked before it is written:
 our parser loads it, and fmpy.ssp.ssd.read_ssd reads it against the SSP schema.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -31,8 +32,9 @@ from .resolving import load_system
 log = logging.getLogger(__name__)
 
 
-def export_ssp(system: str | Path, out: str | Path, fmu_for: Callable[[Path], Path] | None = None,
-               step: Fraction | None = None) -> Path:
+def export_ssp(
+    system: str | Path, out: str | Path, fmu_for: Callable[[Path], Path] | None = None, step: Fraction | None = None
+) -> Path:
     """Write OUT.ssp. `fmu_for` gives the FMU file to pack for a component's source (the CLI's
     --portable passes the portable builds); `step` (the CLI's --step) is written as the fx:Stepping
     of every component that had none to take."""
@@ -102,6 +104,14 @@ def _write(system: Path, out: Path, desc, tree, copies: Path, fmu_for: Callable[
     for binding in tree.getroot().iter(f"{{{NS['ssd']}}}ParameterBinding"):
         if binding.get("source"):
             binding.set("source", archived(resolve_source(binding.get("source"), system.parent)))
+    partial = _zip(tree, files, out)
+    _check_archive(partial, out)
+    os.replace(partial, out)
+    return out
+
+
+def _zip(tree: Any, files: dict[Path, str], out: Path) -> Path:
+    """The archive written next to `out` as OUT.ssp.part; InputError when it cannot be written."""
     partial = out.with_suffix(".ssp.part")
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -112,22 +122,37 @@ def _write(system: Path, out: Path, desc, tree, copies: Path, fmu_for: Callable[
     except OSError as e:
         with contextlib.suppress(OSError):
             partial.unlink(missing_ok=True)
-        raise InputError(Problem(str(out), "--ssp", f"cannot write the archive: {e.strerror or e}",
-                                 "give --ssp a file in a folder you can write, on a disk with room")) from None
+        raise InputError(
+            Problem(
+                str(out),
+                "--ssp",
+                f"cannot write the archive: {e.strerror or e}",
+                "give --ssp a file in a folder you can write, on a disk with room",
+            )
+        ) from None
+    return partial
+
+
+def _check_archive(partial: Path, out: Path) -> None:
+    """fmpy and our own parser read the written archive; it is removed when either cannot."""
     try:
         from fmpy.ssp.ssd import read_ssd
 
         read_ssd(str(partial))  # fmpy reads it and checks it against the SSP 1.0 schema
-        _load_copy(partial)     # and so does our own parser
+        _load_copy(partial)  # and so does our own parser
     except InputError:
         partial.unlink(missing_ok=True)
         raise
     except Exception as e:
         partial.unlink(missing_ok=True)
-        raise InputError(Problem(str(out), "archive", f"fmpy cannot read the exported archive: {e}",
-                                 "report this: the export should produce a valid SSP 1.0 archive")) from None
-    os.replace(partial, out)
-    return out
+        raise InputError(
+            Problem(
+                str(out),
+                "archive",
+                f"fmpy cannot read the exported archive: {e}",
+                "report this: the export should produce a valid SSP 1.0 archive",
+            )
+        ) from None
 
 
 def _load_copy(partial: Path) -> None:

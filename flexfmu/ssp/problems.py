@@ -1,5 +1,6 @@
 """The problem collector of reading and resolving a system: every problem is gathered, so that the
 user sees them all at once, each with its file, its element and its fix."""
+
 from __future__ import annotations
 
 from pathlib import Path

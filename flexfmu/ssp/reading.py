@@ -13,6 +13,7 @@ flexfmu_annotations.xsd):
                       <fx:Plot signals="arm.hub_angle arm.tip_a+arm.tip_b" degrees="true"/>
   - on a Component:   <fx:Stepping stepSize="1/60"/>
 """
+
 from __future__ import annotations
 
 import atexit
@@ -116,9 +117,23 @@ def read_document(path: str | Path) -> SystemDocument:
     base_step, default_step, algorithm = _master(system, c)
     components = [_component(el, base, path) for el in system.findall("ssd:Elements/*", NS)]
     system_bindings = _bindings(system, base, c, "the system")
-    return SystemDocument(path, ssd_path, system.get("name") or path.stem, start, stop, experiment, base_step,
-                          default_step, algorithm, components, system_bindings, _connections(system, c),
-                          _events(system, c), _plot(system), c)
+    return SystemDocument(
+        path,
+        ssd_path,
+        system.get("name") or path.stem,
+        start,
+        stop,
+        experiment,
+        base_step,
+        default_step,
+        algorithm,
+        components,
+        system_bindings,
+        _connections(system, c),
+        _events(system, c),
+        _plot(system),
+        c,
+    )
 
 
 def _open(path: Path, c: ProblemCollector) -> tuple[Path, etree._ElementTree]:
@@ -130,8 +145,11 @@ def _open(path: Path, c: ProblemCollector) -> tuple[Path, etree._ElementTree]:
         c.add("file", "is a directory", "give the path of an .ssd file or an .ssp archive")
         c.raise_if_any()
     if path.suffix == ".fmu":
-        c.add("file", "is an FMU, where a system (.ssd or .ssp) is expected",
-              f"run 'flexfmu info {path}' to see the FMU, or put it in a system's Component")
+        c.add(
+            "file",
+            "is an FMU, where a system (.ssd or .ssp) is expected",
+            f"run 'flexfmu info {path}' to see the FMU, or put it in a system's Component",
+        )
         c.raise_if_any()
     if path.suffix == ".ssp":
         path = _extract(path, c) / "SystemStructure.ssd"
@@ -149,13 +167,19 @@ def _extract(path: Path, c: ProblemCollector) -> Path:
         with zipfile.ZipFile(path) as z:
             entries = z.infolist()
             if "SystemStructure.ssd" not in z.namelist():
-                c.add("archive", "no SystemStructure.ssd at the top of the archive",
-                      "put the system description at SystemStructure.ssd")
+                c.add(
+                    "archive",
+                    "no SystemStructure.ssd at the top of the archive",
+                    "put the system description at SystemStructure.ssd",
+                )
             size = sum(e.file_size for e in entries)
             if len(entries) > SSP_MAX_ENTRIES or size > SSP_MAX_BYTES:
-                c.add("archive", f"{len(entries)} entries of {size / 2**20:.0f} MiB uncompressed: more than the "
-                      f"{SSP_MAX_ENTRIES} entries or {SSP_MAX_BYTES / 2**30:.0f} GiB flexfmu extracts",
-                      "make sure the archive is the one meant; an .ssp holds a system and its FMUs")
+                c.add(
+                    "archive",
+                    f"{len(entries)} entries of {size / 2**20:.0f} MiB uncompressed: more than the "
+                    f"{SSP_MAX_ENTRIES} entries or {SSP_MAX_BYTES / 2**30:.0f} GiB flexfmu extracts",
+                    "make sure the archive is the one meant; an .ssp holds a system and its FMUs",
+                )
             c.raise_if_any()
             target = Path(tempfile.mkdtemp(prefix=f"flexfmu_{path.stem}_"))
             atexit.register(shutil.rmtree, target, True)  # after the run, whose FMUs are loaded from it
@@ -187,8 +211,9 @@ def _annotations() -> tuple[etree.XMLSchema, list[str], dict[str, list[str]]]:
     if _ANNOTATIONS is None:
         doc = etree.parse(str(Path(__file__).with_name("flexfmu_annotations.xsd")))
         top = [el.get("name") for el in doc.getroot().findall(f"{_XS}element")]
-        attributes = {el.get("name"): [a.get("name") for a in el.iter(f"{_XS}attribute")]
-                      for el in doc.iter(f"{_XS}element")}
+        attributes = {
+            el.get("name"): [a.get("name") for a in el.iter(f"{_XS}attribute")] for el in doc.iter(f"{_XS}element")
+        }
         _ANNOTATIONS = (etree.XMLSchema(doc), top, attributes)
     return _ANNOTATIONS
 
@@ -205,9 +230,11 @@ def _annotation_schema(tree: etree._ElementTree, c: ProblemCollector) -> None:
                 continue
             name = etree.QName(el).localname
             if not el.tag.startswith(f"{{{FLEXFMU_NS}}}") or name not in top:
-                c.add(f"line {el.sourceline}", f"<{el.prefix + ':' if el.prefix else ''}{name}> is not a flexfmu "
-                      "annotation element", f"use {', '.join(f'<fx:{t}>' for t in top[:-1])} or <fx:{top[-1]}> "
-                      f"with xmlns:fx=\"{FLEXFMU_NS}\"")
+                c.add(
+                    f"line {el.sourceline}",
+                    f"<{el.prefix + ':' if el.prefix else ''}{name}> is not a flexfmu annotation element",
+                    f'use {", ".join(f"<fx:{t}>" for t in top[:-1])} or <fx:{top[-1]}> with xmlns:fx="{FLEXFMU_NS}"',
+                )
                 continue
             if schema.validate(etree.ElementTree(copy.deepcopy(el))):
                 continue
@@ -281,13 +308,17 @@ def _component(el: etree._Element, base: Path, file: Path) -> ComponentEntry:
     name = el.get("name")
     w = where(el, f"{tag} {name!r}")
     stepping = annotation(el, "Stepping")
-    step = (stepping.get("stepSize"), where(stepping, f"Stepping of {name!r}")) \
-        if stepping is not None and stepping.get("stepSize") else None
+    step = (
+        (stepping.get("stepSize"), where(stepping, f"Stepping of {name!r}"))
+        if stepping is not None and stepping.get("stepSize")
+        else None
+    )
     problems = ProblemCollector(file)
     bindings = _bindings(el, base, problems, f"{name!r}") if tag == "Component" else []
     source = resolve_source(el.get("source"), base) if el.get("source") is not None else None
-    return ComponentEntry(name, tag, el.get("type") or FMU_MIME, source, step, _connectors(el, w), bindings,
-                          problems, w)
+    return ComponentEntry(
+        name, tag, el.get("type") or FMU_MIME, source, step, _connectors(el, w), bindings, problems, w
+    )
 
 
 def _connectors(el: etree._Element, w: str) -> list[Connector] | None:
@@ -297,8 +328,14 @@ def _connectors(el: etree._Element, w: str) -> list[Connector] | None:
     out = []
     for conn in declared.findall("ssd:Connector", NS):
         types = tuple((t, typed.get("unit")) for t in SSC_TYPES if (typed := conn.find(f"ssc:{t}", NS)) is not None)
-        out.append(Connector(conn.get("name"), conn.get("kind"), types,
-                             f"{w}, Connector {conn.get('name')!r} (line {conn.sourceline})"))
+        out.append(
+            Connector(
+                conn.get("name"),
+                conn.get("kind"),
+                types,
+                f"{w}, Connector {conn.get('name')!r} (line {conn.sourceline})",
+            )
+        )
     return out
 
 
@@ -342,7 +379,7 @@ def _bindings(el: etree._Element, base: Path, c: ProblemCollector, what: str) ->
             if prefix and not name.startswith(prefix):
                 c.add(at, f"name does not start with the binding's prefix {prefix!r}", "use the prefix or drop it")
                 continue
-            values.append((name[len(prefix):], value, at))
+            values.append((name[len(prefix) :], value, at))
     return values
 
 
@@ -362,8 +399,11 @@ def _connections(system: etree._Element, c: ProblemCollector) -> list[Connection
             except ValueError:
                 factor = offset = math.nan
             if not (math.isfinite(factor) and math.isfinite(offset)):
-                c.add(w, f"LinearTransformation factor={lt.get('factor')!r} offset={lt.get('offset')!r}: not finite "
-                      "numbers", "give finite numbers (or leave the attribute out: factor 1, offset 0)")
+                c.add(
+                    w,
+                    f"LinearTransformation factor={lt.get('factor')!r} offset={lt.get('offset')!r}: not finite numbers",
+                    "give finite numbers (or leave the attribute out: factor 1, offset 0)",
+                )
                 factor, offset = 1.0, 0.0
         connections.append(ConnectionSpec(src, dst, factor, offset, w))
     return connections
@@ -380,7 +420,9 @@ def _events(system: etree._Element, c: ProblemCollector) -> list[Event]:
         except (TypeError, ValueError):
             when = math.nan
         if not math.isfinite(when):
-            c.add(w, f"time={s.get('time')!r} is not a finite number of seconds", "give time=\"seconds\" on every <fx:Set/>")
+            c.add(
+                w, f"time={s.get('time')!r} is not a finite number of seconds", 'give time="seconds" on every <fx:Set/>'
+            )
             continue
         events.append(Event(when, (comp, var), s.get("value"), w))
     return events
@@ -390,5 +432,8 @@ def _plot(system: etree._Element) -> tuple[tuple[str, ...], bool, str] | None:
     plot = annotation(system, "Plot")
     if plot is None:
         return None
-    return (tuple((plot.get("signals") or "").split()), (plot.get("degrees") or "false").strip() in ("true", "1"),
-            where(plot, "flexfmu Plot annotation"))
+    return (
+        tuple((plot.get("signals") or "").split()),
+        (plot.get("degrees") or "false").strip() in ("true", "1"),
+        where(plot, "flexfmu Plot annotation"),
+    )

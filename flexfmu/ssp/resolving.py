@@ -9,6 +9,7 @@ defaultStep, else its FMU's DefaultExperiment stepSize, else --step, else the ba
 others. Connections, bindings and events must name connectors that their components declare in
 ssd:Connectors (a component that declares none is accepted with a warning).
 """
+
 from __future__ import annotations
 
 import logging
@@ -32,10 +33,16 @@ from .steps import MAX_TICKS, MAX_TICKS_PER_STEP, WARN_TICKS, parse_step, shared
 log = logging.getLogger("flexfmu")
 
 
-def load_system(path: str | Path, *, stop_time: float | None = None,
-                parameters: Mapping[str, Any] | None = None, seed: int | None = None,
-                check_connectors: bool = True, max_ticks: int | None = MAX_TICKS,
-                step: Fraction | str | None = None) -> SystemDescription:
+def load_system(
+    path: str | Path,
+    *,
+    stop_time: float | None = None,
+    parameters: Mapping[str, Any] | None = None,
+    seed: int | None = None,
+    check_connectors: bool = True,
+    max_ticks: int | None = MAX_TICKS,
+    step: Fraction | str | None = None,
+) -> SystemDescription:
     """Read, check and return the system at `path`. Raises InputError listing every problem.
 
     `parameters` maps "component.variable" to a value for a parameter or an unconnected input;
@@ -48,8 +55,15 @@ def load_system(path: str | Path, *, stop_time: float | None = None,
     fx:Stepping, defaultStep or DefaultExperiment stepSize gives one; without it they take the
     system's base step.
     """
-    return resolve(read_document(path), stop_time=stop_time, parameters=parameters, seed=seed,
-                   check_connectors=check_connectors, max_ticks=max_ticks, step=step)
+    return resolve(
+        read_document(path),
+        stop_time=stop_time,
+        parameters=parameters,
+        seed=seed,
+        check_connectors=check_connectors,
+        max_ticks=max_ticks,
+        step=step,
+    )
 
 
 @dataclass
@@ -63,9 +77,16 @@ class _Resolved:
     unstepped: list[str] = field(default_factory=list)  # no step of their own: the system's base step
 
 
-def resolve(doc: SystemDocument, *, stop_time: float | None = None, parameters: Mapping[str, Any] | None = None,
-            seed: int | None = None, check_connectors: bool = True, max_ticks: int | None = MAX_TICKS,
-            step: Fraction | str | None = None) -> SystemDescription:
+def resolve(
+    doc: SystemDocument,
+    *,
+    stop_time: float | None = None,
+    parameters: Mapping[str, Any] | None = None,
+    seed: int | None = None,
+    check_connectors: bool = True,
+    max_ticks: int | None = MAX_TICKS,
+    step: Fraction | str | None = None,
+) -> SystemDescription:
     """The system `doc` describes, with its FMUs read and every check passed (see load_system)."""
     c = doc.problems
     step = _command_step(step, c)
@@ -89,9 +110,21 @@ def resolve(doc: SystemDocument, *, stop_time: float | None = None, parameters: 
     plot = _plot(doc, r, c)
     c.raise_if_any()
     checks.algebraic_loops(r.components, doc.connections, doc.path)
-    return SystemDescription(doc.path, doc.name, doc.start_time, float(stop), base_step or Fraction(1), r.components,
-                             doc.connections, sorted(events, key=lambda e: e.time), c.warnings, doc.algorithm,
-                             list(c.files), plot[0], plot[1])
+    return SystemDescription(
+        doc.path,
+        doc.name,
+        doc.start_time,
+        float(stop),
+        base_step or Fraction(1),
+        r.components,
+        doc.connections,
+        sorted(events, key=lambda e: e.time),
+        c.warnings,
+        doc.algorithm,
+        list(c.files),
+        plot[0],
+        plot[1],
+    )
 
 
 def component_seed(seed: int, component: str) -> int:
@@ -156,15 +189,21 @@ def _fmu(entry: ComponentEntry, c: ProblemCollector) -> FmuInfo | None:
     """The FMU information of a component, or None after a problem."""
     name, w, source = entry.name, entry.where, entry.source
     if "." in (name or ""):
-        c.add(w, "the name holds a '.': signals are named component.variable, so a component's name cannot",
-              f"rename it, e.g. {name.replace('.', '_')!r}")
+        c.add(
+            w,
+            "the name holds a '.': signals are named component.variable, so a component's name cannot",
+            f"rename it, e.g. {name.replace('.', '_')!r}",
+        )
         return None
     if entry.type != FMU_MIME:
         c.add(w, f"type {entry.type!r} is not an FMU", f"use type {FMU_MIME!r}")
         return None
     if source is None or not source.is_file():
-        c.add(w, f"FMU file {source} does not exist",
-              "correct the source attribute (relative to the .ssd), or run 'flexfmu build'")
+        c.add(
+            w,
+            f"FMU file {source} does not exist",
+            "correct the source attribute (relative to the .ssd), or run 'flexfmu build'",
+        )
         return None
     try:
         info = FmuInfo.read(source)
@@ -172,14 +211,18 @@ def _fmu(entry: ComponentEntry, c: ProblemCollector) -> FmuInfo | None:
         c.add(w, f"{source} is not a usable FMI 2.0 co-simulation FMU: {e}", "use an FMI 2.0 co-simulation FMU")
         return None
     if PLATFORM not in info.platforms:
-        c.add(w, f"{source.name} has no binary for this platform ({PLATFORM}): it has "
-              f"{', '.join(info.platforms) or 'none'}", f"use a build of the FMU for {PLATFORM}")
+        c.add(
+            w,
+            f"{source.name} has no binary for this platform ({PLATFORM}): it has {', '.join(info.platforms) or 'none'}",
+            f"use a build of the FMU for {PLATFORM}",
+        )
         return None
     return info
 
 
-def _component_step(entry: ComponentEntry, info: FmuInfo, default_step: Fraction | None,
-                    c: ProblemCollector) -> Fraction | None | bool:
+def _component_step(
+    entry: ComponentEntry, info: FmuInfo, default_step: Fraction | None, c: ProblemCollector
+) -> Fraction | None | bool:
     """The communication step of a component: its fx:Stepping, else the system's defaultStep, else
     the FMU's DefaultExperiment stepSize; None when none gives one (the system's base step is taken
     later); False after a problem."""
@@ -193,8 +236,12 @@ def _component_step(entry: ComponentEntry, info: FmuInfo, default_step: Fraction
     if default_step is not None:
         return default_step
     if info.default_step:
-        log.info("%s: no fx:Stepping: steps with the DefaultExperiment stepSize of %s, %s s", entry.name,
-                 info.path.name, info.default_step)
+        log.info(
+            "%s: no fx:Stepping: steps with the DefaultExperiment stepSize of %s, %s s",
+            entry.name,
+            info.path.name,
+            info.default_step,
+        )
         return Fraction(info.default_step).limit_denominator(10**9)
     return None
 
@@ -211,14 +258,15 @@ def _system_bindings(bindings: list[Binding], r: _Resolved, c: ProblemCollector)
         r.bindings[comp].append((var, value, w))
 
 
-def _parameters(r: _Resolved, parameters: Mapping[str, Any] | None, seed: int | None, connected: set,
-                c: ProblemCollector) -> None:
+def _parameters(
+    r: _Resolved, parameters: Mapping[str, Any] | None, seed: int | None, connected: set, c: ProblemCollector
+) -> None:
     """Each component's parameters: bindings, then --seed, then explicit values (which win)."""
     settings: dict[str, dict[str, tuple[Any, str]]] = {n: {} for n in r.components}
     for comp, entries in r.bindings.items():
         for var, value, w in entries:
             settings[comp][var] = (value, w)
-    if seed is not None and not (isinstance(seed, int) and 0 <= seed < 2 ** 63):
+    if seed is not None and not (isinstance(seed, int) and 0 <= seed < 2**63):
         c.add("--seed", f"{seed!r} is not a seed", "give an integer of 0 or more")
         seed = None
     if seed is not None:
@@ -232,8 +280,11 @@ def _parameters(r: _Resolved, parameters: Mapping[str, Any] | None, seed: int | 
         if comp in r.rejected:
             continue
         if comp not in r.components or not var:
-            c.add(w, f"{comp!r} is not a component of the system",
-                  f"name one of: {', '.join(r.components)} as COMPONENT.VARIABLE")
+            c.add(
+                w,
+                f"{comp!r} is not a component of the system",
+                f"name one of: {', '.join(r.components)} as COMPONENT.VARIABLE",
+            )
             continue
         settings[comp][var] = (value, w)
     for comp, entries in settings.items():
@@ -244,16 +295,21 @@ def _parameters(r: _Resolved, parameters: Mapping[str, Any] | None, seed: int | 
                 spec.parameters[var] = typed
 
 
-def _step_grid(r: _Resolved, doc: SystemDocument, step: Fraction | None, stop: float | None,
-               c: ProblemCollector) -> Fraction | None:
+def _step_grid(
+    r: _Resolved, doc: SystemDocument, step: Fraction | None, stop: float | None, c: ProblemCollector
+) -> Fraction | None:
     """Give every component its step and return the base step: the system's baseStep, else the
     largest step that divides them all."""
     components, unstepped = r.components, list(r.unstepped)
     steps = {n: s.step for n, s in components.items() if n not in unstepped}
     if step is not None:
         for n in unstepped:
-            log.info("%s: no fx:Stepping and no DefaultExperiment stepSize in %s: steps with --step %s s", n,
-                     components[n].source.name, step)
+            log.info(
+                "%s: no fx:Stepping and no DefaultExperiment stepSize in %s: steps with --step %s s",
+                n,
+                components[n].source.name,
+                step,
+            )
             components[n] = replace(components[n], step=step)
             steps[n] = step
         unstepped = []
@@ -262,18 +318,29 @@ def _step_grid(r: _Resolved, doc: SystemDocument, step: Fraction | None, stop: f
         base_step = _shared_step(steps, components, c)
     for n in unstepped:
         if base_step is None:
-            c.add(components[n].where, "no communication step: no fx:Stepping, no DefaultExperiment stepSize in "
-                  "the FMU, and no other component or baseStep to take the system's base step from",
-                  "run with --step H (a step in s, such as 0.002 or 1/60), or add <fx:Stepping stepSize=.../> to "
-                  "the component or baseStep/defaultStep to the system's <fx:Master/>")
+            c.add(
+                components[n].where,
+                "no communication step: no fx:Stepping, no DefaultExperiment stepSize in "
+                "the FMU, and no other component or baseStep to take the system's base step from",
+                "run with --step H (a step in s, such as 0.002 or 1/60), or add <fx:Stepping stepSize=.../> to "
+                "the component or baseStep/defaultStep to the system's <fx:Master/>",
+            )
             continue
-        log.info("%s: no fx:Stepping and no DefaultExperiment stepSize in %s: steps with the system's base step "
-                 "%s s (its fastest rate)", n, components[n].source.name, base_step)
+        log.info(
+            "%s: no fx:Stepping and no DefaultExperiment stepSize in %s: steps with the system's base step "
+            "%s s (its fastest rate)",
+            n,
+            components[n].source.name,
+            base_step,
+        )
         components[n] = replace(components[n], step=base_step)
     for n, s in steps.items():
         if base_step and (s / base_step).denominator != 1:
-            c.add(components[n].where, f"step {s} s is not a multiple of the base step {base_step} s",
-                  "make every component step an integer multiple of baseStep")
+            c.add(
+                components[n].where,
+                f"step {s} s is not a multiple of the base step {base_step} s",
+                "make every component step an integer multiple of baseStep",
+            )
     if stop is not None and math.isfinite(stop):
         _fixed_step_fmus(doc.start_time, stop, components, c)
     return base_step
@@ -286,11 +353,13 @@ def _shared_step(steps: dict[str, Fraction], components: dict[str, ComponentSpec
     finest = min(steps.values())
     if finest / base > MAX_TICKS_PER_STEP:
         shown = ", ".join(f"{n} {s} s" for n, s in sorted(steps.items(), key=lambda kv: kv[1]))
-        c.add(components[min(steps, key=steps.get)].where,
-              f"the components' steps share no step coarser than {float(base):.3g} s ({shown}): the fastest would "
-              f"take {float(finest / base):.3g} base steps per step",
-              "give steps that are whole multiples of one step (fractions such as 1/60 and 1/300 rather than rounded "
-              "decimals), or set baseStep in the system's <fx:Master/>")
+        c.add(
+            components[min(steps, key=steps.get)].where,
+            f"the components' steps share no step coarser than {float(base):.3g} s ({shown}): the fastest would "
+            f"take {float(finest / base):.3g} base steps per step",
+            "give steps that are whole multiples of one step (fractions such as 1/60 and 1/300 rather than rounded "
+            "decimals), or set baseStep in the system's <fx:Master/>",
+        )
     return base
 
 
@@ -301,10 +370,13 @@ def _fixed_step_fmus(start: float, stop: float, components: dict[str, ComponentS
     for spec in components.values():
         if not spec.info.variable_step and spec.step and (span / spec.step).denominator != 1:
             whole = math.floor(span / spec.step)
-            c.add(spec.where, f"its FMU takes no step but {spec.step} s (canHandleVariableCommunicationStepSize="
-                  f"false), and t = {start:g} .. {stop:g} s is no whole number of them",
-                  f"give a stop time on its grid, such as {start + float(whole * spec.step):.9g} or "
-                  f"{start + float((whole + 1) * spec.step):.9g} s")
+            c.add(
+                spec.where,
+                f"its FMU takes no step but {spec.step} s (canHandleVariableCommunicationStepSize="
+                f"false), and t = {start:g} .. {stop:g} s is no whole number of them",
+                f"give a stop time on its grid, such as {start + float(whole * spec.step):.9g} or "
+                f"{start + float((whole + 1) * spec.step):.9g} s",
+            )
 
 
 def _typed_events(events: list[Event], r: _Resolved, connected: set, c: ProblemCollector) -> list[Event]:
@@ -322,16 +394,29 @@ def _typed_events(events: list[Event], r: _Resolved, connected: set, c: ProblemC
     return typed_events
 
 
-def _run_length(start: float, stop: float, base_step: Fraction, components: dict[str, ComponentSpec],
-                max_ticks: int | None, c: ProblemCollector) -> None:
+def _run_length(
+    start: float,
+    stop: float,
+    base_step: Fraction,
+    components: dict[str, ComponentSpec],
+    max_ticks: int | None,
+    c: ProblemCollector,
+) -> None:
     ticks = (float(stop) - start) / float(base_step)
     outputs = sum(len(spec.info.outputs()) for spec in components.values())
     if max_ticks is not None and ticks > max_ticks:
-        c.add("stop time", f"t = {start:g} .. {stop:g} s is {ticks:.3g} base steps of {float(base_step):g} s, "
-              f"more than the {max_ticks:.0e} a run may take", "give a shorter stop time, or --force")
+        c.add(
+            "stop time",
+            f"t = {start:g} .. {stop:g} s is {ticks:.3g} base steps of {float(base_step):g} s, "
+            f"more than the {max_ticks:.0e} a run may take",
+            "give a shorter stop time, or --force",
+        )
     elif ticks > WARN_TICKS:
-        c.warn("stop time", f"t = {start:g} .. {stop:g} s is {ticks:.3g} base steps of {float(base_step):g} s: "
-               f"up to {ticks:.3g} rows, about {ticks * 20 * (1 + outputs) / 2**30:.1f} GiB of CSV with every output")
+        c.warn(
+            "stop time",
+            f"t = {start:g} .. {stop:g} s is {ticks:.3g} base steps of {float(base_step):g} s: "
+            f"up to {ticks:.3g} rows, about {ticks * 20 * (1 + outputs) / 2**30:.1f} GiB of CSV with every output",
+        )
 
 
 def _plot(doc: SystemDocument, r: _Resolved, c: ProblemCollector) -> tuple[tuple[str, ...], bool]:
@@ -346,6 +431,9 @@ def _plot(doc: SystemDocument, r: _Resolved, c: ProblemCollector) -> tuple[tuple
         spec = r.components.get(comp)
         v = spec.info.variables.get(var) if spec is not None else None
         if v is None or v.causality != "output":
-            c.add(w, f"{signal!r} is not an output of a component",
-                  "name outputs as component.variable, separated by spaces ('+' between those that share an axis)")
+            c.add(
+                w,
+                f"{signal!r} is not an output of a component",
+                "name outputs as component.variable, separated by spaces ('+' between those that share an axis)",
+            )
     return signals, degrees

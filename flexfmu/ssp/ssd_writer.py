@@ -1,5 +1,6 @@
 """Write small SSP system descriptions (tests, reports and benchmarks build systems with it), with
 the connectors they use declared as SSP 1.0 tools need them (flexfmu.ssp.connectors)."""
+
 from __future__ import annotations
 
 from collections.abc import Sequence
@@ -31,12 +32,16 @@ def component(name: str, fmu: Path, step: str, **params: Any) -> str:
     binding = ""
     if params:
         ps = "".join(f'<ssv:Parameter name="{k}">{_value(v)}</ssv:Parameter>' for k, v in params.items())
-        binding = (f'<ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>'
-                   f'<ssv:ParameterSet version="1.0" name="{name}"><ssv:Parameters>{ps}</ssv:Parameters>'
-                   f'</ssv:ParameterSet></ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>')
-    return (f'    <ssd:Component name="{name}" source="{fmu}">{binding}<ssd:Annotations>'
-            f'<ssc:Annotation type="org.flexfmu"><fx:Stepping stepSize="{step}"/></ssc:Annotation>'
-            f'</ssd:Annotations></ssd:Component>\n')
+        binding = (
+            f"<ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>"
+            f'<ssv:ParameterSet version="1.0" name="{name}"><ssv:Parameters>{ps}</ssv:Parameters>'
+            f"</ssv:ParameterSet></ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>"
+        )
+    return (
+        f'    <ssd:Component name="{name}" source="{fmu}">{binding}<ssd:Annotations>'
+        f'<ssc:Annotation type="org.flexfmu"><fx:Stepping stepSize="{step}"/></ssc:Annotation>'
+        f"</ssd:Annotations></ssd:Component>\n"
+    )
 
 
 def connection(src: str, dst: str) -> str:
@@ -45,19 +50,33 @@ def connection(src: str, dst: str) -> str:
     return f'      <ssd:Connection startElement="{a}" startConnector="{b}" endElement="{c}" endConnector="{d}"/>\n'
 
 
-def write(path: Path, components: Sequence[str], connections: Sequence[str] = (), stop: float = 1.0,
-          start: float = 0.0, system_annotations: str = "", name: str = "test") -> Path:
+def write(
+    path: Path,
+    components: Sequence[str],
+    connections: Sequence[str] = (),
+    stop: float = 1.0,
+    start: float = 0.0,
+    system_annotations: str = "",
+    name: str = "test",
+) -> Path:
     """Write an .ssd of `components` and `connections` ('a.out->b.in') to `path`, and declare the
     connectors they use. A system that does not load (tests of bad input) is written as given."""
     text = HEAD.format(name=name) + "    <ssd:Elements>\n" + "".join(components) + "    </ssd:Elements>\n"
     if connections:
-        text += "    <ssd:Connections>\n" + "".join(connection(*c.split("->")) for c in connections) + \
-                "    </ssd:Connections>\n"
+        text += (
+            "    <ssd:Connections>\n"
+            + "".join(connection(*c.split("->")) for c in connections)
+            + "    </ssd:Connections>\n"
+        )
     if system_annotations:
-        text += f'    <ssd:Annotations><ssc:Annotation type="org.flexfmu">{system_annotations}' \
-                f'</ssc:Annotation></ssd:Annotations>\n'
-    text += f'  </ssd:System>\n  <ssd:DefaultExperiment startTime="{start}" stopTime="{stop}"/>\n' \
-            f'</ssd:SystemStructureDescription>\n'
+        text += (
+            f'    <ssd:Annotations><ssc:Annotation type="org.flexfmu">{system_annotations}'
+            f"</ssc:Annotation></ssd:Annotations>\n"
+        )
+    text += (
+        f'  </ssd:System>\n  <ssd:DefaultExperiment startTime="{start}" stopTime="{stop}"/>\n'
+        f"</ssd:SystemStructureDescription>\n"
+    )
     path.write_text(text)
     from ..master.errors import InputError
     from .connectors import complete_file

@@ -15,6 +15,7 @@ Start values are an FMU's defaults, so the copy is plain FMI 2.0. An FMU that fl
 build has no such file: its copy would only change what its XML shows, not what its code starts
 from, so its bound values travel in the ParameterBindings alone, and `lost_by_tools` names them.
 """
+
 from __future__ import annotations
 
 import json
@@ -77,7 +78,9 @@ def lost_by_tools(spec: ComponentSpec) -> list[str]:
     per parameter of an FMU that flexfmu did not build."""
     if spec.info.ours or not spec.parameters:
         return []
-    return [f"{spec.name}.{name} = {value!r}: {spec.source.name} was not built by flexfmu, so its copy cannot "
-            "start from this value; it is kept in the ParameterBinding only, and tools that read no bindings "
-            "(Ecos without --parameterSet, fmucontainer) run the FMU's own start value"
-            for name, value in spec.parameters.items()]
+    return [
+        f"{spec.name}.{name} = {value!r}: {spec.source.name} was not built by flexfmu, so its copy cannot "
+        "start from this value; it is kept in the ParameterBinding only, and tools that read no bindings "
+        "(Ecos without --parameterSet, fmucontainer) run the FMU's own start value"
+        for name, value in spec.parameters.items()
+    ]

@@ -1,13 +1,14 @@
 """The step grid's arithmetic: steps written as decimals or fractions, and the base tick that
 every component's step is a whole number of."""
+
 from __future__ import annotations
 
 import math
 from fractions import Fraction
 
 MIN_STEP = Fraction(1, 10**9)  # s
-WARN_TICKS, MAX_TICKS = 10 ** 7, 10 ** 9  # base ticks of a run: warned above, refused above (unless forced)
-MAX_TICKS_PER_STEP = 10 ** 4  # a component step of more base steps than this is a mistake, not a design
+WARN_TICKS, MAX_TICKS = 10**7, 10**9  # base ticks of a run: warned above, refused above (unless forced)
+MAX_TICKS_PER_STEP = 10**4  # a component step of more base steps than this is a mistake, not a design
 
 
 def parse_step(text: str) -> Fraction:
@@ -27,4 +28,6 @@ def parse_step(text: str) -> Fraction:
 
 def shared_step(steps: dict[str, Fraction]) -> Fraction:
     """The largest step that divides every one of `steps`."""
-    return Fraction(math.gcd(*(s.numerator for s in steps.values())), math.lcm(*(s.denominator for s in steps.values())))
+    return Fraction(
+        math.gcd(*(s.numerator for s in steps.values())), math.lcm(*(s.denominator for s in steps.values()))
+    )

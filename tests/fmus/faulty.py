@@ -1,4 +1,5 @@
 """Test-only FMU: passes its input through and fails on demand (used by the failure tests)."""
+
 from flexfmu import fmi
 from flexfmu.model import Model
 from flexfmu.variables import Variable
