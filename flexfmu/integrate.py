@@ -7,7 +7,9 @@ from collections.abc import Callable, Sequence
 State = tuple[float, ...]
 
 
-def rk4(derivatives: Callable[[float, State], Sequence[float]], state: State, step_size: float, substeps: int) -> State:
+def rk4(
+    derivatives: Callable[[float, Sequence[float]], Sequence[float]], state: State, step_size: float, substeps: int
+) -> State:
     """Integrate x' = derivatives(s, x) over one step with `substeps` classical Runge-Kutta steps;
     s is the time since the start of the step."""
     h = step_size / substeps

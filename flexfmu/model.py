@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import copy
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from .variables import Variable, check_interface
 
@@ -44,6 +44,12 @@ class Model:
     # Parameter sets, besides the defaults, on which the build initializes the model to store what
     # its precomputed functions return (flexfmu/precompute.py): the settings the papers use.
     precompute_cases: ClassVar[tuple[dict[str, Any], ...]] = ()
+
+    if TYPE_CHECKING:  # the interface variables are attributes set from `variables`, for the type checker too
+
+        def __getattr__(self, name: str) -> Any: ...
+
+        def __setattr__(self, name: str, value: Any) -> None: ...
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)

@@ -80,7 +80,7 @@ def plot_result(
             ax.legend(loc="best", fontsize=7)
         ax.grid(True, alpha=0.3)
     axes[-1, 0].set_xlabel("time (s)")
-    status = "" if result.ok else f"  [FAILED at t={result.failure.time:.4g} s]"
+    status = "" if result.failure is None else f"  [FAILED at t={result.failure.time:.4g} s]"
     fig.suptitle((title or result.system) + status)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

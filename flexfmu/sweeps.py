@@ -59,15 +59,14 @@ class SignalMetric:
         x = np.asarray(result[self.signal], dtype=float)
         if x.size == 0:
             return math.nan
-        return float(
-            {
-                "final": lambda: x[-1],
-                "max": x.max,
-                "min": x.min,
-                "mean": x.mean,
-                "rms": lambda: np.sqrt(np.mean(x * x)),
-            }[self.kind]()
-        )
+        kinds: dict[str, Callable[[], Any]] = {
+            "final": lambda: x[-1],
+            "max": x.max,
+            "min": x.min,
+            "mean": x.mean,
+            "rms": lambda: np.sqrt(np.mean(x * x)),
+        }
+        return float(kinds[self.kind]())
 
 
 def parse_metric(text: str) -> tuple[str, Metric]:
@@ -144,7 +143,8 @@ def plan(
     files = [system, *desc.parameter_files, *(c.source for c in desc.components.values())]
     base = _hash_files(files) + __version__ + repr(stop_time)
     runs = []
-    for combo, seed in itertools.product(combos, seed_list or [None]):
+    seeds_or_none: list[int | None] = [*seed_list] if seed_list else [None]
+    for combo, seed in itertools.product(combos, seeds_or_none):
         key = hashlib.sha256((base + json.dumps(combo, sort_keys=True, default=str) + repr(seed)).encode())
         runs.append((combo, seed, key.hexdigest()[:16]))
     return runs, desc
@@ -186,7 +186,7 @@ def execute_run(spec: RunSpec) -> dict[str, Any]:
     from .api import run_system
 
     started = time.perf_counter()
-    out = {"run": spec.run, "status": "ok", "error": "", "metrics": {}}
+    out: dict[str, Any] = {"run": spec.run, "status": "ok", "error": "", "metrics": {}}
     try:
         result = run_system(
             spec.system,
@@ -207,13 +207,13 @@ def execute_run(spec: RunSpec) -> dict[str, Any]:
         runs = Path(spec.out) / "runs"
         runs.mkdir(parents=True, exist_ok=True)
         partial = runs / f"{spec.run}.part.npz"
-        np.savez_compressed(
-            partial,
-            time=result.time,
-            parameters=json.dumps(spec.parameters, default=str),
-            seed=-1 if spec.seed is None else spec.seed,
+        arrays: dict[str, Any] = {
+            "time": result.time,
+            "parameters": json.dumps(spec.parameters, default=str),
+            "seed": -1 if spec.seed is None else spec.seed,
             **{f"signal:{n}": v for n, v in result.signals.items()},
-        )
+        }
+        np.savez_compressed(partial, **arrays)
         os.replace(partial, runs / f"{spec.run}.npz")
     except Exception as e:  # bad input reaches here only if the system changed since planning
         out["status"], out["error"] = "failed", f"{type(e).__name__}: {e}"

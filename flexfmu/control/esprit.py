@@ -75,7 +75,7 @@ def order_by_floor(s: np.ndarray, floor_factor: float = 4.0, max_order: int = 12
     lower = s[len(s) // 2 :]
     m = len(lower)
     floor = 0.5 * (lower[(m - 1) // 2] + lower[m // 2]) if len(s) > 1 else 0.0
-    return int(min(np.count_nonzero(s > floor_factor * floor), max_order))
+    return min(int(np.count_nonzero(s > floor_factor * floor)), max_order)
 
 
 def order_by_gap(s: np.ndarray, max_order: int = 12, min_ratio: float = 3.0) -> int:
@@ -128,8 +128,8 @@ class EspritResult:
     singular_values: np.ndarray
     order: int
     poles: np.ndarray  # s-plane, one of each conjugate pair (imag >= 0)
-    shares: np.ndarray = None  # fraction of the window's (projected) energy carried by each pole's mode
-    amplitudes: np.ndarray = None  # each mode's amplitude in output channel 0 at the window's end
+    shares: np.ndarray | None = None  # fraction of the window's (projected) energy carried by each pole's mode
+    amplitudes: np.ndarray | None = None  # each mode's amplitude in output channel 0 at the window's end
 
     def in_region(
         self, f_min: float, f_max: float, zeta_max: float, zeta_min: float = -1.0, min_share: float = 0.0
@@ -174,8 +174,8 @@ def esprit(
     Y = hankel(y, rows)
     U = hankel(np.asarray(u, dtype=float) - np.mean(u, axis=0), rows) if u is not None and np.ptp(u) > 0 else None
     projected = U is not None and bool(np.any(U))
-    N = complement(U) if projected else None  # Y Π⊥ = (Y N) Nᵀ
-    P, s = projected_singular(Y, N) if projected else left_singular(Y)
+    N = complement(U) if U is not None and projected else None  # Y Π⊥ = (Y N) Nᵀ
+    P, s = projected_singular(Y, N) if N is not None else left_singular(Y)
     # total least squares needs [P1 P2] to have at least 2n rows: P1 has rows - 1 block rows
     max_order = min(max_order, (rows - 1) * y.shape[1] // 2)
     if projected and rule == "floor":
@@ -192,7 +192,7 @@ def esprit(
     # the first n right singular vectors of Y Π⊥, Pᵀ Y Π⊥ / s, multiplied from the left (Y Π⊥ itself,
     # 90 x 91 from 90 x 61 x 91, is never formed)
     PtY = P[:, :n].T @ Y
-    Vt = ((PtY @ N) @ N.T if projected else PtY) / np.maximum(s[:n, None], 1e-300)
+    Vt = ((PtY @ N) @ N.T if N is not None else PtY) / np.maximum(s[:n, None], 1e-300)
     z, share, amplitude = mode_shares(P[:, :n], s[:n], Vt, A, y.shape[1])
     keep = np.abs(z) > 1e-12
     poles = np.log(z[keep].astype(complex)) / sample_time

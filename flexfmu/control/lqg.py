@@ -208,7 +208,7 @@ def estimator_model(
 def design(length: float | None, w: Weights = Weights(), T: float = SAMPLE_TIME) -> Design:
     """The rigid design (length None: pendulum locked) or the dynamic design for a pendulum of `length`."""
     free = length is not None
-    plant = _plant_matrices(length if free else 0.07, free)
+    plant = _plant_matrices(length if length is not None else 0.07, free)
     Cy, names = plant.outputs()
     row = {n: Cy[i] for i, n in enumerate(names)}
     n = Cy.shape[1]
@@ -285,7 +285,7 @@ def _current_estimator(
     A P C' (...)^-1 and rejects G Qn G' when rounding leaves it a hair from symmetric, so the
     equation is solved here with scipy.)"""
     free = length is not None
-    Qn = np.diag([w.torque_noise**2] + ([w.bob_force_noise_for(length) ** 2] if free else []))
+    Qn = np.diag([w.torque_noise**2] + ([w.bob_force_noise_for(length) ** 2] if length is not None else []))
     Rn = np.diag(
         [
             w.position_noise**2,
@@ -391,7 +391,7 @@ def closed_loop(
     the vision measurement used at sample k was taken at k − `vision_delay_samples` (2: the 30 ms delay).
     `arm`: the plant's arm where it differs from the design model's (flexfmu/physics/flexible_arm.py)."""
     free = plant_length is not None
-    plant = _plant_matrices(plant_length if free else 0.07, free, arm)
+    plant = _plant_matrices(plant_length if plant_length is not None else 0.07, free, arm)
     A, B = plant.first_order()
     Cy, names = plant.outputs()
     row = {n: Cy[i] for i, n in enumerate(names)}

@@ -20,6 +20,7 @@ import json
 import os
 import site
 import sys
+from typing import Any
 
 HOST_FILE = "flexfmu_host.json"
 BUNDLE_FILE = "flexfmu_portable.json"
@@ -43,7 +44,7 @@ def find(entry_file: str) -> None:
             _use_build_environment(json.load(f))
 
 
-def _use_build_environment(host: dict) -> None:
+def _use_build_environment(host: dict[str, Any]) -> None:
     if all(importlib.util.find_spec(m) is not None for m in host["packages"]):
         return
     for d in reversed(host["site_dirs"]):
@@ -62,7 +63,7 @@ def _release(distribution: str) -> str:
         return "of unknown release"
 
 
-def _use_bundle(here: str, bundle: dict) -> None:
+def _use_bundle(here: str, bundle: dict[str, Any]) -> None:
     for d in bundle["stdlib"]:
         if os.path.join(here, d) not in sys.path:
             sys.path.append(os.path.join(here, d))

@@ -34,10 +34,10 @@ from . import blas
 # entry module is freed at the first instantiation while still in use, and the next instantiation
 # finds no class or crashes. The builder therefore ends every entry module with a call of
 # `hold_module_dict(globals())`, which runs exactly as often as pythonfmu releases the dict.
-_DICT_REFS_FOR_PYTHONFMU: list[dict] = []
+_DICT_REFS_FOR_PYTHONFMU: list[dict[str, Any]] = []
 
 
-def hold_module_dict(namespace: dict) -> None:
+def hold_module_dict(namespace: dict[str, Any]) -> None:
     """Keep one reference to an FMU entry module's dict on behalf of pythonfmu (see above)."""
     _DICT_REFS_FOR_PYTHONFMU.append(namespace)
 
@@ -55,7 +55,7 @@ def _follow(resources: str) -> None:
     import sys
 
     root = __name__.split(".", 1)[0]
-    old = os.path.dirname(sys.modules[root].__file__)
+    old = os.path.dirname(sys.modules[root].__file__ or "")
     new = os.path.join(resources, root)
     if os.path.isdir(old) or not os.path.isdir(new):
         return
@@ -63,11 +63,11 @@ def _follow(resources: str) -> None:
         if name == root or name.startswith(root + "."):
             if getattr(module, "__path__", None):
                 module.__path__[:] = [p.replace(old, new, 1) for p in module.__path__]
-            if isinstance(getattr(module, "__file__", None), str):
+            if isinstance(module.__file__, str):
                 module.__file__ = module.__file__.replace(old, new, 1)
     precompute = sys.modules.get(f"{root}.precompute")
     if precompute is not None:
-        precompute._HERE = new
+        precompute._HERE = new  # type: ignore[attr-defined]
 
 
 class _Reported(Exception):
@@ -373,7 +373,7 @@ class ModelSlave(Fmi2Slave):
 
     # -- complete state ----------------------------------------------------------------------------
     @_fmi_call("fmi2GetFMUstate", lambda: b"")
-    def _get_fmu_state(self) -> bytes:  # type: ignore[override]
+    def _get_fmu_state(self) -> bytes:
         slave = {
             "time": self._time,
             "start": self._start_time,
@@ -386,7 +386,7 @@ class ModelSlave(Fmi2Slave):
         return pickle.dumps({"model": self.model.get_state(), "slave": slave}, protocol=4)
 
     @_fmi_call("fmi2SetFMUstate")
-    def _set_fmu_state(self, state: bytes) -> None:  # type: ignore[override]
+    def _set_fmu_state(self, state: bytes) -> None:
         data = pickle.loads(state)
         self.model.set_state(data["model"])
         s = data["slave"]
@@ -399,9 +399,9 @@ class ModelSlave(Fmi2Slave):
         self._clock, self._held, self._warned_held = s["clock"], s["held"], s["warned_held"]
 
     @staticmethod
-    def _fmu_state_to_bytes(state: bytes) -> bytes:  # type: ignore[override]
+    def _fmu_state_to_bytes(state: bytes) -> bytes:
         return bytes(state)
 
     @staticmethod
-    def _fmu_state_from_bytes(state: bytes) -> bytes:  # type: ignore[override]
+    def _fmu_state_from_bytes(state: bytes) -> bytes:
         return bytes(state)

@@ -180,10 +180,11 @@ def serve(
     served = 0
     try:
         while requests is None or served < requests:
+            data: bytes | None = None
             try:
                 data, peer = sock.recvfrom(65536)
             except TimeoutError:
-                data = peer = None
+                pass
             now = clock.monotonic()
             for gone in [p for p, d in devices.items() if now - d.seen > limits.idle_timeout]:
                 del devices[gone]
@@ -266,6 +267,7 @@ def spawn(
         text=True,
         env=env,
     )
+    assert proc.stdout is not None and proc.stderr is not None  # both piped
     line = proc.stdout.readline()  # printed once the socket is bound
     if not line.startswith("serving"):
         stop(proc)

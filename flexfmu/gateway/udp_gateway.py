@@ -203,6 +203,6 @@ class UdpGateway(Model):
         sock, key = getattr(self, "_sock", None), getattr(self, "_key", None)
         seq = getattr(self, "_seq", 0)
         super().set_state(state)
-        self._sock, self._key, self._seq = sock, key, max(seq, self._seq)
+        self._sock, self._key, self._seq = sock, key, max(seq, self._seq)  # type: ignore[assignment]  # None until the first connect
         if self._ask(protocol.Datagram(protocol.RESTORE, 0, value=state["_device_token"])) is None:
             raise DeviceTimeout(f"the device at {self.device_address}:{self.device_port} did not restore its state")

@@ -31,7 +31,7 @@ class _Group:
 
     vrs: list[int]
     slots: list[int]
-    call: Callable[..., Any] | None = None  # outputs: read() -> values; inputs: write(values)
+    call: Callable[..., Any] = None  # type: ignore[assignment]  # set once planned: outputs read() -> values, inputs write(values)
     factors: list[float] = field(default_factory=list)  # inputs only
     offsets: list[float] = field(default_factory=list)
     transformed: bool = False
@@ -149,12 +149,12 @@ class FixedStepAlgorithm:
         values = self.values
         for g in plan.inputs:
             if g.transformed:
-                g.call([values[s] * f + o for s, f, o in zip(g.slots, g.factors, g.offsets)])
+                g.call([values[s] * f + o for s, f, o in zip(g.slots, g.factors, g.offsets)])  # type: ignore[operator]  # Real
             else:
                 g.call([values[s] for s in g.slots])
 
     def _exchange(self, due: Sequence[_Plan]) -> None:
-        p = None
+        p: _Plan | None = None
         try:
             if self.jacobi:
                 for p in due:
@@ -171,6 +171,7 @@ class FixedStepAlgorithm:
         except ComponentFailure:
             raise
         except Exception as e:  # an FMI call returned Discard, Error or Fatal, or fmpy failed
+            assert p is not None  # the calls are made for a plan
             raise p.component.failure(e) from None
 
     # -- the algorithm's contract: initialize, then transfer and step tick by tick ------------------------

@@ -141,7 +141,13 @@ class Component:
         self._call("fmi2EnterInitializationMode", self._slave.enterInitializationMode)
 
     def exit_initialization(self) -> None:
-        self._call("fmi2ExitInitializationMode", self._slave.exitInitializationMode)
+        self._call("fmi2ExitInitializationMode", self._live().exitInitializationMode)
+
+    def _live(self) -> Any:
+        """The instance, once instantiated and until released."""
+        if self._slave is None:
+            raise RuntimeError(f"{self.name}: not instantiated, or released already")
+        return self._slave
 
     # The algorithm calls these on its hot path, unwrapped, and turns what they raise into a
     # ComponentFailure with `failure`. Each reader and writer moves one fixed set of variables with
@@ -152,7 +158,7 @@ class Component:
 
     def reader(self, type_name: str, vrs: Sequence[int]) -> Callable[[], list[Any]]:
         """A function returning the current values of variables `vrs`, all of type `type_name`."""
-        s, kind = self._slave, _KIND[type_name]
+        s, kind = self._live(), _KIND[type_name]
         function = f"fmi2Get{kind}"
         raw = self._raw(function)
         if raw is None or kind == "String":
@@ -165,13 +171,13 @@ class Component:
             status = raw(component, vr, n, buffer)
             if status > 1:
                 raise FMICallException(function, status)
-            return buffer[:]
+            return buffer[:]  # type: ignore[no-any-return]  # a ctypes array slice is a list
 
         return read
 
     def writer(self, type_name: str, vrs: Sequence[int]) -> Callable[[Sequence[Any]], None]:
         """A function setting variables `vrs`, all of type `type_name`, to the values it is given."""
-        s, kind = self._slave, _KIND[type_name]
+        s, kind = self._live(), _KIND[type_name]
         function = f"fmi2Set{kind}"
         raw = self._raw(function)
         if raw is None or kind == "String":
@@ -191,9 +197,11 @@ class Component:
     def stepper(self) -> Callable[[float, float], Any]:
         """A function doing fmi2DoStep(t, h) (noSetFMUStatePriorToCurrentPoint true)."""
         raw = self._raw("fmi2DoStep")
+        slave = self._live()
         if raw is None:
-            return self._slave.doStep
-        component = self._slave.component
+            do: Callable[[float, float], Any] = slave.doStep
+            return do
+        component = slave.component
 
         def do_step(t: float, h: float) -> None:
             status = raw(component, t, h, 1)

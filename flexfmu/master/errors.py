@@ -45,4 +45,4 @@ class OutputFailure(ComponentFailure):
         self.args = (f"writing {path} failed at t={time:.9g} s: {why}; the rows written before are kept",)
 
     def __str__(self) -> str:
-        return self.args[0]
+        return str(self.args[0])

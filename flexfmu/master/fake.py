@@ -54,7 +54,7 @@ class FakeModel:
                     "",
                     f"fake {causality}",
                 )
-        deps = {out: tuple(self.feedthrough.get(out, ())) for out in self.outputs}
+        deps: dict[str, tuple[str, ...] | None] = {out: tuple(self.feedthrough.get(out, ())) for out in self.outputs}
         return FmuInfo(Path(f"<fake {name}>"), "Fake", f"fake-{name}", variables, deps, None, False, False)
 
     def spec(self, name: str, step: Fraction, parameters: Mapping[str, Value] | None = None) -> ComponentSpec:

@@ -95,9 +95,9 @@ class CsvObserver(Observer):
         super().setup(names)
         try:  # before any FMU is instantiated: a file that cannot be written stops nothing half-way
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._file = open(self.path, "w", newline="")
-            self._file.write(",".join(["time", *names]) + "\n")
-            self._file.flush()
+            self._file = file = open(self.path, "w", newline="")
+            file.write(",".join(["time", *names]) + "\n")
+            file.flush()
         except OSError as e:
             self._file = None
             raise InputError(
@@ -108,14 +108,15 @@ class CsvObserver(Observer):
                     "give a file in a folder you can write, on a disk with room",
                 )
             ) from None
-        self._whole = self._file.tell()  # bytes on disk that end with a whole row
+        self._whole = file.tell()  # bytes on disk that end with a whole row
 
     def step_complete(self, time: float, values: Sequence[Value]) -> None:
+        file: IO[str] = self._file  # type: ignore[assignment]  # open from setup to finish, when rows come
         try:
-            self._file.write(repr(time) + "," + ",".join(repr(float(v)) for v in values) + "\n")
+            file.write(repr(time) + "," + ",".join(repr(float(v)) for v in values) + "\n")
             if time >= self._next_flush:
-                self._file.flush()
-                self._whole = self._file.tell()
+                file.flush()
+                self._whole = file.tell()
                 self._next_flush = math.floor(time) + 1.0
         except OSError as e:  # a disk that filled: keep the whole rows written so far
             why = e.strerror or str(e)
@@ -126,7 +127,8 @@ class CsvObserver(Observer):
         """Close the file after its last whole row and try to add the failure line."""
         file, self._file = self._file, None
         try:
-            file.close()
+            if file is not None:
+                file.close()
         except OSError:
             pass
         try:
@@ -148,7 +150,8 @@ class CsvObserver(Observer):
             self._file.close()
             self._file = None
         except OSError as e:
-            self._cut(failure.time if failure is not None else math.nan, e.strerror or str(e))
+            when = failure.time if failure is not None and failure.time is not None else math.nan
+            self._cut(when, e.strerror or str(e))
 
 
 class SummaryObserver(Observer):
@@ -165,7 +168,7 @@ class SummaryObserver(Observer):
         self._watched = [(n, index[n]) for n in self._booleans if n in index]
         self._bounded = [(n, index[n], bound) for n, bound in self.settle if n in index]
         self.rows, self.last_time = 0, math.nan
-        self.final: list[Value] = []
+        self.final: Sequence[Value] = []
         self.first_true: dict[str, float | None] = {n: None for n, _ in self._watched}
         self.settled_from: dict[str, float | None] = {n: None for n, _, _ in self._bounded}  # None: still outside
 
@@ -173,10 +176,10 @@ class SummaryObserver(Observer):
         self.rows += 1
         self.last_time, self.final = time, values
         for name, i in self._watched:
-            if self.first_true[name] is None and values[i] > 0.5:
+            if self.first_true[name] is None and values[i] > 0.5:  # type: ignore[operator]  # a Boolean
                 self.first_true[name] = time
         for name, i, bound in self._bounded:
-            if abs(values[i]) > bound:
+            if abs(values[i]) > bound:  # type: ignore[arg-type]  # a number
                 self.settled_from[name] = None
             elif self.settled_from[name] is None:
                 self.settled_from[name] = time

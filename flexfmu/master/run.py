@@ -124,7 +124,7 @@ def _simulate(
         algorithm = FixedStepAlgorithm(desc, components)
         algorithm.initialize()
         phase("initialize")
-        slots = [algorithm.slot_of[tuple(n.split(".", 1))] for n in names]
+        slots = [algorithm.slot_of[(n.split(".", 1)[0], n.split(".", 1)[1])] for n in names]
         execution = Execution(algorithm, slots, observers, [ScenarioManipulator(desc.events)])
         n_end = algorithm.n_end
         if memory is not None:

@@ -148,7 +148,8 @@ class EspritIdentifier(Model):
             self.critical_frequency = float(pole.imag / (2 * np.pi))
             self.critical_damping = float(-pole.real / abs(pole))
             k = int(np.argmin(np.abs(r.poles - pole)))
-            self.critical_amplitude = float(r.amplitudes[k] * scale[0]) if scale[0] > 0 else 0.0
+            amplitudes = r.amplitudes if r.amplitudes is not None else np.zeros(len(r.poles))
+            self.critical_amplitude = float(amplitudes[k] * scale[0]) if scale[0] > 0 else 0.0
 
     def step(self, time: float, step_size: float) -> None:
         if abs(step_size - self.sample_time) > 1e-9:

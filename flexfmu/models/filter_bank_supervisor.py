@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from typing import Any
 
 import numpy as np
 
@@ -49,6 +50,8 @@ class FilterBankSupervisor(Model):
     # the build stores the bank and the swing correction for the default parameters; others are
     # computed at start-up (the arm's modes, matrix exponentials, the calibration's rigid design)
     runtime_imports = ("control", "scipy.linalg")
+    _runs: Any  # (free, locked) identifications under way (None: none)
+    adapted: bool
     variables = (
         Variable("decision_time", "parameter", 1.3, "s", "From the let-go to the identification"),
         Variable("min_swing", "parameter", 0.1, "rad", "Smallest swing amplitude that is identified"),

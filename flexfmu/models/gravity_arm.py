@@ -17,6 +17,7 @@ The defaults are Table 1 of the paper (flexfmu/physics/gravity_link.py).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 from ..integrate import rk4
 from ..model import Model
@@ -86,7 +87,7 @@ class GravityArm(Model):
                 break
         return theta
 
-    def _derivatives(self, s: float, x: tuple[float, float]) -> tuple[float, float]:
+    def _derivatives(self, s: float, x: Sequence[float]) -> tuple[float, float]:
         """(θt', θt'') s seconds into the step."""
         theta, rate = x
         m, l = self.mass(), self.link_length

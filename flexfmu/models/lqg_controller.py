@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from typing import Any
 
 import numpy as np
 
@@ -85,6 +86,8 @@ class LqgController(Model):
     sampled = True
     # the build stores the designs for the default parameters; others are designed at start-up
     runtime_imports = ("control", "scipy.linalg")
+    _pending: Any  # what a sample's inputs give, computed once per instant
+    _damping: Any  # design length -> its closed-loop damping table (None: no dynamic design)
     variables = (
         Variable(
             "design_lengths",

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from typing import Any
 
 from ..model import Model
 from ..physics.gravity_link import GRAVITY, LINK_LENGTH, STIFFNESS
@@ -83,6 +84,9 @@ class AlgebraicMassIdentifier(Model):
     default_stop_time = 2.0
     fixed_step = 0.002  # the sample time it is designed for
     sampled = True
+    # what a sample's inputs give, computed once per instant, and the identification's running sums
+    _pending: Any
+    _state: dict[str, Any]
     variables = (
         *_COMMON,
         Variable("delta", "parameter", 0.015, "", "Convergence tolerance Δ on σ/|E| (eq. 18)"),
@@ -236,6 +240,10 @@ class LeastSquaresMassIdentifier(Model):
     sampled = True
     runtime_imports = ("scipy.signal",)  # the Butterworth prefilter, at a cut-off the build did not store
     precompute_cases = ({"cutoff_frequency": 10.0},)  # the paper's filtered least squares (Figs 8-10)
+    _pending: Any
+    _state: dict[str, Any]
+    _b: Any  # the prefilter's coefficients (None: no prefilter)
+    _a: Any
     variables = (
         *_COMMON,
         Variable("cutoff_frequency", "parameter", 0.0, "Hz", "Cut-off of the Butterworth prefilter; 0: none"),
@@ -270,7 +278,7 @@ class LeastSquaresMassIdentifier(Model):
         self._pending = None
         self.update_outputs(start_time)
 
-    def _filter(self, state: tuple | None, x: tuple[float, float, float]) -> tuple[tuple, tuple]:
+    def _filter(self, state: tuple[Any, ...] | None, x: tuple[float, float, float]) -> tuple[tuple[Any, ...], Any]:
         """One sample of the biquad on each of the three signals; returns (outputs, new state)."""
         if self._b is None:
             return x, state

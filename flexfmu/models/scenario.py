@@ -96,7 +96,7 @@ class Scenario(Model):
     def values_at(self, time: float) -> np.ndarray:
         """The signals at `time`."""
         times = self._table[:, 0]
-        held = self._table[max(np.searchsorted(times, time + _EPS, side="right") - 1, 0), 1:]
+        held = self._table[max(int(np.searchsorted(times, time + _EPS, side="right")) - 1, 0), 1:]
         out = held.copy()
         for j, linear in enumerate(self._linear):
             if linear:

@@ -30,6 +30,9 @@ _EPS = 1e-9  # s
 class Sensor(Model):
     """Sampled, delayed, quantized, noisy measurement of one signal."""
 
+    # a parameter of this model, not Model.sample_period() (that is for sampled models; the sensor
+    # holds its samples itself)
+    sample_period: float  # type: ignore[assignment]
     variables = (
         Variable("sample_period", "parameter", 0.0, "s", "Time between samples; 0 samples at every step"),
         Variable("delay", "parameter", 0.0, "s", "Transport delay from sampling to output"),

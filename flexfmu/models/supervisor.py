@@ -45,6 +45,7 @@ class Supervisor(Model):
     sampled = True
     # the build stores the designs for the default parameters; others are designed at start-up
     runtime_imports = ("control", "scipy.linalg")
+    adapted: bool
     variables = (
         Variable("persistence", "parameter", 5, "", "Consecutive detections needed to adapt (0.5 s at 10 Hz)"),
         Variable("tolerance", "parameter", 0.05, "", "Largest relative spread of the detected frequencies"),

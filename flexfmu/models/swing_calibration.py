@@ -39,7 +39,7 @@ def _rigid_loop(length: float, release_angle: float, position_weight: float):
     sensors = [Sensor(), Sensor(), Sensor()]
     for sensor, delay in zip(sensors, (0.03, 0.03, 0.0)):
         sensor.sample_period, sensor.delay = 1 / 60, delay
-    loop = PendulumLoop(arm, *sensors, controller)
+    loop = PendulumLoop(arm, sensors[0], sensors[1], sensors[2], controller)
     loop.initialize()
     return loop
 
@@ -87,8 +87,8 @@ def slowdown_coefficient(
         for f, amplitude in cycles(*_swing(length, release_angle, position_weight, duration)):
             x.append(amplitude**2)
             y.append(1 - f / linear)
-    x, y = np.array(x), np.array(y)
-    return float(x @ y / (x @ x))
+    xs, ys = np.array(x), np.array(y)
+    return float(xs @ ys / (xs @ xs))
 
 
 @precomputed
@@ -133,5 +133,5 @@ def filter_bank_slowdown(
             raise RuntimeError(f"the filter bank identified no {hz} Hz pendulum let go at {release_angle} rad")
         x.append(theta**2)
         y.append(1 - swing / hz)
-    x, y = np.array(x), np.array(y)
-    return float(x @ y / (x @ x))
+    xs, ys = np.array(x), np.array(y)
+    return float(xs @ ys / (xs @ xs))

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any
 
 from ..model import Model
 from ..physics.gravity_link import GRAVITY, LINK_DAMPING, LINK_LENGTH, STIFFNESS
@@ -44,6 +45,9 @@ class TipController(Model):
     fixed_step = 0.002
     sampled = True
     runtime_imports = ("control",)  # a design for a mass the build did not store
+    _pending: Any  # what a sample's inputs give, computed once per instant
+    _bank: Any  # mass grid index -> TipDesign, built on first use
+    _previous: Any  # the design being blended out (None: none)
     variables = (
         Variable(
             "tip_mass",
@@ -131,7 +135,7 @@ class TipController(Model):
         self._last_reference = (self.reference, self.reference)  # θt* one and two samples ago
         self.design_mass, self.redesigns = self._active.mass, 0
         self._ref = self._reference(self._active.mass, self.reference)
-        self._previous_ref: list[float] | None = None
+        self._previous_ref: Any = None
         motor = self._ref[0]
         self._x = [motor, 0.0, self._ref[2], self.reference, 0.0]  # at rest on the reference
         self._pending = None

@@ -38,11 +38,15 @@ import zipfile
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .. import __version__
-from ..fmi.dependencies import HOST_FILE
+from ..fmi.dependencies import BUNDLE_FILE, HOST_FILE
 from . import bytecode, elf_patch, model_description, probe
 from . import portable as bundling
+
+if TYPE_CHECKING:
+    from ..model import Model
 
 LIBRARY = Path(__file__).resolve().parent.parent
 PROJECT = LIBRARY.parent
@@ -365,14 +369,17 @@ def _stage(definition: Definition, key: str, stage: Path, portable: bool = False
     return script
 
 
-def _model_class(definition: Definition) -> type:
+def _model_class(definition: Definition) -> type[Model]:
     """Import the definition against the installed library to read its model's declarations."""
     import importlib.util
 
     spec = importlib.util.spec_from_file_location(f"_flexfmu_definition_{definition.path.stem}", definition.path)
+    if spec is None or spec.loader is None:
+        raise BuildError(f"{definition.path}: cannot be imported as a Python file")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    return getattr(module, definition.name).model_class
+    model_class: type[Model] = getattr(module, definition.name).model_class
+    return model_class
 
 
 def _build_one(definition: Definition, fmu: Path, shim_binary: Path, portable: bool = False) -> None:
@@ -383,7 +390,7 @@ def _build_one(definition: Definition, fmu: Path, shim_binary: Path, portable: b
         stage.mkdir()
         script = _stage(definition, key, stage, portable)
         if portable:  # probed as bundled
-            (stage / bundling.BUNDLE_FILE).write_bytes(bundling.manifest(bundling.Bundle()))
+            (stage / BUNDLE_FILE).write_bytes(bundling.manifest(bundling.Bundle()))
         try:
             modules = probe.run(
                 str(stage), f"flexfmu_{key}", script.stem, definition.name, model_class.fixed_step or 0.002
@@ -391,7 +398,7 @@ def _build_one(definition: Definition, fmu: Path, shim_binary: Path, portable: b
         except probe.ProbeError as e:
             raise BuildError(f"{definition.path}: {e}") from None
         bundle = _bundle(definition, stage, modules) if portable else None
-        project_files = [stage / f"flexfmu_{key}", stage / (bundling.BUNDLE_FILE if portable else HOST_FILE)]
+        project_files = [stage / f"flexfmu_{key}", stage / (BUNDLE_FILE if portable else HOST_FILE)]
         raw = _package(definition, script, Path(tmp) / "raw", project_files)
         description = (model_class.__doc__ or definition.name).strip().splitlines()[0]
         partial = fmu.with_suffix(".fmu.part")
@@ -426,7 +433,7 @@ def _package(definition: Definition, script: Path, dest: Path, project_files: li
 
 
 def _rewrite(
-    raw: Path, partial: Path, definition: Definition, model_class: type, description: str, shim_binary: Path
+    raw: Path, partial: Path, definition: Definition, model_class: type[Model], description: str, shim_binary: Path
 ) -> None:
     """pythonfmu's archive `raw` as ours: the completed modelDescription, the shim in front of its
     patched binary (linux64 only), lean checked-hash bytecode beside every Python file."""
@@ -484,7 +491,7 @@ def _bundle(definition: Definition, stage: Path, modules: dict[str, str | None])
         bundling.interpreter(bundle, libpython())
     except bundling.PortableError as e:
         raise BuildError(f"{definition.path}: cannot be built portable: {e}") from None
-    (stage / bundling.BUNDLE_FILE).write_bytes(bundling.manifest(bundle))
+    (stage / BUNDLE_FILE).write_bytes(bundling.manifest(bundle))
     return bundle
 
 

@@ -37,22 +37,22 @@ def complete(
     true (every model takes any step; a sampled one acts at its own sample instants inside it),
     and a correct ModelStructure."""
     root = ET.fromstring(xml)
-    root.find("CoSimulation").set("canHandleVariableCommunicationStepSize", "true")
+    _child(root, "CoSimulation").set("canHandleVariableCommunicationStepSize", "true")
     for element in root.iter():  # drop pythonfmu's indentation; it is pretty-printed anew below
         element.text = element.text.strip() or None if element.text else None
         element.tail = None
     root.set("description", description)
     declared = {v.name: v for v in variables}
-    scalars = root.find("ModelVariables").findall("ScalarVariable")
-    index = {sv.get("name"): i for i, sv in enumerate(scalars, start=1)}
+    scalars = _child(root, "ModelVariables").findall("ScalarVariable")
+    index = {sv.get("name", ""): i for i, sv in enumerate(scalars, start=1)}
     missing = set(declared) - set(index)
     if missing:
         raise ValueError(f"modelDescription lacks declared variables {sorted(missing)}")
     for sv in scalars:
-        v = declared[sv.get("name")]
+        v = declared[sv.get("name", "")]
         sv.set("description", v.description)
         if v.unit and v.type_name == "Real":
-            sv.find("Real").set("unit", v.unit)
+            _child(sv, "Real").set("unit", v.unit)
 
     _replace(root, "UnitDefinitions", _unit_definitions(variables))
     _replace(root, "DefaultExperiment", _default_experiment(stop_time, step_size))
@@ -63,6 +63,14 @@ def complete(
     root.extend(children)
     text = ET.tostring(root, encoding="unicode")
     return parseString(text).toprettyxml(indent="  ", encoding="UTF-8")
+
+
+def _child(element: ET.Element, tag: str) -> ET.Element:
+    """The child `tag` that pythonfmu always writes."""
+    found = element.find(tag)
+    if found is None:
+        raise ValueError(f"modelDescription.xml: <{element.tag}> has no <{tag}>")
+    return found
 
 
 def _replace(root: ET.Element, tag: str, element: ET.Element | None) -> None:

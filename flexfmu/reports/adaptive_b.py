@@ -19,13 +19,17 @@ import json
 import math
 import os
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..plot import pyplot, save_figure
+
+if TYPE_CHECKING:
+    from ..sweeps import Metric
 
 SYSTEMS = Path(__file__).resolve().parent.parent.parent / "systems" / "paper_b"
 CONTROLLERS = {
@@ -94,7 +98,7 @@ class Tracking:
     start: float
     end: float
 
-    def __call__(self, result: Any, params: dict[str, Any]) -> float:
+    def __call__(self, result: Any, params: Mapping[str, Any]) -> float:
         t = result.time
         e = result["arm.tip_angle"] - result["trajectory.angle_command"]
         during = (t >= self.start) & (t < self.end)
@@ -107,7 +111,7 @@ class Residual:
 
     start: float
 
-    def __call__(self, result: Any, params: dict[str, Any]) -> float:
+    def __call__(self, result: Any, params: Mapping[str, Any]) -> float:
         after = result.time >= self.start
         return detrended_ptp(result.time[after], result["arm.tip_angle"][after])
 
@@ -118,7 +122,7 @@ class Final:
 
     name: str
 
-    def __call__(self, result: Any, params: dict[str, Any]) -> float:
+    def __call__(self, result: Any, params: Mapping[str, Any]) -> float:
         return float(result[self.name][-1])
 
 
@@ -127,7 +131,7 @@ def run_sweeps(out: Path, seeds: int, workers: int) -> list[dict]:
 
     rows = []
     for system, (start, end) in CASES.items():
-        metrics = {
+        metrics: dict[str, Metric] = {
             "tracking": Tracking(start, end),
             "residual": Residual(end + 0.5),
             "design_mass": Final("controller.design_mass"),

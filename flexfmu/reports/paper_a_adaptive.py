@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -56,7 +57,7 @@ class ReadaptMetric:
         "within_5_deg_after_second_drop",
     )
 
-    def __call__(self, result: Any, params: dict[str, Any]) -> float:
+    def __call__(self, result: Any, params: Mapping[str, Any]) -> float:
         t = result.time
         if self.name == "adaptations":
             return float(result["supervisor.adaptations"][-1])
@@ -126,7 +127,7 @@ class RelockMetric:
         "payload_after_let_go_mm",
     )
 
-    def __call__(self, result: Any, params: dict[str, Any]) -> float:
+    def __call__(self, result: Any, params: Mapping[str, Any]) -> float:
         t, let_go = result.time, self.let_go
         if self.name == "adaptations":
             return float(result["supervisor.adaptations"][-1])
@@ -242,7 +243,7 @@ class DropMetric:
         "readaptations",
     )
 
-    def __call__(self, result: Any, params: dict[str, Any]) -> float:
+    def __call__(self, result: Any, params: Mapping[str, Any]) -> float:
         t = result.time
         after = t >= RELEASE
         detected = result[self.detection] > 0
@@ -286,7 +287,7 @@ class ReferenceMetric:
     name: str
     names = ("within_5_deg_after_release", "payload_error_mm", "payload_after_swap_mm")
 
-    def __call__(self, result: Any, params: dict[str, Any]) -> float:
+    def __call__(self, result: Any, params: Mapping[str, Any]) -> float:
         t = result.time
         if self.name == "within_5_deg_after_release":
             out = t[np.degrees(np.abs(result["arm.pendulum_angle"])) > 5]
@@ -368,7 +369,7 @@ class ImpulseMetric:
     name: str
     names = ("false", "delay", "error_percent")
 
-    def __call__(self, result: Any, params: dict[str, Any]) -> float:
+    def __call__(self, result: Any, params: Mapping[str, Any]) -> float:
         first = _first_adaptation(result)
         if self.name == "false":
             return float(first < IMPULSE)
@@ -493,7 +494,7 @@ class SlewMetric:
     name: str
     names = ("adaptation_delay", "frequency_error_percent", "within_5_deg_after_swap", "payload_error_end_mm")
 
-    def __call__(self, result: Any, params: dict[str, Any]) -> float:
+    def __call__(self, result: Any, params: Mapping[str, Any]) -> float:
         t_adapt = _first_adaptation(result)
         if self.name == "adaptation_delay":
             return float(t_adapt - SLEW_RELEASE)
@@ -1029,12 +1030,12 @@ def markdown(
     )
     for case, f, st in rows:
         md.append(f"| {case} | {f:.3f} Hz | {after_swap(st)} | {cell(st['pendulum_after_swap_deg'], unit='deg')} |")
-    noise_free = ", ".join(
+    filter_bank_noise_free = ", ".join(
         f"{q['payload_after_swap_mm']['median']:.2f} mm at {f:g} Hz" for f, q in fb["drop_noise_free"].items()
     )
     md += [
         "",
-        f"Without sensor noise the payload from the swap + {AFTER_SWAP:g} s is {noise_free}: the swap comes "
+        f"Without sensor noise the payload from the swap + {AFTER_SWAP:g} s is {filter_bank_noise_free}: the swap comes "
         "earlier than ESPRIT's, on a swing as large, and the dynamic design's damping of it has not quite "
         f"settled {AFTER_SWAP:g} s later; the sensor noise adds the rest.",
     ]

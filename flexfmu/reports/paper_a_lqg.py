@@ -273,8 +273,8 @@ def noise_trade_off() -> dict[str, dict[str, Any]]:
                 poles = closed_loop(d, length(hz), arm=scaled_arm(factors)).poles()
                 off.append({"hz": hz, "arm": arm, "max_real": float(np.max(poles.real))})
         y, _ = closed_loop(design(length(2.0), w), length(2.0)).step(0.1, 600)
-        worst = max(per_hz, key=lambda x: x["rms_mm"])
-        slowest = max(off, key=lambda x: x["max_real"])
+        worst = max(per_hz, key=lambda x: float(x["rms_mm"]))
+        slowest = max(off, key=lambda x: float(x["max_real"]))  # type: ignore[arg-type]
         rows[name] = {
             "per_hz": per_hz,
             "worst_rms_mm": worst["rms_mm"],

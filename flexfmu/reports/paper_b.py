@@ -20,6 +20,7 @@ from __future__ import annotations
 import json
 import math
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -85,7 +86,7 @@ class ConvergenceTime:
     identifier: str
     band: float
 
-    def __call__(self, result: Any, params: dict[str, Any]) -> float:
+    def __call__(self, result: Any, params: Mapping[str, Any]) -> float:
         """Counted from the identifier's first sample (the hit, in experiment type 3)."""
         start = float(params.get(f"{self.identifier}.identify_from", 0.0))
         return (
@@ -102,7 +103,7 @@ class FirstConvergence:
 
     what: str  # "time" or "error_percent"
 
-    def __call__(self, result: Any, params: dict[str, Any]) -> float:
+    def __call__(self, result: Any, params: Mapping[str, Any]) -> float:
         count = result["algebraic.convergence_count"]
         if not np.any(count > 0):
             return math.inf if self.what == "time" else math.nan

@@ -81,7 +81,7 @@ def declared_connectors(
             continue
         for var, where in names.items():
             v = components[comp].info.variables.get(var)
-            if var not in declared[comp] and v is not None:
+            if var not in (declared[comp] or ()) and v is not None:
                 unit = f' unit="{v.unit}"' if v.type == "Real" and v.unit else ""
                 c.add(
                     where,
@@ -95,7 +95,7 @@ def connections(
     components: dict[str, ComponentSpec],
     conns: list[ConnectionSpec],
     c: ProblemCollector,
-    rejected: set[str] = frozenset(),
+    rejected: set[str] | frozenset[str] = frozenset(),
 ) -> None:
     """Connections between existing variables, output into input, one source per input. A connection
     of a component that was already rejected (its own problem reported) is not reported again."""

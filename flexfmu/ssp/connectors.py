@@ -15,6 +15,7 @@ from pathlib import Path
 
 from lxml import etree
 
+from ..master.fmu_info import VariableInfo
 from ..master.system import SystemDescription
 from .reading import NS
 from .resolving import load_system
@@ -46,7 +47,7 @@ def _indent_of(el: etree._Element) -> str:
     return text if len(el) else text + "  "
 
 
-def _connector(variable, indent: str) -> etree._Element:
+def _connector(variable: VariableInfo, indent: str) -> etree._Element:
     conn = etree.Element(_q("ssd", "Connector"), name=variable.name, kind=variable.causality)
     if variable.type in TYPED:
         t = etree.SubElement(conn, _q("ssc", variable.type))

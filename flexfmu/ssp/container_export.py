@@ -17,14 +17,17 @@ import shutil
 import tempfile
 import uuid
 import zipfile
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from fractions import Fraction
 from pathlib import Path
+from typing import Any
 from xml.sax.saxutils import quoteattr
 
 import fmpy
 
 from ..master.errors import InputError, Problem
+from ..master.fmu_info import VariableInfo
+from ..master.system import Ref, SystemDescription
 from .resolving import load_system
 
 _JSON_TYPE = {"Real": "Float64", "Integer": "Int32", "Enumeration": "Int32", "Boolean": "Boolean", "String": "String"}
@@ -35,7 +38,7 @@ def export_fmu(
     system: str | Path,
     out: str | Path,
     outputs: list[str] | None = None,
-    inputs: list[str] = (),
+    inputs: Sequence[str] = (),
     fmu_for: Callable[[Path], Path] | None = None,
     step: Fraction | None = None,
 ) -> Path:
@@ -80,7 +83,9 @@ def export_fmu(
 Variable = tuple[str, str, str, "str | None", tuple[int, int]]  # name, type, causality, start, (component, vr)
 
 
-def _variables(desc, system: Path, index: dict[str, int], outputs: list[str], inputs: list[str]) -> list[Variable]:
+def _variables(
+    desc: SystemDescription, system: Path, index: dict[str, int], outputs: list[str], inputs: Sequence[str]
+) -> list[Variable]:
     """The container's variables: the components' set parameters, the exposed inputs, the outputs."""
     variables: list[Variable] = []
     for c in desc.components.values():
@@ -92,8 +97,8 @@ def _variables(desc, system: Path, index: dict[str, int], outputs: list[str], in
     connected = desc.connected_inputs()
     for ref in inputs:
         comp, _, name = ref.partition(".")
-        v = desc.components[comp].info.variables.get(name) if comp in index else None
-        if v is None or v.causality != "input":
+        given = desc.components[comp].info.variables.get(name) if comp in index else None
+        if given is None or given.causality != "input":
             raise InputError(
                 Problem(
                     str(system),
@@ -111,6 +116,7 @@ def _variables(desc, system: Path, index: dict[str, int], outputs: list[str], in
                     "expose only unconnected inputs, or remove the connection",
                 )
             )
+        v = given
         start = desc.components[comp].parameters.get(name, v.start if v.start is not None else "0")
         variables.append((ref, v.type, "input", _text(start), (index[comp], v.vr)))
     for ref in outputs:
@@ -130,7 +136,7 @@ def _variables(desc, system: Path, index: dict[str, int], outputs: list[str], in
 
 
 def _write_archive(
-    desc,
+    desc: SystemDescription,
     root: Path,
     index: dict[str, int],
     variables: list[Variable],
@@ -158,12 +164,12 @@ def _write_archive(
     return partial
 
 
-def _text(value) -> str:
+def _text(value: Any) -> str:
     """A start value as container.json and modelDescription.xml want it."""
     return str(value).lower() if isinstance(value, bool) else repr(value) if isinstance(value, float) else str(value)
 
 
-def _single_rate_problems(desc, system: Path) -> list[Problem]:
+def _single_rate_problems(desc: SystemDescription, system: Path) -> list[Problem]:
     problems = []
     steps = {c.step for c in desc.components.values()}
     if len(steps) > 1:
@@ -199,8 +205,10 @@ def _single_rate_problems(desc, system: Path) -> list[Problem]:
     return problems
 
 
-def _configuration(desc, index, variables, guid, step: float) -> dict:
-    def end(ref):  # (component, variable) -> its VariableInfo
+def _configuration(
+    desc: SystemDescription, index: dict[str, int], variables: list[Variable], guid: str, step: float
+) -> dict[str, Any]:
+    def end(ref: Ref) -> VariableInfo:  # (component, variable) -> its VariableInfo
         return desc.components[ref[0]].info.variables[ref[1]]
 
     return {
@@ -237,7 +245,7 @@ def _configuration(desc, index, variables, guid, step: float) -> dict:
     }
 
 
-def _model_description(desc, variables, guid, step: float) -> str:
+def _model_description(desc: SystemDescription, variables: list[Variable], guid: str, step: float) -> str:
     rows = [
         '<ScalarVariable name="time" valueReference="0" causality="independent" variability="continuous">'
         "<Real/></ScalarVariable>"
@@ -248,13 +256,13 @@ def _model_description(desc, variables, guid, step: float) -> str:
         if causality == "parameter":
             rows.append(
                 f'<ScalarVariable name={quoteattr(name)} valueReference="{i}" causality="parameter" '
-                f'variability="fixed" initial="exact"><{fmi_type} start={quoteattr(start)}/></ScalarVariable>'
+                f'variability="fixed" initial="exact"><{fmi_type} start={quoteattr(start or "")}/></ScalarVariable>'
             )
         elif causality == "input":
             rows.append(
                 f'<ScalarVariable name={quoteattr(name)} valueReference="{i}" causality="input" '
                 f'variability="{"continuous" if fmi_type == "Real" else "discrete"}">'
-                f"<{fmi_type} start={quoteattr(start)}/></ScalarVariable>"
+                f"<{fmi_type} start={quoteattr(start or '')}/></ScalarVariable>"
             )
         else:
             rows.append(

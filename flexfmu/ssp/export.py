@@ -25,6 +25,7 @@ from typing import Any
 from lxml import etree
 
 from ..master.errors import InputError, Problem
+from ..master.system import SystemDescription
 from . import connectors, start_values
 from .reading import NS, annotation, resolve_source
 from .resolving import load_system
@@ -74,7 +75,9 @@ def _write_steps(tree: Any, desc: Any) -> None:
         etree.SubElement(note, f"{{{NS['fx']}}}Stepping", stepSize=str(desc.components[name].step))
 
 
-def _write(system: Path, out: Path, desc, tree, copies: Path, fmu_for: Callable[[Path], Path] | None) -> Path:
+def _write(
+    system: Path, out: Path, desc: SystemDescription, tree: Any, copies: Path, fmu_for: Callable[[Path], Path] | None
+) -> Path:
     files: dict[Path, str] = {}  # source file -> name in the archive
 
     def archived(path: Path) -> str:

@@ -114,7 +114,7 @@ def resolve(
         doc.path,
         doc.name,
         doc.start_time,
-        float(stop),
+        float(stop),  # type: ignore[arg-type]  # a stop time, or a problem raised above
         base_step or Fraction(1),
         r.components,
         doc.connections,
@@ -182,6 +182,7 @@ def _component(entry: ComponentEntry, default_step: Fraction | None, r: _Resolve
     r.declared[name] = checks.connectors(entry.connectors, info, c)
     c.absorb(entry.problems)
     r.bindings[name] = list(entry.bindings)
+    assert entry.source is not None and own_step is not True  # _fmu found the file; a step is a Fraction
     r.components[name] = ComponentSpec(name, entry.source, info, own_step or Fraction(0), {}, w)
 
 
@@ -259,7 +260,11 @@ def _system_bindings(bindings: list[Binding], r: _Resolved, c: ProblemCollector)
 
 
 def _parameters(
-    r: _Resolved, parameters: Mapping[str, Any] | None, seed: int | None, connected: set, c: ProblemCollector
+    r: _Resolved,
+    parameters: Mapping[str, Any] | None,
+    seed: int | None,
+    connected: set[tuple[str, str]],
+    c: ProblemCollector,
 ) -> None:
     """Each component's parameters: bindings, then --seed, then explicit values (which win)."""
     settings: dict[str, dict[str, tuple[Any, str]]] = {n: {} for n in r.components}
@@ -287,9 +292,9 @@ def _parameters(
             )
             continue
         settings[comp][var] = (value, w)
-    for comp, entries in settings.items():
+    for comp, named in settings.items():
         spec = r.components[comp]
-        for var, (value, w) in entries.items():
+        for var, (value, w) in named.items():
             typed = checks.setting(spec, var, value, w, (comp, var) in connected, c)
             if typed is not None:
                 spec.parameters[var] = typed
@@ -354,7 +359,7 @@ def _shared_step(steps: dict[str, Fraction], components: dict[str, ComponentSpec
     if finest / base > MAX_TICKS_PER_STEP:
         shown = ", ".join(f"{n} {s} s" for n, s in sorted(steps.items(), key=lambda kv: kv[1]))
         c.add(
-            components[min(steps, key=steps.get)].where,
+            components[min(steps, key=lambda n: steps[n])].where,
             f"the components' steps share no step coarser than {float(base):.3g} s ({shown}): the fastest would "
             f"take {float(finest / base):.3g} base steps per step",
             "give steps that are whole multiples of one step (fractions such as 1/60 and 1/300 rather than rounded "
@@ -379,7 +384,9 @@ def _fixed_step_fmus(start: float, stop: float, components: dict[str, ComponentS
             )
 
 
-def _typed_events(events: list[Event], r: _Resolved, connected: set, c: ProblemCollector) -> list[Event]:
+def _typed_events(
+    events: list[Event], r: _Resolved, connected: set[tuple[str, str]], c: ProblemCollector
+) -> list[Event]:
     typed_events = []
     for e in events:
         spec = r.components.get(e.target[0])

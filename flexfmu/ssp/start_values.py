@@ -55,7 +55,7 @@ def with_start_values(xml: bytes, values: dict[str, Any]) -> bytes:
         raise ValueError(f"modelDescription.xml has no variables {sorted(missing)}")
     fingerprint = json.dumps(sorted((k, _xml_value(v)) for k, v in values.items()))
     root.set("guid", f"{{{uuid.uuid5(uuid.UUID(root.get('guid').strip('{}')), fingerprint)}}}")
-    return etree.tostring(root, xml_declaration=True, encoding="UTF-8")
+    return bytes(etree.tostring(root, xml_declaration=True, encoding="UTF-8"))
 
 
 def write_copy(source: Path, values: dict[str, Any], out: Path) -> Path:
