@@ -98,10 +98,16 @@ def test_bad_parameters_are_refused_by_name(name, value, message):
 
 
 @pytest.mark.parametrize("hz, seed", [(1.55, 3), (2.2, 4), (2.45, 5)])
-def test_a_drop_is_identified_within_the_issues_targets(project_fmus, hz, seed):
-    """Between the report's pendulums, noisy sensors: adapted at most 1.5 s after the let-go (the
-    paper: 1.8 s), frequency within 3 %, and the pendulum damped after it."""
-    r = run_system(SYSTEM, seed=seed, stop_time=9.0, parameters={"arm.pendulum_length": length_of(hz)}, outputs=OUTPUTS)
+def test_a_drop_it_is_told_of_is_identified_within_the_targets(project_fmus, hz, seed):
+    """Told of the let-go, between the report's pendulums, noisy sensors: adapted at most 1.5 s after
+    the let-go (the paper: 1.8 s), frequency within 3 %, and the pendulum damped after it."""
+    r = run_system(
+        SYSTEM,
+        seed=seed,
+        stop_time=9.0,
+        parameters={"arm.pendulum_length": length_of(hz), "supervisor.let_go": "told"},
+        outputs=OUTPUTS,
+    )
     t = r.time
     adapted = t[np.argmax(r["supervisor.adapted"] > 0)]
     assert 2.2 + 1.2 < adapted <= 2.2 + 1.5
@@ -119,7 +125,7 @@ def test_a_caught_pendulum_brings_back_the_rigid_design_and_is_identified_again_
         seed=2,
         stop_time=11.0,
         outputs=OUTPUTS,
-        parameters={"scenario.table": table, "arm.relocked_length": length_of(2.4)},
+        parameters={"scenario.table": table, "arm.relocked_length": length_of(2.4), "supervisor.let_go": "told"},
     )
     t = r.time
     schedules = t[np.nonzero(np.diff(r["supervisor.adaptations"]) > 0)[0] + 1]
@@ -154,15 +160,9 @@ def test_bad_let_go_mode_is_refused():
         s.initialize(0.0)
 
 
-def test_a_let_go_found_in_the_data_is_identified_within_the_issues_targets(project_fmus):
-    """let_go 'detected': nobody tells it of the release at 2.2 s."""
-    r = run_system(
-        SYSTEM,
-        seed=4,
-        stop_time=5.0,
-        outputs=OUTPUTS,
-        parameters={"arm.pendulum_length": length_of(2.2), "supervisor.let_go": "detected"},
-    )
+def test_as_shipped_the_let_go_is_found_in_the_data_and_identified_within_the_targets(project_fmus):
+    """adaptive_drop_filter_bank.ssd binds let_go 'detected': nobody tells it of the release at 2.2 s."""
+    r = run_system(SYSTEM, seed=4, stop_time=5.0, outputs=OUTPUTS, parameters={"arm.pendulum_length": length_of(2.2)})
     t = r.time
     started = t[np.argmax(r["supervisor.identifying"] > 0)]
     adapted = t[np.argmax(r["supervisor.adapted"] > 0)]
@@ -180,7 +180,7 @@ def test_with_the_let_go_found_in_the_data_a_push_on_the_free_pendulum_is_identi
         seed=1,
         stop_time=9.5,
         outputs=OUTPUTS,
-        parameters={**scenario_of("adaptive_disturbance.ssd", "release_angle"), "supervisor.let_go": "detected"},
+        parameters=scenario_of("adaptive_disturbance.ssd", "release_angle"),
     )
     t = r.time
     assert np.any(r["supervisor.identifying"][t < 3.0] > 0)  # the first push did start an identification

@@ -188,33 +188,41 @@ def test_adaptive_report_over_frequencies_and_seeds(tmp_path, project_fmus):
     assert "## Re-locking: the pendulum caught and let go again" in text
     fb = data["filter_bank"]  # ESPRIT and the supervisor replaced by the bank of Kalman filters
     assert set(fb["drop"]) == set(data["frequencies"]) and "## The filter bank in ESPRIT's place" in text
-    cases = [
+    found = [  # as it ships: the let-go found in the data, the identification 1.3 s from just before the alarm
         *fb["drop"].values(),
         *fb["between"].values(),
         *(s for by_hz in fb["off_model"].values() for s in by_hz.values()),
     ]
-    assert all(s["adaptation_delay"]["worst"] == pytest.approx(1.3, abs=0.02) for s in cases)
-    assert all(s["frequency_error_percent"]["worst"] < 3.0 for s in cases)
-    assert fb["slew"]["frequency_error_percent"]["worst"] < 3.0 and fb["disturbance"]["adapted"] == 0
+    assert all(1.3 < s["adaptation_delay"]["worst"] <= 1.5 for s in found)
+    assert all(s["frequency_error_percent"]["worst"] < 3.0 for s in found)
+    told = [*fb["told"].values(), *fb["told_between"].values()]  # told of the let-go: 1.3 s after it, by design
+    assert all(s["adaptation_delay"]["worst"] == pytest.approx(1.3, abs=0.02) for s in told)
+    assert fb["slew"]["frequency_error_percent"]["worst"] < 3.0 and fb["told_disturbance"]["adapted"] == 0
+    assert fb["disturbance"]["false"]["worst"] == 0 and fb["disturbance"]["delay"]["worst"] < 1.5
     # the estimate handed over at the swap: less left from the swap + 3 s, the payload thrown further first
     carried, handed = fb["drop_noise_free"]["1.5"], fb["handover"]["handed over, 0.5 s"]["noise_free"]["1.5"]
     assert handed["payload_after_swap_mm"]["median"] < 0.6 * carried["payload_after_swap_mm"]["median"]
     assert handed["payload_swap_throw_mm"]["median"] > 1.2 * carried["payload_swap_throw_mm"]["median"]
     assert "| carried over (the default) |" in text
-    # the first table: every target against the worst run of each identifier, with its verdict
+    # the first table: every decided target against ESPRIT, the filter bank as shipped, and told, with verdicts
     targets = text[text.index("## Against the targets") : text.index("## Identification and the pendulum")]
     adaptation = next(line for line in targets.splitlines() if line.startswith("| adaptation after the release"))
-    _, esprit_cell, told_cell, detected_cell = adaptation.strip(" |").split(" | ")
-    assert told_cell == "1.30 s: met" and detected_cell.endswith(": met") and esprit_cell.endswith(("met", "missed"))
+    label, esprit_cell, detected_cell, told_cell = adaptation.strip(" |").split(" | ")
+    assert "at most 2.7 / 1.5 s" in label and told_cell == "1.30 s: met" and detected_cell.endswith(": met")
+    assert esprit_cell.endswith(("met", "missed"))
+    worst_run = next(line for line in targets.splitlines() if "the worst run: at most 2.5 mm" in line)
+    assert worst_run.split(" | ")[1].endswith("mm")  # ESPRIT's worst run reported, without a verdict
     false = next(line for line in targets.splitlines() if line.startswith("| false adaptations"))
     assert false.count(": met") == 3 and "0 in 1 disturbance runs" in false
-    detected = fb["detected"].values()  # the let-go found in the data
-    assert all(s["adaptation_delay"]["worst"] <= 1.5 and s["frequency_error_percent"]["worst"] < 3.0 for s in detected)
-    assert fb["detected_disturbance"]["false"]["worst"] == 0 and fb["detected_disturbance"]["delay"]["worst"] < 1.5
-    for name in ("filter bank", "filter bank, 1.6 Hz let go"):  # caught, and let go as it was or lengthened
-        r = data["relock"][name]
+    for name, delay in (
+        ("filter bank", (1.3, 1.5)),
+        ("filter bank, 1.6 Hz let go", (1.3, 1.5)),
+        ("filter bank, told", (1.28, 1.32)),
+        ("filter bank, told, 1.6 Hz let go", (1.28, 1.32)),
+    ):
+        r = data["relock"][name]  # caught, and let go as it was or lengthened; found, or told of the let-go
         assert r["adaptations"]["median"] == 3 and r["false_while_held"]["worst"] == 0
-        assert r["readaptation_delay"]["worst"] == pytest.approx(1.3, abs=0.02)
+        assert delay[0] < r["readaptation_delay"]["worst"] <= delay[1]
         assert r["readapted_error_percent"]["worst"] < 3.0
     for fig in ("fig15_singular_values.png", "fig16_drop.png", "fig17_disturbance.png", "fig18_drop_and_slew.png"):
         assert (tmp_path / fig).read_bytes()[:4] == b"\x89PNG"

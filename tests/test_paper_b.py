@@ -135,13 +135,14 @@ def test_least_squares_on_one_sample_differences_is_biased_to_zero_by_the_encode
     assert r.at("least_squares.mass_estimate", 2.5) == pytest.approx(1.69, rel=0.05)
 
 
-def test_type_3_is_identified_from_the_hit():
-    ids = ("algebraic", "least_squares")
+def test_type_3_as_shipped_is_identified_from_the_hit():
+    """experiment3.ssd binds identify_from to the hit: nothing weighs the arm at rest before it."""
+    ids = ("algebraic", "least_squares", "filtered_least_squares")
     r = run_system(
         SYSTEMS / "experiment3.ssd",
         stop_time=1.0,
         seed=0,
-        parameters={"arm.tip_mass": 2.93, **{f"{i}.identify_from": 0.2 for i in ids}},
+        parameters={"arm.tip_mass": 2.93},
         outputs=[f"{i}.mass_estimate" for i in ids] + ["algebraic.time_since_reset"],
     )
     before = r.time < 0.2 - 1e-9

@@ -162,12 +162,27 @@ def relock_runs(out: Path, seeds: int, workers: int | None) -> dict[str, dict[st
             LET_GO,
             RELOCK_HZ,
         ),
+        # the filter bank as it ships (the let-go found in the data), and told of it
         ("filter bank", "adaptive_drop_filter_bank.ssd", scenario_of("adaptive_relock.ssd"), LET_GO, RELOCK_HZ),
+        (
+            "filter bank, told",
+            "adaptive_drop_filter_bank.ssd",
+            {**scenario_of("adaptive_relock.ssd"), "supervisor.let_go": "told"},
+            LET_GO,
+            RELOCK_HZ,
+        ),
         # adaptive_length_change's catch at 9 s and let-go of the 1.6 Hz pendulum at 10 s
         (
             f"filter bank, {SECOND_HZ:g} Hz let go",
             "adaptive_drop_filter_bank.ssd",
             scenario_of("adaptive_length_change.ssd", "relocked_length"),
+            SECOND_DROP,
+            SECOND_HZ,
+        ),
+        (
+            f"filter bank, told, {SECOND_HZ:g} Hz let go",
+            "adaptive_drop_filter_bank.ssd",
+            {**scenario_of("adaptive_length_change.ssd", "relocked_length"), "supervisor.let_go": "told"},
             SECOND_DROP,
             SECOND_HZ,
         ),
@@ -508,103 +523,100 @@ class SlewMetric:
 
 
 def filter_bank_runs(out: Path, seeds: int, few: int, workers: int | None) -> dict[str, Any]:
-    """adaptive_drop_filter_bank.ssd: the drops over FREQUENCIES and BETWEEN_HZ (`seeds` each), and `few`
-    seeds each of the plants off the design model and of the drop during a slew; the disturbance test
-    over `seeds`."""
+    """adaptive_drop_filter_bank.ssd as it ships, the let-go found in the data: the drops over
+    FREQUENCIES and BETWEEN_HZ (`seeds` each, and once without sensor noise), `few` seeds each of the
+    plants off the design model; and, beside them, the told variant (supervisor.let_go = told)."""
+    told = {"supervisor.let_go": "told"}
+    points = {str(f): {"arm.pendulum_length": length_of(f)} for f in FREQUENCIES}
+    between = {str(f): {"arm.pendulum_length": length_of(f)} for f in BETWEEN_HZ}
+    off_model = {
+        f"{name}@{f}": {"arm.pendulum_length": length_of(f), **change}
+        for name, change in OFF_MODEL.items()
+        for f in OFF_MODEL_HZ
+    }
+    drops = _filter_bank_cases(out, "drop", points, seeds, workers)
+    quiet = _filter_bank_cases(out, "drop_noise_free", {k: {**p, **NOISE_FREE} for k, p in points.items()}, 1, workers)
+    told_drops = _filter_bank_cases(out, "told_drop", {k: {**p, **told} for k, p in points.items()}, seeds, workers)
+    found_between = _filter_bank_cases(out, "between", between, seeds, workers)
+    told_between = _filter_bank_cases(
+        out, "told_between", {k: {**p, **told} for k, p in between.items()}, seeds, workers
+    )
+    off = _filter_bank_cases(out, "off_model", off_model, few, workers)
+    return {
+        "drop": {f: drops[str(f)] for f in FREQUENCIES},
+        "drop_noise_free": {f: quiet[str(f)] for f in FREQUENCIES},
+        "between": {f: found_between[str(f)] for f in BETWEEN_HZ},
+        "told": {f: told_drops[str(f)] for f in FREQUENCIES},
+        "told_between": {f: told_between[str(f)] for f in BETWEEN_HZ},
+        "off_model": {name: {f: off[f"{name}@{f}"] for f in OFF_MODEL_HZ} for name in OFF_MODEL},
+        **_filter_bank_experiments(out, seeds, few, workers),
+        "seeds": seeds,
+        "few": few,
+    }
+
+
+def _filter_bank_cases(
+    out: Path, name: str, points: dict[str, dict[str, Any]], seeds: int, workers: int | None
+) -> dict[str, dict[str, dict[str, float]]]:
+    return drop_cases(
+        out,
+        f"filter_bank_{name}",
+        points,
+        seeds,
+        workers,
+        "adaptive_drop_filter_bank.ssd",
+        "supervisor.identifying",
+        FILTER_BANK_OUTPUTS,
+    )
+
+
+def _filter_bank_experiments(out: Path, seeds: int, few: int, workers: int | None) -> dict[str, Any]:
+    """The filter bank's system through the other experiments: the slew (`few` seeds), the
+    disturbance test (a push on the free pendulum is a let-go it finds; told, a push is none), and
+    the estimates handed over at the swap."""
     from ..sweeps import sweep
 
-    def cases(name: str, points: dict[str, dict[str, Any]], n: int) -> dict[str, dict[str, dict[str, float]]]:
-        return drop_cases(
-            out,
-            f"filter_bank_{name}",
-            points,
+    def run(name: str, scenario: str, grid: dict[str, Any], n: int, metrics: dict[str, Any], extra: tuple = ()) -> Any:
+        return sweep(
+            SYSTEMS / "adaptive_drop_filter_bank.ssd",
+            {**{k: [v] for k, v in scenario_of(scenario, "release_angle").items()}, **grid},
             n,
-            workers,
-            "adaptive_drop_filter_bank.ssd",
-            "supervisor.identifying",
-            FILTER_BANK_OUTPUTS,
+            out=out / "runs" / f"filter_bank_{name}",
+            metrics=metrics,
+            outputs=FILTER_BANK_OUTPUTS + extra,
+            workers=workers,
+            stop_time=STOP,
         )
 
-    drops = cases("drop", {str(f): {"arm.pendulum_length": length_of(f)} for f in FREQUENCIES}, seeds)
-    quiet = cases(
-        "drop_noise_free", {str(f): {"arm.pendulum_length": length_of(f), **NOISE_FREE} for f in FREQUENCIES}, 1
+    slew = run(
+        "slew", "adaptive_drop_slew.ssd", {}, few, {n: SlewMetric(n) for n in SlewMetric.names}, ("scenario.signal_1",)
     )
-    between = cases("between", {str(f): {"arm.pendulum_length": length_of(f)} for f in BETWEEN_HZ}, seeds)
-    off = cases(
-        "off_model",
-        {
-            f"{name}@{f}": {"arm.pendulum_length": length_of(f), **change}
-            for name, change in OFF_MODEL.items()
-            for f in OFF_MODEL_HZ
-        },
-        few,
+    pushed = run(
+        "disturbance", "adaptive_disturbance.ssd", {}, seeds, {n: ImpulseMetric(n) for n in ImpulseMetric.names}
     )
-    # the experiments of adaptive_drop_slew.ssd and adaptive_disturbance.ssd on the filter bank's system
-    slew = sweep(
-        SYSTEMS / "adaptive_drop_filter_bank.ssd",
-        {k: [v] for k, v in scenario_of("adaptive_drop_slew.ssd", "release_angle").items()},
-        few,
-        out=out / "runs" / "filter_bank_slew",
-        metrics={n: SlewMetric(n) for n in SlewMetric.names},
-        outputs=FILTER_BANK_OUTPUTS + ("scenario.signal_1",),
-        workers=workers,
-        stop_time=STOP,
-    )
-    dist = sweep(
-        SYSTEMS / "adaptive_drop_filter_bank.ssd",
-        {k: [v] for k, v in scenario_of("adaptive_disturbance.ssd", "release_angle").items()},
+    told = run(
+        "told_disturbance",
+        "adaptive_disturbance.ssd",
+        {"supervisor.let_go": ["told"]},
         seeds,
-        out=out / "runs" / "filter_bank_disturbance",
-        metrics={"adapted": DropMetric("adapted", "supervisor.identifying")},
-        outputs=FILTER_BANK_OUTPUTS,
-        workers=workers,
-        stop_time=STOP,
+        {"adapted": DropMetric("adapted", "supervisor.identifying")},
     )
-    ok = [r for r in dist.rows if r["status"] == "ok"]
+    told_ok = [r for r in told.rows if r["status"] == "ok"]
     # the estimate handed over at the swap (LqgController handover_time, handover_ramp), with and without noise
     handover = {}
     for i, (label, change) in enumerate(HANDOVERS.items()):
         points = {str(f): {"arm.pendulum_length": length_of(f), **change} for f in FREQUENCIES}
         noise_free = {key: {**point, **NOISE_FREE} for key, point in points.items()}
-        handover[label] = {
-            "noisy": cases(f"handover_{i}", points, seeds),
-            "noise_free": cases(f"handover_{i}_noise_free", noise_free, 1),
+        by_kind = {
+            "noisy": _filter_bank_cases(out, f"handover_{i}", points, seeds, workers),
+            "noise_free": _filter_bank_cases(out, f"handover_{i}_noise_free", noise_free, 1, workers),
         }
-    # the let-go found in the data (let_go 'detected'): the drops, and the disturbance test, where a push
-    # on the free pendulum is a let-go too
-    detected = cases(
-        "detected_drop",
-        {str(f): {"arm.pendulum_length": length_of(f), "supervisor.let_go": "detected"} for f in FREQUENCIES},
-        seeds,
-    )
-    pushed = sweep(
-        SYSTEMS / "adaptive_drop_filter_bank.ssd",
-        {
-            **{k: [v] for k, v in scenario_of("adaptive_disturbance.ssd", "release_angle").items()},
-            "supervisor.let_go": ["detected"],
-        },
-        seeds,
-        out=out / "runs" / "filter_bank_detected_disturbance",
-        metrics={n: ImpulseMetric(n) for n in ImpulseMetric.names},
-        outputs=FILTER_BANK_OUTPUTS,
-        workers=workers,
-        stop_time=STOP,
-    )
+        handover[label] = {kind: {f: runs[str(f)] for f in FREQUENCIES} for kind, runs in by_kind.items()}
     return {
-        "detected": {f: detected[str(f)] for f in FREQUENCIES},
-        "detected_disturbance": _stats([r for r in pushed.rows if r["status"] == "ok"], ImpulseMetric.names),
-        "drop": {f: drops[str(f)] for f in FREQUENCIES},
-        "drop_noise_free": {f: quiet[str(f)] for f in FREQUENCIES},
-        "handover": {
-            label: {kind: {f: runs[str(f)] for f in FREQUENCIES} for kind, runs in by_kind.items()}
-            for label, by_kind in handover.items()
-        },
-        "between": {f: between[str(f)] for f in BETWEEN_HZ},
-        "off_model": {name: {f: off[f"{name}@{f}"] for f in OFF_MODEL_HZ} for name in OFF_MODEL},
         "slew": _stats([r for r in slew.rows if r["status"] == "ok"], SlewMetric.names),
-        "disturbance": {"runs": len(ok), "adapted": int(sum(r["metrics"]["adapted"] for r in ok))},
-        "seeds": seeds,
-        "few": few,
+        "disturbance": _stats([r for r in pushed.rows if r["status"] == "ok"], ImpulseMetric.names),
+        "told_disturbance": {"runs": len(told_ok), "adapted": int(sum(r["metrics"]["adapted"] for r in told_ok))},
+        "handover": handover,
     }
 
 
@@ -738,89 +750,98 @@ def fig18_drop_and_slew(out: Path) -> tuple[str, dict[str, float]]:
 
 
 # issue 15's "Done when" (paper A, Fig. 16): at most, over every seed of every pendulum from 1.5 to 2.5 Hz
-TARGETS = {
-    "adaptation_delay": 1.5,
-    "frequency_error_percent": 3.0,
-    "pendulum_after_swap_deg": 5.0,
-    "payload_after_swap_mm": 2.0,
+# The decided targets (docs/paper_a.md, "Targets"), each over every seed of every pendulum from 1.5 to
+# 2.5 Hz (FREQUENCIES and BETWEEN_HZ). ESPRIT and the supervisor are the paper's method, held to 1.5x
+# the paper's 1.8 s; the filter bank, our identifier beyond the paper, finds the let-go itself.
+ADAPTATION_TARGETS = {
+    "ESPRIT and the supervisor": {"adaptation_delay": 2.7, "frequency_error_percent": 6.0},
+    "filter bank": {"adaptation_delay": 1.5, "frequency_error_percent": 3.0},
 }
+MEDIAN_RUN_TARGETS = {"payload_after_swap_mm": 2.0, "pendulum_after_swap_deg": 5.0}  # both identifiers
+FILTER_BANK_WORST_RUN = {"payload_after_swap_mm": 2.5, "pendulum_after_swap_deg": 6.0}
+SWAP_THROW_MM = 15.0  # the payload in the AFTER_SWAP s after the swap, every run
+READAPTATION_ERROR_PERCENT = 3.0
 
 
 def target_lines(data: dict[str, Any]) -> list[str]:
-    """The report's first table: each target of TARGETS and the re-adaptations, against the worst run
-    of ESPRIT and the supervisor and of the filter bank, told of the let-go or finding it."""
+    """The report's first table: each decided target against ESPRIT and the supervisor and against
+    the filter bank as it ships (let-go detected), the told filter bank beside them."""
     fb = data["filter_bank"]
-    # the worst over the five pendulums and those between them (the detected let-go ran on the five only)
-    cases = {
+    columns = {
         "ESPRIT and the supervisor": [*data["frequencies"].values(), *data["between"].values()],
-        "filter bank, told of the let-go": [*fb["drop"].values(), *fb["between"].values()],
-        "filter bank, let-go detected": list(fb["detected"].values()),
+        "filter bank, let-go detected (as shipped)": [*fb["drop"].values(), *fb["between"].values()],
+        "filter bank, told of the let-go": [*fb["told"].values(), *fb["told_between"].values()],
     }
-    labels = {
-        "adaptation_delay": ("adaptation after the release", "s"),
-        "frequency_error_percent": ("identified frequency off by", "%"),
-        "pendulum_after_swap_deg": (f"pendulum from the swap + {AFTER_SWAP:g} s", "deg"),
-        "payload_after_swap_mm": (f"payload from the swap + {AFTER_SWAP:g} s", "mm"),
+    bounds = [ADAPTATION_TARGETS["ESPRIT and the supervisor"], *[ADAPTATION_TARGETS["filter bank"]] * 2]
+    units = {
+        "adaptation_delay": "s",
+        "frequency_error_percent": "%",
+        "payload_after_swap_mm": "mm",
+        "pendulum_after_swap_deg": "deg",
+        "payload_swap_throw_mm": "mm",
     }
 
-    def verdict(value: float, bound: float) -> str:
-        return "met" if value <= bound else "missed"
+    def judged(value: float, bound: float | None, unit: str) -> str:
+        shown = f"{value:.2f} {unit}"
+        return shown if bound is None else f"{shown}: {'met' if value <= bound else 'missed'}"
 
+    def row(label: str, name: str, stat: str, column_bounds: list[float | None]) -> str:
+        cells = [
+            judged(max(s[name][stat] for s in stats), bound, units[name])
+            for stats, bound in zip(columns.values(), column_bounds)
+        ]
+        return f"| {label} | " + " | ".join(cells) + " |"
+
+    after = f"from the swap + {AFTER_SWAP:g} s"
     lines = [
         "## Against the targets",
         "",
-        "The worst run of each, over every seed of the pendulums from 1.5 to 2.5 Hz in the tables below (the "
-        f"let-go detected: the five pendulums, {fb['seeds']} seeds), against issue 15's targets.",
+        f"Over {fb['seeds']} seeds of each of the {len(FREQUENCIES) + len(BETWEEN_HZ)} pendulums from 1.5 to 2.5 Hz "
+        "(the five of the tables below and the four between them). ESPRIT and the supervisor are the paper's "
+        "method, held to 1.5 times the paper's 1.8 s; the filter bank is our identifier beyond the paper, and "
+        "its targets hold as it ships, finding the let-go in the data; told of the let-go, it is shown beside. "
+        "The sensor noise (1 mm, 5 mrad, 2 mrad/s) is ours: the paper gives none.",
         "",
-        "| target | " + " | ".join(cases) + " |",
-        "|---|" + "---|" * len(cases),
+        "| target | " + " | ".join(columns) + " |",
+        "|---|" + "---|" * len(columns),
     ]
-    for name, bound in TARGETS.items():
-        label, unit = labels[name]
-        worst = [max(s[name]["worst"] for s in stats) for stats in cases.values()]
+    for name, label in (
+        ("adaptation_delay", "adaptation after the release, every run"),
+        ("frequency_error_percent", "identified frequency off by, every run"),
+    ):
         lines.append(
-            f"| {label}: at most {bound:g} {unit} | "
-            + " | ".join(f"{w:.2f} {unit}: {verdict(w, bound)}" for w in worst)
-            + " |"
+            row(
+                f"{label}: at most {' / '.join(f'{b[name]:g}' for b in bounds[:2])} {units[name]}",
+                name,
+                "worst",
+                [b[name] for b in bounds],
+            )
         )
-    dist = data["disturbance"]
-    second = sum(1 for s in data["frequencies"].values() if s["readaptations"]["worst"] > 0)
-    false = [
-        (
-            dist["false_adaptations"] + second,
-            f"{dist['false_adaptations']} in {dist['runs']} disturbance runs, a second adaptation at {second} of "
-            f"{len(data['frequencies'])} pendulums",
-        ),
-        (
-            fb["disturbance"]["adapted"],
-            f"{fb['disturbance']['adapted']} in {fb['disturbance']['runs']} disturbance runs",
-        ),
-        (
-            fb["detected_disturbance"]["false"]["worst"],
-            f"{'none' if fb['detected_disturbance']['false']['worst'] == 0 else 'some'} before the push, "
-            f"{fb['seeds']} disturbance runs",
-        ),
-    ]
+    for name, bound in MEDIAN_RUN_TARGETS.items():
+        word = "payload" if name.startswith("payload") else "pendulum"
+        lines.append(
+            row(f"{word} {after}, the median run: at most {bound:g} {units[name]}", name, "median", [bound] * 3)
+        )
+    for name, bound in FILTER_BANK_WORST_RUN.items():
+        word = "payload" if name.startswith("payload") else "pendulum"
+        lines.append(
+            row(
+                f"{word} {after}, the worst run: at most {bound:g} {units[name]} (the filter bank; ESPRIT's reported)",
+                name,
+                "worst",
+                [None, bound, bound],
+            )
+        )
     lines.append(
-        "| false adaptations: none | "
-        + " | ".join(f"{text}: {'met' if n == 0 else 'missed'}" for n, text in false)
-        + " |"
-    )
-
-    def again(s: dict) -> str:
-        delay, error = s["readaptation_delay"]["worst"], s["readapted_error_percent"]["worst"]
-        if not math.isfinite(delay):
-            return "not in every seed: missed"
-        return (
-            f"{delay:.2f} s after the let-go, {error:.1f} % off: {verdict(error, TARGETS['frequency_error_percent'])}"
+        row(
+            f"payload in the {AFTER_SWAP:g} s after the swap, every run: at most {SWAP_THROW_MM:g} mm",
+            "payload_swap_throw_mm",
+            "worst",
+            [SWAP_THROW_MM] * 3,
         )
-
-    relock = data["relock"]
+    )
+    lines += _readaptation_rows(data)
     lines += [
-        f"| identified again after re-locking, in every seed, within 3 % (worst delay, error) | "
-        f"{again(relock['told'])} | {again(relock['filter bank'])} | - |",
-        f"| identified again after a length change while held, the same | {again(data['readaptation'])} | "
-        f"{again(relock['filter bank, 1.6 Hz let go'])} | - |",
         "",
         "The noise floor under these targets: with the right design from the start and no swap, the largest "
         f"|payload| from the release + {2 + AFTER_SWAP:g} s is "
@@ -831,6 +852,45 @@ def target_lines(data: dict[str, Any]) -> list[str]:
         "",
     ]
     return lines
+
+
+def _readaptation_rows(data: dict[str, Any]) -> list[str]:
+    """The targets' rows of identification again (after a re-lock, after a length change while
+    held) and of false adaptations."""
+    fb, relock = data["filter_bank"], data["relock"]
+
+    def again(s: dict) -> str:
+        delay, error = s["readaptation_delay"]["worst"], s["readapted_error_percent"]["worst"]
+        if not math.isfinite(delay):
+            return "not in every seed: missed"
+        verdict = "met" if error <= READAPTATION_ERROR_PERCENT else "missed"
+        return f"{delay:.2f} s after the let-go, {error:.1f} % off: {verdict}"
+
+    dist = data["disturbance"]
+    second = sum(1 for s in data["frequencies"].values() if s["readaptations"]["worst"] > 0)
+    false = [
+        (
+            dist["false_adaptations"] + second,
+            f"{dist['false_adaptations']} in {dist['runs']} disturbance runs, a "
+            f"second adaptation at {second} of {len(data['frequencies'])} pendulums",
+        ),
+        (
+            fb["disturbance"]["false"]["worst"],
+            f"{'none' if fb['disturbance']['false']['worst'] == 0 else 'some'} before the push, {fb['seeds']} runs",
+        ),
+        (
+            fb["told_disturbance"]["adapted"],
+            f"{fb['told_disturbance']['adapted']} in {fb['told_disturbance']['runs']} disturbance runs",
+        ),
+    ]
+    return [
+        f"| identified again after re-locking, every seed, within {READAPTATION_ERROR_PERCENT:g} % (worst delay, "
+        f"error) | {again(relock['told'])} | {again(relock['filter bank'])} | {again(relock['filter bank, told'])} |",
+        f"| identified again after a length change while held, the same | {again(data['readaptation'])} | "
+        f"{again(relock[f'filter bank, {SECOND_HZ:g} Hz let go'])} | "
+        f"{again(relock[f'filter bank, told, {SECOND_HZ:g} Hz let go'])} |",
+        "| false adaptations: none | " + " | ".join(f"{t}: {'met' if n == 0 else 'missed'}" for n, t in false) + " |",
+    ]
 
 
 def pendulum_noise_deg(hz: float) -> float:
@@ -997,8 +1057,9 @@ def markdown(
         ],
         "",
         "The filter bank rows: the same catch on adaptive_drop_filter_bank.ssd, whose supervisor is told of the "
-        f"catch and of the let-go: the pendulum let go at {LET_GO:g} s as it was, or lengthened to {SECOND_HZ:g} Hz "
-        f"while held and let go at {SECOND_DROP:g} s (adaptive_length_change's scenario).",
+        "catch and, as it ships, finds the let-go in the data ('told': told of the let-go too): the pendulum let "
+        f"go at {LET_GO:g} s as it was, or lengthened to {SECOND_HZ:g} Hz while held and let go at {SECOND_DROP:g} s "
+        "(adaptive_length_change's scenario).",
         "",
         "The payload columns are the largest |payload position| while held and from the let-go to the end. The "
         "switch's decaying torque difference (controller.bump_time_constant) is an impulse on the free rigid body, "
@@ -1011,13 +1072,14 @@ def markdown(
         "## The filter bank in ESPRIT's place",
         "",
         "systems/paper_a/adaptive_drop_filter_bank.ssd: the same drop, with ESPRIT and the supervisor replaced by "
-        "the FilterBankSupervisor (flexfmu/control/filter_bank.py). It is told of the let-go (the release signal, "
-        "as the supervisor is told of a catch) and from that sample runs 65 Kalman filters, one per pendulum "
-        "from 1.2 to 2.8 Hz, on the measured outputs and the commanded hub torque, with every state unknown at "
-        "the start; 1.3 s later the least prediction error gives the swing's frequency, corrected for its "
-        "amplitude as above. Adaptation is therefore 1.3 s after the release by construction; the columns show "
-        f"what it identifies then ({fb['seeds']} seeds for the five pendulums and those between; {fb['few']} for "
-        "the off-model plants and the slew).",
+        "the FilterBankSupervisor (flexfmu/control/filter_bank.py). As it ships it finds the let-go in the data "
+        "(`supervisor.let_go = detected`): a CUSUM of a locked-arm Kalman filter's innovations alarms, and from "
+        "3 samples before the alarm it runs 65 Kalman filters, one per pendulum from 1.2 to 2.8 Hz, on the "
+        "measured outputs and the commanded hub torque, with every state unknown at the start; 1.3 s later the "
+        "least prediction error gives the swing's frequency, corrected for its amplitude as above. Told of the "
+        "let-go (`supervisor.let_go = told`, the release signal), it starts at the release itself, and adapts "
+        f"1.3 s after it by construction. {fb['seeds']} seeds for the five pendulums and those between; "
+        f"{fb['few']} for the off-model plants and the slew.",
         "",
         "| case | pendulum | adaptation | frequency error | pendulum within 5 deg, after the swap | "
         f"payload from swap + {AFTER_SWAP:g} s | largest pendulum angle from swap + {AFTER_SWAP:g} s |",
@@ -1027,6 +1089,8 @@ def markdown(
         [("drop", f, st) for f, st in fb["drop"].items()]
         + [("between", f, st) for f, st in fb["between"].items()]
         + [(name, f, st) for name, by_hz in fb["off_model"].items() for f, st in by_hz.items()]
+        + [("told: drop", f, st) for f, st in fb["told"].items()]
+        + [("told: between", f, st) for f, st in fb["told_between"].items()]
     )
     for case, f, st in rows:
         md.append(f"| {case} | {f:.3f} Hz | {after_swap(st)} | {cell(st['pendulum_after_swap_deg'], unit='deg')} |")
@@ -1079,31 +1143,17 @@ def markdown(
         f"pendulum within 5 deg {cell(sl['within_5_deg_after_swap'])} after the swap; payload "
         f"{cell(sl['payload_error_end_mm'], unit='mm')} from the command at the end.",
     ]
-    md += [
-        "",
-        f"Disturbance test on the same system ({fb['disturbance']['runs']} seeds; the pendulum let go hanging "
-        f"still at 4 s, an impulse at 7 s): adapted in {fb['disturbance']['adapted']}. At the let-go the locked "
-        "arm explains the samples as well as any free pendulum, and a push is no let-go it is told of.",
-        "",
-        "With the let-go found in the data (`supervisor.let_go = detected`: a CUSUM of a locked-arm Kalman "
-        "filter's innovations alarms, and the identification starts 3 samples before the alarm), "
-        f"{fb['seeds']} seeds:",
-        "",
-        "| pendulum | adaptation | frequency error | pendulum within 5 deg, after the swap | "
-        f"payload from swap + {AFTER_SWAP:g} s | largest pendulum angle from swap + {AFTER_SWAP:g} s |",
-        "|---|---|---|---|---|---|",
-    ]
-    for f, st in fb["detected"].items():
-        md.append(f"| {f:.2f} Hz | {after_swap(st)} | {cell(st['pendulum_after_swap_deg'], unit='deg')} |")
-    dd = fb["detected_disturbance"]
+    dd, td = fb["disturbance"], fb["told_disturbance"]
     esprit_push = data["disturbance"]["after_the_push"]
     md += [
         "",
-        f"Its disturbance test: {'no' if dd['false']['worst'] == 0 else 'a'} false adaptation before the push "
-        f"at {IMPULSE:g} s (on the locked pendulum at 1 s, or at the let-go hanging still at 4 s); adapted "
-        f"{cell(dd['delay'])} after the push on the free pendulum, {percent(dd['error_percent'])} off. ESPRIT's "
-        f"supervisor on the same test: {cell(esprit_push['delay'])} after the push, "
-        f"{percent(esprit_push['error_percent'])} off.",
+        f"Disturbance test on the same system ({fb['seeds']} seeds; the pendulum locked until it is let go "
+        f"hanging still at 4 s, an impulse on the pad at {IMPULSE:g} s): {'no' if dd['false']['worst'] == 0 else 'a'} "
+        f"false adaptation before the push; the push sets the free pendulum swinging, a let-go it finds: adapted "
+        f"{cell(dd['delay'])} after the push, {percent(dd['error_percent'])} off. ESPRIT's supervisor on the same "
+        f"test: {cell(esprit_push['delay'])} after the push, {percent(esprit_push['error_percent'])} off. Told of "
+        f"the let-go, it adapted in {td['adapted']} of {td['runs']}: at the let-go the locked arm explains the "
+        "samples as well as any free pendulum, and a push is no let-go it is told of.",
         "",
     ]
     slew = data["drop_and_slew"]

@@ -7,10 +7,12 @@ paper does not state: one count per pulse (1024), no quantization, a 50 ms hit, 
 difference spans, the paper's convergence test (Table 3). Each run has the three identifiers side by
 side on the same measurements; each cell beyond 2x of the paper is listed with the variants in which
 it is within 2x.
-In experiment type 3 the identifiers take their first sample at the hit (`identify_from`) and its
-times count from there, as the paper's do; the same runs with the identifiers started at t = 0
-(weighing the link at rest before the hit, our addition) are reported apart. The runs go through flexfmu.sweep, so every run's signals are kept under
-OUT/runs/ and a second report reuses the runs that completed. A convergence time is the time from which the estimate stays in the
+In experiment type 3 the identifiers take their first sample at the hit, as
+systems/paper_b/experiment3.ssd binds (`identify_from`), and its times count from there, as the
+paper's do; the same runs with `identify_from` set to 0 (weighing the link at rest before the hit,
+our addition) are a variant the report runs explicitly and reports apart. The runs go through
+flexfmu.sweep, so every run's signals are kept under OUT/runs/ and a second report reuses the runs
+that completed. A convergence time is the time from which the estimate stays in the
 band for the rest of the run ("reach and stay", as Table 2 defines it); the run lasts 5 s, so a
 band not reached for good by then reads "> 5 s", as in the paper.
 """
@@ -85,10 +87,11 @@ class ConvergenceTime:
 
     identifier: str
     band: float
+    start: float = 0.0  # the identifier's identify_from where the sweep does not set it (the system's)
 
     def __call__(self, result: Any, params: Mapping[str, Any]) -> float:
         """Counted from the identifier's first sample (the hit, in experiment type 3)."""
-        start = float(params.get(f"{self.identifier}.identify_from", 0.0))
+        start = float(params.get(f"{self.identifier}.identify_from", self.start))
         return (
             convergence_time(
                 result.time, result[f"{self.identifier}.mass_estimate"], float(params["arm.tip_mass"]), self.band
@@ -114,8 +117,14 @@ class FirstConvergence:
         return float(100 * abs(result["algebraic.mass_estimate"][first] - mass) / mass)
 
 
-METRICS: dict[str, Any] = {f"{i}:{int(100 * b)}": ConvergenceTime(i, b) for i in IDENTIFIERS for b in BANDS}
-METRICS.update({"reset:time": FirstConvergence("time"), "reset:error_percent": FirstConvergence("error_percent")})
+def metrics(experiment: int) -> dict[str, Any]:
+    """The sweeps' metrics; experiment type 3's identifiers start at the hit, as its system binds."""
+    start = HIT_TIME if experiment == 3 else 0.0
+    found: dict[str, Any] = {f"{i}:{int(100 * b)}": ConvergenceTime(i, b, start) for i in IDENTIFIERS for b in BANDS}
+    return {**found, "reset:time": FirstConvergence("time"), "reset:error_percent": FirstConvergence("error_percent")}
+
+
+AT_REST = {f"{i}.identify_from": [0.0] for i in IDENTIFIERS}  # type 3 weighed from t = 0, at rest before the hit
 OUTPUTS = tuple(f"{i}.mass_estimate" for i in IDENTIFIERS) + ("algebraic.convergence_count",)
 
 
@@ -124,8 +133,7 @@ def _plans(seeds: int, levels: tuple[str, ...], cutoff_seeds: int) -> list[tuple
     """The report's sweeps: (name, experiment, grid, seeds)."""
     plans = []
     for e in EXPERIMENTS:
-        # type 3: the identifiers start at the hit, and the run lasts the horizon after it
-        start = {f"{i}.identify_from": [HIT_TIME] for i in IDENTIFIERS} if e == 3 else {}
+        # type 3: the identifiers start at the hit (experiment3.ssd binds identify_from), the run lasts the horizon after it
         plans.append(
             (
                 f"experiment{e}",
@@ -134,7 +142,6 @@ def _plans(seeds: int, levels: tuple[str, ...], cutoff_seeds: int) -> list[tuple
                     "arm.tip_mass": MASSES,
                     "strain_gauge.noise_std": [NOISE_LEVELS[lv] for lv in levels],
                     "encoder.counts_per_pulse": [ENCODERS["4096"]],
-                    **start,
                 },
                 seeds,
             )
@@ -147,7 +154,6 @@ def _plans(seeds: int, levels: tuple[str, ...], cutoff_seeds: int) -> list[tuple
                     "arm.tip_mass": MASSES,
                     "strain_gauge.noise_std": [NOISE_LEVELS["default"]],
                     "encoder.counts_per_pulse": [ENCODERS["1024"]],
-                    **start,
                 },
                 seeds,
             )
@@ -160,7 +166,6 @@ def _plans(seeds: int, levels: tuple[str, ...], cutoff_seeds: int) -> list[tuple
                     "arm.tip_mass": MASSES,
                     "strain_gauge.noise_std": [NOISE_LEVELS["default"]],
                     "least_squares.difference_span": [1],
-                    **start,
                 },
                 seeds,
             )
@@ -179,7 +184,12 @@ def _plans(seeds: int, levels: tuple[str, ...], cutoff_seeds: int) -> list[tuple
                 )
             )
     plans.append(
-        ("experiment3_at_rest", 3, {"arm.tip_mass": MASSES, "strain_gauge.noise_std": [NOISE_LEVELS["default"]]}, seeds)
+        (
+            "experiment3_at_rest",
+            3,
+            {"arm.tip_mass": MASSES, "strain_gauge.noise_std": [NOISE_LEVELS["default"]], **AT_REST},
+            seeds,
+        )
     )
     plans.append(
         (
@@ -194,7 +204,6 @@ def _plans(seeds: int, levels: tuple[str, ...], cutoff_seeds: int) -> list[tuple
         )
     )
     for e in EXPERIMENTS:
-        start = {f"{i}.identify_from": [HIT_TIME] for i in IDENTIFIERS} if e == 3 else {}
         plans.append(
             (
                 f"experiment{e}_spans",
@@ -203,7 +212,6 @@ def _plans(seeds: int, levels: tuple[str, ...], cutoff_seeds: int) -> list[tuple
                     "arm.tip_mass": MASSES,
                     "strain_gauge.noise_std": [NOISE_LEVELS["default"]],
                     "least_squares.difference_span": list(SPANS),
-                    **start,
                 },
                 cutoff_seeds,
             )
@@ -216,7 +224,6 @@ def _plans(seeds: int, levels: tuple[str, ...], cutoff_seeds: int) -> list[tuple
                 "arm.tip_mass": MASSES,
                 "strain_gauge.noise_std": [NOISE_LEVELS["default"]],
                 "trajectory.hit_duration": [LONG_HIT],
-                **{f"{i}.identify_from": [HIT_TIME] for i in IDENTIFIERS},
             },
             seeds,
         )
@@ -254,13 +261,14 @@ def run_sweeps(
     results = []
     for name, e, grid, n in plans:
         print(f"  {name}: {math.prod(len(v) for v in grid.values()) * n} runs")
-        stop = horizon + (HIT_TIME if name.startswith("experiment3") and "algebraic.identify_from" in grid else 0.0)
+        from_hit = e == 3 and grid.get("algebraic.identify_from") != [0.0]
+        stop = horizon + (HIT_TIME if from_hit else 0.0)
         sw = sweep(
             SYSTEMS / f"experiment{e}.ssd",
             grid,
             n,
             out=out / "runs" / name,
-            metrics=METRICS,
+            metrics=metrics(e),
             stop_time=stop,
             outputs=OUTPUTS,
             workers=workers,
@@ -275,7 +283,7 @@ def run_sweeps(
                 "encoder": encoder(p),
                 "cutoff": p.get("filtered_least_squares.cutoff_frequency", 10.0),
                 "run": row["run"],
-                "from_hit": "algebraic.identify_from" in p,
+                "from_hit": from_hit,
                 "span": p.get("least_squares.difference_span", 20),
                 "hit": p.get("trajectory.hit_duration", 0.01),
                 "test": "paper" if p.get("algebraic.window") == PAPER_TEST["algebraic.window"] else "ours",
