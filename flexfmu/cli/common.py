@@ -7,6 +7,7 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from fractions import Fraction
+from pathlib import Path
 from typing import Any
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
@@ -109,9 +110,26 @@ def step_argument(p: argparse.ArgumentParser) -> None:
     )
 
 
+def system_file(text: str) -> str:
+    """An argparse type: a system file's path; one that does not exist here but names a system that
+    ships with flexfmu ('systems/paper_b/experiment1.ssd', 'paper_b/experiment1.ssd') is that one."""
+    from ..project import shipped_system
+
+    if Path(text).exists():
+        return text
+    shipped = shipped_system(text)
+    if shipped is None:
+        return text  # the load says there is no such file
+    print(f"flexfmu: {text}: the system that ships with flexfmu, {shipped}", file=sys.stderr)
+    return str(shipped)
+
+
+SYSTEM_HELP = "system description: an .ssd file or an .ssp archive (or a shipped one: systems/paper_b/experiment1.ssd)"
+
+
 def system_arguments(p: argparse.ArgumentParser) -> None:
     """The system to load and how: the arguments of validate and run."""
-    p.add_argument("system", help="system description: an .ssd file or an .ssp archive")
+    p.add_argument("system", type=system_file, help=SYSTEM_HELP)
     step_argument(p)
     p.add_argument("--stop-time", type=float, help="stop time (s), overriding the DefaultExperiment")
     p.add_argument(

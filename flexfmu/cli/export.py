@@ -5,12 +5,12 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .common import EXIT_OK, step_argument
+from .common import EXIT_OK, SYSTEM_HELP, step_argument, system_file
 
 
 def add(sub: argparse._SubParsersAction, common: argparse.ArgumentParser) -> None:
     p = sub.add_parser("export", parents=[common], help="export a system for other tools")
-    p.add_argument("system", help="system description (.ssd)")
+    p.add_argument("system", type=system_file, help=SYSTEM_HELP)
     step_argument(p)
     target = p.add_mutually_exclusive_group(required=True)
     target.add_argument("--ssp", type=Path, help="write an SSP 1.0 archive with its FMUs and parameter sets")

@@ -7,12 +7,12 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from .common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, positive
+from .common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, SYSTEM_HELP, positive, system_file
 
 
 def add(sub: argparse._SubParsersAction, common: argparse.ArgumentParser) -> None:
     p = sub.add_parser("sweep", parents=[common], help="run a system over a parameter grid and noise seeds, resumably")
-    p.add_argument("system", help="system description: an .ssd file or an .ssp archive")
+    p.add_argument("system", type=system_file, help=SYSTEM_HELP)
     p.add_argument(
         "--grid",
         action="append",

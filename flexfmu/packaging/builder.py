@@ -40,7 +40,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from .. import __version__
+from .. import __version__, project
 from ..fmi.dependencies import BUNDLE_FILE, HOST_FILE
 from . import bytecode, elf_patch, model_description, probe
 from . import portable as bundling
@@ -48,11 +48,11 @@ from . import portable as bundling
 if TYPE_CHECKING:
     from ..model import Model
 
-LIBRARY = Path(__file__).resolve().parent.parent
-PROJECT = LIBRARY.parent
-DEFAULT_FMUS = PROJECT / "fmus"
-DEFAULT_OUT = PROJECT / "build" / "fmus"
-PORTABLE_OUT = PROJECT / "build" / "portable_fmus"
+LIBRARY = project.LIBRARY
+PROJECT = project.ROOT  # a checkout, or the installed package's shipped/ (flexfmu/project.py)
+DEFAULT_FMUS = project.FMUS
+DEFAULT_OUT = project.BUILD / "fmus"
+PORTABLE_OUT = project.BUILD / "portable_fmus"
 SHIM = Path(__file__).resolve().parent / "shim.c"
 BUILD_FORMAT = 4  # bump when the pipeline changes what it writes
 RUNTIME_PARTS = (

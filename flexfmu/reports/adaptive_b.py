@@ -26,12 +26,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .. import project
 from ..plot import pyplot, save_figure
 
 if TYPE_CHECKING:
     from ..sweeps import Metric
 
-SYSTEMS = Path(__file__).resolve().parent.parent.parent / "systems" / "paper_b"
+SYSTEMS = project.SYSTEMS / "paper_b"
 CONTROLLERS = {
     "fixed": "",
     "algebraic": None,

@@ -12,11 +12,12 @@ from typing import Any
 
 import numpy as np
 
+from .. import project
 from ..control.roots import length_of
 from ..plot import pyplot, save_figure
 from .paper_a_lqg import OFF_MODEL_ARMS, SENSOR_NOISE
 
-SYSTEMS = Path(__file__).resolve().parent.parent.parent / "systems" / "paper_a"
+SYSTEMS = project.SYSTEMS / "paper_a"
 FREQUENCIES = (1.5, 1.75, 2.0, 2.25, 2.5)
 RELEASE = 2.2
 STOP = 15.0  # s: long enough for the swap's transient to settle (systems/paper_a/adaptive_drop.ssd)

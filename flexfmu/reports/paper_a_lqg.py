@@ -11,11 +11,12 @@ from typing import Any
 
 import numpy as np
 
+from .. import project
 from ..control.lqg import Weights, closed_loop, delay_range, design, open_loop_pendulum_hz, pendulum_root, step_metrics
 from ..control.roots import length_of as length
 from ..plot import pyplot, save_figure
 
-SYSTEMS = Path(__file__).resolve().parent.parent.parent / "systems" / "paper_a"
+SYSTEMS = project.SYSTEMS / "paper_a"
 LOCUS_HZ = tuple(round(2.5 - 0.05 * i, 2) for i in range(31))  # 2.5 .. 1.0 Hz, then beyond for the margin
 EXTRA_HZ = (0.9, 0.8, 0.7, 0.65, 0.6, 0.55, 0.5)
 FAST = Weights(payload_position=0.03)

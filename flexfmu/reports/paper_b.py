@@ -29,10 +29,11 @@ from typing import Any
 
 import numpy as np
 
+from .. import project
 from ..physics.gravity_link import SAMPLE_TIME, STIFFNESS
 from ..plot import pyplot, save_figure
 
-SYSTEMS = Path(__file__).resolve().parent.parent.parent / "systems" / "paper_b"
+SYSTEMS = project.SYSTEMS / "paper_b"
 MASSES = (1.150, 1.690, 2.930)
 EXPERIMENTS = (1, 2, 3)
 BANDS = (0.10, 0.05, 0.02)
