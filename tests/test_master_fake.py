@@ -113,3 +113,16 @@ def test_outputs_that_are_no_outputs_are_refused_before_anything_is_instantiated
     with pytest.raises(InputError, match="not outputs of the system: clock.nope"):
         execute(_system(models, {"clock": Fraction(1, 10)}, []), outputs=["clock.nope"], component_factory=factory)
     assert factory.made == {}
+
+
+def test_a_generic_sensor_output_takes_the_unit_of_what_it_measures():
+    """An output with no unit, of a component whose one input is fed unscaled from an output with a
+    unit, is recorded in that unit: a Sensor measuring a torque reads N.m on the plot's axis."""
+    models = {"arm": FakeModel(outputs={"torque": 0.0}, units={"torque": "N.m"}), "gauge": _gain(), "plain": _clock()}
+    connections = [(("arm", "torque"), ("gauge", "u"))]
+    result = execute(
+        _system(models, dict.fromkeys(models, Fraction(1, 10)), connections), component_factory=fakes(models)
+    )
+    assert result.units == {"arm.torque": "N.m", "gauge.y": "N.m", "plain.y": ""}
+    scaled = _system(models, dict.fromkeys(models, Fraction(1, 10)), [(("arm", "torque"), ("gauge", "u"), 2.0)])
+    assert execute(scaled, component_factory=fakes(models)).units["gauge.y"] == ""  # a scaled feed: no unit claimed

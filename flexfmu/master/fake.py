@@ -38,6 +38,7 @@ class FakeModel:
     feedthrough: Mapping[str, Sequence[str]] = field(default_factory=dict)
     output: Callable[[Values], None] | None = None
     fail_at: float | None = None
+    units: Mapping[str, str] = field(default_factory=dict)  # variable -> unit (none: no unit)
 
     def info(self, name: str) -> FmuInfo:
         """The interface an FMU of this model would declare (all Real)."""
@@ -51,7 +52,7 @@ class FakeModel:
                     causality,
                     "tunable" if causality == "parameter" else "continuous",
                     str(start),
-                    "",
+                    self.units.get(var, ""),
                     f"fake {causality}",
                 )
         deps: dict[str, tuple[str, ...] | None] = {out: tuple(self.feedthrough.get(out, ())) for out in self.outputs}

@@ -67,7 +67,7 @@ def execute(
             o.setup(names)
         failure, stopped, timings = _simulate(desc, components, names, all_observers, memory, progress)
         time, signals = memory.arrays() if memory is not None else (np.zeros(0), {})
-        units = {n: desc.components[n.split(".", 1)[0]].info.variables[n.split(".", 1)[1]].unit for n in names}
+        units = {n: unit_of(desc, n) for n in names}
         result = Result(desc.name, time, signals, units, failure, Path(csv) if csv else None, desc.warnings, timings)
         if stopped is not None:
             stopped.result = result
@@ -76,6 +76,23 @@ def execute(
             failure.result = result  # type: ignore[attr-defined]
             raise failure
         return result
+
+
+def unit_of(desc: SystemDescription, name: str) -> str:
+    """The unit of output `name` ('component.variable'): the one its FMU declares; for an output
+    that declares none, of a component whose one input is fed unscaled from an output with a unit
+    (a generic Sensor measuring a torque), that unit."""
+    component, variable = name.split(".", 1)
+    info = desc.components[component].info
+    declared = info.variables[variable].unit
+    if declared:
+        return declared
+    inputs = [v for v in info.variables.values() if v.causality == "input"]
+    feeds = [c for c in desc.connections if c.target[0] == component]
+    if len(inputs) != 1 or inputs[0].unit or len(feeds) != 1 or (feeds[0].factor, feeds[0].offset) != (1.0, 0.0):
+        return ""
+    source_component, source_variable = feeds[0].source
+    return desc.components[source_component].info.variables[source_variable].unit
 
 
 def _recorded(desc: SystemDescription, outputs: Sequence[str] | None) -> list[str]:
