@@ -70,11 +70,23 @@ class SignalMetric:
 
 
 def parse_metric(text: str) -> tuple[str, Metric]:
-    """'final:arm.tip_angle' -> ('final:arm.tip_angle', SignalMetric)."""
+    """'final:arm.tip_angle' -> ('final:arm.tip_angle', SignalMetric); InputError for anything else."""
+    from .master.errors import InputError, Problem
+
     kind, sep, signal = text.partition(":")
-    if not sep or not signal:
-        raise ValueError(f"metric {text!r}: write KIND:COMPONENT.VARIABLE, e.g. final:arm.tip_angle")
-    return text, SignalMetric(kind, signal)
+    try:
+        if not sep or not signal:
+            raise ValueError("not of the form KIND:COMPONENT.VARIABLE")
+        return text, SignalMetric(kind, signal)
+    except ValueError as e:
+        raise InputError(
+            Problem(
+                "command line",
+                f"--metric {text}",
+                str(e),
+                "write e.g. final:arm.tip_angle (final, max, min, mean or rms of a recorded signal)",
+            )
+        ) from None
 
 
 @dataclass(frozen=True)
@@ -352,6 +364,21 @@ def _worker_signals() -> None:
         os._exit(128 + signum)
 
     signal.signal(signal.SIGTERM, leave)
+    _leave_with_the_parent(signal.SIGTERM)
+
+
+def _leave_with_the_parent(signum: int) -> None:
+    """Linux: have the kernel send `signum` to this worker when the process that started it dies,
+    killed (SIGKILL) included, rather than let it finish its run and fail writing the result to a
+    parent that is gone (a BrokenPipeError traceback). Elsewhere nothing is done."""
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes
+
+    parent = os.getppid()
+    ctypes.CDLL(None, use_errno=True).prctl(1, signum)  # PR_SET_PDEATHSIG
+    if os.getppid() != parent:  # the parent died before the request was made
+        os.kill(os.getpid(), signum)
 
 
 def _outcomes(specs: list[RunSpec], workers: int, scheduler: str | None, recycle: int) -> Iterable[dict[str, Any]]:
@@ -368,9 +395,21 @@ def _outcomes(specs: list[RunSpec], workers: int, scheduler: str | None, recycle
         return
     import multiprocessing
 
-    pool = multiprocessing.get_context("spawn").Pool(
-        max(workers, 1), initializer=_worker_signals, maxtasksperchild=recycle or None
-    )
+    # multiprocessing's resource tracker (a process of its own, started with the pool's locks) warns
+    # of "leaked semaphores" when this process is killed with SIGKILL: it cleans them up, as it
+    # should; the warning says nothing a user can act on, so the tracker starts without it
+    quiet = "ignore::UserWarning:multiprocessing.resource_tracker"
+    before = os.environ.get("PYTHONWARNINGS")
+    os.environ["PYTHONWARNINGS"] = f"{before},{quiet}" if before else quiet
+    try:
+        pool = multiprocessing.get_context("spawn").Pool(
+            max(workers, 1), initializer=_worker_signals, maxtasksperchild=recycle or None
+        )
+    finally:
+        if before is None:
+            del os.environ["PYTHONWARNINGS"]
+        else:
+            os.environ["PYTHONWARNINGS"] = before
     finished = False
     try:
         outcomes, remaining = pool.imap_unordered(execute_run, specs), len(specs)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import inspect
+import os
 import re
 import subprocess
 import sys
@@ -10,9 +11,16 @@ from pathlib import Path
 
 import fmpy
 import pytest
+from hypothesis import HealthCheck, settings
 
 from flexfmu.gateway import device
 from flexfmu.packaging import builder
+
+# tests/test_fuzz.py's profiles: FLEXFMU_FUZZ=nightly for 2,000 examples a reader (benchmarks/fuzz.py)
+_FUZZ = {"deadline": None, "suppress_health_check": [HealthCheck.too_slow, HealthCheck.function_scoped_fixture]}
+settings.register_profile("ci", max_examples=30, **_FUZZ)
+settings.register_profile("nightly", max_examples=2000, **_FUZZ)
+settings.load_profile(os.environ.get("FLEXFMU_FUZZ", "ci"))
 
 TESTS = Path(__file__).parent
 PROJECT = TESTS.parent

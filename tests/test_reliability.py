@@ -9,6 +9,7 @@ import signal
 import subprocess
 import sys
 import time
+import zipfile
 from pathlib import Path
 
 import pytest
@@ -117,6 +118,32 @@ def test_an_interrupted_sweep_keeps_its_finished_runs_and_leaves_no_folders(tmp_
     assert all((out / "runs" / f"{r['run']}.npz").is_file() for r in ok)
     assert {r["status"] for r in index} <= {"ok", "pending"}
     wait_for(lambda: list(scratch.iterdir()) == [], timeout=10)  # workers' extraction folders too
+
+
+def test_a_sweep_killed_with_sigkill_leaves_no_traceback_and_resumes(tmp_path, project_fmus):
+    """The main process killed, not signalled: its workers leave with it (no BrokenPipeError from a
+    worker finishing its run for a parent that is gone), and the sweep run again reuses what
+    finished and completes."""
+    out, scratch = tmp_path / "sweep", tmp_path / "tmp"
+    scratch.mkdir()
+    args = ["sweep", str(EXPERIMENT1), "--grid", "arm.tip_mass=1.15,1.69,2.93", "--seeds", "4", "--stop-time", "3"]
+    proc = flexfmu(*args, "--workers", "2", "--out", str(out), tmp=scratch)
+
+    def finished() -> int:
+        if not (out / "index.csv").exists():
+            return 0
+        with open(out / "index.csv", newline="") as f:
+            return sum(r["status"] == "ok" for r in csv.DictReader(f))
+
+    wait_for(lambda: finished() >= 1, timeout=120)
+    proc.kill()
+    _, stderr = proc.communicate(timeout=120)  # the pipe closes once every worker has gone too
+    assert proc.returncode == -signal.SIGKILL and "Traceback" not in stderr and "leaked" not in stderr, stderr
+    wait_for(lambda: list(scratch.iterdir()) == [], timeout=10)  # the workers removed their folders
+    done = finished()
+    again = flexfmu(*args, "--workers", "2", "--out", str(out), tmp=scratch)
+    stdout, stderr = again.communicate(timeout=300)
+    assert again.returncode == 0 and f"12 runs ({done} already done" in stdout, stderr
 
 
 def test_a_finished_sweep_leaves_no_extraction_folders(tmp_path, project_fmus):
@@ -488,6 +515,28 @@ def test_info_of_an_fmu_whose_model_description_has_trailing_garbage_is_a_clear_
     code, _, err = _cli(tmp_path, "info", str(bad))
     assert code == 2 and "Traceback" not in err
     assert "BAD.fmu" in err and "is not an FMI 2.0 co-simulation FMU" in err
+
+
+def test_info_of_an_fmu_with_an_illegal_causality_and_variability_is_a_clear_error(tmp_path, capsys):
+    """A finding of tests/test_fuzz.py: fmpy raises a plain Exception for a parameter declared
+    continuous, which `flexfmu info` let through as a traceback."""
+    from flexfmu.cli import main
+
+    fmu = tmp_path / "Odd.fmu"
+    with zipfile.ZipFile(fmu, "w") as z:
+        z.writestr(
+            "modelDescription.xml",
+            '<fmiModelDescription fmiVersion="2.0" modelName="Odd" guid="{0}"><CoSimulation modelIdentifier="Odd"/>'
+            '<ModelVariables><ScalarVariable name="k" valueReference="0" causality="parameter" '
+            'variability="continuous"><Real start="1"/></ScalarVariable></ModelVariables>'
+            "<ModelStructure/></fmiModelDescription>",
+        )
+    assert main(["info", str(fmu)]) == 2
+    err = capsys.readouterr().err
+    assert (
+        f"{fmu}: file: is not an FMI 2.0 co-simulation FMU" in err
+        and 'illegal combination of causality="parameter"' in err
+    )
 
 
 def test_validate_of_an_fmu_says_a_system_is_expected(tmp_path, project_fmus):

@@ -144,8 +144,10 @@ def test_bad_grid_value_is_refused_before_anything_runs(tmp_path, project_fmus):
 
 def test_metric_specifications():
     assert parse_metric("rms:arm.tip_angle")[1] == SignalMetric("rms", "arm.tip_angle")
-    with pytest.raises(ValueError, match="KIND:COMPONENT.VARIABLE"):
+    with pytest.raises(InputError, match="--metric arm.tip_angle: not of the form KIND:COMPONENT.VARIABLE"):
         parse_metric("arm.tip_angle")
+    with pytest.raises(InputError, match="--metric median:x.y: metric kind 'median': use final, max, min, mean or rms"):
+        parse_metric("median:x.y")
     with pytest.raises(ValueError, match="use final, max, min, mean or rms"):
         SignalMetric("median", "x.y")
 

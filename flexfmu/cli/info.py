@@ -33,7 +33,9 @@ def command(args: argparse.Namespace) -> int:
         )
     try:
         info = FmuInfo.read(path)
-    except (zipfile.BadZipFile, KeyError, ValueError, OSError, XMLSyntaxError) as e:
+    except (zipfile.BadZipFile, KeyError, ValueError, OSError, XMLSyntaxError, Exception) as e:
+        # fmpy's reader raises a plain Exception for a model description it finds invalid (an illegal
+        # causality and variability, found by tests/test_fuzz.py)
         raise InputError(
             Problem(
                 str(path),

@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from .common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, SYSTEM_HELP, positive, system_file
+from .common import EXIT_FAILED, EXIT_OK, SYSTEM_HELP, positive, system_file
 
 
 def add(sub: argparse._SubParsersAction, common: argparse.ArgumentParser) -> None:
@@ -59,11 +58,7 @@ def command(args: argparse.Namespace) -> int:
     from ..master import outputs
     from ..sweeps import parse_metric, sweep
 
-    try:
-        metrics = dict(parse_metric(m) for m in args.metric)
-    except ValueError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+    metrics = dict(parse_metric(m) for m in args.metric)
     outputs.output_folder(args.out, "--out")
     result = sweep(
         args.system,
