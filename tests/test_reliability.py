@@ -69,6 +69,29 @@ def test_a_signal_stops_the_run_at_a_tick_with_every_row_and_a_marker(tmp_path, 
     assert list(scratch.iterdir()) == []  # the FMU extraction folder was removed
 
 
+def test_a_run_killed_outright_keeps_the_rows_of_all_but_its_last_half_second(tmp_path, project_fmus):
+    """SIGKILL (no handler runs): the CSV holds every whole row computed up to CsvObserver.WALL_FLUSH
+    (0.5 s) of wall time before the kill, and what follows the last newline, if anything, is a row
+    cut short that a reader tells apart. Paced at half real time, a simulated second spans 2 s."""
+    out, scratch = tmp_path / "rows.csv", tmp_path / "tmp"
+    scratch.mkdir()
+    proc = flexfmu("run", str(EXPERIMENT1), "--stop-time", "60", "--realtime", "0.5", "--output", str(out), tmp=scratch)
+    wait_for(lambda: len(lines(out)) > 1, timeout=120)  # the row of t = 0, written at once
+    first = time.monotonic()
+    time.sleep(4.0)
+    killed = time.monotonic()
+    proc.kill()
+    proc.communicate(timeout=60)
+    text = out.read_text()
+    *rows, tail = text.split("\n")
+    width = len(rows[0].split(","))
+    assert all(len(r.split(",")) == width for r in rows) and len(tail.split(",")) <= width
+    computed = 0.5 * (killed - first)  # s simulated by the kill, at the pace of half real time
+    # lost: the rows of at most WALL_FLUSH (0.25 s simulated here), with 0.35 s more for a pace that lags
+    # on a busy machine; flushing every simulated second alone would lose up to 1 s of them
+    assert float(rows[-1].split(",")[0]) >= computed - 0.6
+
+
 def test_a_second_signal_stops_at_once_and_still_leaves_whole_rows(tmp_path, project_fmus):
     out, scratch = tmp_path / "rows.csv", tmp_path / "tmp"
     scratch.mkdir()

@@ -6,6 +6,7 @@ import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
+from time import monotonic
 from typing import IO
 
 import numpy as np
@@ -80,16 +81,22 @@ class MemoryObserver(Observer):
 
 
 class CsvObserver(Observer):
-    """Writes `time,component.variable,...` rows as it goes, flushed every simulated second and at the end.
+    """Writes `time,component.variable,...` rows as it goes, flushed every simulated second, at
+    least every WALL_FLUSH s of wall time, and at the end.
 
     Booleans are written as 0 and 1. A failed run ends with a line starting '# FAILED', an interrupted
-    one with '# INTERRUPTED at t=... by SIGNAL'.
+    one with '# INTERRUPTED at t=... by SIGNAL'. A run killed outright (SIGKILL, a crash) leaves every
+    row computed up to WALL_FLUSH s before, and its file may end in a row cut short: a last line
+    without its newline is no row.
     """
+
+    WALL_FLUSH = 0.5  # s
 
     def __init__(self, path: Path):
         self.path = Path(path)
         self._file: IO[str] | None = None
         self._next_flush = -math.inf
+        self._next_wall_flush = -math.inf
 
     def setup(self, names: Sequence[str]) -> None:
         super().setup(names)
@@ -114,10 +121,11 @@ class CsvObserver(Observer):
         file: IO[str] = self._file  # type: ignore[assignment]  # open from setup to finish, when rows come
         try:
             file.write(repr(time) + "," + ",".join(repr(float(v)) for v in values) + "\n")
-            if time >= self._next_flush:
+            if time >= self._next_flush or monotonic() >= self._next_wall_flush:
                 file.flush()
                 self._whole = file.tell()
                 self._next_flush = math.floor(time) + 1.0
+                self._next_wall_flush = monotonic() + self.WALL_FLUSH
         except OSError as e:  # a disk that filled: keep the whole rows written so far
             why = e.strerror or str(e)
             self._cut(time, why)
