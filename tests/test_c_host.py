@@ -30,6 +30,7 @@ def run_in_c(
     env: dict[str, str] | None = None,
     cwd: Path | None = None,
     prefix: list[str] = (),
+    steps: int = STEPS,
 ) -> subprocess.CompletedProcess:
     """Run `fmu` in the C importer (under `prefix`, a command that runs another: see test_portable)."""
     md = read_model_description(str(fmu))
@@ -37,7 +38,7 @@ def run_in_c(
     outputs = [v for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
     args = []
     for name, value in settings.items():
-        if name.startswith("@"):  # importer options: @state=K, @thread=1
+        if name.startswith("@"):  # importer options: @state=K, @thread=1, @pair=1
             args.append(f"{name}={value}")
             continue
         v = variables[name]
@@ -55,7 +56,7 @@ def run_in_c(
                 md.coSimulation.modelIdentifier,
                 md.guid,
                 repr(step),
-                str(STEPS),
+                str(steps),
                 ",".join(str(v.valueReference) for v in outputs),
                 *args,
             ],
@@ -119,6 +120,22 @@ def test_fmu_runs_in_a_c_host_started_as_tools_start_it(c_importer, project_fmus
     rows = [[float(x) for x in line.split(",")] for line in done.stdout.split()]
     np.testing.assert_allclose(np.array(rows), np.array(reference(project_fmus[name], settings, step)), atol=1e-12)
     assert len(rows) == STEPS + 1
+
+
+@pytest.mark.parametrize("name", ["Sensor", "GravityArm"])
+def test_two_host_threads_step_two_instances_at_once_as_one_alone(c_importer, project_fmus, host_environments, name):
+    """Two instances of one FMU in one C host, each stepped 10,000 times on a thread of its own at
+    the same time (the shim gives each thread a Python thread state): each instance's rows are those
+    of the same FMU run alone, to the last digit."""
+    settings = {k: v for k, v in INTERESTING.get(name, {}).items() if isinstance(v, (float, str))}
+    env, cwd = host_environments["ordinary"]
+    step = STEP_SIZE.get(name, STEP)
+    alone = run_in_c(c_importer, project_fmus[name], settings, step, env, cwd, steps=10_000)
+    pair = run_in_c(c_importer, project_fmus[name], {**settings, "@pair": "1"}, step, env, cwd, steps=10_000)
+    assert alone.returncode == 0 and pair.returncode == 0, pair.stderr
+    blocks = pair.stdout.split("# instance 1\n")
+    assert blocks[0].removeprefix("# instance 0\n") == alone.stdout and blocks[1] == alone.stdout
+    assert len(alone.stdout.splitlines()) == 10_001
 
 
 def test_step_exception_is_logged_in_the_c_host_with_percent_intact(c_importer, test_fmus):

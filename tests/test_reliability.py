@@ -617,3 +617,72 @@ def test_a_damaged_sweep_index_names_the_file_and_the_fix(tmp_path, project_fmus
     )
     assert code == 2 and "Traceback" not in err and "error: run" not in err
     assert "index.csv" in err and "Fix: delete it (the sweep then runs its runs again)" in err
+
+
+def _rss_mib() -> float:
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def test_200_instances_of_one_fmu_one_after_another_keep_memory_bounded(project_fmus, tmp_path):
+    """A fresh instance each time, of one FMU loaded once (as a master restarting a component):
+    instantiate, step, free, 200 times in one process. What the first 20 leave in memory, the next
+    180 do not add to beyond a few MiB: a freed instance keeps nothing. (Unloading the library itself
+    is another matter: pythonfmu's binary keeps about 300 kB a load; the issue on FMI 3.0 says so.)"""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    fmu = project_fmus["Sensor"]
+    md = read_model_description(str(fmu))
+    folder = extract(str(fmu), str(tmp_path / "sensor"))
+    out = [v.valueReference for v in md.modelVariables if v.name == "measured_value"]
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=folder, modelIdentifier="Sensor", instanceName="sensor")
+    rss = []
+    try:
+        for _ in range(200):
+            slave.instantiate()
+            slave.setupExperiment(startTime=0.0)
+            slave.enterInitializationMode()
+            slave.exitInitializationMode()
+            for n in range(10):
+                slave.doStep(n * 0.01, 0.01)
+            assert len(slave.getReal(out)) == 1
+            slave.terminate()
+            slave.fmi2FreeInstance(slave.component)  # the instance, not the library (fmpy's freeInstance frees both)
+            rss.append(_rss_mib())
+    finally:
+        slave.freeLibrary()
+    assert rss[-1] - rss[19] < 8.0, f"RSS {rss[19]:.1f} MiB after 20 instances, {rss[-1]:.1f} MiB after 200"
+
+
+def test_four_sweeps_into_four_folders_at_once_all_complete(tmp_path, project_fmus):
+    """Four `flexfmu sweep` at once on a 2-core machine, two workers each: every one finishes its
+    runs, each index holds its own, and no run of one lands in another's folder."""
+    demo = PROJECT / "systems" / "demo" / "sensor_chain.ssd"
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    procs = [
+        flexfmu(
+            "sweep",
+            str(demo),
+            "--grid",
+            f"vision.delay=0.0{k},0.0{k + 4}",
+            "--seeds",
+            "2",
+            "--stop-time",
+            "1",
+            "--workers",
+            "2",
+            "--out",
+            str(tmp_path / f"sweep{k}"),
+            tmp=scratch,
+        )  # fmt: skip
+        for k in range(4)
+    ]
+    for k, proc in enumerate(procs):
+        stdout, stderr = proc.communicate(timeout=600)
+        assert proc.returncode == 0 and "4 runs (0 already done, 4 run, 0 failed)" in stdout, stderr
+        with open(tmp_path / f"sweep{k}" / "index.csv", newline="") as f:
+            index = list(csv.DictReader(f))
+        assert {r["vision.delay"] for r in index} == {f"0.0{k}", f"0.0{k + 4}"} and len(index) == 4
+        assert len(list((tmp_path / f"sweep{k}" / "runs").glob("*.npz"))) == 4

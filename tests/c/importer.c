@@ -4,6 +4,8 @@
    @state=K: after step K the state is taken (fmi2GetFMUstate), serialized into a byte array and the
    state freed; after the last step it is deserialized, set, and steps K+1.. are run and printed again.
    @thread=1 (anywhere among the settings) makes every FMI call from a second thread, not the main one.
+   @pair=1 runs two instances of the FMU at once, each on a thread of its own, and prints the first's
+   rows after a line "# instance 0", then the second's after "# instance 1".
    Prints "time,output..." after initialization and after every step; log messages go to stderr. */
 #include <dlfcn.h>
 #include <pthread.h>
@@ -22,7 +24,7 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
 
 #define LOAD(T, name) T name = (T)dlsym(lib, #name); if (!name) { fprintf(stderr, "missing %s\n", #name); return 3; }
 
-static int run(int argc, char **argv) {
+static int run(int argc, char **argv, FILE *out_file) {
     char path[4096];
     snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", argv[1], argv[2]);
     void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
@@ -50,14 +52,15 @@ static int run(int argc, char **argv) {
     if (!c) { fprintf(stderr, "instantiate failed\n"); return 4; }
     double h = atof(argv[4]); int n = atoi(argv[5]);
     fmi2ValueReference out[64]; int nout = 0;
-    for (char *tok = strtok(argv[6], ","); tok && nout < 64; tok = strtok(NULL, ",")) out[nout++] = (fmi2ValueReference)atoi(tok);
+    char *rest = NULL;
+    for (char *tok = strtok_r(argv[6], ",", &rest); tok && nout < 64; tok = strtok_r(NULL, ",", &rest)) out[nout++] = (fmi2ValueReference)atoi(tok);
     if (fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) > fmi2Warning) return 5;
     if (fmi2EnterInitializationMode(c) > fmi2Warning) return 5;
     int state_at = -1;
     for (int i = 7; i < argc; i++) {
         char *eq = strchr(argv[i], '='); if (!eq) return 2;
         if (strncmp(argv[i], "@state=", 7) == 0) { state_at = atoi(eq + 1); continue; }
-        if (strncmp(argv[i], "@thread=", 8) == 0) continue;
+        if (strncmp(argv[i], "@thread=", 8) == 0 || strncmp(argv[i], "@pair=", 6) == 0) continue;
         if (argv[i][0] == 's') {
             fmi2ValueReference vr = (fmi2ValueReference)atoi(argv[i] + 1);
             fmi2String text = eq + 1;
@@ -73,9 +76,9 @@ static int run(int argc, char **argv) {
     fmi2Byte *saved = NULL; size_t saved_size = 0;
     for (int k = 0; k <= n; k++) {
         if (fmi2GetReal(c, out, nout, y) > fmi2Warning) return 6;
-        printf("%.17g", k * h);
-        for (int j = 0; j < nout; j++) printf(",%.17g", y[j]);
-        printf("\n");
+        fprintf(out_file, "%.17g", k * h);
+        for (int j = 0; j < nout; j++) fprintf(out_file, ",%.17g", y[j]);
+        fprintf(out_file, "\n");
         if (k == state_at) {
             fmi2FMUstate s = NULL;
             if (fmi2GetFMUstate(c, &s) > fmi2Warning || fmi2SerializedFMUstateSize(c, s, &saved_size) > fmi2Warning) return 8;
@@ -92,29 +95,51 @@ static int run(int argc, char **argv) {
         for (int k = state_at; k < n; k++) {
             if (fmi2DoStep(c, k * h, h, fmi2True) > fmi2Warning) return 7;
             if (fmi2GetReal(c, out, nout, y) > fmi2Warning) return 6;
-            printf("%.17g", (k + 1) * h);
-            for (int j = 0; j < nout; j++) printf(",%.17g", y[j]);
-            printf("\n");
+            fprintf(out_file, "%.17g", (k + 1) * h);
+            for (int j = 0; j < nout; j++) fprintf(out_file, ",%.17g", y[j]);
+            fprintf(out_file, "\n");
         }
     }
     fmi2Terminate(c); fmi2FreeInstance(c);
     return 0;
 }
 
-typedef struct { int argc; char **argv; int status; } Job;
+typedef struct { int argc; char **argv; int status; FILE *out; } Job;
 
 static void *run_job(void *p) {
     Job *job = p;
-    job->status = run(job->argc, job->argv);
+    job->status = run(job->argc, job->argv, job->out);
     return NULL;
 }
 
+static int has(int argc, char **argv, const char *setting) {
+    for (int i = 7; i < argc; i++) if (strcmp(argv[i], setting) == 0) return 1;
+    return 0;
+}
+
 int main(int argc, char **argv) {
-    if (argc < 7) { fprintf(stderr, "usage\n"); return 2; }
-    int threaded = 0;
-    for (int i = 7; i < argc; i++) threaded |= strcmp(argv[i], "@thread=1") == 0;
-    if (!threaded) return run(argc, argv);
-    Job job = {argc, argv, 0};
+    if (argc < 7) { fprintf(stderr, "usage: importer FMU_DIR ID GUID STEP N VRS [SETTING...]\n"); return 2; }
+    if (has(argc, argv, "@pair=1")) {  /* two instances at once, one thread each */
+        char *copy[2][64];
+        Job jobs[2];
+        pthread_t threads[2];
+        for (int t = 0; t < 2; t++) {  /* run() tokenizes its VR list in place: each its own copy */
+            for (int i = 0; i < argc && i < 64; i++) copy[t][i] = strdup(argv[i]);
+            jobs[t] = (Job){argc, copy[t], 0, tmpfile()};
+            if (!jobs[t].out || pthread_create(&threads[t], NULL, run_job, &jobs[t]) != 0) return 10;
+        }
+        for (int t = 0; t < 2; t++) {
+            pthread_join(threads[t], NULL);
+            if (jobs[t].status) return jobs[t].status;
+            printf("# instance %d\n", t);
+            rewind(jobs[t].out);
+            int ch;
+            while ((ch = fgetc(jobs[t].out)) != EOF) putchar(ch);
+        }
+        return 0;
+    }
+    if (!has(argc, argv, "@thread=1")) return run(argc, argv, stdout);
+    Job job = {argc, argv, 0, stdout};
     pthread_t worker;
     if (pthread_create(&worker, NULL, run_job, &job) != 0) return 10;
     pthread_join(worker, NULL);
