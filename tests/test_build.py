@@ -251,3 +251,17 @@ for path in sys.argv[1:]:
         )
         values = dict(zip(order, map(float, out.stdout.split())))
         assert values == {ours: 1.0, other: 11.0}
+
+
+def test_a_build_folder_that_cannot_be_written_is_a_clear_error(tmp_path, capsys):
+    """A user who cannot write the build folder (here: a path through a file, since the tests run as
+    root): the build stops before anything is built, naming the folder and the fix, exit 2."""
+    from flexfmu.cli import main
+
+    blocker = tmp_path / "not_a_folder"
+    blocker.write_text("")
+    with pytest.raises(builder.BuildError, match="cannot write the build folder") as caught:
+        builder.build_fmus(["Sensor"], out_dir=blocker / "fmus")
+    assert str(blocker / "fmus") in str(caught.value) and "flexfmu build --out DIR" in str(caught.value)
+    assert main(["build", "Sensor", "--out", str(blocker / "fmus")]) == 2
+    assert "error: " in capsys.readouterr().err and not (blocker / "fmus").exists()
