@@ -6,6 +6,7 @@ package (flexfmu/shipped/, flexfmu/project.py) and build beside it."""
 from __future__ import annotations
 
 import json
+import math
 import os
 import subprocess
 import venv
@@ -47,8 +48,29 @@ def test_installed_flexfmu_builds_runs_a_shipped_system_and_writes_a_report(inst
     assert (empty / "e1.csv").read_text().startswith("time,") and (empty / "e1.png").read_bytes()[:4] == b"\x89PNG"
     arguments = ["--seeds", "1", "--levels", "default", "--horizon", "2.5", "--cutoff-seeds", "1", "--workers", "2"]
     _run([flexfmu, "report", "paper-b", "--out", "x", *arguments], empty, timeout=1800)
-    text = (empty / "x" / "report.md").read_text()
-    assert "## Table 2: algebraic identifier, noise default" in text and "## Targets" in text
-    data = json.loads((empty / "x" / "paper_b.json").read_text())
-    assert len(data["targets"]) == 9 and not data["errors"]
     assert sorted(p.name for p in empty.iterdir()) == ["e1.csv", "e1.png", "x"]  # nothing else written here
+    _paper_b_report_is_whole(empty / "x")
+
+
+def _paper_b_report_is_whole(out: Path) -> None:
+    """report paper-b's tables, figures and JSON (one seed at default noise, 2.5 s runs; the report's
+    one run in the tests, here, as an installed flexfmu writes it)."""
+    from flexfmu.reports import paper_b
+
+    text = (out / "report.md").read_text()
+    assert "## Table 2: algebraic identifier, noise default" in text
+    assert "| 1.690 kg, paper | 0.33 s | 0.61 s | 1.27 s |" in text  # the paper's numbers beside ours
+    assert "## Table 3" in text and "## Targets" in text
+    assert "## Agreement with the paper" in text and "not reproduced" in text
+    for fig in ("fig3_signals", "fig7_cutoff", "fig8_experiment1", "fig9_experiment2", "fig10_experiment3"):
+        assert (out / f"{fig}.png").read_bytes()[:4] == b"\x89PNG"
+    data = json.loads((out / "paper_b.json").read_text())
+    assert len(data["targets"]) == 9 and not data["errors"]
+    # per type: quadrature, 1024, span 1, five more spans; no quantization (types 1, 2); at rest; the paper's
+    # convergence test; the 50 ms hit; cut-offs
+    assert len(data["runs"]) == 3 * (3 + 3 + 3 + 5 * 3) + 2 * 3 + 3 + 3 + 3 + 6
+    assert "## The cells not reproduced, and the measured variants that reproduce them" in text
+    assert "| 1.150 kg | paper's, Δ 0.015, M 150 |" in text  # Table 3 with both tests
+    for row in data["unreproduced"]["least_squares"]:
+        ours = math.inf if row["ours"] == "inf" else row["ours"]
+        assert "not reproduced" in paper_b.within_factor_2(ours, row["paper"])

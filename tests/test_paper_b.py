@@ -11,7 +11,6 @@ from scipy.integrate import solve_ivp
 
 from flexfmu import run_system
 from flexfmu.models import AlgebraicMassIdentifier, GravityArm, LeastSquaresMassIdentifier, MotorServo, Trajectory
-from flexfmu.reports import paper_b
 from flexfmu.reports.paper_b import convergence_time
 
 SYSTEMS = Path(__file__).parent.parent / "systems" / "paper_b"
@@ -293,55 +292,3 @@ def test_identifiers_reject_bad_parameters():
     alg.window = 1
     with pytest.raises(ValueError, match="window"):
         alg.initialize(0.0)
-
-
-def test_report_writes_tables_figures_and_json(tmp_path):
-    import json
-
-    from flexfmu.cli import main
-
-    assert (
-        main(
-            [
-                "report",
-                "paper-b",
-                "--out",
-                str(tmp_path),
-                "--seeds",
-                "1",
-                "--levels",
-                "default",
-                "--horizon",
-                "2.5",
-                "--cutoff-seeds",
-                "1",
-                "--workers",
-                "2",
-            ]
-        )
-        == 0
-    )
-    text = (tmp_path / "report.md").read_text()
-    assert "## Table 2: algebraic identifier, noise default" in text
-    assert "| 1.690 kg, paper | 0.33 s | 0.61 s | 1.27 s |" in text  # the paper's numbers beside ours
-    assert "## Table 3" in text and "## Targets" in text
-    assert "## Agreement with the paper" in text and "not reproduced" in text
-    for fig in (
-        "fig3_signals.png",
-        "fig7_cutoff.png",
-        "fig8_experiment1.png",
-        "fig9_experiment2.png",
-        "fig10_experiment3.png",
-    ):
-        assert (tmp_path / fig).read_bytes()[:4] == b"\x89PNG"
-    data = json.loads((tmp_path / "paper_b.json").read_text())
-    assert len(data["targets"]) == 9 and not data["errors"]
-    # per type: quadrature, 1024, span 1, five more spans; no quantization (types 1, 2); at rest; the paper's
-    # convergence test; the 50 ms hit; cut-offs
-    assert len(data["runs"]) == 3 * (3 + 3 + 3 + 5 * 3) + 2 * 3 + 3 + 3 + 3 + 6
-    assert "## The cells not reproduced, and the measured variants that reproduce them" in text
-    assert "| 1.150 kg | paper's, Δ 0.015, M 150 |" in text  # Table 3 with both tests
-    for row in data["unreproduced"]["least_squares"]:
-        assert "not reproduced" in paper_b.within_factor_2(
-            math.inf if row["ours"] == "inf" else row["ours"], None if row["paper"] is None else row["paper"]
-        )
