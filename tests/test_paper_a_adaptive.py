@@ -214,15 +214,10 @@ def test_adaptive_report_over_frequencies_and_seeds(tmp_path, project_fmus):
     assert worst_run.split(" | ")[1].endswith("mm")  # ESPRIT's worst run reported, without a verdict
     false = next(line for line in targets.splitlines() if line.startswith("| false adaptations"))
     assert false.count(": met") == 3 and "0 in 1 disturbance runs" in false
-    for name, delay in (
-        ("filter bank", (1.3, 1.5)),
-        ("filter bank, 1.6 Hz let go", (1.3, 1.5)),
-        ("filter bank, told", (1.28, 1.32)),
-        ("filter bank, told, 1.6 Hz let go", (1.28, 1.32)),
-    ):
-        r = data["relock"][name]  # caught, and let go as it was or lengthened; found, or told of the let-go
+    for name in ("filter bank", "filter bank, 1.6 Hz let go", "filter bank, told", "filter bank, told, 1.6 Hz let go"):
+        r = data["relock"][name]  # caught, and let go as it was or lengthened: told of the catch, so of its end
         assert r["adaptations"]["median"] == 3 and r["false_while_held"]["worst"] == 0
-        assert delay[0] < r["readaptation_delay"]["worst"] <= delay[1]
+        assert r["readaptation_delay"]["worst"] == pytest.approx(1.3, abs=0.02)
         assert r["readapted_error_percent"]["worst"] < 3.0
     for fig in ("fig15_singular_values.png", "fig16_drop.png", "fig17_disturbance.png", "fig18_drop_and_slew.png"):
         assert (tmp_path / fig).read_bytes()[:4] == b"\x89PNG"

@@ -860,12 +860,14 @@ def _readaptation_rows(data: dict[str, Any]) -> list[str]:
     held) and of false adaptations."""
     fb, relock = data["filter_bank"], data["relock"]
 
-    def again(s: dict) -> str:
+    def again(s: dict, judged: bool = True) -> str:
+        """The worst delay and error of an identification again; judged against the filter bank's
+        target, or (ESPRIT's, for which none is decided) reported."""
         delay, error = s["readaptation_delay"]["worst"], s["readapted_error_percent"]["worst"]
         if not math.isfinite(delay):
-            return "not in every seed: missed"
-        verdict = "met" if error <= READAPTATION_ERROR_PERCENT else "missed"
-        return f"{delay:.2f} s after the let-go, {error:.1f} % off: {verdict}"
+            return "not in every seed" + (": missed" if judged else "")
+        shown = f"{delay:.2f} s after the let-go, {error:.1f} % off"
+        return f"{shown}: {'met' if error <= READAPTATION_ERROR_PERCENT else 'missed'}" if judged else shown
 
     dist = data["disturbance"]
     second = sum(1 for s in data["frequencies"].values() if s["readaptations"]["worst"] > 0)
@@ -885,9 +887,10 @@ def _readaptation_rows(data: dict[str, Any]) -> list[str]:
         ),
     ]
     return [
-        f"| identified again after re-locking, every seed, within {READAPTATION_ERROR_PERCENT:g} % (worst delay, "
-        f"error) | {again(relock['told'])} | {again(relock['filter bank'])} | {again(relock['filter bank, told'])} |",
-        f"| identified again after a length change while held, the same | {again(data['readaptation'])} | "
+        f"| identified again after re-locking, every seed, within {READAPTATION_ERROR_PERCENT:g} % (the filter bank; "
+        f"ESPRIT's reported; worst delay, error) | {again(relock['told'], False)} | {again(relock['filter bank'])} | "
+        f"{again(relock['filter bank, told'])} |",
+        f"| identified again after a length change while held, the same | {again(data['readaptation'], False)} | "
         f"{again(relock[f'filter bank, {SECOND_HZ:g} Hz let go'])} | "
         f"{again(relock[f'filter bank, told, {SECOND_HZ:g} Hz let go'])} |",
         "| false adaptations: none | " + " | ".join(f"{t}: {'met' if n == 0 else 'missed'}" for n, t in false) + " |",
@@ -1057,10 +1060,11 @@ def markdown(
             if name.startswith("filter bank")
         ],
         "",
-        "The filter bank rows: the same catch on adaptive_drop_filter_bank.ssd, whose supervisor is told of the "
-        "catch and, as it ships, finds the let-go in the data ('told': told of the let-go too): the pendulum let "
-        f"go at {LET_GO:g} s as it was, or lengthened to {SECOND_HZ:g} Hz while held and let go at {SECOND_DROP:g} s "
-        "(adaptive_length_change's scenario).",
+        "The filter bank rows: the same catch on adaptive_drop_filter_bank.ssd, as it ships (the first let-go "
+        "found in the data) and told of the let-go: the pendulum let go at "
+        f"{LET_GO:g} s as it was, or lengthened to {SECOND_HZ:g} Hz while held and let go at {SECOND_DROP:g} s "
+        "(adaptive_length_change's scenario). Either way its supervisor is told of the catch, and so of the "
+        "gripper's letting go again: it identifies from that sample, 1.3 s before it adapts.",
         "",
         "The payload columns are the largest |payload position| while held and from the let-go to the end. The "
         "switch's decaying torque difference (controller.bump_time_constant) is an impulse on the free rigid body, "
