@@ -764,6 +764,15 @@ SWAP_THROW_MM = 15.0  # the payload in the AFTER_SWAP s after the swap, every ru
 READAPTATION_ERROR_PERCENT = 3.0
 
 
+_UNITS = {
+    "adaptation_delay": "s",
+    "frequency_error_percent": "%",
+    "payload_after_swap_mm": "mm",
+    "pendulum_after_swap_deg": "deg",
+    "payload_swap_throw_mm": "mm",
+}
+
+
 def target_lines(data: dict[str, Any]) -> list[str]:
     """The report's first table: each decided target against ESPRIT and the supervisor and against
     the filter bank as it ships (let-go detected), the told filter bank beside them."""
@@ -773,28 +782,7 @@ def target_lines(data: dict[str, Any]) -> list[str]:
         "filter bank, let-go detected (as shipped)": [*fb["drop"].values(), *fb["between"].values()],
         "filter bank, told of the let-go": [*fb["told"].values(), *fb["told_between"].values()],
     }
-    bounds = [ADAPTATION_TARGETS["ESPRIT and the supervisor"], *[ADAPTATION_TARGETS["filter bank"]] * 2]
-    units = {
-        "adaptation_delay": "s",
-        "frequency_error_percent": "%",
-        "payload_after_swap_mm": "mm",
-        "pendulum_after_swap_deg": "deg",
-        "payload_swap_throw_mm": "mm",
-    }
-
-    def judged(value: float, bound: float | None, unit: str) -> str:
-        shown = f"{value:.2f} {unit}"
-        return shown if bound is None else f"{shown}: {'met' if value <= bound else 'missed'}"
-
-    def row(label: str, name: str, stat: str, column_bounds: list[float | None]) -> str:
-        cells = [
-            judged(max(s[name][stat] for s in stats), bound, units[name])
-            for stats, bound in zip(columns.values(), column_bounds)
-        ]
-        return f"| {label} | " + " | ".join(cells) + " |"
-
-    after = f"from the swap + {AFTER_SWAP:g} s"
-    lines = [
+    return [
         "## Against the targets",
         "",
         f"Over {fb['seeds']} seeds of each of the {len(FREQUENCIES) + len(BETWEEN_HZ)} pendulums from 1.5 to 2.5 Hz "
@@ -805,44 +793,8 @@ def target_lines(data: dict[str, Any]) -> list[str]:
         "",
         "| target | " + " | ".join(columns) + " |",
         "|---|" + "---|" * len(columns),
-    ]
-    for name, label in (
-        ("adaptation_delay", "adaptation after the release, every run"),
-        ("frequency_error_percent", "identified frequency off by, every run"),
-    ):
-        lines.append(
-            row(
-                f"{label}: at most {' / '.join(f'{b[name]:g}' for b in bounds[:2])} {units[name]}",
-                name,
-                "worst",
-                [b[name] for b in bounds],
-            )
-        )
-    for name, bound in MEDIAN_RUN_TARGETS.items():
-        word = "payload" if name.startswith("payload") else "pendulum"
-        lines.append(
-            row(f"{word} {after}, the median run: at most {bound:g} {units[name]}", name, "median", [bound] * 3)
-        )
-    for name, bound in FILTER_BANK_WORST_RUN.items():
-        word = "payload" if name.startswith("payload") else "pendulum"
-        lines.append(
-            row(
-                f"{word} {after}, the worst run: at most {bound:g} {units[name]} (the filter bank; ESPRIT's reported)",
-                name,
-                "worst",
-                [None, bound, bound],
-            )
-        )
-    lines.append(
-        row(
-            f"payload in the {AFTER_SWAP:g} s after the swap, every run: at most {SWAP_THROW_MM:g} mm",
-            "payload_swap_throw_mm",
-            "worst",
-            [SWAP_THROW_MM] * 3,
-        )
-    )
-    lines += _readaptation_rows(data)
-    lines += [
+        *_measured_rows(columns),
+        *_readaptation_rows(data),
         "",
         "The noise floor under these targets: with the right design from the start and no swap, the largest "
         f"|payload| from the release + {2 + AFTER_SWAP:g} s is "
@@ -852,7 +804,39 @@ def target_lines(data: dict[str, Any]) -> list[str]:
         "`report paper-a-lqg` has the trade-off).",
         "",
     ]
-    return lines
+
+
+def _measured_rows(columns: dict[str, list[dict[str, Any]]]) -> list[str]:
+    """The targets' rows of the drops' metrics: each column's worst (or median) run, judged or
+    (no bound: None) reported."""
+
+    def row(label: str, name: str, stat: str, bounds: list[float | None]) -> str:
+        cells = []
+        for stats, bound in zip(columns.values(), bounds):
+            value = max(s[name][stat] for s in stats)
+            shown = f"{value:.2f} {_UNITS[name]}"
+            cells.append(shown if bound is None else f"{shown}: {'met' if value <= bound else 'missed'}")
+        return f"| {label} | " + " | ".join(cells) + " |"
+
+    own = [ADAPTATION_TARGETS["ESPRIT and the supervisor"], *[ADAPTATION_TARGETS["filter bank"]] * 2]
+    after = f"from the swap + {AFTER_SWAP:g} s"
+    rows = [
+        row(f"{label}: at most {' / '.join(f'{b[name]:g}' for b in own[:2])} {_UNITS[name]}", name, "worst",
+            [b[name] for b in own])
+        for name, label in (("adaptation_delay", "adaptation after the release, every run"),
+                            ("frequency_error_percent", "identified frequency off by, every run"))
+    ]  # fmt: skip
+    for name, bound in MEDIAN_RUN_TARGETS.items():
+        word = "payload" if name.startswith("payload") else "pendulum"
+        rows.append(
+            row(f"{word} {after}, the median run: at most {bound:g} {_UNITS[name]}", name, "median", [bound] * 3)
+        )
+    for name, bound in FILTER_BANK_WORST_RUN.items():
+        word = "payload" if name.startswith("payload") else "pendulum"
+        label = f"{word} {after}, the worst run: at most {bound:g} {_UNITS[name]} (the filter bank; ESPRIT's reported)"
+        rows.append(row(label, name, "worst", [None, bound, bound]))
+    label = f"payload in the {AFTER_SWAP:g} s after the swap, every run: at most {SWAP_THROW_MM:g} mm"
+    return [*rows, row(label, "payload_swap_throw_mm", "worst", [SWAP_THROW_MM] * 3)]
 
 
 def _readaptation_rows(data: dict[str, Any]) -> list[str]:
