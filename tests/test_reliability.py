@@ -562,6 +562,39 @@ def test_info_of_an_fmu_with_an_illegal_causality_and_variability_is_a_clear_err
     )
 
 
+def test_a_system_file_with_bytes_not_of_its_encoding_is_a_clear_error(tmp_path, capsys):
+    """A finding of tests/test_fuzz.py: one byte 0x80 in an .ssd made lxml raise OSError, which
+    `flexfmu validate` let through as a traceback."""
+    from flexfmu.cli import main
+
+    text = (PROJECT / "systems" / "demo" / "sensor_chain.ssd").read_bytes()
+    bad = tmp_path / "bad.ssd"
+    bad.write_bytes(text.replace(b"Demo system", b"Demo \x80system", 1))
+    assert main(["validate", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert f"{bad}: file: cannot be read as XML" in err and "Fix: save it as UTF-8" in err
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ('<ssv:Parameter name="table">', '<ssv:Parameter nam="table">'),  # an inline parameter without its name
+        ('<fx:Stepping stepSize="1/60"/>', '<fx:Stepping stepSize="1/60"> x</fx:Stepping>'),  # text in an annotation
+    ],
+)
+def test_a_nameless_parameter_or_text_in_an_annotation_is_a_clear_error(tmp_path, capsys, change, message):
+    """Findings of tests/test_fuzz.py (nightly): both were a TypeError or IndexError traceback."""
+    from flexfmu.cli import main
+
+    text = (PROJECT / "systems" / "demo" / "sensor_chain.ssd").read_text()
+    old, new = change, message
+    assert old in text
+    bad = tmp_path / "bad.ssd"
+    bad.write_text(text.replace(old, new, 1).replace('source="../../', f'source="{PROJECT}/'))
+    assert main(["validate", str(bad)]) == 2
+    assert f"{bad}: " in capsys.readouterr().err
+
+
 def test_validate_of_an_fmu_says_a_system_is_expected(tmp_path, project_fmus):
     code, _, err = _cli(tmp_path, "validate", str(project_fmus["Sensor"]))
     assert code == 2 and "Traceback" not in err

@@ -158,6 +158,9 @@ def _open(path: Path, c: ProblemCollector) -> tuple[Path, etree._ElementTree]:
     except etree.XMLSyntaxError as e:
         c.add(f"line {e.lineno}", f"malformed XML: {e.msg}", "correct the XML syntax at that line")
         c.raise_if_any()
+    except OSError as e:  # lxml's error for bytes not of the file's encoding (found by tests/test_fuzz.py)
+        c.add("file", f"cannot be read as XML: {e}", "save it as UTF-8 (or in the encoding its XML declaration names)")
+        c.raise_if_any()
     return path, tree
 
 
@@ -248,7 +251,7 @@ def _annotation_error(message: str, name: str, attributes: dict[str, list[str]])
     element = text.split("'")[1].removeprefix("fx:") if text.startswith("Element '") else name
     allowed = attributes.get(element, [])
     fix = f"<fx:{element}> takes {', '.join(allowed)}" if allowed else "see flexfmu_annotations.xsd"
-    bad = text.split("attribute '")[1].split("'")[0] if "is not allowed" in text else None
+    bad = text.split("attribute '")[1].split("'")[0] if "is not allowed" in text and "attribute '" in text else None
     close = difflib.get_close_matches(bad, allowed, 1, 0.6) if bad else []
     if close:
         fix = f"write {close[0]}= (attribute names are case-sensitive); {fix}"
@@ -376,6 +379,9 @@ def _bindings(el: etree._Element, base: Path, c: ProblemCollector, what: str) ->
         for pset in b.findall("ssd:ParameterValues/ssv:ParameterSet", NS):
             entries += [(n, v, where(p, f"Parameter {n!r} of {what}")) for n, v, p in _parameter_set(pset)]
         for name, value, at in entries:
+            if not name:  # found by tests/test_fuzz.py: an inline Parameter without its name
+                c.add(at, "the parameter has no name", "give every ssv:Parameter a name= attribute")
+                continue
             if prefix and not name.startswith(prefix):
                 c.add(at, f"name does not start with the binding's prefix {prefix!r}", "use the prefix or drop it")
                 continue
