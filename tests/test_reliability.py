@@ -40,6 +40,14 @@ def wait_for(condition, timeout: float = 60.0) -> None:
         time.sleep(0.05)
 
 
+def finished_runs(out: Path) -> int:
+    """The runs a sweep into `out` has finished so far, by its index (0 before it has one)."""
+    if not (out / "index.csv").exists():
+        return 0
+    with open(out / "index.csv", newline="") as f:
+        return sum(r["status"] == "ok" for r in csv.DictReader(f))
+
+
 def lines(path: Path) -> list[str]:
     return path.read_text().splitlines() if path.exists() else []
 
@@ -125,11 +133,7 @@ def test_an_interrupted_sweep_keeps_its_finished_runs_and_leaves_no_folders(tmp_
         tmp=scratch,
     )
 
-    def finished() -> int:
-        with open(out / "index.csv", newline="") as f:
-            return sum(r["status"] == "ok" for r in csv.DictReader(f)) if (out / "index.csv").exists() else 0
-
-    wait_for(lambda: (out / "index.csv").exists() and finished() >= 1, timeout=120)
+    wait_for(lambda: finished_runs(out) >= 1, timeout=120)
     proc.send_signal(signal.SIGINT)
     _, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130 and "Traceback" not in stderr, stderr
@@ -152,18 +156,12 @@ def test_a_sweep_killed_with_sigkill_leaves_no_traceback_and_resumes(tmp_path, p
     args = ["sweep", str(EXPERIMENT1), "--grid", "arm.tip_mass=1.15,1.69,2.93", "--seeds", "4", "--stop-time", "3"]
     proc = flexfmu(*args, "--workers", "2", "--out", str(out), tmp=scratch)
 
-    def finished() -> int:
-        if not (out / "index.csv").exists():
-            return 0
-        with open(out / "index.csv", newline="") as f:
-            return sum(r["status"] == "ok" for r in csv.DictReader(f))
-
-    wait_for(lambda: finished() >= 1, timeout=120)
+    wait_for(lambda: finished_runs(out) >= 1, timeout=120)
     proc.kill()
     _, stderr = proc.communicate(timeout=120)  # the pipe closes once every worker has gone too
     assert proc.returncode == -signal.SIGKILL and "Traceback" not in stderr and "leaked" not in stderr, stderr
     wait_for(lambda: list(scratch.iterdir()) == [], timeout=10)  # the workers removed their folders
-    done = finished()
+    done = finished_runs(out)
     again = flexfmu(*args, "--workers", "2", "--out", str(out), tmp=scratch)
     stdout, stderr = again.communicate(timeout=300)
     assert again.returncode == 0 and f"12 runs ({done} already done" in stdout, stderr
