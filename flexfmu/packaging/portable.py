@@ -32,6 +32,7 @@ import subprocess
 import sys
 import tempfile
 import zipfile
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -92,8 +93,25 @@ def _stdlib_dir() -> Path:
     return (Path(sys.base_prefix) / "lib" / f"python{VERSION}").resolve()
 
 
+# Fifteen FMUs bundle much the same numpy and scipy: what one build compiled or stripped, the next
+# takes from here while the file is unchanged (same path, size and modification time).
+_MADE: dict[tuple[str, str, int, int], bytes] = {}
+
+
+def _once(kind: str, source: Path, make: Callable[[], bytes]) -> bytes:
+    stat = source.stat()
+    key = (kind, str(source), stat.st_size, stat.st_mtime_ns)
+    if key not in _MADE:
+        _MADE[key] = make()
+    return _MADE[key]
+
+
 def _pyc(source: Path, name: str) -> bytes:
     """The unchecked-hash .pyc of a bundled module, compiled as `name` (no build path in it)."""
+    return _once(f"pyc:{name}", source, lambda: _compile_bundled(source, name))
+
+
+def _compile_bundled(source: Path, name: str) -> bytes:
     data = source.read_bytes()
     if source.name.startswith("_sysconfigdata"):  # the build's configuration: its paths are no use here
         text = data.decode()
@@ -149,7 +167,7 @@ def _is_system(soname: str) -> bool:
 
 def _native(data: bytes, path: Path, where: str, bundle: Bundle, libdir: str) -> None:
     """Add an extension module or library with RUNPATH $ORIGIN and the non-system libraries it needs."""
-    bundle.add(f"{libdir}/{path.name}", elf_patch.set_runpath(_strip(data)))
+    bundle.add(f"{libdir}/{path.name}", _once("native", path, lambda: elf_patch.set_runpath(_strip(data))))
     for soname, resolved in _needed(path):
         if _is_system(soname) or soname.startswith("libpython"):
             continue
@@ -161,7 +179,7 @@ def _native(data: bytes, path: Path, where: str, bundle: Bundle, libdir: str) ->
                 raise PortableError(
                     f"{where} needs {soname} but has no RUNPATH through which a bundled copy could be found"
                 )
-            bundle.add(name, elf_patch.set_runpath(_strip(resolved.read_bytes())))
+            bundle.add(name, _once("native", resolved, lambda: elf_patch.set_runpath(_strip(resolved.read_bytes()))))
 
 
 def collect(modules: dict[str, str | None], runtime_dir: Path) -> Bundle:
