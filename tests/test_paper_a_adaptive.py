@@ -164,9 +164,11 @@ def test_adaptive_report_over_frequencies_and_seeds(tmp_path, project_fmus):
 
     from flexfmu.cli import main
 
-    assert main(["report", "paper-a-adaptive", "--out", str(tmp_path), "--seeds", "1", "--workers", "2"]) == 0
+    # two of the five pendulums (the one between them, the off-model plants at 1.5 Hz), one seed each
+    argv = ["report", "paper-a-adaptive", "--out", str(tmp_path), "--seeds", "1", "--workers", "2"]
+    assert main([*argv, "--frequencies", "1.75,1.5"]) == 0
     data = json.loads((tmp_path / "paper_a_adaptive.json").read_text())
-    assert set(data["frequencies"]) == {"1.5", "1.75", "2.0", "2.25", "2.5"}
+    assert set(data["frequencies"]) == {"1.5", "1.75"} and data["pendulums"]["off_model"] == [1.5]
     assert data["disturbance"]["runs"] == 1 and data["disturbance"]["false_adaptations"] == 0
     assert 0 < data["disturbance"]["after_the_push"]["delay"]["worst"] < 6.0  # ESPRIT after the push at 7 s
     assert all(s["adapted"]["median"] == 1.0 for s in data["frequencies"].values())
@@ -180,7 +182,7 @@ def test_adaptive_report_over_frequencies_and_seeds(tmp_path, project_fmus):
     text = (tmp_path / "report.md").read_text()
     assert "## Fig. 18: drop and slew" in text and "from swap + 3 s" in text
     assert "## A plant off the design model" in text and "Between those pendulums" in text
-    assert set(data["between"]) == {"1.625", "1.875", "2.125", "2.375"}
+    assert set(data["between"]) == {"1.625"} and "the 3 pendulums from 1.5 to 1.75 Hz" in text
     assert all(s["adapted"]["median"] == 1.0 for by_hz in data["off_model"].values() for s in by_hz.values())
     told, untold = data["relock"]["told"], data["relock"]["not told"]
     assert told["adaptations"]["median"] == 3 and told["rigid_after_catch"]["worst"] < 0.05
@@ -478,3 +480,26 @@ def test_a_caught_pendulum_brings_back_the_rigid_design_in_a_system(project_fmus
     assert 12.0 < changes[2] < 15.0  # identified again after the let-go
     hz = math.sqrt(9.81 / r["supervisor.pendulum_length_estimate"][-1]) / (2 * math.pi)
     assert hz == pytest.approx(2.0, rel=0.05)
+
+
+def test_a_report_over_some_pendulums_takes_those_between_and_the_off_model_ones_among_them():
+    from flexfmu.reports.paper_a_adaptive import Pendulums
+
+    p = Pendulums.chosen([2.5, 1.5, 2.0])
+    assert p.frequencies == (1.5, 2.0, 2.5) and p.between == (1.625, 1.875, 2.125, 2.375)
+    assert p.off_model == (1.5, 2.0, 2.5) and p.example == 2.0
+    one = Pendulums.chosen([1.75])  # no pendulum between, the off-model plants at the one chosen
+    assert one.between == () and one.off_model == (1.75,) and one.example == 1.75
+    assert one.all_of_them() == "the one pendulum of the tables below"
+    with pytest.raises(ValueError, match="pendulum frequencies 2.1: give some of 1.5, 1.75, 2, 2.25, 2.5 Hz"):
+        Pendulums.chosen([2.0, 2.1])
+
+
+@pytest.mark.parametrize("given", ["2.1", "two"])
+def test_report_refuses_a_pendulum_it_has_no_design_for(tmp_path, capsys, given):
+    from flexfmu.cli import main
+
+    assert main(["report", "paper-a-adaptive", "--out", str(tmp_path / "r"), "--frequencies", given]) == 2
+    err = capsys.readouterr().err
+    assert f"error: --frequencies {given}:" in err and "Traceback" not in err
+    assert not (tmp_path / "r" / "report.md").exists()

@@ -16,6 +16,10 @@ def add(sub: argparse._SubParsersAction, common: argparse.ArgumentParser) -> Non
     p.add_argument("--out", type=Path, required=True, help="directory for report.md, figures and JSON")
     p.add_argument("--seeds", type=positive, help="noise seeds per case (default 20; paper-a-adaptive 10)")
     p.add_argument("--workers", type=positive, help="worker processes (default: one per core)")
+    p.add_argument(
+        "--frequencies",
+        help="paper-a-adaptive: pendulum frequencies (Hz), comma separated, some of 1.5,1.75,2,2.25,2.5 (default all)",
+    )
     p.add_argument("--levels", help="paper-b: noise levels, comma separated (default: low,default,high)")
     p.add_argument("--horizon", type=float, default=5.0, help="paper-b: simulated seconds per run (default 5)")
     p.add_argument("--cutoff-seeds", type=int, default=5, help="paper-b: seeds per cut-off of the Fig. 7 sweep")
@@ -53,10 +57,17 @@ def _paper_b(args: argparse.Namespace) -> Path | None:
     )
 
 
-def _paper_a_adaptive(args: argparse.Namespace) -> Path:
-    from ..reports.paper_a_adaptive import report
+def _paper_a_adaptive(args: argparse.Namespace) -> Path | None:
+    from ..reports.paper_a_adaptive import Pendulums, report
 
-    return report(args.out, seeds=args.seeds or 10, workers=args.workers)
+    pendulums = None
+    if args.frequencies:
+        try:
+            pendulums = Pendulums.chosen([float(f) for f in args.frequencies.split(",")])
+        except ValueError as e:
+            print(f"error: --frequencies {args.frequencies}: {e}", file=sys.stderr)
+            return None
+    return report(args.out, seeds=args.seeds or 10, workers=args.workers, pendulums=pendulums)
 
 
 def _adaptive_b(args: argparse.Namespace) -> Path:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -26,6 +26,49 @@ AFTER_SWAP = 3.0  # s: paper A, Fig. 16, "three seconds later [after the swap] .
 OFF_MODEL = {name: {f"arm.{prop}_factor": f for prop, f in arm.items()} for name, arm in OFF_MODEL_ARMS.items()}
 OFF_MODEL_HZ = (1.5, 2.0, 2.5)
 BETWEEN_HZ = (1.625, 1.875, 2.125, 2.375)  # pendulums between FREQUENCIES (and between the bank's designs)
+EXAMPLE_HZ = 2.0  # the drop Figs 15 and 16 show
+
+
+@dataclass(frozen=True)
+class Pendulums:
+    """The pendulum frequencies (Hz) the report runs: the tables' (`frequencies`), those between them
+    (`between`), those of the plants off the design model (`off_model`), and the drop the figures show."""
+
+    frequencies: tuple[float, ...] = FREQUENCIES
+    between: tuple[float, ...] = BETWEEN_HZ
+    off_model: tuple[float, ...] = OFF_MODEL_HZ
+    example: float = EXAMPLE_HZ
+
+    @classmethod
+    def chosen(cls, frequencies: Sequence[float]) -> Pendulums:
+        """Some of FREQUENCIES, with the BETWEEN_HZ inside their span and the OFF_MODEL_HZ among them
+        (else the chosen one nearest EXAMPLE_HZ); ValueError names what is not one of FREQUENCIES."""
+        unknown = [f for f in frequencies if f not in FREQUENCIES]
+        if unknown or not frequencies:
+            raise ValueError(
+                f"pendulum frequencies {', '.join(f'{f:g}' for f in unknown) or '(none)'}: "
+                f"give some of {', '.join(f'{f:g}' for f in FREQUENCIES)} Hz"
+            )
+        picked = tuple(sorted(set(frequencies)))
+        nearest = min(picked, key=lambda f: abs(f - EXAMPLE_HZ))
+        return cls(
+            picked,
+            tuple(f for f in BETWEEN_HZ if picked[0] < f < picked[-1]),
+            tuple(f for f in OFF_MODEL_HZ if f in picked) or (nearest,),
+            nearest,
+        )
+
+    def all_of_them(self) -> str:
+        """The pendulums the targets are measured over, in words."""
+        if len(self.frequencies) == 1:
+            return "the one pendulum of the tables below"
+        return (
+            f"the {len(self.frequencies) + len(self.between)} pendulums from {self.frequencies[0]:g} to "
+            f"{self.frequencies[-1]:g} Hz (the {len(self.frequencies)} of the tables below and the "
+            f"{len(self.between)} between them)"
+        )
+
+
 # systems/paper_a/adaptive_length_change.ssd: 2.0 Hz dropped at 2.2 s, caught at 9 s, 1.6 Hz dropped at 10 s
 CATCH, SECOND_DROP, SECOND_HZ = 9.0, 10.0, 1.6
 
@@ -320,9 +363,9 @@ NOISE_FREE = {f"{sensor}.noise_std": 0.0 for sensor in SENSORS}  # the parameter
 
 
 def reference_runs(
-    out: Path, seeds: int, workers: int | None, noise: bool = True
+    out: Path, seeds: int, workers: int | None, noise: bool = True, frequencies: tuple[float, ...] = FREQUENCIES
 ) -> dict[float, dict[str, dict[str, float]]]:
-    """ReferenceMetric over FREQUENCIES x seeds: pendulum_release.ssd released at RELEASE with the
+    """ReferenceMetric over `frequencies` x seeds: pendulum_release.ssd released at RELEASE with the
     controller fixed on the design for the true length, as long as the adaptive drop; with
     `noise` False the sensors are noise-free (and one seed is enough). One sweep, its points the
     frequencies (pendulum and design length vary together)."""
@@ -336,7 +379,7 @@ def reference_runs(
             "scenario.table": f"0 0 0; {RELEASE} 0 0; {RELEASE} 0 1",
             **quiet,
         }
-        for f in FREQUENCIES
+        for f in frequencies
     ]
     runs = sweep(
         SYSTEMS / "pendulum_release.ssd",
@@ -357,7 +400,7 @@ def reference_runs(
             ],
             ReferenceMetric.names,
         )
-        for f in FREQUENCIES
+        for f in frequencies
     }
 
 
@@ -396,13 +439,15 @@ class ImpulseMetric:
         raise ValueError(self.name)
 
 
-def drop_and_disturbance_runs(out: Path, seeds: int, workers: int | None) -> tuple[Any, Any, Any]:
-    """The sweeps: adaptive_drop over FREQUENCIES x seeds (and once without sensor noise),
+def drop_and_disturbance_runs(
+    out: Path, seeds: int, workers: int | None, frequencies: tuple[float, ...] = FREQUENCIES
+) -> tuple[Any, Any, Any]:
+    """The sweeps: adaptive_drop over `frequencies` x seeds (and once without sensor noise),
     adaptive_disturbance over seeds."""
     from ..sweeps import sweep
 
     metrics = {n: DropMetric(n) for n in DropMetric.names}
-    grid = {"arm.pendulum_length": [length_of(f) for f in FREQUENCIES]}
+    grid = {"arm.pendulum_length": [length_of(f) for f in frequencies]}
     drops = sweep(
         SYSTEMS / "adaptive_drop.ssd",
         grid,
@@ -449,6 +494,8 @@ def drop_cases(
     DropMetric per case."""
     from ..sweeps import sweep
 
+    if not cases:
+        return {}
     runs = sweep(
         SYSTEMS / system,
         list(cases.values()),
@@ -465,23 +512,27 @@ def drop_cases(
     }
 
 
-def off_model_runs(out: Path, seeds: int, workers: int | None) -> dict[str, dict[float, dict[str, dict[str, float]]]]:
-    """adaptive_drop on plants off the design model (OFF_MODEL x OFF_MODEL_HZ x seeds): DropMetric per case."""
+def off_model_runs(
+    out: Path, seeds: int, workers: int | None, frequencies: tuple[float, ...] = OFF_MODEL_HZ
+) -> dict[str, dict[float, dict[str, dict[str, float]]]]:
+    """adaptive_drop on plants off the design model (OFF_MODEL x `frequencies` x seeds): DropMetric per case."""
     cases = {
         f"{name}@{f}": {"arm.pendulum_length": length_of(f), **change}
         for name, change in OFF_MODEL.items()
-        for f in OFF_MODEL_HZ
+        for f in frequencies
     }
     stats = drop_cases(out, "off_model", cases, seeds, workers)
-    return {name: {f: stats[f"{name}@{f}"] for f in OFF_MODEL_HZ} for name in OFF_MODEL}
+    return {name: {f: stats[f"{name}@{f}"] for f in frequencies} for name in OFF_MODEL}
 
 
-def between_runs(out: Path, seeds: int, workers: int | None) -> dict[float, dict[str, dict[str, float]]]:
-    """adaptive_drop for the pendulums between the report's (BETWEEN_HZ x seeds)."""
+def between_runs(
+    out: Path, seeds: int, workers: int | None, frequencies: tuple[float, ...] = BETWEEN_HZ
+) -> dict[float, dict[str, dict[str, float]]]:
+    """adaptive_drop for the pendulums between the report's (`frequencies` x seeds)."""
     stats = drop_cases(
-        out, "between", {str(f): {"arm.pendulum_length": length_of(f)} for f in BETWEEN_HZ}, seeds, workers
+        out, "between", {str(f): {"arm.pendulum_length": length_of(f)} for f in frequencies}, seeds, workers
     )
-    return {f: stats[str(f)] for f in BETWEEN_HZ}
+    return {f: stats[str(f)] for f in frequencies}
 
 
 FILTER_BANK_OUTPUTS = (
@@ -523,17 +574,20 @@ class SlewMetric:
         raise ValueError(self.name)
 
 
-def filter_bank_runs(out: Path, seeds: int, few: int, workers: int | None) -> dict[str, Any]:
-    """adaptive_drop_filter_bank.ssd as it ships, the let-go found in the data: the drops over
-    FREQUENCIES and BETWEEN_HZ (`seeds` each, and once without sensor noise), `few` seeds each of the
-    plants off the design model; and, beside them, the told variant (supervisor.let_go = told)."""
+def filter_bank_runs(
+    out: Path, seeds: int, few: int, workers: int | None, pendulums: Pendulums | None = None
+) -> dict[str, Any]:
+    """adaptive_drop_filter_bank.ssd as it ships, the let-go found in the data: the drops over the
+    pendulums' frequencies and those between (`seeds` each, and once without sensor noise), `few` seeds
+    each of the plants off the design model; and, beside them, the told variant (supervisor.let_go = told)."""
+    p = pendulums or Pendulums()
     told = {"supervisor.let_go": "told"}
-    points = {str(f): {"arm.pendulum_length": length_of(f)} for f in FREQUENCIES}
-    between = {str(f): {"arm.pendulum_length": length_of(f)} for f in BETWEEN_HZ}
+    points = {str(f): {"arm.pendulum_length": length_of(f)} for f in p.frequencies}
+    between = {str(f): {"arm.pendulum_length": length_of(f)} for f in p.between}
     off_model = {
         f"{name}@{f}": {"arm.pendulum_length": length_of(f), **change}
         for name, change in OFF_MODEL.items()
-        for f in OFF_MODEL_HZ
+        for f in p.off_model
     }
     drops = _filter_bank_cases(out, "drop", points, seeds, workers)
     quiet = _filter_bank_cases(out, "drop_noise_free", {k: {**p, **NOISE_FREE} for k, p in points.items()}, 1, workers)
@@ -544,13 +598,13 @@ def filter_bank_runs(out: Path, seeds: int, few: int, workers: int | None) -> di
     )
     off = _filter_bank_cases(out, "off_model", off_model, few, workers)
     return {
-        "drop": {f: drops[str(f)] for f in FREQUENCIES},
-        "drop_noise_free": {f: quiet[str(f)] for f in FREQUENCIES},
-        "between": {f: found_between[str(f)] for f in BETWEEN_HZ},
-        "told": {f: told_drops[str(f)] for f in FREQUENCIES},
-        "told_between": {f: told_between[str(f)] for f in BETWEEN_HZ},
-        "off_model": {name: {f: off[f"{name}@{f}"] for f in OFF_MODEL_HZ} for name in OFF_MODEL},
-        **_filter_bank_experiments(out, seeds, few, workers),
+        "drop": {f: drops[str(f)] for f in p.frequencies},
+        "drop_noise_free": {f: quiet[str(f)] for f in p.frequencies},
+        "between": {f: found_between[str(f)] for f in p.between},
+        "told": {f: told_drops[str(f)] for f in p.frequencies},
+        "told_between": {f: told_between[str(f)] for f in p.between},
+        "off_model": {name: {f: off[f"{name}@{f}"] for f in p.off_model} for name in OFF_MODEL},
+        **_filter_bank_experiments(out, seeds, few, workers, p.frequencies),
         "seeds": seeds,
         "few": few,
     }
@@ -571,7 +625,9 @@ def _filter_bank_cases(
     )
 
 
-def _filter_bank_experiments(out: Path, seeds: int, few: int, workers: int | None) -> dict[str, Any]:
+def _filter_bank_experiments(
+    out: Path, seeds: int, few: int, workers: int | None, frequencies: tuple[float, ...] = FREQUENCIES
+) -> dict[str, Any]:
     """The filter bank's system through the other experiments: the slew (`few` seeds), the
     disturbance test (a push on the free pendulum is a let-go it finds; told, a push is none), and
     the estimates handed over at the swap."""
@@ -606,13 +662,13 @@ def _filter_bank_experiments(out: Path, seeds: int, few: int, workers: int | Non
     # the estimate handed over at the swap (LqgController handover_time, handover_ramp), with and without noise
     handover = {}
     for i, (label, change) in enumerate(HANDOVERS.items()):
-        points = {str(f): {"arm.pendulum_length": length_of(f), **change} for f in FREQUENCIES}
+        points = {str(f): {"arm.pendulum_length": length_of(f), **change} for f in frequencies}
         noise_free = {key: {**point, **NOISE_FREE} for key, point in points.items()}
         by_kind = {
             "noisy": _filter_bank_cases(out, f"handover_{i}", points, seeds, workers),
             "noise_free": _filter_bank_cases(out, f"handover_{i}_noise_free", noise_free, 1, workers),
         }
-        handover[label] = {kind: {f: runs[str(f)] for f in FREQUENCIES} for kind, runs in by_kind.items()}
+        handover[label] = {kind: {f: runs[str(f)] for f in frequencies} for kind, runs in by_kind.items()}
     return {
         "slew": _stats([r for r in slew.rows if r["status"] == "ok"], SlewMetric.names),
         "disturbance": _stats([r for r in pushed.rows if r["status"] == "ok"], ImpulseMetric.names),
@@ -621,10 +677,12 @@ def _filter_bank_experiments(out: Path, seeds: int, few: int, workers: int | Non
     }
 
 
-def drop_table(drops: Any) -> list[tuple[float, dict[str, dict[str, float]], int]]:
+def drop_table(
+    drops: Any, frequencies: tuple[float, ...] = FREQUENCIES
+) -> list[tuple[float, dict[str, dict[str, float]], int]]:
     """(frequency, median and worst of each DropMetric, runs) per pendulum frequency."""
     table = []
-    for f in FREQUENCIES:
+    for f in frequencies:
         rows = [
             r
             for r in drops.rows
@@ -634,18 +692,18 @@ def drop_table(drops: Any) -> list[tuple[float, dict[str, dict[str, float]], int
     return table
 
 
-def _example_drop(drops: Any) -> Any:
-    """The recorded signals of the drop the figures show: 2.0 Hz, seed 0."""
+def _example_drop(drops: Any, hz: float) -> Any:
+    """The recorded signals of the drop the figures show: `hz`, seed 0."""
     pick = next(
-        r for r in drops.rows if r["seed"] == 0 and abs(r["parameters"]["arm.pendulum_length"] - length_of(2.0)) < 1e-12
+        r for r in drops.rows if r["seed"] == 0 and abs(r["parameters"]["arm.pendulum_length"] - length_of(hz)) < 1e-12
     )
     return np.load(drops.out / "runs" / f"{pick['run']}.npz")
 
 
-def fig16_drop(out: Path, drops: Any) -> str:
-    """Fig. 16: one drop (2.0 Hz, seed 0) under the self-tuning regulator."""
+def fig16_drop(out: Path, drops: Any, hz: float = EXAMPLE_HZ) -> str:
+    """Fig. 16: one drop (`hz`, seed 0) under the self-tuning regulator."""
     plt = pyplot()
-    d = _example_drop(drops)
+    d = _example_drop(drops, hz)
     fig, axes = plt.subplots(3, 1, sharex=True, figsize=(8, 8))
     axes[0].plot(d["time"], np.degrees(d["signal:arm.pendulum_angle"]))
     axes[0].axhspan(-5, 5, color="grey", alpha=0.2)
@@ -661,14 +719,14 @@ def fig16_drop(out: Path, drops: Any) -> str:
     for ax in axes:
         ax.axvline(RELEASE, color="k", linewidth=0.6)
         ax.grid(alpha=0.3)
-    fig.suptitle("Fig. 16: pendulum drop (2.0 Hz) under the self-tuning regulator")
+    fig.suptitle(f"Fig. 16: pendulum drop ({hz:g} Hz) under the self-tuning regulator")
     return save_figure(fig, out, "fig16_drop.png")
 
 
-def fig15_singular_values(out: Path, drops: Any) -> str:
+def fig15_singular_values(out: Path, drops: Any, hz: float = EXAMPLE_HZ) -> str:
     """Fig. 15: the singular values of that drop at its first detection, and before the release."""
     plt = pyplot()
-    d = _example_drop(drops)
+    d = _example_drop(drops, hz)
     fig, ax = plt.subplots(figsize=(6, 4))
     k = int(np.argmax(d["signal:esprit.detected"] > 0))
     sv = [d[f"signal:esprit.singular_value_{i}"][k] for i in range(1, 7)]
@@ -785,8 +843,8 @@ def target_lines(data: dict[str, Any]) -> list[str]:
     return [
         "## Against the targets",
         "",
-        f"Over {fb['seeds']} seeds of each of the {len(FREQUENCIES) + len(BETWEEN_HZ)} pendulums from 1.5 to 2.5 Hz "
-        "(the five of the tables below and the four between them). ESPRIT and the supervisor are the paper's "
+        f"Over {fb['seeds']} seeds of each of {Pendulums(**data['pendulums']).all_of_them()}. "
+        "ESPRIT and the supervisor are the paper's "
         "method, held to 1.5 times the paper's 1.8 s; the filter bank is our identifier beyond the paper, and "
         "its targets hold as it ships, finding the let-go in the data; told of the let-go, it is shown beside. "
         "The sensor noise (1 mm, 5 mrad, 2 mrad/s) is ours: the paper gives none.",
@@ -1067,7 +1125,7 @@ def markdown(
         "measured outputs and the commanded hub torque, with every state unknown at the start; 1.3 s later the "
         "least prediction error gives the swing's frequency, corrected for its amplitude as above. Told of the "
         "let-go (`supervisor.let_go = told`, the release signal), it starts at the release itself, and adapts "
-        f"1.3 s after it by construction. {fb['seeds']} seeds for the five pendulums and those between; "
+        f"1.3 s after it by construction. {fb['seeds']} seeds for the {len(fb['drop'])} pendulums and those between; "
         f"{fb['few']} for the off-model plants and the slew.",
         "",
         "| case | pendulum | adaptation | frequency error | pendulum within 5 deg, after the swap | "
@@ -1102,7 +1160,8 @@ def markdown(
         "carried over coordinate by coordinate, the pendulum at zero; or handed over, the new design's estimator "
         "run over the last 0.5 s as a time-varying Kalman filter, the pendulum unknown at its start "
         f"(`handover_time`), its pendulum feedback optionally rising from zero (`handover_ramp`). {fb['seeds']} "
-        "seeds; each cell the worst of the five pendulums (for 'within 5 deg' the largest median) and which.",
+        f"seeds; each cell the worst of the {len(fb['drop'])} pendulums (for 'within 5 deg' the largest median) "
+        "and which.",
         "",
         f"| estimate at the swap | payload from swap + {AFTER_SWAP:g} s | the same, no sensor noise | payload in the "
         f"{AFTER_SWAP:g} s after the swap | the same, no sensor noise | pendulum within 5 deg, after the swap | "
@@ -1162,18 +1221,19 @@ def markdown(
     return "\n".join(md)
 
 
-def report(out: Path, seeds: int = 10, workers: int | None = None) -> Path:
+def report(out: Path, seeds: int = 10, workers: int | None = None, pendulums: Pendulums | None = None) -> Path:
     """The paper A self-tuning regulator report: the sweeps, each table and figure, then report.md
-    and paper_a_adaptive.json."""
+    and paper_a_adaptive.json; over every pendulum of Pendulums unless `pendulums` chooses fewer."""
     from ..packaging.builder import build_fmus
 
+    p = pendulums or Pendulums()
     out.mkdir(parents=True, exist_ok=True)
     build_fmus()
-    drops, quiet_drops, dist = drop_and_disturbance_runs(out, seeds, workers)
-    reference = reference_runs(out, seeds, workers)
-    noise_free = reference_runs(out, seeds, workers, noise=False)
-    table = drop_table(drops)
-    quiet = {f: stats for f, stats, _ in drop_table(quiet_drops)}
+    drops, quiet_drops, dist = drop_and_disturbance_runs(out, seeds, workers, p.frequencies)
+    reference = reference_runs(out, seeds, workers, frequencies=p.frequencies)
+    noise_free = reference_runs(out, seeds, workers, noise=False, frequencies=p.frequencies)
+    table = drop_table(drops, p.frequencies)
+    quiet = {f: stats for f, stats, _ in drop_table(quiet_drops, p.frequencies)}
     false = [r["metrics"]["push_false"] for r in dist.rows if r["status"] == "ok"]  # adapted before the push
     push = _stats(
         [
@@ -1185,12 +1245,13 @@ def report(out: Path, seeds: int = 10, workers: int | None = None) -> Path:
     )
     fig18, slew = fig18_drop_and_slew(out)
     off_seeds = min(seeds, 3)
-    off = off_model_runs(out, off_seeds, workers)
-    between = between_runs(out, seeds, workers)  # the targets hold for every pendulum, over as many seeds
+    off = off_model_runs(out, off_seeds, workers, p.off_model)
+    between = between_runs(out, seeds, workers, p.between)  # the targets hold for every pendulum, over as many seeds
     readapt = readaptation_runs(out, seeds, workers)
     relock = relock_runs(out, seeds, workers)
-    filter_bank = filter_bank_runs(out, seeds, off_seeds, workers)
+    filter_bank = filter_bank_runs(out, seeds, off_seeds, workers, p)
     data = {
+        "pendulums": {name: getattr(p, name) for name in ("frequencies", "between", "off_model", "example")},
         "frequencies": {str(f): stats for f, stats, _ in table},
         "noise_free": {str(f): v for f, v in quiet.items()},
         "disturbance": {"runs": len(false), "false_adaptations": int(sum(false)), "after_the_push": push},
@@ -1205,7 +1266,12 @@ def report(out: Path, seeds: int = 10, workers: int | None = None) -> Path:
         "relock": relock,
         "filter_bank": filter_bank,
     }
-    figures = [fig16_drop(out, drops), fig15_singular_values(out, drops), fig17_disturbance(out, dist), fig18]
+    figures = [
+        fig16_drop(out, drops, p.example),
+        fig15_singular_values(out, drops, p.example),
+        fig17_disturbance(out, dist),
+        fig18,
+    ]
     (out / "report.md").write_text(markdown(data, table, quiet, reference, noise_free, seeds, figures))
     (out / "paper_a_adaptive.json").write_text(json.dumps(data, indent=1, default=float))
     return out / "report.md"
