@@ -11,7 +11,9 @@ from .common import EXIT_OK
 def add(sub: argparse._SubParsersAction, common: argparse.ArgumentParser) -> None:
     p = sub.add_parser("build", parents=[common], help="build the FMUs defined in fmus/ (only those that changed)")
     p.add_argument("names", nargs="*", help="FMU names or definition files (default: all)")
-    p.add_argument("--out", type=Path, help="output directory (default: build/fmus, or build/portable_fmus)")
+    p.add_argument(
+        "--out", type=Path, help="output directory (default: build/fmus, build/portable_fmus or build/fmi3_fmus)"
+    )
     p.add_argument("--force", action="store_true", help="rebuild even when up to date")
     p.add_argument(
         "--portable",
@@ -19,11 +21,18 @@ def add(sub: argparse._SubParsersAction, common: argparse.ArgumentParser) -> Non
         help="FMUs that carry their Python and packages and run where none is installed "
         "(Linux x86_64; default --out build/portable_fmus)",
     )
+    p.add_argument(
+        "--fmi",
+        type=int,
+        choices=(2, 3),
+        default=2,
+        help="FMI version: 2 (default) or 3, co-simulation without event mode so far (default --out build/fmi3_fmus)",
+    )
     p.set_defaults(func=command)
 
 
 def command(args: argparse.Namespace) -> int:
     from ..packaging.builder import build_fmus
 
-    build_fmus(args.names, out_dir=args.out, force=args.force, progress=print, portable=args.portable)
+    build_fmus(args.names, out_dir=args.out, force=args.force, progress=print, portable=args.portable, fmi=args.fmi)
     return EXIT_OK

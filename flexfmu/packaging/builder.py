@@ -42,7 +42,7 @@ from typing import TYPE_CHECKING
 
 from .. import __version__, project
 from ..fmi.dependencies import BUNDLE_FILE, HOST_FILE
-from . import bytecode, elf_patch, model_description, probe
+from . import bytecode, elf_patch, model_description, model_description3, probe
 from . import portable as bundling
 
 if TYPE_CHECKING:
@@ -53,7 +53,11 @@ PROJECT = project.ROOT  # a checkout, or the installed package's shipped/ (flexf
 DEFAULT_FMUS = project.FMUS
 DEFAULT_OUT = project.BUILD / "fmus"
 PORTABLE_OUT = project.BUILD / "portable_fmus"
+FMI3_OUT = project.BUILD / "fmi3_fmus"
 SHIM = Path(__file__).resolve().parent / "shim.c"
+RUNTIME3 = SHIM.with_name("runtime3.c")  # the FMI 3.0 binary: fmi3Functions.h over the model's slave
+FMI_VERSIONS = (2, 3)
+PYTHON_HOST = SHIM.with_name("python_host.h")  # included by the shim and the FMI 3.0 runtime
 BUILD_FORMAT = 4  # bump when the pipeline changes what it writes
 RUNTIME_PARTS = (
     "__init__.py",
@@ -178,7 +182,7 @@ def _pythonfmu_version() -> str:
     return v
 
 
-def build_key(definition: Definition, portable: bool = False) -> str:
+def build_key(definition: Definition, portable: bool = False, fmi: int = 2) -> str:
     """Hash of everything that goes into the FMU."""
     h = hashlib.sha256()
     for tag in (
@@ -189,16 +193,20 @@ def build_key(definition: Definition, portable: bool = False) -> str:
         str(libpython()),
         sys.base_prefix,
         "portable" if portable else "normal",
+        *(["fmi3"] if fmi == 3 else []),
     ):
         h.update(tag.encode() + b"\0")
     pipeline = [
         Path(__file__),
         SHIM,
+        PYTHON_HOST,
         Path(elf_patch.__file__),
         Path(model_description.__file__),
         Path(probe.__file__),
         Path(bytecode.__file__),
     ]
+    if fmi == 3:
+        pipeline += [RUNTIME3, Path(model_description3.__file__)]
     if portable:  # and what it bundles comes from the installed distributions: a new numpy, a new bundle
         from importlib.metadata import distributions
 
@@ -210,7 +218,7 @@ def build_key(definition: Definition, portable: bool = False) -> str:
     return h.hexdigest()[:12]
 
 
-def is_current(definition: Definition, out_dir: Path, portable: bool = False) -> bool:
+def is_current(definition: Definition, out_dir: Path, portable: bool = False, fmi: int = 2) -> bool:
     """True when the FMU exists and was built from exactly the present sources."""
     fmu = definition.fmu_path(out_dir)
     if not fmu.is_file():
@@ -220,7 +228,7 @@ def is_current(definition: Definition, out_dir: Path, portable: bool = False) ->
             recorded = json.loads(z.read(f"resources/{BUILD_FILE}"))["key"]
     except (KeyError, ValueError, zipfile.BadZipFile):
         return False
-    return recorded == build_key(definition, portable)
+    return recorded == build_key(definition, portable, fmi)
 
 
 @contextlib.contextmanager
@@ -250,14 +258,20 @@ def build_fmus(
     force: bool = False,
     progress: Callable[[str], None] | None = None,
     portable: bool = False,
+    fmi: int = 2,
 ) -> list[Path]:
     """Build the named FMU definitions (all when none named); return the FMU paths.
 
     Only FMUs whose sources changed are rebuilt, unless `force`. `portable` FMUs carry their
-    interpreter and packages (default directory build/portable_fmus).
+    interpreter and packages (default directory build/portable_fmus). `fmi` 3 builds FMI 3.0
+    co-simulation FMUs (default directory build/fmi3_fmus), not yet portable.
     """
+    if fmi not in FMI_VERSIONS:
+        raise BuildError(f"FMI version {fmi}: flexfmu builds FMI {' or '.join(map(str, FMI_VERSIONS))} FMUs")
+    if fmi == 3 and portable:
+        raise BuildError("--portable builds FMI 2.0 FMUs only, so far: leave out --fmi 3 or --portable")
     if out_dir is None:
-        out_dir = PORTABLE_OUT if portable else DEFAULT_OUT
+        out_dir = PORTABLE_OUT if portable else FMI3_OUT if fmi == 3 else DEFAULT_OUT
     out_dir, fmus_dir = Path(out_dir), Path(fmus_dir)
     chosen = select(find_definitions(fmus_dir), list(names or []))
     say = progress or (lambda msg: None)
@@ -266,23 +280,25 @@ def build_fmus(
         shim_binary: Path | None = None
         for d in chosen:
             fmu = d.fmu_path(out_dir)
-            if not force and is_current(d, out_dir, portable):
+            if not force and is_current(d, out_dir, portable, fmi):
                 say(f"{d.name}: up to date ({fmu})")
             else:
                 if shim_binary is None:
-                    shim_binary = _compile_shim(out_dir, portable)
-                say(f"{d.name}: building{' portable' if portable else ''} from {d.path}")
-                _build_one(d, fmu, shim_binary, portable)
+                    shim_binary = _compile_shim(out_dir, portable, RUNTIME3 if fmi == 3 else SHIM)
+                kind = " portable" if portable else " FMI 3.0" if fmi == 3 else ""
+                say(f"{d.name}: building{kind} from {d.path}")
+                _build_one(d, fmu, shim_binary, portable, fmi)
                 say(f"{d.name}: wrote {fmu}")
             paths.append(fmu)
     return paths
 
 
-def _compile_shim(out_dir: Path, portable: bool = False) -> Path:
+def _compile_shim(out_dir: Path, portable: bool = False, source: Path = SHIM) -> Path:
+    """The FMU binary from `source` (the FMI 2.0 shim or the FMI 3.0 runtime), for this Python."""
     import fmpy
 
     headers = Path(fmpy.__file__).parent / "c-code"
-    target = out_dir / ".shim" / ("portable.so" if portable else "shim.so")
+    target = out_dir / ".shim" / (("portable" if portable else source.stem) + ".so")
     target.parent.mkdir(parents=True, exist_ok=True)
     major, minor = sys.version_info[:2]
     defines = [f'-DFLEXFMU_PYTHON_VERSION="{major}.{minor}."']
@@ -312,7 +328,7 @@ def _compile_shim(out_dir: Path, portable: bool = False) -> Path:
         *defines,
         "-o",
         str(target),
-        str(SHIM),
+        str(source),
         "-ldl",
         "-lpthread",
     ]
@@ -321,7 +337,7 @@ def _compile_shim(out_dir: Path, portable: bool = False) -> Path:
     except FileNotFoundError:
         raise BuildError("gcc was not found: the loader shim of every FMU is compiled with gcc; install it") from None
     except subprocess.CalledProcessError as e:
-        raise BuildError(f"compiling {SHIM} failed:\n{e.stderr}") from None
+        raise BuildError(f"compiling {source} failed:\n{e.stderr}") from None
     return target
 
 
@@ -382,8 +398,8 @@ def _model_class(definition: Definition) -> type[Model]:
     return model_class
 
 
-def _build_one(definition: Definition, fmu: Path, shim_binary: Path, portable: bool = False) -> None:
-    key = build_key(definition, portable)
+def _build_one(definition: Definition, fmu: Path, shim_binary: Path, portable: bool = False, fmi: int = 2) -> None:
+    key = build_key(definition, portable, fmi)
     model_class = _model_class(definition)
     with tempfile.TemporaryDirectory(prefix="flexfmu_build_") as tmp:
         stage = Path(tmp) / "stage"
@@ -402,7 +418,12 @@ def _build_one(definition: Definition, fmu: Path, shim_binary: Path, portable: b
         raw = _package(definition, script, Path(tmp) / "raw", project_files)
         description = (model_class.__doc__ or definition.name).strip().splitlines()[0]
         partial = fmu.with_suffix(".fmu.part")
-        _rewrite(raw, partial, definition, model_class, description, shim_binary)
+        if fmi == 3:
+            token = model_description3.instantiation_token(key)
+            xml = model_description3.model_description(model_class, definition.name, description, token)
+            _rewrite(raw, partial, definition, model_class, description, shim_binary, fmi3_description=xml)
+        else:
+            _rewrite(raw, partial, definition, model_class, description, shim_binary)
         with zipfile.ZipFile(partial, "a", zipfile.ZIP_DEFLATED) as dst:
             dst.writestr(f"resources/{BUILD_FILE}", _build_record(definition, key, portable))
             if bundle is not None:  # deflate's fastest level: 2.5 times quicker than the default, 11 % larger
@@ -434,19 +455,32 @@ def _package(definition: Definition, script: Path, dest: Path, project_files: li
 
 
 def _rewrite(
-    raw: Path, partial: Path, definition: Definition, model_class: type[Model], description: str, shim_binary: Path
+    raw: Path,
+    partial: Path,
+    definition: Definition,
+    model_class: type[Model],
+    description: str,
+    shim_binary: Path,
+    fmi3_description: bytes | None = None,
 ) -> None:
     """pythonfmu's archive `raw` as ours: the completed modelDescription, the shim in front of its
-    patched binary (linux64 only), lean checked-hash bytecode beside every Python file."""
+    patched binary (linux64 only), lean checked-hash bytecode beside every Python file. With an
+    `fmi3_description`, an FMI 3.0 FMU: that description, and the FMI 3.0 runtime `shim_binary`
+    alone in place of pythonfmu's binary."""
     with zipfile.ZipFile(raw) as src, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as dst:
         for item in src.infolist():
             data = src.read(item)
-            if item.filename == "modelDescription.xml":
+            if item.filename == "modelDescription.xml" and fmi3_description is not None:
+                data = fmi3_description
+            elif item.filename == "modelDescription.xml":
                 data = model_description.complete(
                     data, model_class.variables, description, model_class.default_stop_time, model_class.fixed_step
                 )
             elif item.filename.startswith("binaries/") and not item.filename.startswith("binaries/linux64/"):
                 continue  # pythonfmu's stock binaries for other platforms: never run with our shim, untested
+            elif item.filename == f"binaries/linux64/{definition.name}.so" and fmi3_description is not None:
+                dst.writestr(f"binaries/x86_64-linux/{definition.name}.so", shim_binary.read_bytes())  # FMI 3.0's name
+                continue
             elif item.filename == f"binaries/linux64/{definition.name}.so":
                 dst.writestr(f"binaries/linux64/{REAL_BINARY}", elf_patch.patch_exit_finalizer(data))
                 data = shim_binary.read_bytes()

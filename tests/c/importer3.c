@@ -1,0 +1,118 @@
+/* A minimal FMI 3.0 co-simulation importer that links nothing of Python (tests/test_fmi3.py).
+   usage: importer3 FMU_DIR MODEL_IDENTIFIER TOKEN STEP N_STEPS VR_OUT[,VR_OUT...] [SETTING ...]
+   A SETTING is VR=FLOAT64, or sVR=TEXT for a String; settings are made in initialization mode,
+   except @state=K: after step K the state is taken (fmi3GetFMUState), serialized into a byte array
+   and the state freed; after the last step it is deserialized, set, and steps K+1.. are run and
+   printed again. @thread=1 makes every FMI call from a second thread, not the main one.
+   Prints "time,output..." after initialization and after every step; log messages go to stderr. */
+#include <dlfcn.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include "fmi3Functions.h"
+
+static void logger(fmi3InstanceEnvironment env, fmi3Status status, fmi3String category, fmi3String message) {
+    fprintf(stderr, "[%s][%d][%s] %s\n", (const char *)env, (int)status, category, message);
+}
+
+#define LOAD(name) name##TYPE *name = (name##TYPE *)dlsym(lib, #name); if (!name) { fprintf(stderr, "missing %s\n", #name); return 3; }
+
+static int run(int argc, char **argv) {
+    char path[4096];
+    snprintf(path, sizeof path, "%s/binaries/x86_64-linux/%s.so", argv[1], argv[2]);
+    void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    if (!lib) { fprintf(stderr, "dlopen failed: %s\n", dlerror()); return 3; }
+    LOAD(fmi3InstantiateCoSimulation)
+    LOAD(fmi3EnterInitializationMode)
+    LOAD(fmi3ExitInitializationMode)
+    LOAD(fmi3DoStep)
+    LOAD(fmi3GetFloat64)
+    LOAD(fmi3SetFloat64)
+    LOAD(fmi3SetString)
+    LOAD(fmi3Terminate)
+    LOAD(fmi3GetFMUState)
+    LOAD(fmi3SetFMUState)
+    LOAD(fmi3FreeFMUState)
+    LOAD(fmi3SerializedFMUStateSize)
+    LOAD(fmi3SerializeFMUState)
+    LOAD(fmi3DeserializeFMUState)
+    LOAD(fmi3FreeInstance)
+    char resources[4200];
+    snprintf(resources, sizeof resources, "%s/resources/", argv[1]);
+    fmi3Instance c = fmi3InstantiateCoSimulation("c_importer", argv[3], resources, fmi3False, fmi3False, fmi3False,
+                                                 fmi3False, NULL, 0, "c_importer", logger, NULL);
+    if (!c) { fprintf(stderr, "instantiate failed\n"); return 4; }
+    double h = atof(argv[4]); int n = atoi(argv[5]);
+    fmi3ValueReference out[64]; size_t nout = 0;
+    char *rest = NULL;
+    for (char *tok = strtok_r(argv[6], ",", &rest); tok && nout < 64; tok = strtok_r(NULL, ",", &rest)) out[nout++] = (fmi3ValueReference)atoi(tok);
+    if (fmi3EnterInitializationMode(c, fmi3False, 0.0, 0.0, fmi3False, 0.0) > fmi3Warning) return 5;
+    int state_at = -1;
+    for (int i = 7; i < argc; i++) {
+        char *eq = strchr(argv[i], '='); if (!eq) return 2;
+        if (strncmp(argv[i], "@state=", 7) == 0) { state_at = atoi(eq + 1); continue; }
+        if (strncmp(argv[i], "@thread=", 8) == 0) continue;
+        if (argv[i][0] == 's') {
+            fmi3ValueReference vr = (fmi3ValueReference)atoi(argv[i] + 1);
+            fmi3String text = eq + 1;
+            if (fmi3SetString(c, &vr, 1, &text, 1) > fmi3Warning) return 5;
+        } else {
+            fmi3ValueReference vr = (fmi3ValueReference)atoi(argv[i]);
+            fmi3Float64 v = atof(eq + 1);
+            if (fmi3SetFloat64(c, &vr, 1, &v, 1) > fmi3Warning) return 5;
+        }
+    }
+    if (fmi3ExitInitializationMode(c) > fmi3Warning) return 5;
+    fmi3Float64 y[64];
+    fmi3Byte *saved = NULL; size_t saved_size = 0;
+    fmi3Boolean event, terminate, early; fmi3Float64 last;
+    for (int k = 0; k <= n; k++) {
+        if (fmi3GetFloat64(c, out, nout, y, nout) > fmi3Warning) return 6;
+        printf("%.17g", k * h);
+        for (size_t j = 0; j < nout; j++) printf(",%.17g", y[j]);
+        printf("\n");
+        if (k == state_at) {
+            fmi3FMUState s = NULL;
+            if (fmi3GetFMUState(c, &s) > fmi3Warning || fmi3SerializedFMUStateSize(c, s, &saved_size) > fmi3Warning) return 8;
+            saved = malloc(saved_size);
+            if (fmi3SerializeFMUState(c, s, saved, saved_size) > fmi3Warning) return 8;
+            fmi3FreeFMUState(c, &s);
+        }
+        if (k < n && fmi3DoStep(c, k * h, h, fmi3True, &event, &terminate, &early, &last) > fmi3Warning) return 7;
+    }
+    if (saved) {
+        fmi3FMUState s = NULL;
+        if (fmi3DeserializeFMUState(c, saved, saved_size, &s) > fmi3Warning || fmi3SetFMUState(c, s) > fmi3Warning) return 9;
+        fmi3FreeFMUState(c, &s); free(saved);
+        for (int k = state_at; k < n; k++) {
+            if (fmi3DoStep(c, k * h, h, fmi3True, &event, &terminate, &early, &last) > fmi3Warning) return 7;
+            if (fmi3GetFloat64(c, out, nout, y, nout) > fmi3Warning) return 6;
+            printf("%.17g", (k + 1) * h);
+            for (size_t j = 0; j < nout; j++) printf(",%.17g", y[j]);
+            printf("\n");
+        }
+    }
+    fmi3Terminate(c); fmi3FreeInstance(c);
+    return 0;
+}
+
+typedef struct { int argc; char **argv; int status; } Job;
+
+static void *run_job(void *p) {
+    Job *job = p;
+    job->status = run(job->argc, job->argv);
+    return NULL;
+}
+
+int main(int argc, char **argv) {
+    if (argc < 7) { fprintf(stderr, "usage: importer3 FMU_DIR ID TOKEN STEP N VRS [SETTING...]\n"); return 2; }
+    int threaded = 0;
+    for (int i = 7; i < argc; i++) threaded |= strcmp(argv[i], "@thread=1") == 0;
+    if (!threaded) return run(argc, argv);
+    Job job = {argc, argv, 0};
+    pthread_t worker;
+    if (pthread_create(&worker, NULL, run_job, &job) != 0) return 10;
+    pthread_join(worker, NULL);
+    return job.status;
+}
