@@ -109,7 +109,15 @@ def host_environments(decoy_python) -> dict[str, tuple[dict[str, str], Path | No
 # An integration test builds or runs real FMUs: it uses one of these fixtures, or calls one of
 # these functions (which build the project's FMUs when they are missing or stale). The others test
 # models and algorithms alone: `pytest -m "not integration"` is that inner loop.
-REAL_FMUS = {"project_fmus", "portable_fmus", "test_fmus", "c_importer", "host_environments"}
+REAL_FMUS = {
+    "project_fmus",
+    "portable_fmus",
+    "test_fmus",
+    "c_importer",
+    "host_environments",
+    "fmi3_fmus",
+    "c_importer3",
+}
 RUNS_FMUS = re.compile(
     r"\b(run_system|load_system|execute|export_ssp|export_fmu|build_fmus|sweep|report\w*|"
     r"main|flexfmu)\("

@@ -75,7 +75,9 @@ _LEVEL = [logging.DEBUG, logging.WARNING, logging.WARNING, logging.ERROR, loggin
 
 
 class Component:
-    """A live instance of a component of the system."""
+    """A live instance of a component of the system (an FMI 2.0 FMU; FMI 3.0: component3.py)."""
+
+    PREFIX = "fmi2"  # of the FMI calls named in messages
 
     def __init__(self, spec: ComponentSpec, logging_on: bool = False):
         self.spec = spec
@@ -240,9 +242,9 @@ class Component:
             if self._worst < 3:
                 slave.terminate()
         except Exception as e:
-            log.warning("[%s] fmi2Terminate failed: %s", self.name, e)
+            log.warning("[%s] %sTerminate failed: %s", self.name, self.PREFIX, e)
         try:
             if self._worst < 4:
                 slave.freeInstance()
         except Exception as e:
-            log.warning("[%s] fmi2FreeInstance failed: %s", self.name, e)
+            log.warning("[%s] %sFreeInstance failed: %s", self.name, self.PREFIX, e)

@@ -14,12 +14,13 @@ from fmpy import read_model_description
 class VariableInfo:
     name: str
     vr: int
-    type: str  # Real, Integer, Boolean, String, Enumeration
+    type: str  # Real, Integer, Boolean, String, Enumeration (an FMI 3.0 type as the FMI 2.0 kind it is)
     causality: str
     variability: str
     start: str | None
     unit: str
     description: str
+    fmi_type: str = ""  # an FMI 3.0 variable's own type: Float64, Int32, Float32, UInt8, ...
 
 
 @dataclass(frozen=True)
@@ -41,12 +42,13 @@ class FmuInfo:
     units: dict[str, dict[str, float]] = field(default_factory=dict)  # name -> SI exponents, factor, offset
     variable_step: bool = True  # canHandleVariableCommunicationStepSize
     platforms: tuple[str, ...] = ()  # binaries/<platform>/ folders that hold the model's shared library
+    fmi_version: str = "2.0"  # "2.0", or "3.0" (co-simulation without event mode)
 
     @classmethod
     def read(cls, path: Path) -> FmuInfo:
         md = read_model_description(str(path), validate=False)
-        if md.fmiVersion != "2.0":
-            raise ValueError(f"FMI version {md.fmiVersion}: only FMI 2.0 is supported")
+        if md.fmiVersion not in ("2.0", "3.0"):
+            raise ValueError(f"FMI version {md.fmiVersion}: only FMI 2.0 and 3.0 are supported")
         if md.coSimulation is None:
             raise ValueError("the FMU has no CoSimulation interface")
         variables = _variables(md)
@@ -65,6 +67,7 @@ class FmuInfo:
             _units(md),
             bool(md.coSimulation.canHandleVariableCommunicationStepSize),
             _platforms(names, md.coSimulation.modelIdentifier),
+            md.fmiVersion,
         )
 
     def inputs(self) -> list[str]:
@@ -79,13 +82,36 @@ class FmuInfo:
         return tuple(self.inputs()) if d is None else d
 
 
+# FMI 3.0's types as the FMI 2.0 kinds the master moves (Clock and Binary variables are not connected)
+FMI3_KINDS = {
+    "Float64": "Real",
+    "Float32": "Real",
+    **{f"{u}Int{n}": "Integer" for u in ("", "U") for n in (8, 16, 32, 64)},
+    "Boolean": "Boolean",
+    "String": "String",
+    "Enumeration": "Enumeration",
+}
+
+
 def _variables(md: Any) -> dict[str, VariableInfo]:
     variables = {}
+    three = md.fmiVersion == "3.0"
     for v in md.modelVariables:
+        if three and (v.causality == "independent" or v.type not in FMI3_KINDS):
+            continue  # time, clocks and binaries
         unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None) or ""
         start = None if v.start is None else str(v.start)
+        kind = FMI3_KINDS[v.type] if three else v.type
         variables[v.name] = VariableInfo(
-            v.name, v.valueReference, v.type, v.causality, v.variability, start, unit, v.description or ""
+            v.name,
+            v.valueReference,
+            kind,
+            v.causality,
+            v.variability,
+            start,
+            unit,
+            v.description or "",
+            v.type if three else "",
         )
     return variables
 

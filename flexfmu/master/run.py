@@ -17,7 +17,7 @@ import numpy as np
 
 from . import interrupt
 from .algorithm import FixedStepAlgorithm
-from .component import Component
+from .component3 import fmu_component
 from .errors import ComponentFailure, InputError, Problem
 from .execution import Execution
 from .manipulators import ScenarioManipulator
@@ -46,12 +46,12 @@ def execute(
     logging_on: bool = False,
     observers: Sequence[Observer] = (),
     keep_rows: bool = True,
-    component_factory: Callable[[ComponentSpec, bool], Any] = Component,
+    component_factory: Callable[[ComponentSpec, bool], Any] = fmu_component,
 ) -> Result:
     """Run a loaded system. `keep_rows` False keeps no row in memory (the Result then holds none):
     for runs whose rows go to `csv` and the `observers` only, memory stays flat however long.
-    `component_factory` makes each live component (an FMU instance, `Component`; the tests'
-    in-memory `flexfmu.master.fake.FakeComponent` has the same protocol).
+    `component_factory` makes each live component (an FMU instance: `Component`, or `Fmu3Component`
+    for FMI 3.0; the tests' in-memory `flexfmu.master.fake.FakeComponent` has the same protocol).
 
     SIGINT, SIGTERM and SIGHUP stop the run at the next tick boundary (flexfmu/master/interrupt.py)
     and raise RunInterrupted with `.result`, when called in the main thread where no one else

@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from fmpy import platform as PLATFORM  # the binaries/<platform> folder FMUs need here
+from fmpy import platform_tuple as PLATFORM_TUPLE  # the same, for FMI 3.0
 
 from ..master.fmu_info import FmuInfo
 from ..master.system import ComponentSpec, Event, SystemDescription
@@ -209,13 +210,18 @@ def _fmu(entry: ComponentEntry, c: ProblemCollector) -> FmuInfo | None:
     try:
         info = FmuInfo.read(source)
     except Exception as e:
-        c.add(w, f"{source} is not a usable FMI 2.0 co-simulation FMU: {e}", "use an FMI 2.0 co-simulation FMU")
-        return None
-    if PLATFORM not in info.platforms:
         c.add(
             w,
-            f"{source.name} has no binary for this platform ({PLATFORM}): it has {', '.join(info.platforms) or 'none'}",
-            f"use a build of the FMU for {PLATFORM}",
+            f"{source} is not a usable FMI 2.0 or 3.0 co-simulation FMU: {e}",
+            "use an FMI 2.0 or 3.0 co-simulation FMU",
+        )
+        return None
+    platform = PLATFORM_TUPLE if info.fmi_version == "3.0" else PLATFORM  # FMI 3.0 names it x86_64-linux
+    if platform not in info.platforms:
+        c.add(
+            w,
+            f"{source.name} has no binary for this platform ({platform}): it has {', '.join(info.platforms) or 'none'}",
+            f"use a build of the FMU for {platform}",
         )
         return None
     return info

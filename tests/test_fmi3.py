@@ -1,0 +1,253 @@
+"""FMI 3.0 co-simulation FMUs (`flexfmu build --fmi 3`, flexfmu/packaging/runtime3.c): each passes
+fmpy's validation, and stepped by fmpy in this process or by a plain C importer with no Python in
+its environment, it gives the FMI 2.0 build's outputs bit for bit."""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import re
+import shutil
+import subprocess
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import fmpy
+import numpy as np
+import pytest
+from conftest import ORDINARY_PATH, TESTS
+from fmpy import extract, read_model_description
+from fmpy.fmi3 import FMU3Slave
+from fmpy.validation import validate_fmu
+from fmu_driver import INTERESTING, STEP_SIZE, UNDRIVEN, instance, step_and_read
+
+from flexfmu.cli import main
+from flexfmu.packaging import builder
+
+NAMES = [d.name for d in builder.find_definitions()]
+STEP, STEPS = 0.01, 80  # past FilterBankSupervisor's decision at 1 s, stepped at 1/60 s
+SETTERS = {"Float64": "setFloat64", "Int32": "setInt32", "Boolean": "setBoolean", "String": "setString"}
+
+
+@pytest.fixture(scope="session")
+def fmi3_fmus(sensor_device, tmp_path_factory) -> dict[str, Path]:
+    """Every FMU of fmus/ as FMI 3.0 (the UdpGateway against the session's `flexfmu device sensor`)."""
+    return {p.stem: p for p in builder.build_fmus(out_dir=tmp_path_factory.mktemp("fmi3"), fmi=3)}
+
+
+@pytest.fixture(scope="session")
+def c_importer3(tmp_path_factory) -> Path:
+    """A plain C FMI 3.0 importer that links nothing of Python."""
+    exe = tmp_path_factory.mktemp("c_importer3") / "importer3"
+    headers = Path(fmpy.__file__).parent / "c-code"
+    source = TESTS / "c" / "importer3.c"
+    subprocess.run(
+        ["gcc", "-O1", "-Wall", "-Werror", f"-I{headers}", "-o", str(exe), str(source), "-ldl", "-lpthread"], check=True
+    )
+    return exe
+
+
+@contextlib.contextmanager
+def instance3(fmu: Path, settings: dict[str, Any]) -> Iterator[tuple[FMU3Slave, Any]]:
+    """An initialized FMI 3.0 instance through fmpy's FMU3Slave, `settings` made in initialization mode."""
+    md = read_model_description(str(fmu))
+    with tempfile.TemporaryDirectory(prefix="fmi3_") as folder:
+        slave = FMU3Slave(
+            guid=md.guid,
+            unzipDirectory=extract(str(fmu), folder),
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName="probe",
+        )
+        slave.instantiate()
+        try:
+            slave.enterInitializationMode(startTime=0.0)
+            variables = {v.name: v for v in md.modelVariables}
+            for key, value in settings.items():
+                getattr(slave, SETTERS[variables[key].type])([variables[key].valueReference], [value])
+            slave.exitInitializationMode()
+            yield slave, md
+        finally:
+            slave.terminate()
+            slave.freeInstance()
+
+
+def step_and_read3(slave: FMU3Slave, md: Any, step: float, n: int) -> list[list[float]]:
+    """fmu_driver.step_and_read for FMI 3.0: Float64 inputs follow sin(7 t), Int32 inputs count the
+    steps, Boolean inputs are true; the Float64 outputs after each step."""
+    of = {t: [v for v in md.modelVariables if v.causality == "input" and v.type == t] for t in SETTERS}
+    undriven = UNDRIVEN.get(md.coSimulation.modelIdentifier, ())
+    ins = [v.valueReference for v in of["Float64"] if v.name not in undriven]
+    ints = [v.valueReference for v in of["Int32"]]
+    bools = [v.valueReference for v in of["Boolean"]]
+    outs = [v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Float64"]
+    rows = []
+    for k in range(n):
+        t = k * step
+        if ints:
+            slave.setInt32(ints, [round(t / step)] * len(ints))
+        if bools:
+            slave.setBoolean(bools, [True] * len(bools))
+        if ins:
+            slave.setFloat64(ins, [math.sin(7 * t)] * len(ins))
+        slave.doStep(t, step)
+        rows.append(list(slave.getFloat64(outs)) if outs else [])
+    return rows
+
+
+def settings_of(name: str) -> dict[str, Any]:
+    return dict(INTERESTING.get(name, {}))
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_an_fmi3_fmu_passes_fmpy_s_validation_and_steps_as_its_fmi2_build(project_fmus, fmi3_fmus, name):
+    assert validate_fmu(str(fmi3_fmus[name])) == []
+    step = STEP_SIZE.get(name, STEP)
+    with instance3(fmi3_fmus[name], settings_of(name)) as (slave, md):
+        assert md.fmiVersion == "3.0"
+        three = step_and_read3(slave, md, step, STEPS)
+    with instance(project_fmus[name], settings_of(name)) as (slave, md):
+        two = step_and_read(slave, md, 0.0, step, STEPS)
+    assert three == two and len(three) == STEPS  # bit for bit
+    assert any(row != three[0] for row in three) or not three[0]  # the outputs move (or there are none)
+
+
+def run_in_c3(importer: Path, fmu: Path, settings: dict[str, Any], step: float, **options: str):
+    md = read_model_description(str(fmu))
+    variables = {v.name: v for v in md.modelVariables}
+    outputs = [v for v in md.modelVariables if v.causality == "output" and v.type == "Float64"]
+    args = [f"@{k}={v}" for k, v in options.items()]
+    for key, value in settings.items():
+        v = variables[key]
+        if v.type == "String":
+            args.append(f"s{v.valueReference}={value}")
+        elif v.type == "Float64":
+            args.append(f"{v.valueReference}={value!r}")
+    with tempfile.TemporaryDirectory(prefix="c_host3_") as unzipped:
+        extract(str(fmu), unzipped)
+        argv = [str(importer), unzipped, md.coSimulation.modelIdentifier, md.guid, repr(step), str(STEPS)]
+        argv.append(",".join(str(v.valueReference) for v in outputs))
+        return subprocess.run([*argv, *args], env={"PATH": ORDINARY_PATH}, capture_output=True, text=True, timeout=120)
+
+
+def rows_of(stdout: str) -> list[list[float]]:
+    return [[float(x) for x in line.split(",")] for line in stdout.split()]
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_an_fmi3_fmu_runs_in_a_plain_c_host_as_in_fmpy(c_importer3, fmi3_fmus, name):
+    """Started with an ordinary PATH (on which python3 is another installation), from a worker thread,
+    its state saved and serialized after step 40 and the last 40 steps replayed from it."""
+    settings = {k: v for k, v in settings_of(name).items() if isinstance(v, (float, str))}
+    step = STEP_SIZE.get(name, STEP)
+    done = run_in_c3(c_importer3, fmi3_fmus[name], settings, step, thread="1", state="40")
+    assert done.returncode == 0, done.stderr
+    rows = rows_of(done.stdout)
+    assert len(rows) == STEPS + 1 + STEPS - 40 and rows[STEPS + 1 :] == rows[41 : STEPS + 1]  # the replay
+    with instance3(fmi3_fmus[name], settings) as (slave, md):
+        outs = [v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Float64"]
+        expected = [[0.0, *slave.getFloat64(outs)]]
+        for k in range(STEPS):
+            slave.doStep(k * step, step)
+            expected.append([(k + 1) * step, *slave.getFloat64(outs)])
+    assert [row[1:] for row in rows[: STEPS + 1]] == [row[1:] for row in expected]
+
+
+def test_a_model_error_in_an_fmi3_fmu_is_logged_and_the_step_returns_error(c_importer3, tmp_path):
+    fmu = builder.build_fmus(out_dir=tmp_path, fmus_dir=TESTS / "fmus", fmi=3)[0]
+    done = run_in_c3(c_importer3, fmu, {"fail_at": 0.05}, STEP)
+    assert done.returncode == 7  # fmi3DoStep returned Error
+    assert "[c_importer][3][logStatusError] c_importer: ValueError in do_step at t=0.05 s: " in done.stderr
+    assert "deliberate failure: 100% broken at t=0.05" in done.stderr
+
+
+def test_an_fmi3_fmu_refuses_event_mode_and_model_exchange_with_a_reason(fmi3_fmus):
+    messages: list[str] = []
+    md = read_model_description(str(fmi3_fmus["Sensor"]))
+    with tempfile.TemporaryDirectory() as folder:
+        slave = FMU3Slave(
+            guid=md.guid, unzipDirectory=extract(str(fmi3_fmus["Sensor"]), folder), modelIdentifier="Sensor"
+        )
+
+        def log(env, status, category, message):
+            messages.append(message.decode())
+
+        with pytest.raises(Exception, match="Failed to instantiate"):
+            slave.instantiate(eventModeUsed=True, logMessage=log)
+        slave.freeLibrary()
+    assert messages == ["this FMU has no event mode (hasEventMode is false): instantiate it with eventModeUsed false"]
+
+
+def test_fmpy_simulates_an_fmi3_fmu_with_its_defaults(fmi3_fmus):
+    result = fmpy.simulate_fmu(str(fmi3_fmus["PendulumArm"]), stop_time=0.5, output=["pendulum_angle"])
+    assert result["time"][-1] == pytest.approx(0.5) and len(result) > 10
+
+
+def test_build_refuses_an_fmi3_portable_build_with_the_fix(tmp_path, capsys):
+    assert main(["build", "Sensor", "--fmi", "3", "--portable", "--out", str(tmp_path)]) == 2
+    assert "--portable builds FMI 2.0 FMUs only, so far: leave out --fmi 3 or --portable" in capsys.readouterr().err
+    assert not list(tmp_path.glob("*.fmu"))
+
+
+SYSTEMS = TESTS.parent / "systems"
+SOURCE = re.compile(r'source="\.\./\.\./build/fmus/(\w+)\.fmu"')
+
+
+def system_with(tmp_path: Path, system: str, fmus: dict[str, dict[str, Path]], fmi3: set[str]) -> Path:
+    """A copy of shipped `system` (with its folder's parameter files) whose FMUs named in `fmi3`
+    are the FMI 3.0 builds and the others the FMI 2.0 ones."""
+    folder = tmp_path / Path(system).parent.name
+    shutil.copytree(SYSTEMS / Path(system).parent, folder, dirs_exist_ok=True)
+    text = (SYSTEMS / system).read_text()
+
+    def source(m: re.Match) -> str:
+        return f'source="{fmus[3 if m.group(1) in fmi3 else 2][m.group(1)]}"'
+
+    copy = folder / Path(system).name
+    copy.write_text(SOURCE.sub(source, text))
+    return copy
+
+
+@pytest.mark.parametrize(
+    "system, fmi3",
+    [
+        (
+            "paper_b/experiment1.ssd",
+            {
+                "Trajectory",
+                "MotorServo",
+                "GravityArm",
+                "IncrementalEncoder",
+                "Sensor",
+                "AlgebraicMassIdentifier",
+                "LeastSquaresMassIdentifier",
+            },
+        ),
+        ("paper_a/adaptive_drop.ssd", {"PendulumArm", "EspritIdentifier", "Supervisor"}),  # and FMI 2.0 ones
+    ],
+    ids=["every component FMI 3.0", "FMI 3.0 beside FMI 2.0"],
+)
+def test_our_master_runs_fmi3_fmus_in_a_system_as_their_fmi2_builds(tmp_path, project_fmus, fmi3_fmus, system, fmi3):
+    from flexfmu import run_system
+
+    fmus = {2: project_fmus, 3: fmi3_fmus}
+    two = run_system(system_with(tmp_path / "two", system, fmus, set()), seed=1, stop_time=3.0)
+    three = run_system(system_with(tmp_path / "three", system, fmus, fmi3), seed=1, stop_time=3.0)
+    assert three.failure is None and set(three.signals) == set(two.signals) and len(three.time) == len(two.time)
+    for name, values in two.signals.items():
+        assert np.array_equal(three[name], values), name  # bit for bit
+    assert fmi3 <= {
+        SOURCE.search(line).group(1) for line in (SYSTEMS / system).read_text().splitlines() if SOURCE.search(line)
+    }
+
+
+def test_an_fmi3_component_that_fails_stops_the_run_with_its_message(tmp_path, project_fmus, fmi3_fmus):
+    from flexfmu import run_system
+
+    system = system_with(tmp_path, "paper_b/experiment1.ssd", {2: project_fmus, 3: fmi3_fmus}, {"Sensor"})
+    result = run_system(system, parameters={"strain_gauge.sample_period": -1.0}, stop_time=0.1, check=False)
+    assert result.failure is not None and result.failure.component == "strain_gauge"
+    # its initialization fails where the FMI 2.0 build's does: the master's first read of its output
+    assert result.failure.call == "fmi3GetFloat64" and result.failure.status == "Error"
+    assert "parameter 'sample_period' = -1.0: must be finite and >= 0" in result.failure.message
