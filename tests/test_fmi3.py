@@ -251,3 +251,19 @@ def test_an_fmi3_component_that_fails_stops_the_run_with_its_message(tmp_path, p
     # its initialization fails where the FMI 2.0 build's does: the master's first read of its output
     assert result.failure.call == "fmi3GetFloat64" and result.failure.status == "Error"
     assert "parameter 'sample_period' = -1.0: must be finite and >= 0" in result.failure.message
+
+
+def test_an_fmi3_fmu_reset_runs_again_as_a_new_instance(fmi3_fmus):
+    settings = settings_of("Sensor")
+    with instance3(fmi3_fmus["Sensor"], settings) as (slave, md):
+        first = step_and_read3(slave, md, STEP, 20)
+        slave.reset()  # back to just after instantiation: the settings are made again
+        slave.enterInitializationMode(startTime=0.0)
+        variables = {v.name: v for v in md.modelVariables}
+        for key, value in settings.items():
+            getattr(slave, SETTERS[variables[key].type])([variables[key].valueReference], [value])
+        slave.exitInitializationMode()
+        again = step_and_read3(slave, md, STEP, 20)
+        time_ref = variables["time"].valueReference
+        assert slave.getFloat64([time_ref]) == [pytest.approx(20 * STEP)]  # time, the independent variable
+    assert again == first and len({tuple(r) for r in first}) > 1

@@ -136,8 +136,16 @@ static int ready(void) {
 }
 
 /* ---- instances ---------------------------------------------------------------------------- */
+/* The slave's own methods, called directly on the hot path (the Instance's are for the rest). */
+enum { GET_REAL, GET_INTEGER, GET_BOOLEAN, GET_STRING, SET_REAL, SET_INTEGER, SET_BOOLEAN, SET_STRING, DO_STEP, N_DIRECT };
+static const char *DIRECT[N_DIRECT] = {"get_real",   "get_integer", "get_boolean", "get_string", "set_real",
+                                       "set_integer", "set_boolean", "set_string",  "do_step"};
+
 typedef struct {
     PyObj *instance;              /* flexfmu.fmi.fmi3.Instance */
+    PyObj *direct[N_DIRECT];      /* bound methods of its slave */
+    PyObj *queue;                 /* the slave's log queue: a list, empty when the model said nothing */
+    long time_ref;                /* the value reference of time */
     PyObj *strings;               /* the last fmi3GetString's values, alive until the next call */
     char *name;
     fmi3InstanceEnvironment env;
@@ -172,6 +180,7 @@ static fmi3Status python_failed(Instance *c, const char *what) {
 
 /* Hand the slave's messages to the logger; the worst of their statuses (OK if none). */
 static fmi3Status pass_logs(Instance *c) {
+    if (c->queue && py.list_size(c->queue) == 0) return fmi3OK; /* the usual case: one C call */
     PyObj *method = py.get_attr(c->instance, "logs");
     PyObj *args = method ? py.tuple_new(0) : NULL;
     PyObj *logs = args ? py.call(method, args, NULL) : NULL;
@@ -205,6 +214,53 @@ static fmi3Status call(Instance *c, const char *method, PyObj *args, PyObj **res
     if (value && result) *result = value;
     else if (value) py.decref(value);
     return status;
+}
+
+/* The same through the slave's own method `which` (a cached bound method). */
+static fmi3Status call_direct(Instance *c, int which, PyObj *args, PyObj **result) {
+    if (result) *result = NULL;
+    if (args == NULL || c->direct[which] == NULL) {
+        if (args) py.decref(args);
+        return python_failed(c, DIRECT[which]);
+    }
+    PyObj *value = py.call(c->direct[which], args, NULL);
+    py.decref(args);
+    fmi3Status status = value ? fmi3OK : python_failed(c, DIRECT[which]);
+    fmi3Status logged = pass_logs(c);
+    if (logged > status) status = logged;
+    if (value && result) *result = value;
+    else if (value) py.decref(value);
+    return status;
+}
+
+static void unbind(Instance *c) {
+    for (int i = 0; i < N_DIRECT; i++) {
+        if (c->direct[i]) py.decref(c->direct[i]);
+        c->direct[i] = NULL;
+    }
+    if (c->queue) py.decref(c->queue);
+    c->queue = NULL;
+}
+
+/* Cache the slave's methods and log queue (again after fmi3Reset, which makes a new slave). */
+static void bind(Instance *c) {
+    unbind(c);
+    PyObj *slave = py.get_attr(c->instance, "slave");
+    PyObj *ref = py.get_attr(c->instance, "time_ref");
+    if (slave) {
+        for (int i = 0; i < N_DIRECT; i++) c->direct[i] = py.get_attr(slave, DIRECT[i]);
+        c->queue = py.get_attr(slave, "log_queue");
+        py.decref(slave);
+    }
+    c->time_ref = ref ? py.long_as(ref) : -1;
+    if (ref) py.decref(ref);
+    if (py.err_occurred()) python_failed(c, "binding the slave's methods");
+}
+
+static int has_time(Instance *c, const fmi3ValueReference vr[], size_t n) {
+    for (size_t i = 0; i < n; i++)
+        if ((long)vr[i] == c->time_ref) return 1;
+    return 0;
 }
 
 static PyObj *refs_tuple(const fmi3ValueReference vr[], size_t n) {
@@ -332,7 +388,10 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     c->instance = (make && args) ? py.call(make, args, NULL) : NULL;
     if (args) py.decref(args);
     if (c->instance == NULL) python_failed(c, "instantiation");
-    else pass_logs(c);
+    else {
+        bind(c);
+        pass_logs(c);
+    }
     GIL_END;
     if (c->instance == NULL) {
         free(c->name);
@@ -347,6 +406,7 @@ void fmi3FreeInstance(fmi3Instance instance) {
     if (c == NULL) return;
     GIL_BEGIN;
     if (c->strings) py.decref(c->strings);
+    unbind(c);
     py.decref(c->instance);
     GIL_END;
     free(c->name);
@@ -384,7 +444,16 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
 
 SIMPLE(fmi3ExitInitializationMode, "exit_initialization_mode")
 SIMPLE(fmi3Terminate, "terminate")
-SIMPLE(fmi3Reset, "reset")
+
+fmi3Status fmi3Reset(fmi3Instance instance) {
+    Instance *c = (Instance *)instance;
+    if (c == NULL) return fmi3Error;
+    GIL_BEGIN;
+    fmi3Status status = call(c, "reset", py.tuple_new(0), NULL);
+    bind(c); /* the new slave's */
+    GIL_END;
+    return status;
+}
 
 fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoint, fmi3Float64 communicationStepSize,
                       fmi3Boolean noSetFMUStatePriorToCurrentPoint, fmi3Boolean *eventHandlingNeeded,
@@ -397,8 +466,8 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
     if (earlyReturn) *earlyReturn = false;
     GIL_BEGIN;
     PyObj *done = NULL;
-    fmi3Status status = call(c, "do_step", args2(py.float_from(currentCommunicationPoint),
-                                                 py.float_from(communicationStepSize)), &done);
+    fmi3Status status = call_direct(c, DO_STEP, args2(py.float_from(currentCommunicationPoint),
+                                                      py.float_from(communicationStepSize)), &done);
     int ok = done ? py.is_true(done) == 1 : 0;
     if (done) py.decref(done);
     GIL_END;
@@ -419,7 +488,7 @@ static fmi3Status counts_agree(Instance *c, size_t nRefs, size_t nValues) {
 }
 
 /* Read `n` values of a type through `method`; `store` puts item i of the returned list. */
-#define GETTER(fname, ctype, method, convert)                                                          \
+#define GETTER(fname, ctype, method, direct, convert)                                                  \
     fmi3Status fname(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, ctype values[],   \
                      size_t nValues) {                                                                 \
         Instance *c = (Instance *)instance;                                                            \
@@ -428,7 +497,9 @@ static fmi3Status counts_agree(Instance *c, size_t nRefs, size_t nValues) {
         if (n == 0) return fmi3OK;                                                                     \
         GIL_BEGIN;                                                                                     \
         PyObj *got = NULL;                                                                             \
-        fmi3Status status = call(c, method, args1(refs_tuple(vr, n)), &got);                           \
+        PyObj *refs = args1(refs_tuple(vr, n));                                                        \
+        fmi3Status status = has_time(c, vr, n) ? call(c, method, refs, &got)                           \
+                                               : call_direct(c, direct, refs, &got);                   \
         if (got && py.list_size(got) == (ssize_t)n) {                                                  \
             for (size_t i = 0; i < n; i++) values[i] = (ctype)convert(py.list_get(got, (ssize_t)i));   \
         } else if (status < fmi3Error) {                                                               \
@@ -441,9 +512,9 @@ static fmi3Status counts_agree(Instance *c, size_t nRefs, size_t nValues) {
 
 static int truth(PyObj *o) { return py.is_true(o) == 1; }
 
-GETTER(fmi3GetFloat64, fmi3Float64, "get_float64", py.float_as)
-GETTER(fmi3GetInt32, fmi3Int32, "get_int32", py.long_as)
-GETTER(fmi3GetBoolean, fmi3Boolean, "get_boolean", truth)
+GETTER(fmi3GetFloat64, fmi3Float64, "get_float64", GET_REAL, py.float_as)
+GETTER(fmi3GetInt32, fmi3Int32, "get_int32", GET_INTEGER, py.long_as)
+GETTER(fmi3GetBoolean, fmi3Boolean, "get_boolean", GET_BOOLEAN, truth)
 
 fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, fmi3String values[],
                          size_t nValues) {
@@ -453,7 +524,7 @@ fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference vr[], s
     if (n == 0) return fmi3OK;
     GIL_BEGIN;
     PyObj *got = NULL;
-    fmi3Status status = call(c, "get_string", args1(refs_tuple(vr, n)), &got);
+    fmi3Status status = call_direct(c, GET_STRING, args1(refs_tuple(vr, n)), &got);
     if (got && py.list_size(got) == (ssize_t)n) {
         for (size_t i = 0; i < n; i++) values[i] = py.str_as(py.list_get(got, (ssize_t)i));
         if (c->strings) py.decref(c->strings);
@@ -467,7 +538,7 @@ fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference vr[], s
     return status;
 }
 
-#define SETTER(fname, ctype, method, make)                                                                \
+#define SETTER(fname, ctype, method, direct, make)                                                        \
     fmi3Status fname(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const ctype values[], \
                      size_t nValues) {                                                                    \
         Instance *c = (Instance *)instance;                                                               \
@@ -477,8 +548,10 @@ fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference vr[], s
         GIL_BEGIN;                                                                                        \
         PyObj *list = py.list_new((ssize_t)n);                                                            \
         for (size_t i = 0; list && i < n; i++) py.list_set(list, (ssize_t)i, make(values[i]));            \
-        fmi3Status status = list ? call(c, method, args2(refs_tuple(vr, n), list), NULL)                  \
-                                 : python_failed(c, method);                                              \
+        PyObj *args = list ? args2(refs_tuple(vr, n), list) : NULL;                                       \
+        fmi3Status status = !args             ? python_failed(c, method)                                  \
+                            : has_time(c, vr, n) ? call(c, method, args, NULL)                            \
+                                                 : call_direct(c, direct, args, NULL);                    \
         GIL_END;                                                                                          \
         return status;                                                                                    \
     }
@@ -487,10 +560,10 @@ static PyObj *from_bool(fmi3Boolean b) { return py.bool_from(b ? 1 : 0); }
 static PyObj *from_int32(fmi3Int32 i) { return py.long_from((long)i); }
 static PyObj *from_string(fmi3String s) { return py.str_from(s ? s : ""); }
 
-SETTER(fmi3SetFloat64, fmi3Float64, "set_float64", py.float_from)
-SETTER(fmi3SetInt32, fmi3Int32, "set_int32", from_int32)
-SETTER(fmi3SetBoolean, fmi3Boolean, "set_boolean", from_bool)
-SETTER(fmi3SetString, fmi3String, "set_string", from_string)
+SETTER(fmi3SetFloat64, fmi3Float64, "set_float64", SET_REAL, py.float_from)
+SETTER(fmi3SetInt32, fmi3Int32, "set_int32", SET_INTEGER, from_int32)
+SETTER(fmi3SetBoolean, fmi3Boolean, "set_boolean", SET_BOOLEAN, from_bool)
+SETTER(fmi3SetString, fmi3String, "set_string", SET_STRING, from_string)
 
 /* The types no flexfmu model declares. */
 #define UNUSED_TYPE(fname, ctype, qualifier, tname)                                                       \

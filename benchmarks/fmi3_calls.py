@@ -1,0 +1,151 @@
+"""What an FMI call costs through our FMI 3.0 runtime against today's FMI 2.0 path, in one run.
+
+The same FMU definition built twice: FMI 2.0 (ctypes -> loader shim -> pythonfmu's C++ -> slave)
+and FMI 3.0 (ctypes -> flexfmu/packaging/runtime3.c -> flexfmu.fmi.fmi3.Instance -> slave), both
+driven by fmpy's FMU2Slave / FMU3Slave in this process, so that both pay the same ctypes crossing.
+Per call, through the raw ctypes functions with buffers made once (as flexfmu's master calls them):
+a get of one output, a set of one input, a step. Then the instantiation of a further instance
+(loading the library and fmiXInstantiate; the first of the process starts the model's imports and
+is left out), and the RSS this process keeps per instance made, freed and unloaded from a fresh
+extraction of the FMU.
+
+Run: python benchmarks/fmi3_calls.py [--fmu Sensor] [--calls 20000] [--repeat 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import resource
+import tempfile
+import time
+from collections.abc import Callable
+from typing import Any
+
+from _timing import best_wall
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi3 import FMU3Slave
+
+from flexfmu.packaging import builder
+
+
+def rss_mib() -> float:
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def make(fmi: int, path: str, folder: str) -> tuple[Any, Any]:
+    md = read_model_description(path)
+    kind = FMU3Slave if fmi == 3 else FMU2Slave
+    slave = kind(
+        guid=md.guid,
+        unzipDirectory=extract(path, folder),
+        modelIdentifier=md.coSimulation.modelIdentifier,
+        instanceName="bench",
+    )
+    slave.instantiate()
+    if fmi == 3:
+        slave.enterInitializationMode(startTime=0.0)
+    else:
+        slave.setupExperiment(startTime=0.0)
+        slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    return slave, md
+
+
+def calls(fmi: int, slave: Any, md: Any) -> dict[str, Callable[[], Any]]:
+    """One output read, one input written, one step: the raw ctypes functions with buffers made once,
+    as flexfmu's master calls them (fmpy's getReal & co. would add their own allocations)."""
+    out = next(v.valueReference for v in md.modelVariables if v.causality == "output")
+    inp = next(v.valueReference for v in md.modelVariables if v.causality == "input")
+    f, c = slave._functions, slave.component
+    vr_out, vr_in = (ctypes.c_uint32 * 1)(out), (ctypes.c_uint32 * 1)(inp)
+    y, u = (ctypes.c_double * 1)(), (ctypes.c_double * 1)(0.5)
+    clock = {"t": 0.0}
+    if fmi == 3:
+        get, put, do = f["fmi3GetFloat64"], f["fmi3SetFloat64"], f["fmi3DoStep"]
+        flags = [ctypes.c_bool() for _ in range(3)]
+        last = ctypes.c_double()
+        refs = [ctypes.byref(x) for x in (*flags, last)]
+
+        def step() -> None:
+            do(c, clock["t"], 0.002, True, *refs)
+            clock["t"] += 0.002
+
+        return {
+            "get one output": lambda: get(c, vr_out, 1, y, 1),
+            "set one input": lambda: put(c, vr_in, 1, u, 1),
+            "step": step,
+        }
+    get, put, do = f["fmi2GetReal"], f["fmi2SetReal"], f["fmi2DoStep"]
+
+    def step2() -> None:
+        do(c, clock["t"], 0.002, 1)
+        clock["t"] += 0.002
+
+    return {"get one output": lambda: get(c, vr_out, 1, y), "set one input": lambda: put(c, vr_in, 1, u), "step": step2}
+
+
+def per_call(fmi: int, path: str, n: int, repeat: int) -> dict[str, float]:
+    with tempfile.TemporaryDirectory() as folder:
+        slave, md = make(fmi, path, folder)
+        figures = {}
+        for name, fn in calls(fmi, slave, md).items():
+
+            def loop(fn: Callable[[], Any] = fn) -> None:
+                for _ in range(n):
+                    fn()
+
+            figures[name] = best_wall(loop, repeat) / n * 1e6
+        slave.terminate()
+        slave.freeInstance()
+    return figures
+
+
+def instantiation_and_memory(fmi: int, path: str, loads: int) -> tuple[float, float]:
+    """(ms per instantiation through initialization after the first, the FMU already unzipped;
+    kB of RSS kept per load from a fresh folder, freed and its library unloaded)."""
+    walls, start_rss = [], None
+    md = read_model_description(path)
+    kind = FMU3Slave if fmi == 3 else FMU2Slave
+    for k in range(loads):
+        with tempfile.TemporaryDirectory() as folder:
+            unzipped = extract(path, folder)
+            started = time.perf_counter()
+            slave = kind(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier)
+            slave.instantiate()
+            walls.append(time.perf_counter() - started)
+            slave.terminate()
+            slave.freeInstance()
+            slave.freeLibrary()
+        if k == 1:
+            start_rss = rss_mib()
+    kept = (rss_mib() - (start_rss or 0.0)) * 1024 / max(loads - 2, 1)
+    return 1000 * min(walls[1:]), kept
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--fmu", default="Sensor", help="an FMU of fmus/ (default Sensor)")
+    parser.add_argument("--calls", type=int, default=20000)
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--loads", type=int, default=40, help="instances made from fresh folders")
+    args = parser.parse_args()
+    paths = {fmi: str(builder.build_fmus([args.fmu], fmi=fmi)[0]) for fmi in (2, 3)}
+    print(f"{args.fmu}: microseconds per call (best of {args.repeat} x {args.calls}), this process, ctypes")
+    results = {fmi: per_call(fmi, paths[fmi], args.calls, args.repeat) for fmi in (2, 3)}
+    print(f"{'call':<16}{'FMI 2.0':>10}{'FMI 3.0':>10}{'3.0 / 2.0':>11}")
+    for name in results[2]:
+        two, three = results[2][name], results[3][name]
+        print(f"{name:<16}{two:>10.2f}{three:>10.2f}{three / two:>11.2f}")
+    for fmi in (2, 3):
+        ms, kept = instantiation_and_memory(fmi, paths[fmi], args.loads)
+        print(f"FMI {fmi}.0: instantiation after the first {ms:.1f} ms; RSS kept per load {kept:.0f} kB")
+
+
+if __name__ == "__main__":
+    main()
