@@ -237,6 +237,7 @@ def test_pick_and_place_mass_step_is_tracked_within_5_percent_in_under_1_5_s():
     assert r["algebraic.convergence_count"][-1] >= 3  # it reset and converged again
 
 
+@pytest.mark.integration  # 300,000 identifier steps: out of the inner loop
 def test_algebraic_identifier_stays_finite_for_600_s_with_and_without_resetting():
     rng = np.random.default_rng(0)
     for resetting in (True, False):
