@@ -17,6 +17,8 @@ from .system import ComponentSpec, Value
 
 # the types with a buffered fast path (ctypes arrays allocated once per reader or writer)
 _BUFFERED = {"Float64": fmi3Float64, "Boolean": fmi3Boolean}
+# an FMI 3.0 enumeration's values are Int64s (fmi3GetInt64, fmi3SetInt64)
+_CALLED_AS = {"Enumeration": "Int64"}
 
 
 class Fmu3Component(Component):
@@ -42,9 +44,18 @@ class Fmu3Component(Component):
 
     def exit_initialization(self) -> None:
         self._call("fmi3ExitInitializationMode", self._live().exitInitializationMode)
+        self._stepping = True
+
+    def release(self) -> None:
+        """As the FMI 2.0 component's, but FMI 3.0 allows fmi3Terminate only once initialized: an
+        instance still in initialization mode is only freed."""
+        if not getattr(self, "_stepping", False):
+            self._worst = max(self._worst, 3)  # no fmi3Terminate
+        super().release()
 
     def _types(self, vrs: Sequence[int]) -> list[str]:
-        by_vr = {v.vr: v.fmi_type for v in self.info.variables.values()}
+        """The FMI 3.0 type each of `vrs` is read and written as (fmi3Get<type>, fmi3Set<type>)."""
+        by_vr = {v.vr: _CALLED_AS.get(v.fmi_type, v.fmi_type) for v in self.info.variables.values()}
         return [by_vr[vr] for vr in vrs]
 
     def reader(self, type_name: str, vrs: Sequence[int]) -> Callable[[], list[Any]]:
@@ -119,7 +130,7 @@ class Fmu3Component(Component):
         by_type: dict[str, tuple[list[int], list[Any]]] = {}
         for name, value in values.items():
             v = self.info.variables[name]
-            vrs, vals = by_type.setdefault(v.fmi_type, ([], []))
+            vrs, vals = by_type.setdefault(_CALLED_AS.get(v.fmi_type, v.fmi_type), ([], []))
             vrs.append(v.vr)
             vals.append(value)
         for t, (vrs, vals) in by_type.items():
