@@ -284,7 +284,11 @@ static PyObj *args2(PyObj *a, PyObj *b) {
     return t;
 }
 
-#define GIL_BEGIN int gil_ = py.gil_ensure()
+/* Each host thread keeps one Python thread state (python_host.h), so that the lock's Ensure/Release
+ * pairs do not make and destroy one per call on a thread Python does not know. */
+#define GIL_BEGIN     \
+    python_thread_state(); \
+    int gil_ = py.gil_ensure()
 #define GIL_END py.gil_release(gil_)
 
 static fmi3Status not_here(fmi3Instance instance, const char *what) {
