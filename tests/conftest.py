@@ -117,6 +117,7 @@ REAL_FMUS = {
     "host_environments",
     "fmi3_fmus",
     "c_importer3",
+    "feedthrough3",
 }
 RUNS_FMUS = re.compile(
     r"\b(run_system|load_system|execute|export_ssp|export_fmu|build_fmus|sweep|report\w*|"

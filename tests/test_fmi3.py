@@ -10,6 +10,7 @@ import re
 import shutil
 import subprocess
 import tempfile
+import zipfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -267,3 +268,117 @@ def test_an_fmi3_fmu_reset_runs_again_as_a_new_instance(fmi3_fmus):
         time_ref = variables["time"].valueReference
         assert slave.getFloat64([time_ref]) == [pytest.approx(20 * STEP)]  # time, the independent variable
     assert again == first and len({tuple(r) for r in first}) > 1
+
+
+FEEDTHROUGH_TOKEN = "{6c1d3b0e-4b52-4a0c-9b9e-2f6a1f0c3e71}"
+FEEDTHROUGH_DESCRIPTION = f"""<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="3.0" modelName="Fmi3Feedthrough" instantiationToken="{FEEDTHROUGH_TOKEN}"
+    description="y = u, and a stair counting time events" generationTool="flexfmu tests/c/fmi3_feedthrough.c">
+  <CoSimulation modelIdentifier="Fmi3Feedthrough" canHandleVariableCommunicationStepSize="true"/>
+  <DefaultExperiment startTime="0" stopTime="1" stepSize="0.002"/>
+  <ModelVariables>
+    <Float64 name="time" valueReference="0" causality="independent" variability="continuous"/>
+    <Float64 name="u" valueReference="1" causality="input" start="0" description="the input"/>
+    <Float64 name="y" valueReference="2" causality="output" description="the input, unchanged"/>
+    <Float64 name="period" valueReference="3" causality="parameter" variability="fixed" start="0.1"/>
+    <Int32 name="steps" valueReference="4" causality="output" variability="discrete" description="time events so far"/>
+  </ModelVariables>
+  <ModelStructure>
+    <Output valueReference="2" dependencies="1" dependenciesKind="dependent"/>
+    <Output valueReference="4" dependencies=""/>
+    <InitialUnknown valueReference="2" dependencies="1" dependenciesKind="dependent"/>
+    <InitialUnknown valueReference="4" dependencies=""/>
+  </ModelStructure>
+</fmiModelDescription>
+"""
+
+
+@pytest.fixture(scope="session")
+def feedthrough3(tmp_path_factory) -> Path:
+    """tests/c/fmi3_feedthrough.c as an FMI 3.0 FMU: another tool's FMU, of nothing of ours."""
+    root = tmp_path_factory.mktemp("feedthrough3")
+    binary = root / "Fmi3Feedthrough.so"
+    headers = Path(fmpy.__file__).parent / "c-code"
+    source = TESTS / "c" / "fmi3_feedthrough.c"
+    subprocess.run(
+        ["gcc", "-shared", "-fPIC", "-O1", "-Wall", "-Werror", f"-I{headers}", "-o", str(binary), str(source)],
+        check=True,
+    )
+    fmu = root / "Fmi3Feedthrough.fmu"
+    with zipfile.ZipFile(fmu, "w") as z:
+        z.writestr("modelDescription.xml", FEEDTHROUGH_DESCRIPTION)
+        z.write(binary, "binaries/x86_64-linux/Fmi3Feedthrough.so")
+    return fmu
+
+
+def test_our_small_c_fmi3_fmu_passes_fmpy_s_validation_and_counts_its_stair(feedthrough3):
+    assert validate_fmu(str(feedthrough3)) == []
+    result = fmpy.simulate_fmu(str(feedthrough3), stop_time=1.0, output_interval=0.05, output=["y", "steps"])
+    assert list(result["steps"][::2]) == list(range(11))  # one step of the stair every 0.1 s
+
+
+SSD = "{http://ssp-standard.org/SSP1/SystemStructureDescription}"
+SSC = "{http://ssp-standard.org/SSP1/SystemStructureCommon}"
+
+
+def spliced(
+    system: Path, fmu: Path, start: tuple[str, str], end: tuple[str, str], ports: tuple[str, str] = ("u", "y")
+) -> Path:
+    """`system` with the FMU `fmu` (its input and output `ports`) put into its connection from `start` to `end`."""
+    from lxml import etree
+
+    tree = etree.parse(str(system))
+    elements = tree.find(f"{SSD}System/{SSD}Elements")
+    splice = etree.SubElement(elements, f"{SSD}Component", name="splice", source=str(fmu))
+    connectors = etree.SubElement(splice, f"{SSD}Connectors")
+    for name, kind in zip(ports, ("input", "output")):
+        etree.SubElement(etree.SubElement(connectors, f"{SSD}Connector", name=name, kind=kind), f"{SSC}Real")
+    connections = tree.find(f"{SSD}System/{SSD}Connections")
+    (old,) = [
+        c
+        for c in connections
+        if (c.get("startElement"), c.get("startConnector"), c.get("endElement"), c.get("endConnector"))
+        == (*start, *end)
+    ]
+    old.set("endElement", "splice")
+    old.set("endConnector", ports[0])
+    etree.SubElement(
+        connections,
+        f"{SSD}Connection",
+        startElement="splice",
+        startConnector=ports[1],
+        endElement=end[0],
+        endConnector=end[1],
+    )
+    copy = system.with_name("spliced.ssd")
+    tree.write(str(copy), xml_declaration=True, encoding="UTF-8")
+    return copy
+
+
+def test_a_foreign_fmi3_fmu_spliced_into_a_connection_leaves_every_other_signal_bit_identical(
+    tmp_path, project_fmus, feedthrough3
+):
+    from flexfmu import run_system
+
+    plain = system_with(tmp_path, "paper_b/experiment1.ssd", {2: project_fmus}, set())
+    with_splice = spliced(plain, feedthrough3, ("strain_gauge", "measured_value"), ("algebraic", "coupling_torque"))
+    before = run_system(plain, seed=1, stop_time=2.0)
+    after = run_system(with_splice, seed=1, stop_time=2.0)
+    assert after.failure is None and set(after.signals) == set(before.signals) | {"splice.y", "splice.steps"}
+    for name, values in before.signals.items():
+        assert np.array_equal(after[name], values), name
+    assert np.array_equal(after["splice.y"], before["strain_gauge.measured_value"])  # y = u, in the same tick
+    assert after["splice.steps"][-1] == 20  # its stair: a time event every 0.1 s
+
+
+def test_an_fmi3_fmu_still_initializing_when_another_fails_is_freed_without_an_illegal_terminate(
+    tmp_path, project_fmus, feedthrough3, caplog
+):
+    from flexfmu import run_system
+
+    plain = system_with(tmp_path, "paper_b/experiment1.ssd", {2: project_fmus}, set())
+    with_splice = spliced(plain, feedthrough3, ("strain_gauge", "measured_value"), ("algebraic", "coupling_torque"))
+    # the FMI 2.0 strain gauge fails in initialization, with the spliced FMI 3.0 FMU in initialization mode
+    result = run_system(with_splice, parameters={"strain_gauge.sample_period": -1.0}, stop_time=0.1, check=False)
+    assert result.failure is not None and result.failure.component == "strain_gauge"
+    assert "illegal call sequence" not in caplog.text and "Terminate failed" not in caplog.text
