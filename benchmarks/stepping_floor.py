@@ -7,13 +7,18 @@ master's Python and the FMI crossing (ctypes, pythonfmu, the loader shim and the
 Issue 17's stepping targets (experiment 1 >= 15x real time, adaptive drop >= 30x) are set against
 the first line: a target beyond "no FMI at all" cannot be met by the master.
 
-Run: python benchmarks/stepping_floor.py [--repeat 3]
+With --fmi 3 the FMUs are the FMI 3.0 builds (flexfmu build --fmi 3): the same systems, each
+component's source pointed at build/fmi3_fmus.
+
+Run: python benchmarks/stepping_floor.py [--repeat 3] [--fmi 3]
 """
 
 from __future__ import annotations
 
 import argparse
 import operator
+import shutil
+import tempfile
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -22,8 +27,9 @@ from typing import Any
 from flexfmu import build_fmus, models
 from flexfmu.api import load_system
 from flexfmu.master.algorithm import FixedStepAlgorithm
-from flexfmu.master.component import Component
+from flexfmu.master.component3 import fmu_component
 from flexfmu.master.system import ComponentSpec, SystemDescription
+from flexfmu.packaging import builder
 
 PROJECT = Path(__file__).resolve().parent.parent
 CASES = {
@@ -107,7 +113,7 @@ def stepping_seconds(desc: SystemDescription, components: dict[str, Any]) -> flo
 
 
 def through_fmi(desc: SystemDescription) -> float:
-    components = {name: Component(spec) for name, spec in desc.components.items()}
+    components = {name: fmu_component(spec) for name, spec in desc.components.items()}
     try:
         for name, comp in components.items():
             comp.instantiate(desc.start_time, desc.stop_time)
@@ -124,13 +130,27 @@ def in_process(desc: SystemDescription) -> tuple[float, float]:
     return wall, sum(c.model_seconds for c in components.values())
 
 
+def fmi3_copy(system: Path, folder: Path) -> Path:
+    """A copy of `system` (with its folder's parameter files) whose FMUs are the FMI 3.0 builds."""
+    target = folder / system.parent.name
+    shutil.copytree(system.parent, target, dirs_exist_ok=True)
+    copy = target / system.name
+    copy.write_text(system.read_text().replace('source="../../build/fmus/', f'source="{builder.FMI3_OUT}/'))
+    return copy
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="the FMUs' FMI version (default 2)")
     args = parser.parse_args()
     build_fmus()
+    if args.fmi == 3:
+        build_fmus(fmi=3)
+    folder = Path(tempfile.mkdtemp(prefix="stepping_floor_"))
     for name, (path, simulated) in CASES.items():
-        desc = load_system(PROJECT / path, stop_time=simulated)
+        system = PROJECT / path if args.fmi == 2 else fmi3_copy(PROJECT / path, folder)
+        desc = load_system(system, stop_time=simulated)
         fmi, plain, model = [], [], []
         for _ in range(args.repeat):  # alternated, so that the machine's drift hits both alike
             fmi.append(through_fmi(desc))
@@ -140,7 +160,7 @@ def main() -> None:
         f, p, m = min(fmi), min(plain), min(model)
         ticks = round(simulated / float(desc.base_step))
         print(
-            f"{name} ({simulated:g} s simulated, {ticks} base ticks, {len(desc.components)} components), "
+            f"{name} ({simulated:g} s simulated, {ticks} base ticks, {len(desc.components)} FMI {args.fmi}.0 components), "
             f"stepping only, best of {args.repeat}:"
         )
         print(
