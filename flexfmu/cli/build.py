@@ -26,7 +26,10 @@ def add(sub: argparse._SubParsersAction, common: argparse.ArgumentParser) -> Non
         type=int,
         choices=(2, 3),
         default=2,
-        help="FMI version: 2 (default) or 3, co-simulation without event mode so far (default --out build/fmi3_fmus)",
+        help=(
+            "FMI version: 2 (default) or 3 (co-simulation; a sampled model's FMU has event mode and "
+            "its sample clock; default --out build/fmi3_fmus)"
+        ),
     )
     p.set_defaults(func=command)
 

@@ -10,7 +10,16 @@ the call's status.
 The slave keeps pythonfmu's Python declarations (Fmi2Slave, its variables and log queue): the
 variables' value references, their types and the model's whole life cycle are the FMI 2.0 FMU's, so
 that both builds step the same code. The value reference after the model's variables is `time`,
-the independent variable FMI 3.0 requires (flexfmu/packaging/model_description3.py).
+the independent variable FMI 3.0 requires (flexfmu/packaging/model_description3.py), and a
+sampled model's `sample_clock` follows it.
+
+Event mode (an instance made with eventModeUsed, of a sampled model): at a tick of `sample_clock`
+the importer enters Event Mode, sets the clock (and the inputs of that instant) and calls
+fmi3UpdateDiscreteStates, which runs the sample instant (`ModelSlave.run_sample`); its outputs
+are then the instant's until the next tick, and fmi3DoStep only advances time. A sample instant
+the importer did not tick (an importer with event mode but no clocks, as fmpy 0.3.32's
+simulate_fmu) is run inside fmi3DoStep, as without event mode, so that every importer steps the
+same model.
 """
 
 from __future__ import annotations
@@ -24,11 +33,28 @@ from .slave import ModelSlave
 class Instance:
     """One FMI 3.0 co-simulation instance of a ModelSlave class."""
 
-    def __init__(self, slave_class: type[ModelSlave], instance_name: str, resources: str, visible: bool) -> None:
+    def __init__(
+        self,
+        slave_class: type[ModelSlave],
+        instance_name: str,
+        resources: str,
+        visible: bool,
+        event_mode_used: bool = False,
+    ) -> None:
+        sampled = slave_class.model_class.sampled
+        if event_mode_used and not sampled:
+            raise ValueError(
+                "this FMU has no event mode (hasEventMode is false: its model is not sampled): "
+                "instantiate it with eventModeUsed false"
+            )
         self._args = {"instance_name": instance_name, "resources": resources, "visible": visible}
         self._slave_class = slave_class
         self.slave = slave_class(**self._args)
         self.time_ref = len(self.slave.vars)
+        self.clock_ref = self.time_ref + 1 if sampled else None
+        self.event_mode_used = event_mode_used
+        self._in_event_mode = False
+        self._ticked = False
 
     def logs(self) -> list[tuple[int, str, str]]:
         """The slave's messages since the last call, as (status, category, message), now taken."""
@@ -66,6 +92,53 @@ class Instance:
     def set_string(self, vrs: Sequence[int], values: list[str]) -> None:
         self.slave.set_string(list(vrs), values)
 
+    # -- event mode and the sample clock --------------------------------------------------------
+    def _check_clock(self, vrs: Sequence[int], what: str) -> None:
+        if self.clock_ref is None:
+            raise ValueError(f"{what}: this FMU has no clocks")
+        for vr in vrs:
+            if vr != self.clock_ref:
+                raise ValueError(f"{what}: valueReference {vr} is not a clock (sample_clock is {self.clock_ref})")
+
+    def enter_event_mode(self) -> None:
+        if not self.event_mode_used:
+            raise ValueError("Event Mode: the instance was made with eventModeUsed false")
+        self._in_event_mode = True
+
+    def enter_step_mode(self) -> None:
+        if not self._in_event_mode:
+            raise ValueError("fmi3EnterStepMode: the instance is not in Event Mode")
+        self._in_event_mode, self._ticked = False, False
+
+    def set_clock(self, vrs: Sequence[int], values: list[bool]) -> None:
+        self._check_clock(vrs, "fmi3SetClock")
+        if not self._in_event_mode:
+            raise ValueError("fmi3SetClock: sample_clock is set in Event Mode only")
+        if any(values):
+            self._ticked = True
+
+    def get_clock(self, vrs: Sequence[int]) -> list[bool]:
+        self._check_clock(vrs, "fmi3GetClock")
+        raise ValueError("fmi3GetClock: sample_clock is an input clock, set by the importer, not read")
+
+    def update_discrete_states(self) -> tuple[bool, bool, bool, float]:
+        """(discreteStatesNeedUpdate, terminateSimulation, nextEventTimeDefined, nextEventTime)."""
+        if not self._in_event_mode:
+            raise ValueError("fmi3UpdateDiscreteStates: the instance is not in Event Mode")
+        if self._ticked:  # a failed sample instant has logged its error, which makes the call's status
+            self._ticked = False
+            self.slave.run_sample(self.slave._time)
+        return False, False, False, 0.0
+
+    def get_interval_decimal(self, vrs: Sequence[int]) -> list[tuple[float, int]]:
+        """Each clock's interval and its qualifier (fmi3IntervalChanged: known, from its parameters)."""
+        self._check_clock(vrs, "fmi3GetIntervalDecimal")
+        return [(self.slave.model.sample_period(), 2) for _ in vrs]
+
+    def get_shift_decimal(self, vrs: Sequence[int]) -> list[float]:
+        self._check_clock(vrs, "fmi3GetShiftDecimal")
+        return [0.0 for _ in vrs]
+
     # -- life cycle --------------------------------------------------------------------------------
     def enter_initialization_mode(self, start_time: float, stop_time: float | None, tolerance: float | None) -> None:
         self.slave.setup_experiment(start_time, stop_time, tolerance)
@@ -73,9 +146,10 @@ class Instance:
 
     def exit_initialization_mode(self) -> None:
         self.slave.exit_initialization_mode()
+        self._in_event_mode = self.event_mode_used  # FMI 3.0: initialization ends in Event Mode
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        return bool(self.slave.do_step(current_time, step_size))
+        return bool(self.slave.do_step(current_time, step_size))  # the runtime calls the slave's own
 
     def terminate(self) -> None:
         self.slave.terminate()
@@ -83,6 +157,7 @@ class Instance:
     def reset(self) -> None:
         """Back to the state just after instantiation: a new slave, as fmi3Reset requires."""
         self.slave = self._slave_class(**self._args)
+        self._in_event_mode = self._ticked = False
 
     # -- state -------------------------------------------------------------------------------------
     def get_state(self) -> bytes:

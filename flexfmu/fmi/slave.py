@@ -356,6 +356,35 @@ class ModelSlave(Fmi2Slave):
         elif due:
             self._held = outputs
 
+    def run_sample(self, time: float) -> bool:
+        """Run the sample instant at `time` now, with the inputs as set, as a step starting there
+        would (an FMI 3.0 importer's tick of the model's clock, in Event Mode): the outputs are then
+        the instant's until the next one, and the next step only advances time to it."""
+        try:
+            clock = self._clock
+            if clock is None:
+                raise ValueError(f"{type(self.model).__name__} is not sampled: it has no clock to tick")
+            if not clock.at_next(time):
+                raise ValueError(
+                    f"sample_clock ticks next at t={clock.instant(clock.next):.9g} s (period {clock.period:.6g} s), "
+                    f"not at t={time:.9g} s: set it at its ticks only"
+                )
+            self._time = time  # the importer's time, to the bit, as a step from it runs the instant
+            if self._held is not None:
+                self._held, self._stale = None, True  # outputs follow the instant's inputs
+            self._refresh()
+            outputs = {name: getattr(self.model, name) for name in self._outputs}
+            self.model.step(time, clock.period)
+            clock.next += 1
+            self._held = outputs
+            self._pass_warnings()
+            return True
+        except _Reported:
+            return False
+        except Exception as exc:
+            self._report(exc, "a tick of its clock", time)
+            return False
+
     def _run(self, what: str, fn: Any, *args: Any) -> None:
         try:
             fn(*args)

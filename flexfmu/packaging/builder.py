@@ -418,14 +418,16 @@ def _build_one(definition: Definition, fmu: Path, shim_binary: Path, portable: b
         raw = _package(definition, script, Path(tmp) / "raw", project_files)
         description = (model_class.__doc__ or definition.name).strip().splitlines()[0]
         partial = fmu.with_suffix(".fmu.part")
-        if fmi == 3:
-            token = model_description3.instantiation_token(key)
-            xml = model_description3.model_description(model_class, definition.name, description, token)
+        token = model_description3.instantiation_token(key) if fmi == 3 else None
+        if token is not None:
+            xml = model_description3.model_description(
+                model_class, definition.name, description, token, event_mode=True
+            )
             _rewrite(raw, partial, definition, model_class, description, shim_binary, fmi3_description=xml)
         else:
             _rewrite(raw, partial, definition, model_class, description, shim_binary)
         with zipfile.ZipFile(partial, "a", zipfile.ZIP_DEFLATED) as dst:
-            dst.writestr(f"resources/{BUILD_FILE}", _build_record(definition, key, portable))
+            dst.writestr(f"resources/{BUILD_FILE}", _build_record(definition, key, portable, token))
             if bundle is not None:  # deflate's fastest level: 2.5 times quicker than the default, 11 % larger
                 for name, data in bundle.files.items():
                     stored = name.endswith(".zip")  # the standard library's archive is deflated already
@@ -491,8 +493,9 @@ def _rewrite(
             dst.writestr(item.filename, data)
 
 
-def _build_record(definition: Definition, key: str, portable: bool) -> str:
-    """resources/flexfmu_build.json: what the FMU was built from, for is_current."""
+def _build_record(definition: Definition, key: str, portable: bool, token: str | None = None) -> str:
+    """resources/flexfmu_build.json: what the FMU was built from, for is_current; an FMI 3.0 FMU's
+    instantiationToken, which its runtime checks at each instantiation."""
     record = {
         "key": key,
         "flexfmu": __version__,
@@ -500,6 +503,7 @@ def _build_record(definition: Definition, key: str, portable: bool) -> str:
         "definition": definition.path.name,
         "package": f"flexfmu_{key}",
         "portable": portable,
+        **({"instantiationToken": token} if token else {}),
     }
     return json.dumps(record, indent=2)
 

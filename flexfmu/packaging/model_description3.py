@@ -4,7 +4,7 @@
   model's slave, as in the FMI 2.0 build): Float64, Int32, Boolean or String, with its unit,
   description and start value (a String's as a <Start> child). Outputs are `initial="calculated"`,
   so they carry no start. Then `time`, the independent variable FMI 3.0 requires.
-- With `event_mode` (not yet served by the runtime, flexfmu/packaging/runtime3.c), a sampled model
+- With `event_mode` (as `flexfmu build --fmi 3` writes it; flexfmu/fmi/fmi3.py serves it), a sampled model
   (`Model.sampled`) has hasEventMode and a time-based periodic input Clock, `sample_clock`, at its
   sample period: `intervalVariability="fixed"` when the period is its `sample_time` parameter
   (the importer asks fmi3GetIntervalDecimal after initialization), else `constant` with the

@@ -8,10 +8,12 @@
  * model logged during it go to the importer's logger (Warning and worse always, the rest when
  * logging is on), and the worst of their statuses is the call's status.
  *
- * Every function of fmi3Functions.h is here. Those of Model Exchange, Scheduled Execution, event
- * mode, clocks, configuration mode, derivatives and the types no flexfmu model declares return
- * fmi3Error with a logged message (the instantiation functions: NULL); an empty call (no value
- * references) of an unused type returns fmi3OK.
+ * Every function of fmi3Functions.h is here. A sampled model's FMU has event mode and one input
+ * clock, its sample clock (flexfmu/fmi/fmi3.py says what a tick does). Those of Model Exchange,
+ * Scheduled Execution, configuration mode, derivatives, the clock functions an input clock of
+ * fixed interval has no use for, and the types no flexfmu model declares return fmi3Error with a
+ * logged message (the instantiation functions: NULL); an empty call (no value references) of an
+ * unused type returns fmi3OK.
  */
 #define _GNU_SOURCE
 #include <stdbool.h>
@@ -69,9 +71,16 @@ static PyObj *boot = NULL; /* the globals of BOOT: its instantiate() */
 
 /* Import the entry module and return its model's slave class made into an Instance. */
 static const char *BOOT =
-    "import importlib, os, sys\n"
-    "def instantiate(resources, identifier, instance_name, visible):\n"
+    "import importlib, json, os, sys\n"
+    "tokens = {}\n"
+    "def instantiate(resources, identifier, instance_name, visible, token, event_mode_used):\n"
     "    resources = resources.rstrip('/')\n"
+    "    if resources not in tokens:\n"
+    "        with open(os.path.join(resources, 'flexfmu_build.json')) as f:\n"
+    "            tokens[resources] = json.load(f).get('instantiationToken')\n"
+    "    if token != tokens[resources]:\n"
+    "        raise ValueError(f'instantiationToken {token!r} is not this FMU\\'s {tokens[resources]!r}: '\n"
+    "                         'give the token of its modelDescription.xml (the FMU and its description differ)')\n"
     "    with open(os.path.join(resources, 'slavemodule.txt')) as f:\n"
     "        entry = f.read().strip()\n"
     "    if resources not in sys.path:\n"
@@ -80,7 +89,7 @@ static const char *BOOT =
     "    base = next(c for c in slave_class.__mro__ if c.__name__ == 'ModelSlave')\n"
     "    package = base.__module__.rsplit('.fmi.', 1)[0]\n"
     "    fmi3 = importlib.import_module(package + '.fmi.fmi3')\n"
-    "    return fmi3.Instance(slave_class, instance_name, resources, visible)\n";
+    "    return fmi3.Instance(slave_class, instance_name, resources, visible, event_mode_used)\n";
 
 static void load(void) {
     if (!python_ready()) return;
@@ -151,6 +160,8 @@ typedef struct {
     fmi3InstanceEnvironment env;
     fmi3LogMessageCallback logger;
     int logging_on;
+    int event_mode_used;
+    int in_event_mode; /* fmi3DoStep is refused in Event Mode */
 } Instance;
 
 typedef struct {
@@ -357,13 +368,8 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
                                          fmi3InstanceEnvironment instanceEnvironment,
                                          fmi3LogMessageCallback logMessage,
                                          fmi3IntermediateUpdateCallback intermediateUpdate) {
-    (void)instantiationToken, (void)earlyReturnAllowed, (void)requiredIntermediateVariables;
+    (void)earlyReturnAllowed, (void)requiredIntermediateVariables;
     (void)nRequiredIntermediateVariables, (void)intermediateUpdate;
-    if (eventModeUsed) {
-        refuse(instanceName, instanceEnvironment, logMessage,
-               "this FMU has no event mode (hasEventMode is false): instantiate it with eventModeUsed false");
-        return NULL;
-    }
     if (resourcePath == NULL) {
         refuse(instanceName, instanceEnvironment, logMessage, "this FMU needs its resources: resourcePath is NULL");
         return NULL;
@@ -378,16 +384,19 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     c->env = instanceEnvironment;
     c->logger = logMessage;
     c->logging_on = loggingOn;
+    c->event_mode_used = eventModeUsed ? 1 : 0;
     char identifier[512];
     own_identifier(identifier, sizeof identifier);
     GIL_BEGIN;
     PyObj *make = py.dict_get(boot, "instantiate"); /* borrowed */
-    PyObj *args = py.tuple_new(4);
+    PyObj *args = py.tuple_new(6);
     if (args) {
         py.tuple_set(args, 0, py.str_from(resourcePath));
         py.tuple_set(args, 1, py.str_from(identifier));
         py.tuple_set(args, 2, py.str_from(c->name));
         py.tuple_set(args, 3, py.bool_from(visible));
+        py.tuple_set(args, 4, py.str_from(instantiationToken ? instantiationToken : ""));
+        py.tuple_set(args, 5, py.bool_from(eventModeUsed));
     }
     c->instance = (make && args) ? py.call(make, args, NULL) : NULL;
     if (args) py.decref(args);
@@ -446,8 +455,117 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
         return status;                                               \
     }
 
-SIMPLE(fmi3ExitInitializationMode, "exit_initialization_mode")
 SIMPLE(fmi3Terminate, "terminate")
+
+fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
+    Instance *c = (Instance *)instance;
+    if (c == NULL) return fmi3Error;
+    GIL_BEGIN;
+    fmi3Status status = call(c, "exit_initialization_mode", py.tuple_new(0), NULL);
+    GIL_END;
+    if (status <= fmi3Warning) c->in_event_mode = c->event_mode_used; /* initialization ends in Event Mode */
+    return status;
+}
+
+/* ---- event mode and the sample clock ---------------------------------------------------------- */
+static fmi3Status switch_mode(fmi3Instance instance, const char *method, int to_event_mode) {
+    Instance *c = (Instance *)instance;
+    if (c == NULL) return fmi3Error;
+    GIL_BEGIN;
+    fmi3Status status = call(c, method, py.tuple_new(0), NULL);
+    GIL_END;
+    if (status <= fmi3Warning) c->in_event_mode = to_event_mode;
+    return status;
+}
+
+fmi3Status fmi3EnterEventMode(fmi3Instance instance) { return switch_mode(instance, "enter_event_mode", 1); }
+fmi3Status fmi3EnterStepMode(fmi3Instance instance) { return switch_mode(instance, "enter_step_mode", 0); }
+
+fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate,
+                                    fmi3Boolean *terminateSimulation, fmi3Boolean *nominalsOfContinuousStatesChanged,
+                                    fmi3Boolean *valuesOfContinuousStatesChanged, fmi3Boolean *nextEventTimeDefined,
+                                    fmi3Float64 *nextEventTime) {
+    Instance *c = (Instance *)instance;
+    if (c == NULL) return fmi3Error;
+    GIL_BEGIN;
+    PyObj *got = NULL;
+    fmi3Status status = call(c, "update_discrete_states", py.tuple_new(0), &got);
+    int need = 0, terminate = 0, defined = 0;
+    double next = 0.0;
+    if (got) {
+        need = py.is_true(py.tuple_get(got, 0)) == 1;
+        terminate = py.is_true(py.tuple_get(got, 1)) == 1;
+        defined = py.is_true(py.tuple_get(got, 2)) == 1;
+        next = py.float_as(py.tuple_get(got, 3));
+        py.decref(got);
+    }
+    GIL_END;
+    if (discreteStatesNeedUpdate) *discreteStatesNeedUpdate = need;
+    if (terminateSimulation) *terminateSimulation = terminate;
+    if (nominalsOfContinuousStatesChanged) *nominalsOfContinuousStatesChanged = false;
+    if (valuesOfContinuousStatesChanged) *valuesOfContinuousStatesChanged = false;
+    if (nextEventTimeDefined) *nextEventTimeDefined = defined;
+    if (nextEventTime) *nextEventTime = next;
+    return status;
+}
+
+fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const fmi3Clock values[]) {
+    Instance *c = (Instance *)instance;
+    if (c == NULL) return fmi3Error;
+    if (n == 0) return fmi3OK;
+    GIL_BEGIN;
+    PyObj *list = py.list_new((ssize_t)n);
+    for (size_t i = 0; list && i < n; i++) py.list_set(list, (ssize_t)i, py.bool_from(values[i] ? 1 : 0));
+    fmi3Status status = call(c, "set_clock", list ? args2(refs_tuple(vr, n), list) : NULL, NULL);
+    GIL_END;
+    return status;
+}
+
+fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, fmi3Clock values[]) {
+    Instance *c = (Instance *)instance;
+    if (c == NULL) return fmi3Error;
+    if (n == 0) return fmi3OK;
+    GIL_BEGIN;
+    PyObj *got = NULL;
+    fmi3Status status = call(c, "get_clock", args1(refs_tuple(vr, n)), &got);
+    for (size_t i = 0; got && i < n && i < (size_t)py.list_size(got); i++)
+        values[i] = py.is_true(py.list_get(got, (ssize_t)i)) == 1;
+    if (got) py.decref(got);
+    GIL_END;
+    return status;
+}
+
+fmi3Status fmi3GetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference vr[], size_t n,
+                                  fmi3Float64 intervals[], fmi3IntervalQualifier qualifiers[]) {
+    Instance *c = (Instance *)instance;
+    if (c == NULL) return fmi3Error;
+    if (n == 0) return fmi3OK;
+    GIL_BEGIN;
+    PyObj *got = NULL;
+    fmi3Status status = call(c, "get_interval_decimal", args1(refs_tuple(vr, n)), &got);
+    for (size_t i = 0; got && i < n && i < (size_t)py.list_size(got); i++) {
+        PyObj *pair = py.list_get(got, (ssize_t)i);
+        intervals[i] = py.float_as(py.tuple_get(pair, 0));
+        qualifiers[i] = (fmi3IntervalQualifier)py.long_as(py.tuple_get(pair, 1));
+    }
+    if (got) py.decref(got);
+    GIL_END;
+    return status;
+}
+
+fmi3Status fmi3GetShiftDecimal(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, fmi3Float64 shifts[]) {
+    Instance *c = (Instance *)instance;
+    if (c == NULL) return fmi3Error;
+    if (n == 0) return fmi3OK;
+    GIL_BEGIN;
+    PyObj *got = NULL;
+    fmi3Status status = call(c, "get_shift_decimal", args1(refs_tuple(vr, n)), &got);
+    for (size_t i = 0; got && i < n && i < (size_t)py.list_size(got); i++)
+        shifts[i] = py.float_as(py.list_get(got, (ssize_t)i));
+    if (got) py.decref(got);
+    GIL_END;
+    return status;
+}
 
 fmi3Status fmi3Reset(fmi3Instance instance) {
     Instance *c = (Instance *)instance;
@@ -455,6 +573,7 @@ fmi3Status fmi3Reset(fmi3Instance instance) {
     GIL_BEGIN;
     fmi3Status status = call(c, "reset", py.tuple_new(0), NULL);
     bind(c); /* the new slave's */
+    c->in_event_mode = 0;
     GIL_END;
     return status;
 }
@@ -468,6 +587,11 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
     if (eventHandlingNeeded) *eventHandlingNeeded = false;
     if (terminateSimulation) *terminateSimulation = false;
     if (earlyReturn) *earlyReturn = false;
+    if (lastSuccessfulTime) *lastSuccessfulTime = currentCommunicationPoint;
+    if (c->in_event_mode) {
+        say(c, fmi3Error, "logStatusError", "fmi3DoStep in Event Mode: call fmi3EnterStepMode first");
+        return fmi3Error;
+    }
     GIL_BEGIN;
     PyObj *done = NULL;
     fmi3Status status = call_direct(c, DO_STEP, args2(py.float_from(currentCommunicationPoint),
@@ -693,49 +817,33 @@ fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte seriali
 }
 
 /* ---- what this FMU does not do ----------------------------------------------------------------- */
+#define FIXED_CLOCK "the fraction or setting of a clock's interval or shift (its interval is fixed: fmi3GetIntervalDecimal)"
 #define NOT_HERE(fname, params, what) \
     fmi3Status fname params { return not_here(instance, what); }
 
-NOT_HERE(fmi3EnterEventMode, (fmi3Instance instance), "event mode")
-NOT_HERE(fmi3EnterStepMode, (fmi3Instance instance), "event mode")
 NOT_HERE(fmi3EnterConfigurationMode, (fmi3Instance instance), "configuration mode")
 NOT_HERE(fmi3ExitConfigurationMode, (fmi3Instance instance), "configuration mode")
-NOT_HERE(fmi3EvaluateDiscreteStates, (fmi3Instance instance), "event mode")
-NOT_HERE(fmi3UpdateDiscreteStates,
-         (fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate, fmi3Boolean *terminateSimulation,
-          fmi3Boolean *nominalsOfContinuousStatesChanged, fmi3Boolean *valuesOfContinuousStatesChanged,
-          fmi3Boolean *nextEventTimeDefined, fmi3Float64 *nextEventTime),
-         "event mode")
-NOT_HERE(fmi3GetClock, (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, fmi3Clock values[]),
-         "a clock")
-NOT_HERE(fmi3SetClock, (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const fmi3Clock values[]),
-         "a clock")
-NOT_HERE(fmi3GetIntervalDecimal,
-         (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, fmi3Float64 intervals[],
-          fmi3IntervalQualifier qualifiers[]),
-         "a clock")
+NOT_HERE(fmi3EvaluateDiscreteStates, (fmi3Instance instance), "fmi3EvaluateDiscreteStates (Model Exchange)")
 NOT_HERE(fmi3GetIntervalFraction,
          (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, fmi3UInt64 counters[],
           fmi3UInt64 resolutions[], fmi3IntervalQualifier qualifiers[]),
-         "a clock")
-NOT_HERE(fmi3GetShiftDecimal, (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, fmi3Float64 shifts[]),
-         "a clock")
+         FIXED_CLOCK)
 NOT_HERE(fmi3GetShiftFraction,
          (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, fmi3UInt64 counters[],
           fmi3UInt64 resolutions[]),
-         "a clock")
+         FIXED_CLOCK)
 NOT_HERE(fmi3SetIntervalDecimal,
-         (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const fmi3Float64 intervals[]), "a clock")
+         (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const fmi3Float64 intervals[]), FIXED_CLOCK)
 NOT_HERE(fmi3SetIntervalFraction,
          (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const fmi3UInt64 counters[],
           const fmi3UInt64 resolutions[]),
-         "a clock")
+         FIXED_CLOCK)
 NOT_HERE(fmi3SetShiftDecimal,
-         (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const fmi3Float64 shifts[]), "a clock")
+         (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const fmi3Float64 shifts[]), FIXED_CLOCK)
 NOT_HERE(fmi3SetShiftFraction,
          (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const fmi3UInt64 counters[],
           const fmi3UInt64 resolutions[]),
-         "a clock")
+         FIXED_CLOCK)
 NOT_HERE(fmi3GetNumberOfVariableDependencies,
          (fmi3Instance instance, fmi3ValueReference valueReference, size_t *nDependencies),
          "variable dependencies at run time (they are in modelDescription.xml)")

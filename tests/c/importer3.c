@@ -4,6 +4,9 @@
    except @state=K: after step K the state is taken (fmi3GetFMUState), serialized into a byte array
    and the state freed; after the last step it is deserialized, set, and steps K+1.. are run and
    printed again. @thread=1 makes every FMI call from a second thread, not the main one.
+   @clock=VR:EVERY instantiates with event mode and ticks the input clock VR at the start of every
+   EVERY-th step (Event Mode, fmi3SetClock, fmi3UpdateDiscreteStates, fmi3EnterStepMode); the
+   outputs are printed after the tick.
    Prints "time,output..." after initialization and after every step; log messages go to stderr. */
 #include <dlfcn.h>
 #include <pthread.h>
@@ -38,10 +41,17 @@ static int run(int argc, char **argv) {
     LOAD(fmi3SerializeFMUState)
     LOAD(fmi3DeserializeFMUState)
     LOAD(fmi3FreeInstance)
+    LOAD(fmi3EnterEventMode)
+    LOAD(fmi3EnterStepMode)
+    LOAD(fmi3SetClock)
+    LOAD(fmi3UpdateDiscreteStates)
+    fmi3ValueReference clock = 0; int every = 0;
+    for (int i = 7; i < argc; i++)
+        if (strncmp(argv[i], "@clock=", 7) == 0 && sscanf(argv[i] + 7, "%u:%d", &clock, &every) != 2) return 2;
     char resources[4200];
     snprintf(resources, sizeof resources, "%s/resources/", argv[1]);
-    fmi3Instance c = fmi3InstantiateCoSimulation("c_importer", argv[3], resources, fmi3False, fmi3False, fmi3False,
-                                                 fmi3False, NULL, 0, "c_importer", logger, NULL);
+    fmi3Instance c = fmi3InstantiateCoSimulation("c_importer", argv[3], resources, fmi3False, fmi3False,
+                                                 every > 0, fmi3False, NULL, 0, "c_importer", logger, NULL);
     if (!c) { fprintf(stderr, "instantiate failed\n"); return 4; }
     double h = atof(argv[4]); int n = atoi(argv[5]);
     fmi3ValueReference out[64]; size_t nout = 0;
@@ -52,7 +62,7 @@ static int run(int argc, char **argv) {
     for (int i = 7; i < argc; i++) {
         char *eq = strchr(argv[i], '='); if (!eq) return 2;
         if (strncmp(argv[i], "@state=", 7) == 0) { state_at = atoi(eq + 1); continue; }
-        if (strncmp(argv[i], "@thread=", 8) == 0) continue;
+        if (strncmp(argv[i], "@thread=", 8) == 0 || strncmp(argv[i], "@clock=", 7) == 0) continue;
         if (argv[i][0] == 's') {
             fmi3ValueReference vr = (fmi3ValueReference)atoi(argv[i] + 1);
             fmi3String text = eq + 1;
@@ -67,7 +77,18 @@ static int run(int argc, char **argv) {
     fmi3Float64 y[64];
     fmi3Byte *saved = NULL; size_t saved_size = 0;
     fmi3Boolean event, terminate, early; fmi3Float64 last;
+    /* at the start of step k: the tick, where one falls (initialization ends in Event Mode) */
+#define TICK(k)                                                                                         \
+    if (every > 0 && (k) % every == 0 && (k) < n) {                                                     \
+        fmi3Boolean need, end, nominals, values, defined; fmi3Float64 next; const fmi3Clock on = fmi3True; \
+        if ((k) > 0 && fmi3EnterEventMode(c) > fmi3Warning) return 11;                                  \
+        if (fmi3SetClock(c, &clock, 1, &on) > fmi3Warning) return 11;                                   \
+        if (fmi3UpdateDiscreteStates(c, &need, &end, &nominals, &values, &defined, &next) > fmi3Warning) \
+            return 11;                                                                                  \
+        if (need || end || fmi3EnterStepMode(c) > fmi3Warning) return 11;                               \
+    }
     for (int k = 0; k <= n; k++) {
+        TICK(k)
         if (fmi3GetFloat64(c, out, nout, y, nout) > fmi3Warning) return 6;
         printf("%.17g", k * h);
         for (size_t j = 0; j < nout; j++) printf(",%.17g", y[j]);
@@ -86,6 +107,7 @@ static int run(int argc, char **argv) {
         if (fmi3DeserializeFMUState(c, saved, saved_size, &s) > fmi3Warning || fmi3SetFMUState(c, s) > fmi3Warning) return 9;
         fmi3FreeFMUState(c, &s); free(saved);
         for (int k = state_at; k < n; k++) {
+            if (k > state_at) TICK(k)
             if (fmi3DoStep(c, k * h, h, fmi3True, &event, &terminate, &early, &last) > fmi3Warning) return 7;
             if (fmi3GetFloat64(c, out, nout, y, nout) > fmi3Warning) return 6;
             printf("%.17g", (k + 1) * h);
