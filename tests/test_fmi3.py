@@ -5,6 +5,7 @@ its environment, it gives the FMI 2.0 build's outputs bit for bit."""
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import math
 import re
 import shutil
@@ -22,7 +23,7 @@ from conftest import ORDINARY_PATH, TESTS
 from fmpy import extract, read_model_description
 from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
-from fmu_driver import INTERESTING, STEP_SIZE, UNDRIVEN, instance, step_and_read
+from fmu_driver import INTERESTING, STEP_SIZE, UNDRIVEN, instance, real_inputs, real_outputs, step_and_read
 
 from flexfmu.cli import main
 from flexfmu.packaging import builder
@@ -51,8 +52,11 @@ def c_importer3(tmp_path_factory) -> Path:
 
 
 @contextlib.contextmanager
-def instance3(fmu: Path, settings: dict[str, Any]) -> Iterator[tuple[FMU3Slave, Any]]:
-    """An initialized FMI 3.0 instance through fmpy's FMU3Slave, `settings` made in initialization mode."""
+def instance3(
+    fmu: Path, settings: dict[str, Any], event_mode: bool = False, log: Any = None
+) -> Iterator[tuple[FMU3Slave, Any]]:
+    """An initialized FMI 3.0 instance through fmpy's FMU3Slave, `settings` made in initialization
+    mode; with `event_mode`, made with eventModeUsed and so left in Event Mode."""
     md = read_model_description(str(fmu))
     with tempfile.TemporaryDirectory(prefix="fmi3_") as folder:
         slave = FMU3Slave(
@@ -61,7 +65,7 @@ def instance3(fmu: Path, settings: dict[str, Any]) -> Iterator[tuple[FMU3Slave, 
             modelIdentifier=md.coSimulation.modelIdentifier,
             instanceName="probe",
         )
-        slave.instantiate()
+        slave.instantiate(eventModeUsed=event_mode, logMessage=log)
         try:
             slave.enterInitializationMode(startTime=0.0)
             variables = {v.name: v for v in md.modelVariables}
@@ -74,26 +78,83 @@ def instance3(fmu: Path, settings: dict[str, Any]) -> Iterator[tuple[FMU3Slave, 
             slave.freeInstance()
 
 
-def step_and_read3(slave: FMU3Slave, md: Any, step: float, n: int) -> list[list[float]]:
-    """fmu_driver.step_and_read for FMI 3.0: Float64 inputs follow sin(7 t), Int32 inputs count the
-    steps, Boolean inputs are true; the Float64 outputs after each step."""
-    of = {t: [v for v in md.modelVariables if v.causality == "input" and v.type == t] for t in SETTERS}
+def set_inputs3(slave: FMU3Slave, md: Any, t: float, step: float) -> None:
+    """fmu_driver.step_and_read's inputs at t: Float64 inputs follow sin(7 t), Int32 inputs count
+    the steps, Boolean inputs are true."""
+    of = {kind: [v for v in md.modelVariables if v.causality == "input" and v.type == kind] for kind in SETTERS}
     undriven = UNDRIVEN.get(md.coSimulation.modelIdentifier, ())
     ins = [v.valueReference for v in of["Float64"] if v.name not in undriven]
-    ints = [v.valueReference for v in of["Int32"]]
-    bools = [v.valueReference for v in of["Boolean"]]
-    outs = [v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Float64"]
+    if of["Int32"]:
+        slave.setInt32([v.valueReference for v in of["Int32"]], [round(t / step)] * len(of["Int32"]))
+    if of["Boolean"]:
+        slave.setBoolean([v.valueReference for v in of["Boolean"]], [True] * len(of["Boolean"]))
+    if ins:
+        slave.setFloat64(ins, [math.sin(7 * t)] * len(ins))
+
+
+def float_outputs(md: Any) -> list[int]:
+    return [v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Float64"]
+
+
+def step_and_read3(slave: FMU3Slave, md: Any, step: float, n: int) -> list[list[float]]:
+    """fmu_driver.step_and_read for FMI 3.0: the Float64 outputs after each step."""
+    outs = float_outputs(md)
     rows = []
     for k in range(n):
-        t = k * step
+        set_inputs3(slave, md, k * step, step)
+        slave.doStep(k * step, step)
+        rows.append(list(slave.getFloat64(outs)) if outs else [])
+    return rows
+
+
+def step_and_read3_ticked(slave: FMU3Slave, md: Any, substeps: int, n: int) -> tuple[list[list[float]], float]:
+    """step_and_read3 in event mode, as an FMI 3.0 importer with clocks steps it (the instance in the
+    Event Mode that ends initialization): steps of a `substeps`-th of sample_clock's interval; at
+    each tick the inputs are set in Event Mode (only then: they are clocked), the clock is set and
+    the discrete states updated, and the steps between only advance time. The Float64 outputs at
+    the start of each step, with that instant's inputs (at a tick: once updated), and the clock's
+    interval, which fmi3GetIntervalDecimal gives."""
+    (clock,) = [v.valueReference for v in md.modelVariables if v.type == "Clock"]
+    intervals, qualifiers = (ctypes.c_double * 1)(), (ctypes.c_int * 1)()
+    slave.getIntervalDecimal((ctypes.c_uint32 * 1)(clock), intervals, qualifiers)
+    assert qualifiers[0] == 2  # fmi3IntervalChanged: known
+    step, outs = intervals[0] / substeps, float_outputs(md)
+    rows, t = [], 0.0
+    for k in range(n):
+        if k % substeps == 0:
+            if k:
+                slave.enterEventMode()
+            set_inputs3(slave, md, t, step)
+            slave.setClock([clock], [True])
+            need_update, terminate, *_ = slave.updateDiscreteStates()
+            assert not need_update and not terminate
+            slave.enterStepMode()
+        rows.append(list(slave.getFloat64(outs)) if outs else [])
+        slave.doStep(t, step)
+        t += step  # the instance's own time: a tick is at the end of its last step, to the bit
+    return rows, intervals[0]
+
+
+def read_and_step(slave: Any, md: Any, step: float, n: int) -> list[list[float]]:
+    """An FMI 2.0 instance driven as step_and_read3_ticked reads: the inputs set at each step's
+    start, the outputs read then (at a sample instant they follow its inputs), then the step; the
+    time summed step by step."""
+    outs = [v.valueReference for v in real_outputs(md)]
+    undriven = UNDRIVEN.get(md.coSimulation.modelIdentifier, ())
+    ins = [v.valueReference for v in real_inputs(md) if v.name not in undriven]
+    ints = [v.valueReference for v in md.modelVariables if v.causality == "input" and v.type == "Integer"]
+    bools = [v.valueReference for v in md.modelVariables if v.causality == "input" and v.type == "Boolean"]
+    rows, t = [], 0.0
+    for _ in range(n):
         if ints:
-            slave.setInt32(ints, [round(t / step)] * len(ints))
+            slave.setInteger(ints, [round(t / step)] * len(ints))
         if bools:
             slave.setBoolean(bools, [True] * len(bools))
         if ins:
-            slave.setFloat64(ins, [math.sin(7 * t)] * len(ins))
+            slave.setReal(ins, [math.sin(7 * t)] * len(ins))
+        rows.append(list(slave.getReal(outs)) if outs else [])
         slave.doStep(t, step)
-        rows.append(list(slave.getFloat64(outs)) if outs else [])
+        t += step
     return rows
 
 
@@ -163,21 +224,142 @@ def test_a_model_error_in_an_fmi3_fmu_is_logged_and_the_step_returns_error(c_imp
     assert "deliberate failure: 100% broken at t=0.05" in done.stderr
 
 
-def test_an_fmi3_fmu_refuses_event_mode_and_model_exchange_with_a_reason(fmi3_fmus):
+# The models that sample their inputs at the ticks of a clock (flexfmu.models: Model.sampled)
+SAMPLED = {
+    "AlgebraicMassIdentifier",
+    "LeastSquaresMassIdentifier",
+    "EspritIdentifier",
+    "FilterBankSupervisor",
+    "LqgController",
+    "Supervisor",
+    "TipController",
+}
+SUBSTEPS = 3  # steps per tick in event mode
+PERIOD = {"AlgebraicMassIdentifier": 0.002, "LeastSquaresMassIdentifier": 0.002, "Supervisor": 1 / 60, **STEP_SIZE}
+
+
+def test_the_sampled_fmi3_fmus_and_only_they_have_event_mode_and_one_input_clock(fmi3_fmus):
+    for name, fmu in fmi3_fmus.items():
+        md = read_model_description(str(fmu))
+        clocks = [(v.name, v.causality) for v in md.modelVariables if v.type == "Clock"]
+        sampled = name in SAMPLED
+        assert (md.coSimulation.hasEventMode, clocks) == (sampled, [("sample_clock", "input")] * sampled), name
+
+
+@pytest.mark.parametrize("name", sorted(SAMPLED))
+def test_an_fmi3_fmu_with_its_clock_ticked_in_event_mode_steps_as_its_fmi2_build(project_fmus, fmi3_fmus, name):
+    with instance3(fmi3_fmus[name], settings_of(name), event_mode=True) as (slave, md):
+        three, period = step_and_read3_ticked(slave, md, SUBSTEPS, SUBSTEPS * STEPS)
+        (clock,) = [v for v in md.modelVariables if v.type == "Clock"]
+    with instance(project_fmus[name], settings_of(name)) as (slave, md):
+        two = read_and_step(slave, md, period / SUBSTEPS, SUBSTEPS * STEPS)
+    assert three == two  # bit for bit
+    assert any(row != three[0] for row in three) or not three[0]
+    if clock.intervalVariability == "constant":  # fmpy 0.3.32 does not read intervalDecimal
+        xml = zipfile.ZipFile(fmi3_fmus[name]).read("modelDescription.xml").decode()
+        assert float(re.search(r'name="sample_clock".*intervalDecimal="([^"]+)"', xml).group(1)) == period
+    assert period == PERIOD[name]  # the model's rate
+
+
+@pytest.mark.parametrize("name", sorted(SAMPLED))
+def test_an_fmi3_fmu_ticked_in_event_mode_by_a_plain_c_host_steps_as_without(c_importer3, fmi3_fmus, name):
+    """From a worker thread, its state serialized after step 40 and the rest replayed from it."""
+    settings = {k: v for k, v in settings_of(name).items() if isinstance(v, (float, str))}
+    fmu = fmi3_fmus[name]
+    (clock,) = [v.valueReference for v in read_model_description(str(fmu)).modelVariables if v.type == "Clock"]
+    step = PERIOD[name] / SUBSTEPS
+    plain = run_in_c3(c_importer3, fmu, settings, step, thread="1", state="40")
+    ticked = run_in_c3(c_importer3, fmu, settings, step, thread="1", state="40", clock=f"{clock}:{SUBSTEPS}")
+    assert plain.returncode == 0 and ticked.returncode == 0, ticked.stderr
+    rows = rows_of(ticked.stdout)
+    assert rows == rows_of(plain.stdout) and len(rows) == STEPS + 1 + STEPS - 40
+    assert rows[STEPS + 1 :] == rows[41 : STEPS + 1]  # the replay
+
+
+def test_a_plain_c_host_that_ticks_a_clock_off_its_grid_gets_an_error_naming_the_tick(c_importer3, fmi3_fmus):
+    fmu = fmi3_fmus["TipController"]
+    (clock,) = [v.valueReference for v in read_model_description(str(fmu)).modelVariables if v.type == "Clock"]
+    done = run_in_c3(c_importer3, fmu, {}, 0.002 / 3, clock=f"{clock}:2")  # every 2/3 of its period
+    assert done.returncode == 11, done.stderr  # fmi3UpdateDiscreteStates returned Error
+    assert "sample_clock ticks next at t=0.002 s (period 0.002 s), not at t=0.00133333333 s" in done.stderr
+
+
+def test_fmpy_simulates_a_sampled_fmi3_fmu_with_event_mode_as_without(fmi3_fmus):
+    """fmpy 0.3.32's simulate_fmu with use_event_mode sets no clocks: the ticks run in fmi3DoStep."""
+    fmu = str(fmi3_fmus["EspritIdentifier"])
+    inputs = np.array(
+        [(t, np.sin(7 * t)) for t in np.arange(0, 2.5, 0.01)], dtype=[("time", float), ("payload_position", float)]
+    )
+    plain = fmpy.simulate_fmu(fmu, stop_time=2.5, output_interval=1 / 60, input=inputs)
+    with_event_mode = fmpy.simulate_fmu(fmu, stop_time=2.5, output_interval=1 / 60, input=inputs, use_event_mode=True)
+    assert plain.dtype.names == with_event_mode.dtype.names and len(plain) == len(with_event_mode) > 140
+    for key in plain.dtype.names:
+        assert np.array_equal(plain[key], with_event_mode[key]), key
+    assert plain["updates"][-1] > 0
+
+
+def refusal(fmu: Path, guid: str | None = None, **instantiate: Any) -> list[str]:
+    """The messages an instantiation of `fmu` that fails logs (fmpy raises on its NULL)."""
     messages: list[str] = []
-    md = read_model_description(str(fmi3_fmus["Sensor"]))
+    md = read_model_description(str(fmu))
+    identifier = md.coSimulation.modelIdentifier
     with tempfile.TemporaryDirectory() as folder:
         slave = FMU3Slave(
-            guid=md.guid, unzipDirectory=extract(str(fmi3_fmus["Sensor"]), folder), modelIdentifier="Sensor"
+            guid=guid or md.guid,
+            unzipDirectory=extract(str(fmu), folder),
+            modelIdentifier=identifier,
+            instanceName="instance",
         )
 
         def log(env, status, category, message):
             messages.append(message.decode())
 
         with pytest.raises(Exception, match="Failed to instantiate"):
-            slave.instantiate(eventModeUsed=True, logMessage=log)
+            slave.instantiate(logMessage=log, **instantiate)
         slave.freeLibrary()
-    assert messages == ["this FMU has no event mode (hasEventMode is false): instantiate it with eventModeUsed false"]
+    return messages
+
+
+def test_an_fmi3_fmu_of_an_unsampled_model_refuses_event_mode_with_a_reason(fmi3_fmus):
+    assert refusal(fmi3_fmus["Sensor"], eventModeUsed=True) == [
+        "instance: instantiation failed: this FMU has no event mode (hasEventMode is false: its model is not "
+        "sampled): instantiate it with eventModeUsed false"
+    ]
+
+
+def test_an_fmi3_fmu_refuses_an_instantiation_token_not_its_own(fmi3_fmus):
+    fmu = fmi3_fmus["TipController"]
+    (message,) = refusal(fmu, guid="{00000000-0000-0000-0000-000000000000}")
+    token = read_model_description(str(fmu)).guid
+    assert message == (
+        "instance: instantiation failed: instantiationToken '{00000000-0000-0000-0000-000000000000}' is not this "
+        f"FMU's '{token}': give the token of its modelDescription.xml (the FMU and its description differ)"
+    )
+
+
+def test_an_fmi3_fmu_in_event_mode_refuses_a_step_and_a_tick_off_its_clock(fmi3_fmus):
+    messages: list[str] = []
+
+    def log(env, status, category, message):
+        messages.append(message.decode())
+
+    with instance3(fmi3_fmus["TipController"], {}, event_mode=True, log=log) as (slave, md):
+        (clock,) = [v.valueReference for v in md.modelVariables if v.type == "Clock"]
+        with pytest.raises(Exception, match="fmi3DoStep failed"):
+            slave.doStep(0.0, 0.001)  # initialization ended in Event Mode
+        assert messages.pop() == "fmi3DoStep in Event Mode: call fmi3EnterStepMode first"
+        slave.setClock([clock], [True])
+        slave.updateDiscreteStates()
+        slave.enterStepMode()
+        slave.doStep(0.0, 0.001)
+        slave.enterEventMode()
+        slave.setClock([clock], [True])  # at t = 0.001 s, half-way to the next tick
+        with pytest.raises(Exception, match="fmi3UpdateDiscreteStates failed"):
+            slave.updateDiscreteStates()
+    assert messages[-1].startswith(
+        "probe: ValueError in a tick of its clock at t=0.001 s: sample_clock ticks next at t=0.002 s "
+        "(period 0.002 s), not at t=0.001 s: set it at its ticks only"
+    )
 
 
 def test_fmpy_simulates_an_fmi3_fmu_with_its_defaults(fmi3_fmus):
@@ -193,6 +375,7 @@ def test_build_refuses_an_fmi3_portable_build_with_the_fix(tmp_path, capsys):
 
 SYSTEMS = TESTS.parent / "systems"
 SOURCE = re.compile(r'source="\.\./\.\./build/fmus/(\w+)\.fmu"')
+ADAPTIVE = "paper_a/adaptive_drop.ssd"
 
 
 def system_with(tmp_path: Path, system: str, fmus: dict[str, dict[str, Path]], fmi3: set[str]) -> Path:
@@ -241,6 +424,57 @@ def test_our_master_runs_fmi3_fmus_in_a_system_as_their_fmi2_builds(tmp_path, pr
     assert fmi3 <= {
         SOURCE.search(line).group(1) for line in (SYSTEMS / system).read_text().splitlines() if SOURCE.search(line)
     }
+
+
+def stepped(system: Path, component: str, step: str) -> Path:
+    """`system` (a copy) with `component`'s fx:Stepping stepSize set to `step`."""
+    text = system.read_text()
+    head, _, tail = text.partition(f'<ssd:Component name="{component}"')
+    tail = re.sub(r'stepSize="[^"]+"', f'stepSize="{step}"', tail, count=1)
+    system.write_text(f'{head}<ssd:Component name="{component}"{tail}')
+    return system
+
+
+def test_our_master_ticks_each_sampled_fmi3_fmu_s_clock_once_per_sample_in_event_mode(
+    tmp_path, project_fmus, fmi3_fmus, monkeypatch
+):
+    """The controller stepped at 1/120 s, half its sample period: its clock ticks every other step,
+    and every signal is still the FMI 2.0 system's, which samples inside the steps."""
+    from fmpy.fmi3 import _FMU3
+
+    from flexfmu import run_system
+
+    ticks: list[str] = []
+    set_clock = _FMU3.setClock
+
+    def counted(slave, vr, values):
+        ticks.append(slave.instanceName)
+        set_clock(slave, vr, values)
+
+    monkeypatch.setattr(_FMU3, "setClock", counted)
+    fmus, sampled = {2: project_fmus, 3: fmi3_fmus}, {"LqgController", "EspritIdentifier", "Supervisor"}
+    two = run_system(stepped(system_with(tmp_path / "two", ADAPTIVE, fmus, set()), "controller", "1/120"), seed=1)
+    assert ticks == []
+    three = run_system(stepped(system_with(tmp_path / "three", ADAPTIVE, fmus, sampled), "controller", "1/120"), seed=1)
+    assert three.failure is None and len(three.time) == len(two.time)
+    samples = round(three.time[-1] * 60)  # at 0, 1/60, ... before the stop time
+    assert {name: ticks.count(name) for name in set(ticks)} == dict.fromkeys(
+        ("controller", "esprit", "supervisor"), samples
+    )
+    for name, values in two.signals.items():
+        assert np.array_equal(three[name], values), name
+
+
+def test_our_master_refuses_a_step_that_a_clock_s_ticks_fall_inside(tmp_path, project_fmus, fmi3_fmus):
+    from flexfmu import run_system
+
+    system = system_with(tmp_path, ADAPTIVE, {2: project_fmus, 3: fmi3_fmus}, {"EspritIdentifier"})
+    result = run_system(stepped(system, "esprit", "1/40"), stop_time=1.0, check=False)
+    assert result.failure is not None and result.failure.component == "esprit" and len(result.time) <= 1
+    assert result.failure.message == (
+        f"its clock 'sample_clock' ticks every {1 / 60} s from 0 s and its step is 0.025 s: "
+        "a tick would fall inside a step; give the component a step that divides both"
+    )
 
 
 def test_an_fmi3_component_that_fails_stops_the_run_with_its_message(tmp_path, project_fmus, fmi3_fmus):
@@ -382,3 +616,41 @@ def test_an_fmi3_fmu_still_initializing_when_another_fails_is_freed_without_an_i
     result = run_system(with_splice, parameters={"strain_gauge.sample_period": -1.0}, stop_time=0.1, check=False)
     assert result.failure is not None and result.failure.component == "strain_gauge"
     assert "illegal call sequence" not in caplog.text and "Terminate failed" not in caplog.text
+
+
+@pytest.mark.parametrize(
+    "clock, why",
+    [
+        (
+            'causality="output" intervalVariability="triggered"',
+            "clock 'tick' is an output clock of intervalVariability 'triggered': flexfmu ticks time-based "
+            "periodic input clocks of constant or fixed interval, in event mode only",
+        ),
+        (
+            'causality="input" intervalVariability="changing"',
+            "clock 'tick' is an input clock of intervalVariability 'changing'",
+        ),
+    ],
+    ids=["output clock", "changing clock"],
+)
+def test_a_system_with_an_fmi3_fmu_whose_clocks_we_cannot_tick_is_refused_naming_the_clock(
+    tmp_path, project_fmus, feedthrough3, clock, why
+):
+    from flexfmu import run_system
+    from flexfmu.master.errors import InputError
+
+    fmu = tmp_path / "Fmi3Clocked.fmu"
+    description = FEEDTHROUGH_DESCRIPTION.replace(
+        'canHandleVariableCommunicationStepSize="true"/>',
+        'canHandleVariableCommunicationStepSize="true" hasEventMode="true"/>',
+    ).replace(
+        "  </ModelVariables>",
+        f'    <Clock name="tick" valueReference="5" variability="discrete" {clock}/>\n  </ModelVariables>',
+    )
+    with zipfile.ZipFile(feedthrough3) as src, zipfile.ZipFile(fmu, "w") as dst:
+        for item in src.infolist():
+            dst.writestr(item, description if item.filename == "modelDescription.xml" else src.read(item))
+    plain = system_with(tmp_path, "paper_b/experiment1.ssd", {2: project_fmus}, set())
+    with pytest.raises(InputError) as refused:
+        run_system(spliced(plain, fmu, ("strain_gauge", "measured_value"), ("algebraic", "coupling_torque")))
+    assert "Component 'splice'" in str(refused.value) and why in str(refused.value)

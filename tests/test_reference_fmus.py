@@ -1,6 +1,7 @@
 """The FMI 3.0 Reference FMUs (modelica/Reference-FMUs) in our master: Dahlquist, Stair and
 BouncingBall each in a system of their own, against fmpy's own run of the same FMU; and
-Feedthrough spliced into a connection of paper B's experiment 1, every other signal unchanged.
+Feedthrough spliced into a connection of paper B's experiment 1, every other signal unchanged;
+Clocks, Scheduled Execution only, refused with the reason.
 
 CI cannot download them: these tests run where FLEXFMU_REFERENCE_FMUS names a folder of their FMI
 3.0 builds (docs/other_tools.md says how to build them with cmake), and are skipped elsewhere."""
@@ -58,3 +59,11 @@ def test_the_reference_feedthrough_spliced_into_a_connection_leaves_every_other_
     for name, values in before.signals.items():
         assert np.array_equal(after[name], values), name
     assert np.array_equal(after["splice.Float64_continuous_output"], before["strain_gauge.measured_value"])
+
+
+def test_the_reference_clocks_fmu_scheduled_execution_only_is_refused_with_the_reason(tmp_path):
+    from flexfmu.master.errors import InputError
+
+    system = ssd_writer.write(tmp_path / "clocks.ssd", [ssd_writer.component("model", FOLDER / "Clocks.fmu", "0.1")])
+    with pytest.raises(InputError, match=r"it is Scheduled Execution only\): flexfmu runs co-simulation FMUs"):
+        run_system(system)

@@ -1,7 +1,14 @@
-"""One running FMI 3.0 co-simulation FMU instance, without event mode, through fmpy's FMU3Slave:
-the rules of the FMI 2.0 `Component` (component.py: failures, messages, release) with FMI 3.0's
-calls. The algorithm moves each variable as its FMI 2.0 kind (Real, Integer, Boolean, String);
-this component reads and writes it as its own FMI 3.0 type (Float64, Int32, Float32, UInt8, ...)."""
+"""One running FMI 3.0 co-simulation FMU instance through fmpy's FMU3Slave: the rules of the FMI
+2.0 `Component` (component.py: failures, messages, release) with FMI 3.0's calls. The algorithm
+moves each variable as its FMI 2.0 kind (Real, Integer, Boolean, String); this component reads and
+writes it as its own FMI 3.0 type (Float64, Int32, Float32, UInt8, ...).
+
+An FMU with input clocks (fmu_info.ClockInfo: time-based, periodic) is instantiated with event
+mode, and its clocks tick at the start of the steps they fall on: a step that ends where a clock
+ticks is followed by fmi3EnterEventMode, so that the outputs are read and the inputs of that
+instant are set in Event Mode; the next step starts with fmi3SetClock, fmi3UpdateDiscreteStates
+(until no further update is needed) and fmi3EnterStepMode. A clock whose ticks would fall inside
+a step stops the run at initialization with the step to give instead."""
 
 from __future__ import annotations
 
@@ -10,15 +17,17 @@ from ctypes import byref
 from typing import Any
 
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64, fmi3ValueReference
+from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64, fmi3IntervalQualifier, fmi3ValueReference
 
 from .component import Component, unzipped
+from .errors import ComponentFailure
 from .system import ComponentSpec, Value
 
 # the types with a buffered fast path (ctypes arrays allocated once per reader or writer)
 _BUFFERED = {"Float64": fmi3Float64, "Boolean": fmi3Boolean}
 # an FMI 3.0 enumeration's values are Int64s (fmi3GetInt64, fmi3SetInt64)
 _CALLED_AS = {"Enumeration": "Int64"}
+_UPDATES = 100  # fmi3UpdateDiscreteStates calls at one instant before the FMU is deemed not to settle
 
 
 class Fmu3Component(Component):
@@ -39,12 +48,60 @@ class Fmu3Component(Component):
         )
         self.time = start_time
         slave: Any = self._slave
-        self._call("fmi3InstantiateCoSimulation", slave.instantiate, False, True, False, False, self._logger3)
+        event_mode = bool(info.clocks)
+        self._call("fmi3InstantiateCoSimulation", slave.instantiate, False, True, event_mode, False, self._logger3)
         self._call("fmi3EnterInitializationMode", slave.enterInitializationMode, None, start_time, stop_time)
 
     def exit_initialization(self) -> None:
         self._call("fmi3ExitInitializationMode", self._live().exitInitializationMode)
         self._stepping = True
+        self._steps = 0  # steps made: the clocks' ticks are counted in them
+        self._schedule = self._clock_schedule()  # (value reference, steps between ticks, first tick's step)
+        self._in_event_mode = bool(self._schedule)  # initialization ends in Event Mode, at the start time
+
+    def _clock_schedule(self) -> list[tuple[int, int, int]]:
+        """Each clock's ticks in steps of this component; a clock off its step grid is refused."""
+        step, schedule = float(self.spec.step), []
+        for clock in self.info.clocks:
+            interval = clock.interval
+            if interval is None:  # fixed: known once initialized
+                intervals, qualifiers = (fmi3Float64 * 1)(), (fmi3IntervalQualifier * 1)()
+                vr = (fmi3ValueReference * 1)(clock.vr)
+                self._call("fmi3GetIntervalDecimal", self._live().getIntervalDecimal, vr, intervals, qualifiers)
+                interval = intervals[0] if qualifiers[0] != 0 else None  # 0: fmi3IntervalNotYetKnown
+            every, first = (interval or 0.0) / step, clock.shift / step
+            if not (interval and interval > 0 and _whole(every) and _whole(first)):
+                raise ComponentFailure(
+                    self.name,
+                    "fmi3GetIntervalDecimal",
+                    self.time,
+                    "Error",
+                    f"its clock {clock.name!r} ticks every {interval} s from {clock.shift:.9g} s and its step is "
+                    f"{step:.9g} s: a tick would fall inside a step; give the component a step that divides both",
+                )
+            schedule.append((clock.vr, round(every), round(first)))
+        return schedule
+
+    def _tick(self) -> None:
+        """In Event Mode at the start of step `self._steps`: set the clocks that tick there, update
+        the discrete states, enter Step Mode."""
+        slave, m = self._live(), self._steps
+        ticking = [vr for vr, every, first in self._schedule if m >= first and (m - first) % every == 0]
+        if ticking:
+            slave.setClock(ticking, [True] * len(ticking))
+        for _ in range(_UPDATES):
+            need_update, terminate, *_ = slave.updateDiscreteStates()
+            if terminate:
+                raise RuntimeError("the FMU asked to end the simulation (terminateSimulation)")
+            if not need_update:
+                break
+        else:
+            raise RuntimeError(f"its discrete states still needed an update after {_UPDATES} calls")
+        slave.enterStepMode()
+        self._in_event_mode = False
+
+    def _ticks_at(self, m: int) -> bool:
+        return any(m >= first and (m - first) % every == 0 for _, every, first in self._schedule)
 
     def release(self) -> None:
         """As the FMI 2.0 component's, but FMI 3.0 allows fmi3Terminate only once initialized: an
@@ -108,7 +165,25 @@ class Fmu3Component(Component):
         return write
 
     def stepper(self) -> Callable[[float, float], Any]:
-        """A function doing fmi3DoStep(t, h) (noSetFMUStatePriorToCurrentPoint true)."""
+        """A function doing fmi3DoStep(t, h) (noSetFMUStatePriorToCurrentPoint true); with clocks,
+        the tick at its start before and Event Mode after, where the next step starts at a tick."""
+        plain = self._plain_stepper()
+        if not self.info.clocks:
+            return plain
+        enter_event_mode = self._live().enterEventMode
+
+        def do_step_ticked(t: float, h: float) -> None:
+            if self._in_event_mode:
+                self._tick()
+            plain(t, h)
+            self._steps += 1
+            if self._ticks_at(self._steps):
+                enter_event_mode()
+                self._in_event_mode = True
+
+        return do_step_ticked
+
+    def _plain_stepper(self) -> Callable[[float, float], Any]:
         raw = self._raw("fmi3DoStep")
         slave = self._live()
         if raw is None:
@@ -135,6 +210,10 @@ class Fmu3Component(Component):
             vals.append(value)
         for t, (vrs, vals) in by_type.items():
             self._call(f"fmi3Set{t}", getattr(self._slave, f"set{t}"), vrs, vals)
+
+
+def _whole(x: float) -> bool:
+    return abs(x - round(x)) <= 1e-9 * max(1.0, abs(x))
 
 
 def fmu_component(spec: ComponentSpec, logging_on: bool = False) -> Component:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,6 +25,17 @@ class VariableInfo:
 
 
 @dataclass(frozen=True)
+class ClockInfo:
+    """A time-based periodic input Clock of an FMI 3.0 FMU, which the master ticks in Event Mode:
+    at start + shift + k * interval."""
+
+    name: str
+    vr: int
+    interval: float | None  # intervalVariability constant: its intervalDecimal; fixed: None (fmi3GetIntervalDecimal)
+    shift: float
+
+
+@dataclass(frozen=True)
 class FmuInfo:
     """The interface of one FMU.
 
@@ -42,7 +54,8 @@ class FmuInfo:
     units: dict[str, dict[str, float]] = field(default_factory=dict)  # name -> SI exponents, factor, offset
     variable_step: bool = True  # canHandleVariableCommunicationStepSize
     platforms: tuple[str, ...] = ()  # binaries/<platform>/ folders that hold the model's shared library
-    fmi_version: str = "2.0"  # "2.0", or "3.0" (co-simulation without event mode)
+    fmi_version: str = "2.0"  # "2.0", or "3.0" (co-simulation)
+    clocks: tuple[ClockInfo, ...] = ()  # FMI 3.0: its input clocks, ticked in event mode
 
     @classmethod
     def read(cls, path: Path) -> FmuInfo:
@@ -50,10 +63,12 @@ class FmuInfo:
         if md.fmiVersion not in ("2.0", "3.0"):
             raise ValueError(f"FMI version {md.fmiVersion}: only FMI 2.0 and 3.0 are supported")
         if md.coSimulation is None:
-            raise ValueError("the FMU has no CoSimulation interface")
+            only = " (it is Scheduled Execution only)" if getattr(md, "scheduledExecution", None) else ""
+            raise ValueError(f"the FMU has no CoSimulation interface{only}: flexfmu runs co-simulation FMUs")
         variables = _variables(md)
         with zipfile.ZipFile(path) as z:
             names = z.namelist()
+            clocks = _clocks(md, z) if md.fmiVersion == "3.0" else ()
         step = md.defaultExperiment.stepSize if md.defaultExperiment is not None else None
         return cls(
             path,
@@ -68,6 +83,7 @@ class FmuInfo:
             bool(md.coSimulation.canHandleVariableCommunicationStepSize),
             _platforms(names, md.coSimulation.modelIdentifier),
             md.fmiVersion,
+            clocks,
         )
 
     def inputs(self) -> list[str]:
@@ -114,6 +130,39 @@ def _variables(md: Any) -> dict[str, VariableInfo]:
             v.type if three else "",
         )
     return variables
+
+
+_TICKED = "flexfmu ticks time-based periodic input clocks of constant or fixed interval, in event mode"
+
+
+def _clocks(md: Any, archive: zipfile.ZipFile) -> tuple[ClockInfo, ...]:
+    """The FMU's clocks, each one the master can tick (a ValueError says why one is not)."""
+    declared = [v for v in md.modelVariables if v.type == "Clock"]
+    if not declared:
+        return ()
+    if not md.coSimulation.hasEventMode:
+        raise ValueError(f"clock {declared[0].name!r}: the FMU has clocks but no event mode (hasEventMode false)")
+    # fmpy 0.3.32 reads no intervalDecimal or shiftDecimal: they come from the XML
+    attributes = {e.get("name"): e.attrib for e in ET.fromstring(archive.read("modelDescription.xml")).iter("Clock")}
+    clocks = []
+    for v in declared:
+        a = attributes.get(v.name, {})
+        variability = a.get("intervalVariability")
+        if v.causality != "input" or variability not in ("constant", "fixed"):
+            kind = f"{'an' if v.causality[0] in 'aeiou' else 'a'} {v.causality}"
+            raise ValueError(f"clock {v.name!r} is {kind} clock of intervalVariability {variability!r}: {_TICKED} only")
+        resolution = float(a.get("resolution", "1"))
+        if "intervalDecimal" in a:
+            interval: float | None = float(a["intervalDecimal"])
+        elif "intervalCounter" in a:
+            interval = int(a["intervalCounter"]) / resolution
+        else:
+            interval = None
+        if variability == "constant" and not (interval and interval > 0):
+            raise ValueError(f"clock {v.name!r} is constant but declares no interval > 0 (intervalDecimal)")
+        shift = float(a["shiftDecimal"]) if "shiftDecimal" in a else int(a.get("shiftCounter", "0")) / resolution
+        clocks.append(ClockInfo(v.name, v.valueReference, interval if variability == "constant" else None, shift))
+    return tuple(clocks)
 
 
 def _dependencies(md: Any, variables: dict[str, VariableInfo]) -> dict[str, tuple[str, ...] | None]:
