@@ -4,7 +4,10 @@ The same FMU definition built twice: FMI 2.0 (ctypes -> loader shim -> pythonfmu
 and FMI 3.0 (ctypes -> flexfmu/packaging/runtime3.c -> flexfmu.fmi.fmi3.Instance -> slave), both
 driven by fmpy's FMU2Slave / FMU3Slave in this process, so that both pay the same ctypes crossing.
 Per call, through the raw ctypes functions with buffers made once (as flexfmu's master calls them):
-a get of one output, a set of one input, a step. Then the instantiation of a further instance
+a get of one output, a set of one input, a step. For a sampled model's FMU (--fmu TipController),
+also an FMI 3.0 step stepped by its sample period in event mode, as our master makes it: the step,
+fmi3EnterEventMode, fmi3SetClock, fmi3UpdateDiscreteStates and fmi3EnterStepMode, against the FMI
+2.0 build's plain step by the same period. Then the instantiation of a further instance
 (loading the library and fmiXInstantiate; the first of the process starts the model's imports and
 is left out), and the RSS this process keeps per instance made, freed and unloaded from a fresh
 extraction of the FMU.
@@ -106,6 +109,69 @@ def per_call(fmi: int, path: str, n: int, repeat: int) -> dict[str, float]:
     return figures
 
 
+def ticked_step(path: str, n: int, repeat: int) -> tuple[float, float]:
+    """(the sample period; microseconds per FMI 3.0 step with its tick, in event mode)."""
+    with tempfile.TemporaryDirectory() as folder:
+        md = read_model_description(path)
+        slave = FMU3Slave(
+            guid=md.guid,
+            unzipDirectory=extract(path, folder),
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName="bench",
+        )
+        slave.instantiate(eventModeUsed=True)
+        slave.enterInitializationMode(startTime=0.0)
+        slave.exitInitializationMode()  # in Event Mode, at the first tick
+        (clock,) = [v.valueReference for v in md.modelVariables if v.type == "Clock"]
+        f, c = slave._functions, slave.component
+        vr, on = (ctypes.c_uint32 * 1)(clock), (ctypes.c_bool * 1)(True)
+        interval, qualifier = (ctypes.c_double * 1)(), (ctypes.c_int * 1)()
+        f["fmi3GetIntervalDecimal"](c, vr, 1, interval, qualifier)
+        h, t = interval[0], [0.0]
+        flags = [ctypes.c_bool() for _ in range(5)]
+        next_time, last = ctypes.c_double(), ctypes.c_double()
+        update_refs = [ctypes.byref(x) for x in (*flags, next_time)]
+        step_refs = [ctypes.byref(x) for x in (*flags[:3], last)]
+        enter_event, set_clock, update = f["fmi3EnterEventMode"], f["fmi3SetClock"], f["fmi3UpdateDiscreteStates"]
+        enter_step, do = f["fmi3EnterStepMode"], f["fmi3DoStep"]
+
+        def tick() -> None:
+            set_clock(c, vr, 1, on)
+            update(c, *update_refs)
+            enter_step(c)
+
+        tick()
+
+        def loop() -> None:
+            for _ in range(n):
+                do(c, t[0], h, True, *step_refs)
+                t[0] += h
+                enter_event(c)
+                tick()
+
+        per_step = best_wall(loop, repeat) / n * 1e6
+        slave.terminate()
+        slave.freeInstance()
+    return h, per_step
+
+
+def plain_step2(path: str, h: float, n: int, repeat: int) -> float:
+    """Microseconds per FMI 2.0 step of `h`, the raw ctypes function."""
+    with tempfile.TemporaryDirectory() as folder:
+        slave, _ = make(2, path, folder)
+        do, c, t = slave._functions["fmi2DoStep"], slave.component, [0.0]
+
+        def loop() -> None:
+            for _ in range(n):
+                do(c, t[0], h, 1)
+                t[0] += h
+
+        per_step = best_wall(loop, repeat) / n * 1e6
+        slave.terminate()
+        slave.freeInstance()
+    return per_step
+
+
 def instantiation_and_memory(fmi: int, path: str, loads: int) -> tuple[float, float]:
     """(ms per instantiation through initialization after the first, the FMU already unzipped;
     kB of RSS kept per load from a fresh folder, freed and its library unloaded)."""
@@ -142,6 +208,11 @@ def main() -> None:
     for name in results[2]:
         two, three = results[2][name], results[3][name]
         print(f"{name:<16}{two:>10.2f}{three:>10.2f}{three / two:>11.2f}")
+    if read_model_description(paths[3]).coSimulation.hasEventMode:
+        h, ticked = ticked_step(paths[3], args.calls, args.repeat)
+        plain = plain_step2(paths[2], h, args.calls, args.repeat)
+        print(f"a step of its sample period {h:.6g} s: FMI 2.0 {plain:.2f} us, FMI 3.0 with its tick in event mode")
+        print(f"  (step, enter Event Mode, set clock, update, enter Step Mode) {ticked:.2f} us: {ticked / plain:.2f} x")
     for fmi in (2, 3):
         ms, kept = instantiation_and_memory(fmi, paths[fmi], args.loads)
         print(f"FMI {fmi}.0: instantiation after the first {ms:.1f} ms; RSS kept per load {kept:.0f} kB")
