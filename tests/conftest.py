@@ -66,6 +66,24 @@ def c_importer(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="session")
+def fmi3_fmus(sensor_device, tmp_path_factory) -> dict[str, Path]:
+    """Every FMU of fmus/ as FMI 3.0 (the UdpGateway against the session's `flexfmu device sensor`)."""
+    return {p.stem: p for p in builder.build_fmus(out_dir=tmp_path_factory.mktemp("fmi3"), fmi=3)}
+
+
+@pytest.fixture(scope="session")
+def c_importer3(tmp_path_factory) -> Path:
+    """A plain C FMI 3.0 importer that links nothing of Python."""
+    exe = tmp_path_factory.mktemp("c_importer3") / "importer3"
+    headers = Path(fmpy.__file__).parent / "c-code"
+    source = TESTS / "c" / "importer3.c"
+    subprocess.run(
+        ["gcc", "-O1", "-Wall", "-Werror", f"-I{headers}", "-o", str(exe), str(source), "-ldl", "-lpthread"], check=True
+    )
+    return exe
+
+
+@pytest.fixture(scope="session")
 def decoy_python(tmp_path_factory) -> Path:
     """A directory laid out like another installation of this Python version: bin/python3 and
     bin/VERSION, and a lib/VERSION/os.py that raises, so that an interpreter that takes its
@@ -118,6 +136,7 @@ REAL_FMUS = {
     "fmi3_fmus",
     "c_importer3",
     "feedthrough3",
+    "portable_fmi3_fmus",
 }
 RUNS_FMUS = re.compile(
     r"\b(run_system|load_system|execute|export_ssp|export_fmu|build_fmus|sweep|report\w*|"

@@ -12,7 +12,7 @@ import shutil
 import subprocess
 import tempfile
 import zipfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -25,30 +25,11 @@ from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
 from fmu_driver import INTERESTING, STEP_SIZE, UNDRIVEN, instance, real_inputs, real_outputs, step_and_read
 
-from flexfmu.cli import main
 from flexfmu.packaging import builder
 
 NAMES = [d.name for d in builder.find_definitions()]
 STEP, STEPS = 0.01, 80  # past FilterBankSupervisor's decision at 1 s, stepped at 1/60 s
 SETTERS = {"Float64": "setFloat64", "Int32": "setInt32", "Boolean": "setBoolean", "String": "setString"}
-
-
-@pytest.fixture(scope="session")
-def fmi3_fmus(sensor_device, tmp_path_factory) -> dict[str, Path]:
-    """Every FMU of fmus/ as FMI 3.0 (the UdpGateway against the session's `flexfmu device sensor`)."""
-    return {p.stem: p for p in builder.build_fmus(out_dir=tmp_path_factory.mktemp("fmi3"), fmi=3)}
-
-
-@pytest.fixture(scope="session")
-def c_importer3(tmp_path_factory) -> Path:
-    """A plain C FMI 3.0 importer that links nothing of Python."""
-    exe = tmp_path_factory.mktemp("c_importer3") / "importer3"
-    headers = Path(fmpy.__file__).parent / "c-code"
-    source = TESTS / "c" / "importer3.c"
-    subprocess.run(
-        ["gcc", "-O1", "-Wall", "-Werror", f"-I{headers}", "-o", str(exe), str(source), "-ldl", "-lpthread"], check=True
-    )
-    return exe
 
 
 @contextlib.contextmanager
@@ -175,7 +156,9 @@ def test_an_fmi3_fmu_passes_fmpy_s_validation_and_steps_as_its_fmi2_build(projec
     assert any(row != three[0] for row in three) or not three[0]  # the outputs move (or there are none)
 
 
-def run_in_c3(importer: Path, fmu: Path, settings: dict[str, Any], step: float, **options: str):
+def run_in_c3(
+    importer: Path, fmu: Path, settings: dict[str, Any], step: float, prefix: Sequence[str] = (), **options: str
+):
     md = read_model_description(str(fmu))
     variables = {v.name: v for v in md.modelVariables}
     outputs = [v for v in md.modelVariables if v.causality == "output" and v.type == "Float64"]
@@ -190,7 +173,9 @@ def run_in_c3(importer: Path, fmu: Path, settings: dict[str, Any], step: float, 
         extract(str(fmu), unzipped)
         argv = [str(importer), unzipped, md.coSimulation.modelIdentifier, md.guid, repr(step), str(STEPS)]
         argv.append(",".join(str(v.valueReference) for v in outputs))
-        return subprocess.run([*argv, *args], env={"PATH": ORDINARY_PATH}, capture_output=True, text=True, timeout=120)
+        return subprocess.run(
+            [*prefix, *argv, *args], env={"PATH": ORDINARY_PATH}, capture_output=True, text=True, timeout=120
+        )
 
 
 def rows_of(stdout: str) -> list[list[float]]:
@@ -365,12 +350,6 @@ def test_an_fmi3_fmu_in_event_mode_refuses_a_step_and_a_tick_off_its_clock(fmi3_
 def test_fmpy_simulates_an_fmi3_fmu_with_its_defaults(fmi3_fmus):
     result = fmpy.simulate_fmu(str(fmi3_fmus["PendulumArm"]), stop_time=0.5, output=["pendulum_angle"])
     assert result["time"][-1] == pytest.approx(0.5) and len(result) > 10
-
-
-def test_build_refuses_an_fmi3_portable_build_with_the_fix(tmp_path, capsys):
-    assert main(["build", "Sensor", "--fmi", "3", "--portable", "--out", str(tmp_path)]) == 2
-    assert "--portable builds FMI 2.0 FMUs only, so far: leave out --fmi 3 or --portable" in capsys.readouterr().err
-    assert not list(tmp_path.glob("*.fmu"))
 
 
 SYSTEMS = TESTS.parent / "systems"

@@ -15,9 +15,10 @@ import sys
 import zipfile
 from pathlib import Path
 
+import fmpy
 import numpy as np
 import pytest
-from conftest import ORDINARY_PATH
+from conftest import ORDINARY_PATH, VERSION
 from fmu_driver import INTERESTING, STEP_SIZE
 from test_c_host import STEP, STEPS, reference, run_in_c
 
@@ -203,3 +204,37 @@ def test_portable_fmu_reports_a_model_error_as_the_normal_one(c_importer, test_f
     )
     assert message in without_key(done.stderr)
     assert without_key(done.stderr) == without_key(normal.stderr)
+
+
+# no imports of its own; numpy; numpy, with python-control bundled as a declared run-time import
+PORTABLE_FMI3 = ("Sensor", "LqgController", "TipController")
+
+
+@pytest.fixture(scope="session")
+def portable_fmi3_fmus(tmp_path_factory) -> dict[str, Path]:
+    out = tmp_path_factory.mktemp("portable_fmi3")
+    return {p.stem: p for p in builder.build_fmus(list(PORTABLE_FMI3), out_dir=out, portable=True, fmi=3)}
+
+
+@pytest.mark.parametrize("name", PORTABLE_FMI3)
+def test_a_portable_fmi3_fmu_runs_without_python_as_the_normal_fmi3_build(
+    c_importer3, fmi3_fmus, portable_fmi3_fmus, without_python, name
+):
+    """In the plain C FMI 3.0 importer from a worker thread, its state serialized after step 40 and
+    replayed; a sampled one in event mode, its clock ticked every third step."""
+    from test_fmi3 import PERIOD, SUBSTEPS, rows_of, run_in_c3
+
+    fmu = portable_fmi3_fmus[name]
+    md = fmpy.read_model_description(str(fmu))
+    assert md.fmiVersion == "3.0" and f"binaries/x86_64-linux/lib{VERSION}.so.1.0" in zipfile.ZipFile(fmu).namelist()
+    clocks = [v.valueReference for v in md.modelVariables if v.type == "Clock"]
+    options = {"thread": "1", "state": "40", **({"clock": f"{clocks[0]}:{SUBSTEPS}"} if clocks else {})}
+    step = PERIOD[name] / SUBSTEPS if clocks else STEP_SIZE.get(name, STEP)
+    settings = {**settings_of(name), **({"reference": 0.1} if name == "LqgController" else {})}  # a step to follow
+    hidden = run_in_c3(c_importer3, fmu, settings, step, prefix=without_python, **options)
+    assert hidden.returncode == 0, hidden.stderr
+    normal = run_in_c3(c_importer3, fmi3_fmus[name], settings, step, **options)
+    assert normal.returncode == 0, normal.stderr
+    rows = rows_of(hidden.stdout)
+    assert rows == rows_of(normal.stdout) and len(rows) > 100 and len({tuple(r[1:]) for r in rows}) > 1
+    assert bool(clocks) == (name != "Sensor")

@@ -12,7 +12,9 @@ def add(sub: argparse._SubParsersAction, common: argparse.ArgumentParser) -> Non
     p = sub.add_parser("build", parents=[common], help="build the FMUs defined in fmus/ (only those that changed)")
     p.add_argument("names", nargs="*", help="FMU names or definition files (default: all)")
     p.add_argument(
-        "--out", type=Path, help="output directory (default: build/fmus, build/portable_fmus or build/fmi3_fmus)"
+        "--out",
+        type=Path,
+        help="output directory (default: build/fmus, build/portable_fmus, build/fmi3_fmus or build/portable_fmi3_fmus)",
     )
     p.add_argument("--force", action="store_true", help="rebuild even when up to date")
     p.add_argument(

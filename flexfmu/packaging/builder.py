@@ -54,6 +54,7 @@ DEFAULT_FMUS = project.FMUS
 DEFAULT_OUT = project.BUILD / "fmus"
 PORTABLE_OUT = project.BUILD / "portable_fmus"
 FMI3_OUT = project.BUILD / "fmi3_fmus"
+PORTABLE_FMI3_OUT = project.BUILD / "portable_fmi3_fmus"
 SHIM = Path(__file__).resolve().parent / "shim.c"
 RUNTIME3 = SHIM.with_name("runtime3.c")  # the FMI 3.0 binary: fmi3Functions.h over the model's slave
 FMI_VERSIONS = (2, 3)
@@ -264,14 +265,17 @@ def build_fmus(
 
     Only FMUs whose sources changed are rebuilt, unless `force`. `portable` FMUs carry their
     interpreter and packages (default directory build/portable_fmus). `fmi` 3 builds FMI 3.0
-    co-simulation FMUs (default directory build/fmi3_fmus), not yet portable.
+    co-simulation FMUs (default directory build/fmi3_fmus, portable build/portable_fmi3_fmus).
     """
     if fmi not in FMI_VERSIONS:
         raise BuildError(f"FMI version {fmi}: flexfmu builds FMI {' or '.join(map(str, FMI_VERSIONS))} FMUs")
-    if fmi == 3 and portable:
-        raise BuildError("--portable builds FMI 2.0 FMUs only, so far: leave out --fmi 3 or --portable")
     if out_dir is None:
-        out_dir = PORTABLE_OUT if portable else FMI3_OUT if fmi == 3 else DEFAULT_OUT
+        out_dir = {
+            (2, False): DEFAULT_OUT,
+            (2, True): PORTABLE_OUT,
+            (3, False): FMI3_OUT,
+            (3, True): PORTABLE_FMI3_OUT,
+        }[(fmi, portable)]
     out_dir, fmus_dir = Path(out_dir), Path(fmus_dir)
     chosen = select(find_definitions(fmus_dir), list(names or []))
     say = progress or (lambda msg: None)
@@ -285,7 +289,7 @@ def build_fmus(
             else:
                 if shim_binary is None:
                     shim_binary = _compile_shim(out_dir, portable, RUNTIME3 if fmi == 3 else SHIM)
-                kind = " portable" if portable else " FMI 3.0" if fmi == 3 else ""
+                kind = (" portable" if portable else "") + (" FMI 3.0" if fmi == 3 else "")
                 say(f"{d.name}: building{kind} from {d.path}")
                 _build_one(d, fmu, shim_binary, portable, fmi)
                 say(f"{d.name}: wrote {fmu}")
@@ -298,7 +302,7 @@ def _compile_shim(out_dir: Path, portable: bool = False, source: Path = SHIM) ->
     import fmpy
 
     headers = Path(fmpy.__file__).parent / "c-code"
-    target = out_dir / ".shim" / (("portable" if portable else source.stem) + ".so")
+    target = out_dir / ".shim" / (("portable_" if portable else "") + source.stem + ".so")
     target.parent.mkdir(parents=True, exist_ok=True)
     major, minor = sys.version_info[:2]
     defines = [f'-DFLEXFMU_PYTHON_VERSION="{major}.{minor}."']
@@ -413,7 +417,7 @@ def _build_one(definition: Definition, fmu: Path, shim_binary: Path, portable: b
             )
         except probe.ProbeError as e:
             raise BuildError(f"{definition.path}: {e}") from None
-        bundle = _bundle(definition, stage, modules) if portable else None
+        bundle = _bundle(definition, stage, modules, fmi) if portable else None
         project_files = [stage / f"flexfmu_{key}", stage / (BUNDLE_FILE if portable else HOST_FILE)]
         raw = _package(definition, script, Path(tmp) / "raw", project_files)
         description = (model_class.__doc__ or definition.name).strip().splitlines()[0]
@@ -523,11 +527,11 @@ def _lean_pythonfmu_init(data: bytes) -> bytes:
     return data.replace(_EAGER_BUILDER, _LAZY_BUILDER) if data.count(_EAGER_BUILDER) == 1 else data
 
 
-def _bundle(definition: Definition, stage: Path, modules: dict[str, str | None]) -> bundling.Bundle:
+def _bundle(definition: Definition, stage: Path, modules: dict[str, str | None], fmi: int = 2) -> bundling.Bundle:
     """What a portable FMU of `definition` carries: what the probe saw the staged FMU import."""
     try:
         bundle = bundling.collect(modules, stage)
-        bundling.interpreter(bundle, libpython())
+        bundling.interpreter(bundle, libpython(), "binaries/x86_64-linux" if fmi == 3 else "binaries/linux64")
     except bundling.PortableError as e:
         raise BuildError(f"{definition.path}: cannot be built portable: {e}") from None
     (stage / BUNDLE_FILE).write_bytes(bundling.manifest(bundle))

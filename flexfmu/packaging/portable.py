@@ -284,9 +284,9 @@ def _add_site_packages(roots: dict[Path, Path], bundle: Bundle) -> None:
             bundle.binary_packages[t] = [dist, version(dist)]
 
 
-def interpreter(bundle: Bundle, libpython: Path) -> None:
-    """Add libpython itself, beside the shim."""
-    _native(libpython.read_bytes(), libpython, "libpython", bundle, "binaries/linux64")
+def interpreter(bundle: Bundle, libpython: Path, binaries: str = "binaries/linux64") -> None:
+    """Add libpython itself, beside the FMU's binary (FMI 3.0: in binaries/x86_64-linux)."""
+    _native(libpython.read_bytes(), libpython, "libpython", bundle, binaries)
 
 
 def manifest(bundle: Bundle) -> bytes:
