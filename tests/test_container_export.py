@@ -1,7 +1,8 @@
-"""`flexfmu export --fmu`: a whole single-rate system as one FMI 2.0 FMU (fmpy's container_fmu)."""
+"""`flexfmu export --fmu`: a whole single-rate system as one FMI 2.0 or 3.0 FMU (fmpy's container_fmu)."""
 
 from __future__ import annotations
 
+import zipfile
 from pathlib import Path
 
 import fmpy
@@ -129,3 +130,36 @@ def test_exposed_input_drives_the_nested_component(tmp_path, project_fmus):
 def test_connected_input_cannot_be_exposed(tmp_path, project_fmus):
     with pytest.raises(InputError, match=r"input 'arm.motor_angle': is connected inside the system"):
         export_fmu(PAPER_B, tmp_path / "e1.fmu", inputs=["arm.motor_angle"])
+
+
+def test_an_fmi3_container_of_fmi2_or_fmi3_components_steps_as_the_fmi2_one_bit_for_bit(
+    tmp_path, paper_b_fmu, project_fmus, fmi3_fmus
+):
+    """The container's FMI 3.0 interface (`export --fmu --fmi 3`) over the FMI 2.0 components, and
+    over their FMI 3.0 builds (nested FMI 3.0 FMUs, which sample inside their steps), in fmpy."""
+    from test_fmi3 import system_with
+
+    over2 = export_fmu(PAPER_B, tmp_path / "over2.fmu", fmi=3)
+    every3 = {"Trajectory", "MotorServo", "GravityArm", "IncrementalEncoder", "Sensor"}
+    every3 |= {"AlgebraicMassIdentifier", "LeastSquaresMassIdentifier"}
+    system3 = system_with(tmp_path / "three", "paper_b/experiment1.ssd", {2: project_fmus, 3: fmi3_fmus}, every3)
+    over3 = export_fmu(system3, tmp_path / "over3.fmu", fmi=3)
+    two = fmpy.simulate_fmu(str(paper_b_fmu), stop_time=2.0, output_interval=0.002)
+    for fmu in (over2, over3):
+        assert validate_fmu(str(fmu)) == [] and read_model_description(str(fmu)).fmiVersion == "3.0"
+        three = fmpy.simulate_fmu(str(fmu), stop_time=2.0, output_interval=0.002)
+        assert three.dtype.names == two.dtype.names and len(three) == len(two) == 1001
+        for name in two.dtype.names:
+            assert np.array_equal(three[name], two[name]), name
+    names = zipfile.ZipFile(over3).namelist()
+    assert "resources/strain_gauge/binaries/x86_64-linux/Sensor.so" in names  # an FMI 3.0 build inside
+
+
+def test_export_fmu_command_writes_fmi3_with_fmi_3_and_refuses_it_with_ssp(tmp_path, project_fmus, capsys):
+    out = tmp_path / "e1.fmu"
+    assert main(["export", str(PAPER_B), "--fmu", str(out), "--fmi", "3", "--output", "arm.tip_angle"]) == 0
+    assert read_model_description(str(out)).fmiVersion == "3.0"
+    assert "binaries/x86_64-linux/container_fmu.so" in zipfile.ZipFile(out).namelist()
+    assert main(["export", str(PAPER_B), "--ssp", str(tmp_path / "e1.ssp"), "--fmi", "3"]) == 2
+    assert "--fmi 3: applies to --fmu only. Fix: leave it out with --ssp" in capsys.readouterr().err
+    assert not (tmp_path / "e1.ssp").exists()

@@ -17,7 +17,11 @@ def add(sub: argparse._SubParsersAction, common: argparse.ArgumentParser) -> Non
     target.add_argument(
         "--fmu",
         type=Path,
-        help="write the whole system as one FMI 2.0 co-simulation FMU (single-rate systems; fmpy's container_fmu)",
+        help="write the whole system as one co-simulation FMU, FMI 2.0 or (--fmi 3) 3.0 (single-rate systems; "
+        "fmpy's container_fmu)",
+    )
+    p.add_argument(
+        "--fmi", type=int, choices=(2, 3), default=2, help="with --fmu: the exported FMU's FMI version (default 2)"
     )
     p.add_argument(
         "--output",
@@ -42,7 +46,13 @@ def add(sub: argparse._SubParsersAction, common: argparse.ArgumentParser) -> Non
 def command(args: argparse.Namespace) -> int:
     from ..api import build_missing
     from ..master import outputs
+    from ..master.errors import InputError, Problem
     from ..packaging.builder import portable_counterpart
+
+    if args.ssp and args.fmi != 2:
+        raise InputError(
+            Problem("command line", f"--fmi {args.fmi}", "applies to --fmu only", "leave it out with --ssp")
+        )
 
     outputs.output_file(
         args.ssp or args.fmu,
@@ -60,6 +70,6 @@ def command(args: argparse.Namespace) -> int:
         from ..ssp.container_export import export_fmu
 
         print(
-            f"wrote {export_fmu(args.system, args.fmu, args.output or None, args.input or (), fmu_for=fmu_for, step=args.step)}"
+            f"wrote {export_fmu(args.system, args.fmu, args.output or None, args.input or (), fmu_for, args.step, args.fmi)}"
         )
     return EXIT_OK

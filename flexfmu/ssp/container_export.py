@@ -1,5 +1,6 @@
-"""`flexfmu export SYSTEM --fmu OUT.fmu`: the whole system as one FMI 2.0 co-simulation FMU, run by
-fmpy's container_fmu binary (nested FMUs under resources/<component>/, wiring in container.json).
+"""`flexfmu export SYSTEM --fmu OUT.fmu [--fmi 3]`: the whole system as one FMI 2.0 (or 3.0)
+co-simulation FMU, run by fmpy's container_fmu binary, which serves either interface (nested FMUs
+under resources/<component>/, each FMI 2.0 or 3.0 as it is, wiring in container.json).
 
 The container steps every component with one fixed step and moves connected values at its own step
 boundaries, so it is offered only for single-rate systems without scaled connections or events;
@@ -41,10 +42,14 @@ def export_fmu(
     inputs: Sequence[str] = (),
     fmu_for: Callable[[Path], Path] | None = None,
     step: Fraction | None = None,
+    fmi: int = 2,
 ) -> Path:
     """Write OUT.fmu; `outputs` ('component.variable') default to every Real output of the system;
     `inputs` are unconnected inputs of components, exposed as the container's inputs. `fmu_for`
-    gives the FMU file to pack for a component's (the CLI's --portable passes the portable builds)."""
+    gives the FMU file to pack for a component's (the CLI's --portable passes the portable builds).
+    `fmi` 3 gives the container an FMI 3.0 co-simulation interface."""
+    if fmi not in (2, 3):
+        raise ValueError(f"fmi={fmi!r}: give 2 or 3")
     system, out = Path(system), Path(out)
     desc = load_system(system, step=step)
     problems = _single_rate_problems(desc, system)
@@ -62,7 +67,7 @@ def export_fmu(
     variables = _variables(desc, system, index, outputs, inputs)
     out.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="flexfmu_container_") as tmp:
-        partial = _write_archive(desc, Path(tmp), index, variables, fmu_for, out.with_suffix(".fmu.part"))
+        partial = _write_archive(desc, Path(tmp), index, variables, fmu_for, out.with_suffix(".fmu.part"), fmi)
     from fmpy.validation import validate_fmu
 
     errors = validate_fmu(str(partial))
@@ -142,6 +147,7 @@ def _write_archive(
     variables: list[Variable],
     fmu_for: Callable[[Path], Path] | None,
     partial: Path,
+    fmi: int = 2,
 ) -> Path:
     """The container FMU, staged in `root` and zipped into `partial`."""
     guid = "{" + str(uuid.uuid4()) + "}"
@@ -150,13 +156,15 @@ def _write_archive(
         source = c.info.path if fmu_for is None else fmu_for(c.info.path)
         with zipfile.ZipFile(source) as z:
             z.extractall(root / "resources" / c.name)
-    (root / "binaries" / "linux64").mkdir(parents=True)
-    shutil.copyfile(_BINARY, root / "binaries" / "linux64" / "container_fmu.so")
+    binaries = root / "binaries" / ("x86_64-linux" if fmi == 3 else "linux64")
+    binaries.mkdir(parents=True)
+    shutil.copyfile(_BINARY, binaries / "container_fmu.so")
     step = float(comps[0].step)  # one rate: checked before
     (root / "resources" / "container.json").write_text(
         json.dumps(_configuration(desc, index, variables, guid, step), indent=1)
     )
-    (root / "modelDescription.xml").write_text(_model_description(desc, variables, guid, step))
+    describe = _model_description3 if fmi == 3 else _model_description
+    (root / "modelDescription.xml").write_text(describe(desc, variables, guid, step))
     with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
         for path in sorted(root.rglob("*")):
             if path.is_file():
@@ -218,7 +226,7 @@ def _configuration(
         "parallelDoStep": False,
         "components": [
             {
-                "fmiMajorVersion": "2",
+                "fmiMajorVersion": c.info.fmi_version[0],
                 "name": c.name,
                 "instantiationToken": c.info.guid,
                 "modelIdentifier": c.info.model_identifier,
@@ -279,5 +287,40 @@ def _model_description(desc: SystemDescription, variables: list[Variable], guid:
         f'<DefaultExperiment startTime="{desc.start_time!r}" stopTime="{desc.stop_time!r}" stepSize="{step!r}"/>\n'
         f"<ModelVariables>\n" + "\n".join(rows) + "\n</ModelVariables>\n"
         f"<ModelStructure><Outputs>{unknowns}</Outputs><InitialUnknowns>{unknowns}</InitialUnknowns></ModelStructure>\n"
+        "</fmiModelDescription>\n"
+    )
+
+
+_FMI3_TYPE = {"Real": "Float64", "Integer": "Int32", "Enumeration": "Int32", "Boolean": "Boolean", "String": "String"}
+
+
+def _model_description3(desc: SystemDescription, variables: list[Variable], guid: str, step: float) -> str:
+    """The container's FMI 3.0 modelDescription.xml: value reference 0 is time, variables[i] is i + 1."""
+    rows = ['<Float64 name="time" valueReference="0" causality="independent" variability="continuous"/>']
+    outputs = []
+    for i, (name, t, causality, start, _) in enumerate(variables, start=1):
+        fmi_type = _FMI3_TYPE[t]
+        variability = "fixed" if causality == "parameter" else "continuous" if fmi_type == "Float64" else "discrete"
+        head = f'<{fmi_type} name={quoteattr(name)} valueReference="{i}" causality="{causality}" variability="{variability}"'
+        if causality == "output":
+            rows.append(f"{head}/>")
+            outputs.append(i)
+        elif fmi_type == "String":
+            rows.append(f"{head}><Start value={quoteattr(start or '')}/></String>")
+        else:
+            rows.append(f"{head} start={quoteattr(start or '')}/>")
+    structure = "".join(f'<Output valueReference="{i}"/>' for i in outputs) + "".join(
+        f'<InitialUnknown valueReference="{i}"/>' for i in outputs
+    )
+    variable = "true" if all(c.info.variable_step for c in desc.components.values()) else "false"
+    return (
+        f'<?xml version="1.0" encoding="UTF-8"?>\n<fmiModelDescription fmiVersion="3.0" modelName={quoteattr(desc.name)} '
+        f'instantiationToken="{guid}" generationTool="flexfmu export --fmu --fmi 3 (fmpy container_fmu)" '
+        'variableNamingConvention="structured">\n'
+        f'<CoSimulation modelIdentifier="container_fmu" canHandleVariableCommunicationStepSize="{variable}" '
+        f'fixedInternalStepSize="{step!r}"/>\n'
+        f'<DefaultExperiment startTime="{desc.start_time!r}" stopTime="{desc.stop_time!r}" stepSize="{step!r}"/>\n'
+        f"<ModelVariables>\n" + "\n".join(rows) + "\n</ModelVariables>\n"
+        f"<ModelStructure>{structure}</ModelStructure>\n"
         "</fmiModelDescription>\n"
     )
