@@ -83,6 +83,8 @@ def run_system(
     progress: Callable[[float], None] | None = None,
     logging_on: bool = False,
     step: Fraction | str | None = None,
+    save_state: str | Path | None = None,
+    resume: str | Path | None = None,
 ) -> Result:
     """Run a system and return its recorded outputs.
 
@@ -90,6 +92,8 @@ def run_system(
     `parameters`, `seed` and `step` must be given to `load_system` instead). `outputs` limits what
     is recorded ('component.variable'); `csv` also writes the rows to a file as the run goes.
     `step` ('0.01', '1/300') is the step of components that nothing else gives one (--step).
+    `save_state` writes the run's state at its stop time to a file; `resume` goes on from such a
+    file to the stop time, recording from the saved time (flexfmu/master/snapshot.py).
     """
     if isinstance(system, SystemDescription):
         if stop_time is not None or parameters or seed is not None or step is not None:
@@ -97,4 +101,13 @@ def run_system(
         desc = system
     else:
         desc = load_system(system, stop_time=stop_time, parameters=parameters, seed=seed, step=step)
-    return execute(desc, outputs=outputs, csv=csv, check=check, progress=progress, logging_on=logging_on)
+    return execute(
+        desc,
+        outputs=outputs,
+        csv=csv,
+        check=check,
+        progress=progress,
+        logging_on=logging_on,
+        save_state=save_state,
+        resume=resume,
+    )

@@ -7,6 +7,7 @@ import os
 import re
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import fmpy
@@ -81,6 +82,47 @@ def c_importer3(tmp_path_factory) -> Path:
         ["gcc", "-O1", "-Wall", "-Werror", f"-I{headers}", "-o", str(exe), str(source), "-ldl", "-lpthread"], check=True
     )
     return exe
+
+
+FEEDTHROUGH_TOKEN = "{6c1d3b0e-4b52-4a0c-9b9e-2f6a1f0c3e71}"
+FEEDTHROUGH_DESCRIPTION = f"""<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="3.0" modelName="Fmi3Feedthrough" instantiationToken="{FEEDTHROUGH_TOKEN}"
+    description="y = u, and a stair counting time events" generationTool="flexfmu tests/c/fmi3_feedthrough.c">
+  <CoSimulation modelIdentifier="Fmi3Feedthrough" canHandleVariableCommunicationStepSize="true"/>
+  <DefaultExperiment startTime="0" stopTime="1" stepSize="0.002"/>
+  <ModelVariables>
+    <Float64 name="time" valueReference="0" causality="independent" variability="continuous"/>
+    <Float64 name="u" valueReference="1" causality="input" start="0" description="the input"/>
+    <Float64 name="y" valueReference="2" causality="output" description="the input, unchanged"/>
+    <Float64 name="period" valueReference="3" causality="parameter" variability="fixed" start="0.1"/>
+    <Int32 name="steps" valueReference="4" causality="output" variability="discrete" description="time events so far"/>
+  </ModelVariables>
+  <ModelStructure>
+    <Output valueReference="2" dependencies="1" dependenciesKind="dependent"/>
+    <Output valueReference="4" dependencies=""/>
+    <InitialUnknown valueReference="2" dependencies="1" dependenciesKind="dependent"/>
+    <InitialUnknown valueReference="4" dependencies=""/>
+  </ModelStructure>
+</fmiModelDescription>
+"""
+
+
+@pytest.fixture(scope="session")
+def feedthrough3(tmp_path_factory) -> Path:
+    """tests/c/fmi3_feedthrough.c as an FMI 3.0 FMU: another tool's FMU, of nothing of ours."""
+    root = tmp_path_factory.mktemp("feedthrough3")
+    binary = root / "Fmi3Feedthrough.so"
+    headers = Path(fmpy.__file__).parent / "c-code"
+    source = TESTS / "c" / "fmi3_feedthrough.c"
+    subprocess.run(
+        ["gcc", "-shared", "-fPIC", "-O1", "-Wall", "-Werror", f"-I{headers}", "-o", str(binary), str(source)],
+        check=True,
+    )
+    fmu = root / "Fmi3Feedthrough.fmu"
+    with zipfile.ZipFile(fmu, "w") as z:
+        z.writestr("modelDescription.xml", FEEDTHROUGH_DESCRIPTION)
+        z.write(binary, "binaries/x86_64-linux/Fmi3Feedthrough.so")
+    return fmu
 
 
 @pytest.fixture(scope="session")

@@ -19,7 +19,7 @@ from typing import Any
 import fmpy
 import numpy as np
 import pytest
-from conftest import ORDINARY_PATH, TESTS
+from conftest import FEEDTHROUGH_DESCRIPTION, ORDINARY_PATH, TESTS
 from fmpy import extract, read_model_description
 from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
@@ -481,47 +481,6 @@ def test_an_fmi3_fmu_reset_runs_again_as_a_new_instance(fmi3_fmus):
         time_ref = variables["time"].valueReference
         assert slave.getFloat64([time_ref]) == [pytest.approx(20 * STEP)]  # time, the independent variable
     assert again == first and len({tuple(r) for r in first}) > 1
-
-
-FEEDTHROUGH_TOKEN = "{6c1d3b0e-4b52-4a0c-9b9e-2f6a1f0c3e71}"
-FEEDTHROUGH_DESCRIPTION = f"""<?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="3.0" modelName="Fmi3Feedthrough" instantiationToken="{FEEDTHROUGH_TOKEN}"
-    description="y = u, and a stair counting time events" generationTool="flexfmu tests/c/fmi3_feedthrough.c">
-  <CoSimulation modelIdentifier="Fmi3Feedthrough" canHandleVariableCommunicationStepSize="true"/>
-  <DefaultExperiment startTime="0" stopTime="1" stepSize="0.002"/>
-  <ModelVariables>
-    <Float64 name="time" valueReference="0" causality="independent" variability="continuous"/>
-    <Float64 name="u" valueReference="1" causality="input" start="0" description="the input"/>
-    <Float64 name="y" valueReference="2" causality="output" description="the input, unchanged"/>
-    <Float64 name="period" valueReference="3" causality="parameter" variability="fixed" start="0.1"/>
-    <Int32 name="steps" valueReference="4" causality="output" variability="discrete" description="time events so far"/>
-  </ModelVariables>
-  <ModelStructure>
-    <Output valueReference="2" dependencies="1" dependenciesKind="dependent"/>
-    <Output valueReference="4" dependencies=""/>
-    <InitialUnknown valueReference="2" dependencies="1" dependenciesKind="dependent"/>
-    <InitialUnknown valueReference="4" dependencies=""/>
-  </ModelStructure>
-</fmiModelDescription>
-"""
-
-
-@pytest.fixture(scope="session")
-def feedthrough3(tmp_path_factory) -> Path:
-    """tests/c/fmi3_feedthrough.c as an FMI 3.0 FMU: another tool's FMU, of nothing of ours."""
-    root = tmp_path_factory.mktemp("feedthrough3")
-    binary = root / "Fmi3Feedthrough.so"
-    headers = Path(fmpy.__file__).parent / "c-code"
-    source = TESTS / "c" / "fmi3_feedthrough.c"
-    subprocess.run(
-        ["gcc", "-shared", "-fPIC", "-O1", "-Wall", "-Werror", f"-I{headers}", "-o", str(binary), str(source)],
-        check=True,
-    )
-    fmu = root / "Fmi3Feedthrough.fmu"
-    with zipfile.ZipFile(fmu, "w") as z:
-        z.writestr("modelDescription.xml", FEEDTHROUGH_DESCRIPTION)
-        z.write(binary, "binaries/x86_64-linux/Fmi3Feedthrough.so")
-    return fmu
 
 
 def test_our_small_c_fmi3_fmu_passes_fmpy_s_validation_and_counts_its_stair(feedthrough3):

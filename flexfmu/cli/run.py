@@ -45,6 +45,18 @@ def add(sub: argparse._SubParsersAction, common: argparse.ArgumentParser) -> Non
         metavar="COMPONENT.VARIABLE=BOUND",
         help="report from when |signal| stays within BOUND (repeatable)",
     )
+    p.add_argument(
+        "--save-state",
+        type=Path,
+        metavar="FILE",
+        help="save the run's state at its stop time to FILE (go on from it with --resume)",
+    )
+    p.add_argument(
+        "--resume",
+        type=Path,
+        metavar="FILE",
+        help="go on from the state saved in FILE (by --save-state) to the stop time",
+    )
     p.set_defaults(func=command)
 
 
@@ -64,6 +76,8 @@ def command(args: argparse.Namespace) -> int:
         [n for n, v in kinds.items() if v is not None and v.type == "Boolean"], _settle_bounds(args.settle, recorded)
     )
     print(f"running {desc.name} ({len(desc.components)} components) to t = {desc.stop_time:g} s")
+    if args.resume:
+        print(f"resuming from {args.resume}")
     pacers = [RealTimePacer(args.realtime)] if args.realtime is not None else []
     started = time.perf_counter()
     # rows are kept in memory only for the plot: a run written to a file stays flat in memory
@@ -76,6 +90,8 @@ def command(args: argparse.Namespace) -> int:
         logging_on=args.log_level == "debug",
         observers=[summary, *pacers],
         keep_rows=args.plot is not None,
+        save_state=args.save_state,
+        resume=args.resume,
     )
     _print_timings(desc, summary, result, time.perf_counter() - started, before_load, loading)
     for pacer in pacers:
@@ -84,6 +100,8 @@ def command(args: argparse.Namespace) -> int:
     _print_lost_replies(desc, result)
     if args.output:
         print(f"wrote {args.output}")
+    if args.save_state and result.failure is None:
+        print(f"wrote {args.save_state} (the state at t = {desc.stop_time:g} s)")
     if args.plot and not _write_plot(args, desc, result, kinds):
         return EXIT_FAILED
     if result.failure is not None:

@@ -212,6 +212,31 @@ class Component:
 
         return do_step
 
+    # -- a run's state (snapshot.py) --------------------------------------------------------------------
+    _STATE_CALLS = ("fmi2GetFMUstate", "fmi2SerializeFMUstate", "fmi2DeSerializeFMUstate", "fmi2SetFMUstate")
+
+    def save_state(self) -> bytes:
+        """The FMU's serialized state."""
+        slave, (get, serialize, _, _) = self._live(), self._STATE_CALLS
+        state = self._call(get, slave.getFMUState)
+        try:
+            return bytes(self._call(serialize, slave.serializeFMUState, state))
+        finally:
+            slave.freeFMUState(state)
+
+    def restore_state(self, data: bytes, position: dict[str, Any]) -> None:
+        """Set the FMU's state to the serialized `data` (and, FMI 3.0, its clocks to `position`)."""
+        slave, (_, _, deserialize, put) = self._live(), self._STATE_CALLS
+        state = self._call(deserialize, slave.deserializeFMUState, data)
+        try:
+            self._call(put, slave.setFMUState, state)
+        finally:
+            slave.freeFMUState(state)
+
+    def clock_position(self) -> dict[str, Any]:
+        """Where the component's clocks are, for a saved state (FMI 2.0: none)."""
+        return {}
+
     def failure(self, error: Exception, call: str = "FMI call") -> ComponentFailure:
         """The ComponentFailure for an exception raised by one of this component's FMI calls."""
         if isinstance(error, FMICallException):

@@ -34,6 +34,7 @@ class Fmu3Component(Component):
     """A live FMI 3.0 co-simulation instance of a component of the system."""
 
     PREFIX = "fmi3"
+    _STATE_CALLS = ("fmi3GetFMUState", "fmi3SerializeFMUState", "fmi3DeserializeFMUState", "fmi3SetFMUState")
 
     def _logger3(self, env: Any, status: int, category: bytes, message: bytes) -> None:
         self._logger(env, b"", status, category, message)
@@ -99,6 +100,25 @@ class Fmu3Component(Component):
             raise RuntimeError(f"its discrete states still needed an update after {_UPDATES} calls")
         slave.enterStepMode()
         self._in_event_mode = False
+
+    # -- a run's state (snapshot.py): the FMU's, and where its clocks are ----------------------------
+    def clock_position(self) -> dict[str, Any]:
+        return {"steps": self._steps, "event_mode": self._in_event_mode} if self.info.clocks else {}
+
+    def restore_state(self, data: bytes, position: dict[str, Any]) -> None:
+        """The FMU state set in Step Mode (left from initialization's Event Mode with no clock
+        ticked), then the saved mode and step count."""
+        slave = self._live()
+        if self._in_event_mode:
+            self._call("fmi3UpdateDiscreteStates", slave.updateDiscreteStates)
+            self._call("fmi3EnterStepMode", slave.enterStepMode)
+            self._in_event_mode = False
+        super().restore_state(data, position)
+        if self.info.clocks:
+            self._steps = int(position["steps"])
+            if position["event_mode"]:
+                self._call("fmi3EnterEventMode", slave.enterEventMode)
+                self._in_event_mode = True
 
     def _ticks_at(self, m: int) -> bool:
         return any(m >= first and (m - first) % every == 0 for _, every, first in self._schedule)

@@ -28,3 +28,9 @@ class ScenarioManipulator(Manipulator):
             write(e.target, e.value)
             self.applied.append((time, e))
             self._next += 1
+
+    def skip_until(self, time: float) -> None:
+        """Mark the events at or before `time` as applied already (a run resumed from a state
+        saved at `time`, whose FMU states hold their effect)."""
+        while self._next < len(self._events) and self._events[self._next].time <= time + _EPS:
+            self._next += 1

@@ -7,6 +7,7 @@ in `Result.failure`.
 
 from __future__ import annotations
 
+import math
 import signal
 import time as clock
 from collections.abc import Callable, Sequence
@@ -15,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from . import interrupt
+from . import interrupt, snapshot
 from .algorithm import FixedStepAlgorithm
 from .component3 import fmu_component
 from .errors import ComponentFailure, InputError, Problem
@@ -47,9 +48,13 @@ def execute(
     observers: Sequence[Observer] = (),
     keep_rows: bool = True,
     component_factory: Callable[[ComponentSpec, bool], Any] = fmu_component,
+    save_state: str | Path | None = None,
+    resume: str | Path | None = None,
 ) -> Result:
     """Run a loaded system. `keep_rows` False keeps no row in memory (the Result then holds none):
     for runs whose rows go to `csv` and the `observers` only, memory stays flat however long.
+    `save_state` writes the run's state at its stop time to that file; `resume` goes on from the
+    state in that file to the stop time, recording from the saved time (snapshot.py).
     `component_factory` makes each live component (an FMU instance: `Component`, or `Fmu3Component`
     for FMI 3.0; the tests' in-memory `flexfmu.master.fake.FakeComponent` has the same protocol).
 
@@ -58,6 +63,10 @@ def execute(
     handles them."""
     with interrupt.handling_signals(only_if_default=True):
         names = _recorded(desc, outputs)
+        saved = snapshot.Saved(Path(resume), desc) if resume is not None else None
+        if save_state is not None:
+            cycle = math.lcm(*(desc.decimation(n) for n in desc.components)) if desc.components else 1
+            snapshot.check_savable(desc, Path(save_state), *FixedStepAlgorithm.end_tick(desc), cycle)
         memory = MemoryObserver() if keep_rows else None
         all_observers: list[Observer] = (
             ([memory] if memory is not None else []) + [*observers] + ([CsvObserver(Path(csv))] if csv else [])
@@ -65,7 +74,9 @@ def execute(
         components = {n: component_factory(s, logging_on) for n, s in desc.components.items()}
         for o in all_observers:
             o.setup(names)
-        failure, stopped, timings = _simulate(desc, components, names, all_observers, memory, progress)
+        failure, stopped, timings = _simulate(
+            desc, components, names, all_observers, memory, progress, saved, Path(save_state) if save_state else None
+        )
         time, signals = memory.arrays() if memory is not None else (np.zeros(0), {})
         units = {n: unit_of(desc, n) for n in names}
         result = Result(desc.name, time, signals, units, failure, Path(csv) if csv else None, desc.warnings, timings)
@@ -118,6 +129,8 @@ def _simulate(
     observers: list[Observer],
     memory: MemoryObserver | None,
     progress: Callable[[float], None] | None,
+    saved: snapshot.Saved | None = None,
+    save_to: Path | None = None,
 ) -> tuple[ComponentFailure | None, interrupt.RunInterrupted | None, dict[str, float]]:
     """Instantiate, initialize and step the components to the stop time, then release every one and
     finish the observers, whatever happened: (the failure, the interruption, the phases' seconds)."""
@@ -142,12 +155,17 @@ def _simulate(
         algorithm.initialize()
         phase("initialize")
         slots = [algorithm.slot_of[(n.split(".", 1)[0], n.split(".", 1)[1])] for n in names]
-        execution = Execution(algorithm, slots, observers, [ScenarioManipulator(desc.events)])
+        scenario = ScenarioManipulator(desc.events)
+        execution = Execution(algorithm, slots, observers, [scenario])
+        if saved is not None:
+            _resume(saved, components, algorithm, scenario, execution)
         n_end = algorithm.n_end
         if memory is not None:
-            memory.reserve(n_end + 1)  # a row per tick at most, and the final instant
+            memory.reserve(n_end - execution.n + 1)  # a row per tick at most, and the final instant
         execution.simulate_until(n_end, progress)
         phase("step")
+        if save_to is not None:
+            snapshot.save(save_to, desc, execution.n, execution.time, list(algorithm.values), components)
     except ComponentFailure as e:
         failure = e
     except KeyboardInterrupt as e:  # RunInterrupted from a signal, or Ctrl-C where no handler is ours
@@ -161,3 +179,18 @@ def _simulate(
             o.finish(failure or stopped)
         phase("terminate")
     return failure, stopped, timings
+
+
+def _resume(
+    saved: snapshot.Saved,
+    components: dict[str, Any],
+    algorithm: FixedStepAlgorithm,
+    scenario: ScenarioManipulator,
+    execution: Execution,
+) -> None:
+    """Go on from the saved tick: the saved FMU states and moved values, the events before it applied."""
+    saved.check_values(len(algorithm.values))
+    saved.restore(components)
+    algorithm.values[:] = saved.values
+    scenario.skip_until(saved.time)
+    execution.n = saved.tick

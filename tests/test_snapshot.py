@@ -1,0 +1,94 @@
+"""A run's state saved at its stop time and a run resumed from it (flexfmu/master/snapshot.py): the
+two halves give the whole run's rows bit for bit, FMI 2.0 and FMI 3.0 components alike (an FMI 3.0
+one saved in Event Mode, at a tick of its clock); a state that cannot be saved, or a file that
+does not fit the system, is refused before anything runs, naming the file and the fix."""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_fmi3 import ADAPTIVE, spliced, stepped, system_with
+
+from flexfmu import run_system
+from flexfmu.cli import main
+from flexfmu.master.errors import InputError
+
+SYSTEMS = Path(__file__).parent.parent / "systems"
+
+
+def halves_match_the_whole(system: Path | str, tmp_path: Path, stop: float = 4.0) -> tuple[int, int]:
+    """(rows of the second half, signals) after asserting both halves equal the whole run, bit for bit."""
+    state = tmp_path / "middle.state"
+    whole = run_system(system, seed=3, stop_time=stop)
+    first = run_system(system, seed=3, stop_time=stop / 2, save_state=state)
+    second = run_system(system, seed=3, stop_time=stop, resume=state)
+    k = int(np.searchsorted(whole.time, stop / 2 - 1e-12))
+    assert first.time[-1] == second.time[0] == stop / 2 and second.time[-1] == stop
+    assert set(second.signals) == set(whole.signals)
+    for name, values in whole.signals.items():
+        assert np.array_equal(first[name], values[: k + 1]), name
+        assert np.array_equal(second[name], values[k:]), name
+    return len(second.time), len(whole.signals)
+
+
+@pytest.mark.parametrize("system", ["paper_a/adaptive_drop.ssd", "paper_b/experiment1.ssd"])
+def test_a_run_saved_at_its_middle_and_resumed_gives_the_whole_run_bit_for_bit(tmp_path, project_fmus, system):
+    rows, signals = halves_match_the_whole(SYSTEMS / system, tmp_path)
+    assert rows > 600 and signals > 10
+
+
+def test_fmi3_components_with_clocks_resume_in_the_mode_they_were_saved_in(tmp_path, project_fmus, fmi3_fmus):
+    """The controller at two steps per tick of its clock: at 2 s it has entered Event Mode for
+    the tick there; ESPRIT and the supervisor tick every step."""
+    sampled = {"LqgController", "EspritIdentifier", "Supervisor", "PendulumArm"}
+    system = system_with(tmp_path, ADAPTIVE, {2: project_fmus, 3: fmi3_fmus}, sampled)
+    halves_match_the_whole(stepped(system, "controller", "1/120"), tmp_path)
+    with zipfile.ZipFile(tmp_path / "middle.state") as z:
+        manifest = z.read("state.json").decode()
+    assert '"event_mode": true' in manifest and '"steps": 240' in manifest  # the controller: 2 s of 1/120 s
+
+
+def test_the_cli_saves_and_resumes_and_the_csv_rows_follow_on(tmp_path, project_fmus, capsys):
+    system, state = SYSTEMS / "paper_b" / "experiment1.ssd", tmp_path / "s.state"
+    csvs = [tmp_path / f"{k}.csv" for k in ("whole", "first", "second")]
+    assert main(["run", str(system), "--stop-time", "2", "--output", str(csvs[0])]) == 0
+    assert main(["run", str(system), "--stop-time", "1", "--output", str(csvs[1]), "--save-state", str(state)]) == 0
+    assert f"wrote {state} (the state at t = 1 s)" in capsys.readouterr().out
+    assert main(["run", str(system), "--stop-time", "2", "--output", str(csvs[2]), "--resume", str(state)]) == 0
+    assert f"resuming from {state}" in capsys.readouterr().out
+    whole, first, second = (c.read_text().splitlines() for c in csvs)
+    assert first[0] == second[0] == whole[0]  # the header
+    assert first[1:] + second[2:] == whole[1:] and len(whole) == 1002  # each row once, the one at 1 s twice
+
+
+def test_a_state_that_cannot_be_saved_is_refused_before_the_run(tmp_path, project_fmus, feedthrough3):
+    adaptive, state = SYSTEMS / ADAPTIVE, tmp_path / "s.state"
+    with pytest.raises(InputError, match=r"s\.state: --save-state: the stop time 2\.005 s falls inside a component's"):
+        run_system(adaptive, stop_time=2.005, save_state=state)
+    plain = system_with(tmp_path, "paper_b/experiment1.ssd", {2: project_fmus}, set())
+    with_foreign = spliced(plain, feedthrough3, ("strain_gauge", "measured_value"), ("algebraic", "coupling_torque"))
+    with pytest.raises(InputError, match=r"component\(s\) splice cannot get and set their FMU state"):
+        run_system(with_foreign, stop_time=0.1, save_state=state)
+    assert not state.exists()
+
+
+def test_a_state_file_that_does_not_fit_is_refused_naming_the_file_and_the_fix(tmp_path, project_fmus):
+    adaptive, experiment1, state = SYSTEMS / ADAPTIVE, SYSTEMS / "paper_b" / "experiment1.ssd", tmp_path / "s.state"
+    run_system(experiment1, stop_time=0.5, save_state=state)
+    with pytest.raises(InputError) as refused:
+        run_system(adaptive, stop_time=1.0, resume=state)
+    assert "s.state: system: saved from system" in str(refused.value)
+    assert "Fix: resume the system the state was saved from" in str(refused.value)
+    with pytest.raises(InputError, match=r"--stop-time: the run would stop at 0\.5 s, not after the saved time 0\.5 s"):
+        run_system(experiment1, stop_time=0.5, resume=state)
+    with pytest.raises(InputError, match=r"component 'arm': tip_mass was 1\.69 when the state was saved and is 1\.5"):
+        run_system(experiment1, stop_time=1.0, resume=state, parameters={"arm.tip_mass": 1.5})
+    garbage = tmp_path / "garbage.state"
+    garbage.write_text("not a zip")
+    with pytest.raises(
+        InputError, match=r"garbage\.state: --resume: not a state file flexfmu wrote .* Fix: give a file"
+    ):
+        run_system(experiment1, stop_time=1.0, resume=garbage)
