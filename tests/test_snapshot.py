@@ -58,7 +58,8 @@ def test_the_cli_saves_and_resumes_and_the_csv_rows_follow_on(tmp_path, project_
     assert main(["run", str(system), "--stop-time", "1", "--output", str(csvs[1]), "--save-state", str(state)]) == 0
     assert f"wrote {state} (the state at t = 1 s)" in capsys.readouterr().out
     assert main(["run", str(system), "--stop-time", "2", "--output", str(csvs[2]), "--resume", str(state)]) == 0
-    assert f"resuming from {state}" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert f"resuming from {state}" in out and "simulated 1 s in" in out  # from the saved time on
     whole, first, second = (c.read_text().splitlines() for c in csvs)
     assert first[0] == second[0] == whole[0]  # the header
     assert first[1:] + second[2:] == whole[1:] and len(whole) == 1002  # each row once, the one at 1 s twice

@@ -166,7 +166,7 @@ def _settle_bounds(items: list[str], recorded: list[str]) -> list[tuple[str, flo
 
 def _print_timings(desc: Any, summary: Any, result: Any, wall: float, before_load: float, loading: float) -> None:
     whole = since_process_start()
-    simulated = (summary.last_time - desc.start_time) if summary.rows else 0.0
+    simulated = (summary.last_time - summary.first_time) if summary.rows else 0.0
     speed = f" ({simulated / wall:.1f}x real time)" if wall > 0 else ""
     overall = f" ({simulated / whole:.1f}x real time)" if whole > 0 else ""
     print(

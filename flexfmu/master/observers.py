@@ -175,12 +175,14 @@ class SummaryObserver(Observer):
         index = {n: i for i, n in enumerate(names)}
         self._watched = [(n, index[n]) for n in self._booleans if n in index]
         self._bounded = [(n, index[n], bound) for n, bound in self.settle if n in index]
-        self.rows, self.last_time = 0, math.nan
+        self.rows, self.first_time, self.last_time = 0, math.nan, math.nan
         self.final: Sequence[Value] = []
         self.first_true: dict[str, float | None] = {n: None for n, _ in self._watched}
         self.settled_from: dict[str, float | None] = {n: None for n, _, _ in self._bounded}  # None: still outside
 
     def step_complete(self, time: float, values: Sequence[Value]) -> None:
+        if not self.rows:
+            self.first_time = time  # the start time, or the saved time of a resumed run
         self.rows += 1
         self.last_time, self.final = time, values
         for name, i in self._watched:
