@@ -73,6 +73,10 @@ def test_a_state_that_cannot_be_saved_is_refused_before_the_run(tmp_path, projec
     with_foreign = spliced(plain, feedthrough3, ("strain_gauge", "measured_value"), ("algebraic", "coupling_torque"))
     with pytest.raises(InputError, match=r"component\(s\) splice cannot get and set their FMU state"):
         run_system(with_foreign, stop_time=0.1, save_state=state)
+    with pytest.raises(
+        InputError, match=r": --save-state: cannot be written\. Fix: give a file in a folder you can write"
+    ):
+        run_system(with_foreign.parent / "experiment1.ssd", stop_time=0.1, save_state=tmp_path)  # a folder
     assert not state.exists()
 
 

@@ -17,6 +17,7 @@ the run, as bad input.
 from __future__ import annotations
 
 import json
+import os
 import zipfile
 from fractions import Fraction
 from pathlib import Path
@@ -55,12 +56,17 @@ def check_savable(desc: SystemDescription, path: Path, on_grid: bool, n_end: int
         )
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        with open(path, "ab"):
-            pass
     except OSError as e:
         raise InputError(
-            Problem(str(path), where, f"cannot be written: {e.strerror or e}", "give a file in a folder you can write")
+            Problem(
+                str(path),
+                where,
+                f"its folder cannot be made: {e.strerror or e}",
+                "give a file in a folder you can write",
+            )
         ) from None
+    if path.is_dir() or not os.access(path.parent, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise InputError(Problem(str(path), where, "cannot be written", "give a file in a folder you can write"))
 
 
 def save(
