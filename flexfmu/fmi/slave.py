@@ -343,18 +343,26 @@ class ModelSlave(Fmi2Slave):
             )
         outputs: dict[str, Any] = {}
         for time in due:
-            self._time = time
-            if self._held is not None or time != current_time:
-                self._held, self._stale = None, True  # a sample instant: outputs follow its inputs
-            self._refresh()
-            outputs = {name: getattr(self.model, name) for name in self._outputs}
-            self.model.step(time, clock.period)
-            clock.next += 1
+            outputs = self._sample_instant(time, current_time)
         self._time = current_time + step_size
         if clock.at_next(self._time):
             self._held, self._stale = None, True
         elif due:
             self._held = outputs
+
+    def _sample_instant(self, time: float, current_time: float) -> dict[str, Any]:
+        """Run the next sample instant, at `time`, in a step (or tick) from `current_time`: the
+        outputs follow its inputs; returns them as they were at the instant, before its update."""
+        clock = self._clock
+        assert clock is not None
+        self._time = time
+        if self._held is not None or time != current_time:
+            self._held, self._stale = None, True  # a sample instant: outputs follow its inputs
+        self._refresh()
+        outputs = {name: getattr(self.model, name) for name in self._outputs}
+        self.model.step(time, clock.period)
+        clock.next += 1
+        return outputs
 
     def run_sample(self, time: float) -> bool:
         """Run the sample instant at `time` now, with the inputs as set, as a step starting there
@@ -369,14 +377,7 @@ class ModelSlave(Fmi2Slave):
                     f"sample_clock ticks next at t={clock.instant(clock.next):.9g} s (period {clock.period:.6g} s), "
                     f"not at t={time:.9g} s: set it at its ticks only"
                 )
-            self._time = time  # the importer's time, to the bit, as a step from it runs the instant
-            if self._held is not None:
-                self._held, self._stale = None, True  # outputs follow the instant's inputs
-            self._refresh()
-            outputs = {name: getattr(self.model, name) for name in self._outputs}
-            self.model.step(time, clock.period)
-            clock.next += 1
-            self._held = outputs
+            self._held = self._sample_instant(time, time)  # the importer's time, to the bit, as a step's
             self._pass_warnings()
             return True
         except _Reported:

@@ -64,7 +64,7 @@ class FixedStepAlgorithm:
         # the run ends at the stop time exactly: at tick n_end, the first at or after it; a step
         # that would end later is shortened to end there
         self.stop = system.stop_time
-        self._on_grid, self.n_end = _end(system)
+        self._on_grid, self.n_end = end_tick(system)
         self.jacobi = system.algorithm == "jacobi"
         # one slot per output; unconnected inputs keep the FMU's own value and get no slot
         self.slot_of: dict[Ref, int] = {}
@@ -75,13 +75,8 @@ class FixedStepAlgorithm:
         order = graph.feedthrough_order(system.components, system.connections)
         self.plans = [self._plan(name) for name in order]
         # which components are due repeats with the least common multiple of the decimations
-        self._cycle = math.lcm(*(p.decimation for p in self.plans)) if self.plans else 1
+        self._cycle = cycle(system)
         self._due: dict[int, list[_Plan]] = {}
-
-    @staticmethod
-    def end_tick(system: SystemDescription) -> tuple[bool, int]:
-        """(whether the stop time is a base tick, the tick the run ends at: the first at or after it)."""
-        return _end(system)
 
     # -- set-up --------------------------------------------------------------------------------------
     def _plan(self, name: str) -> _Plan:
@@ -219,8 +214,14 @@ class FixedStepAlgorithm:
         self.components[target[0]].set_values({target[1]: value})
 
 
-def _end(system: SystemDescription) -> tuple[bool, int]:
-    """(whether the stop time is on the base tick grid, the tick the run ends at)."""
+def end_tick(system: SystemDescription) -> tuple[bool, int]:
+    """(whether the stop time is on the base tick grid, the tick the run ends at: the first at or after it)."""
     span = (system.stop_time - system.start_time) / float(system.base_step)
     on_grid = math.isclose(span, round(span), rel_tol=0, abs_tol=1e-6)
     return on_grid, round(span) if on_grid else math.ceil(span)
+
+
+def cycle(system: SystemDescription) -> int:
+    """Ticks after which the components due repeat (every one is due together): the least common
+    multiple of their decimations."""
+    return math.lcm(*(system.decimation(n) for n in system.components)) if system.components else 1

@@ -86,8 +86,7 @@ class Fmu3Component(Component):
     def _tick(self) -> None:
         """In Event Mode at the start of step `self._steps`: set the clocks that tick there, update
         the discrete states, enter Step Mode."""
-        slave, m = self._live(), self._steps
-        ticking = [vr for vr, every, first in self._schedule if m >= first and (m - first) % every == 0]
+        slave, ticking = self._live(), self._ticking(self._steps)
         if ticking:
             slave.setClock(ticking, [True] * len(ticking))
         for _ in range(_UPDATES):
@@ -120,8 +119,9 @@ class Fmu3Component(Component):
                 self._call("fmi3EnterEventMode", slave.enterEventMode)
                 self._in_event_mode = True
 
-    def _ticks_at(self, m: int) -> bool:
-        return any(m >= first and (m - first) % every == 0 for _, every, first in self._schedule)
+    def _ticking(self, m: int) -> list[int]:
+        """The clocks that tick at the start of step `m`."""
+        return [vr for vr, every, first in self._schedule if m >= first and (m - first) % every == 0]
 
     def release(self) -> None:
         """As the FMI 2.0 component's, but FMI 3.0 allows fmi3Terminate only once initialized: an
@@ -197,7 +197,7 @@ class Fmu3Component(Component):
                 self._tick()
             plain(t, h)
             self._steps += 1
-            if self._ticks_at(self._steps):
+            if self._ticking(self._steps):
                 enter_event_mode()
                 self._in_event_mode = True
 

@@ -23,7 +23,7 @@ class ScenarioManipulator(Manipulator):
         self.applied: list[tuple[float, Event]] = []
 
     def step_commencing(self, time: float, write: Callable[[Ref, Value], None]) -> None:
-        while self._next < len(self._events) and self._events[self._next].time <= time + _EPS:
+        while self._due(time):
             e = self._events[self._next]
             write(e.target, e.value)
             self.applied.append((time, e))
@@ -32,5 +32,9 @@ class ScenarioManipulator(Manipulator):
     def skip_until(self, time: float) -> None:
         """Mark the events at or before `time` as applied already (a run resumed from a state
         saved at `time`, whose FMU states hold their effect)."""
-        while self._next < len(self._events) and self._events[self._next].time <= time + _EPS:
+        while self._due(time):
             self._next += 1
+
+    def _due(self, time: float) -> bool:
+        """Whether the next event not yet applied falls at or before `time`."""
+        return self._next < len(self._events) and self._events[self._next].time <= time + _EPS

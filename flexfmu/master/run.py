@@ -7,7 +7,6 @@ in `Result.failure`.
 
 from __future__ import annotations
 
-import math
 import signal
 import time as clock
 from collections.abc import Callable, Sequence
@@ -17,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from . import interrupt, snapshot
-from .algorithm import FixedStepAlgorithm
+from .algorithm import FixedStepAlgorithm, cycle, end_tick
 from .component3 import fmu_component
 from .errors import ComponentFailure, InputError, Problem
 from .execution import Execution
@@ -65,8 +64,7 @@ def execute(
         names = _recorded(desc, outputs)
         saved = snapshot.Saved(Path(resume), desc) if resume is not None else None
         if save_state is not None:
-            cycle = math.lcm(*(desc.decimation(n) for n in desc.components)) if desc.components else 1
-            snapshot.check_savable(desc, Path(save_state), *FixedStepAlgorithm.end_tick(desc), cycle)
+            snapshot.check_savable(desc, Path(save_state), *end_tick(desc), cycle(desc))
         memory = MemoryObserver() if keep_rows else None
         all_observers: list[Observer] = (
             ([memory] if memory is not None else []) + [*observers] + ([CsvObserver(Path(csv))] if csv else [])

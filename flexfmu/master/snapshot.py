@@ -118,22 +118,22 @@ class Saved:
         if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
             raise bad(_MANIFEST, "not a state file of this format", "save the state again with this flexfmu")
         self.tick, self.time, self.values = manifest["tick"], manifest["time"], manifest["values"]
-        self.clocks = {name: entry for name, entry in manifest["components"].items()}
-        if manifest["system"] != desc.name or set(self.clocks) != set(desc.components):
+        self.entries = {name: entry for name, entry in manifest["components"].items()}
+        if manifest["system"] != desc.name or set(self.entries) != set(desc.components):
             raise bad(
                 "system",
-                f"saved from system {manifest['system']!r} with components {', '.join(sorted(self.clocks))}; "
+                f"saved from system {manifest['system']!r} with components {', '.join(sorted(self.entries))}; "
                 f"this is {desc.name!r} with {', '.join(sorted(desc.components))}",
                 "resume the system the state was saved from",
             )
-        for name, entry in self.clocks.items():
+        for name, entry in self.entries.items():
             if entry.get("token") != desc.components[name].info.guid:
                 raise bad(
                     f"component {name!r}",
                     "its FMU is not the one the state was saved from (another guid or instantiationToken)",
                     "resume with the FMUs of the saved run, or save the state again",
                 )
-        for name, entry in self.clocks.items():
+        for name, entry in self.entries.items():
             given = json.loads(json.dumps(desc.components[name].parameters))  # as the file holds them
             for key in sorted(set(given) | set(entry.get("parameters", {}))):
                 then, now = entry.get("parameters", {}).get(key), given.get(key)
@@ -174,4 +174,4 @@ class Saved:
     def restore(self, components: dict[str, Any]) -> None:
         """Set each initialized component's FMU state and clock position to the saved ones."""
         for name, comp in components.items():
-            comp.restore_state(self.states[name], self.clocks[name])
+            comp.restore_state(self.states[name], self.entries[name])

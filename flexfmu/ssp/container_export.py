@@ -291,15 +291,12 @@ def _model_description(desc: SystemDescription, variables: list[Variable], guid:
     )
 
 
-_FMI3_TYPE = {"Real": "Float64", "Integer": "Int32", "Enumeration": "Int32", "Boolean": "Boolean", "String": "String"}
-
-
 def _model_description3(desc: SystemDescription, variables: list[Variable], guid: str, step: float) -> str:
     """The container's FMI 3.0 modelDescription.xml: value reference 0 is time, variables[i] is i + 1."""
     rows = ['<Float64 name="time" valueReference="0" causality="independent" variability="continuous"/>']
     outputs = []
     for i, (name, t, causality, start, _) in enumerate(variables, start=1):
-        fmi_type = _FMI3_TYPE[t]
+        fmi_type = _JSON_TYPE[t]  # FMI 3.0's type names, as container.json's
         variability = "fixed" if causality == "parameter" else "continuous" if fmi_type == "Float64" else "discrete"
         head = f'<{fmi_type} name={quoteattr(name)} valueReference="{i}" causality="{causality}" variability="{variability}"'
         if causality == "output":
