@@ -1,8 +1,9 @@
-"""What an FMI call costs through our FMI 3.0 runtime against today's FMI 2.0 path, in one run.
+"""What an FMI call costs through our runtimes, FMI 2.0 and FMI 3.0, and an older build, in one run.
 
-The same FMU definition built twice: FMI 2.0 (ctypes -> loader shim -> pythonfmu's C++ -> slave)
-and FMI 3.0 (ctypes -> flexfmu/packaging/runtime3.c -> flexfmu.fmi.fmi3.Instance -> slave), both
-driven by fmpy's FMU2Slave / FMU3Slave in this process, so that both pay the same ctypes crossing.
+The same FMU definition built twice: FMI 2.0 (ctypes -> flexfmu/packaging/runtime2.c -> slave) and
+FMI 3.0 (ctypes -> runtime3.c -> slave), and with --baseline a third FMI 2.0 build made another way
+(flexfmu's builds up to ea3bdaa: ctypes -> loader shim -> pythonfmu's C++ -> slave), all driven by
+fmpy's FMU2Slave / FMU3Slave in this process, so that all pay the same ctypes crossing.
 Per call, through the raw ctypes functions with buffers made once (as flexfmu's master calls them):
 a get of one output, a set of one input, a step. For a sampled model's FMU (--fmu TipController),
 also an FMI 3.0 step stepped by its sample period in event mode, as our master makes it: the step,
@@ -12,7 +13,7 @@ fmi3EnterEventMode, fmi3SetClock, fmi3UpdateDiscreteStates and fmi3EnterStepMode
 is left out), and the RSS this process keeps per instance made, freed and unloaded from a fresh
 extraction of the FMU.
 
-Run: python benchmarks/fmi3_calls.py [--fmu Sensor] [--calls 20000] [--repeat 3]
+Run: python benchmarks/fmi3_calls.py [--fmu Sensor] [--calls 20000] [--repeat 3] [--baseline OLD.fmu]
 """
 
 from __future__ import annotations
@@ -200,22 +201,37 @@ def main() -> None:
     parser.add_argument("--calls", type=int, default=20000)
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--loads", type=int, default=40, help="instances made from fresh folders")
+    parser.add_argument(
+        "--baseline",
+        metavar="FMU",
+        help="an FMI 2.0 build of the same definition made another way, timed beside the others "
+        "(e.g. built by flexfmu at ea3bdaa, through pythonfmu's binary)",
+    )
     args = parser.parse_args()
-    paths = {fmi: str(builder.build_fmus([args.fmu], fmi=fmi)[0]) for fmi in (2, 3)}
+    builds = {f"FMI {fmi}.0": (fmi, str(builder.build_fmus([args.fmu], fmi=fmi)[0])) for fmi in (2, 3)}
+    if args.baseline:
+        builds = {"baseline": (2, args.baseline), **builds}
+    labels = list(builds)
     print(f"{args.fmu}: microseconds per call (best of {args.repeat} x {args.calls}), this process, ctypes")
-    results = {fmi: per_call(fmi, paths[fmi], args.calls, args.repeat) for fmi in (2, 3)}
-    print(f"{'call':<16}{'FMI 2.0':>10}{'FMI 3.0':>10}{'3.0 / 2.0':>11}")
-    for name in results[2]:
-        two, three = results[2][name], results[3][name]
-        print(f"{name:<16}{two:>10.2f}{three:>10.2f}{three / two:>11.2f}")
-    if read_model_description(paths[3]).coSimulation.hasEventMode:
-        h, ticked = ticked_step(paths[3], args.calls, args.repeat)
-        plain = plain_step2(paths[2], h, args.calls, args.repeat)
+    for label, (_, path) in builds.items():
+        print(f"  {label}: {path}")
+    results = {label: per_call(fmi, path, args.calls, args.repeat) for label, (fmi, path) in builds.items()}
+    first, others = labels[0], labels[1:]
+    ratio_heads = "".join(f"{label + ' / ' + first:>20}" for label in others)
+    print(f"{'call':<16}" + "".join(f"{label:>10}" for label in labels) + ratio_heads)
+    for name in results[first]:
+        row = "".join(f"{results[label][name]:>10.2f}" for label in labels)
+        ratios = "".join(f"{results[label][name] / results[first][name]:>20.2f}" for label in others)
+        print(f"{name:<16}{row}{ratios}")
+    fmi3_path = builds["FMI 3.0"][1]
+    if read_model_description(fmi3_path).coSimulation.hasEventMode:
+        h, ticked = ticked_step(fmi3_path, args.calls, args.repeat)
+        plain = plain_step2(builds["FMI 2.0"][1], h, args.calls, args.repeat)
         print(f"a step of its sample period {h:.6g} s: FMI 2.0 {plain:.2f} us, FMI 3.0 with its tick in event mode")
         print(f"  (step, enter Event Mode, set clock, update, enter Step Mode) {ticked:.2f} us: {ticked / plain:.2f} x")
-    for fmi in (2, 3):
-        ms, kept = instantiation_and_memory(fmi, paths[fmi], args.loads)
-        print(f"FMI {fmi}.0: instantiation after the first {ms:.1f} ms; RSS kept per load {kept:.0f} kB")
+    for label, (fmi, path) in builds.items():
+        ms, kept = instantiation_and_memory(fmi, path, args.loads)
+        print(f"{label}: instantiation after the first {ms:.1f} ms; RSS kept per load {kept:.0f} kB")
 
 
 if __name__ == "__main__":

@@ -2,15 +2,16 @@
 once through FMI (our FMUs, as `flexfmu run` steps them, without the observers) and once over the
 plain Python models in this process (no FMI at all), with the models' own step and output
 updates timed inside. The three figures, in one run, split a tick into the models' code, the
-master's Python and the FMI crossing (ctypes, pythonfmu, the loader shim and the ModelSlave).
+master's Python and the FMI crossing (ctypes, our runtime and the ModelSlave).
 
 Issue 17's stepping targets (experiment 1 >= 15x real time, adaptive drop >= 30x) are set against
 the first line: a target beyond "no FMI at all" cannot be met by the master.
 
 With --fmi 3 the FMUs are the FMI 3.0 builds (flexfmu build --fmi 3): the same systems, each
-component's source pointed at build/fmi3_fmus.
+component's source pointed at build/fmi3_fmus. With --baseline DIR, the same systems over the FMUs
+in DIR are stepped too, in the same run (docs/benchmarks.md says how to build an older version's).
 
-Run: python benchmarks/stepping_floor.py [--repeat 3] [--fmi 3]
+Run: python benchmarks/stepping_floor.py [--repeat 3] [--fmi 3] [--baseline DIR]
 """
 
 from __future__ import annotations
@@ -130,12 +131,12 @@ def in_process(desc: SystemDescription) -> tuple[float, float]:
     return wall, sum(c.model_seconds for c in components.values())
 
 
-def fmi3_copy(system: Path, folder: Path) -> Path:
-    """A copy of `system` (with its folder's parameter files) whose FMUs are the FMI 3.0 builds."""
-    target = folder / system.parent.name
+def copy_with_fmus(system: Path, folder: Path, fmus: Path) -> Path:
+    """A copy of `system` (with its folder's parameter files) whose FMUs are those in `fmus`."""
+    target = folder / fmus.name / system.parent.name
     shutil.copytree(system.parent, target, dirs_exist_ok=True)
     copy = target / system.name
-    copy.write_text(system.read_text().replace('source="../../build/fmus/', f'source="{builder.FMI3_OUT}/'))
+    copy.write_text(system.read_text().replace('source="../../build/fmus/', f'source="{fmus}/'))
     return copy
 
 
@@ -143,20 +144,32 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="the FMUs' FMI version (default 2)")
+    parser.add_argument(
+        "--baseline",
+        type=Path,
+        metavar="DIR",
+        help="a folder of the same FMUs built another way (e.g. by flexfmu at ea3bdaa, through pythonfmu's "
+        "binary), stepped beside ours in the same run",
+    )
     args = parser.parse_args()
     build_fmus()
     if args.fmi == 3:
         build_fmus(fmi=3)
     folder = Path(tempfile.mkdtemp(prefix="stepping_floor_"))
     for name, (path, simulated) in CASES.items():
-        system = PROJECT / path if args.fmi == 2 else fmi3_copy(PROJECT / path, folder)
+        system = PROJECT / path if args.fmi == 2 else copy_with_fmus(PROJECT / path, folder, builder.FMI3_OUT)
         desc = load_system(system, stop_time=simulated)
-        fmi, plain, model = [], [], []
-        for _ in range(args.repeat):  # alternated, so that the machine's drift hits both alike
+        baseline = None
+        if args.baseline:
+            baseline = load_system(copy_with_fmus(PROJECT / path, folder, args.baseline.resolve()), stop_time=simulated)
+        fmi, plain, model, old = [], [], [], []
+        for _ in range(args.repeat):  # alternated, so that the machine's drift hits all alike
             fmi.append(through_fmi(desc))
             wall, inside = in_process(desc)
             plain.append(wall)
             model.append(inside)
+            if baseline is not None:
+                old.append(through_fmi(baseline))
         f, p, m = min(fmi), min(plain), min(model)
         ticks = round(simulated / float(desc.base_step))
         print(
@@ -175,6 +188,12 @@ def main() -> None:
             f"  + FMI (our FMUs, as flexfmu run does): {f:.3f} s ({simulated / f:5.1f}x real time), "
             f"{1e6 * (f - p) / ticks:6.1f} us per tick of FMI crossing"
         )
+        if old:
+            b = min(old)
+            print(
+                f"  + FMI (the baseline's FMUs):           {b:.3f} s ({simulated / b:5.1f}x real time), "
+                f"{1e6 * (b - p) / ticks:6.1f} us per tick of FMI crossing"
+            )
 
 
 if __name__ == "__main__":

@@ -2,7 +2,7 @@
 an empty environment, an ordinary PATH on which /usr/bin/python3 is another Python (Debian's
 3.11 where installed), and a hostile one: a decoy python3 of the same minor version first on PATH
 whose standard library refuses to import, PYTHONHOME and PYTHONPATH pointing at it, and the decoy
-as the current directory. The shim must start the installation the FMU was built with each time."""
+as the current directory. The FMU's runtime must start the installation the FMU was built with each time."""
 
 from __future__ import annotations
 
@@ -83,7 +83,7 @@ def reference(fmu: Path, settings: dict, step: float = STEP) -> list[list[float]
 
 def test_decoy_is_a_real_trap(host_environments):
     """The hostile environment does break an interpreter that honours it (so the test below would
-    catch a shim that lets PATH or PYTHONHOME choose the installation)."""
+    catch a runtime that lets PATH or PYTHONHOME choose the installation)."""
     env, cwd = host_environments["hostile"]
     done = subprocess.run([sys.executable, "-c", "print('ok')"], env=env, cwd=cwd, capture_output=True, text=True)
     assert done.returncode != 0
@@ -109,7 +109,7 @@ def test_debian_python_on_the_ordinary_path_is_another_installation():
 @pytest.mark.parametrize("name", [d.name for d in builder.find_definitions()])
 def test_fmu_runs_in_a_c_host_started_as_tools_start_it(c_importer, project_fmus, host_environments, name, host):
     """... and from a host thread other than the one that loaded the FMU, as a C++ master that
-    steps on a worker thread does (the shim keeps one Python thread state for it)."""
+    steps on a worker thread does (the runtime keeps one Python thread state for it)."""
     settings = {k: v for k, v in INTERESTING.get(name, {}).items() if isinstance(v, (float, str))}
     step = STEP_SIZE.get(name, STEP)
     env, cwd = host_environments["ordinary" if host == "worker thread" else host]
@@ -125,7 +125,7 @@ def test_fmu_runs_in_a_c_host_started_as_tools_start_it(c_importer, project_fmus
 @pytest.mark.parametrize("name", ["Sensor", "GravityArm"])
 def test_two_host_threads_step_two_instances_at_once_as_one_alone(c_importer, project_fmus, host_environments, name):
     """Two instances of one FMU in one C host, each stepped 10,000 times on a thread of its own at
-    the same time (the shim gives each thread a Python thread state): each instance's rows are those
+    the same time (the runtime gives each thread a Python thread state): each instance's rows are those
     of the same FMU run alone, to the last digit."""
     settings = {k: v for k, v in INTERESTING.get(name, {}).items() if isinstance(v, (float, str))}
     env, cwd = host_environments["ordinary"]

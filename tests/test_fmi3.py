@@ -318,7 +318,8 @@ def test_an_fmi3_fmu_refuses_an_instantiation_token_not_its_own(fmi3_fmus):
     token = read_model_description(str(fmu)).guid
     assert message == (
         "instance: instantiation failed: instantiationToken '{00000000-0000-0000-0000-000000000000}' is not this "
-        f"FMU's '{token}': give the token of its modelDescription.xml (the FMU and its description differ)"
+        f"FMU's '{token}': give the instantiationToken of its modelDescription.xml (the FMU and its description "
+        "differ)"
     )
 
 

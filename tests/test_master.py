@@ -194,7 +194,7 @@ def test_failure_is_raised_with_the_partial_result(tmp_path, project_fmus, test_
 
 def test_exception_in_initialization_is_error_and_the_instance_is_freed(tmp_path, project_fmus, test_fmus, monkeypatch):
     """pythonfmu reports every exception of Python code as Fatal (the instance may then not even be
-    freed); the loader shim returns and logs it as Error: the model's exception left the instance
+    freed); the runtime returns and logs it as Error: the model's exception left the instance
     intact, and the master frees it."""
     from fmpy.fmi2 import FMU2Slave
 

@@ -88,7 +88,7 @@ def test_portable_fmu_runs_without_python_bit_for_bit(c_importer, project_fmus, 
 def test_normal_fmu_fails_there_with_a_clear_message(c_importer, project_fmus, without_python):
     done = run_in_c(c_importer, project_fmus["Sensor"], {}, STEP, {"PATH": ORDINARY_PATH}, prefix=without_python)
     assert done.returncode == 4  # fmi2Instantiate returned NULL: no crash
-    assert "[logStatusFatal] flexfmu shim: cannot load " in done.stderr
+    assert "[logStatusFatal] flexfmu: cannot load " in done.stderr
     assert "libpython3" in done.stderr and "No such file or directory" in done.stderr
 
 
@@ -106,9 +106,9 @@ def test_whole_system_of_portable_fmus_runs_without_python(c_importer, tmp_path,
 def test_portable_fmu_holds_no_path_of_the_build_machine(portable_fmus):
     """No path of the build machine (its Python's prefix, the virtual environment, the project) in
     any file of a portable FMU: text files, byte code (compiled with archive-relative names), the
-    standard-library zip inside it, the loader shim, libpython and every other binary; and every
+    standard-library zip inside it, the runtime, libpython and every other binary; and every
     RUNPATH is relative to the file ($ORIGIN)."""
-    from flexfmu.packaging import elf_patch
+    from flexfmu.packaging import runpath
 
     build_paths = {sys.base_prefix, sys.prefix, str(Path(__file__).resolve().parents[1])}
     pattern = re.compile("|".join(re.escape(p) for p in build_paths).encode())
@@ -117,14 +117,14 @@ def test_portable_fmu_holds_no_path_of_the_build_machine(portable_fmus):
         found = pattern.search(data)
         # libpython keeps its configure-time prefix as a string, which the linker shares with the
         # version string ("...versions/3.11.7" ends in "3.11.7"): it cannot be blanked, and is unused
-        # since the shim sets the interpreter's home
+        # since the runtime sets the interpreter's home
         if found is not None:
             assert where.endswith(builder.libpython().name) and found.group().decode() == sys.base_prefix, (
                 where,
                 found.group(),
             )
         if data[:4] == b"\x7fELF":
-            assert all(v.startswith(b"$ORIGIN") for _, v in elf_patch.runpaths(data)), where
+            assert all(v.startswith(b"$ORIGIN") for _, v in runpath.runpaths(data)), where
 
     for name in ("Sensor", "LqgController"):
         with zipfile.ZipFile(portable_fmus[name]) as z:

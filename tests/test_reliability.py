@@ -336,7 +336,7 @@ def test_an_fmu_without_a_binary_for_this_platform_is_named(tmp_path, project_fm
 
 
 def test_our_fmus_ship_only_the_binaries_that_are_tested(project_fmus):
-    """pythonfmu packs its stock win64 binary (without our loader shim and its fixes); only the
+    """pythonfmu packs its stock win64 binary (not our runtime); only the
     linux64 binaries run in the tests, so only they ship."""
     import zipfile
 

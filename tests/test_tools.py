@@ -213,7 +213,7 @@ print(json.dumps(last))
 def test_libcosim_runs_experiment1_and_its_process_exits(exported, tmp_path):
     """libcosim steps its slaves on worker threads; a Python host whose main thread never imported
     `threading` used to hang at exit, waiting for a worker's kept thread state (flexfmu/packaging/
-    shim.c). The script ends by itself within seconds, with our Jacobi run's final values."""
+    python_host.h). The script ends by itself within seconds, with our Jacobi run's final values."""
     folder = tmp_path / "experiment1"
     with zipfile.ZipFile(exported["experiment1"]) as z:
         z.extractall(folder)

@@ -1,17 +1,9 @@
-"""What the FMI 3.0 runtime (flexfmu/packaging/runtime3.c) calls: one `Instance` per fmi3Instance.
+"""The FMI 3.0 instance (flexfmu/packaging/runtime3.c): instance.py's, with time and the sample clock.
 
 An FMI 3.0 FMU built by `flexfmu build --fmi 3` carries the same entry module and ModelSlave as
-the FMI 2.0 one; only its binary and modelDescription.xml differ. The runtime imports the entry
-module, and each fmi3InstantiateCoSimulation makes an `Instance` over a new slave. Every FMI call
-then comes here with plain Python values (tuples of value references, lists of values), and the
-runtime hands the messages of `logs()` to the importer's logger, the worst of their statuses being
-the call's status.
-
-The slave keeps pythonfmu's Python declarations (Fmi2Slave, its variables and log queue): the
-variables' value references, their types and the model's whole life cycle are the FMI 2.0 FMU's, so
-that both builds step the same code. The value reference after the model's variables is `time`,
-the independent variable FMI 3.0 requires (flexfmu/packaging/model_description3.py), and a
-sampled model's `sample_clock` follows it.
+the FMI 2.0 one; only its binary and modelDescription.xml differ. The value reference after the
+model's variables is `time`, the independent variable FMI 3.0 requires
+(flexfmu/packaging/model_description3.py), and a sampled model's `sample_clock` follows it.
 
 Event mode (an instance made with eventModeUsed, of a sampled model): at a tick of `sample_clock`
 the importer enters Event Mode, sets the clock (and the inputs of that instant) and calls
@@ -25,12 +17,12 @@ same model.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
 
+from .instance import Instance as BaseInstance
 from .slave import ModelSlave
 
 
-class Instance:
+class Instance(BaseInstance):
     """One FMI 3.0 co-simulation instance of a ModelSlave class."""
 
     def __init__(
@@ -47,21 +39,12 @@ class Instance:
                 "this FMU has no event mode (hasEventMode is false: its model is not sampled): "
                 "instantiate it with eventModeUsed false"
             )
-        self._args = {"instance_name": instance_name, "resources": resources, "visible": visible}
-        self._slave_class = slave_class
-        self.slave = slave_class(**self._args)
+        super().__init__(slave_class, instance_name, resources, visible)
         self.time_ref = len(self.slave.vars)
         self.clock_ref = self.time_ref + 1 if sampled else None
         self.event_mode_used = event_mode_used
         self._in_event_mode = False
         self._ticked = False
-
-    def logs(self) -> list[tuple[int, str, str]]:
-        """The slave's messages since the last call, as (status, category, message), now taken."""
-        queue = self.slave.log_queue
-        taken = [(int(m.status), str(m.category), str(m.msg)) for m in queue]
-        queue.clear()
-        return taken
 
     # -- values ------------------------------------------------------------------------------------
     def get_float64(self, vrs: Sequence[int]) -> list[float]:
@@ -140,28 +123,10 @@ class Instance:
         return [0.0 for _ in vrs]
 
     # -- life cycle --------------------------------------------------------------------------------
-    def enter_initialization_mode(self, start_time: float, stop_time: float | None, tolerance: float | None) -> None:
-        self.slave.setup_experiment(start_time, stop_time, tolerance)
-        self.slave.enter_initialization_mode()
-
     def exit_initialization_mode(self) -> None:
-        self.slave.exit_initialization_mode()
+        super().exit_initialization_mode()
         self._in_event_mode = self.event_mode_used  # FMI 3.0: initialization ends in Event Mode
 
-    def do_step(self, current_time: float, step_size: float) -> bool:
-        return bool(self.slave.do_step(current_time, step_size))  # the runtime calls the slave's own
-
-    def terminate(self) -> None:
-        self.slave.terminate()
-
     def reset(self) -> None:
-        """Back to the state just after instantiation: a new slave, as fmi3Reset requires."""
-        self.slave = self._slave_class(**self._args)
+        super().reset()
         self._in_event_mode = self._ticked = False
-
-    # -- state -------------------------------------------------------------------------------------
-    def get_state(self) -> bytes:
-        return bytes(self.slave._get_fmu_state())
-
-    def set_state(self, state: Any) -> None:
-        self.slave._set_fmu_state(bytes(state))

@@ -4,8 +4,10 @@ A definition in fmus/ is only `class Sensor(ModelSlave): model_class = models.Se
 registers the model's variables, calls the model's life cycle, keeps direct-feedthrough outputs
 current when inputs change, saves and restores the model's complete state, and turns an exception
 of the model's code, in any FMI call, into an error message with the instance name, the exception
-type and its text, logged with status Error: the call then returns fmi2Error (through the loader
-shim), and the importer may still free the instance or restore a saved state.
+type and its text, logged with status Error: the call then returns Error (the FMU's runtime,
+flexfmu/packaging/runtime.h, returns the worst status logged), and the importer may still free the
+instance or restore a saved state. The variables are declared to pythonfmu, whose packaging writes
+the FMU's files; its binary is not used.
 """
 
 from __future__ import annotations
@@ -28,20 +30,6 @@ from ..sampling import SampleClock
 from ..variables import START_VALUES_RESOURCE
 from . import blas
 
-# pythonfmu 0.7.0's binary, to find the slave class, runs the FMU's entry module once more in the
-# module's own dict, and then releases that dict once more than it took it (Py_DECREF on the
-# borrowed result of PyModule_GetDict). Unless someone holds a spare reference, the dict of the
-# entry module is freed at the first instantiation while still in use, and the next instantiation
-# finds no class or crashes. The builder therefore ends every entry module with a call of
-# `hold_module_dict(globals())`, which runs exactly as often as pythonfmu releases the dict.
-_DICT_REFS_FOR_PYTHONFMU: list[dict[str, Any]] = []
-
-
-def hold_module_dict(namespace: dict[str, Any]) -> None:
-    """Keep one reference to an FMU entry module's dict on behalf of pythonfmu (see above)."""
-    _DICT_REFS_FOR_PYTHONFMU.append(namespace)
-
-
 F = TypeVar("F", bound=Callable[..., Any])
 _FMI_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 _CONVERT = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
@@ -51,7 +39,7 @@ def _follow(resources: str) -> None:
     """Point this package at the FMU's current resources folder when the folder it was imported
     from is gone: an importer that unzips the FMU anew for each run in one process (fmpy's
     simulate_fmu, twice) and deletes the old folder would otherwise find no module imported later,
-    no stored value (precompute), and pythonfmu no slave class."""
+    no stored value (precompute)."""
     import sys
 
     root = __name__.split(".", 1)[0]
@@ -90,10 +78,9 @@ _EMPTY = {"Real": 0.0, "Integer": 0, "Boolean": False, "String": ""}
 
 
 def _fmi_call(name: str, fallback: Callable[..., Any] = lambda *args: None) -> Callable[[F], F]:
-    """Nothing raised below an FMI call may reach pythonfmu: it would return Fatal and release the
-    instance's Python objects, so that freeing the instance crashes the host. An exception is
-    logged with status Error instead (the loader shim then returns Error) and the call returns
-    `fallback(*args)`; the instance stays whole."""
+    """An exception below an FMI call is logged with status Error, naming the instance, the call,
+    the time and the line (the runtime then returns Error), and the call returns `fallback(*args)`:
+    the instance stays whole, and the message says where the model failed."""
 
     def wrap(method: F) -> F:
         @functools.wraps(method)
@@ -323,7 +310,7 @@ class ModelSlave(Fmi2Slave):
         except StepDiscarded as exc:  # logged with status Discard: the step returns fmi2Discard
             self._report(exc, "do_step", current_time, Fmi2Status.discard)
             return False
-        except Exception as exc:  # logged with status Error: the loader shim returns Error (pythonfmu Discard)
+        except Exception as exc:  # logged with status Error: the runtime returns Error
             self._report(exc, "do_step", current_time)
             return False
 

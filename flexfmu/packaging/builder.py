@@ -7,12 +7,12 @@ For each definition the pipeline
   2. runs the staged FMU on its model's defaults in a fresh interpreter (probe.py), which stores
      what the model's precomputed functions returned (flexfmu/precompute.py) in the staged package
      and lists the modules it imported;
-  3. lets pythonfmu package them (it adds its own files and its binary), byte-compiles every
+  3. lets pythonfmu package them (its Python files and modelDescription.xml), byte-compiles every
      Python file it carries (bytecode.py) and completes modelDescription.xml (units,
      descriptions, output dependencies, InitialUnknowns);
-  4. puts the loader shim (shim.c, compiled with gcc) in front of pythonfmu's binary, so that hosts
-     that link nothing of Python load the FMU, and mends a use-after-free at exit in that binary
-     (elf_patch.py);
+  4. puts our runtime in place of pythonfmu's binary: runtime2.c (FMI 2.0) or runtime3.c (FMI 3.0),
+     compiled with gcc, which starts the model's Python in hosts that link nothing of Python and
+     calls the model's slave directly (runtime.h);
   5. records the build interpreter's site directories, so that a bare host finds numpy & co.;
      or, with `portable`, bundles the interpreter and what the model imports (portable.py), so that
      the FMU runs where no Python is installed.
@@ -42,7 +42,7 @@ from typing import TYPE_CHECKING
 
 from .. import __version__, project
 from ..fmi.dependencies import BUNDLE_FILE, HOST_FILE
-from . import bytecode, elf_patch, model_description, model_description3, probe
+from . import bytecode, model_description, model_description3, probe, runpath
 from . import portable as bundling
 
 if TYPE_CHECKING:
@@ -55,11 +55,12 @@ DEFAULT_OUT = project.BUILD / "fmus"
 PORTABLE_OUT = project.BUILD / "portable_fmus"
 FMI3_OUT = project.BUILD / "fmi3_fmus"
 PORTABLE_FMI3_OUT = project.BUILD / "portable_fmi3_fmus"
-SHIM = Path(__file__).resolve().parent / "shim.c"
-RUNTIME3 = SHIM.with_name("runtime3.c")  # the FMI 3.0 binary: fmi3Functions.h over the model's slave
+RUNTIME2 = Path(__file__).resolve().parent / "runtime2.c"  # the FMI 2.0 binary: fmi2Functions.h over the slave
+RUNTIME3 = RUNTIME2.with_name("runtime3.c")  # the FMI 3.0 binary: fmi3Functions.h over the model's slave
+RUNTIME = {2: RUNTIME2, 3: RUNTIME3}
 FMI_VERSIONS = (2, 3)
-PYTHON_HOST = SHIM.with_name("python_host.h")  # included by the shim and the FMI 3.0 runtime
-BUILD_FORMAT = 4  # bump when the pipeline changes what it writes
+RUNTIME_HEADERS = (RUNTIME2.with_name("runtime.h"), RUNTIME2.with_name("python_host.h"))  # both include them
+BUILD_FORMAT = 5  # bump when the pipeline changes what it writes
 RUNTIME_PARTS = (
     "__init__.py",
     "variables.py",
@@ -75,7 +76,6 @@ RUNTIME_PARTS = (
 )
 RUNTIME_DEPENDENCIES = ("numpy", "scipy", "control")
 BUILD_FILE = "flexfmu_build.json"
-REAL_BINARY = "libpythonfmu-export.so"
 
 
 class BuildError(Exception):
@@ -144,7 +144,7 @@ def _runtime_files() -> list[Path]:
 
 
 def libpython() -> Path:
-    """The shared libpython of this interpreter, which the shim loads in hosts without Python."""
+    """The shared libpython of this interpreter, which the runtime loads in hosts without Python."""
     name = sysconfig.get_config_var("INSTSONAME") or sysconfig.get_config_var("LDLIBRARY")
     path = Path(sysconfig.get_config_var("LIBDIR") or "") / (name or "")
     if not sysconfig.get_config_var("Py_ENABLE_SHARED") or not path.is_file():
@@ -157,7 +157,7 @@ def libpython() -> Path:
 
 def python_installation() -> tuple[Path, Path]:
     """The prefix and the interpreter of the Python installation this one runs on (the base
-    installation, not a virtual environment): the shim pins the interpreter it starts to them."""
+    installation, not a virtual environment): the runtime pins the interpreter it starts to them."""
     home = Path(sys.base_prefix)
     version = f"python{sys.version_info.major}.{sys.version_info.minor}"
     if not (home / "lib" / version / "os.py").is_file():
@@ -172,7 +172,7 @@ def python_installation() -> tuple[Path, Path]:
         if any(c in str(path) for c in '"\\\n'):
             raise BuildError(
                 f"{path}: the Python installation's path holds a quote, backslash or newline; "
-                "the loader shim cannot embed it: install Python under a plain path"
+                "the FMU's runtime cannot embed it: install Python under a plain path"
             )
     return home, executable
 
@@ -199,19 +199,18 @@ def build_key(definition: Definition, portable: bool = False, fmi: int = 2) -> s
         h.update(tag.encode() + b"\0")
     pipeline = [
         Path(__file__),
-        SHIM,
-        PYTHON_HOST,
-        Path(elf_patch.__file__),
+        RUNTIME[fmi],
+        *RUNTIME_HEADERS,
         Path(model_description.__file__),
         Path(probe.__file__),
         Path(bytecode.__file__),
     ]
     if fmi == 3:
-        pipeline += [RUNTIME3, Path(model_description3.__file__)]
+        pipeline += [Path(model_description3.__file__)]
     if portable:  # and what it bundles comes from the installed distributions: a new numpy, a new bundle
         from importlib.metadata import distributions
 
-        pipeline += [Path(bundling.__file__)]
+        pipeline += [Path(bundling.__file__), Path(runpath.__file__)]
         h.update(" ".join(sorted(f"{d.metadata['Name']}=={d.version}" for d in distributions())).encode())
     for path in [definition.path, *pipeline, *_runtime_files()]:
         h.update(str(path.relative_to(PROJECT) if path.is_relative_to(PROJECT) else path.name).encode())
@@ -281,28 +280,28 @@ def build_fmus(
     say = progress or (lambda msg: None)
     paths = []
     with _locked(out_dir):
-        shim_binary: Path | None = None
+        runtime_binary: Path | None = None
         for d in chosen:
             fmu = d.fmu_path(out_dir)
             if not force and is_current(d, out_dir, portable, fmi):
                 say(f"{d.name}: up to date ({fmu})")
             else:
-                if shim_binary is None:
-                    shim_binary = _compile_shim(out_dir, portable, RUNTIME3 if fmi == 3 else SHIM)
+                if runtime_binary is None:
+                    runtime_binary = _compile_runtime(out_dir, portable, RUNTIME[fmi])
                 kind = (" portable" if portable else "") + (" FMI 3.0" if fmi == 3 else "")
                 say(f"{d.name}: building{kind} from {d.path}")
-                _build_one(d, fmu, shim_binary, portable, fmi)
+                _build_one(d, fmu, runtime_binary, portable, fmi)
                 say(f"{d.name}: wrote {fmu}")
             paths.append(fmu)
     return paths
 
 
-def _compile_shim(out_dir: Path, portable: bool = False, source: Path = SHIM) -> Path:
-    """The FMU binary from `source` (the FMI 2.0 shim or the FMI 3.0 runtime), for this Python."""
+def _compile_runtime(out_dir: Path, portable: bool = False, source: Path = RUNTIME2) -> Path:
+    """The FMU binary from `source` (the FMI 2.0 or the FMI 3.0 runtime), for this Python."""
     import fmpy
 
     headers = Path(fmpy.__file__).parent / "c-code"
-    target = out_dir / ".shim" / (("portable_" if portable else "") + source.stem + ".so")
+    target = out_dir / ".runtime" / (("portable_" if portable else "") + source.stem + ".so")
     target.parent.mkdir(parents=True, exist_ok=True)
     major, minor = sys.version_info[:2]
     defines = [f'-DFLEXFMU_PYTHON_VERSION="{major}.{minor}."']
@@ -339,7 +338,7 @@ def _compile_shim(out_dir: Path, portable: bool = False, source: Path = SHIM) ->
     try:
         subprocess.run(cmd, check=True, capture_output=True, text=True)
     except FileNotFoundError:
-        raise BuildError("gcc was not found: the loader shim of every FMU is compiled with gcc; install it") from None
+        raise BuildError("gcc was not found: the runtime of every FMU is compiled with gcc; install it") from None
     except subprocess.CalledProcessError as e:
         raise BuildError(f"compiling {source} failed:\n{e.stderr}") from None
     return target
@@ -369,11 +368,7 @@ def _stage(definition: Definition, key: str, stage: Path, portable: bool = False
         raise BuildError(f"{definition.path}: FMU definitions may not use __future__ imports")
     rewritten = _IMPORT.sub(lambda m: f"{m.group(1)}{m.group(2)} {package}", source)
     script = stage / f"{definition.path.stem}_{key}.py"
-    epilogue = (
-        f"\n\n# Generated by flexfmu build: see {package}.fmi.slave.hold_module_dict.\n"
-        f"__import__({package + '.fmi.slave'!r}, fromlist=['hold_module_dict']).hold_module_dict(globals())\n"
-    )
-    script.write_text(_prologue(package) + rewritten + epilogue)
+    script.write_text(_prologue(package) + rewritten)
     if portable:
         return script
     host = {
@@ -402,7 +397,7 @@ def _model_class(definition: Definition) -> type[Model]:
     return model_class
 
 
-def _build_one(definition: Definition, fmu: Path, shim_binary: Path, portable: bool = False, fmi: int = 2) -> None:
+def _build_one(definition: Definition, fmu: Path, runtime_binary: Path, portable: bool = False, fmi: int = 2) -> None:
     key = build_key(definition, portable, fmi)
     model_class = _model_class(definition)
     with tempfile.TemporaryDirectory(prefix="flexfmu_build_") as tmp:
@@ -422,16 +417,17 @@ def _build_one(definition: Definition, fmu: Path, shim_binary: Path, portable: b
         raw = _package(definition, script, Path(tmp) / "raw", project_files)
         description = (model_class.__doc__ or definition.name).strip().splitlines()[0]
         partial = fmu.with_suffix(".fmu.part")
-        token = model_description3.instantiation_token(key) if fmi == 3 else None
-        if token is not None:
+        if fmi == 3:
+            token = model_description3.instantiation_token(key)
             xml = model_description3.model_description(
                 model_class, definition.name, description, token, event_mode=True
             )
-            _rewrite(raw, partial, definition, model_class, description, shim_binary, fmi3_description=xml)
+            _rewrite(raw, partial, definition, model_class, description, runtime_binary, fmi3_description=xml)
         else:
-            _rewrite(raw, partial, definition, model_class, description, shim_binary)
+            _rewrite(raw, partial, definition, model_class, description, runtime_binary)
+            token = _guid(partial)
         with zipfile.ZipFile(partial, "a", zipfile.ZIP_DEFLATED) as dst:
-            dst.writestr(f"resources/{BUILD_FILE}", _build_record(definition, key, portable, token))
+            dst.writestr(f"resources/{BUILD_FILE}", _build_record(definition, key, portable, fmi, token))
             if bundle is not None:  # deflate's fastest level: 2.5 times quicker than the default, 11 % larger
                 for name, data in bundle.files.items():
                     stored = name.endswith(".zip")  # the standard library's archive is deflated already
@@ -466,13 +462,13 @@ def _rewrite(
     definition: Definition,
     model_class: type[Model],
     description: str,
-    shim_binary: Path,
+    runtime_binary: Path,
     fmi3_description: bytes | None = None,
 ) -> None:
-    """pythonfmu's archive `raw` as ours: the completed modelDescription, the shim in front of its
-    patched binary (linux64 only), lean checked-hash bytecode beside every Python file. With an
-    `fmi3_description`, an FMI 3.0 FMU: that description, and the FMI 3.0 runtime `shim_binary`
-    alone in place of pythonfmu's binary."""
+    """pythonfmu's archive `raw` as ours: the completed modelDescription, `runtime_binary` in place
+    of pythonfmu's binary (and no binary for other platforms), lean checked-hash bytecode beside
+    every Python file. With an `fmi3_description`, an FMI 3.0 FMU: that description, and the binary
+    where FMI 3.0 puts it."""
     with zipfile.ZipFile(raw) as src, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as dst:
         for item in src.infolist():
             data = src.read(item)
@@ -483,13 +479,12 @@ def _rewrite(
                     data, model_class.variables, description, model_class.default_stop_time, model_class.fixed_step
                 )
             elif item.filename.startswith("binaries/") and not item.filename.startswith("binaries/linux64/"):
-                continue  # pythonfmu's stock binaries for other platforms: never run with our shim, untested
+                continue  # pythonfmu's stock binaries for other platforms: without our runtime, untested
             elif item.filename == f"binaries/linux64/{definition.name}.so" and fmi3_description is not None:
-                dst.writestr(f"binaries/x86_64-linux/{definition.name}.so", shim_binary.read_bytes())  # FMI 3.0's name
+                dst.writestr(f"binaries/x86_64-linux/{definition.name}.so", runtime_binary.read_bytes())  # FMI 3.0's
                 continue
             elif item.filename == f"binaries/linux64/{definition.name}.so":
-                dst.writestr(f"binaries/linux64/{REAL_BINARY}", elf_patch.patch_exit_finalizer(data))
-                data = shim_binary.read_bytes()
+                data = runtime_binary.read_bytes()
             elif item.filename.startswith("resources/") and item.filename.endswith(".py"):
                 if item.filename == "resources/pythonfmu/__init__.py":
                     data = _lean_pythonfmu_init(data)
@@ -497,9 +492,20 @@ def _rewrite(
             dst.writestr(item.filename, data)
 
 
-def _build_record(definition: Definition, key: str, portable: bool, token: str | None = None) -> str:
-    """resources/flexfmu_build.json: what the FMU was built from, for is_current; an FMI 3.0 FMU's
-    instantiationToken, which its runtime checks at each instantiation."""
+def _guid(fmu: Path) -> str:
+    """The guid of the FMI 2.0 FMU `fmu`'s modelDescription.xml."""
+    import xml.etree.ElementTree as ET
+
+    with zipfile.ZipFile(fmu) as z:
+        guid = ET.fromstring(z.read("modelDescription.xml")).get("guid")
+    if not guid:
+        raise BuildError(f"{fmu}: pythonfmu wrote a modelDescription.xml without a guid")
+    return guid
+
+
+def _build_record(definition: Definition, key: str, portable: bool, fmi: int, token: str) -> str:
+    """resources/flexfmu_build.json: what the FMU was built from, for is_current; its guid (FMI
+    2.0) or instantiationToken (FMI 3.0), which its runtime checks at each instantiation."""
     record = {
         "key": key,
         "flexfmu": __version__,
@@ -507,7 +513,7 @@ def _build_record(definition: Definition, key: str, portable: bool, token: str |
         "definition": definition.path.name,
         "package": f"flexfmu_{key}",
         "portable": portable,
-        **({"instantiationToken": token} if token else {}),
+        ("instantiationToken" if fmi == 3 else "guid"): token,
     }
     return json.dumps(record, indent=2)
 

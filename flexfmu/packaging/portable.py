@@ -36,7 +36,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from . import bytecode, elf_patch
+from . import bytecode, runpath
 
 VERSION = f"{sys.version_info.major}.{sys.version_info.minor}"
 ZIP_NAME = f"python{sys.version_info.major}{sys.version_info.minor}.zip"
@@ -167,7 +167,7 @@ def _is_system(soname: str) -> bool:
 
 def _native(data: bytes, path: Path, where: str, bundle: Bundle, libdir: str) -> None:
     """Add an extension module or library with RUNPATH $ORIGIN and the non-system libraries it needs."""
-    bundle.add(f"{libdir}/{path.name}", _once("native", path, lambda: elf_patch.set_runpath(_strip(data))))
+    bundle.add(f"{libdir}/{path.name}", _once("native", path, lambda: runpath.set_runpath(_strip(data))))
     for soname, resolved in _needed(path):
         if _is_system(soname) or soname.startswith("libpython"):
             continue
@@ -175,11 +175,11 @@ def _native(data: bytes, path: Path, where: str, bundle: Bundle, libdir: str) ->
             raise PortableError(f"{path} needs {soname}, which is not found on this machine")
         name = f"{libdir}/{soname}"
         if name not in bundle.files:
-            if not elf_patch.runpaths(data):
+            if not runpath.runpaths(data):
                 raise PortableError(
                     f"{where} needs {soname} but has no RUNPATH through which a bundled copy could be found"
                 )
-            bundle.add(name, _once("native", resolved, lambda: elf_patch.set_runpath(_strip(resolved.read_bytes()))))
+            bundle.add(name, _once("native", resolved, lambda: runpath.set_runpath(_strip(resolved.read_bytes()))))
 
 
 def collect(modules: dict[str, str | None], runtime_dir: Path) -> Bundle:
@@ -256,9 +256,9 @@ def _add_site_packages(roots: dict[Path, Path], bundle: Bundle) -> None:
                 cached = f"{prefix}/{f.parent.relative_to(site).as_posix()}/__pycache__/{f.stem}.{tag}.pyc"
                 bundle.add(cached.replace("/./", "/"), _pyc(f, rel))
             elif data[:4] == b"\x7fELF":
-                paths = elf_patch.runpaths(data)
+                paths = runpath.runpaths(data)
                 if any(not v.startswith(b"$ORIGIN") for _, v in paths):  # a wheel builder's leftover
-                    data = elf_patch.set_runpath(data)
+                    data = runpath.set_runpath(data)
                 bundle.add(f"{prefix}/{rel}", data)
                 for _, value in paths:  # wheels find their *.libs through $ORIGIN
                     for entry in value.decode().split(":"):

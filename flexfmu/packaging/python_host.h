@@ -50,7 +50,7 @@ static int where_is_python(Interpreter *it) {
     snprintf(it->libpython, sizeof it->libpython, "%s%s", own_dir, FLEXFMU_LIBPYTHON);
     snprintf(resources, sizeof resources, "%s../../resources/python", own_dir);
     if (realpath(resources, it->home) == NULL) {
-        snprintf(load_error, sizeof load_error, "flexfmu shim: this portable FMU has no bundled Python at %s",
+        snprintf(load_error, sizeof load_error, "flexfmu: this portable FMU has no bundled Python at %s",
                  resources);
         return 0;
     }
@@ -78,7 +78,7 @@ static int start_pinned_interpreter(void *py, const Interpreter *it) {
     wchar_t *(*decode)(const char *, size_t *) = (wchar_t * (*)(const char *, size_t *))dlsym(py, "Py_DecodeLocale");
     void (*free_raw)(void *) = (void (*)(void *))dlsym(py, "PyMem_RawFree");
     if (!init_isolated || !set_bytes || !initialize || !clear || !append || !decode || !free_raw) {
-        snprintf(load_error, sizeof load_error, "flexfmu shim: %s lacks the PyConfig embedding API", it->libpython);
+        snprintf(load_error, sizeof load_error, "flexfmu: %s lacks the PyConfig embedding API", it->libpython);
         return 0;
     }
     PyConfig config;
@@ -96,7 +96,7 @@ static int start_pinned_interpreter(void *py, const Interpreter *it) {
         snprintf(entry, sizeof entry, "%s%s", it->home, search[i]);
         wchar_t *wide = decode(entry, NULL);
         if (wide == NULL) {
-            snprintf(load_error, sizeof load_error, "flexfmu shim: cannot decode the path %s", entry);
+            snprintf(load_error, sizeof load_error, "flexfmu: cannot decode the path %s", entry);
             clear(&config);
             return 0;
         }
@@ -107,7 +107,7 @@ static int start_pinned_interpreter(void *py, const Interpreter *it) {
     if (!STATUS_FAILED(status)) status = initialize(&config);
     clear(&config);
     if (STATUS_FAILED(status)) {
-        snprintf(load_error, sizeof load_error, "flexfmu shim: cannot start the Python at %s: %s%s%s", it->home,
+        snprintf(load_error, sizeof load_error, "flexfmu: cannot start the Python at %s: %s%s%s", it->home,
                  status.func ? status.func : "", status.func ? ": " : "", status.err_msg ? status.err_msg : "unknown error");
         return 0;
     }
@@ -120,7 +120,7 @@ static int host_python_fits(void) {
     const char *(*version)(void) = (const char *(*)(void))dlsym(RTLD_DEFAULT, "Py_GetVersion");
     if (version == NULL || strncmp(version(), FLEXFMU_PYTHON_VERSION, strlen(FLEXFMU_PYTHON_VERSION)) == 0) return 1;
     snprintf(load_error, sizeof load_error,
-             "flexfmu shim: the host process runs Python %.20s; this FMU was built for Python %sx: run it in a "
+             "flexfmu: the host process runs Python %.20s; this FMU was built for Python %sx: run it in a "
              "host without Python or with that version", version(), FLEXFMU_PYTHON_VERSION);
     return 0;
 }
@@ -140,7 +140,7 @@ static int python_ready(void) {
     if (!where_is_python(&it)) return 0;
     void *py = dlopen(it.libpython, RTLD_NOW | RTLD_GLOBAL);
     if (py == NULL) {
-        snprintf(load_error, sizeof load_error, "flexfmu shim: cannot load %s: %s", it.libpython, dlerror());
+        snprintf(load_error, sizeof load_error, "flexfmu: cannot load %s: %s", it.libpython, dlerror());
         return 0;
     }
     /* Start the interpreter here, on the loading thread, and release its lock so that any thread
@@ -150,7 +150,7 @@ static int python_ready(void) {
     int (*is_initialized)(void) = (int (*)(void))dlsym(py, "Py_IsInitialized");
     void *(*save_thread)(void) = (void *(*)(void))dlsym(py, "PyEval_SaveThread");
     if (!is_initialized || !save_thread) {
-        snprintf(load_error, sizeof load_error, "flexfmu shim: %s lacks the embedding API", it.libpython);
+        snprintf(load_error, sizeof load_error, "flexfmu: %s lacks the embedding API", it.libpython);
         return 0;
     }
     if (!is_initialized()) {

@@ -1,12 +1,9 @@
-/* flexfmu FMI 3.0 runtime: binaries/linux64/<modelIdentifier>.so of every FMU that
+/* flexfmu FMI 3.0 runtime: binaries/x86_64-linux/<modelIdentifier>.so of every FMU that
  * `flexfmu build --fmi 3` builds.
  *
- * It starts or borrows the Python the model runs in (python_host.h, shared with the FMI 2.0 loader
- * shim), imports the FMU's entry module (resources/slavemodule.txt names it) and, for each
- * fmi3InstantiateCoSimulation, makes a flexfmu.fmi.fmi3.Instance over the model's slave. Every FMI
- * call is then one call of a method of that object, under the interpreter's lock; the messages the
- * model logged during it go to the importer's logger (Warning and worse always, the rest when
- * logging is on), and the worst of their statuses is the call's status.
+ * runtime.h (shared with the FMI 2.0 runtime, runtime2.c) starts or borrows the Python the model
+ * runs in and makes, for each fmi3InstantiateCoSimulation, a flexfmu.fmi.fmi3.Instance over the
+ * model's slave; every FMI call is one call into it.
  *
  * Every function of fmi3Functions.h is here. A sampled model's FMU has event mode and one input
  * clock, its sample clock (flexfmu/fmi/fmi3.py says what a tick does). Those of Model Exchange,
@@ -16,300 +13,19 @@
  * unused type returns fmi3OK.
  */
 #define _GNU_SOURCE
-#include <stdbool.h>
-#include <stdint.h>
-
 #include "fmi3Functions.h"
-#include "python_host.h"
 
-typedef struct _object PyObj; /* PyObject, used through the functions below only */
-
-/* The Python C API, looked up once the interpreter is there (the FMU links nothing of Python). */
-static struct {
-    int (*gil_ensure)(void);
-    void (*gil_release)(int);
-    PyObj *(*run_string)(const char *, int, PyObj *, PyObj *, void *);
-    PyObj *(*dict_new)(void);
-    PyObj *(*dict_get)(PyObj *, const char *);
-    PyObj *(*get_attr)(PyObj *, const char *);
-    PyObj *(*call)(PyObj *, PyObj *, PyObj *);
-    PyObj *(*tuple_new)(ssize_t);
-    int (*tuple_set)(PyObj *, ssize_t, PyObj *);
-    PyObj *(*list_new)(ssize_t);
-    int (*list_set)(PyObj *, ssize_t, PyObj *);
-    ssize_t (*list_size)(PyObj *);
-    PyObj *(*list_get)(PyObj *, ssize_t);
-    PyObj *(*tuple_get)(PyObj *, ssize_t);
-    PyObj *(*long_from)(long);
-    long (*long_as)(PyObj *);
-    PyObj *(*float_from)(double);
-    double (*float_as)(PyObj *);
-    PyObj *(*bool_from)(long);
-    int (*is_true)(PyObj *);
-    PyObj *(*str_from)(const char *);
-    const char *(*str_as)(PyObj *);
-    PyObj *(*bytes_from)(const char *, ssize_t);
-    int (*bytes_as)(PyObj *, char **, ssize_t *);
-    PyObj *(*object_str)(PyObj *);
-    PyObj *(*err_occurred)(void);
-    void (*err_fetch)(PyObj **, PyObj **, PyObj **);
-    void (*err_clear)(void);
-    void (*incref)(PyObj *);
-    void (*decref)(PyObj *);
-    PyObj *none;
-} py;
-
-static pthread_once_t load_once = PTHREAD_ONCE_INIT;
-static int loaded = 0;
-static PyObj *boot = NULL; /* the globals of BOOT: its instantiate() */
-
-#define LOOKUP(field, name)                                                                        \
-    if ((*(void **)&py.field = dlsym(RTLD_DEFAULT, name)) == NULL) {                               \
-        snprintf(load_error, sizeof load_error, "flexfmu runtime: the Python C API lacks %s", name); \
-        return;                                                                                    \
-    }
-
-/* Import the entry module and return its model's slave class made into an Instance. */
-static const char *BOOT =
-    "import importlib, json, os, sys\n"
-    "tokens = {}\n"
-    "def instantiate(resources, identifier, instance_name, visible, token, event_mode_used):\n"
-    "    resources = resources.rstrip('/')\n"
-    "    if resources not in tokens:\n"
-    "        with open(os.path.join(resources, 'flexfmu_build.json')) as f:\n"
-    "            tokens[resources] = json.load(f).get('instantiationToken')\n"
-    "    if token != tokens[resources]:\n"
-    "        raise ValueError(f'instantiationToken {token!r} is not this FMU\\'s {tokens[resources]!r}: '\n"
-    "                         'give the token of its modelDescription.xml (the FMU and its description differ)')\n"
-    "    with open(os.path.join(resources, 'slavemodule.txt')) as f:\n"
-    "        entry = f.read().strip()\n"
-    "    if resources not in sys.path:\n"
-    "        sys.path.insert(0, resources)\n"
-    "    slave_class = getattr(importlib.import_module(entry), identifier)\n"
-    "    base = next(c for c in slave_class.__mro__ if c.__name__ == 'ModelSlave')\n"
-    "    package = base.__module__.rsplit('.fmi.', 1)[0]\n"
-    "    fmi3 = importlib.import_module(package + '.fmi.fmi3')\n"
-    "    return fmi3.Instance(slave_class, instance_name, resources, visible, event_mode_used)\n";
-
-static void load(void) {
-    if (!python_ready()) return;
-    LOOKUP(gil_ensure, "PyGILState_Ensure")
-    LOOKUP(gil_release, "PyGILState_Release")
-    LOOKUP(run_string, "PyRun_StringFlags")
-    LOOKUP(dict_new, "PyDict_New")
-    LOOKUP(dict_get, "PyDict_GetItemString")
-    LOOKUP(get_attr, "PyObject_GetAttrString")
-    LOOKUP(call, "PyObject_Call")
-    LOOKUP(tuple_new, "PyTuple_New")
-    LOOKUP(tuple_set, "PyTuple_SetItem")
-    LOOKUP(list_new, "PyList_New")
-    LOOKUP(list_set, "PyList_SetItem")
-    LOOKUP(list_size, "PyList_Size")
-    LOOKUP(list_get, "PyList_GetItem")
-    LOOKUP(tuple_get, "PyTuple_GetItem")
-    LOOKUP(long_from, "PyLong_FromLong")
-    LOOKUP(long_as, "PyLong_AsLong")
-    LOOKUP(float_from, "PyFloat_FromDouble")
-    LOOKUP(float_as, "PyFloat_AsDouble")
-    LOOKUP(bool_from, "PyBool_FromLong")
-    LOOKUP(is_true, "PyObject_IsTrue")
-    LOOKUP(str_from, "PyUnicode_FromString")
-    LOOKUP(str_as, "PyUnicode_AsUTF8")
-    LOOKUP(bytes_from, "PyBytes_FromStringAndSize")
-    LOOKUP(bytes_as, "PyBytes_AsStringAndSize")
-    LOOKUP(object_str, "PyObject_Str")
-    LOOKUP(err_occurred, "PyErr_Occurred")
-    LOOKUP(err_fetch, "PyErr_Fetch")
-    LOOKUP(err_clear, "PyErr_Clear")
-    LOOKUP(incref, "Py_IncRef")
-    LOOKUP(decref, "Py_DecRef")
-    LOOKUP(none, "_Py_NoneStruct")
-    python_thread_state();
-    int gil = py.gil_ensure();
-    boot = py.dict_new();
-    PyObj *done = boot ? py.run_string(BOOT, 257 /* Py_file_input */, boot, boot, NULL) : NULL;
-    if (done == NULL) {
-        snprintf(load_error, sizeof load_error, "flexfmu runtime: cannot define its loader");
-        py.err_clear();
-    } else {
-        py.decref(done);
-        loaded = 1;
-    }
-    py.gil_release(gil);
-}
-
-static int ready(void) {
-    pthread_once(&load_once, load);
-    if (loaded) python_thread_state();
-    return loaded;
-}
-
-/* ---- instances ---------------------------------------------------------------------------- */
-/* The slave's own methods, called directly on the hot path (the Instance's are for the rest). */
-enum { GET_REAL, GET_INTEGER, GET_BOOLEAN, GET_STRING, SET_REAL, SET_INTEGER, SET_BOOLEAN, SET_STRING, DO_STEP, N_DIRECT };
-static const char *DIRECT[N_DIRECT] = {"get_real",   "get_integer", "get_boolean", "get_string", "set_real",
-                                       "set_integer", "set_boolean", "set_string",  "do_step"};
-
-typedef struct {
-    PyObj *instance;              /* flexfmu.fmi.fmi3.Instance */
-    PyObj *direct[N_DIRECT];      /* bound methods of its slave */
-    PyObj *queue;                 /* the slave's log queue: a list, empty when the model said nothing */
-    long time_ref;                /* the value reference of time */
-    PyObj *strings;               /* the last fmi3GetString's values, alive until the next call */
-    char *name;
-    fmi3InstanceEnvironment env;
-    fmi3LogMessageCallback logger;
-    int logging_on;
-    int event_mode_used;
+#define FLEXFMU_FMI 3
+#define RUNTIME_NAME "flexfmu FMI 3.0"
+#define INSTANCE_FIELDS                                                   \
+    fmi3InstanceEnvironment env;                                          \
+    fmi3LogMessageCallback logger;                                        \
+    int event_mode_used;                                                  \
     int in_event_mode; /* fmi3DoStep is refused in Event Mode */
-} Instance;
+#include "runtime.h"
 
-typedef struct {
-    PyObj *bytes; /* the slave's state */
-} State;
-
-static void say(Instance *c, fmi3Status status, const char *category, const char *message) {
-    if (c->logger && (status >= fmi3Warning || c->logging_on)) c->logger(c->env, status, category, message);
-}
-
-/* The Python exception now raised, logged with status Error (and cleared). */
-static fmi3Status python_failed(Instance *c, const char *what) {
-    PyObj *type = NULL, *value = NULL, *trace = NULL;
-    py.err_fetch(&type, &value, &trace);
-    PyObj *text = value ? py.object_str(value) : NULL;
-    const char *s = text ? py.str_as(text) : NULL;
-    char message[4096];
-    snprintf(message, sizeof message, "%s: %s failed: %s", c->name, what, s ? s : "unknown Python error");
-    if (s == NULL) py.err_clear();
-    say(c, fmi3Error, "logStatusError", message);
-    if (text) py.decref(text);
-    if (type) py.decref(type);
-    if (value) py.decref(value);
-    if (trace) py.decref(trace);
-    return fmi3Error;
-}
-
-/* Hand the slave's messages to the logger; the worst of their statuses (OK if none). */
-static fmi3Status pass_logs(Instance *c) {
-    if (c->queue && py.list_size(c->queue) == 0) return fmi3OK; /* the usual case: one C call */
-    PyObj *method = py.get_attr(c->instance, "logs");
-    PyObj *args = method ? py.tuple_new(0) : NULL;
-    PyObj *logs = args ? py.call(method, args, NULL) : NULL;
-    if (args) py.decref(args);
-    if (method) py.decref(method);
-    if (logs == NULL) return python_failed(c, "reading the model's messages");
-    fmi3Status worst = fmi3OK;
-    for (ssize_t i = 0; i < py.list_size(logs); i++) {
-        PyObj *entry = py.list_get(logs, i);
-        fmi3Status status = (fmi3Status)py.long_as(py.tuple_get(entry, 0));
-        if (status > fmi3Fatal) status = fmi3OK; /* pythonfmu's Pending: not an FMI 3.0 status */
-        if (status > worst) worst = status;
-        say(c, status, py.str_as(py.tuple_get(entry, 1)), py.str_as(py.tuple_get(entry, 2)));
-    }
-    py.decref(logs);
-    return worst;
-}
-
-/* Call `method` of the instance with `args` (a new tuple, taken); *result gets the return value (a
- * new reference) or is left NULL. The call's status: Error if Python raised, else the worst logged. */
-static fmi3Status call(Instance *c, const char *method, PyObj *args, PyObj **result) {
-    if (result) *result = NULL;
-    if (args == NULL) return python_failed(c, method);
-    PyObj *bound = py.get_attr(c->instance, method);
-    PyObj *value = bound ? py.call(bound, args, NULL) : NULL;
-    py.decref(args);
-    if (bound) py.decref(bound);
-    fmi3Status status = value ? fmi3OK : python_failed(c, method);
-    fmi3Status logged = pass_logs(c);
-    if (logged > status) status = logged;
-    if (value && result) *result = value;
-    else if (value) py.decref(value);
-    return status;
-}
-
-/* The same through the slave's own method `which` (a cached bound method). */
-static fmi3Status call_direct(Instance *c, int which, PyObj *args, PyObj **result) {
-    if (result) *result = NULL;
-    if (args == NULL || c->direct[which] == NULL) {
-        if (args) py.decref(args);
-        return python_failed(c, DIRECT[which]);
-    }
-    PyObj *value = py.call(c->direct[which], args, NULL);
-    py.decref(args);
-    fmi3Status status = value ? fmi3OK : python_failed(c, DIRECT[which]);
-    fmi3Status logged = pass_logs(c);
-    if (logged > status) status = logged;
-    if (value && result) *result = value;
-    else if (value) py.decref(value);
-    return status;
-}
-
-static void unbind(Instance *c) {
-    for (int i = 0; i < N_DIRECT; i++) {
-        if (c->direct[i]) py.decref(c->direct[i]);
-        c->direct[i] = NULL;
-    }
-    if (c->queue) py.decref(c->queue);
-    c->queue = NULL;
-}
-
-/* Cache the slave's methods and log queue (again after fmi3Reset, which makes a new slave). */
-static void bind(Instance *c) {
-    unbind(c);
-    PyObj *slave = py.get_attr(c->instance, "slave");
-    PyObj *ref = py.get_attr(c->instance, "time_ref");
-    if (slave) {
-        for (int i = 0; i < N_DIRECT; i++) c->direct[i] = py.get_attr(slave, DIRECT[i]);
-        c->queue = py.get_attr(slave, "log_queue");
-        py.decref(slave);
-    }
-    c->time_ref = ref ? py.long_as(ref) : -1;
-    if (ref) py.decref(ref);
-    if (py.err_occurred()) python_failed(c, "binding the slave's methods");
-}
-
-static int has_time(Instance *c, const fmi3ValueReference vr[], size_t n) {
-    for (size_t i = 0; i < n; i++)
-        if ((long)vr[i] == c->time_ref) return 1;
-    return 0;
-}
-
-static PyObj *refs_tuple(const fmi3ValueReference vr[], size_t n) {
-    PyObj *t = py.tuple_new((ssize_t)n);
-    for (size_t i = 0; t && i < n; i++) py.tuple_set(t, (ssize_t)i, py.long_from((long)vr[i]));
-    return t;
-}
-
-static PyObj *args1(PyObj *a) {
-    PyObj *t = py.tuple_new(1);
-    if (t) py.tuple_set(t, 0, a);
-    return t;
-}
-
-static PyObj *args2(PyObj *a, PyObj *b) {
-    PyObj *t = py.tuple_new(2);
-    if (t) {
-        py.tuple_set(t, 0, a);
-        py.tuple_set(t, 1, b);
-    }
-    return t;
-}
-
-/* Each host thread keeps one Python thread state (python_host.h), so that the lock's Ensure/Release
- * pairs do not make and destroy one per call on a thread Python does not know. */
-#define GIL_BEGIN     \
-    python_thread_state(); \
-    int gil_ = py.gil_ensure()
-#define GIL_END py.gil_release(gil_)
-
-static fmi3Status not_here(fmi3Instance instance, const char *what) {
-    Instance *c = (Instance *)instance;
-    if (c == NULL) return fmi3Error;
-    char message[512];
-    snprintf(message, sizeof message, "%s: %s is not supported by this FMU (flexfmu FMI 3.0 co-simulation)", c->name,
-             what);
-    say(c, fmi3Error, "logStatusError", message);
-    return fmi3Error;
+static void say(Instance *c, int status, const char *category, const char *message) {
+    if (c->logger && (status >= fmi3Warning || c->logging_on)) c->logger(c->env, (fmi3Status)status, category, message);
 }
 
 /* ---- inquire, instantiate, free --------------------------------------------------------------- */
@@ -323,6 +39,7 @@ fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, siz
     ((Instance *)instance)->logging_on = loggingOn;
     return fmi3OK;
 }
+
 
 static void refuse(fmi3String name, fmi3InstanceEnvironment env, fmi3LogMessageCallback logger, const char *why) {
     if (logger) logger(env, fmi3Error, "logStatusError", why);
@@ -350,15 +67,6 @@ fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3Stri
     return NULL;
 }
 
-/* The model identifier: this file's name without ".so". */
-static void own_identifier(char *out, size_t size) {
-    Dl_info info;
-    const char *file = (dladdr((void *)&own_identifier, &info) && info.dli_fname) ? info.dli_fname : "";
-    const char *base = strrchr(file, '/');
-    snprintf(out, size, "%s", base ? base + 1 : file);
-    char *dot = strstr(out, ".so");
-    if (dot) *dot = '\0';
-}
 
 fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String instantiationToken,
                                          fmi3String resourcePath, fmi3Boolean visible, fmi3Boolean loggingOn,
@@ -375,95 +83,34 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
         return NULL;
     }
     if (!ready()) {
-        refuse(instanceName, instanceEnvironment, logMessage, load_error[0] ? load_error : "flexfmu runtime: no Python");
+        refuse(instanceName, instanceEnvironment, logMessage, load_error[0] ? load_error : RUNTIME_NAME ": no Python");
         return NULL;
     }
-    Instance *c = calloc(1, sizeof *c);
+    Instance *c = new_instance(instanceName, loggingOn);
     if (c == NULL) return NULL;
-    c->name = strdup(instanceName ? instanceName : "");
     c->env = instanceEnvironment;
     c->logger = logMessage;
-    c->logging_on = loggingOn;
     c->event_mode_used = eventModeUsed ? 1 : 0;
-    char identifier[512];
-    own_identifier(identifier, sizeof identifier);
-    GIL_BEGIN;
-    PyObj *make = py.dict_get(boot, "instantiate"); /* borrowed */
-    PyObj *args = py.tuple_new(6);
-    if (args) {
-        py.tuple_set(args, 0, py.str_from(resourcePath));
-        py.tuple_set(args, 1, py.str_from(identifier));
-        py.tuple_set(args, 2, py.str_from(c->name));
-        py.tuple_set(args, 3, py.bool_from(visible));
-        py.tuple_set(args, 4, py.str_from(instantiationToken ? instantiationToken : ""));
-        py.tuple_set(args, 5, py.bool_from(eventModeUsed));
-    }
-    c->instance = (make && args) ? py.call(make, args, NULL) : NULL;
-    if (args) py.decref(args);
-    if (c->instance == NULL) python_failed(c, "instantiation");
-    else {
-        bind(c);
-        pass_logs(c);
-    }
-    GIL_END;
-    if (c->instance == NULL) {
-        free(c->name);
-        free(c);
-        return NULL;
-    }
-    return c;
+    return make_instance(c, resourcePath, visible, instantiationToken, eventModeUsed) ? c : NULL;
 }
 
 void fmi3FreeInstance(fmi3Instance instance) {
-    Instance *c = (Instance *)instance;
-    if (c == NULL) return;
-    GIL_BEGIN;
-    if (c->strings) py.decref(c->strings);
-    unbind(c);
-    py.decref(c->instance);
-    GIL_END;
-    free(c->name);
-    free(c);
+    if (instance) free_instance((Instance *)instance);
 }
 
 /* ---- life cycle ------------------------------------------------------------------------------ */
 fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean toleranceDefined, fmi3Float64 tolerance,
                                        fmi3Float64 startTime, fmi3Boolean stopTimeDefined, fmi3Float64 stopTime) {
-    Instance *c = (Instance *)instance;
-    if (c == NULL) return fmi3Error;
-    GIL_BEGIN;
-    PyObj *args = py.tuple_new(3);
-    if (args) {
-        py.tuple_set(args, 0, py.float_from(startTime));
-        if (stopTimeDefined) py.tuple_set(args, 1, py.float_from(stopTime));
-        else { py.incref(py.none); py.tuple_set(args, 1, py.none); }
-        if (toleranceDefined) py.tuple_set(args, 2, py.float_from(tolerance));
-        else { py.incref(py.none); py.tuple_set(args, 2, py.none); }
-    }
-    fmi3Status status = call(c, "enter_initialization_mode", args, NULL);
-    GIL_END;
-    return status;
+    return (fmi3Status)enter_initialization((Instance *)instance, toleranceDefined, tolerance, startTime,
+                                            stopTimeDefined, stopTime);
 }
 
-#define SIMPLE(fname, method)                                        \
-    fmi3Status fname(fmi3Instance instance) {                        \
-        Instance *c = (Instance *)instance;                          \
-        if (c == NULL) return fmi3Error;                             \
-        GIL_BEGIN;                                                   \
-        fmi3Status status = call(c, method, py.tuple_new(0), NULL);  \
-        GIL_END;                                                     \
-        return status;                                               \
-    }
-
-SIMPLE(fmi3Terminate, "terminate")
+fmi3Status fmi3Terminate(fmi3Instance instance) { return (fmi3Status)call_simple((Instance *)instance, "terminate"); }
 
 fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
     Instance *c = (Instance *)instance;
-    if (c == NULL) return fmi3Error;
-    GIL_BEGIN;
-    fmi3Status status = call(c, "exit_initialization_mode", py.tuple_new(0), NULL);
-    GIL_END;
-    if (status <= fmi3Warning) c->in_event_mode = c->event_mode_used; /* initialization ends in Event Mode */
+    fmi3Status status = (fmi3Status)call_simple(c, "exit_initialization_mode");
+    if (c && status <= fmi3Warning) c->in_event_mode = c->event_mode_used; /* initialization ends in Event Mode */
     return status;
 }
 
@@ -569,12 +216,8 @@ fmi3Status fmi3GetShiftDecimal(fmi3Instance instance, const fmi3ValueReference v
 
 fmi3Status fmi3Reset(fmi3Instance instance) {
     Instance *c = (Instance *)instance;
-    if (c == NULL) return fmi3Error;
-    GIL_BEGIN;
-    fmi3Status status = call(c, "reset", py.tuple_new(0), NULL);
-    bind(c); /* the new slave's */
-    c->in_event_mode = 0;
-    GIL_END;
+    fmi3Status status = (fmi3Status)reset(c);
+    if (c) c->in_event_mode = 0;
     return status;
 }
 
@@ -592,14 +235,8 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
         say(c, fmi3Error, "logStatusError", "fmi3DoStep in Event Mode: call fmi3EnterStepMode first");
         return fmi3Error;
     }
-    GIL_BEGIN;
-    PyObj *done = NULL;
-    fmi3Status status = call_direct(c, DO_STEP, args2(py.float_from(currentCommunicationPoint),
-                                                      py.float_from(communicationStepSize)), &done);
-    int ok = done ? py.is_true(done) == 1 : 0;
-    if (done) py.decref(done);
-    GIL_END;
-    if (!ok && status < fmi3Discard) status = fmi3Error; /* refused without saying why: not a success */
+    int ok = 0;
+    fmi3Status status = (fmi3Status)do_step(c, currentCommunicationPoint, communicationStepSize, &ok);
     if (lastSuccessfulTime)
         *lastSuccessfulTime = ok ? currentCommunicationPoint + communicationStepSize : currentCommunicationPoint;
     return status;
@@ -615,90 +252,41 @@ static fmi3Status counts_agree(Instance *c, size_t nRefs, size_t nValues) {
     return fmi3Error;
 }
 
-/* Read `n` values of a type through `method`; `store` puts item i of the returned list. */
-#define GETTER(fname, ctype, method, direct, convert)                                                  \
-    fmi3Status fname(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, ctype values[],   \
-                     size_t nValues) {                                                                 \
-        Instance *c = (Instance *)instance;                                                            \
-        if (c == NULL) return fmi3Error;                                                               \
-        if (counts_agree(c, n, nValues) != fmi3OK) return fmi3Error;                                  \
-        if (n == 0) return fmi3OK;                                                                     \
-        GIL_BEGIN;                                                                                     \
-        PyObj *got = NULL;                                                                             \
-        PyObj *refs = args1(refs_tuple(vr, n));                                                        \
-        fmi3Status status = has_time(c, vr, n) ? call(c, method, refs, &got)                           \
-                                               : call_direct(c, direct, refs, &got);                   \
-        if (got && py.list_size(got) == (ssize_t)n) {                                                  \
-            for (size_t i = 0; i < n; i++) values[i] = (ctype)convert(py.list_get(got, (ssize_t)i));   \
-        } else if (status < fmi3Error) {                                                               \
-            status = python_failed(c, method);                                                         \
-        }                                                                                              \
-        if (got) py.decref(got);                                                                       \
-        GIL_END;                                                                                       \
-        return status;                                                                                 \
+static void store_bool(PyObj *o, void *values, size_t i) { ((fmi3Boolean *)values)[i] = py.is_true(o) == 1; }
+static PyObj *make_bool(const void *values, size_t i) { return py.bool_from(((const fmi3Boolean *)values)[i] ? 1 : 0); }
+
+#define GETTER(fname, ctype, method, direct, store, keep)                                                \
+    fmi3Status fname(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, ctype values[],     \
+                     size_t nValues) {                                                                   \
+        Instance *c = (Instance *)instance;                                                              \
+        if (c == NULL || counts_agree(c, n, nValues) != fmi3OK) return fmi3Error;                       \
+        return (fmi3Status)read_values(c, direct, method, vr, n, values, store, keep);                   \
     }
 
-static int truth(PyObj *o) { return py.is_true(o) == 1; }
-
-GETTER(fmi3GetFloat64, fmi3Float64, "get_float64", GET_REAL, py.float_as)
-GETTER(fmi3GetInt32, fmi3Int32, "get_int32", GET_INTEGER, py.long_as)
-GETTER(fmi3GetBoolean, fmi3Boolean, "get_boolean", GET_BOOLEAN, truth)
-
-fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, fmi3String values[],
-                         size_t nValues) {
-    Instance *c = (Instance *)instance;
-    if (c == NULL) return fmi3Error;
-    if (counts_agree(c, n, nValues) != fmi3OK) return fmi3Error;
-    if (n == 0) return fmi3OK;
-    GIL_BEGIN;
-    PyObj *got = NULL;
-    fmi3Status status = call_direct(c, GET_STRING, args1(refs_tuple(vr, n)), &got);
-    if (got && py.list_size(got) == (ssize_t)n) {
-        for (size_t i = 0; i < n; i++) values[i] = py.str_as(py.list_get(got, (ssize_t)i));
-        if (c->strings) py.decref(c->strings);
-        c->strings = got; /* the values stay valid until the next fmi3GetString */
-        got = NULL;
-    } else if (status < fmi3Error) {
-        status = python_failed(c, "get_string");
-    }
-    if (got) py.decref(got);
-    GIL_END;
-    return status;
-}
+GETTER(fmi3GetFloat64, fmi3Float64, "get_float64", GET_REAL, store_double, 0)
+GETTER(fmi3GetInt32, fmi3Int32, "get_int32", GET_INTEGER, store_int32, 0)
+GETTER(fmi3GetBoolean, fmi3Boolean, "get_boolean", GET_BOOLEAN, store_bool, 0)
+GETTER(fmi3GetString, fmi3String, "get_string", GET_STRING, store_string, 1) /* valid until the next call */
 
 #define SETTER(fname, ctype, method, direct, make)                                                        \
     fmi3Status fname(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const ctype values[], \
                      size_t nValues) {                                                                    \
         Instance *c = (Instance *)instance;                                                               \
-        if (c == NULL) return fmi3Error;                                                                  \
-        if (counts_agree(c, n, nValues) != fmi3OK) return fmi3Error;                                     \
-        if (n == 0) return fmi3OK;                                                                        \
-        GIL_BEGIN;                                                                                        \
-        PyObj *list = py.list_new((ssize_t)n);                                                            \
-        for (size_t i = 0; list && i < n; i++) py.list_set(list, (ssize_t)i, make(values[i]));            \
-        PyObj *args = list ? args2(refs_tuple(vr, n), list) : NULL;                                       \
-        fmi3Status status = !args             ? python_failed(c, method)                                  \
-                            : has_time(c, vr, n) ? call(c, method, args, NULL)                            \
-                                                 : call_direct(c, direct, args, NULL);                    \
-        GIL_END;                                                                                          \
-        return status;                                                                                    \
+        if (c == NULL || counts_agree(c, n, nValues) != fmi3OK) return fmi3Error;                        \
+        return (fmi3Status)write_values(c, direct, method, vr, n, values, make);                          \
     }
 
-static PyObj *from_bool(fmi3Boolean b) { return py.bool_from(b ? 1 : 0); }
-static PyObj *from_int32(fmi3Int32 i) { return py.long_from((long)i); }
-static PyObj *from_string(fmi3String s) { return py.str_from(s ? s : ""); }
-
-SETTER(fmi3SetFloat64, fmi3Float64, "set_float64", SET_REAL, py.float_from)
-SETTER(fmi3SetInt32, fmi3Int32, "set_int32", SET_INTEGER, from_int32)
-SETTER(fmi3SetBoolean, fmi3Boolean, "set_boolean", SET_BOOLEAN, from_bool)
-SETTER(fmi3SetString, fmi3String, "set_string", SET_STRING, from_string)
+SETTER(fmi3SetFloat64, fmi3Float64, "set_float64", SET_REAL, make_double)
+SETTER(fmi3SetInt32, fmi3Int32, "set_int32", SET_INTEGER, make_int32)
+SETTER(fmi3SetBoolean, fmi3Boolean, "set_boolean", SET_BOOLEAN, make_bool)
+SETTER(fmi3SetString, fmi3String, "set_string", SET_STRING, make_string)
 
 /* The types no flexfmu model declares. */
 #define UNUSED_TYPE(fname, ctype, qualifier, tname)                                                       \
     fmi3Status fname(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, qualifier ctype values[], \
                      size_t nValues) {                                                                    \
         (void)vr, (void)values, (void)nValues;                                                            \
-        return n == 0 ? fmi3OK : not_here(instance, "a variable of type " tname);                         \
+        return n == 0 ? fmi3OK : (fmi3Status)not_here((Instance *)instance, "a variable of type " tname);                         \
     }
 
 UNUSED_TYPE(fmi3GetFloat32, fmi3Float32, , "Float32")
@@ -721,105 +309,46 @@ UNUSED_TYPE(fmi3SetUInt64, fmi3UInt64, const, "UInt64")
 fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, size_t valueSizes[],
                          fmi3Binary values[], size_t nValues) {
     (void)vr, (void)valueSizes, (void)values, (void)nValues;
-    return n == 0 ? fmi3OK : not_here(instance, "a variable of type Binary");
+    return n == 0 ? fmi3OK : (fmi3Status)not_here((Instance *)instance, "a variable of type Binary");
 }
 
 fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const size_t valueSizes[],
                          const fmi3Binary values[], size_t nValues) {
     (void)vr, (void)valueSizes, (void)values, (void)nValues;
-    return n == 0 ? fmi3OK : not_here(instance, "a variable of type Binary");
+    return n == 0 ? fmi3OK : (fmi3Status)not_here((Instance *)instance, "a variable of type Binary");
 }
 
 /* ---- state ----------------------------------------------------------------------------------- */
 fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
-    Instance *c = (Instance *)instance;
-    if (c == NULL || FMUState == NULL) return fmi3Error;
-    GIL_BEGIN;
-    PyObj *bytes = NULL;
-    fmi3Status status = call(c, "get_state", py.tuple_new(0), &bytes);
-    State *s = *FMUState ? (State *)*FMUState : NULL;
-    if (bytes && s) { /* overwrite the state given */
-        py.decref(s->bytes);
-        s->bytes = bytes;
-    } else if (bytes) {
-        s = calloc(1, sizeof *s);
-        if (s) s->bytes = bytes;
-        else py.decref(bytes);
-        *FMUState = s;
-    }
-    GIL_END;
-    return bytes ? status : (status < fmi3Error ? fmi3Error : status);
+    return (fmi3Status)get_state((Instance *)instance, FMUState);
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
-    Instance *c = (Instance *)instance;
-    if (c == NULL || FMUState == NULL) return fmi3Error;
-    GIL_BEGIN;
-    PyObj *bytes = ((State *)FMUState)->bytes;
-    py.incref(bytes);
-    fmi3Status status = call(c, "set_state", args1(bytes), NULL);
-    GIL_END;
-    return status;
+    return (fmi3Status)set_state((Instance *)instance, FMUState);
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
-    if (instance == NULL || FMUState == NULL) return fmi3Error;
-    State *s = (State *)*FMUState;
-    if (s) {
-        GIL_BEGIN;
-        py.decref(s->bytes);
-        GIL_END;
-        free(s);
-    }
-    *FMUState = NULL;
-    return fmi3OK;
+    return (fmi3Status)free_state((Instance *)instance, FMUState);
 }
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size) {
-    if (instance == NULL || FMUState == NULL || size == NULL) return fmi3Error;
-    GIL_BEGIN;
-    char *data = NULL;
-    ssize_t length = 0;
-    int failed = py.bytes_as(((State *)FMUState)->bytes, &data, &length);
-    GIL_END;
-    if (failed) return fmi3Error;
-    *size = (size_t)length;
-    return fmi3OK;
+    return (fmi3Status)state_size((Instance *)instance, FMUState, size);
 }
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[],
                                  size_t size) {
-    if (instance == NULL || FMUState == NULL) return fmi3Error;
-    GIL_BEGIN;
-    char *data = NULL;
-    ssize_t length = 0;
-    int failed = py.bytes_as(((State *)FMUState)->bytes, &data, &length);
-    if (!failed && (size_t)length <= size) memcpy(serializedState, data, (size_t)length);
-    GIL_END;
-    if (failed) return fmi3Error;
-    return (size_t)length <= size ? fmi3OK : not_here(instance, "a serialization buffer smaller than the state");
+    return (fmi3Status)serialize_state((Instance *)instance, FMUState, (char *)serializedState, size);
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
                                    fmi3FMUState *FMUState) {
-    if (instance == NULL || FMUState == NULL) return fmi3Error;
-    State *s = calloc(1, sizeof *s);
-    if (s == NULL) return fmi3Error;
-    GIL_BEGIN;
-    s->bytes = py.bytes_from((const char *)serializedState, (ssize_t)size);
-    GIL_END;
-    if (s->bytes == NULL) {
-        free(s);
-        return fmi3Error;
-    }
-    *FMUState = s;
-    return fmi3OK;
+    return (fmi3Status)deserialize_state((Instance *)instance, (const char *)serializedState, size, FMUState);
 }
 
 /* ---- what this FMU does not do ----------------------------------------------------------------- */
 #define FIXED_CLOCK "the fraction or setting of a clock's interval or shift (its interval is fixed: fmi3GetIntervalDecimal)"
 #define NOT_HERE(fname, params, what) \
-    fmi3Status fname params { return not_here(instance, what); }
+    fmi3Status fname params { return (fmi3Status)not_here((Instance *)instance, what); }
 
 NOT_HERE(fmi3EnterConfigurationMode, (fmi3Instance instance), "configuration mode")
 NOT_HERE(fmi3ExitConfigurationMode, (fmi3Instance instance), "configuration mode")

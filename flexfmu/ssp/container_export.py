@@ -22,6 +22,7 @@ from collections.abc import Callable, Sequence
 from fractions import Fraction
 from pathlib import Path
 from typing import Any
+from xml.etree import ElementTree
 from xml.sax.saxutils import quoteattr
 
 import fmpy
@@ -152,16 +153,18 @@ def _write_archive(
     """The container FMU, staged in `root` and zipped into `partial`."""
     guid = "{" + str(uuid.uuid4()) + "}"
     comps = list(desc.components.values())
+    tokens = {}  # of the FMUs packed, which fmu_for may have made another build of
     for c in comps:
         source = c.info.path if fmu_for is None else fmu_for(c.info.path)
         with zipfile.ZipFile(source) as z:
             z.extractall(root / "resources" / c.name)
+        tokens[c.name] = _token(root / "resources" / c.name / "modelDescription.xml")
     binaries = root / "binaries" / ("x86_64-linux" if fmi == 3 else "linux64")
     binaries.mkdir(parents=True)
     shutil.copyfile(_BINARY, binaries / "container_fmu.so")
     step = float(comps[0].step)  # one rate: checked before
     (root / "resources" / "container.json").write_text(
-        json.dumps(_configuration(desc, index, variables, guid, step), indent=1)
+        json.dumps(_configuration(desc, index, variables, guid, step, tokens), indent=1)
     )
     describe = _model_description3 if fmi == 3 else _model_description
     (root / "modelDescription.xml").write_text(describe(desc, variables, guid, step))
@@ -213,8 +216,19 @@ def _single_rate_problems(desc: SystemDescription, system: Path) -> list[Problem
     return problems
 
 
+def _token(description: Path) -> str:
+    """The guid (FMI 2.0) or instantiationToken (FMI 3.0) of a modelDescription.xml."""
+    root = ElementTree.parse(description).getroot()
+    return root.get("instantiationToken") or root.get("guid") or ""
+
+
 def _configuration(
-    desc: SystemDescription, index: dict[str, int], variables: list[Variable], guid: str, step: float
+    desc: SystemDescription,
+    index: dict[str, int],
+    variables: list[Variable],
+    guid: str,
+    step: float,
+    tokens: dict[str, str],
 ) -> dict[str, Any]:
     def end(ref: Ref) -> VariableInfo:  # (component, variable) -> its VariableInfo
         return desc.components[ref[0]].info.variables[ref[1]]
@@ -228,7 +242,7 @@ def _configuration(
             {
                 "fmiMajorVersion": c.info.fmi_version[0],
                 "name": c.name,
-                "instantiationToken": c.info.guid,
+                "instantiationToken": tokens[c.name],
                 "modelIdentifier": c.info.model_identifier,
                 "path": c.name,
             }

@@ -9,7 +9,8 @@ bound values, a copy of its FMU whose defaults are those values:
 - modelDescription.xml: each bound variable's `start` is the bound value, and the GUID is derived
   from the original GUID and the values (another XML, another fingerprint);
 - resources/flexfmu_start_values.json: the same values, which the FMU's slave applies to its model
-  at instantiation (flexfmu.fmi.slave), so the FMU really starts from them.
+  at instantiation (flexfmu.fmi.slave), so the FMU really starts from them;
+- resources/flexfmu_build.json: the new GUID, which the FMU's runtime checks at instantiation.
 
 Start values are an FMU's defaults, so the copy is plain FMI 2.0. An FMU that flexfmu did not
 build has no such file: its copy would only change what its XML shows, not what its code starts
@@ -30,6 +31,7 @@ from ..master.system import ComponentSpec
 from ..variables import START_VALUES_RESOURCE
 
 START_VALUES_FILE = f"resources/{START_VALUES_RESOURCE}"
+BUILD_RECORD = "resources/flexfmu_build.json"  # flexfmu/packaging/builder.py's BUILD_FILE
 
 
 def _xml_value(value: Any) -> str:
@@ -59,15 +61,20 @@ def with_start_values(xml: bytes, values: dict[str, Any]) -> bytes:
 
 
 def write_copy(source: Path, values: dict[str, Any], out: Path) -> Path:
-    """Write to `out` a copy of `source` (one of our FMUs) that starts from `values`."""
+    """Write to `out` a copy of `source` (one of our FMUs) that starts from `values`, its build
+    record holding the copy's GUID (the FMU's runtime checks the GUID it is given against it)."""
     out.parent.mkdir(parents=True, exist_ok=True)
     with zipfile.ZipFile(source) as src, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as dst:
+        description = with_start_values(src.read("modelDescription.xml"), values)
+        guid = etree.fromstring(description).get("guid")
         for item in src.infolist():
             if item.filename == START_VALUES_FILE:
                 continue
             data = src.read(item)
             if item.filename == "modelDescription.xml":
-                data = with_start_values(data, values)
+                data = description
+            elif item.filename == BUILD_RECORD:
+                data = json.dumps({**json.loads(data), "guid": guid}, indent=2).encode()
             dst.writestr(item, data)
         dst.writestr(START_VALUES_FILE, json.dumps(values, indent=1, sort_keys=True))
     return out

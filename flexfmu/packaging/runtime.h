@@ -1,0 +1,573 @@
+/* flexfmu: the part of an FMU's binary that both FMI versions share (runtime2.c for FMI 2.0,
+ * runtime3.c for FMI 3.0, each of which includes this file once).
+ *
+ * It starts or borrows the Python the model runs in (python_host.h), imports the FMU's entry module
+ * (resources/slavemodule.txt names it) and, for each instantiation, makes an Instance of
+ * flexfmu.fmi.instance (FMI 2.0) or flexfmu.fmi.fmi3 (FMI 3.0) over a new slave of the model. Every
+ * FMI call is then one call of a method of that object, or of the slave's own on the hot path
+ * (get, set, step), under the interpreter's lock; the messages the model logged during it go to the
+ * importer's logger (Warning and worse always, the rest when logging is on), and the worst of their
+ * statuses is the call's status.
+ *
+ * The including runtime defines, before the #include: FLEXFMU_FMI (2 or 3), RUNTIME_NAME (for
+ * messages) and INSTANCE_FIELDS (its logger and its own state); after it, say(), which hands one
+ * message to its importer's logger. Statuses are the FMI ones, numbered alike in both versions.
+ */
+#ifndef FLEXFMU_RUNTIME_H
+#define FLEXFMU_RUNTIME_H
+#include <stdbool.h>
+#include <stdint.h>
+
+#include "python_host.h"
+
+#if !defined(FLEXFMU_FMI) || !defined(RUNTIME_NAME) || !defined(INSTANCE_FIELDS)
+#error "define FLEXFMU_FMI, RUNTIME_NAME and INSTANCE_FIELDS before including runtime.h"
+#endif
+
+enum { STATUS_OK = 0, STATUS_WARNING = 1, STATUS_DISCARD = 2, STATUS_ERROR = 3, STATUS_FATAL = 4 };
+
+typedef struct _object PyObj; /* PyObject, used through the functions below only */
+
+/* The Python C API, looked up once the interpreter is there (the FMU links nothing of Python). */
+static struct {
+    int (*gil_ensure)(void);
+    void (*gil_release)(int);
+    PyObj *(*run_string)(const char *, int, PyObj *, PyObj *, void *);
+    PyObj *(*dict_new)(void);
+    PyObj *(*dict_get)(PyObj *, const char *);
+    PyObj *(*get_attr)(PyObj *, const char *);
+    PyObj *(*call)(PyObj *, PyObj *, PyObj *);
+    PyObj *(*tuple_new)(ssize_t);
+    int (*tuple_set)(PyObj *, ssize_t, PyObj *);
+    PyObj *(*list_new)(ssize_t);
+    int (*list_set)(PyObj *, ssize_t, PyObj *);
+    ssize_t (*list_size)(PyObj *);
+    PyObj *(*list_get)(PyObj *, ssize_t);
+    PyObj *(*tuple_get)(PyObj *, ssize_t);
+    PyObj *(*long_from)(long);
+    long (*long_as)(PyObj *);
+    PyObj *(*float_from)(double);
+    double (*float_as)(PyObj *);
+    PyObj *(*bool_from)(long);
+    int (*is_true)(PyObj *);
+    PyObj *(*str_from)(const char *);
+    const char *(*str_as)(PyObj *);
+    PyObj *(*bytes_from)(const char *, ssize_t);
+    int (*bytes_as)(PyObj *, char **, ssize_t *);
+    PyObj *(*object_str)(PyObj *);
+    PyObj *(*err_occurred)(void);
+    void (*err_fetch)(PyObj **, PyObj **, PyObj **);
+    void (*err_clear)(void);
+    void (*incref)(PyObj *);
+    void (*decref)(PyObj *);
+    PyObj *none;
+} py;
+
+static pthread_once_t load_once = PTHREAD_ONCE_INIT;
+static int loaded = 0;
+static PyObj *boot = NULL; /* the globals of BOOT: its instantiate() */
+
+#define LOOKUP(field, name)                                                                       \
+    if ((*(void **)&py.field = dlsym(RTLD_DEFAULT, name)) == NULL) {                              \
+        snprintf(load_error, sizeof load_error, RUNTIME_NAME ": the Python C API lacks %s", name); \
+        return;                                                                                   \
+    }
+
+/* Import the entry module and return its model's slave class made into an Instance. `resources` is
+ * a path (FMI 3.0) or a file: URI (FMI 2.0); `token` the instantiationToken or the guid. */
+static const char *BOOT =
+    "import importlib, json, os, sys\n"
+    "tokens = {}\n"
+    "def instantiate(resources, identifier, instance_name, visible, token, event_mode_used, fmi):\n"
+    "    if fmi == 2:\n"
+    "        from urllib.parse import unquote, urlparse\n"
+    "        if not resources.startswith('file:'):\n"
+    "            raise ValueError(f'fmuResourceLocation {resources!r} is not a file: URI: give file:///path/to/resources')\n"
+    "        resources = unquote(urlparse(resources).path)\n"
+    "    resources = resources.rstrip('/') or '/'\n"
+    "    name = 'instantiationToken' if fmi == 3 else 'guid'\n"
+    "    if resources not in tokens:\n"
+    "        with open(os.path.join(resources, 'flexfmu_build.json')) as f:\n"
+    "            tokens[resources] = json.load(f).get(name)\n"
+    "    if token != tokens[resources]:\n"
+    "        raise ValueError(f'{name} {token!r} is not this FMU\\'s {tokens[resources]!r}: '\n"
+    "                         f'give the {name} of its modelDescription.xml (the FMU and its description differ)')\n"
+    "    with open(os.path.join(resources, 'slavemodule.txt')) as f:\n"
+    "        entry = f.read().strip()\n"
+    "    if resources not in sys.path:\n"
+    "        sys.path.insert(0, resources)\n"
+    "    slave_class = getattr(importlib.import_module(entry), identifier)\n"
+    "    base = next(c for c in slave_class.__mro__ if c.__name__ == 'ModelSlave')\n"
+    "    package = base.__module__.rsplit('.fmi.', 1)[0]\n"
+    "    if fmi == 3:\n"
+    "        return importlib.import_module(package + '.fmi.fmi3').Instance(\n"
+    "            slave_class, instance_name, resources, visible, event_mode_used)\n"
+    "    return importlib.import_module(package + '.fmi.instance').Instance(slave_class, instance_name, resources, visible)\n";
+
+static void load(void) {
+    if (!python_ready()) return;
+    LOOKUP(gil_ensure, "PyGILState_Ensure")
+    LOOKUP(gil_release, "PyGILState_Release")
+    LOOKUP(run_string, "PyRun_StringFlags")
+    LOOKUP(dict_new, "PyDict_New")
+    LOOKUP(dict_get, "PyDict_GetItemString")
+    LOOKUP(get_attr, "PyObject_GetAttrString")
+    LOOKUP(call, "PyObject_Call")
+    LOOKUP(tuple_new, "PyTuple_New")
+    LOOKUP(tuple_set, "PyTuple_SetItem")
+    LOOKUP(list_new, "PyList_New")
+    LOOKUP(list_set, "PyList_SetItem")
+    LOOKUP(list_size, "PyList_Size")
+    LOOKUP(list_get, "PyList_GetItem")
+    LOOKUP(tuple_get, "PyTuple_GetItem")
+    LOOKUP(long_from, "PyLong_FromLong")
+    LOOKUP(long_as, "PyLong_AsLong")
+    LOOKUP(float_from, "PyFloat_FromDouble")
+    LOOKUP(float_as, "PyFloat_AsDouble")
+    LOOKUP(bool_from, "PyBool_FromLong")
+    LOOKUP(is_true, "PyObject_IsTrue")
+    LOOKUP(str_from, "PyUnicode_FromString")
+    LOOKUP(str_as, "PyUnicode_AsUTF8")
+    LOOKUP(bytes_from, "PyBytes_FromStringAndSize")
+    LOOKUP(bytes_as, "PyBytes_AsStringAndSize")
+    LOOKUP(object_str, "PyObject_Str")
+    LOOKUP(err_occurred, "PyErr_Occurred")
+    LOOKUP(err_fetch, "PyErr_Fetch")
+    LOOKUP(err_clear, "PyErr_Clear")
+    LOOKUP(incref, "Py_IncRef")
+    LOOKUP(decref, "Py_DecRef")
+    LOOKUP(none, "_Py_NoneStruct")
+    python_thread_state();
+    int gil = py.gil_ensure();
+    boot = py.dict_new();
+    PyObj *done = boot ? py.run_string(BOOT, 257 /* Py_file_input */, boot, boot, NULL) : NULL;
+    if (done == NULL) {
+        snprintf(load_error, sizeof load_error, RUNTIME_NAME ": cannot define its loader");
+        py.err_clear();
+    } else {
+        py.decref(done);
+        loaded = 1;
+    }
+    py.gil_release(gil);
+}
+
+static int ready(void) {
+    pthread_once(&load_once, load);
+    if (loaded) python_thread_state();
+    return loaded;
+}
+
+/* ---- instances ---------------------------------------------------------------------------- */
+/* The slave's own methods, called directly on the hot path (the Instance's are for the rest). */
+enum { GET_REAL, GET_INTEGER, GET_BOOLEAN, GET_STRING, SET_REAL, SET_INTEGER, SET_BOOLEAN, SET_STRING, DO_STEP, N_DIRECT };
+static const char *DIRECT[N_DIRECT] = {"get_real",   "get_integer", "get_boolean", "get_string", "set_real",
+                                       "set_integer", "set_boolean", "set_string",  "do_step"};
+
+typedef struct {
+    PyObj *instance;         /* the flexfmu.fmi Instance */
+    PyObj *direct[N_DIRECT]; /* bound methods of its slave */
+    PyObj *queue;            /* the slave's log queue: a list, empty when the model said nothing */
+    long time_ref;           /* the value reference of time (FMI 3.0), or -1 */
+    PyObj *strings;          /* the last string get's values, alive until the next one */
+    char *name;
+    int logging_on;
+    INSTANCE_FIELDS
+} Instance;
+
+typedef struct {
+    PyObj *bytes; /* the slave's state */
+} State;
+
+/* The runtime's: hand one message to the importer's logger (Warning and worse always). */
+static void say(Instance *c, int status, const char *category, const char *message);
+
+/* The Python exception now raised, logged with status Error (and cleared). */
+static int python_failed(Instance *c, const char *what) {
+    PyObj *type = NULL, *value = NULL, *trace = NULL;
+    py.err_fetch(&type, &value, &trace);
+    PyObj *text = value ? py.object_str(value) : NULL;
+    const char *s = text ? py.str_as(text) : NULL;
+    char message[4096];
+    snprintf(message, sizeof message, "%s: %s failed: %s", c->name, what, s ? s : "unknown Python error");
+    if (s == NULL) py.err_clear();
+    say(c, STATUS_ERROR, "logStatusError", message);
+    if (text) py.decref(text);
+    if (type) py.decref(type);
+    if (value) py.decref(value);
+    if (trace) py.decref(trace);
+    return STATUS_ERROR;
+}
+
+/* Hand the slave's messages to the logger; the worst of their statuses (OK if none). */
+static int pass_logs(Instance *c) {
+    if (c->queue && py.list_size(c->queue) == 0) return STATUS_OK; /* the usual case: one C call */
+    PyObj *method = py.get_attr(c->instance, "logs");
+    PyObj *args = method ? py.tuple_new(0) : NULL;
+    PyObj *logs = args ? py.call(method, args, NULL) : NULL;
+    if (args) py.decref(args);
+    if (method) py.decref(method);
+    if (logs == NULL) return python_failed(c, "reading the model's messages");
+    int worst = STATUS_OK;
+    for (ssize_t i = 0; i < py.list_size(logs); i++) {
+        PyObj *entry = py.list_get(logs, i);
+        int status = (int)py.long_as(py.tuple_get(entry, 0));
+        if (status > STATUS_FATAL) status = STATUS_OK; /* pythonfmu's Pending: no status of a finished call */
+        if (status > worst) worst = status;
+        say(c, status, py.str_as(py.tuple_get(entry, 1)), py.str_as(py.tuple_get(entry, 2)));
+    }
+    py.decref(logs);
+    return worst;
+}
+
+/* Call `callable` with `args` (a new tuple, taken; NULL: building it failed), named `what` in
+ * messages; *result gets the return value (a new reference) or is left NULL. The call's status:
+ * Error if Python raised, else the worst the model logged. */
+static int call_with(Instance *c, PyObj *callable, const char *what, PyObj *args, PyObj **result) {
+    if (result) *result = NULL;
+    if (args == NULL || callable == NULL) {
+        if (args) py.decref(args);
+        return python_failed(c, what);
+    }
+    PyObj *value = py.call(callable, args, NULL);
+    py.decref(args);
+    int status = value ? STATUS_OK : python_failed(c, what);
+    int logged = pass_logs(c);
+    if (logged > status) status = logged;
+    if (value && result) *result = value;
+    else if (value) py.decref(value);
+    return status;
+}
+
+/* The same through the Instance's `method`. */
+static int call(Instance *c, const char *method, PyObj *args, PyObj **result) {
+    PyObj *bound = py.get_attr(c->instance, method);
+    int status = call_with(c, bound, method, args, result);
+    if (bound) py.decref(bound);
+    return status;
+}
+
+/* The same through the slave's own method `which` (a cached bound method). */
+static int call_direct(Instance *c, int which, PyObj *args, PyObj **result) {
+    return call_with(c, c->direct[which], DIRECT[which], args, result);
+}
+
+static void unbind(Instance *c) {
+    for (int i = 0; i < N_DIRECT; i++) {
+        if (c->direct[i]) py.decref(c->direct[i]);
+        c->direct[i] = NULL;
+    }
+    if (c->queue) py.decref(c->queue);
+    c->queue = NULL;
+}
+
+/* Cache the slave's methods and log queue (again after a reset, which makes a new slave). */
+static void bind(Instance *c) {
+    unbind(c);
+    PyObj *slave = py.get_attr(c->instance, "slave");
+    PyObj *ref = py.get_attr(c->instance, "time_ref");
+    if (slave) {
+        for (int i = 0; i < N_DIRECT; i++) c->direct[i] = py.get_attr(slave, DIRECT[i]);
+        c->queue = py.get_attr(slave, "log_queue");
+        py.decref(slave);
+    }
+    c->time_ref = ref ? py.long_as(ref) : -1;
+    if (ref) py.decref(ref);
+    if (py.err_occurred()) python_failed(c, "binding the slave's methods");
+}
+
+static PyObj *refs_tuple(const uint32_t vr[], size_t n) {
+    PyObj *t = py.tuple_new((ssize_t)n);
+    for (size_t i = 0; t && i < n; i++) py.tuple_set(t, (ssize_t)i, py.long_from((long)vr[i]));
+    return t;
+}
+
+static PyObj *args1(PyObj *a) {
+    PyObj *t = py.tuple_new(1);
+    if (t) py.tuple_set(t, 0, a);
+    return t;
+}
+
+static PyObj *args2(PyObj *a, PyObj *b) {
+    PyObj *t = py.tuple_new(2);
+    if (t) {
+        py.tuple_set(t, 0, a);
+        py.tuple_set(t, 1, b);
+    }
+    return t;
+}
+
+static PyObj *optional_float(int defined, double value) {
+    if (defined) return py.float_from(value);
+    py.incref(py.none);
+    return py.none;
+}
+
+/* Each host thread keeps one Python thread state (python_host.h), so that the lock's Ensure/Release
+ * pairs do not make and destroy one per call on a thread Python does not know. */
+#define GIL_BEGIN          \
+    python_thread_state(); \
+    int gil_ = py.gil_ensure()
+#define GIL_END py.gil_release(gil_)
+
+/* Refuse a call this FMU does not support, with a logged message; Error. */
+static int not_here(Instance *c, const char *what) {
+    if (c == NULL) return STATUS_ERROR;
+    char message[512];
+    snprintf(message, sizeof message, "%s: %s is not supported by this FMU (" RUNTIME_NAME " co-simulation)", c->name,
+             what);
+    say(c, STATUS_ERROR, "logStatusError", message);
+    return STATUS_ERROR;
+}
+
+/* The model identifier: this file's name without ".so". */
+static void own_identifier(char *out, size_t size) {
+    Dl_info info;
+    const char *file = (dladdr((void *)&own_identifier, &info) && info.dli_fname) ? info.dli_fname : "";
+    const char *base = strrchr(file, '/');
+    snprintf(out, size, "%s", base ? base + 1 : file);
+    char *dot = strstr(out, ".so");
+    if (dot) *dot = '\0';
+}
+
+/* A new instance named `name`, its runtime fields zero for the caller to fill before make_instance. */
+static Instance *new_instance(const char *name, int logging_on) {
+    Instance *c = calloc(1, sizeof *c);
+    if (c == NULL) return NULL;
+    c->name = strdup(name ? name : "");
+    if (c->name == NULL) {
+        free(c);
+        return NULL;
+    }
+    c->logging_on = logging_on;
+    return c;
+}
+
+static void free_instance(Instance *c) {
+    if (c->instance) {
+        GIL_BEGIN;
+        if (c->strings) py.decref(c->strings);
+        unbind(c);
+        py.decref(c->instance);
+        GIL_END;
+    }
+    free(c->name);
+    free(c);
+}
+
+/* Make the Python Instance of `c` (ready() was true); 1, or 0 with the reason logged and `c` freed. */
+static int make_instance(Instance *c, const char *resources, int visible, const char *token, int event_mode_used) {
+    char identifier[512];
+    own_identifier(identifier, sizeof identifier);
+    GIL_BEGIN;
+    PyObj *make = py.dict_get(boot, "instantiate"); /* borrowed */
+    PyObj *args = py.tuple_new(7);
+    if (args) {
+        py.tuple_set(args, 0, py.str_from(resources));
+        py.tuple_set(args, 1, py.str_from(identifier));
+        py.tuple_set(args, 2, py.str_from(c->name));
+        py.tuple_set(args, 3, py.bool_from(visible));
+        py.tuple_set(args, 4, py.str_from(token ? token : ""));
+        py.tuple_set(args, 5, py.bool_from(event_mode_used));
+        py.tuple_set(args, 6, py.long_from(FLEXFMU_FMI));
+    }
+    c->instance = (make && args) ? py.call(make, args, NULL) : NULL;
+    if (args) py.decref(args);
+    if (c->instance == NULL) python_failed(c, "instantiation");
+    else {
+        bind(c);
+        pass_logs(c);
+    }
+    GIL_END;
+    if (c->instance == NULL) {
+        free_instance(c);
+        return 0;
+    }
+    return 1;
+}
+
+/* ---- the calls both versions have ---------------------------------------------------------- */
+/* A method of the Instance without arguments. */
+static int call_simple(Instance *c, const char *method) {
+    if (c == NULL) return STATUS_ERROR;
+    GIL_BEGIN;
+    int status = call(c, method, py.tuple_new(0), NULL);
+    GIL_END;
+    return status;
+}
+
+static int enter_initialization(Instance *c, int tolerance_defined, double tolerance, double start_time,
+                                int stop_time_defined, double stop_time) {
+    if (c == NULL) return STATUS_ERROR;
+    GIL_BEGIN;
+    PyObj *args = py.tuple_new(3);
+    if (args) {
+        py.tuple_set(args, 0, py.float_from(start_time));
+        py.tuple_set(args, 1, optional_float(stop_time_defined, stop_time));
+        py.tuple_set(args, 2, optional_float(tolerance_defined, tolerance));
+    }
+    int status = call(c, "enter_initialization_mode", args, NULL);
+    GIL_END;
+    return status;
+}
+
+static int reset(Instance *c) {
+    if (c == NULL) return STATUS_ERROR;
+    GIL_BEGIN;
+    int status = call(c, "reset", py.tuple_new(0), NULL);
+    bind(c); /* the new slave's */
+    GIL_END;
+    return status;
+}
+
+/* A step of the slave; *ok: it succeeded. A step refused without a message of Discard or worse is
+ * an Error. */
+static int do_step(Instance *c, double current_time, double step_size, int *ok) {
+    GIL_BEGIN;
+    PyObj *done = NULL;
+    int status = call_direct(c, DO_STEP, args2(py.float_from(current_time), py.float_from(step_size)), &done);
+    *ok = done ? py.is_true(done) == 1 : 0;
+    if (done) py.decref(done);
+    GIL_END;
+    if (!*ok && status < STATUS_DISCARD) status = STATUS_ERROR;
+    return status;
+}
+
+static int has_time(Instance *c, const uint32_t vr[], size_t n) {
+    for (size_t i = 0; i < n; i++)
+        if ((long)vr[i] == c->time_ref) return 1;
+    return 0;
+}
+
+/* Read `n` values through the slave's method `direct` (the Instance's `method` when time is among
+ * them); `store` puts item i of the returned list. `keep`: the values live in the returned list
+ * (strings), kept until the next such read. */
+static int read_values(Instance *c, int direct, const char *method, const uint32_t vr[], size_t n, void *values,
+                       void (*store)(PyObj *, void *, size_t), int keep) {
+    if (n == 0) return STATUS_OK;
+    GIL_BEGIN;
+    PyObj *got = NULL;
+    PyObj *refs = args1(refs_tuple(vr, n));
+    int status = has_time(c, vr, n) ? call(c, method, refs, &got) : call_direct(c, direct, refs, &got);
+    if (got && py.list_size(got) == (ssize_t)n) {
+        for (size_t i = 0; i < n; i++) store(py.list_get(got, (ssize_t)i), values, i);
+        if (keep) {
+            if (c->strings) py.decref(c->strings);
+            c->strings = got;
+            got = NULL;
+        }
+    } else if (status < STATUS_ERROR) {
+        status = python_failed(c, method);
+    }
+    if (got) py.decref(got);
+    GIL_END;
+    return status;
+}
+
+/* Write `n` values through the slave's method `direct` (the Instance's `method` when time is among
+ * them); `make` makes item i of the list it is given. */
+static int write_values(Instance *c, int direct, const char *method, const uint32_t vr[], size_t n,
+                        const void *values, PyObj *(*make)(const void *, size_t)) {
+    if (n == 0) return STATUS_OK;
+    GIL_BEGIN;
+    PyObj *list = py.list_new((ssize_t)n);
+    for (size_t i = 0; list && i < n; i++) py.list_set(list, (ssize_t)i, make(values, i));
+    PyObj *args = list ? args2(refs_tuple(vr, n), list) : NULL;
+    int status = !args              ? python_failed(c, method)
+                 : has_time(c, vr, n) ? call(c, method, args, NULL)
+                                      : call_direct(c, direct, args, NULL);
+    GIL_END;
+    return status;
+}
+
+static void store_double(PyObj *o, void *values, size_t i) { ((double *)values)[i] = py.float_as(o); }
+static void store_int32(PyObj *o, void *values, size_t i) { ((int32_t *)values)[i] = (int32_t)py.long_as(o); }
+static void store_string(PyObj *o, void *values, size_t i) { ((const char **)values)[i] = py.str_as(o); }
+static PyObj *make_double(const void *values, size_t i) { return py.float_from(((const double *)values)[i]); }
+static PyObj *make_int32(const void *values, size_t i) { return py.long_from((long)((const int32_t *)values)[i]); }
+static PyObj *make_string(const void *values, size_t i) {
+    const char *s = ((const char *const *)values)[i];
+    return py.str_from(s ? s : "");
+}
+
+/* ---- state ----------------------------------------------------------------------------------- */
+static int get_state(Instance *c, void **state) {
+    if (c == NULL || state == NULL) return STATUS_ERROR;
+    GIL_BEGIN;
+    PyObj *bytes = NULL;
+    int status = call(c, "get_state", py.tuple_new(0), &bytes);
+    State *s = *state ? (State *)*state : NULL;
+    if (bytes && s) { /* overwrite the state given */
+        py.decref(s->bytes);
+        s->bytes = bytes;
+    } else if (bytes) {
+        s = calloc(1, sizeof *s);
+        if (s) s->bytes = bytes;
+        else py.decref(bytes);
+        *state = s;
+    }
+    GIL_END;
+    return bytes ? status : (status < STATUS_ERROR ? STATUS_ERROR : status);
+}
+
+static int set_state(Instance *c, void *state) {
+    if (c == NULL || state == NULL) return STATUS_ERROR;
+    GIL_BEGIN;
+    PyObj *bytes = ((State *)state)->bytes;
+    py.incref(bytes);
+    int status = call(c, "set_state", args1(bytes), NULL);
+    GIL_END;
+    return status;
+}
+
+static int free_state(Instance *c, void **state) {
+    if (c == NULL || state == NULL) return STATUS_ERROR;
+    State *s = (State *)*state;
+    if (s) {
+        GIL_BEGIN;
+        py.decref(s->bytes);
+        GIL_END;
+        free(s);
+    }
+    *state = NULL;
+    return STATUS_OK;
+}
+
+static int state_size(Instance *c, void *state, size_t *size) {
+    if (c == NULL || state == NULL || size == NULL) return STATUS_ERROR;
+    GIL_BEGIN;
+    char *data = NULL;
+    ssize_t length = 0;
+    int failed = py.bytes_as(((State *)state)->bytes, &data, &length);
+    GIL_END;
+    if (failed) return STATUS_ERROR;
+    *size = (size_t)length;
+    return STATUS_OK;
+}
+
+static int serialize_state(Instance *c, void *state, char out[], size_t size) {
+    if (c == NULL || state == NULL) return STATUS_ERROR;
+    GIL_BEGIN;
+    char *data = NULL;
+    ssize_t length = 0;
+    int failed = py.bytes_as(((State *)state)->bytes, &data, &length);
+    if (!failed && (size_t)length <= size) memcpy(out, data, (size_t)length);
+    GIL_END;
+    if (failed) return STATUS_ERROR;
+    return (size_t)length <= size ? STATUS_OK : not_here(c, "a serialization buffer smaller than the state");
+}
+
+static int deserialize_state(Instance *c, const char in[], size_t size, void **state) {
+    if (c == NULL || state == NULL) return STATUS_ERROR;
+    State *s = calloc(1, sizeof *s);
+    if (s == NULL) return STATUS_ERROR;
+    GIL_BEGIN;
+    s->bytes = py.bytes_from(in, (ssize_t)size);
+    GIL_END;
+    if (s->bytes == NULL) {
+        free(s);
+        return STATUS_ERROR;
+    }
+    *state = s;
+    return STATUS_OK;
+}
+#endif
