@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, ClassVar
 
 from .variables import Variable, check_interface
@@ -82,9 +83,9 @@ class Model:
         Warning (a master shows it on stderr) after the call in which it was said."""
         self.__dict__.setdefault("_warnings", []).append(message)
 
-    def take_warnings(self) -> list[str]:
+    def take_warnings(self) -> Sequence[str]:
         """The warnings said since the last call, now taken."""
-        return self.__dict__.pop("_warnings", [])
+        return self.__dict__.pop("_warnings", ())
 
     def get_state(self) -> dict[str, Any]:
         """A deep copy of everything this instance holds."""

@@ -45,7 +45,10 @@ class SampleClock:
     def one_period(self, time: float, step_size: float) -> bool:
         """Whether [time, time + step_size) is exactly the next sample's period: the step a
         step-by-period importer makes, run as one plain step of the model."""
-        return abs(step_size - self.period) <= 1e-9 * self.period and self.at_next(time)
+        period = self.period  # at_next(time), inlined: this runs on every step of a sampled model
+        return abs(step_size - period) <= 1e-9 * period and abs(time - (self.start + self.next * period)) <= (
+            TOLERANCE * period
+        )
 
     def due(self, time: float, step_size: float) -> list[float]:
         """The sample instants in [time, time + step_size) not yet run, oldest first: the first

@@ -18,7 +18,7 @@ import operator
 import os
 import pickle
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any, ClassVar, TypeVar
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
@@ -123,6 +123,7 @@ class ModelSlave(Fmi2Slave):
         self._time = 0.0
         self._start_time = 0.0
         self._stale = True  # outputs do not yet reflect the latest inputs or time
+        self._initializing = False
         self._has_feedthrough = any(v.depends_on for v in cls.variables)
         self._outputs = tuple(v.name for v in cls.variables if v.causality == "output")
         # a sampled model: its sample instants, and the outputs it shows between them (None: the model's own)
@@ -137,7 +138,8 @@ class ModelSlave(Fmi2Slave):
         self._by_type: dict[str, dict[int, tuple[str, bool]]] = {t: {} for t in _FMI_TYPES}
         for vr, var in self.vars.items():
             self._by_type[type(var).__name__][vr] = (var.name, var.causality == Fmi2Causality.output)
-        self._reads: dict[tuple[str, tuple[int, ...]], tuple[Any, bool, bool]] = {}
+        self._reads: dict[tuple[str, tuple[int, ...]], Callable[[], list[Any]]] = {}
+        self._writes: dict[tuple[str, tuple[int, ...]], Callable[[Sequence[Any]], None]] = {}
 
     def _apply_start_values(self, cls: type[Model]) -> None:
         """Start from the values of resources/START_VALUES_RESOURCE where the FMU has one: a copy of
@@ -181,44 +183,115 @@ class ModelSlave(Fmi2Slave):
         )
 
     # -- fmi2Get*, fmi2Set* ------------------------------------------------------------------------
-    def _read_plan(self, kind: str, vrs: list[int]) -> tuple[Any, bool, bool]:
+    def _reader(self, kind: str, vrs: Sequence[int]) -> Callable[[], list[Any]]:
+        """A function of no arguments that reads variables `vrs`, of FMI type `kind`, now (made once
+        per list of value references, and kept); TypeError when one is not of that type."""
         key = (kind, tuple(vrs))
-        plan = self._reads.get(key)
-        if plan is None:
-            table = self._by_type[kind]
-            try:
-                entries = [table[vr] for vr in vrs]
-            except KeyError as e:
-                raise TypeError(f"Variable with valueReference={e.args[0]} is not of type {kind}!") from None
-            names = [name for name, _ in entries]
-            plan = (operator.attrgetter(*names) if names else None, len(names) == 1, any(o for _, o in entries))
-            if len(self._reads) < 1000:
-                self._reads[key] = plan
-        return plan
+        kept = self._reads.get(key)
+        if kept is not None:
+            return kept
+        table = self._by_type[kind]
+        try:
+            entries = [table[vr] for vr in vrs]
+        except KeyError as e:
+            raise TypeError(f"Variable with valueReference={e.args[0]} is not of type {kind}!") from None
+        if not entries:
+            return list
+        read = operator.attrgetter(*(name for name, _ in entries))
+        single, outputs, convert = len(entries) == 1, any(o for _, o in entries), _CONVERT[kind]
 
-    def _view(self) -> Any:
-        return self.model if self._held is None else _Held(self.model, self._held)
+        def read_now() -> list[Any]:
+            view: Any = self.model
+            if outputs:
+                if self._stale:
+                    self._refresh()
+                if self._held is not None:
+                    view = _Held(view, self._held)
+            got = read(view)
+            return [convert(got)] if single else [convert(x) for x in got]
 
-    def _get(self, kind: str, vrs: list[int]) -> list[Any]:
-        read, single, outputs = self._read_plan(kind, vrs)
-        if read is None:
-            return []
-        if outputs and self._stale:
-            self._refresh()
-        convert = _CONVERT[kind]
-        view = self._view() if outputs else self.model
-        return [convert(read(view))] if single else [convert(x) for x in read(view)]
+        if len(self._reads) < 1000:
+            self._reads[key] = read_now
+        return read_now
 
-    def _set(self, kind: str, vrs: list[int], values: list[Any]) -> None:
-        table, convert, model = self._by_type[kind], _CONVERT[kind], self.model
-        for vr, value in zip(vrs, values):
+    def _writer(self, kind: str, vrs: Sequence[int]) -> Callable[[Sequence[Any]], None]:
+        """A function setting variables `vrs`, of FMI type `kind`, to the values it is given (made
+        once per list of value references, and kept); TypeError when one is not of that type, or
+        an output."""
+        key = (kind, tuple(vrs))
+        kept = self._writes.get(key)
+        if kept is not None:
+            return kept
+        table, names = self._by_type[kind], []
+        for vr in vrs:
             entry = table.get(vr)
             if entry is None:
                 raise TypeError(f"Variable with valueReference={vr} is not of type {kind}!")
             if entry[1]:
                 raise TypeError(f"Variable {entry[0]!r} (valueReference={vr}) is an output: it cannot be set")
-            setattr(model, entry[0], convert(value))
-        self._stale = True
+            names.append(entry[0])
+        convert = _CONVERT[kind]
+
+        def write_now(values: Sequence[Any]) -> None:
+            model = self.model
+            for name, value in zip(names, values):
+                setattr(model, name, convert(value))
+            self._stale = True
+
+        if len(self._writes) < 1000:
+            self._writes[key] = write_now
+        return write_now
+
+    def _view(self) -> Any:
+        return self.model if self._held is None else _Held(self.model, self._held)
+
+    def _get(self, kind: str, vrs: Sequence[int]) -> list[Any]:
+        return self._reader(kind, vrs)()
+
+    def _set(self, kind: str, vrs: Sequence[int], values: Sequence[Any]) -> None:
+        self._writer(kind, vrs)(values)
+
+    def reader(self, kind: str, vrs: Sequence[int]) -> Callable[[], list[Any]]:
+        """What the FMU's runtime asks for once per list of value references it reads: a function
+        of no arguments reading them now, failing as get_real & co. do (logged, zeros returned)."""
+        refs, call, zeros = list(vrs), f"fmi2Get{kind}", [_EMPTY[kind]] * len(vrs)
+        plain: Callable[[list[int]], list[Any]] = getattr(self, f"get_{kind.lower()}")
+        try:
+            read_now = self._reader(kind, refs)
+        except Exception:  # not of this type: each call fails as get_real & co. do, and says why
+            return lambda: plain(refs)
+
+        def guarded() -> list[Any]:
+            try:
+                return read_now()
+            except Exception as exc:
+                self._failed(exc, call)
+                return list(zeros)
+
+        return guarded
+
+    def writer(self, kind: str, vrs: Sequence[int]) -> Callable[[Sequence[Any]], None]:
+        """What the FMU's runtime asks for once per list of value references it writes: a function
+        setting them to the values it is given, failing as set_real & co. do (logged)."""
+        refs, call = list(vrs), f"fmi2Set{kind}"
+        plain: Callable[[list[int], Sequence[Any]], None] = getattr(self, f"set_{kind.lower()}")
+        try:
+            write_now = self._writer(kind, refs)
+        except Exception:  # not of this type, or an output: each call fails as set_real & co. do
+            return lambda values: plain(refs, values)
+
+        def guarded(values: Sequence[Any]) -> None:
+            try:
+                write_now(values)
+            except Exception as exc:
+                self._failed(exc, call)
+
+        return guarded
+
+    def _failed(self, exc: Exception, call: str) -> None:
+        """Log `exc`, raised in FMI call `call`, with status Error, unless it was already."""
+        if not isinstance(exc, _Reported):
+            self._report(exc, call, self._time)
 
     @_fmi_call("fmi2GetReal", _zeros("Real"))
     def get_real(self, vrs: list[int]) -> list[float]:
@@ -278,7 +351,7 @@ class ModelSlave(Fmi2Slave):
     def _refresh(self) -> None:
         if not self._stale or self._held is not None:  # between sample instants the outputs are held
             return
-        if getattr(self, "_initializing", False):
+        if self._initializing:
             self._run("initialize", self.model.initialize, self._start_time)
         elif self._has_feedthrough:
             self._run("update_outputs", self.model.update_outputs, self._time)
@@ -295,7 +368,8 @@ class ModelSlave(Fmi2Slave):
             if clock is None or (self._held is None and clock.one_period(current_time, step_size)):
                 # unsampled, or sampled and stepped by its period from a sample instant: a plain step
                 self._time = current_time
-                self._refresh()
+                if self._stale:
+                    self._refresh()
                 self.model.step(current_time, step_size)
                 self._time = current_time + step_size
                 self._stale = True
@@ -395,7 +469,7 @@ class ModelSlave(Fmi2Slave):
             "time": self._time,
             "start": self._start_time,
             "stale": self._stale,
-            "initializing": getattr(self, "_initializing", False),
+            "initializing": self._initializing,
             "clock": self._clock,
             "held": self._held,
             "warned_held": self._warned_held,

@@ -37,6 +37,8 @@ static struct {
     PyObj *(*dict_get)(PyObj *, const char *);
     PyObj *(*get_attr)(PyObj *, const char *);
     PyObj *(*call)(PyObj *, PyObj *, PyObj *);
+    PyObj *(*call_none)(PyObj *);
+    PyObj *(*call_one)(PyObj *, PyObj *);
     PyObj *(*tuple_new)(ssize_t);
     int (*tuple_set)(PyObj *, ssize_t, PyObj *);
     PyObj *(*list_new)(ssize_t);
@@ -113,6 +115,8 @@ static void load(void) {
     LOOKUP(dict_get, "PyDict_GetItemString")
     LOOKUP(get_attr, "PyObject_GetAttrString")
     LOOKUP(call, "PyObject_Call")
+    LOOKUP(call_none, "PyObject_CallNoArgs")
+    LOOKUP(call_one, "PyObject_CallOneArg")
     LOOKUP(tuple_new, "PyTuple_New")
     LOOKUP(tuple_set, "PyTuple_SetItem")
     LOOKUP(list_new, "PyList_New")
@@ -159,9 +163,37 @@ static int ready(void) {
 
 /* ---- instances ---------------------------------------------------------------------------- */
 /* The slave's own methods, called directly on the hot path (the Instance's are for the rest). */
-enum { GET_REAL, GET_INTEGER, GET_BOOLEAN, GET_STRING, SET_REAL, SET_INTEGER, SET_BOOLEAN, SET_STRING, DO_STEP, N_DIRECT };
-static const char *DIRECT[N_DIRECT] = {"get_real",   "get_integer", "get_boolean", "get_string", "set_real",
-                                       "set_integer", "set_boolean", "set_string",  "do_step"};
+enum {
+    GET_REAL,
+    GET_INTEGER,
+    GET_BOOLEAN,
+    GET_STRING,
+    SET_REAL,
+    SET_INTEGER,
+    SET_BOOLEAN,
+    SET_STRING,
+    DO_STEP,
+    READER,
+    WRITER,
+    N_DIRECT
+};
+static const char *DIRECT[N_DIRECT] = {"get_real",    "get_integer", "get_boolean", "get_string",
+                                       "set_real",    "set_integer", "set_boolean", "set_string",
+                                       "do_step",     "reader",      "writer"};
+static const char *KIND[SET_STRING + 1] = {"Real", "Integer", "Boolean", "String",
+                                           "Real", "Integer", "Boolean", "String"};
+
+/* A reader or writer the slave made for one list of value references (ModelSlave.reader/writer):
+ * an importer reads and writes the same few lists on every step, and a kept plan spares building
+ * the list of references and looking up their variables at each call. */
+#define PLAN_REFS 8
+#define N_PLANS 64
+typedef struct {
+    int which; /* GET_REAL ... SET_STRING */
+    size_t n;
+    uint32_t vr[PLAN_REFS];
+    PyObj *fn;
+} Plan;
 
 typedef struct {
     PyObj *instance;         /* the flexfmu.fmi Instance */
@@ -169,6 +201,8 @@ typedef struct {
     PyObj *queue;            /* the slave's log queue: a list, empty when the model said nothing */
     long time_ref;           /* the value reference of time (FMI 3.0), or -1 */
     PyObj *strings;          /* the last string get's values, alive until the next one */
+    Plan plans[N_PLANS];
+    int n_plans;
     char *name;
     int logging_on;
     INSTANCE_FIELDS
@@ -219,9 +253,19 @@ static int pass_logs(Instance *c) {
     return worst;
 }
 
+/* The status of a call named `what` that returned `value` (NULL: Python raised): Error if Python
+ * raised, else the worst the model logged; *result gets `value` (NULL if no result is wanted). */
+static int finished(Instance *c, PyObj *value, const char *what, PyObj **result) {
+    int status = value ? STATUS_OK : python_failed(c, what);
+    int logged = pass_logs(c);
+    if (logged > status) status = logged;
+    if (value && result) *result = value;
+    else if (value) py.decref(value);
+    return status;
+}
+
 /* Call `callable` with `args` (a new tuple, taken; NULL: building it failed), named `what` in
- * messages; *result gets the return value (a new reference) or is left NULL. The call's status:
- * Error if Python raised, else the worst the model logged. */
+ * messages; *result gets the return value (a new reference) or is left NULL. */
 static int call_with(Instance *c, PyObj *callable, const char *what, PyObj *args, PyObj **result) {
     if (result) *result = NULL;
     if (args == NULL || callable == NULL) {
@@ -230,12 +274,7 @@ static int call_with(Instance *c, PyObj *callable, const char *what, PyObj *args
     }
     PyObj *value = py.call(callable, args, NULL);
     py.decref(args);
-    int status = value ? STATUS_OK : python_failed(c, what);
-    int logged = pass_logs(c);
-    if (logged > status) status = logged;
-    if (value && result) *result = value;
-    else if (value) py.decref(value);
-    return status;
+    return finished(c, value, what, result);
 }
 
 /* The same through the Instance's `method`. */
@@ -252,6 +291,8 @@ static int call_direct(Instance *c, int which, PyObj *args, PyObj **result) {
 }
 
 static void unbind(Instance *c) {
+    for (int i = 0; i < c->n_plans; i++) py.decref(c->plans[i].fn);
+    c->n_plans = 0;
     for (int i = 0; i < N_DIRECT; i++) {
         if (c->direct[i]) py.decref(c->direct[i]);
         c->direct[i] = NULL;
@@ -438,16 +479,49 @@ static int has_time(Instance *c, const uint32_t vr[], size_t n) {
     return 0;
 }
 
+/* The kept plan of `which` for these value references, made now if there is none (NULL if it
+ * cannot be kept: too many references, too many plans, or the slave made none). */
+static PyObj *plan(Instance *c, int which, const uint32_t vr[], size_t n) {
+    if (n > PLAN_REFS) return NULL;
+    for (int i = 0; i < c->n_plans; i++) {
+        Plan *p = &c->plans[i];
+        if (p->which == which && p->n == n && memcmp(p->vr, vr, n * sizeof vr[0]) == 0) return p->fn;
+    }
+    int make = which <= GET_STRING ? READER : WRITER;
+    if (c->n_plans == N_PLANS || c->direct[make] == NULL) return NULL;
+    PyObj *args = py.tuple_new(2);
+    if (args == NULL) return NULL;
+    py.tuple_set(args, 0, py.str_from(KIND[which]));
+    py.tuple_set(args, 1, refs_tuple(vr, n));
+    PyObj *fn = py.call(c->direct[make], args, NULL);
+    py.decref(args);
+    if (fn == NULL) {
+        py.err_clear(); /* the plain call will say why */
+        return NULL;
+    }
+    Plan *p = &c->plans[c->n_plans++];
+    p->which = which;
+    p->n = n;
+    memcpy(p->vr, vr, n * sizeof vr[0]);
+    p->fn = fn;
+    return fn;
+}
+
 /* Read `n` values through the slave's method `direct` (the Instance's `method` when time is among
- * them); `store` puts item i of the returned list. `keep`: the values live in the returned list
- * (strings), kept until the next such read. */
+ * them), by its kept plan where it has one; `store` puts item i of the returned list. `keep`: the
+ * values live in the returned list (strings), kept until the next such read. */
 static int read_values(Instance *c, int direct, const char *method, const uint32_t vr[], size_t n, void *values,
                        void (*store)(PyObj *, void *, size_t), int keep) {
     if (n == 0) return STATUS_OK;
     GIL_BEGIN;
     PyObj *got = NULL;
-    PyObj *refs = args1(refs_tuple(vr, n));
-    int status = has_time(c, vr, n) ? call(c, method, refs, &got) : call_direct(c, direct, refs, &got);
+    int status;
+    PyObj *fn = has_time(c, vr, n) ? NULL : plan(c, direct, vr, n);
+    if (fn) status = finished(c, py.call_none(fn), method, &got);
+    else {
+        PyObj *refs = args1(refs_tuple(vr, n));
+        status = has_time(c, vr, n) ? call(c, method, refs, &got) : call_direct(c, direct, refs, &got);
+    }
     if (got && py.list_size(got) == (ssize_t)n) {
         for (size_t i = 0; i < n; i++) store(py.list_get(got, (ssize_t)i), values, i);
         if (keep) {
@@ -464,17 +538,24 @@ static int read_values(Instance *c, int direct, const char *method, const uint32
 }
 
 /* Write `n` values through the slave's method `direct` (the Instance's `method` when time is among
- * them); `make` makes item i of the list it is given. */
+ * them), by its kept plan where it has one; `make` makes item i of the list it is given. */
 static int write_values(Instance *c, int direct, const char *method, const uint32_t vr[], size_t n,
                         const void *values, PyObj *(*make)(const void *, size_t)) {
     if (n == 0) return STATUS_OK;
     GIL_BEGIN;
     PyObj *list = py.list_new((ssize_t)n);
     for (size_t i = 0; list && i < n; i++) py.list_set(list, (ssize_t)i, make(values, i));
-    PyObj *args = list ? args2(refs_tuple(vr, n), list) : NULL;
-    int status = !args              ? python_failed(c, method)
+    int status;
+    PyObj *fn = (list == NULL || has_time(c, vr, n)) ? NULL : plan(c, direct, vr, n);
+    if (fn) {
+        status = finished(c, py.call_one(fn, list), method, NULL);
+        py.decref(list);
+    } else {
+        PyObj *args = list ? args2(refs_tuple(vr, n), list) : NULL;
+        status = !args              ? python_failed(c, method)
                  : has_time(c, vr, n) ? call(c, method, args, NULL)
                                       : call_direct(c, direct, args, NULL);
+    }
     GIL_END;
     return status;
 }
