@@ -18,6 +18,7 @@ import logging
 import shutil
 import tempfile
 from collections.abc import Callable, Sequence
+from ctypes import CFUNCTYPE, c_int, c_size_t, c_void_p, cast
 from pathlib import Path
 from typing import Any
 
@@ -66,6 +67,15 @@ def remove_unzipped() -> None:
     """Remove this process's FMU extractions now (at exit this happens by itself)."""
     if _UNZIP_ROOT is not None:
         shutil.rmtree(_UNZIP_ROOT, ignore_errors=True)
+
+
+def bare(function: Any) -> Callable[..., int]:
+    """The C function behind fmpy's ctypes `function`, returning an int status, with no argument
+    types: call it with ctypes objects only (pointers, sizes, doubles), as the C prototype wants."""
+    address = cast(function, c_void_p).value
+    if address is None:
+        raise ValueError("a NULL FMI function")
+    return CFUNCTYPE(c_int)(address)
 
 
 _KIND = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean", "String": "String"}
@@ -153,10 +163,13 @@ class Component:
 
     # The algorithm calls these on its hot path, unwrapped, and turns what they raise into a
     # ComponentFailure with `failure`. Each reader and writer moves one fixed set of variables with
-    # one FMI call, through buffers allocated once (fmpy's getReal & co. allocate them per call).
+    # one FMI call, through buffers allocated once (fmpy's getReal & co. allocate them per call),
+    # and calls the FMI function bare: every argument is a ctypes object made once, so that ctypes
+    # converts none of them per call (fmpy's functions declare argument types, whose conversion was
+    # 0.6 of 1.4 us a call).
     def _raw(self, function: str) -> Callable[..., int] | None:
         raw = getattr(self._slave, "_functions", {}).get(function)  # fmpy's ctypes functions
-        return raw if callable(raw) else None
+        return bare(raw) if callable(raw) else None
 
     def reader(self, type_name: str, vrs: Sequence[int]) -> Callable[[], list[Any]]:
         """A function returning the current values of variables `vrs`, all of type `type_name`."""
@@ -166,11 +179,11 @@ class Component:
         if raw is None or kind == "String":
             get, vr_list = getattr(s, f"get{kind}"), list(vrs)
             return lambda: get(vr_list)
-        n, component = len(vrs), s.component
+        n, component, count = len(vrs), c_void_p(s.component), c_size_t(len(vrs))
         vr, buffer = (fmi2ValueReference * n)(*vrs), (_CTYPE[kind] * n)()
 
         def read() -> list[Any]:
-            status = raw(component, vr, n, buffer)
+            status = raw(component, vr, count, buffer)
             if status > 1:
                 raise FMICallException(function, status)
             return buffer[:]  # type: ignore[no-any-return]  # a ctypes array slice is a list
@@ -185,12 +198,12 @@ class Component:
         if raw is None or kind == "String":
             put, vr_list = getattr(s, f"set{kind}"), list(vrs)
             return lambda values: put(vr_list, values)
-        n, component = len(vrs), s.component
+        n, component, count = len(vrs), c_void_p(s.component), c_size_t(len(vrs))
         vr, buffer = (fmi2ValueReference * n)(*vrs), (_CTYPE[kind] * n)()
 
         def write(values: Sequence[Any]) -> None:
             buffer[:] = values
-            status = raw(component, vr, n, buffer)
+            status = raw(component, vr, count, buffer)
             if status > 1:
                 raise FMICallException(function, status)
 
@@ -203,10 +216,11 @@ class Component:
         if raw is None:
             do: Callable[[float, float], Any] = slave.doStep
             return do
-        component = slave.component
+        component, time, step, no_prior = c_void_p(slave.component), fmi2Real(), fmi2Real(), fmi2Boolean(1)
 
         def do_step(t: float, h: float) -> None:
-            status = raw(component, t, h, 1)
+            time.value, step.value = t, h
+            status = raw(component, time, step, no_prior)
             if status > 1:
                 raise FMICallException("fmi2DoStep", status)
 

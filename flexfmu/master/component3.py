@@ -13,7 +13,7 @@ a step stops the run at initialization with the step to give instead."""
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from ctypes import byref
+from ctypes import byref, c_size_t, c_void_p
 from typing import Any
 
 from fmpy.fmi1 import FMICallException
@@ -146,11 +146,11 @@ class Fmu3Component(Component):
         if raw is None or kind not in _BUFFERED:
             get, vr_list = getattr(s, f"get{kind}"), list(vrs)
             return lambda: get(vr_list)
-        n, instance = len(vrs), s.component
+        n, instance, count = len(vrs), c_void_p(s.component), c_size_t(len(vrs))
         vr, buffer = (fmi3ValueReference * n)(*vrs), (_BUFFERED[kind] * n)()
 
         def read() -> list[Any]:
-            status = raw(instance, vr, n, buffer, n)
+            status = raw(instance, vr, count, buffer, count)
             if status > 1:
                 raise FMICallException(f"fmi3Get{kind}", status)
             return buffer[:]  # type: ignore[no-any-return]  # a ctypes array slice is a list
@@ -173,12 +173,12 @@ class Fmu3Component(Component):
         if raw is None or kind not in _BUFFERED:
             put, vr_list = getattr(s, f"set{kind}"), list(vrs)
             return lambda values: put(vr_list, list(values))
-        n, instance = len(vrs), s.component
+        n, instance, count = len(vrs), c_void_p(s.component), c_size_t(len(vrs))
         vr, buffer = (fmi3ValueReference * n)(*vrs), (_BUFFERED[kind] * n)()
 
         def write(values: Sequence[Any]) -> None:
             buffer[:] = values
-            status = raw(instance, vr, n, buffer, n)
+            status = raw(instance, vr, count, buffer, count)
             if status > 1:
                 raise FMICallException(f"fmi3Set{kind}", status)
 
@@ -209,12 +209,13 @@ class Fmu3Component(Component):
         if raw is None:
             do: Callable[[float, float], Any] = slave.doStep
             return do
-        instance = slave.component
+        instance, time, step, no_prior = c_void_p(slave.component), fmi3Float64(), fmi3Float64(), fmi3Boolean(True)
         event, terminate, early, last = fmi3Boolean(), fmi3Boolean(), fmi3Boolean(), fmi3Float64()
         refs = (byref(event), byref(terminate), byref(early), byref(last))
 
         def do_step(t: float, h: float) -> None:
-            status = raw(instance, t, h, True, *refs)
+            time.value, step.value = t, h
+            status = raw(instance, time, step, no_prior, *refs)
             if status > 1:
                 raise FMICallException("fmi3DoStep", status)
 
