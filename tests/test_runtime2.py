@@ -1,5 +1,6 @@
 """The FMI 2.0 runtime (flexfmu/packaging/runtime2.c) as an importer meets it through fmpy: what it
-refuses and why, the calls of a step's status, and what the FMU carries."""
+refuses and why, the resource URIs it follows, the calls of a step's status, what the FMU carries,
+and that loads from fresh folders leave nothing behind (both runtimes)."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from typing import Any
 import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real
+from fmpy.fmi3 import FMU3Slave
 
 
 @contextmanager
@@ -137,3 +139,40 @@ def test_an_fmi2_fmu_carries_our_runtime_alone(project_fmus, name):
         binaries = [n for n in z.namelist() if n.startswith("binaries/") and not n.endswith("/")]
         assert binaries == [f"binaries/linux64/{name}.so"]
         assert b"flexfmu FMI 2.0 co-simulation" in z.read(binaries[0])
+
+
+def test_a_file_uri_with_a_host_is_followed(project_fmus, tmp_path):
+    """file://localhost/path names the same folder as file:///path (RFC 8089)."""
+    folder = tmp_path / "unzipped"
+    extract(str(project_fmus["Sensor"]), str(folder))
+    md = read_model_description(str(project_fmus["Sensor"]))
+    slave = slave_of(str(folder), md)
+    component, messages = instantiate_raw(slave, md.guid, f"file://localhost{folder}/resources")
+    assert component is not None, messages
+    slave._functions["fmi2FreeInstance"](component)
+    slave.freeLibrary()
+
+
+def test_loading_from_fresh_folders_again_and_again_leaves_nothing_behind(project_fmus, fmi3_fmus):
+    """Each load from a new folder, instantiated, freed and unloaded, adds no sys.path entry and no
+    module: the runtime's loader is one module per process, shared by every FMU's binary."""
+    import sys
+
+    for fmu in (project_fmus["Sensor"], fmi3_fmus["Sensor"]):
+        md = read_model_description(str(fmu))
+        kind = FMU2Slave if md.fmiVersion.startswith("2") else FMU3Slave
+        sizes = []
+        for _ in range(4):
+            with tempfile.TemporaryDirectory() as folder:
+                slave = kind(
+                    guid=md.guid,
+                    unzipDirectory=extract(str(fmu), folder),
+                    modelIdentifier=md.coSimulation.modelIdentifier,
+                )
+                slave.instantiate()
+                slave.terminate()
+                slave.freeInstance()
+                slave.freeLibrary()
+            sizes.append((len(sys.path), len(sys.modules)))
+        assert sizes[1:] == sizes[:1] * 3, sizes
+        assert len([m for m in sys.modules if m.startswith("_flexfmu_runtime_")]) == 1

@@ -67,7 +67,7 @@ static struct {
 
 static pthread_once_t load_once = PTHREAD_ONCE_INIT;
 static int loaded = 0;
-static PyObj *boot = NULL; /* the globals of BOOT: its instantiate() */
+static PyObj *boot = NULL; /* the globals of BOOT's module (in sys.modules): its instantiate() */
 
 #define LOOKUP(field, name)                                                                       \
     if ((*(void **)&py.field = dlsym(RTLD_DEFAULT, name)) == NULL) {                              \
@@ -76,27 +76,34 @@ static PyObj *boot = NULL; /* the globals of BOOT: its instantiate() */
     }
 
 /* Import the entry module and return its model's slave class made into an Instance. `resources` is
- * a path (FMI 3.0) or a file: URI (FMI 2.0); `token` the instantiationToken or the guid. */
+ * a path (FMI 3.0) or a file: URI (FMI 2.0); `token` the instantiationToken or the guid. It is run
+ * once per process (and per version of this text), in a module of its own that every FMU's binary
+ * shares, and it keeps nothing per FMU loaded: a process that loads FMUs from fresh folders again
+ * and again does not grow. The first folder of an entry module stays on sys.path; a later
+ * folder's copy of the same module (the same build) is not imported again. */
 static const char *BOOT =
     "import importlib, json, os, sys\n"
-    "tokens = {}\n"
+    "last_token = [None, None]\n"
     "def instantiate(resources, identifier, instance_name, visible, token, event_mode_used, fmi):\n"
     "    if fmi == 2:\n"
-    "        from urllib.parse import unquote, urlparse\n"
+    "        from urllib.parse import unquote\n"
     "        if not resources.startswith('file:'):\n"
     "            raise ValueError(f'fmuResourceLocation {resources!r} is not a file: URI: give file:///path/to/resources')\n"
-    "        resources = unquote(urlparse(resources).path)\n"
+    "        path = resources[5:]\n"
+    "        if path.startswith('//'):  # file://host/path, the host empty or localhost\n"
+    "            path = '/' + path[2:].partition('/')[2]\n"
+    "        resources = unquote(path)\n"
     "    resources = resources.rstrip('/') or '/'\n"
     "    name = 'instantiationToken' if fmi == 3 else 'guid'\n"
-    "    if resources not in tokens:\n"
+    "    if last_token[0] != resources:\n"
     "        with open(os.path.join(resources, 'flexfmu_build.json')) as f:\n"
-    "            tokens[resources] = json.load(f).get(name)\n"
-    "    if token != tokens[resources]:\n"
-    "        raise ValueError(f'{name} {token!r} is not this FMU\\'s {tokens[resources]!r}: '\n"
+    "            last_token[:] = [resources, json.load(f).get(name)]\n"
+    "    if token != last_token[1]:\n"
+    "        raise ValueError(f'{name} {token!r} is not this FMU\\'s {last_token[1]!r}: '\n"
     "                         f'give the {name} of its modelDescription.xml (the FMU and its description differ)')\n"
     "    with open(os.path.join(resources, 'slavemodule.txt')) as f:\n"
     "        entry = f.read().strip()\n"
-    "    if resources not in sys.path:\n"
+    "    if entry not in sys.modules and resources not in sys.path:\n"
     "        sys.path.insert(0, resources)\n"
     "    slave_class = getattr(importlib.import_module(entry), identifier)\n"
     "    base = next(c for c in slave_class.__mro__ if c.__name__ == 'ModelSlave')\n"
@@ -141,16 +148,42 @@ static void load(void) {
     LOOKUP(incref, "Py_IncRef")
     LOOKUP(decref, "Py_DecRef")
     LOOKUP(none, "_Py_NoneStruct")
+    PyObj *(*module_dict)(void) = NULL, *(*module_new)(const char *) = NULL, *(*globals_of)(PyObj *) = NULL;
+    int (*dict_set)(PyObj *, const char *, PyObj *) = NULL;
+    *(void **)&module_dict = dlsym(RTLD_DEFAULT, "PyImport_GetModuleDict");
+    *(void **)&module_new = dlsym(RTLD_DEFAULT, "PyModule_New");
+    *(void **)&globals_of = dlsym(RTLD_DEFAULT, "PyModule_GetDict");
+    *(void **)&dict_set = dlsym(RTLD_DEFAULT, "PyDict_SetItemString");
+    if (!module_dict || !module_new || !globals_of || !dict_set) {
+        snprintf(load_error, sizeof load_error, RUNTIME_NAME ": the Python C API lacks the module functions");
+        return;
+    }
+    /* BOOT's module: one per process and text, named by a hash of the text */
+    unsigned long hash = 5381;
+    for (const char *p = BOOT; *p; p++) hash = hash * 33 + (unsigned char)*p;
+    char name[64];
+    snprintf(name, sizeof name, "_flexfmu_runtime_%08lx", hash & 0xffffffffUL);
     python_thread_state();
     int gil = py.gil_ensure();
-    boot = py.dict_new();
-    PyObj *done = boot ? py.run_string(BOOT, 257 /* Py_file_input */, boot, boot, NULL) : NULL;
-    if (done == NULL) {
+    PyObj *modules = module_dict(); /* borrowed */
+    PyObj *module = modules ? py.dict_get(modules, name) : NULL; /* borrowed */
+    if (module) {
+        boot = globals_of(module);
+        if (boot) py.incref(boot); /* kept by this library: a reference, no memory */
+        loaded = boot != NULL;
+    } else if ((module = module_new(name)) != NULL) {
+        boot = globals_of(module);
+        if (boot) py.incref(boot);
+        PyObj *done = boot ? py.run_string(BOOT, 257 /* Py_file_input */, boot, boot, NULL) : NULL;
+        if (done) {
+            py.decref(done);
+            loaded = dict_set(modules, name, module) == 0;
+        }
+        py.decref(module);
+    }
+    if (!loaded) {
         snprintf(load_error, sizeof load_error, RUNTIME_NAME ": cannot define its loader");
         py.err_clear();
-    } else {
-        py.decref(done);
-        loaded = 1;
     }
     py.gil_release(gil);
 }
