@@ -14,6 +14,7 @@ is left out), and the RSS this process keeps per instance made, freed and unload
 extraction of the FMU.
 
 Run: python benchmarks/fmi3_calls.py [--fmu Sensor] [--calls 20000] [--repeat 3] [--baseline OLD.fmu]
+                                    [--control OTHER.fmu] [--loads 400]
 """
 
 from __future__ import annotations
@@ -173,12 +174,15 @@ def plain_step2(path: str, h: float, n: int, repeat: int) -> float:
     return per_step
 
 
-def instantiation_and_memory(fmi: int, path: str, loads: int) -> tuple[float, float]:
-    """(ms per instantiation through initialization after the first, the FMU already unzipped;
-    kB of RSS kept per load from a fresh folder, freed and its library unloaded)."""
-    walls, start_rss = [], None
+def instantiation_and_memory(fmi: int, path: str, loads: int) -> tuple[float, float, float]:
+    """(ms per instantiation after the first, the FMU already unzipped; kB of RSS kept per load
+    from a fresh folder, instantiated, freed and its library unloaded, over the first half of the
+    loads after the second, and over the second half). The importer's own allocations settle
+    within a few hundred loads, so that what the second half keeps is what each load leaves."""
+    walls, marks = [], {}
     md = read_model_description(path)
     kind = FMU3Slave if fmi == 3 else FMU2Slave
+    half = loads // 2
     for k in range(loads):
         with tempfile.TemporaryDirectory() as folder:
             unzipped = extract(path, folder)
@@ -186,13 +190,13 @@ def instantiation_and_memory(fmi: int, path: str, loads: int) -> tuple[float, fl
             slave = kind(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier)
             slave.instantiate()
             walls.append(time.perf_counter() - started)
-            slave.terminate()
             slave.freeInstance()
             slave.freeLibrary()
-        if k == 1:
-            start_rss = rss_mib()
-    kept = (rss_mib() - (start_rss or 0.0)) * 1024 / max(loads - 2, 1)
-    return 1000 * min(walls[1:]), kept
+        if k in (1, half, loads - 1):
+            marks[k] = rss_mib()
+    first = (marks[half] - marks[1]) * 1024 / max(half - 1, 1)
+    second = (marks[loads - 1] - marks[half]) * 1024 / max(loads - 1 - half, 1)
+    return 1000 * min(walls[1:]), first, second
 
 
 def main() -> None:
@@ -200,12 +204,18 @@ def main() -> None:
     parser.add_argument("--fmu", default="Sensor", help="an FMU of fmus/ (default Sensor)")
     parser.add_argument("--calls", type=int, default=20000)
     parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--loads", type=int, default=40, help="instances made from fresh folders")
+    parser.add_argument("--loads", type=int, default=400, help="instances made from fresh folders (at least 8)")
     parser.add_argument(
         "--baseline",
         metavar="FMU",
         help="an FMI 2.0 build of the same definition made another way, timed beside the others "
         "(e.g. built by flexfmu at ea3bdaa, through pythonfmu's binary)",
+    )
+    parser.add_argument(
+        "--control",
+        metavar="FMU",
+        help="an FMU not built by flexfmu (e.g. a Reference FMU), whose RSS kept per load is measured the "
+        "same way: what the importer (fmpy) keeps",
     )
     args = parser.parse_args()
     builds = {f"FMI {fmi}.0": (fmi, str(builder.build_fmus([args.fmu], fmi=fmi)[0])) for fmi in (2, 3)}
@@ -229,9 +239,13 @@ def main() -> None:
         plain = plain_step2(builds["FMI 2.0"][1], h, args.calls, args.repeat)
         print(f"a step of its sample period {h:.6g} s: FMI 2.0 {plain:.2f} us, FMI 3.0 with its tick in event mode")
         print(f"  (step, enter Event Mode, set clock, update, enter Step Mode) {ticked:.2f} us: {ticked / plain:.2f} x")
+    if args.control:
+        fmi = 3 if read_model_description(args.control).fmiVersion.startswith("3") else 2
+        builds[f"control (FMI {fmi}.0)"] = (fmi, args.control)
+    print(f"instantiation after the first; RSS kept per load over {args.loads} loads from fresh folders, in halves:")
     for label, (fmi, path) in builds.items():
-        ms, kept = instantiation_and_memory(fmi, path, args.loads)
-        print(f"{label}: instantiation after the first {ms:.1f} ms; RSS kept per load {kept:.0f} kB")
+        ms, first, second = instantiation_and_memory(fmi, path, max(args.loads, 8))
+        print(f"  {label}: {ms:.1f} ms; {first:.2f} kB, then {second:.2f} kB")
 
 
 if __name__ == "__main__":
