@@ -420,18 +420,22 @@ def test_our_master_ticks_each_sampled_fmi3_fmu_s_clock_once_per_sample_in_event
 ):
     """The controller stepped at 1/120 s, half its sample period: its clock ticks every other step,
     and every signal is still the FMI 2.0 system's, which samples inside the steps."""
-    from fmpy.fmi3 import _FMU3
-
     from flexfmu import run_system
+    from flexfmu.master.component3 import Fmu3Component
 
-    ticks: list[str] = []
-    set_clock = _FMU3.setClock
+    ticks: list[str] = []  # each fmi3SetClock the master makes, by component
+    make_ticker = Fmu3Component._make_ticker
 
-    def counted(slave, vr, values):
-        ticks.append(slave.instanceName)
-        set_clock(slave, vr, values)
+    def counting_ticker(component):
+        tick = make_ticker(component)
 
-    monkeypatch.setattr(_FMU3, "setClock", counted)
+        def counted(ticking):
+            ticks.extend([component.name] * bool(ticking))
+            tick(ticking)
+
+        return counted
+
+    monkeypatch.setattr(Fmu3Component, "_make_ticker", counting_ticker)
     fmus, sampled = {2: project_fmus, 3: fmi3_fmus}, {"LqgController", "EspritIdentifier", "Supervisor"}
     two = run_system(stepped(system_with(tmp_path / "two", ADAPTIVE, fmus, set()), "controller", "1/120"), seed=1)
     assert ticks == []

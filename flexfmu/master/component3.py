@@ -17,14 +17,22 @@ from ctypes import byref, c_size_t, c_void_p
 from typing import Any
 
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64, fmi3IntervalQualifier, fmi3ValueReference
+from fmpy.fmi3 import (
+    FMU3Slave,
+    fmi3Boolean,
+    fmi3Clock,
+    fmi3Float64,
+    fmi3Int32,
+    fmi3IntervalQualifier,
+    fmi3ValueReference,
+)
 
 from .component import Component, unzipped
 from .errors import ComponentFailure
 from .system import ComponentSpec, Value
 
 # the types with a buffered fast path (ctypes arrays allocated once per reader or writer)
-_BUFFERED = {"Float64": fmi3Float64, "Boolean": fmi3Boolean}
+_BUFFERED = {"Float64": fmi3Float64, "Int32": fmi3Int32, "Boolean": fmi3Boolean}
 # an FMI 3.0 enumeration's values are Int64s (fmi3GetInt64, fmi3SetInt64)
 _CALLED_AS = {"Enumeration": "Int64"}
 _UPDATES = 100  # fmi3UpdateDiscreteStates calls at one instant before the FMU is deemed not to settle
@@ -57,6 +65,7 @@ class Fmu3Component(Component):
         self._call("fmi3ExitInitializationMode", self._live().exitInitializationMode)
         self._stepping = True
         self._steps = 0  # steps made: the clocks' ticks are counted in them
+        self._ticker: Callable[[list[int]], None] | None = None  # _tick's calls, made at the first tick
         self._schedule = self._clock_schedule()  # (value reference, steps between ticks, first tick's step)
         self._in_event_mode = bool(self._schedule)  # initialization ends in Event Mode, at the start time
 
@@ -86,19 +95,43 @@ class Fmu3Component(Component):
     def _tick(self) -> None:
         """In Event Mode at the start of step `self._steps`: set the clocks that tick there, update
         the discrete states, enter Step Mode."""
-        slave, ticking = self._live(), self._ticking(self._steps)
-        if ticking:
-            slave.setClock(ticking, [True] * len(ticking))
-        for _ in range(_UPDATES):
-            need_update, terminate, *_ = slave.updateDiscreteStates()
-            if terminate:
-                raise RuntimeError("the FMU asked to end the simulation (terminateSimulation)")
-            if not need_update:
-                break
-        else:
-            raise RuntimeError(f"its discrete states still needed an update after {_UPDATES} calls")
-        slave.enterStepMode()
+        if self._ticker is None:
+            self._ticker = self._make_ticker()
+        self._ticker(self._ticking(self._steps))
         self._in_event_mode = False
+
+    def _make_ticker(self) -> Callable[[list[int]], None]:
+        """`_tick`'s calls, bare (component.py) with their arguments made once: a sampled
+        component ticks on every step of its period."""
+        set_clock, update, enter_step = (
+            self._raw(f) for f in ("fmi3SetClock", "fmi3UpdateDiscreteStates", "fmi3EnterStepMode")
+        )
+        if set_clock is None or update is None or enter_step is None:
+            raise RuntimeError("fmpy's FMU3Slave lacks the clock functions")
+        instance = c_void_p(self._live().component)
+        flags, next_time = [fmi3Boolean() for _ in range(5)], fmi3Float64()
+        refs = [byref(x) for x in (*flags, next_time)]
+        need_update, terminate = flags[0], flags[1]
+        clocks: dict[tuple[int, ...], tuple[Any, c_size_t, Any]] = {}
+
+        def tick(ticking: list[int]) -> None:
+            if ticking:
+                key = tuple(ticking)
+                if key not in clocks:
+                    n = len(key)
+                    clocks[key] = ((fmi3ValueReference * n)(*key), c_size_t(n), (fmi3Clock * n)(*[True] * n))
+                _check("fmi3SetClock", set_clock(instance, *clocks[key]))
+            for _ in range(_UPDATES):
+                _check("fmi3UpdateDiscreteStates", update(instance, *refs))
+                if terminate.value:
+                    raise RuntimeError("the FMU asked to end the simulation (terminateSimulation)")
+                if not need_update.value:
+                    break
+            else:
+                raise RuntimeError(f"its discrete states still needed an update after {_UPDATES} calls")
+            _check("fmi3EnterStepMode", enter_step(instance))
+
+        return tick
 
     # -- a run's state (snapshot.py): the FMU's, and where its clocks are ----------------------------
     def clock_position(self) -> dict[str, Any]:
@@ -190,7 +223,9 @@ class Fmu3Component(Component):
         plain = self._plain_stepper()
         if not self.info.clocks:
             return plain
-        enter_event_mode = self._live().enterEventMode
+        enter_event_mode, instance = self._raw("fmi3EnterEventMode"), c_void_p(self._live().component)
+        if enter_event_mode is None:
+            raise RuntimeError("fmpy's FMU3Slave lacks fmi3EnterEventMode")
 
         def do_step_ticked(t: float, h: float) -> None:
             if self._in_event_mode:
@@ -198,7 +233,7 @@ class Fmu3Component(Component):
             plain(t, h)
             self._steps += 1
             if self._ticking(self._steps):
-                enter_event_mode()
+                _check("fmi3EnterEventMode", enter_event_mode(instance))
                 self._in_event_mode = True
 
         return do_step_ticked
@@ -231,6 +266,12 @@ class Fmu3Component(Component):
             vals.append(value)
         for t, (vrs, vals) in by_type.items():
             self._call(f"fmi3Set{t}", getattr(self._slave, f"set{t}"), vrs, vals)
+
+
+def _check(call: str, status: int) -> None:
+    """Raise as fmpy does for a status worse than Warning."""
+    if status > 1:
+        raise FMICallException(call, status)
 
 
 def _whole(x: float) -> bool:

@@ -221,6 +221,7 @@ static const char *KIND[SET_STRING + 1] = {"Real", "Integer", "Boolean", "String
  * the list of references and looking up their variables at each call. */
 #define PLAN_REFS 8
 #define N_PLANS 64
+#define N_METHODS 16
 typedef struct {
     int which; /* GET_REAL ... SET_STRING */
     size_t n;
@@ -236,6 +237,11 @@ typedef struct {
     PyObj *strings;          /* the last string get's values, alive until the next one */
     Plan plans[N_PLANS];
     int n_plans;
+    struct {
+        const char *name; /* a string literal of a call site: compared by address */
+        PyObj *bound;
+    } methods[N_METHODS]; /* the Instance's methods called so far */
+    int n_methods;
     char *name;
     int logging_on;
     INSTANCE_FIELDS
@@ -310,11 +316,18 @@ static int call_with(Instance *c, PyObj *callable, const char *what, PyObj *args
     return finished(c, value, what, result);
 }
 
-/* The same through the Instance's `method`. */
+/* The same through the Instance's `method` (bound once: Event Mode's calls come every tick). */
 static int call(Instance *c, const char *method, PyObj *args, PyObj **result) {
+    for (int i = 0; i < c->n_methods; i++)
+        if (c->methods[i].name == method) return call_with(c, c->methods[i].bound, method, args, result);
     PyObj *bound = py.get_attr(c->instance, method);
     int status = call_with(c, bound, method, args, result);
-    if (bound) py.decref(bound);
+    if (bound && c->n_methods < N_METHODS) {
+        c->methods[c->n_methods].name = method;
+        c->methods[c->n_methods++].bound = bound;
+    } else if (bound) {
+        py.decref(bound);
+    }
     return status;
 }
 
@@ -421,6 +434,7 @@ static void free_instance(Instance *c) {
         GIL_BEGIN;
         if (c->strings) py.decref(c->strings);
         unbind(c);
+        for (int i = 0; i < c->n_methods; i++) py.decref(c->methods[i].bound);
         py.decref(c->instance);
         GIL_END;
     }
