@@ -3,9 +3,9 @@ and in our own master (Component's reader and stepper, as the algorithm calls th
 doStep and a read of every Real output (the C host also prints them). Target (issue 17): the C host
 at least as fast per step as our master.
 
-A C++ master often steps its FMUs on worker threads. pythonfmu takes the interpreter's lock per
-FMI call with PyGILState_Ensure/Release; on a thread Python does not know, that made and destroyed
-a Python thread state per call until the loader shim kept one per host thread. The per-step cost is
+A C++ master often steps its FMUs on worker threads. The FMU's runtime takes the interpreter's lock
+per FMI call with PyGILState_Ensure/Release; on a thread Python does not know, that made and
+destroyed a Python thread state per call until the FMU's binary kept one per host thread. The per-step cost is
 the difference of a long and a short run (start-up cancels), best of 3.
 
     python benchmarks/c_host_threads.py

@@ -659,7 +659,7 @@ def test_200_instances_of_one_fmu_one_after_another_keep_memory_bounded(project_
     """A fresh instance each time, of one FMU loaded once (as a master restarting a component):
     instantiate, step, free, 200 times in one process. What the first 20 leave in memory, the next
     180 do not add to beyond a few MiB: a freed instance keeps nothing. (Unloading the library itself
-    is another matter: pythonfmu's binary keeps about 300 kB a load; the issue on FMI 3.0 says so.)"""
+    is another matter: tests/test_runtime2.py; benchmarks/fmi3_calls.py measures it.)"""
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
 

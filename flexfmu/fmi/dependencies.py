@@ -7,7 +7,7 @@ FMU was built with are added.
 A portable FMU (`flexfmu build --portable`) carries resources/flexfmu_portable.json and its own
 standard library and packages under resources/python/. In its own interpreter they are on sys.path
 already. Where another FMU started the interpreter (several FMUs in one process), or in a host
-Python of the same version (the loader shim checks it), the bundled standard library is added after
+Python of the same version (the FMU's runtime checks it), the bundled standard library is added after
 what is there, and the bundled packages are used where none of them is importable, or where those
 that are importable are the same releases: a bundled package is never mixed with another release
 of a package it was built against.

@@ -1,5 +1,5 @@
-/* flexfmu: the Python an FMU's binary runs its model in, shared by the FMI 2.0 loader shim (shim.c)
- * and the FMI 3.0 runtime (runtime3.c), each of which includes this file once.
+/* flexfmu: the Python an FMU's binary runs its model in, shared by the FMI 2.0 and FMI 3.0 runtimes
+ * (runtime2.c, runtime3.c) through runtime.h, which each of them includes once.
  *
  * python_ready() makes the Python C API globally visible: if the host already has it (a Python
  * process), it is used as it is (if it is the version the FMU was built for); otherwise the
