@@ -165,8 +165,8 @@ class Component:
     # ComponentFailure with `failure`. Each reader and writer moves one fixed set of variables with
     # one FMI call, through buffers allocated once (fmpy's getReal & co. allocate them per call),
     # and calls the FMI function bare: every argument is a ctypes object made once, so that ctypes
-    # converts none of them per call (fmpy's functions declare argument types, whose conversion was
-    # 0.6 of 1.4 us a call).
+    # converts none of them per call (fmpy's functions declare argument types, and converting them
+    # was a large part of a call: docs/architecture.md).
     def _raw(self, function: str) -> Callable[..., int] | None:
         raw = getattr(self._slave, "_functions", {}).get(function)  # fmpy's ctypes functions
         return bare(raw) if callable(raw) else None
