@@ -201,13 +201,9 @@ class ModelSlave(Fmi2Slave):
         single, outputs, convert = len(entries) == 1, any(o for _, o in entries), _CONVERT[kind]
 
         def read_now() -> list[Any]:
-            view: Any = self.model
-            if outputs:
-                if self._stale:
-                    self._refresh()
-                if self._held is not None:
-                    view = _Held(view, self._held)
-            got = read(view)
+            if outputs and self._stale:
+                self._refresh()
+            got = read(self._view() if outputs else self.model)
             return [convert(got)] if single else [convert(x) for x in got]
 
         if len(self._reads) < 1000:

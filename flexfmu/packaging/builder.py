@@ -424,8 +424,7 @@ def _build_one(definition: Definition, fmu: Path, runtime_binary: Path, portable
             )
             _rewrite(raw, partial, definition, model_class, description, runtime_binary, fmi3_description=xml)
         else:
-            _rewrite(raw, partial, definition, model_class, description, runtime_binary)
-            token = _guid(partial)
+            token = _guid(partial, _rewrite(raw, partial, definition, model_class, description, runtime_binary))
         with zipfile.ZipFile(partial, "a", zipfile.ZIP_DEFLATED) as dst:
             dst.writestr(f"resources/{BUILD_FILE}", _build_record(definition, key, portable, fmi, token))
             if bundle is not None:  # deflate's fastest level: 2.5 times quicker than the default, 11 % larger
@@ -464,18 +463,19 @@ def _rewrite(
     description: str,
     runtime_binary: Path,
     fmi3_description: bytes | None = None,
-) -> None:
-    """pythonfmu's archive `raw` as ours: the completed modelDescription, `runtime_binary` in place
+) -> bytes:
+    """The modelDescription.xml written, of pythonfmu's archive `raw` made ours: the completed modelDescription, `runtime_binary` in place
     of pythonfmu's binary (and no binary for other platforms), lean checked-hash bytecode beside
     every Python file. With an `fmi3_description`, an FMI 3.0 FMU: that description, and the binary
     where FMI 3.0 puts it."""
+    written = b""
     with zipfile.ZipFile(raw) as src, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as dst:
         for item in src.infolist():
             data = src.read(item)
             if item.filename == "modelDescription.xml" and fmi3_description is not None:
-                data = fmi3_description
+                data = written = fmi3_description
             elif item.filename == "modelDescription.xml":
-                data = model_description.complete(
+                data = written = model_description.complete(
                     data, model_class.variables, description, model_class.default_stop_time, model_class.fixed_step
                 )
             elif item.filename.startswith("binaries/") and not item.filename.startswith("binaries/linux64/"):
@@ -490,14 +490,14 @@ def _rewrite(
                     data = _lean_pythonfmu_init(data)
                 dst.writestr(bytecode.cached_name(item.filename), bytecode.compiled(data, item.filename))
             dst.writestr(item.filename, data)
+    return written
 
 
-def _guid(fmu: Path) -> str:
-    """The guid of the FMI 2.0 FMU `fmu`'s modelDescription.xml."""
+def _guid(fmu: Path, description: bytes) -> str:
+    """The guid in the FMI 2.0 FMU `fmu`'s modelDescription.xml, `description`."""
     import xml.etree.ElementTree as ET
 
-    with zipfile.ZipFile(fmu) as z:
-        guid = ET.fromstring(z.read("modelDescription.xml")).get("guid")
+    guid = ET.fromstring(description).get("guid")
     if not guid:
         raise BuildError(f"{fmu}: pythonfmu wrote a modelDescription.xml without a guid")
     return guid

@@ -562,12 +562,12 @@ static int read_values(Instance *c, int direct, const char *method, const uint32
     if (n == 0) return STATUS_OK;
     GIL_BEGIN;
     PyObj *got = NULL;
-    int status;
-    PyObj *fn = has_time(c, vr, n) ? NULL : plan(c, direct, vr, n);
+    int status, timed = has_time(c, vr, n);
+    PyObj *fn = timed ? NULL : plan(c, direct, vr, n);
     if (fn) status = finished(c, py.call_none(fn), method, &got);
     else {
         PyObj *refs = args1(refs_tuple(vr, n));
-        status = has_time(c, vr, n) ? call(c, method, refs, &got) : call_direct(c, direct, refs, &got);
+        status = timed ? call(c, method, refs, &got) : call_direct(c, direct, refs, &got);
     }
     if (got && py.list_size(got) == (ssize_t)n) {
         for (size_t i = 0; i < n; i++) store(py.list_get(got, (ssize_t)i), values, i);
@@ -592,16 +592,14 @@ static int write_values(Instance *c, int direct, const char *method, const uint3
     GIL_BEGIN;
     PyObj *list = py.list_new((ssize_t)n);
     for (size_t i = 0; list && i < n; i++) py.list_set(list, (ssize_t)i, make(values, i));
-    int status;
-    PyObj *fn = (list == NULL || has_time(c, vr, n)) ? NULL : plan(c, direct, vr, n);
+    int status, timed = has_time(c, vr, n);
+    PyObj *fn = (list == NULL || timed) ? NULL : plan(c, direct, vr, n);
     if (fn) {
         status = finished(c, py.call_one(fn, list), method, NULL);
         py.decref(list);
     } else {
         PyObj *args = list ? args2(refs_tuple(vr, n), list) : NULL;
-        status = !args              ? python_failed(c, method)
-                 : has_time(c, vr, n) ? call(c, method, args, NULL)
-                                      : call_direct(c, direct, args, NULL);
+        status = !args ? python_failed(c, method) : timed ? call(c, method, args, NULL) : call_direct(c, direct, args, NULL);
     }
     GIL_END;
     return status;

@@ -22,13 +22,12 @@ from collections.abc import Callable, Sequence
 from fractions import Fraction
 from pathlib import Path
 from typing import Any
-from xml.etree import ElementTree
 from xml.sax.saxutils import quoteattr
 
 import fmpy
 
 from ..master.errors import InputError, Problem
-from ..master.fmu_info import VariableInfo
+from ..master.fmu_info import FmuInfo, VariableInfo
 from ..master.system import Ref, SystemDescription
 from .resolving import load_system
 
@@ -158,7 +157,7 @@ def _write_archive(
         source = c.info.path if fmu_for is None else fmu_for(c.info.path)
         with zipfile.ZipFile(source) as z:
             z.extractall(root / "resources" / c.name)
-        tokens[c.name] = _token(root / "resources" / c.name / "modelDescription.xml")
+        tokens[c.name] = c.info.guid if source == c.info.path else FmuInfo.read(source).guid
     binaries = root / "binaries" / ("x86_64-linux" if fmi == 3 else "linux64")
     binaries.mkdir(parents=True)
     shutil.copyfile(_BINARY, binaries / "container_fmu.so")
@@ -214,12 +213,6 @@ def _single_rate_problems(desc: SystemDescription, system: Path) -> list[Problem
             )
         )
     return problems
-
-
-def _token(description: Path) -> str:
-    """The guid (FMI 2.0) or instantiationToken (FMI 3.0) of a modelDescription.xml."""
-    root = ElementTree.parse(description).getroot()
-    return root.get("instantiationToken") or root.get("guid") or ""
 
 
 def _configuration(
