@@ -346,11 +346,12 @@ def _progress(done: int, total: int, failed: int, started: float) -> None:
     sys.stderr.flush()
 
 
-def _worker_signals() -> None:
+def _worker_signals(parent: int) -> None:
     """In a worker: SIGINT and SIGHUP (sent to the whole process group by a terminal) are the
     parent's to handle, which then ends the pool with SIGTERM. SIGTERM removes the worker's FMU
     extraction folder and exits at once: raising would not do, since an exception inside an FMU's
-    Python code is caught there and the worker would go on."""
+    Python code is caught there and the worker would go on. The worker also leaves when `parent`,
+    the sweep's process, dies (`_leave_with_the_parent`)."""
     import signal
 
     from .master.component import remove_unzipped
@@ -364,21 +365,35 @@ def _worker_signals() -> None:
         os._exit(128 + signum)
 
     signal.signal(signal.SIGTERM, leave)
-    _leave_with_the_parent(signal.SIGTERM)
+    _leave_with_the_parent(parent, lambda: leave(signal.SIGTERM, None))
 
 
-def _leave_with_the_parent(signum: int) -> None:
-    """Linux: have the kernel send `signum` to this worker when the process that started it dies,
-    killed (SIGKILL) included, rather than let it finish its run and fail writing the result to a
-    parent that is gone (a BrokenPipeError traceback). Elsewhere nothing is done."""
-    if not sys.platform.startswith("linux"):
-        return
-    import ctypes
+def _leave_with_the_parent(parent: int, leave: Callable[[], None]) -> None:
+    """Call `leave` in this worker as soon as the process `parent` ends, killed (SIGKILL) included,
+    rather than let the worker finish its run and fail writing the result to a parent that is gone.
 
-    parent = os.getppid()
-    ctypes.CDLL(None, use_errno=True).prctl(1, signum)  # PR_SET_PDEATHSIG
-    if os.getppid() != parent:  # the parent died before the request was made
-        os.kill(os.getpid(), signum)
+    A thread of the worker waits on a pidfd of the parent (Linux 5.3 and later). The parent-death
+    signal (prctl PR_SET_PDEATHSIG) is not used: Linux sends it when the *thread* that started the
+    worker ends, and multiprocessing starts replacement workers from its pool's worker-handler
+    thread, which ends when the pool closes. The replacements were then killed while they held the
+    pool's queue lock, and the pool's finalizer waited on that lock for ever. Where pidfds are not
+    to be had, the thread polls the parent's pid once a second instead."""
+    import threading
+
+    def watch() -> None:
+        try:
+            fd = os.pidfd_open(parent)
+        except (AttributeError, OSError):
+            while os.getppid() == parent:
+                time.sleep(1.0)
+        else:
+            import select
+
+            if os.getppid() == parent:  # else it ended (and its pid may be another's) before the open
+                select.select([fd], [], [])
+        leave()
+
+    threading.Thread(target=watch, name="flexfmu-parent-watch", daemon=True).start()
 
 
 def _outcomes(specs: list[RunSpec], workers: int, scheduler: str | None, recycle: int) -> Iterable[dict[str, Any]]:
@@ -403,7 +418,7 @@ def _outcomes(specs: list[RunSpec], workers: int, scheduler: str | None, recycle
     os.environ["PYTHONWARNINGS"] = f"{before},{quiet}" if before else quiet
     try:
         pool = multiprocessing.get_context("spawn").Pool(
-            max(workers, 1), initializer=_worker_signals, maxtasksperchild=recycle or None
+            max(workers, 1), initializer=_worker_signals, initargs=(os.getpid(),), maxtasksperchild=recycle or None
         )
     finally:
         if before is None:

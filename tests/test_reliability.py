@@ -3,6 +3,7 @@ gives a clear error with its exit code, loses nothing recorded, never hangs, lea
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import os
 import signal
@@ -165,6 +166,90 @@ def test_a_sweep_killed_with_sigkill_leaves_no_traceback_and_resumes(tmp_path, p
     again = flexfmu(*args, "--workers", "2", "--out", str(out), tmp=scratch)
     stdout, stderr = again.communicate(timeout=300)
     assert again.returncode == 0 and f"12 runs ({done} already done" in stdout, stderr
+
+
+DEMO = PROJECT / "systems" / "demo" / "sensor_chain.ssd"
+
+
+def descendants(pid: int) -> set[int]:
+    """Every process below `pid` (Linux: /proc/PID/task/TID/children of each of its threads)."""
+    found, todo = set(), [pid]
+    while todo:
+        for children in Path(f"/proc/{todo.pop()}/task").glob("*/children"):
+            with contextlib.suppress(OSError):
+                new = {int(c) for c in children.read_text().split()} - found
+                found |= new
+                todo.extend(new)
+    return found
+
+
+def alive(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split(")")[-1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def a_recycling_sweep(out: Path, scratch: Path, seeds: int) -> subprocess.Popen:
+    """The demo over `seeds` runs on 2 workers, each replaced after 2 runs (so a long sweep's
+    worker replacement happens many times in a few seconds)."""
+    args = ["sweep", str(DEMO), "--seeds", str(seeds), "--stop-time", "0.2", "--workers", "2", "--recycle", "2"]
+    return flexfmu(*args, "--out", str(out), tmp=scratch)
+
+
+def test_a_sweep_that_replaces_its_workers_many_times_returns_by_itself(tmp_path, project_fmus):
+    """Replacement workers are started by the pool's own thread: a worker's tie to the sweep's
+    process must not be to that thread (it ends when the pool closes, and took the workers with it
+    while they held the pool's queue lock: the sweep never returned)."""
+    out, scratch = tmp_path / "sweep", tmp_path / "tmp"
+    scratch.mkdir()
+    proc = a_recycling_sweep(out, scratch, 40)
+    try:
+        stdout, stderr = proc.communicate(timeout=180)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, stderr
+    assert "40 runs (0 already done, 40 run, 0 failed)" in stdout
+    assert finished_runs(out) == 40 and len(list((out / "runs").glob("*.npz"))) == 40
+    wait_for(lambda: list(scratch.iterdir()) == [], timeout=10)
+
+
+@pytest.mark.parametrize("when", ["mid-sweep", "after the last run"])
+def test_sigterm_ends_a_recycling_sweep_keeping_every_finished_run(tmp_path, project_fmus, when):
+    out, scratch = tmp_path / "sweep", tmp_path / "tmp"
+    scratch.mkdir()
+    total = 30
+    proc = a_recycling_sweep(out, scratch, total)
+    try:
+        wait_for(lambda: finished_runs(out) >= (5 if when == "mid-sweep" else total), timeout=180)
+        with contextlib.suppress(ProcessLookupError):
+            proc.send_signal(signal.SIGTERM)
+        _, stderr = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode in ((143,) if when == "mid-sweep" else (0, 143)), stderr
+    assert "Traceback" not in stderr, stderr
+    with open(out / "index.csv", newline="") as f:
+        ok = [r["run"] for r in csv.DictReader(f) if r["status"] == "ok"]
+    assert len(ok) >= 5 and all((out / "runs" / f"{run}.npz").is_file() for run in ok)
+    wait_for(lambda: list(scratch.iterdir()) == [], timeout=10)
+
+
+def test_a_sweep_killed_with_sigkill_leaves_no_worker_behind(tmp_path, project_fmus):
+    """Killed after its workers were replaced a few times: every process it had started ends too."""
+    out, scratch = tmp_path / "sweep", tmp_path / "tmp"
+    scratch.mkdir()
+    proc = a_recycling_sweep(out, scratch, 200)
+    try:
+        wait_for(lambda: finished_runs(out) >= 8, timeout=180)
+        below = descendants(proc.pid)
+        proc.kill()
+        proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert below, "the sweep had no worker processes"
+    wait_for(lambda: not any(alive(pid) for pid in below), timeout=30)
+    assert finished_runs(out) >= 8
 
 
 def test_a_finished_sweep_leaves_no_extraction_folders(tmp_path, project_fmus):

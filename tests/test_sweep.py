@@ -167,3 +167,74 @@ def test_dask_local_cluster_gives_the_same_index_as_local_workers(tmp_path, proj
     with open(tmp_path / "local" / "index.csv") as a, open(tmp_path / "dask" / "index.csv") as b:
         assert list(csv.reader(a)) == list(csv.reader(b))
     assert all(math.isfinite(r["metrics"]["max_vision"]) for r in remote.rows)
+
+
+TIE_SCRIPT = """
+import multiprocessing, sys, threading, time
+
+from flexfmu import sweeps
+
+
+def worker(parent, ready):
+    sweeps._worker_signals(parent)
+    ready.set()
+    time.sleep(300)
+
+
+if __name__ == "__main__":
+    import os
+
+    context = multiprocessing.get_context("spawn")
+    ready = context.Event()
+    started = []
+
+    def start():  # as multiprocessing's pool starts replacement workers: from a thread that then ends
+        p = context.Process(target=worker, args=(os.getpid(), ready))
+        p.start()
+        started.append(p.pid)
+        ready.wait(120)  # the worker has tied itself to its parent while this thread lives
+
+    thread = threading.Thread(target=start)
+    thread.start()
+    thread.join()
+    print(started[0], flush=True)
+    time.sleep(300)
+"""
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split(")")[-1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads processes from /proc (Linux)")
+def test_a_worker_outlives_the_thread_that_started_it_and_leaves_with_its_process(tmp_path):
+    """A sweep's worker is tied to the sweep's process, not to the thread that started it: the
+    pool's thread that starts replacement workers ends when the pool closes, and workers that left
+    with it (the parent-death signal follows threads) hung the pool's finalizer on its queue lock."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    script = tmp_path / "tie.py"
+    script.write_text(TIE_SCRIPT)
+    quiet = {"PYTHONWARNINGS": "ignore::UserWarning:multiprocessing.resource_tracker"}  # the killed helper's Event
+    parent = subprocess.Popen(
+        [sys.executable, str(script)], stdout=subprocess.PIPE, text=True, env={**os.environ, **quiet}
+    )
+    try:
+        child = int(parent.stdout.readline())
+        time.sleep(1.0)  # the thread that started it has ended
+        assert _alive(child), "the worker left when the thread that started it ended"
+        parent.send_signal(signal.SIGKILL)
+        parent.wait(timeout=10)
+        deadline = time.monotonic() + 10
+        while _alive(child) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not _alive(child), "the worker outlived the sweep's process"
+    finally:
+        parent.kill()

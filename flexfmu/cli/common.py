@@ -87,6 +87,7 @@ def whole_number(low: int, high: int, problem: str) -> Callable[[str], int]:
 
 
 positive = whole_number(1, sys.maxsize, ": give a whole number of 1 or more")
+non_negative = whole_number(0, sys.maxsize, ": give a whole number of 0 or more")
 port = whole_number(1, 65535, " is not a UDP port: give a number from 1 to 65535")
 
 

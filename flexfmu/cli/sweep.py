@@ -6,7 +6,7 @@ import argparse
 from collections.abc import Sequence
 from pathlib import Path
 
-from .common import EXIT_FAILED, EXIT_OK, SYSTEM_HELP, positive, system_file
+from .common import EXIT_FAILED, EXIT_OK, SYSTEM_HELP, non_negative, positive, system_file
 
 
 def add(sub: argparse._SubParsersAction, common: argparse.ArgumentParser) -> None:
@@ -31,6 +31,13 @@ def add(sub: argparse._SubParsersAction, common: argparse.ArgumentParser) -> Non
     p.add_argument("--out", type=Path, required=True, help="directory for index.csv and runs/")
     p.add_argument("--workers", type=positive, help="local worker processes (default: one per core)")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask scheduler instead")
+    p.add_argument(
+        "--recycle",
+        type=non_negative,
+        default=50,
+        metavar="N",
+        help="replace each local worker process after N runs, which returns what the FMUs held (default 50; 0: never)",
+    )
     p.set_defaults(func=command)
 
 
@@ -69,6 +76,7 @@ def command(args: argparse.Namespace) -> int:
         stop_time=args.stop_time,
         workers=args.workers,
         scheduler=args.scheduler,
+        recycle=args.recycle,
     )
     print(
         f"{len(result.rows)} runs ({result.skipped} already done, {result.ran} run, {len(result.failed)} failed); "
