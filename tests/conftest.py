@@ -26,6 +26,11 @@ settings.load_profile(os.environ.get("FLEXFMU_FUZZ", "ci"))
 TESTS = Path(__file__).parent
 PROJECT = TESTS.parent
 ORDINARY_PATH = "/usr/bin:/bin"
+# The variables that choose OpenBLAS's kernel (set on some machines, whose processors older builds
+# mishandle). Another kernel sums in another order, so a process started without them computes
+# other last digits: a C host whose answer is compared bit for bit with this process's gets them.
+BLAS_KERNEL = {k: os.environ[k] for k in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE") if k in os.environ}
+ORDINARY_ENV = {"PATH": ORDINARY_PATH, **BLAS_KERNEL}
 VERSION = f"python{sys.version_info.major}.{sys.version_info.minor}"
 
 
@@ -148,11 +153,12 @@ def decoy_python(tmp_path_factory) -> Path:
 def host_environments(decoy_python) -> dict[str, tuple[dict[str, str], Path | None]]:
     """name -> (environment, working directory) in which a C host is started: 'bare' (empty),
     'ordinary' (a PATH on which /usr/bin/python3 is another Python) and 'hostile' (the decoy first
-    on PATH and as the current directory, PYTHONHOME and PYTHONPATH pointing into it)."""
+    on PATH and as the current directory, PYTHONHOME and PYTHONPATH pointing into it). Each keeps
+    this process's BLAS_KERNEL, so that the host computes what this process computes."""
     decoy = decoy_python
     return {
-        "bare": ({}, None),
-        "ordinary": ({"PATH": ORDINARY_PATH, "HOME": str(Path.home()), "LANG": "C.UTF-8"}, None),
+        "bare": (dict(BLAS_KERNEL), None),
+        "ordinary": ({**ORDINARY_ENV, "HOME": str(Path.home()), "LANG": "C.UTF-8"}, None),
         "hostile": (
             {
                 "PATH": f"{decoy / 'bin'}:{ORDINARY_PATH}",
@@ -160,6 +166,7 @@ def host_environments(decoy_python) -> dict[str, tuple[dict[str, str], Path | No
                 "PYTHONPATH": str(decoy / "lib" / VERSION),
                 "PYTHONNOUSERSITE": "",
                 "LANG": "C.UTF-8",
+                **BLAS_KERNEL,
             },
             decoy,
         ),

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import ORDINARY_PATH
+from conftest import BLAS_KERNEL, ORDINARY_ENV
 from fmpy import extract, read_model_description
 from fmu_driver import INTERESTING, STEP_SIZE, instance
 
@@ -60,7 +60,7 @@ def run_in_c(
                 ",".join(str(v.valueReference) for v in outputs),
                 *args,
             ],
-            env={} if env is None else env,
+            env=dict(BLAS_KERNEL) if env is None else env,
             cwd=cwd,
             capture_output=True,
             text=True,
@@ -97,10 +97,7 @@ def test_debian_python_on_the_ordinary_path_is_another_installation():
     if not debian.exists():
         pytest.skip("no /usr/bin/python3 on this machine: the 'ordinary' host finds no other Python")
     prefix = subprocess.run(
-        [str(debian), "-c", "import sys; print(sys.base_prefix)"],
-        capture_output=True,
-        text=True,
-        env={"PATH": ORDINARY_PATH},
+        [str(debian), "-c", "import sys; print(sys.base_prefix)"], capture_output=True, text=True, env=ORDINARY_ENV
     ).stdout.strip()
     assert Path(prefix).resolve() != Path(sys.base_prefix).resolve()
 

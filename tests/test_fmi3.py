@@ -19,7 +19,7 @@ from typing import Any
 import fmpy
 import numpy as np
 import pytest
-from conftest import FEEDTHROUGH_DESCRIPTION, ORDINARY_PATH, TESTS
+from conftest import FEEDTHROUGH_DESCRIPTION, ORDINARY_ENV, TESTS
 from fmpy import extract, read_model_description
 from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
@@ -173,9 +173,7 @@ def run_in_c3(
         extract(str(fmu), unzipped)
         argv = [str(importer), unzipped, md.coSimulation.modelIdentifier, md.guid, repr(step), str(STEPS)]
         argv.append(",".join(str(v.valueReference) for v in outputs))
-        return subprocess.run(
-            [*prefix, *argv, *args], env={"PATH": ORDINARY_PATH}, capture_output=True, text=True, timeout=120
-        )
+        return subprocess.run([*prefix, *argv, *args], env=ORDINARY_ENV, capture_output=True, text=True, timeout=120)
 
 
 def rows_of(stdout: str) -> list[list[float]]:

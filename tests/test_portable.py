@@ -18,7 +18,7 @@ from pathlib import Path
 import fmpy
 import numpy as np
 import pytest
-from conftest import ORDINARY_PATH, VERSION
+from conftest import ORDINARY_ENV, VERSION
 from fmu_driver import INTERESTING, STEP_SIZE
 from test_c_host import STEP, STEPS, reference, run_in_c
 
@@ -64,10 +64,7 @@ def settings_of(name: str) -> dict:
 def test_the_namespace_really_hides_python(without_python):
     check = "".join(f'[ -z "$(ls -A {p})" ] || echo "{p} is not empty"; ' for p in _hidden_pythons())
     done = subprocess.run(
-        [*without_python, "sh", "-c", check + "python3 -c 1"],
-        env={"PATH": ORDINARY_PATH},
-        capture_output=True,
-        text=True,
+        [*without_python, "sh", "-c", check + "python3 -c 1"], env=ORDINARY_ENV, capture_output=True, text=True
     )
     assert done.returncode != 0 and done.stdout.strip() == ""  # every hidden directory is empty
     assert "No module named 'encodings'" in done.stderr or "not found" in done.stderr
@@ -76,9 +73,7 @@ def test_the_namespace_really_hides_python(without_python):
 @pytest.mark.parametrize("name", NAMES)
 def test_portable_fmu_runs_without_python_bit_for_bit(c_importer, project_fmus, portable_fmus, without_python, name):
     step = STEP_SIZE.get(name, STEP)
-    done = run_in_c(
-        c_importer, portable_fmus[name], settings_of(name), step, {"PATH": ORDINARY_PATH}, prefix=without_python
-    )
+    done = run_in_c(c_importer, portable_fmus[name], settings_of(name), step, ORDINARY_ENV, prefix=without_python)
     assert done.returncode == 0, done.stderr
     rows = np.array([[float(x) for x in line.split(",")] for line in done.stdout.split()])
     assert rows.shape[0] == STEPS + 1
@@ -86,7 +81,7 @@ def test_portable_fmu_runs_without_python_bit_for_bit(c_importer, project_fmus, 
 
 
 def test_normal_fmu_fails_there_with_a_clear_message(c_importer, project_fmus, without_python):
-    done = run_in_c(c_importer, project_fmus["Sensor"], {}, STEP, {"PATH": ORDINARY_PATH}, prefix=without_python)
+    done = run_in_c(c_importer, project_fmus["Sensor"], {}, STEP, ORDINARY_ENV, prefix=without_python)
     assert done.returncode == 4  # fmi2Instantiate returned NULL: no crash
     assert "[logStatusFatal] flexfmu: cannot load " in done.stderr
     assert "libpython3" in done.stderr and "No such file or directory" in done.stderr
@@ -97,7 +92,7 @@ def test_whole_system_of_portable_fmus_runs_without_python(c_importer, tmp_path,
     share the interpreter the first one starts; the outputs are the normal container's in fmpy."""
     portable = export_fmu(PAPER_B, tmp_path / "portable.fmu", fmu_for=builder.portable_counterpart)
     normal = export_fmu(PAPER_B, tmp_path / "normal.fmu")
-    done = run_in_c(c_importer, portable, {}, 0.002, {"PATH": ORDINARY_PATH}, prefix=without_python)
+    done = run_in_c(c_importer, portable, {}, 0.002, ORDINARY_ENV, prefix=without_python)
     assert done.returncode == 0, done.stderr
     rows = np.array([[float(x) for x in line.split(",")] for line in done.stdout.split()])
     np.testing.assert_array_equal(rows, np.array(reference(normal, {}, 0.002)))
@@ -179,8 +174,8 @@ def test_portable_state_save_serialize_and_restore_replays_the_run(
     11-20 come out again, bit for bit, as they do with the normal FMU."""
     step = STEP_SIZE.get(name, STEP)
     settings = {**settings_of(name), "@state": 10}
-    portable = run_in_c(c_importer, portable_fmus[name], settings, step, {"PATH": ORDINARY_PATH}, prefix=without_python)
-    normal = run_in_c(c_importer, project_fmus[name], settings, step, {"PATH": ORDINARY_PATH})
+    portable = run_in_c(c_importer, portable_fmus[name], settings, step, ORDINARY_ENV, prefix=without_python)
+    normal = run_in_c(c_importer, project_fmus[name], settings, step, ORDINARY_ENV)
     assert portable.returncode == 0 and normal.returncode == 0, portable.stderr + normal.stderr
     rows = np.array([[float(x) for x in line.split(",")] for line in portable.stdout.split()])
     assert rows.shape[0] == STEPS + 1 + (STEPS - 10)
@@ -191,8 +186,8 @@ def test_portable_state_save_serialize_and_restore_replays_the_run(
 
 def test_portable_fmu_reports_a_model_error_as_the_normal_one(c_importer, test_fmus, tmp_path, without_python):
     portable = builder.build_fmus(out_dir=tmp_path, fmus_dir=Path(__file__).parent / "fmus", portable=True)
-    done = run_in_c(c_importer, portable[0], {"fail_at": 0.05}, STEP, {"PATH": ORDINARY_PATH}, prefix=without_python)
-    normal = run_in_c(c_importer, test_fmus["Faulty"], {"fail_at": 0.05}, STEP, {"PATH": ORDINARY_PATH})
+    done = run_in_c(c_importer, portable[0], {"fail_at": 0.05}, STEP, ORDINARY_ENV, prefix=without_python)
+    normal = run_in_c(c_importer, test_fmus["Faulty"], {"fail_at": 0.05}, STEP, ORDINARY_ENV)
     assert done.returncode == normal.returncode == 7
 
     def without_key(text: str) -> str:  # the entry module is named after its build's key

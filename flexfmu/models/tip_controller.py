@@ -23,6 +23,11 @@ The estimate x̂ is in the plant's own coordinates for every mass and is kept. T
 from the old design's to the new one's over `blend_time`, both computed from the same estimate,
 so that the motor command and the drive torque do not jump. With `mass_input` unconnected (0) the
 controller keeps `tip_mass`: the fixed controller.
+
+A design for a mass outside the bank (or for other design parameters) is computed at run time with
+python-control's place and dlqe, through numpy's BLAS: its gains, and so the commands, agree
+between two BLAS kernels to their last digits only (docs/benchmarks.md), where the bank's stored
+designs are the same bits under any kernel.
 """
 
 from __future__ import annotations
