@@ -41,6 +41,36 @@ def project_fmus(sensor_device) -> dict[str, Path]:
     return {p.stem: p for p in builder.build_fmus()}
 
 
+class Installed:
+    """flexfmu installed with `pip install` into a fresh virtual environment (with pytest, which the
+    walkthrough runs), and the environment a user's shell gives it: that environment's bin/ first on
+    PATH, and a cache folder of its own (XDG_CACHE_HOME), where the installed package builds."""
+
+    def __init__(self, root: Path) -> None:
+        import venv
+
+        self.bin = root / "venv" / "bin"
+        self.cache = root / "cache"
+        drop = ("PYTHONPATH", "VIRTUAL_ENV", "XDG_CACHE_HOME")
+        self.env = {k: v for k, v in os.environ.items() if k not in drop}
+        self.env.update(PATH=f"{self.bin}{os.pathsep}{os.environ.get('PATH', '')}", XDG_CACHE_HOME=str(self.cache))
+        venv.create(root / "venv", with_pip=True)
+        self.run(
+            [str(self.bin / "python"), "-m", "pip", "install", "--quiet", "--no-compile", str(PROJECT), "pytest"], root
+        )
+
+    def run(self, args: list[str], cwd: Path, timeout: float = 900, **kwargs) -> subprocess.CompletedProcess[str]:
+        """`args` in `cwd`; a failure shows its output's tails."""
+        done = subprocess.run(args, cwd=cwd, env=self.env, capture_output=True, text=True, timeout=timeout, **kwargs)
+        assert done.returncode == 0, f"{' '.join(map(str, args))}:\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}"
+        return done
+
+
+@pytest.fixture(scope="session")
+def installed(tmp_path_factory) -> Installed:
+    return Installed(tmp_path_factory.mktemp("installed"))
+
+
 @pytest.fixture(scope="session")
 def test_fmus(tmp_path_factory) -> dict[str, Path]:
     """The test-only FMUs of tests/fmus."""
@@ -186,6 +216,7 @@ REAL_FMUS = {
     "c_importer3",
     "feedthrough3",
     "portable_fmi3_fmus",
+    "installed",
 }
 RUNS_FMUS = re.compile(
     r"\b(run_system|load_system|execute|export_ssp|export_fmu|build_fmus|sweep|report\w*|"

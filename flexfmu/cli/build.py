@@ -39,5 +39,17 @@ def add(sub: argparse._SubParsersAction, common: argparse.ArgumentParser) -> Non
 def command(args: argparse.Namespace) -> int:
     from ..packaging.builder import build_fmus
 
-    build_fmus(args.names, out_dir=args.out, force=args.force, progress=print, portable=args.portable, fmi=args.fmi)
+    built = []
+
+    def say(message: str) -> None:
+        print(message)
+        if ": wrote " in message:
+            built.append(message)
+
+    paths = build_fmus(
+        args.names, out_dir=args.out, force=args.force, progress=say, portable=args.portable, fmi=args.fmi
+    )
+    folders = sorted({str(p.parent) for p in paths})
+    count = f"{len(paths)} FMU{'s' if len(paths) != 1 else ''}"
+    print(f"{count} in {', '.join(folders) or '-'} ({len(built)} built, {len(paths) - len(built)} up to date)")
     return EXIT_OK

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 import zipfile
 from pathlib import Path
 
@@ -11,8 +12,35 @@ from .common import EXIT_OK
 
 def add(sub: argparse._SubParsersAction, common: argparse.ArgumentParser) -> None:
     p = sub.add_parser("info", parents=[common], help="list the variables of an FMU")
-    p.add_argument("fmu", help="an .fmu file")
+    p.add_argument("fmu", help="an .fmu file, or the name of one of this project's FMUs (Sensor), built if missing")
     p.set_defaults(func=command)
+
+
+def _find(text: str) -> Path:
+    """The FMU `text` names: a file, or one of this project's FMUs by name (built when it is
+    missing or stale, as `run` builds what a system names)."""
+    from .. import project
+    from ..master.errors import InputError, Problem
+    from ..packaging import builder
+
+    path = Path(text)
+    if path.is_file():
+        return path
+    names = [d.name for d in builder.find_definitions()]
+    stem = path.stem if path.suffix == ".fmu" else path.name
+    if stem in names and len(path.parts) == 1:  # built now if missing or stale
+        return builder.build_fmus([stem], progress=_say_build)[0]
+    found = project.built_fmu(text) if stem in names else None
+    if found is not None:  # a path under build/ from another folder: the installed package's build
+        print(f"{text}: {found}", file=sys.stderr)
+        return found
+    fix = f"give the path of an .fmu file, or one of this project's FMUs: {', '.join(names)}"
+    raise InputError(Problem(str(path), "file", "is a directory" if path.is_dir() else "no such file", fix))
+
+
+def _say_build(message: str) -> None:
+    if ": up to date" not in message:
+        print(f"flexfmu build: {message}", file=sys.stderr)
 
 
 def command(args: argparse.Namespace) -> int:
@@ -21,16 +49,7 @@ def command(args: argparse.Namespace) -> int:
     from ..master.errors import InputError, Problem
     from ..master.fmu_info import FmuInfo
 
-    path = Path(args.fmu)
-    if not path.is_file():
-        raise InputError(
-            Problem(
-                str(path),
-                "file",
-                "is a directory" if path.is_dir() else "no such file",
-                "give the path of an .fmu file",
-            )
-        )
+    path = _find(args.fmu)
     try:
         info = FmuInfo.read(path)
     except (zipfile.BadZipFile, KeyError, ValueError, OSError, XMLSyntaxError, Exception) as e:

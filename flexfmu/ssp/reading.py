@@ -30,6 +30,7 @@ from pathlib import Path
 
 from lxml import etree
 
+from .. import project
 from ..master.system import ConnectionSpec, Event
 from .problems import ProblemCollector
 from .steps import parse_step
@@ -269,13 +270,14 @@ def annotation(el: etree._Element, child: str) -> etree._Element | None:
 
 
 def resolve_source(source: str, base: Path) -> Path:
-    """A component's or a binding's source attribute (a relative path or a file: URI) as a path."""
+    """A component's or a binding's source attribute (a relative path or a file: URI) as a path (a
+    shipped system's FMU in the installed package's build folder: flexfmu/project.py)."""
     if source.startswith("file:"):
         parsed = urllib.parse.urlparse(source)
         p = Path(urllib.parse.unquote(parsed.path))
     else:
         p = Path(urllib.parse.unquote(source))
-    return p if p.is_absolute() else (base / p)
+    return project.located(p if p.is_absolute() else (base / p))
 
 
 def _experiment(root: etree._Element) -> tuple[float, float | None, str | None]:
