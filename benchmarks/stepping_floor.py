@@ -28,7 +28,7 @@ from typing import Any
 from flexfmu import build_fmus, models
 from flexfmu.api import load_system
 from flexfmu.master.algorithm import FixedStepAlgorithm
-from flexfmu.master.component3 import fmu_component
+from flexfmu.master.component3 import EVENT_MODE_CLAUSE, fmu_component
 from flexfmu.master.system import ComponentSpec, SystemDescription
 from flexfmu.packaging import builder
 
@@ -156,6 +156,13 @@ def main() -> None:
     if args.fmi == 3:
         build_fmus(fmi=3)
     folder = Path(tempfile.mkdtemp(prefix="stepping_floor_"))
+    if args.fmi == 3:
+        print(
+            "FMI 3.0: a sampled component's FMU has a clock, so it is instantiated with event mode\n"
+            f"  ({EVENT_MODE_CLAUSE}),\n"
+            "  and enters Event Mode at its ticks only (fmi3EnterEventMode, fmi3SetClock, fmi3UpdateDiscreteStates,\n"
+            "  fmi3EnterStepMode); our runtime keeps the modes in C, and a tick calls into the model's Python twice."
+        )
     for name, (path, simulated) in CASES.items():
         system = PROJECT / path if args.fmi == 2 else copy_with_fmus(PROJECT / path, folder, builder.FMI3_OUT)
         desc = load_system(system, stop_time=simulated)

@@ -50,6 +50,11 @@ class SampleClock:
             TOLERANCE * period
         )
 
+    def none_due(self, time: float, step_size: float) -> bool:
+        """Whether no sample instant not yet run falls in [time, time + step_size): `due` is empty."""
+        period = self.period
+        return self.start + self.next * period >= time + step_size - TOLERANCE * period
+
     def due(self, time: float, step_size: float) -> list[float]:
         """The sample instants in [time, time + step_size) not yet run, oldest first: the first
         is `time` itself when `time` is a sample instant (the importer's time, to the bit)."""

@@ -134,7 +134,7 @@ def test_exception_in_a_step_reaches_the_importers_log(test_fmus):
     assert errors, messages
     name, _, text = errors[0]
     assert name == "faulty_1"
-    assert "faulty_1: ValueError in do_step at t=0.005 s" in text
+    assert "faulty_1: ValueError in fmi2DoStep at t=0.005 s" in text
     assert "deliberate failure: 100%% broken" in text  # '%' escaped for printf-style loggers
 
 

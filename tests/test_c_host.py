@@ -139,6 +139,6 @@ def test_step_exception_is_logged_in_the_c_host_with_percent_intact(c_importer, 
     done = run_in_c(c_importer, test_fmus["Faulty"], {"fail_at": 0.05})
     assert done.returncode == 7  # fmi2DoStep returned Error
     assert (
-        "[c_importer][3][logStatusError] c_importer: ValueError in do_step at t=0.05 s: "
+        "[c_importer][3][logStatusError] c_importer: ValueError in fmi2DoStep at t=0.05 s: "
         "deliberate failure: 100% broken at t=0.05" in done.stderr
     )

@@ -11,6 +11,7 @@ import re
 import shutil
 import subprocess
 import tempfile
+import xml.etree.ElementTree as ET
 import zipfile
 from collections.abc import Iterator, Sequence
 from pathlib import Path
@@ -203,7 +204,7 @@ def test_a_model_error_in_an_fmi3_fmu_is_logged_and_the_step_returns_error(c_imp
     fmu = builder.build_fmus(out_dir=tmp_path, fmus_dir=TESTS / "fmus", fmi=3)[0]
     done = run_in_c3(c_importer3, fmu, {"fail_at": 0.05}, STEP)
     assert done.returncode == 7  # fmi3DoStep returned Error
-    assert "[c_importer][3][logStatusError] c_importer: ValueError in do_step at t=0.05 s: " in done.stderr
+    assert "[c_importer][3][logStatusError] c_importer: ValueError in fmi3DoStep at t=0.05 s: " in done.stderr
     assert "deliberate failure: 100% broken at t=0.05" in done.stderr
 
 
@@ -267,18 +268,92 @@ def test_a_plain_c_host_that_ticks_a_clock_off_its_grid_gets_an_error_naming_the
     assert "sample_clock ticks next at t=0.002 s (period 0.002 s), not at t=0.00133333333 s" in done.stderr
 
 
-def test_fmpy_simulates_a_sampled_fmi3_fmu_with_event_mode_as_without(fmi3_fmus):
-    """fmpy 0.3.32's simulate_fmu with use_event_mode sets no clocks: the ticks run in fmi3DoStep."""
+def test_fmpy_with_event_mode_and_no_clock_set_sees_the_clocked_outputs_stand_still(fmi3_fmus):
+    """fmpy 0.3.32's simulate_fmu(use_event_mode=True) never sets a clock. With event mode the model
+    samples at its clock's ticks only (FMI 3.0: clocked variables change at ticks in Event Mode), so
+    its outputs keep their initial values, and a warning says why; without event mode the FMU ticks
+    its clock itself."""
     fmu = str(fmi3_fmus["EspritIdentifier"])
     inputs = np.array(
         [(t, np.sin(7 * t)) for t in np.arange(0, 2.5, 0.01)], dtype=[("time", float), ("payload_position", float)]
     )
+    messages: list[str] = []
+
+    def log(env, status, category, message):
+        messages.append(message.decode())
+
     plain = fmpy.simulate_fmu(fmu, stop_time=2.5, output_interval=1 / 60, input=inputs)
-    with_event_mode = fmpy.simulate_fmu(fmu, stop_time=2.5, output_interval=1 / 60, input=inputs, use_event_mode=True)
-    assert plain.dtype.names == with_event_mode.dtype.names and len(plain) == len(with_event_mode) > 140
-    for key in plain.dtype.names:
-        assert np.array_equal(plain[key], with_event_mode[key]), key
-    assert plain["updates"][-1] > 0
+    ticked_never = fmpy.simulate_fmu(
+        fmu, stop_time=2.5, output_interval=1 / 60, input=inputs, use_event_mode=True, logger=log
+    )
+    assert plain.dtype.names == ticked_never.dtype.names and len(plain) == len(ticked_never) > 140
+    assert plain["updates"][-1] > 0 and set(ticked_never["updates"]) == {0}
+    for key in set(plain.dtype.names) - {"time"}:
+        assert np.all(ticked_never[key] == ticked_never[key][0]), key
+    assert any("passed without a tick of sample_clock" in m for m in messages), messages
+
+
+def _declared(fmu: Path) -> tuple[list[str], dict[int, list[int]], dict[int, list[int]]]:
+    """(LogCategories' names, each output's clocks, each output's dependencies) from the XML."""
+    root = ET.fromstring(zipfile.ZipFile(fmu).read("modelDescription.xml"))
+    categories = [c.get("name") for c in root.iter("Category")]
+    clocks = {
+        int(v.get("valueReference")): [int(c) for c in v.get("clocks", "").split()]
+        for v in root.find("ModelVariables")
+        if v.get("causality") == "output"
+    }
+    dependencies = {
+        int(o.get("valueReference")): [int(d) for d in (o.get("dependencies") or "").split()]
+        for o in root.find("ModelStructure").iter("Output")
+    }
+    return categories, clocks, dependencies
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_an_fmi3_fmu_logs_in_its_declared_categories_and_honours_set_debug_logging(c_importer3, fmi3_fmus, name):
+    """The C importer checks every message's category against the FMU's LogCategories, and that
+    fmi3SetDebugLogging switches logStatusError off and on (FMI 3.0: with no categories declared,
+    the category must be NULL)."""
+    categories, _, _ = _declared(fmi3_fmus[name])
+    settings = {k: v for k, v in settings_of(name).items() if isinstance(v, (float, str))}
+    done = run_in_c3(c_importer3, fmi3_fmus[name], settings, STEP_SIZE.get(name, STEP), categories=",".join(categories))
+    assert done.returncode == 0 and "RULE" not in done.stderr, done.stderr
+    assert {"logStatusWarning", "logStatusError", "logInfo"} <= set(categories)
+    assert "[c_importer][3][logStatusError] c_importer: a variable of type Float32 is not supported" in done.stderr
+
+
+def test_every_clocked_output_depends_on_its_clock(fmi3_fmus):
+    """FMI 3.0 lists all dependencies, also those of clocked variables on their clocks."""
+    clocked = 0
+    for name, fmu in fmi3_fmus.items():
+        _, clocks, dependencies = _declared(fmu)
+        for vr, own in clocks.items():
+            assert set(own) <= set(dependencies[vr]), f"{name}: output {vr} depends on {dependencies[vr]}, clocks {own}"
+            clocked += bool(own)
+    assert clocked >= 30  # the sampled models' outputs (37 of them)
+
+
+@pytest.mark.parametrize("name", sorted(SAMPLED))
+@pytest.mark.parametrize("ticks", ["every third step", "never"])
+def test_with_event_mode_clocked_outputs_change_only_at_ticks(c_importer3, fmi3_fmus, name, ticks):
+    """Instantiated with eventModeUsed, ticked at every third step or never: no clocked output
+    changes inside fmi3DoStep (the C importer fails a run where one does); never ticked, none changes
+    at all, and a warning says why."""
+    fmu = fmi3_fmus[name]
+    md = read_model_description(str(fmu))
+    (clock,) = [v.valueReference for v in md.modelVariables if v.type == "Clock"]
+    _, clocks, _ = _declared(fmu)
+    floats = {v.valueReference for v in md.modelVariables if v.type == "Float64"}
+    frozen = [vr for vr, own in clocks.items() if own and vr in floats]
+    settings = {k: v for k, v in settings_of(name).items() if isinstance(v, (float, str))}
+    every = f"{clock}:{SUBSTEPS}" if ticks == "every third step" else f"{clock}:-1"
+    done = run_in_c3(
+        c_importer3, fmu, settings, PERIOD[name] / SUBSTEPS, clock=every, frozen=",".join(map(str, frozen))
+    )
+    assert frozen and done.returncode == 0 and "RULE" not in done.stderr, done.stderr[-2000:]
+    rows = [row[1:] for row in rows_of(done.stdout)]
+    if ticks == "never":
+        assert all(row == rows[0] for row in rows) and "passed without a tick of sample_clock" in done.stderr
 
 
 def refusal(fmu: Path, guid: str | None = None, **instantiate: Any) -> list[str]:
@@ -332,16 +407,31 @@ def test_an_fmi3_fmu_in_event_mode_refuses_a_step_and_a_tick_off_its_clock(fmi3_
         with pytest.raises(Exception, match="fmi3DoStep failed"):
             slave.doStep(0.0, 0.001)  # initialization ended in Event Mode
         assert messages.pop() == "fmi3DoStep in Event Mode: call fmi3EnterStepMode first"
+        with pytest.raises(Exception, match="fmi3EnterEventMode failed"):
+            slave.enterEventMode()
+        assert messages.pop().endswith(
+            "fmi3EnterEventMode: the instance is in Event Mode already (initialization "
+            "ends there): call fmi3EnterStepMode"
+        )
         slave.setClock([clock], [True])
         slave.updateDiscreteStates()
         slave.enterStepMode()
+        with pytest.raises(Exception, match="fmi3EnterStepMode failed"):
+            slave.enterStepMode()
+        assert messages.pop().endswith("fmi3EnterStepMode: the instance is not in Event Mode")
+        for call in (lambda: slave.setClock([clock], [True]), slave.updateDiscreteStates):
+            with pytest.raises(Exception, match="failed"):
+                call()
+        assert messages[-2:] == [
+            "probe: fmi3SetClock: sample_clock is set in Event Mode only",
+            "probe: fmi3UpdateDiscreteStates: the instance is not in Event Mode",
+        ]
         slave.doStep(0.0, 0.001)
         slave.enterEventMode()
-        slave.setClock([clock], [True])  # at t = 0.001 s, half-way to the next tick
-        with pytest.raises(Exception, match="fmi3UpdateDiscreteStates failed"):
-            slave.updateDiscreteStates()
+        with pytest.raises(Exception, match="fmi3SetClock failed"):
+            slave.setClock([clock], [True])  # at t = 0.001 s, half-way to the next tick
     assert messages[-1].startswith(
-        "probe: ValueError in a tick of its clock at t=0.001 s: sample_clock ticks next at t=0.002 s "
+        "probe: ValueError in fmi3SetClock (a tick of sample_clock) at t=0.001 s: sample_clock ticks next at t=0.002 s "
         "(period 0.002 s), not at t=0.001 s: set it at its ticks only"
     )
 
@@ -422,16 +512,21 @@ def test_our_master_ticks_each_sampled_fmi3_fmu_s_clock_once_per_sample_in_event
     from flexfmu.master.component3 import Fmu3Component
 
     ticks: list[str] = []  # each fmi3SetClock the master makes, by component
+    updates: list[str] = []  # each instant's update (fmi3UpdateDiscreteStates until settled)
     make_ticker = Fmu3Component._make_ticker
 
     def counting_ticker(component):
-        tick = make_ticker(component)
+        set_clocks, settle = make_ticker(component)
 
         def counted(ticking):
             ticks.extend([component.name] * bool(ticking))
-            tick(ticking)
+            set_clocks(ticking)
 
-        return counted
+        def settled():
+            updates.append(component.name)
+            settle()
+
+        return counted, settled
 
     monkeypatch.setattr(Fmu3Component, "_make_ticker", counting_ticker)
     fmus, sampled = {2: project_fmus, 3: fmi3_fmus}, {"LqgController", "EspritIdentifier", "Supervisor"}
@@ -440,8 +535,12 @@ def test_our_master_ticks_each_sampled_fmi3_fmu_s_clock_once_per_sample_in_event
     three = run_system(stepped(system_with(tmp_path / "three", ADAPTIVE, fmus, sampled), "controller", "1/120"), seed=1)
     assert three.failure is None and len(three.time) == len(two.time)
     samples = round(three.time[-1] * 60)  # at 0, 1/60, ... before the stop time
-    assert {name: ticks.count(name) for name in set(ticks)} == dict.fromkeys(
+    assert {name: updates.count(name) for name in set(updates)} == dict.fromkeys(
         ("controller", "esprit", "supervisor"), samples
+    )
+    # and the clock set at the stop time too, where the last outputs are read in Event Mode
+    assert {name: ticks.count(name) for name in set(ticks)} == dict.fromkeys(
+        ("controller", "esprit", "supervisor"), samples + 1
     )
     for name, values in two.signals.items():
         assert np.array_equal(three[name], values), name

@@ -39,8 +39,10 @@ def test_every_model_s_fmi3_description_passes_the_schema_and_fmpy_s_checks(tmp_
         assert (read[v.name].unit or "") == (v.unit if v.type_name == "Real" else "")
     outputs = [v for v in md.outputs]
     assert [o.variable.name for o in outputs] == [v.name for v in model_class.variables if v.causality == "output"]
-    for o in outputs:
-        assert sorted(d.name for d in o.dependencies) == sorted(declared[o.variable.name].depends_on)
+    for o in outputs:  # a clocked output depends on its clock too (FMI 3.0 lists every dependency)
+        clocks = [c.name for c in (read[o.variable.name].clocks or [])]
+        assert clocks in ([], [CLOCK_NAME]) and (not clocks or (event_mode and model_class.sampled))
+        assert sorted(d.name for d in o.dependencies) == sorted([*declared[o.variable.name].depends_on, *clocks])
 
 
 def test_a_sampled_model_declares_its_clock_and_clocks_its_inputs_and_outputs(tmp_path):

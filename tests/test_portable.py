@@ -194,7 +194,7 @@ def test_portable_fmu_reports_a_model_error_as_the_normal_one(c_importer, test_f
         return re.sub(r"_[0-9a-f]{12}\.py:", ".py:", text)
 
     message = (
-        "[c_importer][3][logStatusError] c_importer: ValueError in do_step at t=0.05 s: "
+        "[c_importer][3][logStatusError] c_importer: ValueError in fmi2DoStep at t=0.05 s: "
         "deliberate failure: 100% broken at t=0.05 (faulty.py:"
     )
     assert message in without_key(done.stderr)

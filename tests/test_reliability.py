@@ -297,7 +297,7 @@ def _cases(tmp: Path) -> dict[str, tuple[list[str], str]]:
         "--stop-time inf": (["run", system, "--stop-time", "inf"], "a run needs finite times"),
         "--seed -1": (["run", system, "--seed", "-1"], "--seed: -1 is not a seed. Fix: give an integer of 0 or more"),
         "--settle unknown": (["run", system, "--settle", "arm.nope=1"], "'arm.nope' is not recorded"),
-        "info on a non-FMU": (["info", str(not_an_fmu)], "is not an FMI 2.0 co-simulation FMU"),
+        "info on a non-FMU": (["info", str(not_an_fmu)], "is not an FMI 2.0 or 3.0 co-simulation FMU"),
         "info on a directory": (["info", str(tmp)], "file: is a directory"),
         "info on nothing": (["info", str(tmp / "none.fmu")], "none.fmu: file: no such file"),
         "validate a directory": (["validate", str(tmp)], "file: is a directory"),
@@ -620,7 +620,7 @@ def test_info_of_an_fmu_whose_model_description_has_trailing_garbage_is_a_clear_
             b.writestr(item, data + b"<garbage" if item.filename == "modelDescription.xml" else data)
     code, _, err = _cli(tmp_path, "info", str(bad))
     assert code == 2 and "Traceback" not in err
-    assert "BAD.fmu" in err and "is not an FMI 2.0 co-simulation FMU" in err
+    assert "BAD.fmu" in err and "is not an FMI 2.0 or 3.0 co-simulation FMU" in err
 
 
 def test_info_of_an_fmu_with_an_illegal_causality_and_variability_is_a_clear_error(tmp_path, capsys):
@@ -640,7 +640,7 @@ def test_info_of_an_fmu_with_an_illegal_causality_and_variability_is_a_clear_err
     assert main(["info", str(fmu)]) == 2
     err = capsys.readouterr().err
     assert (
-        f"{fmu}: file: is not an FMI 2.0 co-simulation FMU" in err
+        f"{fmu}: file: is not an FMI 2.0 or 3.0 co-simulation FMU" in err
         and 'illegal combination of causality="parameter"' in err
     )
 

@@ -59,18 +59,25 @@ def command(args: argparse.Namespace) -> int:
             Problem(
                 str(path),
                 "file",
-                f"is not an FMI 2.0 co-simulation FMU ({e})",
-                "give an .fmu archive of FMI 2.0 co-simulation",
+                f"is not an FMI 2.0 or 3.0 co-simulation FMU ({e})",
+                "give an .fmu archive of FMI 2.0 or 3.0 co-simulation",
             )
         ) from None
-    print(f"{info.path}: {info.model_identifier} (FMI 2.0 co-simulation, guid {info.guid})")
+    token = "instantiation token" if info.fmi_version == "3.0" else "guid"
+    print(f"{info.path}: {info.model_identifier} (FMI {info.fmi_version} co-simulation, {token} {info.guid})")
     rows = [("name", "causality", "variability", "type", "start", "unit", "depends on", "description")]
     for v in info.variables.values():
         deps = ""
         if v.causality == "output":
             d = info.output_dependencies[v.name]
             deps = "(all inputs)" if d is None else (" ".join(d) or "-")
-        rows.append((v.name, v.causality, v.variability, v.type, v.start or "", v.unit, deps, v.description))
+        rows.append(
+            (v.name, v.causality, v.variability, v.fmi_type or v.type, v.start or "", v.unit, deps, v.description)
+        )
+    for clock in info.clocks:
+        interval = f"every {clock.interval:g} s" if clock.interval else "interval from its parameters"
+        shift = f", shift {clock.shift:g} s" if clock.shift else ""
+        rows.append((clock.name, "input", "discrete", "Clock", "", "", "", f"periodic input clock, {interval}{shift}"))
     widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]) - 1)]
     for r in rows:
         print("  ".join(c.ljust(w) for c, w in zip(r, widths)) + "  " + r[-1])

@@ -6,12 +6,18 @@ model's variables is `time`, the independent variable FMI 3.0 requires
 (flexfmu/packaging/model_description3.py), and a sampled model's `sample_clock` follows it.
 
 Event mode (an instance made with eventModeUsed, of a sampled model): at a tick of `sample_clock`
-the importer enters Event Mode, sets the clock (and the inputs of that instant) and calls
-fmi3UpdateDiscreteStates, which runs the sample instant (`ModelSlave.run_sample`); its outputs
-are then the instant's until the next tick, and fmi3DoStep only advances time. A sample instant
-the importer did not tick (an importer with event mode but no clocks, as fmpy 0.3.32's
-simulate_fmu) is run inside fmi3DoStep, as without event mode, so that every importer steps the
-same model.
+the importer enters Event Mode and sets the clock, which opens the sample instant
+(`ModelSlave.open_sample`): the outputs read then are the instant's, following the inputs set in
+Event Mode. fmi3UpdateDiscreteStates runs the instant's update (`ModelSlave.run_sample`); its
+outputs are then the instant's until the next tick, and fmi3DoStep only advances time: with event mode,
+clocked variables change at ticks in Event Mode only, as FMI 3.0 gives it. A sample instant the
+importer did not tick (an importer that asks for event mode and never sets clocks, as fmpy 0.3.32's
+simulate_fmu(use_event_mode=True)) is passed over, with a warning. Without event mode
+(eventModeUsed false) the FMU ticks its clock itself: fmi3DoStep runs the sample instants of
+the step, as the FMI 2.0 build does.
+
+The runtime keeps the modes and refuses the calls a mode does not allow: fmi3EnterEventMode,
+fmi3EnterStepMode and an fmi3UpdateDiscreteStates with no clock set never call in here.
 """
 
 from __future__ import annotations
@@ -19,7 +25,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from .instance import Instance as BaseInstance
-from .slave import ModelSlave
+from .slave import CALLS_FMI3, ModelSlave
 
 
 class Instance(BaseInstance):
@@ -43,8 +49,8 @@ class Instance(BaseInstance):
         self.time_ref = len(self.slave.vars)
         self.clock_ref = self.time_ref + 1 if sampled else None
         self.event_mode_used = event_mode_used
-        self._in_event_mode = False
-        self._ticked = False
+        self.slave.ticks_only = event_mode_used
+        self.slave.calls = CALLS_FMI3
 
     # -- values ------------------------------------------------------------------------------------
     def get_float64(self, vrs: Sequence[int]) -> list[float]:
@@ -83,34 +89,21 @@ class Instance(BaseInstance):
             if vr != self.clock_ref:
                 raise ValueError(f"{what}: valueReference {vr} is not a clock (sample_clock is {self.clock_ref})")
 
-    def enter_event_mode(self) -> None:
-        if not self.event_mode_used:
-            raise ValueError("Event Mode: the instance was made with eventModeUsed false")
-        self._in_event_mode = True
-
-    def enter_step_mode(self) -> None:
-        if not self._in_event_mode:
-            raise ValueError("fmi3EnterStepMode: the instance is not in Event Mode")
-        self._in_event_mode, self._ticked = False, False
-
-    def set_clock(self, vrs: Sequence[int], values: list[bool]) -> None:
+    def set_clock(self, vrs: Sequence[int], values: list[bool]) -> bool:
+        """In Event Mode (the runtime keeps the modes): whether a tick opened the sample instant,
+        which fmi3UpdateDiscreteStates then runs (its outputs follow its inputs until then)."""
         self._check_clock(vrs, "fmi3SetClock")
-        if not self._in_event_mode:
-            raise ValueError("fmi3SetClock: sample_clock is set in Event Mode only")
-        if any(values):
-            self._ticked = True
+        return any(values) and self.slave.open_sample(self.slave._time)
 
     def get_clock(self, vrs: Sequence[int]) -> list[bool]:
         self._check_clock(vrs, "fmi3GetClock")
         raise ValueError("fmi3GetClock: sample_clock is an input clock, set by the importer, not read")
 
     def update_discrete_states(self) -> tuple[bool, bool, bool, float]:
-        """(discreteStatesNeedUpdate, terminateSimulation, nextEventTimeDefined, nextEventTime)."""
-        if not self._in_event_mode:
-            raise ValueError("fmi3UpdateDiscreteStates: the instance is not in Event Mode")
-        if self._ticked:  # a failed sample instant has logged its error, which makes the call's status
-            self._ticked = False
-            self.slave.run_sample(self.slave._time)
+        """Run the sample instant a tick opened (the runtime calls this only then; a failed instant
+        has logged its error, which makes the call's status): (discreteStatesNeedUpdate,
+        terminateSimulation, nextEventTimeDefined, nextEventTime)."""
+        self.slave.run_sample(self.slave._time)
         return False, False, False, 0.0
 
     def get_interval_decimal(self, vrs: Sequence[int]) -> list[tuple[float, int]]:
@@ -123,10 +116,6 @@ class Instance(BaseInstance):
         return [0.0 for _ in vrs]
 
     # -- life cycle --------------------------------------------------------------------------------
-    def exit_initialization_mode(self) -> None:
-        super().exit_initialization_mode()
-        self._in_event_mode = self.event_mode_used  # FMI 3.0: initialization ends in Event Mode
-
     def reset(self) -> None:
         super().reset()
-        self._in_event_mode = self._ticked = False
+        self.slave.ticks_only, self.slave.calls = self.event_mode_used, CALLS_FMI3

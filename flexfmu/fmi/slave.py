@@ -98,6 +98,24 @@ def _fmi_call(name: str, fallback: Callable[..., Any] = lambda *args: None) -> C
     return wrap
 
 
+# What a message names the FMI call it failed in, by the FMI version of the FMU's runtime
+CALLS_FMI2 = {"do_step": "fmi2DoStep"}
+CALLS_FMI3 = {
+    "do_step": "fmi3DoStep",
+    "fmi2GetReal": "fmi3GetFloat64",
+    "fmi2GetInteger": "fmi3GetInt32",
+    "fmi2GetBoolean": "fmi3GetBoolean",
+    "fmi2GetString": "fmi3GetString",
+    "fmi2SetReal": "fmi3SetFloat64",
+    "fmi2SetInteger": "fmi3SetInt32",
+    "fmi2SetBoolean": "fmi3SetBoolean",
+    "fmi2SetString": "fmi3SetString",
+    "fmi2ExitInitializationMode": "fmi3ExitInitializationMode",
+    "fmi2GetFMUstate": "fmi3GetFMUState",
+    "fmi2SetFMUstate": "fmi3SetFMUState",
+}
+
+
 def _zeros(kind: str) -> Callable[[list[int]], list[Any]]:
     return lambda vrs, *rest: [_EMPTY[kind]] * len(vrs)
 
@@ -130,6 +148,11 @@ class ModelSlave(Fmi2Slave):
         self._clock: SampleClock | None = None
         self._held: dict[str, Any] | None = None
         self._warned_held = False
+        # FMI 3.0 with event mode: the sample instants run at the importer's ticks only, and a step
+        # only advances time (the outputs, clocked, keep the last tick's values)
+        self.ticks_only = False
+        self._warned_missed = False
+        self.calls = CALLS_FMI2  # the FMI calls' names in messages (fmi/fmi3.py: CALLS_FMI3)
         for v in cls.variables:
             self.register_variable(self._fmi_variable(v), nested=False)
         # vr -> (name, is output) per FMI type, and per list of value references the importer asks
@@ -361,7 +384,9 @@ class ModelSlave(Fmi2Slave):
     def do_step(self, current_time: float, step_size: float) -> bool:
         try:
             clock = self._clock
-            if clock is None or (self._held is None and clock.one_period(current_time, step_size)):
+            if self.ticks_only and clock is not None:
+                self._step_between_ticks(clock, current_time, step_size)
+            elif clock is None or (self._held is None and clock.one_period(current_time, step_size)):
                 # unsampled, or sampled and stepped by its period from a sample instant: a plain step
                 self._time = current_time
                 if self._stale:
@@ -407,6 +432,28 @@ class ModelSlave(Fmi2Slave):
         elif due:
             self._held = outputs
 
+    def _step_between_ticks(self, clock: SampleClock, current_time: float, step_size: float) -> None:
+        """A step of an FMI 3.0 instance with event mode: time advances and every clocked variable
+        keeps its value (FMI 3.0: they change at their clock's ticks, in Event Mode, only). A sample
+        instant in the step that no tick ran is passed over, with a warning the first time."""
+        if self._held is None:  # the values set by initialization or by the last tick
+            self._refresh()
+            self._held = {name: getattr(self.model, name) for name in self._outputs}
+        if clock.none_due(current_time, step_size):  # the usual step: from a tick to the next one
+            self._time = current_time + step_size
+            return
+        missed = clock.due(current_time, step_size)
+        if not self._warned_missed:
+            self._warned_missed = True
+            self.log(
+                f"{self.instance_name}: the sample instant at t={missed[0]:.9g} s passed without a tick of "
+                "sample_clock: with event mode the model samples only when the importer ticks its clock, in "
+                "Event Mode (warned once)",
+                Fmi2Status.warning,
+            )
+        clock.next += len(missed)
+        self._time = current_time + step_size
+
     def _sample_instant(self, time: float, current_time: float) -> dict[str, Any]:
         """Run the next sample instant, at `time`, in a step (or tick) from `current_time`: the
         outputs follow its inputs; returns them as they were at the instant, before its update."""
@@ -421,26 +468,43 @@ class ModelSlave(Fmi2Slave):
         clock.next += 1
         return outputs
 
+    def open_sample(self, time: float) -> bool:
+        """Open the sample instant at `time` (an FMI 3.0 tick of the model's clock, set in Event
+        Mode): until run_sample, the outputs follow the inputs at that instant, as they do at a
+        step's start without event mode. False, with the error logged, where no instant falls."""
+        try:
+            self._check_tick(time)
+            if self._held is not None or self._time != time:
+                self._held, self._stale = None, True
+            self._time = time
+            return True
+        except Exception as exc:
+            self._report(exc, "fmi3SetClock (a tick of sample_clock)", time)
+            return False
+
+    def _check_tick(self, time: float) -> None:
+        clock = self._clock
+        if clock is None:
+            raise ValueError(f"{type(self.model).__name__} is not sampled: it has no clock to tick")
+        if not clock.at_next(time):
+            raise ValueError(
+                f"sample_clock ticks next at t={clock.instant(clock.next):.9g} s (period {clock.period:.6g} s), "
+                f"not at t={time:.9g} s: set it at its ticks only"
+            )
+
     def run_sample(self, time: float) -> bool:
         """Run the sample instant at `time` now, with the inputs as set, as a step starting there
         would (an FMI 3.0 importer's tick of the model's clock, in Event Mode): the outputs are then
         the instant's until the next one, and the next step only advances time to it."""
         try:
-            clock = self._clock
-            if clock is None:
-                raise ValueError(f"{type(self.model).__name__} is not sampled: it has no clock to tick")
-            if not clock.at_next(time):
-                raise ValueError(
-                    f"sample_clock ticks next at t={clock.instant(clock.next):.9g} s (period {clock.period:.6g} s), "
-                    f"not at t={time:.9g} s: set it at its ticks only"
-                )
+            self._check_tick(time)
             self._held = self._sample_instant(time, time)  # the importer's time, to the bit, as a step's
             self._pass_warnings()
             return True
         except _Reported:
             return False
         except Exception as exc:
-            self._report(exc, "a tick of its clock", time)
+            self._report(exc, "fmi3UpdateDiscreteStates (a tick of sample_clock)", time)
             return False
 
     def _run(self, what: str, fn: Any, *args: Any) -> None:
@@ -452,6 +516,7 @@ class ModelSlave(Fmi2Slave):
 
     def _report(self, exc: Exception, what: str, time: float, status: Fmi2Status = Fmi2Status.error) -> None:
         where = traceback.extract_tb(exc.__traceback__)[-1]
+        what = self.calls.get(what, what)
         self.log(
             f"{self.instance_name}: {type(exc).__name__} in {what} at t={time:.9g} s: {exc} "
             f"({where.filename.rsplit('/', 1)[-1]}:{where.lineno})",

@@ -5,10 +5,18 @@ writes it as its own FMI 3.0 type (Float64, Int32, Float32, UInt8, ...).
 
 An FMU with input clocks (fmu_info.ClockInfo: time-based, periodic) is instantiated with event
 mode, and its clocks tick at the start of the steps they fall on: a step that ends where a clock
-ticks is followed by fmi3EnterEventMode, so that the outputs are read and the inputs of that
-instant are set in Event Mode; the next step starts with fmi3SetClock, fmi3UpdateDiscreteStates
-(until no further update is needed) and fmi3EnterStepMode. A clock whose ticks would fall inside
-a step stops the run at initialization with the step to give instead."""
+ticks is followed by fmi3EnterEventMode and fmi3SetClock, so that the inputs of that instant are
+set and its outputs read in Event Mode, with the clock ticking (FMI 3.0: clocked outputs change
+there only); the next step starts with fmi3UpdateDiscreteStates (until no further update is
+needed) and fmi3EnterStepMode. A clock whose ticks would fall inside
+a step stops the run at initialization with the step to give instead.
+
+Event mode is not the master's choice: `EVENT_MODE_CLAUSE` (FMI 3.0.2, section 2.3.1, on the
+argument `eventModeUsed` of fmi3InstantiateCoSimulation). So an FMU with clocks is never instantiated without it, even where every clock is periodic and falls on a
+communication point (our own FMUs would tick themselves then, but another tool's need not). What a
+tick costs is kept down instead: only the FMUs that tick at a step enter Event Mode, their calls go
+straight to the FMU through ctypes with their arguments made once, and our runtime keeps the modes
+in C (runtime3.c: entering and leaving Event Mode calls no Python)."""
 
 from __future__ import annotations
 
@@ -35,6 +43,7 @@ from .system import ComponentSpec, Value
 _BUFFERED = {"Float64": fmi3Float64, "Int32": fmi3Int32, "Boolean": fmi3Boolean}
 # an FMI 3.0 enumeration's values are Int64s (fmi3GetInt64, fmi3SetInt64)
 _CALLED_AS = {"Enumeration": "Int64"}
+EVENT_MODE_CLAUSE = 'FMI 3.0.2, 2.3.1, fmi3InstantiateCoSimulation: "For FMUs that have clocks, `eventModeUsed = fmi3True` is required."'
 _UPDATES = 100  # fmi3UpdateDiscreteStates calls at one instant before the FMU is deemed not to settle
 
 
@@ -65,9 +74,11 @@ class Fmu3Component(Component):
         self._call("fmi3ExitInitializationMode", self._live().exitInitializationMode)
         self._stepping = True
         self._steps = 0  # steps made: the clocks' ticks are counted in them
-        self._ticker: Callable[[list[int]], None] | None = None  # _tick's calls, made at the first tick
+        self._ticker: tuple[Callable[[list[int]], None], Callable[[], None]] | None = None  # made at the first tick
         self._schedule = self._clock_schedule()  # (value reference, steps between ticks, first tick's step)
         self._in_event_mode = bool(self._schedule)  # initialization ends in Event Mode, at the start time
+        if self._in_event_mode:
+            self._set_clocks(self._ticking(0))
 
     def _clock_schedule(self) -> list[tuple[int, int, int]]:
         """Each clock's ticks in steps of this component; a clock off its step grid is refused."""
@@ -92,17 +103,26 @@ class Fmu3Component(Component):
             schedule.append((clock.vr, round(every), round(first)))
         return schedule
 
+    def _set_clocks(self, ticking: list[int]) -> None:
+        """In Event Mode, where a step starts at a tick: set the clocks that tick there, before the
+        algorithm moves that instant's values (so that the outputs read are the instant's)."""
+        if ticking:
+            self._clock_calls()[0](ticking)
+
     def _tick(self) -> None:
-        """In Event Mode at the start of step `self._steps`: set the clocks that tick there, update
-        the discrete states, enter Step Mode."""
-        if self._ticker is None:
-            self._ticker = self._make_ticker()
-        self._ticker(self._ticking(self._steps))
+        """At the start of a step in Event Mode: update the discrete states (the ticked clocks' sample
+        instants), then enter Step Mode."""
+        self._clock_calls()[1]()
         self._in_event_mode = False
 
-    def _make_ticker(self) -> Callable[[list[int]], None]:
-        """`_tick`'s calls, bare (component.py) with their arguments made once: a sampled
-        component ticks on every step of its period."""
+    def _clock_calls(self) -> tuple[Callable[[list[int]], None], Callable[[], None]]:
+        if self._ticker is None:
+            self._ticker = self._make_ticker()
+        return self._ticker
+
+    def _make_ticker(self) -> tuple[Callable[[list[int]], None], Callable[[], None]]:
+        """(set these clocks, settle and enter Step Mode): `_set_clocks`' and `_tick`'s calls, bare
+        (component.py) with their arguments made once: a sampled component ticks on every step of its period."""
         set_clock, update, enter_step = (
             self._raw(f) for f in ("fmi3SetClock", "fmi3UpdateDiscreteStates", "fmi3EnterStepMode")
         )
@@ -114,13 +134,14 @@ class Fmu3Component(Component):
         need_update, terminate = flags[0], flags[1]
         clocks: dict[tuple[int, ...], tuple[Any, c_size_t, Any]] = {}
 
-        def tick(ticking: list[int]) -> None:
-            if ticking:
-                key = tuple(ticking)
-                if key not in clocks:
-                    n = len(key)
-                    clocks[key] = ((fmi3ValueReference * n)(*key), c_size_t(n), (fmi3Clock * n)(*[True] * n))
-                _check("fmi3SetClock", set_clock(instance, *clocks[key]))
+        def set_clocks(ticking: list[int]) -> None:
+            key = tuple(ticking)
+            if key not in clocks:
+                n = len(key)
+                clocks[key] = ((fmi3ValueReference * n)(*key), c_size_t(n), (fmi3Clock * n)(*[True] * n))
+            _check("fmi3SetClock", set_clock(instance, *clocks[key]))
+
+        def settle() -> None:
             for _ in range(_UPDATES):
                 _check("fmi3UpdateDiscreteStates", update(instance, *refs))
                 if terminate.value:
@@ -131,7 +152,7 @@ class Fmu3Component(Component):
                 raise RuntimeError(f"its discrete states still needed an update after {_UPDATES} calls")
             _check("fmi3EnterStepMode", enter_step(instance))
 
-        return tick
+        return set_clocks, settle
 
     # -- a run's state (snapshot.py): the FMU's, and where its clocks are ----------------------------
     def clock_position(self) -> dict[str, Any]:
@@ -151,6 +172,7 @@ class Fmu3Component(Component):
             if position["event_mode"]:
                 self._call("fmi3EnterEventMode", slave.enterEventMode)
                 self._in_event_mode = True
+                self._set_clocks(self._ticking(self._steps))
 
     def _ticking(self, m: int) -> list[int]:
         """The clocks that tick at the start of step `m`."""
@@ -232,9 +254,11 @@ class Fmu3Component(Component):
                 self._tick()
             plain(t, h)
             self._steps += 1
-            if self._ticking(self._steps):
+            ticking = self._ticking(self._steps)
+            if ticking:
                 _check("fmi3EnterEventMode", enter_event_mode(instance))
                 self._in_event_mode = True
+                self._set_clocks(ticking)
 
         return do_step_ticked
 

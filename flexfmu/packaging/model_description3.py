@@ -9,8 +9,10 @@
   sample period: `intervalVariability="fixed"` when the period is its `sample_time` parameter
   (the importer asks fmi3GetIntervalDecimal after initialization), else `constant` with the
   `fixed_step` as intervalDecimal. Its inputs and outputs are discrete and name that clock.
-- ModelStructure: each output with the inputs it depends on directly; every output that no clock
-  samples as an initial unknown (no dependencies listed: it may depend on every parameter).
+- LogCategories: the runtime's, one per message status and logInfo (LOG_CATEGORIES).
+- ModelStructure: each output with the inputs it depends on directly, and a clocked one also with
+  its clock; every output that no clock samples as an initial unknown (no dependencies listed: it
+  may depend on every parameter).
 - DefaultExperiment and UnitDefinitions as in the FMI 2.0 build.
 
 fmpy (0.3.32) has an FMI 3.0 writer, but it writes no Clock variables and no `clocks` attribute,
@@ -28,6 +30,16 @@ from ..variables import UNITS, Variable
 
 FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "String": "String"}
 CLOCK_NAME = "sample_clock"
+# The categories of the runtime's messages (flexfmu/packaging/runtime3.c logs each with the one of
+# its status): the status ones are on from instantiation, logInfo with loggingOn; each is switched
+# by fmi3SetDebugLogging. runtime3.c's CATEGORY list holds the same names in this order.
+LOG_CATEGORIES = {
+    "logStatusWarning": "Warnings: the call succeeded, with something to say (a held input, a passed tick)",
+    "logStatusDiscard": "A step the model refused (the call returns fmi3Discard)",
+    "logStatusError": "Errors: the call failed, with the model's exception, the call and the time",
+    "logStatusFatal": "Fatal errors: the instance cannot go on",
+    "logInfo": "The model's own informational messages, with debug logging on",
+}
 
 
 def instantiation_token(build_key: str) -> str:
@@ -63,6 +75,9 @@ def model_description(
         hasEventMode="true" if clock_ref is not None else "false",
     )
     _unit_definitions(root, variables)
+    categories = ET.SubElement(root, "LogCategories")
+    for name, text in LOG_CATEGORIES.items():
+        ET.SubElement(categories, "Category", name=name, description=text)
     experiment = ET.SubElement(
         root, "DefaultExperiment", startTime="0", stopTime=repr(float(model_class.default_stop_time))
     )
@@ -83,7 +98,7 @@ def model_description(
     )
     if clock_ref is not None:
         _clock(listed, model_class, clock_ref)
-    _model_structure(root, variables, refs, clocked=clock_ref is not None)
+    _model_structure(root, variables, refs, clock_ref)
     return parseString(ET.tostring(root, encoding="unicode")).toprettyxml(indent="  ", encoding="UTF-8")
 
 
@@ -138,13 +153,18 @@ def _unit_definitions(root: ET.Element, variables: tuple[Variable, ...]) -> None
         ET.SubElement(unit, "BaseUnit", {k: str(e) for k, e in UNITS[name].items()})
 
 
-def _model_structure(root: ET.Element, variables: tuple[Variable, ...], refs: dict[str, int], clocked: bool) -> None:
+def _model_structure(
+    root: ET.Element, variables: tuple[Variable, ...], refs: dict[str, int], clock_ref: int | None
+) -> None:
+    """Each output with what it depends on directly: its inputs, and a clocked output also its
+    clock (FMI 3.0 lists the dependencies of clocked variables on their clocks too)."""
     structure = ET.SubElement(root, "ModelStructure")
     outputs = [v for v in variables if v.causality == "output"]
     for v in outputs:
-        attrib = {"valueReference": str(refs[v.name]), "dependencies": " ".join(str(refs[d]) for d in v.depends_on)}
-        if v.depends_on:
-            attrib["dependenciesKind"] = " ".join("dependent" for _ in v.depends_on)
+        depends = [refs[d] for d in v.depends_on] + ([] if clock_ref is None else [clock_ref])
+        attrib = {"valueReference": str(refs[v.name]), "dependencies": " ".join(map(str, depends))}
+        if depends:
+            attrib["dependenciesKind"] = " ".join("dependent" for _ in depends)
         ET.SubElement(structure, "Output", attrib)
-    for v in [] if clocked else outputs:  # a clocked output has a value at its clock's ticks only
+    for v in [] if clock_ref is not None else outputs:  # a clocked output has a value at its clock's ticks only
         ET.SubElement(structure, "InitialUnknown", valueReference=str(refs[v.name]))

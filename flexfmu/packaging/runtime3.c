@@ -21,22 +21,52 @@
     fmi3InstanceEnvironment env;                                          \
     fmi3LogMessageCallback logger;                                        \
     int event_mode_used;                                                  \
-    int in_event_mode; /* fmi3DoStep is refused in Event Mode */
+    int in_event_mode; /* fmi3DoStep is refused in Event Mode */         \
+    int ticked; /* a clock set in this Event Mode, its instant not run */ \
+    int category_on[5]; /* CATEGORY[i] logged (i: the message's status) */
 #include "runtime.h"
 
+/* The LogCategories of the FMU's modelDescription.xml (flexfmu/packaging/model_description3.py),
+ * indexed by the status of the message logged in each. */
+static const char *CATEGORY[] = {"logInfo", "logStatusWarning", "logStatusDiscard", "logStatusError", "logStatusFatal"};
+#define N_CATEGORIES 5
+
+/* A message logged in the category of its status, if that category is on (the model's own category
+ * names, pythonfmu's, are not the FMU's declared ones). */
 static void say(Instance *c, int status, const char *category, const char *message) {
-    if (c->logger && (status >= fmi3Warning || c->logging_on)) c->logger(c->env, (fmi3Status)status, category, message);
+    (void)category;
+    int i = (status >= fmi3OK && status <= fmi3Fatal) ? status : 0;
+    if (c->logger && c->category_on[i]) c->logger(c->env, (fmi3Status)status, CATEGORY[i], message);
 }
 
 /* ---- inquire, instantiate, free --------------------------------------------------------------- */
 const char *fmi3GetVersion(void) { return fmi3Version; }
 
+/* nCategories 0: every category on or off; else the ones named, each of this FMU's LogCategories
+ * (an unknown name is an Error, and nothing is changed). */
 fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, size_t nCategories,
                                const fmi3String categories[]) {
-    (void)nCategories;
-    (void)categories;
-    if (instance == NULL) return fmi3Error;
-    ((Instance *)instance)->logging_on = loggingOn;
+    Instance *c = (Instance *)instance;
+    if (c == NULL) return fmi3Error;
+    int chosen[N_CATEGORIES] = {0};
+    for (size_t k = 0; k < nCategories; k++) {
+        int found = -1;
+        for (int i = 0; i < N_CATEGORIES && categories && categories[k]; i++)
+            if (strcmp(categories[k], CATEGORY[i]) == 0) found = i;
+        if (found < 0) {
+            char message[512];
+            snprintf(message, sizeof message,
+                     "%s: fmi3SetDebugLogging: %s is not a log category of this FMU: its categories are logInfo, "
+                     "logStatusWarning, logStatusDiscard, logStatusError and logStatusFatal",
+                     c->name, categories && categories[k] ? categories[k] : "NULL");
+            say(c, fmi3Error, NULL, message);
+            return fmi3Error;
+        }
+        chosen[found] = 1;
+    }
+    for (int i = 0; i < N_CATEGORIES; i++)
+        if (nCategories == 0 || chosen[i]) c->category_on[i] = loggingOn ? 1 : 0;
+    c->logging_on = c->category_on[0];
     return fmi3OK;
 }
 
@@ -90,6 +120,8 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     if (c == NULL) return NULL;
     c->env = instanceEnvironment;
     c->logger = logMessage;
+    c->category_on[0] = loggingOn ? 1 : 0; /* logInfo with debug logging; the status categories always */
+    for (int i = 1; i < N_CATEGORIES; i++) c->category_on[i] = 1;
     c->event_mode_used = eventModeUsed ? 1 : 0;
     return make_instance(c, resourcePath, visible, instantiationToken, eventModeUsed) ? c : NULL;
 }
@@ -115,18 +147,38 @@ fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
 }
 
 /* ---- event mode and the sample clock ---------------------------------------------------------- */
-static fmi3Status switch_mode(fmi3Instance instance, const char *method, int to_event_mode) {
-    Instance *c = (Instance *)instance;
-    if (c == NULL) return fmi3Error;
-    GIL_BEGIN;
-    fmi3Status status = call(c, method, py.tuple_new(0), NULL);
-    GIL_END;
-    if (status <= fmi3Warning) c->in_event_mode = to_event_mode;
-    return status;
+/* The modes are kept here, in C: entering and leaving Event Mode, and an fmi3UpdateDiscreteStates
+ * with no clock set, cost no call into Python; a tick costs two, fmi3SetClock (which opens the
+ * sample instant) and fmi3UpdateDiscreteStates (which runs it). */
+static fmi3Status refused(Instance *c, const char *call, const char *why) {
+    char message[512];
+    snprintf(message, sizeof message, "%s: %s: %s", c->name, call, why);
+    say(c, fmi3Error, "logStatusError", message);
+    return fmi3Error;
 }
 
-fmi3Status fmi3EnterEventMode(fmi3Instance instance) { return switch_mode(instance, "enter_event_mode", 1); }
-fmi3Status fmi3EnterStepMode(fmi3Instance instance) { return switch_mode(instance, "enter_step_mode", 0); }
+fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
+    Instance *c = (Instance *)instance;
+    if (c == NULL) return fmi3Error;
+    if (!c->event_mode_used)
+        return refused(c, "fmi3EnterEventMode",
+                       "the instance was made with eventModeUsed false: instantiate it with eventModeUsed true");
+    if (c->in_event_mode)
+        return refused(c, "fmi3EnterEventMode",
+                       "the instance is in Event Mode already (initialization ends there): call fmi3EnterStepMode");
+    c->in_event_mode = 1;
+    c->ticked = 0;
+    return fmi3OK;
+}
+
+fmi3Status fmi3EnterStepMode(fmi3Instance instance) {
+    Instance *c = (Instance *)instance;
+    if (c == NULL) return fmi3Error;
+    if (!c->in_event_mode) return refused(c, "fmi3EnterStepMode", "the instance is not in Event Mode");
+    c->in_event_mode = 0;
+    c->ticked = 0;
+    return fmi3OK;
+}
 
 fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate,
                                     fmi3Boolean *terminateSimulation, fmi3Boolean *nominalsOfContinuousStatesChanged,
@@ -134,19 +186,24 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discrete
                                     fmi3Float64 *nextEventTime) {
     Instance *c = (Instance *)instance;
     if (c == NULL) return fmi3Error;
-    GIL_BEGIN;
-    PyObj *got = NULL;
-    fmi3Status status = call(c, "update_discrete_states", py.tuple_new(0), &got);
+    if (!c->in_event_mode) return refused(c, "fmi3UpdateDiscreteStates", "the instance is not in Event Mode");
+    fmi3Status status = fmi3OK;
     int need = 0, terminate = 0, defined = 0;
     double next = 0.0;
-    if (got) {
-        need = py.is_true(py.tuple_get(got, 0)) == 1;
-        terminate = py.is_true(py.tuple_get(got, 1)) == 1;
-        defined = py.is_true(py.tuple_get(got, 2)) == 1;
-        next = py.float_as(py.tuple_get(got, 3));
-        py.decref(got);
+    if (c->ticked) { /* the instant the clock opened runs now; a failed one has logged its error */
+        c->ticked = 0;
+        GIL_BEGIN;
+        PyObj *got = NULL;
+        status = call(c, "update_discrete_states", py.tuple_new(0), &got);
+        if (got) {
+            need = py.is_true(py.tuple_get(got, 0)) == 1;
+            terminate = py.is_true(py.tuple_get(got, 1)) == 1;
+            defined = py.is_true(py.tuple_get(got, 2)) == 1;
+            next = py.float_as(py.tuple_get(got, 3));
+            py.decref(got);
+        }
+        GIL_END;
     }
-    GIL_END;
     if (discreteStatesNeedUpdate) *discreteStatesNeedUpdate = need;
     if (terminateSimulation) *terminateSimulation = terminate;
     if (nominalsOfContinuousStatesChanged) *nominalsOfContinuousStatesChanged = false;
@@ -156,14 +213,21 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discrete
     return status;
 }
 
+/* In Event Mode only; the instance checks the value references and opens the sample instant
+ * (its result: whether it opened one). */
 fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const fmi3Clock values[]) {
     Instance *c = (Instance *)instance;
     if (c == NULL) return fmi3Error;
     if (n == 0) return fmi3OK;
+    if (!c->in_event_mode) return refused(c, "fmi3SetClock", "sample_clock is set in Event Mode only");
     GIL_BEGIN;
-    PyObj *list = py.list_new((ssize_t)n);
+    PyObj *list = py.list_new((ssize_t)n), *got = NULL;
     for (size_t i = 0; list && i < n; i++) py.list_set(list, (ssize_t)i, py.bool_from(values[i] ? 1 : 0));
-    fmi3Status status = call(c, "set_clock", list ? args2(refs_tuple(vr, n), list) : NULL, NULL);
+    fmi3Status status = call(c, "set_clock", list ? args2(refs_tuple(vr, n), list) : NULL, &got);
+    if (got) {
+        if (py.is_true(got) == 1) c->ticked = 1;
+        py.decref(got);
+    }
     GIL_END;
     return status;
 }
@@ -217,7 +281,7 @@ fmi3Status fmi3GetShiftDecimal(fmi3Instance instance, const fmi3ValueReference v
 fmi3Status fmi3Reset(fmi3Instance instance) {
     Instance *c = (Instance *)instance;
     fmi3Status status = (fmi3Status)reset(c);
-    if (c) c->in_event_mode = 0;
+    if (c) c->in_event_mode = c->ticked = 0;
     return status;
 }
 
