@@ -378,22 +378,46 @@ def _leave_with_the_parent(parent: int, leave: Callable[[], None]) -> None:
     thread, which ends when the pool closes. The replacements were then killed while they held the
     pool's queue lock, and the pool's finalizer waited on that lock for ever. Where pidfds are not
     to be had, the thread polls the parent's pid once a second instead."""
+    import select
     import threading
 
+    try:
+        fd: int | None = os.pidfd_open(parent)
+    except (AttributeError, OSError):
+        fd = None
+
+    def gone() -> bool:
+        if os.getppid() != parent:
+            return True
+        return fd is not None and bool(select.select([fd], [], [], 0)[0])
+
     def watch() -> None:
-        try:
-            fd = os.pidfd_open(parent)
-        except (AttributeError, OSError):
+        if fd is None:
             while os.getppid() == parent:
                 time.sleep(1.0)
-        else:
-            import select
-
-            if os.getppid() == parent:  # else it ended (and its pid may be another's) before the open
-                select.select([fd], [], [])
+        elif os.getppid() == parent:  # else it ended (and its pid may be another's) before the open
+            select.select([fd], [], [])
         leave()
 
+    # The main thread may find the parent gone first, writing its result to the closed pipe: what
+    # multiprocessing would then print (a BrokenPipeError's traceback) is dropped and the worker leaves.
+    sys.stderr = _QuietOnceOrphaned(sys.stderr, gone, leave)
     threading.Thread(target=watch, name="flexfmu-parent-watch", daemon=True).start()
+
+
+class _QuietOnceOrphaned:
+    """A worker's stderr that, once the sweep's process is gone, writes nothing and ends the worker."""
+
+    def __init__(self, stream: Any, gone: Callable[[], bool], leave: Callable[[], None]):
+        self._stream, self._gone, self._leave = stream, gone, leave
+
+    def write(self, text: str) -> int:
+        if self._gone():
+            self._leave()
+        return int(self._stream.write(text))
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._stream, name)
 
 
 def _outcomes(specs: list[RunSpec], workers: int, scheduler: str | None, recycle: int) -> Iterable[dict[str, Any]]:

@@ -238,3 +238,24 @@ def test_a_worker_outlives_the_thread_that_started_it_and_leaves_with_its_proces
         assert not _alive(child), "the worker outlived the sweep's process"
     finally:
         parent.kill()
+
+
+def test_a_worker_s_stderr_writes_nothing_once_the_sweep_s_process_is_gone():
+    """A worker whose result found the parent's pipe closed would print a BrokenPipeError's
+    traceback: once the parent is gone its stderr drops the text and the worker leaves."""
+    import io
+
+    from flexfmu.sweeps import _QuietOnceOrphaned
+
+    stream, left, parent_gone = io.StringIO(), [], [False]
+
+    def leave() -> None:
+        left.append(True)
+        raise SystemExit(0)  # os._exit in a worker
+
+    quiet = _QuietOnceOrphaned(stream, lambda: parent_gone[0], leave)
+    quiet.write("progress\n")
+    parent_gone[0] = True
+    with pytest.raises(SystemExit):
+        quiet.write("Traceback (most recent call last):\n")
+    assert stream.getvalue() == "progress\n" and left == [True]
