@@ -195,6 +195,9 @@ def build_key(definition: Definition, portable: bool = False, fmi: int = 2) -> s
         sys.base_prefix,
         "portable" if portable else "normal",
         *(["fmi3"] if fmi == 3 else []),
+        # the values an FMU stores at its build (precompute.py) are computed by numpy's BLAS, whose
+        # kernel these choose: built under one kernel, an FMU would not match what another computes
+        *(f"{k}={os.environ[k]}" for k in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE") if k in os.environ),
     ):
         h.update(tag.encode() + b"\0")
     pipeline = [
