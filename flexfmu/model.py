@@ -45,6 +45,9 @@ class Model:
     # Parameter sets, besides the defaults, on which the build initializes the model to store what
     # its precomputed functions return (flexfmu/precompute.py): the settings the papers use.
     precompute_cases: ClassVar[tuple[dict[str, Any], ...]] = ()
+    # Whether get_state/set_state can save it (its FMU's canGetAndSetFMUstate): not where what it
+    # stands for keeps a state the model cannot reach (a DCP slave: DCP 1.0 has no PDU for it).
+    can_save_state: ClassVar[bool] = True
 
     if TYPE_CHECKING:  # the interface variables are attributes set from `variables`, for the type checker too
 
@@ -69,6 +72,9 @@ class Model:
     def step(self, time: float, step_size: float) -> None:
         """Advance from `time` to `time + step_size` with the inputs held."""
         raise NotImplementedError
+
+    def terminate(self) -> None:
+        """The end of a run: release what the model holds outside itself (a session with a device)."""
 
     def sample_period(self) -> float:
         """A sampled model's time between sample instants (s): its `sample_time` parameter where it

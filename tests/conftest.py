@@ -244,10 +244,22 @@ DEVICE_PORT = 50600  # the UdpGateway FMU's default device_port, so generic test
 
 @pytest.fixture(scope="session")
 def sensor_device():
-    """`flexfmu device sensor` on 127.0.0.1:50600 for the whole session: every generic test of the
-    FMUs in fmus/ then runs the UdpGateway against it. Always stopped at the end."""
+    """`flexfmu device sensor` on 127.0.0.1:50600 for the whole session, and `flexfmu device sensor
+    --protocol dcp` on 50700 writing fmu_driver.DCP_SLAVE_DESCRIPTION: every generic test of the FMUs
+    in fmus/ then runs the UdpGateway and the DcpGateway against them. Always stopped at the end."""
+    from dcp_slaves import Slave
+    from fmu_driver import DCP_SLAVE_DESCRIPTION, DCP_SLAVE_PORT
+
     proc = device.spawn("sensor", DEVICE_PORT)
+    DCP_SLAVE_DESCRIPTION.parent.mkdir(exist_ok=True)
+    try:
+        dcp = Slave(DCP_SLAVE_DESCRIPTION.parent, "sensor", port=DCP_SLAVE_PORT)
+    except BaseException:
+        device.stop(proc)
+        raise
+    assert dcp.dcpx == DCP_SLAVE_DESCRIPTION
     try:
         yield proc
     finally:
+        dcp.end()
         device.stop(proc)

@@ -12,6 +12,13 @@ from typing import Any
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
+# The session's DCP slave (tests/conftest.py, `flexfmu device sensor --protocol dcp`), which every
+# generic test of the DcpGateway FMU drives: it cannot run without its slave's description.
+DCP_SLAVE_PORT = 50700
+DCP_SLAVE_DESCRIPTION = (
+    Path(tempfile.gettempdir()) / "flexfmu-tests" / f"sensor_{DCP_SLAVE_PORT}.dcpx"
+)  # dcp_slaves.py's name
+
 # Settings that give each FMU of fmus/ a non-trivial state and output (delay lines, noise,
 # interpolated tables). An FMU without an entry runs with its defaults.
 INTERESTING = {
@@ -37,6 +44,14 @@ INTERESTING = {
     "TipController": {"reference": 1.37},
     # against `flexfmu device sensor` on the default port (started by tests/conftest.py)
     "UdpGateway": {"device_parameters": "delay=0.03;noise_std=0.1;sample_period=0.01;seed=7", "u_1": 0.25},
+    # against the session's DCP slave (started by tests/conftest.py), a Sensor with the same settings
+    "DcpGateway": {
+        "slave_description": str(DCP_SLAVE_DESCRIPTION),
+        "input_signals": "true_value",
+        "output_signals": "measured_value",
+        "slave_parameters": "delay=0.03;noise_std=0.1;sample_period=0.01;seed=7",
+        "u_1": 0.25,
+    },
 }
 # Real inputs left at their start values instead of following sin(7 t): a catch held above 0.5 would
 # keep the supervisor from ever adapting, and a release rising and falling would restart the filter bank.

@@ -16,6 +16,7 @@ from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 from fmu_driver import INTERESTING, STEP_SIZE, instance, step_and_read
 
+from flexfmu import models
 from flexfmu.packaging import builder
 
 DEFINITIONS = [d.name for d in builder.find_definitions()]
@@ -103,6 +104,13 @@ def test_fmu_runs_where_flexfmu_is_not_importable(project_fmus):
 @pytest.mark.parametrize("name", DEFINITIONS)
 def test_state_round_trips_exactly(project_fmus, name):
     h = STEP_SIZE.get(name, 0.002)
+    if not getattr(models, name).can_save_state:  # the DcpGateway: DCP 1.0 has no PDU to save a slave's state
+        assert read_model_description(str(project_fmus[name])).coSimulation.canGetAndSetFMUstate is False
+        with instance(project_fmus[name], INTERESTING.get(name)) as (slave, md):
+            step_and_read(slave, md, 0.0, h, 5)
+            with pytest.raises(Exception, match="fmi2GetFMUstate failed"):
+                slave.getFMUstate()
+        return
     with instance(project_fmus[name], INTERESTING.get(name)) as (slave, md):
         step_and_read(slave, md, 0.0, h, 40)
         state = slave.getFMUstate()

@@ -26,6 +26,7 @@ from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
 from fmu_driver import INTERESTING, STEP_SIZE, UNDRIVEN, instance, real_inputs, real_outputs, step_and_read
 
+from flexfmu import models
 from flexfmu.packaging import builder
 
 NAMES = [d.name for d in builder.find_definitions()]
@@ -187,10 +188,17 @@ def test_an_fmi3_fmu_runs_in_a_plain_c_host_as_in_fmpy(c_importer3, fmi3_fmus, n
     its state saved and serialized after step 40 and the last 40 steps replayed from it."""
     settings = {k: v for k, v in settings_of(name).items() if isinstance(v, (float, str))}
     step = STEP_SIZE.get(name, STEP)
-    done = run_in_c3(c_importer3, fmi3_fmus[name], settings, step, thread="1", state="40")
+    saves = getattr(models, name).can_save_state  # the DcpGateway cannot: DCP has no PDU for it
+    done = run_in_c3(c_importer3, fmi3_fmus[name], settings, step, thread="1", **({"state": "40"} if saves else {}))
     assert done.returncode == 0, done.stderr
     rows = rows_of(done.stdout)
-    assert len(rows) == STEPS + 1 + STEPS - 40 and rows[STEPS + 1 :] == rows[41 : STEPS + 1]  # the replay
+    if saves:
+        assert len(rows) == STEPS + 1 + STEPS - 40 and rows[STEPS + 1 :] == rows[41 : STEPS + 1]  # the replay
+    else:
+        assert (
+            len(rows) == STEPS + 1
+            and read_model_description(str(fmi3_fmus[name])).coSimulation.canGetAndSetFMUstate is False
+        )
     with instance3(fmi3_fmus[name], settings) as (slave, md):
         outs = [v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Float64"]
         expected = [[0.0, *slave.getFloat64(outs)]]

@@ -25,8 +25,8 @@ def test_installed_flexfmu_builds_into_the_user_cache_and_writes_a_report(instal
     assert not package.is_relative_to(PROJECT)  # the installed copy, not this checkout
     built = installed.run([flexfmu, "build"], empty, timeout=1200).stdout
     cache = installed.cache / "flexfmu" / "build" / "fmus"
-    assert f"15 FMUs in {cache} (" in built, built[-2000:]
-    assert len(list(cache.glob("*.fmu"))) == 15 and not (package / "shipped" / "build").exists()
+    assert f"16 FMUs in {cache} (" in built, built[-2000:]
+    assert len(list(cache.glob("*.fmu"))) == 16 and not (package / "shipped" / "build").exists()
     arguments = ["--seeds", "1", "--levels", "default", "--horizon", "2.5", "--cutoff-seeds", "1", "--workers", "2"]
     installed.run([flexfmu, "report", "paper-b", "--out", "x", *arguments], empty, timeout=1800)
     assert sorted(p.name for p in empty.iterdir()) == ["x"]  # nothing else written here

@@ -15,6 +15,7 @@ import fmpy
 import numpy as np
 import pytest
 from fmpy import read_model_description
+from fmu_driver import INTERESTING
 from lxml import etree
 
 from flexfmu import load_system, run_system
@@ -44,7 +45,12 @@ def test_every_fmu_runs_in_fmpy_with_its_own_defaults(project_fmus, name):
         assert md.defaultExperiment.stepSize is None
     else:
         assert float(md.defaultExperiment.stepSize) == model.fixed_step
-    result = fmpy.simulate_fmu(str(project_fmus[name]))
+    start_values: dict = {}
+    if name == "DcpGateway":  # it cannot run without its slave's description: its defaults say so at once
+        with pytest.raises(Exception, match="Failed to exit initialization|failed"):
+            fmpy.simulate_fmu(str(project_fmus[name]))
+        start_values = {k: v for k, v in INTERESTING[name].items() if isinstance(v, str)}  # the session's slave
+    result = fmpy.simulate_fmu(str(project_fmus[name]), start_values=start_values)
     assert result["time"][-1] == pytest.approx(model.default_stop_time)
     if model.fixed_step is not None:
         np.testing.assert_allclose(np.diff(result["time"]), model.fixed_step, rtol=1e-9)

@@ -36,7 +36,7 @@ def test_the_quickstart_runs_from_an_empty_folder(installed, tmp_path):
     assert "flexfmu info Sensor" in commands and "flexfmu run systems/paper_b/experiment1.ssd" in commands
     done = installed.run(["bash", "-e", "-c", commands], tmp_path, timeout=1200)
     cache = installed.cache / "flexfmu" / "build" / "fmus"
-    assert f"15 FMUs in {cache} (" in done.stdout  # build says where it wrote
+    assert f"16 FMUs in {cache} (" in done.stdout  # build says where it wrote
     assert f"{cache / 'Sensor.fmu'}: Sensor (FMI 2.0 co-simulation" in done.stdout  # info found it by name
     assert "the system that ships with flexfmu" in done.stderr
     assert "algebraic.mass_estimate: final 1.69" in done.stdout  # paper B's 1.69 kg payload, identified

@@ -102,6 +102,7 @@ def _fmi_call(name: str, fallback: Callable[..., Any] = lambda *args: None) -> C
 CALLS_FMI2 = {"do_step": "fmi2DoStep"}
 CALLS_FMI3 = {
     "do_step": "fmi3DoStep",
+    "fmi2Terminate": "fmi3Terminate",
     "fmi2GetReal": "fmi3GetFloat64",
     "fmi2GetInteger": "fmi3GetInt32",
     "fmi2GetBoolean": "fmi3GetBoolean",
@@ -362,6 +363,11 @@ class ModelSlave(Fmi2Slave):
         self._run("initialize", blas.limit)
         self._initializing = False
         self._stale = False
+
+    @_fmi_call("fmi2Terminate")
+    def terminate(self) -> None:
+        self.model.terminate()
+        self._pass_warnings()
 
     def _start_clock(self) -> None:
         self._clock = SampleClock(self._start_time, self.model.sample_period())

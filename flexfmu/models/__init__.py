@@ -12,6 +12,7 @@ from typing import Any
 
 _MODULES = {
     "AlgebraicMassIdentifier": "mass_identifiers",
+    "DcpGateway": "..dcp.gateway",  # beside the protocol it speaks
     "EspritIdentifier": "esprit_identifier",
     "FilterBankSupervisor": "filter_bank_supervisor",
     "GravityArm": "gravity_arm",

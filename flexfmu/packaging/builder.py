@@ -72,6 +72,7 @@ RUNTIME_PARTS = (
     "control",
     "physics",
     "gateway",
+    "dcp",
     "fmi",
 )
 RUNTIME_DEPENDENCIES = ("numpy", "scipy", "control")
@@ -417,7 +418,7 @@ def _build_one(definition: Definition, fmu: Path, runtime_binary: Path, portable
             raise BuildError(f"{definition.path}: {e}") from None
         bundle = _bundle(definition, stage, modules, fmi) if portable else None
         project_files = [stage / f"flexfmu_{key}", stage / (BUNDLE_FILE if portable else HOST_FILE)]
-        raw = _package(definition, script, Path(tmp) / "raw", project_files)
+        raw = _package(definition, script, Path(tmp) / "raw", project_files, model_class.can_save_state)
         description = (model_class.__doc__ or definition.name).strip().splitlines()[0]
         partial = fmu.with_suffix(".fmu.part")
         if fmi == 3:
@@ -437,7 +438,7 @@ def _build_one(definition: Definition, fmu: Path, runtime_binary: Path, portable
         os.replace(partial, fmu)
 
 
-def _package(definition: Definition, script: Path, dest: Path, project_files: list[Path]) -> Path:
+def _package(definition: Definition, script: Path, dest: Path, project_files: list[Path], state: bool = True) -> Path:
     """pythonfmu's FMU of the staged `script`, with this process's imports left as they were."""
     from pythonfmu.builder import FmuBuilder
 
@@ -447,7 +448,7 @@ def _package(definition: Definition, script: Path, dest: Path, project_files: li
     try:
         with contextlib.redirect_stdout(io.StringIO()):
             return FmuBuilder.build_FMU(
-                script, dest=dest, project_files=project_files, canGetAndSetFMUstate=True, canSerializeFMUstate=True
+                script, dest=dest, project_files=project_files, canGetAndSetFMUstate=state, canSerializeFMUstate=state
             )
     except Exception as e:
         raise BuildError(f"{definition.path}: pythonfmu could not package it: {type(e).__name__}: {e}") from e

@@ -70,8 +70,8 @@ def model_description(
         "CoSimulation",
         modelIdentifier=model_identifier,
         canHandleVariableCommunicationStepSize="true",
-        canGetAndSetFMUState="true",
-        canSerializeFMUState="true",
+        canGetAndSetFMUState="true" if model_class.can_save_state else "false",
+        canSerializeFMUState="true" if model_class.can_save_state else "false",
         hasEventMode="true" if clock_ref is not None else "false",
     )
     _unit_definitions(root, variables)
