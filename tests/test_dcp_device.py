@@ -163,3 +163,29 @@ def test_the_cli_refuses_a_key_for_dcp_and_names_an_unknown_model(tmp_path):
     )
     assert unknown.returncode != 0 and "no model 'no_such'" in unknown.stderr
     assert not list(tmp_path.glob("*.dcpx"))  # nothing written for a model that is not there
+
+
+def test_a_slave_whose_fmu_fails_reports_the_error_state_and_its_log_entry(tmp_path, test_fmus):
+    """An FMU served as a DCP slave (by path), failing at t = 0.05 s: the slave goes to its error
+    states and notifies its log entry, and the master's failure names the state and the entry."""
+    slave = Slave(tmp_path, str(test_fmus["Faulty"]))
+    desc = description.read(slave.dcpx)
+    assert desc.can("canProvideLogOnNotification") and desc.log_categories
+    u, y, fail_at = (desc.named(n) for n in ("u", "y", "fail_at"))
+    assert u is not None and y is not None and fail_at is not None
+    master = DcpMaster(desc, [u], [y], parameters={fail_at.value_reference: 0.05}, timeout=2.0)
+    try:
+        master.start([1.0])
+        master.run()
+        made = 0
+        with pytest.raises(SlaveFailure) as failed:
+            while made < 200:
+                master.do_step(1, [1.0])
+                made += 1
+        assert made == 50  # the steps from t = 0 to 0.049 s, each 1 ms
+    finally:
+        master.close()
+        slave.end()
+    message = str(failed.value)
+    assert "went to ERROR_RESOLVED (error PROTOCOL_ERROR_GENERIC)" in message, message
+    assert "its last log entry: the step from t=0.05" in message and "fmi2DoStep failed" in message, message

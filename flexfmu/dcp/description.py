@@ -83,6 +83,16 @@ class DcpVariable:
 
 
 @dataclass(frozen=True)
+class LogTemplate:
+    """A log entry's shape: its category, level (0 fatal .. 4 debug) and message, whose %float64,
+    %string, ... placeholders the entry's values fill in order."""
+
+    category: int
+    level: int
+    message: str
+
+
+@dataclass(frozen=True)
 class SlaveDescription:
     name: str
     uuid: str
@@ -96,6 +106,8 @@ class SlaveDescription:
     heartbeat: Fraction | None = None  # MaximumPeriodicInterval, s
     capabilities: dict[str, bool] = field(default_factory=dict)
     nrt_steps: tuple[int, int] = (1, 1)  # NonRealTime minSteps, maxSteps
+    log_categories: dict[int, str] = field(default_factory=dict)  # <Log><Categories>: id -> name
+    log_templates: dict[int, LogTemplate] = field(default_factory=dict)  # <Log><Templates>: id -> template
 
     def variable(self, vr: int) -> DcpVariable | None:
         for v in self.variables:
@@ -139,6 +151,16 @@ def write(desc: SlaveDescription, path: Path) -> Path:
             typed.set("start", _text(v.start))
         if v.unit and v.data_type in (DataType.float32, DataType.float64):
             typed.set("unit", v.unit)
+    if desc.log_categories:
+        log = etree.SubElement(root, "Log")
+        categories = etree.SubElement(log, "Categories")
+        for cid, name in sorted(desc.log_categories.items()):
+            etree.SubElement(categories, "Category", id=str(cid), name=name)
+        templates = etree.SubElement(log, "Templates")
+        for tid, t in sorted(desc.log_templates.items()):
+            etree.SubElement(
+                templates, "Template", id=str(tid), category=str(t.category), level=str(t.level), msg=t.message
+            )
     path.write_bytes(etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True))
     return path
 
@@ -245,7 +267,24 @@ def read(path: Path) -> SlaveDescription:
         heartbeat=heartbeat,
         capabilities=capabilities,
         nrt_steps=nrt_steps,
+        **_log(root, where),
     )
+
+
+def _log(root: Any, where: str) -> dict[str, Any]:
+    categories = {
+        _int(c, "id", where, low=0, high=255): _required(c, "name", where)
+        for c in root.findall("Log/Categories/Category")
+    }
+    templates = {
+        _int(t, "id", where, low=0, high=255): LogTemplate(
+            _int(t, "category", where, low=0, high=255),
+            _int(t, "level", where, low=0, high=4),
+            _required(t, "msg", where),
+        )
+        for t in root.findall("Log/Templates/Template")
+    }
+    return {"log_categories": categories, "log_templates": templates}
 
 
 def _op_modes(root: Any, where: str) -> tuple[frozenset[OpMode], tuple[int, int]]:

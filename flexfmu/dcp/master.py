@@ -17,10 +17,11 @@ from collections.abc import Sequence
 from fractions import Fraction
 from typing import Any
 
-from . import payload, pdus
+from . import logs, payload, pdus
 from .constants import DataType, Error, OpMode, PduType, Scope, State, TransportProtocol
 from .description import DcpVariable, SlaveDescription
 from .pdus import Pdu, PduError, make
+from .states import allowed
 
 INPUT_DATA_ID, OUTPUT_DATA_ID = 1, 2
 _ERROR_STATES = (State.ERROR_HANDLING, State.ERROR_RESOLVED)
@@ -66,6 +67,8 @@ class DcpMaster:
         self._selector.register(self.sock, selectors.EVENT_READ)
         self._beat = clock.monotonic()
         self.registered = False
+        self.last_entry = ""  # the slave's newest log entry received (NTF_log), as text
+        self._log_mode = 0
 
     def size(self, v: DcpVariable) -> int:
         """How many values variable `v` carries: 1, or its vector's length (constant, or its structural
@@ -133,6 +136,7 @@ class DcpMaster:
                 port=local_port,
                 ip_address=pdus.ip_number(local_ip),
             )
+        self._log_mode = self._ask_logging()
         for vr, value in self.parameters.items():
             parameter = self.desc.variable(vr)
             assert parameter is not None
@@ -278,6 +282,10 @@ class DcpMaster:
                 continue
             if pdu.type_id == PduType.NTF_state_changed:
                 self.state = State(pdu["state_id"]) if pdu["state_id"] in State._value2member_map_ else self.state
+            elif pdu.type_id == PduType.NTF_log:
+                entry = pdu["time"].to_bytes(8, "little", signed=True) + bytes([pdu["template_id"]]) + pdu["payload"]
+                texts = logs.entries(entry, self.desc.log_templates)
+                self.last_entry = texts[-1] if texts else self.last_entry
             elif pdu.type_id == PduType.DAT_input_output and pdu["data_id"] == OUTPUT_DATA_ID:
                 try:
                     self._received = payload.decode(self._out_types, pdu["payload"])
@@ -300,7 +308,43 @@ class DcpMaster:
 
     def _fail_state(self) -> None:
         code = self.error_code()
+        self.last_log_entry()
         raise SlaveFailure(self._describe(f"went to {self.state.name} (error {code.name})"))
+
+    def _ask_logging(self) -> int:
+        """Ask the slave to keep its errors and warnings for INF_log (on request, 1), else to send
+        them as they come (on notification, 2: DCPLib's slaves abort on it, so it comes second);
+        0 where it offers neither."""
+        for mode, flag in ((1, "canProvideLogOnRequest"), (2, "canProvideLogOnNotification")):
+            if not (self.desc.can(flag) and self.desc.log_categories):
+                continue
+            try:
+                for category in self.desc.log_categories:
+                    self._request(PduType.CFG_logging, log_category=category, log_level=2, log_mode=mode)
+                return mode
+            except SlaveTimeout:
+                raise
+            except SlaveFailure:  # refused: the next way, if any
+                continue
+        return 0
+
+    def last_log_entry(self) -> str:
+        """The newest log entry of the slave, as text, or '': the last one it sent (on
+        notification), else the newest it kept (INF_log of each category, where its state takes it)."""
+        if self.last_entry or self._log_mode != 1 or not allowed(self.state, PduType.INF_log):
+            return self.last_entry
+        newest = ""
+        for category in self.desc.log_categories:
+            try:
+                reply = self._request(
+                    PduType.INF_log, answer=PduType.RSP_log_ack, log_category=category, log_max_num=255
+                )
+            except SlaveFailure:
+                return newest
+            texts = logs.entries(reply["log_entries"], self.desc.log_templates)
+            newest = texts[-1] if texts else newest
+        self.last_entry = newest or self.last_entry
+        return self.last_entry
 
     def _take_outputs(self, what: str) -> list[Any]:
         end = clock.monotonic() + self.timeout
@@ -314,9 +358,10 @@ class DcpMaster:
         return self._received
 
     def _describe(self, what: str) -> str:
+        said = f"; its last log entry: {self.last_entry}" if self.last_entry else ""
         return (
             f"the DCP slave {self.desc.name!r} at udp://{self.slave[0]}:{self.slave[1]} (last in state "
-            f"{self.state.name}) {what}"
+            f"{self.state.name}) {what}{said}"
         )
 
 

@@ -24,8 +24,8 @@ from pathlib import Path
 
 from . import description
 from .constants import OpMode, PduType, State
-from .description import SlaveDescription
-from .slave import Engine
+from .description import LogTemplate, SlaveDescription
+from .slave import LOG_CATEGORY, LOG_ERROR, LOG_INFO, Engine
 from .unit import Unit, open_unit
 
 # a fixed namespace: a model's slave has the same uuid on every machine and every run
@@ -61,10 +61,15 @@ def describe(
             "canHandleReset": True,
             "canHandleVariableSteps": True,
             "canMonitorHeartbeat": heartbeat is not None,
-            "canProvideLogOnRequest": False,
-            "canProvideLogOnNotification": False,
+            "canProvideLogOnRequest": True,
+            "canProvideLogOnNotification": True,
         },
         nrt_steps=(1, 2**32 - 1),
+        log_categories={LOG_CATEGORY: "flexfmu"},
+        log_templates={
+            LOG_ERROR: LogTemplate(LOG_CATEGORY, 1, "%string"),
+            LOG_INFO: LogTemplate(LOG_CATEGORY, 3, "%string"),
+        },
     )
 
 

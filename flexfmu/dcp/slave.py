@@ -19,6 +19,7 @@ The rules it keeps:
 
 from __future__ import annotations
 
+import struct
 import time as clock
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -33,6 +34,10 @@ from .states import CARRY_STATE, allowed
 from .unit import Unit
 
 Address = tuple[str, int]
+# the log of flexfmu's slaves, as DCP log entries (server.describe declares them): one category,
+# its errors and its information, each a string; kept for INF_log where CFG_logging asked for them
+LOG_CATEGORY, LOG_ERROR, LOG_INFO = 1, 1, 2
+_KEPT = 64  # log entries kept for INF_log at most (the oldest go first)
 Outgoing = tuple[bytes, Address]
 
 
@@ -82,10 +87,54 @@ class Engine:
         self.steps_late = 0  # SRT steps that started after their time
         self.inputs_received = 0  # DAT_input_output PDUs taken
         self.last_log = ""  # the last thing logged: what a master is told of a failure
+        self._log_level: dict[int, tuple[int, int]] = {}  # category -> (mode, least severe level logged)
+        self._entries: list[bytes] = []
 
-    def log(self, text: str) -> None:
+    def log(self, text: str, error: bool = False) -> None:
         self.last_log = text
         self._log(text)
+        level = 1 if error else 3
+        mode, least = self._log_level.get(LOG_CATEGORY, (0, -1))
+        if least >= level:
+            raw = text.encode()[:1000]
+            template = LOG_ERROR if error else LOG_INFO
+            if mode == 2 and self.master is not None:  # on notification: NTF_log to the master now
+                body = struct.pack("<H", len(raw)) + raw
+                self._send(
+                    make(
+                        PduType.NTF_log,
+                        sender=self.slave_id,
+                        time=int(self._wall()),
+                        template_id=template,
+                        payload=body,
+                    ),
+                    self.master,
+                )
+            else:  # on request: kept for INF_log
+                entry = struct.pack("<qBH", int(self._wall()), template, len(raw)) + raw
+                self._entries = [*self._entries[-(_KEPT - 1) :], entry]
+
+    def _logging(self, pdu: Pdu, peer: Address) -> Error:
+        if pdu["log_category"] not in self.desc.log_categories:
+            return Error.INVALID_LOG_CATEGORY
+        if pdu["log_level"] > 4:
+            return Error.INVALID_LOG_LEVEL
+        if pdu["log_mode"] > 2:
+            return Error.INVALID_LOG_MODE
+        # 1: on request, 2: on notification (DCPLib's numbering), 0: none
+        self._log_level[pdu["log_category"]] = (pdu["log_mode"], pdu["log_level"] if pdu["log_mode"] else -1)
+        self._ack(pdu)
+        return Error.NONE
+
+    def _log_request(self, pdu: Pdu, peer: Address) -> Error:
+        if pdu["log_category"] not in self.desc.log_categories:
+            return Error.INVALID_LOG_CATEGORY
+        taken, self._entries = self._entries[: pdu["log_max_num"]], self._entries[pdu["log_max_num"] :]
+        self._send(
+            make(PduType.RSP_log_ack, resp_seq_id=pdu["pdu_seq_id"], sender=self.slave_id, log_entries=b"".join(taken)),
+            peer,
+        )
+        return Error.NONE
 
     # -- what comes in -----------------------------------------------------------------------------
     def receive(self, data: bytes, peer: Address) -> list[Outgoing]:
@@ -541,7 +590,7 @@ class Engine:
     # -- failure ------------------------------------------------------------------------------------
     def _fail(self, why: str, error: Error = Error.PROTOCOL_ERROR_GENERIC) -> None:
         self.error = error
-        self.log(why)
+        self.log(why, error=True)
         self._next_tick = None
         self._enter(State.ERROR_HANDLING)
         self._close_unit()
@@ -609,7 +658,7 @@ _HANDLERS: dict[PduType, Callable[[Engine, Pdu, Address], Error]] = {
     PduType.CFG_parameter: Engine._parameter,
     PduType.CFG_tunable_parameter: Engine._unsupported,
     PduType.CFG_param_network_information: Engine._unsupported,
-    PduType.CFG_logging: Engine._unsupported,
+    PduType.CFG_logging: Engine._logging,
     PduType.CFG_scope: Engine._scope,
-    PduType.INF_log: Engine._unsupported,
+    PduType.INF_log: Engine._log_request,
 }

@@ -11,7 +11,8 @@ The super-states, as the specification groups them:
   STC_run; in NRT each STC_do_step computes and STC_send_outputs sends;
 - STOPPING/STOPPED: after STC_stop, which every state from PREPARED on takes;
 - ERROR_HANDLING/ERROR_RESOLVED: after an error the slave detects itself (a missed heartbeat, a model
-  that fails); STC_reset or STC_deregister leave ERROR_RESOLVED.
+  that fails); STC_reset or STC_deregister leave ERROR_RESOLVED. A flexfmu slave answers INF_error
+  and INF_log there too, so that a master can ask what went wrong.
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ _DATA = {P.DAT_input_output, P.DAT_parameter}
 _ALWAYS = {P.INF_state, P.INF_log}
 
 ALLOWED: dict[State, frozenset[PduType]] = {
-    state: frozenset(pdus | ({P.INF_state} if state in (S.ALIVE, S.ERROR_RESOLVED) else _ALWAYS))
+    state: frozenset(pdus | ({P.INF_state} if state == S.ALIVE else _ALWAYS))
     for state, pdus in {
         S.ALIVE: {P.STC_register},
         S.CONFIGURATION: {P.STC_deregister, P.STC_prepare, *_CONFIGURATION_PDUS},
