@@ -4,11 +4,23 @@
 
 from __future__ import annotations
 
+import atexit
 import subprocess
 import sys
 from pathlib import Path
 
 from flexfmu.gateway.device import free_port
+
+_STARTED: list[subprocess.Popen] = []
+
+
+@atexit.register
+def _end_all() -> None:
+    """A test that failed before ending its slave leaves no process behind the session."""
+    for proc in _STARTED:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
 
 
 class Slave:
@@ -37,6 +49,7 @@ class Slave:
                 stderr=log,
                 text=True,
             )
+        _STARTED.append(self.proc)
         assert self.proc.stdout is not None
         self.announced = self.proc.stdout.readline()
         if not self.announced.startswith("serving"):

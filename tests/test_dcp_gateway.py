@@ -115,9 +115,11 @@ def test_a_slave_killed_mid_run_fails_the_run_within_the_timeout_and_keeps_the_r
 
     from flexfmu.master.run import execute
 
-    with pytest.raises(ComponentFailure) as failed:
-        execute(twinned, progress=kill_at)
-    slave.end()
+    try:
+        with pytest.raises(ComponentFailure) as failed:
+            execute(twinned, progress=kill_at)
+    finally:
+        slave.end()
     message = str(failed.value)
     assert "encoder" in message and "the DCP slave 'IncrementalEncoder'" in message and "did not answer" in message, (
         message
