@@ -413,17 +413,24 @@ class Engine:
         self._ack(pdu)
         return Error.NONE
 
-    def _input(self, pdu: Pdu, peer: Address) -> Error:
-        v = self.desc.variable(pdu["target_vr"])
-        if v is None or v.causality != "input":
+    def _typed(self, vr: int, causality: str, source_type: int) -> tuple[int, DataType] | Error:
+        """(value reference, source data type) of a CFG_input or CFG_parameter, or why not."""
+        v = self.desc.variable(vr)
+        if v is None or v.causality != causality:
             return Error.INVALID_VALUE_REFERENCE
         try:
-            source = DataType(pdu["source_data_type"])
+            source = DataType(source_type)
         except ValueError:
             return Error.INVALID_SOURCE_DATA_TYPE
         if not payload.castable(source, v.data_type):
             return Error.INVALID_SOURCE_DATA_TYPE
-        self.config.inputs.setdefault(pdu["data_id"], {})[pdu["pos"]] = (v.value_reference, source)
+        return v.value_reference, source
+
+    def _input(self, pdu: Pdu, peer: Address) -> Error:
+        typed = self._typed(pdu["target_vr"], "input", pdu["source_data_type"])
+        if isinstance(typed, Error):
+            return typed
+        self.config.inputs.setdefault(pdu["data_id"], {})[pdu["pos"]] = typed
         self._ack(pdu)
         return Error.NONE
 
@@ -457,20 +464,15 @@ class Engine:
         return Error.NONE
 
     def _parameter(self, pdu: Pdu, peer: Address) -> Error:
-        v = self.desc.variable(pdu["parameter_vr"])
-        if v is None or v.causality != "parameter":
-            return Error.INVALID_VALUE_REFERENCE
-        try:
-            source = DataType(pdu["source_data_type"])
-        except ValueError:
-            return Error.INVALID_SOURCE_DATA_TYPE
-        if not payload.castable(source, v.data_type):
-            return Error.INVALID_SOURCE_DATA_TYPE
+        typed = self._typed(pdu["parameter_vr"], "parameter", pdu["source_data_type"])
+        if isinstance(typed, Error):
+            return typed
+        vr, source = typed
         try:
             (value,) = payload.decode([source], pdu["configuration"])
         except ValueError:
             return Error.INVALID_LENGTH
-        self.config.parameters[v.value_reference] = value
+        self.config.parameters[vr] = value
         self._ack(pdu)
         return Error.NONE
 
