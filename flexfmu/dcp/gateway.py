@@ -22,7 +22,8 @@ step that receives none within `timeout` is counted in `lost` and handled by `po
 the last outputs (warned once), "discard" fails the step.
 
 A slave that stops answering, refuses a request, or goes to an error state fails the step within
-`timeout`, with a message that names the slave, its state and its error code.
+`timeout`, with a message that names the slave, its state, its error code and its last log entry
+(where it keeps a log).
 """
 
 from __future__ import annotations

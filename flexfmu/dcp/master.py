@@ -5,7 +5,8 @@ and deregisters it. `DcpGateway` (gateway.py) is its user inside a system.
 
 Every request waits for its response within `timeout`; a slave that does not answer, answers
 RSP_nack, or reports an error state raises `SlaveFailure`, whose message names the slave, its
-state and its error code. The master sends INF_state as a heartbeat where the slave monitors one.
+state, its error code and its last log entry (CFG_logging asks for errors and warnings at
+configuration; INF_log reads them back). The master sends INF_state as a heartbeat where the slave monitors one.
 """
 
 from __future__ import annotations
