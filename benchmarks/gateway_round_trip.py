@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import statistics
 import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -39,29 +38,10 @@ def loop(model, input_name: str) -> None:
 
 
 def dcp_slave(folder: Path) -> tuple[subprocess.Popen, Path]:
-    port, dcpx = free_port(), folder / "Sensor.dcpx"
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "flexfmu",
-            "device",
-            "sensor",
-            "--protocol",
-            "dcp",
-            "--port",
-            str(port),
-            "--resolution",
-            str(H),
-            "--dcpx",
-            str(dcpx),
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    assert proc.stdout is not None and proc.stdout.readline().startswith("serving")
-    return proc, dcpx
+    """`flexfmu device sensor --protocol dcp` in the benchmark's time resolution, and its .dcpx."""
+    dcpx = folder / "Sensor.dcpx"
+    options = ("--protocol", "dcp", "--resolution", str(H), "--dcpx", str(dcpx))
+    return spawn("sensor", free_port(), "127.0.0.1", *options), dcpx
 
 
 def through_dcp_nrt(dcpx: Path) -> float:
