@@ -19,7 +19,7 @@ from fractions import Fraction
 from typing import Any
 
 from . import logs, payload, pdus
-from .constants import DataType, Error, OpMode, PduType, Scope, State, TransportProtocol
+from .constants import Error, OpMode, PduType, Scope, State, TransportProtocol
 from .description import DcpVariable, SlaveDescription
 from .pdus import Pdu, PduError, make
 from .states import allowed
@@ -382,6 +382,3 @@ def steps_of(step_size: float, resolution: Fraction) -> int:
             f"({resolution} s): give a step that is"
         )
     return int(steps)
-
-
-__all__ = ["DcpMaster", "SlaveFailure", "SlaveTimeout", "steps_of", "DataType"]

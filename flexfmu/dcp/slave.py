@@ -611,34 +611,6 @@ class Engine:
         self._close_unit()
 
 
-_REQUESTS = {
-    PduType.STC_register,
-    PduType.STC_deregister,
-    PduType.STC_prepare,
-    PduType.STC_configure,
-    PduType.STC_initialize,
-    PduType.STC_run,
-    PduType.STC_do_step,
-    PduType.STC_send_outputs,
-    PduType.STC_stop,
-    PduType.STC_reset,
-    PduType.CFG_time_res,
-    PduType.CFG_steps,
-    PduType.CFG_input,
-    PduType.CFG_output,
-    PduType.CFG_clear,
-    PduType.CFG_target_network_information,
-    PduType.CFG_source_network_information,
-    PduType.CFG_parameter,
-    PduType.CFG_tunable_parameter,
-    PduType.CFG_param_network_information,
-    PduType.CFG_logging,
-    PduType.CFG_scope,
-    PduType.INF_state,
-    PduType.INF_error,
-    PduType.INF_log,
-}
-
 _HANDLERS: dict[PduType, Callable[[Engine, Pdu, Address], Error]] = {
     PduType.STC_register: Engine._register,
     PduType.STC_deregister: Engine._deregister,
@@ -664,3 +636,6 @@ _HANDLERS: dict[PduType, Callable[[Engine, Pdu, Address], Error]] = {
     PduType.CFG_scope: Engine._scope,
     PduType.INF_log: Engine._log_request,
 }
+
+# every request of a master: those a handler answers, and the two answered in _request itself
+_REQUESTS = {*_HANDLERS, PduType.INF_state, PduType.INF_error}
