@@ -271,6 +271,20 @@ static int python_failed(Instance *c, const char *what) {
     return STATUS_ERROR;
 }
 
+/* A value the model gave for `vr` that the type of the call cannot hold (an Integer beyond 32 bits,
+ * a Real that is no number), logged with status Error and the Python error, if any, cleared. */
+static int unstorable(Instance *c, const char *what, uint32_t vr) {
+    char message[512];
+    if (py.err_occurred() != NULL) {
+        snprintf(message, sizeof message, "%s of value reference %u", what, vr);
+        return python_failed(c, message);
+    }
+    snprintf(message, sizeof message, "%s: %s: value reference %u: the model's value is out of the range of a 32-bit integer",
+             c->name, what, vr);
+    say(c, STATUS_ERROR, "logStatusError", message);
+    return STATUS_ERROR;
+}
+
 /* Hand the slave's messages to the logger; the worst of their statuses (OK if none). */
 static int pass_logs(Instance *c) {
     if (c->queue && py.list_size(c->queue) == 0) return STATUS_OK; /* the usual case: one C call */
@@ -558,7 +572,7 @@ static PyObj *plan(Instance *c, int which, const uint32_t vr[], size_t n) {
  * them), by its kept plan where it has one; `store` puts item i of the returned list. `keep`: the
  * values live in the returned list (strings), kept until the next such read. */
 static int read_values(Instance *c, int direct, const char *method, const uint32_t vr[], size_t n, void *values,
-                       void (*store)(PyObj *, void *, size_t), int keep) {
+                       int (*store)(PyObj *, void *, size_t), int keep) {
     if (n == 0) return STATUS_OK;
     GIL_BEGIN;
     PyObj *got = NULL;
@@ -570,8 +584,12 @@ static int read_values(Instance *c, int direct, const char *method, const uint32
         status = timed ? call(c, method, refs, &got) : call_direct(c, direct, refs, &got);
     }
     if (got && py.list_size(got) == (ssize_t)n) {
-        for (size_t i = 0; i < n; i++) store(py.list_get(got, (ssize_t)i), values, i);
-        if (keep) {
+        for (size_t i = 0; i < n; i++)
+            if (store(py.list_get(got, (ssize_t)i), values, i)) {
+                status = unstorable(c, method, vr[i]);
+                break;
+            }
+        if (keep && status < STATUS_ERROR) {
             if (c->strings) py.decref(c->strings);
             c->strings = got;
             got = NULL;
@@ -605,9 +623,24 @@ static int write_values(Instance *c, int direct, const char *method, const uint3
     return status;
 }
 
-static void store_double(PyObj *o, void *values, size_t i) { ((double *)values)[i] = py.float_as(o); }
-static void store_int32(PyObj *o, void *values, size_t i) { ((int32_t *)values)[i] = (int32_t)py.long_as(o); }
-static void store_string(PyObj *o, void *values, size_t i) { ((const char **)values)[i] = py.str_as(o); }
+/* The stores: item `o` into values[i]; nonzero when it is no value of that type (a Python error
+ * may be set: unstorable names it). */
+static int store_double(PyObj *o, void *values, size_t i) {
+    double v = py.float_as(o);
+    ((double *)values)[i] = v;
+    return v == -1.0 && py.err_occurred() != NULL;
+}
+static int store_int32(PyObj *o, void *values, size_t i) {
+    long v = py.long_as(o);
+    if ((v == -1 && py.err_occurred() != NULL) || v < INT32_MIN || v > INT32_MAX) return 1;
+    ((int32_t *)values)[i] = (int32_t)v;
+    return 0;
+}
+static int store_string(PyObj *o, void *values, size_t i) {
+    const char *s = py.str_as(o);
+    ((const char **)values)[i] = s;
+    return s == NULL;
+}
 static PyObj *make_double(const void *values, size_t i) { return py.float_from(((const double *)values)[i]); }
 static PyObj *make_int32(const void *values, size_t i) { return py.long_from((long)((const int32_t *)values)[i]); }
 static PyObj *make_string(const void *values, size_t i) {

@@ -129,7 +129,11 @@ fmi2Status fmi2CancelStep(fmi2Component c) {
 }
 
 /* ---- values ---------------------------------------------------------------------------------- */
-static void store_bool(PyObj *o, void *values, size_t i) { ((fmi2Boolean *)values)[i] = py.is_true(o) == 1; }
+static int store_bool(PyObj *o, void *values, size_t i) {
+    int v = py.is_true(o);
+    ((fmi2Boolean *)values)[i] = v == 1;
+    return v < 0;
+}
 static PyObj *make_bool(const void *values, size_t i) { return py.bool_from(((const fmi2Boolean *)values)[i] ? 1 : 0); }
 
 #define GETTER(fname, ctype, direct, store, keep)                                                   \

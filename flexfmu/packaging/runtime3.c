@@ -316,7 +316,11 @@ static fmi3Status counts_agree(Instance *c, size_t nRefs, size_t nValues) {
     return fmi3Error;
 }
 
-static void store_bool(PyObj *o, void *values, size_t i) { ((fmi3Boolean *)values)[i] = py.is_true(o) == 1; }
+static int store_bool(PyObj *o, void *values, size_t i) {
+    int v = py.is_true(o);
+    ((fmi3Boolean *)values)[i] = v == 1;
+    return v < 0;
+}
 static PyObj *make_bool(const void *values, size_t i) { return py.bool_from(((const fmi3Boolean *)values)[i] ? 1 : 0); }
 
 #define GETTER(fname, ctype, method, direct, store, keep)                                                \
