@@ -24,9 +24,13 @@ SSP_KINDS = ("input", "output", "parameter", "calculatedParameter")  # FMI causa
 TYPED = ("Real", "Integer", "Boolean", "String")  # Enumeration needs a declared enumeration: type left out
 
 
-def used(desc: SystemDescription) -> dict[str, list[str]]:
-    """component -> the variables its connections, bindings and events name, in the FMU's order."""
+def used(desc: SystemDescription, outputs: bool = False) -> dict[str, list[str]]:
+    """component -> the variables its connections, bindings and events name (and, with `outputs`,
+    every output it has), in the FMU's order."""
     names: dict[str, set[str]] = {n: set(spec.parameters) for n, spec in desc.components.items()}
+    if outputs:
+        for n, spec in desc.components.items():
+            names[n].update(v for v, info in spec.info.variables.items() if info.causality == "output")
     for cn in desc.connections:
         names[cn.source[0]].add(cn.source[1])
         names[cn.target[0]].add(cn.target[1])
@@ -57,13 +61,15 @@ def _connector(variable: VariableInfo, indent: str) -> etree._Element:
     return conn
 
 
-def complete(tree: etree._ElementTree, desc: SystemDescription) -> int:
-    """Add to `tree` (the parsed .ssd of `desc`) every connector its components use and do not declare,
-    and an ssd:Units definition of every unit a Real connector names. Returns the number added."""
+def complete(tree: etree._ElementTree, desc: SystemDescription, outputs: bool = False) -> int:
+    """Add to `tree` (the parsed .ssd of `desc`) every connector its components use and do not declare
+    (with `outputs`, every output too: an SSP master that records connectors, as fmpy's
+    simulate_ssp does, records no output that is not one), and an ssd:Units definition of every
+    unit a Real connector names. Returns the number added."""
     root = tree.getroot()
     added = 0
     units: dict[str, dict[str, float]] = {}
-    names = used(desc)
+    names = used(desc, outputs)
     for el in root.findall("ssd:System/ssd:Elements/ssd:Component", NS):
         spec = desc.components.get(el.get("name"))
         if spec is None:

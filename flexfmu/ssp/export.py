@@ -1,8 +1,8 @@
 """`flexfmu export SYSTEM --ssp OUT.ssp`: a system and everything it references as one SSP 1.0 archive.
 
 The archive holds SystemStructure.ssd (the system's own description, its FMU and parameter-set
-sources rewritten to resources/, and every connector its connections, bindings and events use
-declared with kind, type and unit), the FMUs and the .ssv files under resources/. A component with
+sources rewritten to resources/, and every connector its connections, bindings and events use,
+and every output, declared with kind, type and unit), the FMUs and the .ssv files under resources/. A component with
 bound values gets its own copy of its FMU, resources/MODEL_COMPONENT.fmu, whose start values are
 those values (flexfmu/ssp/start_values.py), so that tools that read no ParameterBindings run the
 same system; the bindings stay, for the tools that read them. It is checked before it is written:
@@ -51,7 +51,7 @@ def export_ssp(
         for lost in start_values.lost_by_tools(spec):
             log.warning("%s: %s", system, lost)
     tree = etree.parse(str(system))
-    connectors.complete(tree, desc)
+    connectors.complete(tree, desc, outputs=True)
     if step is not None:
         _write_steps(tree, desc)
     with tempfile.TemporaryDirectory(prefix="flexfmu_export_") as copies:
