@@ -9,7 +9,8 @@ strain gauge and algebraic identifier are the same model classes, fed at their 2
 the reference's exact motor angle and coupling torque.
 
 Prints, per scheme and step: the max and RMS error of the motor angle, the tip angle and the
-coupling torque (the value passed to the motor), and the algebraic identifier's time to 5 %.
+coupling torque (the value passed to the motor), the algebraic identifier's time to 5 %, and its
+final estimate's largest difference from the reference's over the seeds.
 
     python benchmarks/coupling_error.py [--stop 5]
 """
@@ -129,26 +130,29 @@ def main() -> int:
     print(
         f"paper B experiment 1, {mass} kg, 0 .. {args.stop:g} s, seed 0; errors against the monolithic reference "
         "(motor and tip angle in mrad, coupling torque in N.m); the algebraic identifier's time to 5 %, median and "
-        f"range over {args.seeds} strain-gauge seeds, and its median change against the reference's"
+        f"range over {args.seeds} strain-gauge seeds, its median change against the reference's, and the largest "
+        "difference of its final estimate from the reference's"
     )
     print(
         f"{'scheme':<13} {'step':>6} | {'motor max':>9} {'rms':>7} | {'tip max':>8} {'rms':>7} | "
-        f"{'coupling max':>12} {'rms':>7} | {'to 5 %, median (range)':>24} {'change':>7}"
+        f"{'coupling max':>12} {'rms':>7} | {'to 5 %, median (range)':>24} {'change':>7} | final estimate, max"
     )
     for step in STEPS:
         started = time.perf_counter()
         ref = reference(desc, step, args.stop)
-        ref_times = [convergence_time(*identified(desc, ref, step, seed), mass, 0.05) for seed in range(args.seeds)]
+        ref_runs = [identified(desc, ref, step, seed) for seed in range(args.seeds)]
+        ref_times = [convergence_time(*run, mass, 0.05) for run in ref_runs]
         took = time.perf_counter() - started
         print(
             f"{'reference':<13} {float(step) * 1e3:4.1f}ms | {'':>57} | {_times(ref_times)} ({took:.0f} s to compute)"
         )
         for algorithm in ("gauss-seidel", "jacobi"):
-            times = []
+            times, finals = [], []
             for seed in range(args.seeds):
                 run = cosimulation(desc, algorithm, step, seed)
                 assert np.allclose(run["time"], ref["time"], atol=1e-12)
                 times.append(convergence_time(run["time"], run["estimate"], mass, 0.05))
+                finals.append(abs(run["estimate"][-1] - ref_runs[seed][1][-1]))
                 if seed == 0:
                     cells = []
                     for name, scale in (("motor", 1e3), ("tip", 1e3), ("coupling", 1.0)):
@@ -157,7 +161,7 @@ def main() -> int:
             change = np.median([(a - b) / b for a, b in zip(times, ref_times)]) * 100
             print(
                 f"{algorithm:<13} {float(step) * 1e3:4.1f}ms | {cells[0]} | {cells[1][1:]} | "
-                f"{cells[2]:>20} | {_times(times)} {change:+6.1f}%"
+                f"{cells[2]:>20} | {_times(times)} {change:+6.1f}% | final estimate {max(finals):.4f} kg"
             )
     return 0
 
