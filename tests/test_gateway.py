@@ -12,7 +12,7 @@ import pytest
 from flexfmu import run_system
 from flexfmu.gateway import protocol
 from flexfmu.gateway.device import free_port, serve, spawn, stop
-from flexfmu.master.errors import ComponentFailure
+from flexfmu.master.errors import ComponentFailure, InputError
 from flexfmu.models import UdpGateway
 from flexfmu.ssp import ssd_writer as ssd
 
@@ -146,7 +146,7 @@ def test_datagrams_round_trip_and_garbage_is_rejected():
 
 
 def test_unknown_device_model_is_named():
-    with pytest.raises(ValueError, match="no model 'laser'; give one of: .*Sensor"):
+    with pytest.raises(InputError, match="no model 'laser'.*give one of: .*Sensor"):
         serve("laser", free_port(), requests=1)
 
 

@@ -695,8 +695,9 @@ def test_an_ssp_archive_exports_anew(tmp_path, project_fmus):
     assert again.components["arm"].parameters["tip_mass"] == 1.69
 
 
-def test_an_unwritable_plot_or_archive_after_the_checks_is_a_clear_error(tmp_path, project_fmus):
-    """/sys passes the checks made before a run (it exists and is a folder) and refuses the write."""
+def test_an_unwritable_plot_or_archive_is_a_clear_error_before_any_work(tmp_path, project_fmus):
+    """/sys exists, is a folder and passes os.access for root, and refuses every new file: the
+    checks made before a run create and remove one there, so nothing runs."""
     code, _, err = _cli(
         tmp_path,
         "run",
@@ -708,11 +709,11 @@ def test_an_unwritable_plot_or_archive_after_the_checks_is_a_clear_error(tmp_pat
         "--plot",
         "/sys/x.png",
     )
-    assert code == 1 and "Traceback" not in err
-    assert "/sys/x.png: cannot write the plot" in err and "keeps every row" in err
-    assert len((tmp_path / "r.csv").read_text().splitlines()) == 52  # header and 51 rows, 0 .. 0.1 s
+    assert code == 2 and "Traceback" not in err
+    assert "/sys/x.png: --plot: its folder takes no new file" in err
+    assert not (tmp_path / "r.csv").exists()
     code, _, err = _cli(tmp_path, "export", str(EXPERIMENT1), "--ssp", "/sys/x.ssp")
-    assert code == 2 and "Traceback" not in err and "cannot write the archive" in err
+    assert code == 2 and "Traceback" not in err and "/sys/x.ssp: --ssp: its folder takes no new file" in err
 
 
 def test_a_damaged_sweep_index_names_the_file_and_the_fix(tmp_path, project_fmus):

@@ -32,7 +32,7 @@ def add(sub: argparse._SubParsersAction, common: argparse.ArgumentParser) -> Non
     )
     p.add_argument(
         "--realtime",
-        type=float,
+        type=_positive,
         nargs="?",
         const=1.0,
         metavar="FACTOR",
@@ -62,7 +62,7 @@ def add(sub: argparse._SubParsersAction, common: argparse.ArgumentParser) -> Non
 
 def command(args: argparse.Namespace) -> int:
     from ..master.observers import RealTimePacer, SummaryObserver
-    from ..master.run import execute, recordable
+    from ..master.run import execute, recorded
 
     before_load = since_process_start()
     desc = load(args)
@@ -70,10 +70,10 @@ def command(args: argparse.Namespace) -> int:
         logging.getLogger("flexfmu").warning(w)
     loading = since_process_start() - before_load
     _check_output_files(args)
-    recorded = args.signal or recordable(desc)
-    kinds = {n: desc.components[n.split(".", 1)[0]].info.variables.get(n.split(".", 1)[1]) for n in recorded}
+    signals = recorded(desc, args.signal)
+    kinds = {n: desc.components[n.split(".", 1)[0]].info.variables.get(n.split(".", 1)[1]) for n in signals}
     summary = SummaryObserver(
-        [n for n, v in kinds.items() if v is not None and v.type == "Boolean"], _settle_bounds(args.settle, recorded)
+        [n for n, v in kinds.items() if v is not None and v.type == "Boolean"], _settle_bounds(args.settle, signals)
     )
     print(f"running {desc.name} ({len(desc.components)} components) to t = {desc.stop_time:g} s")
     if args.resume:
@@ -111,12 +111,15 @@ def command(args: argparse.Namespace) -> int:
 
 
 def _check_output_files(args: argparse.Namespace) -> None:
-    """--output and --plot can be written, and are not the same file: checked before the run."""
+    """--output, --plot and --save-state can be written, are no input of the run, and are not the
+    same file: checked before the run."""
     from ..master import outputs
     from ..master.errors import InputError, Problem
 
     if args.output:
         outputs.output_file(args.output, "--output", [args.system])
+    if args.save_state:
+        outputs.output_file(args.save_state, "--save-state", [args.system, *([args.resume] if args.resume else [])], "run.state")
     if args.plot:
         outputs.output_file(args.plot, "--plot", [args.system], "plot.png")
         from ..plot import image_formats
@@ -131,7 +134,7 @@ def _check_output_files(args: argparse.Namespace) -> None:
                     f"end the name with one of: .{', .'.join(formats)}",
                 )
             )
-    outputs.distinct({"--output": args.output, "--plot": args.plot})
+    outputs.distinct({"--output": args.output, "--plot": args.plot, "--save-state": args.save_state})
 
 
 def _settle_bounds(items: list[str], recorded: list[str]) -> list[tuple[str, float]]:
@@ -239,3 +242,14 @@ def _write_plot(args: argparse.Namespace, desc: Any, result: Any, kinds: dict) -
         )
         return False
     return True
+
+
+def _positive(text: str) -> float:
+    """--realtime's FACTOR: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not 0 < value < float("inf"):
+        raise argparse.ArgumentTypeError(f"FACTOR {text!r}: give a finite number > 0 (2 runs twice as fast as the clock)")
+    return value

@@ -4,6 +4,7 @@ its first second with the path and the fix, not after the last step with a trace
 from __future__ import annotations
 
 import os
+import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -30,8 +31,12 @@ def output_file(path: str | Path, option: str, inputs: Iterable[str | Path] = ()
         raise _problem(
             path, option, f"cannot create its folder {folder}: {e.strerror}", "give a path in a folder you can write"
         ) from None
-    if not os.access(folder, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
+    if path.exists() and not os.access(path, os.W_OK):
         raise _problem(path, option, "is not writable", "give a path in a folder you can write")
+    try:  # a file made and removed at once: the folder takes new files (os.access passes root anywhere)
+        tempfile.TemporaryFile(dir=folder).close()
+    except OSError as e:
+        raise _problem(path, option, f"its folder takes no new file: {e.strerror}", "give a path in a folder you can write") from None
     return path
 
 

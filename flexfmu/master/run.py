@@ -61,7 +61,7 @@ def execute(
     and raise RunInterrupted with `.result`, when called in the main thread where no one else
     handles them."""
     with interrupt.handling_signals(only_if_default=True):
-        names = _recorded(desc, outputs)
+        names = recorded(desc, outputs)
         saved = snapshot.Saved(Path(resume), desc) if resume is not None else None
         if save_state is not None:
             snapshot.check_savable(desc, Path(save_state), *end_tick(desc), cycle(desc))
@@ -104,7 +104,9 @@ def unit_of(desc: SystemDescription, name: str) -> str:
     return desc.components[source_component].info.variables[source_variable].unit
 
 
-def _recorded(desc: SystemDescription, outputs: Sequence[str] | None) -> list[str]:
+def recorded(desc: SystemDescription, outputs: Sequence[str] | None) -> list[str]:
+    """The signals a run records: `outputs` (InputError naming any that is no output of the
+    system), or every recordable one."""
     available = recordable(desc)
     names = list(outputs) if outputs else available
     unknown = [n for n in names if n not in available]

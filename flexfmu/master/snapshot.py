@@ -16,6 +16,7 @@ the run, as bad input.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import zipfile
@@ -23,7 +24,7 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
-from .errors import InputError, Problem
+from .errors import InputError, OutputFailure, Problem
 from .system import SystemDescription
 
 FORMAT = "flexfmu-state-1"
@@ -91,11 +92,16 @@ def save(
         },
     }
     partial = path.with_name(path.name + ".part")
-    with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
-        z.writestr(_MANIFEST, json.dumps(manifest, indent=1))
-        for name, comp in components.items():
-            z.writestr(f"components/{name}.bin", comp.save_state())
-    partial.replace(path)
+    try:
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
+            z.writestr(_MANIFEST, json.dumps(manifest, indent=1))
+            for name, comp in components.items():
+                z.writestr(f"components/{name}.bin", comp.save_state())
+        partial.replace(path)
+    except OSError as e:  # a full disk, a folder gone: the run's results stand, a state file before stays
+        with contextlib.suppress(OSError):
+            partial.unlink(missing_ok=True)
+        raise OutputFailure(path, time, e.strerror or str(e)) from None
 
 
 class Saved:
