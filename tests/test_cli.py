@@ -89,3 +89,33 @@ def test_build_reports_up_to_date(project_fmus, capsys):
 def test_log_level_is_accepted_before_and_after_the_command(project_fmus):
     assert main(["--log-level", "error", "validate", str(DEMO)]) == 0
     assert main(["validate", str(DEMO), "--log-level", "debug"]) == 0
+
+
+@pytest.mark.parametrize("raised", [KeyError("components"), ValueError("not enough values to unpack")])
+def test_a_defect_of_flexfmu_is_not_called_bad_input(monkeypatch, capsys, raised):
+    """A KeyError or ValueError from flexfmu's own code is a defect: exit 1 and a line that says so,
+    and the traceback under --log-level debug; bad input (an InputError) is exit 2."""
+    import flexfmu.cli.info
+
+    def broken(args):
+        raise raised
+
+    monkeypatch.setattr(flexfmu.cli.info, "command", broken)
+    assert main(["info", "Some.fmu"]) == 1
+    said = capsys.readouterr().err
+    assert "defect, not your input" in said and type(raised).__name__ in said and "problem in the input" not in said
+    assert "Traceback" not in said
+    assert main(["info", "Some.fmu", "--log-level", "debug"]) == 1
+    assert "Traceback" in capsys.readouterr().err
+
+
+def test_a_realtime_factor_that_is_no_number_above_0_is_refused_by_the_parser(capsys):
+    system = Path(__file__).parent.parent / "systems" / "paper_b" / "experiment1.ssd"
+    with pytest.raises(SystemExit) as stopped:
+        main(["run", str(system), "--realtime", "0"])
+    assert stopped.value.code == 2 and "argument --realtime: FACTOR '0'" in capsys.readouterr().err
+
+
+def test_an_unknown_device_model_is_bad_input(capsys):
+    assert main(["device", "no_such_model", "--port", "1"]) == 2
+    assert "no model 'no_such_model'" in capsys.readouterr().err

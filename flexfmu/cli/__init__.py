@@ -1,5 +1,6 @@
 """The `flexfmu` command: one module a subcommand (its parser and its function), and `main`, which
-parses, dispatches and turns the project's errors into one line and an exit status."""
+parses, dispatches and turns the project's errors into one line and an exit status: bad input
+(InputError, BuildError) exit 2, anything else is a defect of flexfmu's, exit 1."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from . import build, device, export, info, report, run, sweep, validate
-from .common import EXIT_BAD_INPUT, EXIT_BROKEN_PIPE
+from .common import EXIT_BAD_INPUT, EXIT_BROKEN_PIPE, EXIT_FAILED
 
 SUBCOMMANDS = (build, info, validate, run, sweep, device, export, report)  # each: add(sub, common), command(args)
 INTERRUPTIBLE = ("run", "sweep", "report")  # stop cleanly on SIGINT, SIGTERM, SIGHUP
@@ -73,12 +74,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         stopped = e if isinstance(e, RunInterrupted) else RunInterrupted(2)
         print(f"{stopped}{_kept(stopped, args)}", file=sys.stderr)
         return stopped.exit_code
-    except (InputError, BuildError, KeyError) as e:
-        print(f"error: {e.args[0] if isinstance(e, KeyError) else e}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except (FileNotFoundError, ValueError) as e:
+    except (InputError, BuildError) as e:
         print(f"error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except Exception as e:  # a defect of flexfmu's, not the user's input: say so, and where
+        logging.getLogger("flexfmu").debug("the traceback:", exc_info=True)
+        print(
+            f"error: flexfmu failed ({type(e).__name__}: {e}); this is a defect, not your input: "
+            "run again with --log-level debug for the traceback, and report it",
+            file=sys.stderr,
+        )
+        return EXIT_FAILED
 
 
 if __name__ == "__main__":
