@@ -46,7 +46,9 @@ def exported(tmp_path_factory, project_fmus) -> dict[str, Path]:
 def _jacobi(archive: Path, stop: float, step: Fraction):
     """Our master's Jacobi run of the archive, every component at `step`, as fmpy steps them."""
     desc = dataclasses.replace(load_system(archive, stop_time=stop), algorithm="jacobi", base_step=step)
-    desc = dataclasses.replace(desc, components={n: dataclasses.replace(s, step=step) for n, s in desc.components.items()})
+    desc = dataclasses.replace(
+        desc, components={n: dataclasses.replace(s, step=step) for n, s in desc.components.items()}
+    )
     return execute(desc)
 
 
@@ -114,5 +116,11 @@ def test_fmpy_with_started_connectors_is_our_jacobi_run_at_2ms(exported, system,
     # is a running sum of the step, which can end one step past the stop time: compared up to it.
     n = min(len(theirs), len(ours.time) - 1)
     assert n >= round(stop / float(step)) and theirs["time"][n - 1] == pytest.approx(stop - float(step))
-    for name in ("motor.motor_angle", "motor.motor_rate", "arm.tip_angle", "arm.coupling_torque", "encoder.measured_angle"):
+    for name in (
+        "motor.motor_angle",
+        "motor.motor_rate",
+        "arm.tip_angle",
+        "arm.coupling_torque",
+        "encoder.measured_angle",
+    ):
         np.testing.assert_allclose(theirs[name][:n], np.asarray(ours[name])[1 : n + 1], rtol=0, atol=1e-9, err_msg=name)

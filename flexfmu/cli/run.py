@@ -119,7 +119,9 @@ def _check_output_files(args: argparse.Namespace) -> None:
     if args.output:
         outputs.output_file(args.output, "--output", [args.system])
     if args.save_state:
-        outputs.output_file(args.save_state, "--save-state", [args.system, *([args.resume] if args.resume else [])], "run.state")
+        outputs.output_file(
+            args.save_state, "--save-state", [args.system, *([args.resume] if args.resume else [])], "run.state"
+        )
     if args.plot:
         outputs.output_file(args.plot, "--plot", [args.system], "plot.png")
         from ..plot import image_formats
@@ -251,5 +253,7 @@ def _positive(text: str) -> float:
     except ValueError:
         value = float("nan")
     if not 0 < value < float("inf"):
-        raise argparse.ArgumentTypeError(f"FACTOR {text!r}: give a finite number > 0 (2 runs twice as fast as the clock)")
+        raise argparse.ArgumentTypeError(
+            f"FACTOR {text!r}: give a finite number > 0 (2 runs twice as fast as the clock)"
+        )
     return value

@@ -44,7 +44,9 @@ def _model_class(name: str) -> type[Model]:
             return getattr(models, cls_name)
     from ..master.errors import InputError, Problem
 
-    raise InputError(Problem("command line", "MODEL", f"no model {name!r}", f"give one of: {', '.join(models.__all__)}"))
+    raise InputError(
+        Problem("command line", "MODEL", f"no model {name!r}", f"give one of: {', '.join(models.__all__)}")
+    )
 
 
 class Device:

@@ -36,7 +36,9 @@ def output_file(path: str | Path, option: str, inputs: Iterable[str | Path] = ()
     try:  # a file made and removed at once: the folder takes new files (os.access passes root anywhere)
         tempfile.TemporaryFile(dir=folder).close()
     except OSError as e:
-        raise _problem(path, option, f"its folder takes no new file: {e.strerror}", "give a path in a folder you can write") from None
+        raise _problem(
+            path, option, f"its folder takes no new file: {e.strerror}", "give a path in a folder you can write"
+        ) from None
     return path
 
 
