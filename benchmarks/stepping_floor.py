@@ -109,7 +109,7 @@ def stepping_seconds(desc: SystemDescription, components: dict[str, Any]) -> flo
     algorithm.initialize()
     started = time.perf_counter()
     for n in range(algorithm.n_end):
-        algorithm.step(n, algorithm.transfer(n))
+        algorithm.do_step(n)
     return time.perf_counter() - started
 
 

@@ -9,33 +9,39 @@ k divides. At tick n the algorithm, over the due components,
   3. steps every due component from t_n over its own step.
 Between its steps a component's outputs and inputs are held. With the Jacobi option every output is
 read before any input is set, so feedthrough values arrive one tick late.
-The algorithm moves values and steps components; it records nothing and reads no scenario.
+The algorithm moves values and steps components; it records nothing and reads no scenario. Its
+contract with the execution is `initialize`, `do_step(n, observe)` once per tick, `recorder` (what
+the observers read), and `export_state`/`import_state` (a saved run); with the components, the
+`Simulator` protocol (simulator.py).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
 
 from . import graph
-from .component import Component
 from .errors import ComponentFailure
+from .simulator import Reader, Simulator, Stepper, Writer
 from .system import Ref, SystemDescription, Value
 
 
-@dataclass
-class _Group:
-    """Variables of one type of one component, moved in one FMI call."""
+@dataclass(frozen=True, kw_only=True)
+class AlgorithmState:
+    """What the algorithm holds between ticks, for a saved run: the tick and every moved value."""
 
-    vrs: list[int]
+    tick: int
+    values: tuple[Value, ...]
+
+
+@dataclass(kw_only=True)
+class _Outputs:
+    """Outputs of one type of one component, read in one call into their slots."""
+
+    read: Reader
     slots: list[int]
-    call: Callable[..., Any] = None  # type: ignore[assignment]  # set once planned: outputs read() -> values, inputs write(values)
-    factors: list[float] = field(default_factory=list)  # inputs only
-    offsets: list[float] = field(default_factory=list)
-    transformed: bool = False
-    check_finite: bool = False
+    check_finite: bool
     span: slice | None = None  # the slots, when they are one contiguous run (one slice assignment)
 
     def __post_init__(self) -> None:
@@ -43,20 +49,32 @@ class _Group:
             self.span = slice(self.slots[0], self.slots[0] + len(self.slots))
 
 
-@dataclass
+@dataclass(kw_only=True)
+class _Inputs:
+    """Inputs of one type of one component, set in one call from their source slots."""
+
+    slots: list[int] = field(default_factory=list)
+    factors: list[float] = field(default_factory=list)
+    offsets: list[float] = field(default_factory=list)
+    vrs: list[int] = field(default_factory=list)
+    write: Writer | None = None  # made once every input of the type is known
+    transformed: bool = False
+
+
+@dataclass(kw_only=True)
 class _Plan:
-    component: Component
+    component: Simulator
     decimation: int
     step: float
-    independent: list[_Group]
-    dependent: list[_Group]
-    inputs: list[_Group]
-    do_step: Callable[[float, float], Any]
+    independent: list[_Outputs]
+    dependent: list[_Outputs]
+    inputs: list[_Inputs]
+    do_step: Stepper
     last_from: int  # the tick from which a step would end after the stop time: it is shortened
 
 
 class FixedStepAlgorithm:
-    def __init__(self, system: SystemDescription, components: dict[str, Component]):
+    def __init__(self, system: SystemDescription, components: Mapping[str, Simulator]):
         self.system = system
         self.components = components
         self._tick_num, self._tick_den = system.base_step.numerator, system.base_step.denominator
@@ -67,13 +85,13 @@ class FixedStepAlgorithm:
         self._on_grid, self.n_end = end_tick(system)
         self.jacobi = system.algorithm == "jacobi"
         # one slot per output; unconnected inputs keep the FMU's own value and get no slot
-        self.slot_of: dict[Ref, int] = {}
+        self._slot_of: dict[Ref, int] = {}
         for name, spec in system.components.items():
             for out in spec.info.outputs():
-                self.slot_of[(name, out)] = len(self.slot_of)
-        self.values: list[Value] = [0.0] * len(self.slot_of)
+                self._slot_of[(name, out)] = len(self._slot_of)
+        self._values: list[Value] = [0.0] * len(self._slot_of)
         order = graph.feedthrough_order(system.components, system.connections)
-        self.plans = [self._plan(name) for name in order]
+        self._plans = [self._plan(name) for name in order]
         # which components are due repeats with the least common multiple of the decimations
         self._cycle = cycle(system)
         self._due: dict[int, list[_Plan]] = {}
@@ -91,44 +109,45 @@ class FixedStepAlgorithm:
                 continue
             vrs, slots = (dep if info.depends(out) else indep).setdefault(v.type, ([], []))
             vrs.append(v.vr)
-            slots.append(self.slot_of[(name, out)])
-        ins: dict[str, _Group] = {}
+            slots.append(self._slot_of[(name, out)])
+        ins: dict[str, _Inputs] = {}
         for cn in self.system.connections:
             if cn.target[0] != name:
                 continue
             v = info.variables[cn.target[1]]
-            g = ins.get(v.type)
-            if g is None:
-                g = ins[v.type] = _Group([], [])
+            g = ins.setdefault(v.type, _Inputs())
             g.vrs.append(v.vr)
-            g.slots.append(self.slot_of[cn.source])
+            g.slots.append(self._slot_of[cn.source])
             g.factors.append(cn.factor)
             g.offsets.append(cn.offset)
             g.transformed = g.transformed or (cn.factor, cn.offset) != (1.0, 0.0)
         for t, g in ins.items():
-            g.call = comp.writer(t, g.vrs)
+            g.write = comp.writer(t, g.vrs)
 
-        def groups(d: dict[str, tuple[list[int], list[int]]]) -> list[_Group]:
-            return [_Group(vrs, slots, comp.reader(t, vrs), check_finite=t == "Real") for t, (vrs, slots) in d.items()]
+        def groups(d: dict[str, tuple[list[int], list[int]]]) -> list[_Outputs]:
+            return [
+                _Outputs(read=comp.reader(t, vrs), slots=slots, check_finite=t == "Real")
+                for t, (vrs, slots) in d.items()
+            ]
 
         decimation = self.system.decimation(name)
         return _Plan(
-            comp,
-            decimation,
-            float(spec.step),
-            groups(indep),
-            groups(dep),
-            list(ins.values()),
-            comp.stepper(),
-            self.n_end - decimation + (1 if self._on_grid else 0),
+            component=comp,
+            decimation=decimation,
+            step=float(spec.step),
+            independent=groups(indep),
+            dependent=groups(dep),
+            inputs=list(ins.values()),
+            do_step=comp.stepper(),
+            last_from=self.n_end - decimation + (1 if self._on_grid else 0),
         )
 
     # -- value transfer --------------------------------------------------------------------------------
-    def _read(self, groups: list[_Group]) -> None:
-        values = self.values
+    def _read(self, groups: list[_Outputs]) -> None:
+        values = self._values
         for g in groups:
-            got = g.call()
-            if g.check_finite and not all(map(math.isfinite, got)):
+            got = g.read()
+            if g.check_finite and not all(map(math.isfinite, got)):  # type: ignore[arg-type]  # Real
                 self._not_finite(g, got)
             if g.span is not None:
                 values[g.span] = got
@@ -136,20 +155,22 @@ class FixedStepAlgorithm:
                 for slot, x in zip(g.slots, got):
                     values[slot] = x
 
-    def _not_finite(self, g: _Group, got: Sequence[float]) -> None:
-        slot, x = next((s, x) for s, x in zip(g.slots, got) if not math.isfinite(x))
-        ((component, variable),) = [ref for ref, s in self.slot_of.items() if s == slot]
+    def _not_finite(self, g: _Outputs, got: Sequence[Value]) -> None:
+        slot, x = next((s, x) for s, x in zip(g.slots, got) if not math.isfinite(x))  # type: ignore[arg-type]
+        ((component, variable),) = [ref for ref, s in self._slot_of.items() if s == slot]
+        simulator = self.components[component]
         raise ComponentFailure(
-            component, "fmi2GetReal", self.components[component].time, "NaN/Inf", f"output {variable!r} is {x}"
+            component, simulator.read_call("Real"), simulator.time, "NaN/Inf", f"output {variable!r} is {x}"
         )
 
     def _write(self, plan: _Plan) -> None:
-        values = self.values
+        values = self._values
         for g in plan.inputs:
+            assert g.write is not None  # made in _plan
             if g.transformed:
-                g.call([values[s] * f + o for s, f, o in zip(g.slots, g.factors, g.offsets)])  # type: ignore[operator]  # Real
+                g.write([values[s] * f + o for s, f, o in zip(g.slots, g.factors, g.offsets)])  # type: ignore[operator]  # Real
             else:
-                g.call([values[s] for s in g.slots])
+                g.write([values[s] for s in g.slots])
 
     def _exchange(self, due: Sequence[_Plan]) -> None:
         p: _Plan | None = None
@@ -172,7 +193,16 @@ class FixedStepAlgorithm:
             assert p is not None  # the calls are made for a plan
             raise p.component.failure(e) from None
 
-    # -- the algorithm's contract: initialize, then transfer and step tick by tick ------------------------
+    def _due_at(self, n: int) -> list[_Plan]:
+        phase = n % self._cycle
+        due = self._due.get(phase)
+        if due is None:
+            due = [p for p in self._plans if n % p.decimation == 0]
+            if len(self._due) < 100_000:
+                self._due[phase] = due
+        return due
+
+    # -- the algorithm's contract ----------------------------------------------------------------------
     def time_of(self, n: int) -> float:
         """t_n from the tick count: n * base step is rounded once (integer arithmetic), never
         accumulated; the stop time from tick n_end on."""
@@ -180,34 +210,47 @@ class FixedStepAlgorithm:
 
     def initialize(self) -> None:
         """In initialization mode, let initial outputs reach their inputs, then leave it."""
-        for _ in range(len(self.plans) + 1):  # Gauss-Seidel order settles in one pass; loops are rejected
-            before = list(self.values)
-            self._exchange(self.plans)
-            if self.values == before:
+        for _ in range(len(self._plans) + 1):  # Gauss-Seidel order settles in one pass; loops are rejected
+            before = list(self._values)
+            self._exchange(self._plans)
+            if self._values == before:
                 break
-        for p in self.plans:
+        for p in self._plans:
             p.component.exit_initialization()
 
-    def transfer(self, n: int) -> list[_Plan]:
-        """Move the values of tick n among the components due at n; returns those components."""
-        phase = n % self._cycle
-        due = self._due.get(phase)
-        if due is None:
-            due = [p for p in self.plans if n % p.decimation == 0]
-            if len(self._due) < 100_000:
-                self._due[phase] = due
-        self._exchange(due)
-        return due
-
-    def step(self, n: int, due: Sequence[_Plan]) -> None:
-        """Step the components `due` at tick n over their own communication steps."""
+    def do_step(self, n: int, observe: Callable[[float], None] | None = None) -> None:
+        """Tick n: move the values of t_n among the components due at n, let `observe(t_n)` read
+        them (where any component is due, and at n_end), then step those components over their own
+        steps. At n_end there is no step: the values of the stop time are moved and observed."""
         t = self.time_of(n)
+        due = self._due_at(n)
+        self._exchange(due)
+        if observe is not None and (due or n >= self.n_end):
+            observe(t)
+        if n >= self.n_end:
+            return
         for p in due:
             p.component.time = t
             try:
                 p.do_step(t, self.stop - t if n >= p.last_from else p.step)
             except Exception as e:
                 raise p.component.failure(e) from None
+
+    def recorder(self, names: Sequence[Ref]) -> Callable[[], list[Value]]:
+        """A function giving the moved values of the outputs `names`, as of the last tick moved."""
+        values, slots = self._values, [self._slot_of[ref] for ref in names]
+        return lambda: [values[s] for s in slots]
+
+    def export_state(self, n: int) -> AlgorithmState:
+        """The algorithm's state at tick n, once its values have moved."""
+        return AlgorithmState(tick=n, values=tuple(self._values))
+
+    def import_state(self, state: AlgorithmState) -> int:
+        """Go on from a state exported by a run of the same system; returns its tick."""
+        if len(state.values) != len(self._values):
+            raise ValueError(f"{len(state.values)} values for the {len(self._values)} outputs of this system")
+        self._values[:] = state.values
+        return state.tick
 
     def write(self, target: Ref, value: Value) -> None:
         """Set a variable now (used by manipulators at step start)."""

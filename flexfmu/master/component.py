@@ -1,4 +1,5 @@
-"""One running FMU instance, through fmpy's FMU2Slave, with the FMI 2.0 status rules applied.
+"""One running FMU instance, through fmpy's FMU2Slave (FMI 3.0: component3.py, over the same base),
+with the FMI status rules applied.
 
 Every call that returns Discard, Error or Fatal raises ComponentFailure with the component, the
 call, the time and the FMU's last error message. `release()` then ends the instance as the standard
@@ -17,8 +18,8 @@ import atexit
 import logging
 import shutil
 import tempfile
-from collections.abc import Callable, Sequence
-from ctypes import CFUNCTYPE, c_int, c_size_t, c_void_p, cast
+from collections.abc import Callable, Mapping, Sequence
+from ctypes import CFUNCTYPE, POINTER, c_int, c_size_t, c_void_p
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +38,7 @@ from fmpy.fmi2 import (
 )
 
 from .errors import ComponentFailure
+from .simulator import Reader, Simulator, Stepper, Writer
 from .system import ComponentSpec, Value
 
 log = logging.getLogger("flexfmu")
@@ -69,13 +71,21 @@ def remove_unzipped() -> None:
         shutil.rmtree(_UNZIP_ROOT, ignore_errors=True)
 
 
-def bare(function: Any) -> Callable[..., int]:
-    """The C function behind fmpy's ctypes `function`, returning an int status, with no argument
-    types: call it with ctypes objects only (pointers, sizes, doubles), as the C prototype wants."""
-    address = cast(function, c_void_p).value
-    if address is None:
-        raise ValueError("a NULL FMI function")
-    return CFUNCTYPE(c_int)(address)
+def bind(library: Any, function: str, argtypes: Sequence[Any]) -> Callable[..., int]:
+    """`function` of the FMU's loaded shared library (fmpy's FMU2Slave.dll, FMU3Slave.dll) with our
+    own prototype: an int status and `argtypes`, declared once. A missing function is an error of
+    the FMU's, named."""
+    try:
+        bound: Callable[..., int] = CFUNCTYPE(c_int, *argtypes)((function, library))
+    except AttributeError:
+        raise RuntimeError(f"its shared library has no {function}") from None
+    return bound
+
+
+def check(function: str, status: int) -> None:
+    """Raise for a status worse than Warning, as fmpy does: the one status check of every bound call."""
+    if status > 1:
+        raise FMICallException(function, status)
 
 
 _KIND = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean", "String": "String"}
@@ -84,17 +94,20 @@ _STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
 _LEVEL = [logging.DEBUG, logging.WARNING, logging.WARNING, logging.ERROR, logging.CRITICAL, logging.INFO]
 
 
-class Component:
-    """A live instance of a component of the system (an FMI 2.0 FMU; FMI 3.0: component3.py)."""
+class FmuComponent:
+    """What FMI 2.0 and FMI 3.0 co-simulation instances share: the status rules, the messages, the
+    buffered value calls, the state calls and the release. A subclass gives its calls' names and
+    prototypes (`PREFIX`, `_STATE_CALLS`, `_value_call`), `instantiate` and `stepper`."""
 
-    PREFIX = "fmi2"  # of the FMI calls named in messages
+    PREFIX = ""  # of the FMI calls named in messages: fmi2, fmi3
+    _STATE_CALLS: tuple[str, str, str, str] = ("", "", "", "")  # get, serialize, deserialize, set
 
     def __init__(self, spec: ComponentSpec, logging_on: bool = False):
         self.spec = spec
         self.name = spec.name
         self.info = spec.info
         self._logging_on = logging_on
-        self._slave: FMU2Slave | None = None
+        self._slave: Any = None  # fmpy's FMU2Slave or FMU3Slave, from instantiate until release
         self._worst = 0  # worst status returned so far
         self._messages: list[str] = []
         self.time = 0.0
@@ -134,6 +147,158 @@ class Component:
         except Exception as e:  # fmpy raises FMICallException, or a plain Exception (e.g. instantiate)
             raise self.failure(e, what) from None
 
+    def _live(self) -> Any:
+        """The instance, once instantiated and until released."""
+        if self._slave is None:
+            raise RuntimeError(f"{self.name}: not instantiated, or released already")
+        return self._slave
+
+    def _bound(self, function: str, argtypes: Sequence[Any]) -> Callable[..., int]:
+        return bind(self._live().dll, function, argtypes)
+
+    def instantiate(self, start_time: float, stop_time: float) -> None:
+        raise NotImplementedError
+
+    def exit_initialization(self) -> None:
+        self._call(f"{self.PREFIX}ExitInitializationMode", self._live().exitInitializationMode)
+
+    def reader(self, type_name: str, vrs: Sequence[int]) -> Reader:
+        raise NotImplementedError
+
+    def writer(self, type_name: str, vrs: Sequence[int]) -> Writer:
+        raise NotImplementedError
+
+    def stepper(self) -> Stepper:
+        raise NotImplementedError
+
+    def read_call(self, type_name: str) -> str:
+        raise NotImplementedError
+
+    # The algorithm calls readers, writers and steppers on its hot path, unwrapped, and turns what
+    # they raise into a ComponentFailure with `failure`. Each reader and writer moves one fixed set
+    # of variables with one FMI call, through buffers allocated once (fmpy's getReal & co. allocate
+    # them per call), bound with our own prototype, every argument a ctypes object made once.
+    def _value_call(self, direction: str, kind: str) -> tuple[str, Any, bool] | None:
+        """(the function, the ctypes type of its values, whether a count of values follows them) of
+        the buffered `direction` (Get, Set) call of FMI type `kind`; None: through fmpy's method."""
+        raise NotImplementedError
+
+    def _buffered(
+        self, direction: str, kind: str, vrs: Sequence[int]
+    ) -> tuple[str, Callable[..., int], list[Any], Any] | None:
+        """(the function, the bound call, its arguments, the values' buffer) for `vrs`, or None."""
+        shape = self._value_call(direction, kind)
+        if shape is None:
+            return None
+        function, ctype, counted = shape
+        n = len(vrs)
+        count, buffer = c_size_t(n), (ctype * n)()
+        args = [c_void_p(self._live().component), (fmi2ValueReference * n)(*vrs), count, buffer]
+        argtypes = [c_void_p, POINTER(fmi2ValueReference), c_size_t, POINTER(ctype)]
+        if counted:  # FMI 3.0's nValues
+            args.append(count)
+            argtypes.append(c_size_t)
+        return function, self._bound(function, argtypes), args, buffer
+
+    def _reader_of(self, kind: str, vrs: Sequence[int]) -> Callable[[], list[Any]]:
+        buffered = self._buffered("Get", kind, vrs)
+        if buffered is None:
+            get, vr_list = getattr(self._live(), f"get{kind}"), list(vrs)
+            return lambda: get(vr_list)
+        function, call, args, buffer = buffered
+
+        def read() -> list[Any]:
+            check(function, call(*args))
+            return buffer[:]  # type: ignore[no-any-return]  # a ctypes array slice is a list
+
+        return read
+
+    def _writer_of(self, kind: str, vrs: Sequence[int]) -> Callable[[Sequence[Any]], None]:
+        buffered = self._buffered("Set", kind, vrs)
+        if buffered is None:
+            put, vr_list = getattr(self._live(), f"set{kind}"), list(vrs)
+            return lambda values: put(vr_list, list(values))
+        function, call, args, buffer = buffered
+
+        def write(values: Sequence[Any]) -> None:
+            buffer[:] = values
+            check(function, call(*args))
+
+        return write
+
+    # -- a run's state (snapshot.py) --------------------------------------------------------------------
+    def save_state(self) -> bytes:
+        """The FMU's serialized state."""
+        slave, (get, serialize, _, _) = self._live(), self._STATE_CALLS
+        state = self._call(get, slave.getFMUState)
+        try:
+            return bytes(self._call(serialize, slave.serializeFMUState, state))
+        finally:
+            slave.freeFMUState(state)
+
+    def restore_state(self, data: bytes, position: Mapping[str, Any]) -> None:
+        """Set the FMU's state to the serialized `data` (and, FMI 3.0, its clocks to `position`)."""
+        slave, (_, _, deserialize, put) = self._live(), self._STATE_CALLS
+        state = self._call(deserialize, slave.deserializeFMUState, data)
+        try:
+            self._call(put, slave.setFMUState, state)
+        finally:
+            slave.freeFMUState(state)
+
+    def clock_position(self) -> dict[str, Any]:
+        """Where the component's clocks are, for a saved state (FMI 2.0: none)."""
+        return {}
+
+    def failure(self, error: Exception, call: str = "FMI call") -> ComponentFailure:
+        """The ComponentFailure for an exception raised by one of this component's FMI calls."""
+        if isinstance(error, ComponentFailure):
+            return error
+        if isinstance(error, FMICallException):
+            self._worst = max(self._worst, error.status)
+            status = _STATUS[error.status] if 0 <= error.status < len(_STATUS) else str(error.status)
+            return ComponentFailure(self.name, error.function, self.time, status, self.last_message())
+        self._worst = max(self._worst, 3)
+        return ComponentFailure(self.name, call, self.time, "Error", f"{error}; {self.last_message()}")
+
+    def _set_kind(self, type_name: str, fmi_type: str) -> str:
+        """The <kind> of the fmpy set<kind> method that sets a variable of these types."""
+        raise NotImplementedError
+
+    def set_values(self, values: Mapping[str, Value]) -> None:
+        """Set variables by name (parameters, start values, events); not on the hot path."""
+        by_kind: dict[str, tuple[list[int], list[Any]]] = {}
+        for name, value in values.items():
+            v = self.info.variables[name]
+            vrs, vals = by_kind.setdefault(self._set_kind(v.type, v.fmi_type), ([], []))
+            vrs.append(v.vr)
+            vals.append(value)
+        for kind, (vrs, vals) in by_kind.items():
+            self._call(f"{self.PREFIX}Set{kind}", getattr(self._live(), f"set{kind}"), vrs, vals)
+
+    # -- the end -------------------------------------------------------------------------------------
+    def release(self) -> None:
+        """Terminate (unless a call returned Error or Fatal) and free (unless Fatal). Never raises."""
+        if self._slave is None:
+            return
+        slave, self._slave = self._slave, None
+        try:
+            if self._worst < 3:
+                slave.terminate()
+        except Exception as e:
+            log.warning("[%s] %sTerminate failed: %s", self.name, self.PREFIX, e)
+        try:
+            if self._worst < 4:
+                slave.freeInstance()
+        except Exception as e:
+            log.warning("[%s] %sFreeInstance failed: %s", self.name, self.PREFIX, e)
+
+
+class Component(FmuComponent):
+    """A live FMI 2.0 co-simulation instance of a component of the system (FMI 3.0: component3.py)."""
+
+    PREFIX = "fmi2"
+    _STATE_CALLS = ("fmi2GetFMUstate", "fmi2SerializeFMUstate", "fmi2DeSerializeFMUstate", "fmi2SetFMUstate")
+
     def instantiate(self, start_time: float, stop_time: float) -> None:
         info = self.info
         self._slave = FMU2Slave(
@@ -152,138 +317,34 @@ class Component:
         self._call("fmi2SetupExperiment", self._slave.setupExperiment, None, start_time, stop_time)
         self._call("fmi2EnterInitializationMode", self._slave.enterInitializationMode)
 
-    def exit_initialization(self) -> None:
-        self._call("fmi2ExitInitializationMode", self._live().exitInitializationMode)
+    def _value_call(self, direction: str, kind: str) -> tuple[str, Any, bool] | None:
+        return None if kind == "String" else (f"fmi2{direction}{kind}", _CTYPE[kind], False)
 
-    def _live(self) -> Any:
-        """The instance, once instantiated and until released."""
-        if self._slave is None:
-            raise RuntimeError(f"{self.name}: not instantiated, or released already")
-        return self._slave
+    def _set_kind(self, type_name: str, fmi_type: str) -> str:
+        return _KIND[type_name]
 
-    # The algorithm calls these on its hot path, unwrapped, and turns what they raise into a
-    # ComponentFailure with `failure`. Each reader and writer moves one fixed set of variables with
-    # one FMI call, through buffers allocated once (fmpy's getReal & co. allocate them per call),
-    # and calls the FMI function bare: every argument is a ctypes object made once, so that ctypes
-    # converts none of them per call (fmpy's functions declare argument types, and converting them
-    # was a large part of a call: docs/architecture.md).
-    def _raw(self, function: str) -> Callable[..., int] | None:
-        raw = getattr(self._slave, "_functions", {}).get(function)  # fmpy's ctypes functions
-        return bare(raw) if callable(raw) else None
+    def read_call(self, type_name: str) -> str:
+        return f"fmi2Get{_KIND[type_name]}"
 
-    def reader(self, type_name: str, vrs: Sequence[int]) -> Callable[[], list[Any]]:
+    def reader(self, type_name: str, vrs: Sequence[int]) -> Reader:
         """A function returning the current values of variables `vrs`, all of type `type_name`."""
-        s, kind = self._live(), _KIND[type_name]
-        function = f"fmi2Get{kind}"
-        raw = self._raw(function)
-        if raw is None or kind == "String":
-            get, vr_list = getattr(s, f"get{kind}"), list(vrs)
-            return lambda: get(vr_list)
-        n, component, count = len(vrs), c_void_p(s.component), c_size_t(len(vrs))
-        vr, buffer = (fmi2ValueReference * n)(*vrs), (_CTYPE[kind] * n)()
+        return self._reader_of(_KIND[type_name], vrs)
 
-        def read() -> list[Any]:
-            status = raw(component, vr, count, buffer)
-            if status > 1:
-                raise FMICallException(function, status)
-            return buffer[:]  # type: ignore[no-any-return]  # a ctypes array slice is a list
-
-        return read
-
-    def writer(self, type_name: str, vrs: Sequence[int]) -> Callable[[Sequence[Any]], None]:
+    def writer(self, type_name: str, vrs: Sequence[int]) -> Writer:
         """A function setting variables `vrs`, all of type `type_name`, to the values it is given."""
-        s, kind = self._live(), _KIND[type_name]
-        function = f"fmi2Set{kind}"
-        raw = self._raw(function)
-        if raw is None or kind == "String":
-            put, vr_list = getattr(s, f"set{kind}"), list(vrs)
-            return lambda values: put(vr_list, values)
-        n, component, count = len(vrs), c_void_p(s.component), c_size_t(len(vrs))
-        vr, buffer = (fmi2ValueReference * n)(*vrs), (_CTYPE[kind] * n)()
+        return self._writer_of(_KIND[type_name], vrs)
 
-        def write(values: Sequence[Any]) -> None:
-            buffer[:] = values
-            status = raw(component, vr, count, buffer)
-            if status > 1:
-                raise FMICallException(function, status)
-
-        return write
-
-    def stepper(self) -> Callable[[float, float], Any]:
+    def stepper(self) -> Stepper:
         """A function doing fmi2DoStep(t, h) (noSetFMUStatePriorToCurrentPoint true)."""
-        raw = self._raw("fmi2DoStep")
-        slave = self._live()
-        if raw is None:
-            do: Callable[[float, float], Any] = slave.doStep
-            return do
-        component, time, step, no_prior = c_void_p(slave.component), fmi2Real(), fmi2Real(), fmi2Boolean(1)
+        call = self._bound("fmi2DoStep", (c_void_p, fmi2Real, fmi2Real, fmi2Boolean))
+        component, time, step, no_prior = c_void_p(self._live().component), fmi2Real(), fmi2Real(), fmi2Boolean(1)
 
         def do_step(t: float, h: float) -> None:
             time.value, step.value = t, h
-            status = raw(component, time, step, no_prior)
-            if status > 1:
-                raise FMICallException("fmi2DoStep", status)
+            check("fmi2DoStep", call(component, time, step, no_prior))
 
         return do_step
 
-    # -- a run's state (snapshot.py) --------------------------------------------------------------------
-    _STATE_CALLS = ("fmi2GetFMUstate", "fmi2SerializeFMUstate", "fmi2DeSerializeFMUstate", "fmi2SetFMUstate")
 
-    def save_state(self) -> bytes:
-        """The FMU's serialized state."""
-        slave, (get, serialize, _, _) = self._live(), self._STATE_CALLS
-        state = self._call(get, slave.getFMUState)
-        try:
-            return bytes(self._call(serialize, slave.serializeFMUState, state))
-        finally:
-            slave.freeFMUState(state)
-
-    def restore_state(self, data: bytes, position: dict[str, Any]) -> None:
-        """Set the FMU's state to the serialized `data` (and, FMI 3.0, its clocks to `position`)."""
-        slave, (_, _, deserialize, put) = self._live(), self._STATE_CALLS
-        state = self._call(deserialize, slave.deserializeFMUState, data)
-        try:
-            self._call(put, slave.setFMUState, state)
-        finally:
-            slave.freeFMUState(state)
-
-    def clock_position(self) -> dict[str, Any]:
-        """Where the component's clocks are, for a saved state (FMI 2.0: none)."""
-        return {}
-
-    def failure(self, error: Exception, call: str = "FMI call") -> ComponentFailure:
-        """The ComponentFailure for an exception raised by one of this component's FMI calls."""
-        if isinstance(error, FMICallException):
-            self._worst = max(self._worst, error.status)
-            status = _STATUS[error.status] if 0 <= error.status < len(_STATUS) else str(error.status)
-            return ComponentFailure(self.name, error.function, self.time, status, self.last_message())
-        self._worst = max(self._worst, 3)
-        return ComponentFailure(self.name, call, self.time, "Error", f"{error}; {self.last_message()}")
-
-    def set_values(self, values: dict[str, Value]) -> None:
-        """Set variables by name (parameters, start values, events); not on the hot path."""
-        by_type: dict[str, tuple[list[int], list[Any]]] = {}
-        for name, value in values.items():
-            v = self.info.variables[name]
-            vrs, vals = by_type.setdefault(v.type, ([], []))
-            vrs.append(v.vr)
-            vals.append(value)
-        for t, (vrs, vals) in by_type.items():
-            self._call(f"fmi2Set{_KIND[t]}", getattr(self._slave, f"set{_KIND[t]}"), vrs, vals)
-
-    # -- the end -------------------------------------------------------------------------------------
-    def release(self) -> None:
-        """Terminate (unless a call returned Error or Fatal) and free (unless Fatal). Never raises."""
-        if self._slave is None:
-            return
-        slave, self._slave = self._slave, None
-        try:
-            if self._worst < 3:
-                slave.terminate()
-        except Exception as e:
-            log.warning("[%s] %sTerminate failed: %s", self.name, self.PREFIX, e)
-        try:
-            if self._worst < 4:
-                slave.freeInstance()
-        except Exception as e:
-            log.warning("[%s] %sFreeInstance failed: %s", self.name, self.PREFIX, e)
+def _is_a_simulator(c: Component) -> Simulator:  # for mypy: Component keeps the Simulator protocol
+    return c

@@ -1,5 +1,6 @@
-"""One running FMI 3.0 co-simulation FMU instance through fmpy's FMU3Slave: the rules of the FMI
-2.0 `Component` (component.py: failures, messages, release) with FMI 3.0's calls. The algorithm
+"""One running FMI 3.0 co-simulation FMU instance through fmpy's FMU3Slave: the rules of the base
+both versions share (component.FmuComponent: failures, messages, value calls, release) with FMI
+3.0's calls. The algorithm
 moves each variable as its FMI 2.0 kind (Real, Integer, Boolean, String); this component reads and
 writes it as its own FMI 3.0 type (Float64, Int32, Float32, UInt8, ...).
 
@@ -20,11 +21,10 @@ in C (runtime3.c: entering and leaving Event Mode calls no Python)."""
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from ctypes import byref, c_size_t, c_void_p
+from collections.abc import Callable, Mapping, Sequence
+from ctypes import POINTER, byref, c_size_t, c_void_p
 from typing import Any
 
-from fmpy.fmi1 import FMICallException
 from fmpy.fmi3 import (
     FMU3Slave,
     fmi3Boolean,
@@ -35,9 +35,10 @@ from fmpy.fmi3 import (
     fmi3ValueReference,
 )
 
-from .component import Component, unzipped
+from .component import Component, FmuComponent, check, unzipped
 from .errors import ComponentFailure
-from .system import ComponentSpec, Value
+from .simulator import Reader, Simulator, Stepper, Writer
+from .system import ComponentSpec
 
 # the types with a buffered fast path (ctypes arrays allocated once per reader or writer)
 _BUFFERED = {"Float64": fmi3Float64, "Int32": fmi3Int32, "Boolean": fmi3Boolean}
@@ -47,7 +48,7 @@ EVENT_MODE_CLAUSE = 'FMI 3.0.2, 2.3.1, fmi3InstantiateCoSimulation: "For FMUs th
 _UPDATES = 100  # fmi3UpdateDiscreteStates calls at one instant before the FMU is deemed not to settle
 
 
-class Fmu3Component(Component):
+class Fmu3Component(FmuComponent):
     """A live FMI 3.0 co-simulation instance of a component of the system."""
 
     PREFIX = "fmi3"
@@ -71,7 +72,7 @@ class Fmu3Component(Component):
         self._call("fmi3EnterInitializationMode", slave.enterInitializationMode, None, start_time, stop_time)
 
     def exit_initialization(self) -> None:
-        self._call("fmi3ExitInitializationMode", self._live().exitInitializationMode)
+        super().exit_initialization()
         self._stepping = True
         self._steps = 0  # steps made: the clocks' ticks are counted in them
         self._ticker: tuple[Callable[[list[int]], None], Callable[[], None]] | None = None  # made at the first tick
@@ -123,11 +124,10 @@ class Fmu3Component(Component):
     def _make_ticker(self) -> tuple[Callable[[list[int]], None], Callable[[], None]]:
         """(set these clocks, settle and enter Step Mode): `_set_clocks`' and `_tick`'s calls, bare
         (component.py) with their arguments made once: a sampled component ticks on every step of its period."""
-        set_clock, update, enter_step = (
-            self._raw(f) for f in ("fmi3SetClock", "fmi3UpdateDiscreteStates", "fmi3EnterStepMode")
-        )
-        if set_clock is None or update is None or enter_step is None:
-            raise RuntimeError("fmpy's FMU3Slave lacks the clock functions")
+        flag, real = POINTER(fmi3Boolean), POINTER(fmi3Float64)
+        set_clock = self._bound("fmi3SetClock", (c_void_p, POINTER(fmi3ValueReference), c_size_t, POINTER(fmi3Clock)))
+        update = self._bound("fmi3UpdateDiscreteStates", (c_void_p, flag, flag, flag, flag, flag, real))
+        enter_step = self._bound("fmi3EnterStepMode", (c_void_p,))
         instance = c_void_p(self._live().component)
         flags, next_time = [fmi3Boolean() for _ in range(5)], fmi3Float64()
         refs = [byref(x) for x in (*flags, next_time)]
@@ -139,18 +139,18 @@ class Fmu3Component(Component):
             if key not in clocks:
                 n = len(key)
                 clocks[key] = ((fmi3ValueReference * n)(*key), c_size_t(n), (fmi3Clock * n)(*[True] * n))
-            _check("fmi3SetClock", set_clock(instance, *clocks[key]))
+            check("fmi3SetClock", set_clock(instance, *clocks[key]))
 
         def settle() -> None:
             for _ in range(_UPDATES):
-                _check("fmi3UpdateDiscreteStates", update(instance, *refs))
+                check("fmi3UpdateDiscreteStates", update(instance, *refs))
                 if terminate.value:
                     raise RuntimeError("the FMU asked to end the simulation (terminateSimulation)")
                 if not need_update.value:
                     break
             else:
                 raise RuntimeError(f"its discrete states still needed an update after {_UPDATES} calls")
-            _check("fmi3EnterStepMode", enter_step(instance))
+            check("fmi3EnterStepMode", enter_step(instance))
 
         return set_clocks, settle
 
@@ -158,7 +158,7 @@ class Fmu3Component(Component):
     def clock_position(self) -> dict[str, Any]:
         return {"steps": self._steps, "event_mode": self._in_event_mode} if self.info.clocks else {}
 
-    def restore_state(self, data: bytes, position: dict[str, Any]) -> None:
+    def restore_state(self, data: bytes, position: Mapping[str, Any]) -> None:
         """The FMU state set in Step Mode (left from initialization's Event Mode with no clock
         ticked), then the saved mode and step count."""
         slave = self._live()
@@ -190,64 +190,44 @@ class Fmu3Component(Component):
         by_vr = {v.vr: _CALLED_AS.get(v.fmi_type, v.fmi_type) for v in self.info.variables.values()}
         return [by_vr[vr] for vr in vrs]
 
-    def reader(self, type_name: str, vrs: Sequence[int]) -> Callable[[], list[Any]]:
+    def _value_call(self, direction: str, kind: str) -> tuple[str, Any, bool] | None:
+        return (f"fmi3{direction}{kind}", _BUFFERED[kind], True) if kind in _BUFFERED else None
+
+    def _set_kind(self, type_name: str, fmi_type: str) -> str:
+        return _CALLED_AS.get(fmi_type, fmi_type)
+
+    def read_call(self, type_name: str) -> str:
+        return "fmi3GetFloat64" if type_name == "Real" else f"fmi3Get{type_name}"
+
+    def reader(self, type_name: str, vrs: Sequence[int]) -> Reader:
         """A function returning the current values of variables `vrs` (all of the FMI 2.0 kind `type_name`)."""
-        s, types = self._live(), self._types(vrs)
-        kind = types[0] if types else "Float64"
+        types = self._types(vrs)
         if len(set(types)) > 1:  # mixed FMI 3.0 types of one kind: one call per variable
-            getters = [(getattr(s, f"get{t}"), [vr]) for t, vr in zip(types, vrs)]
+            getters = [(getattr(self._live(), f"get{t}"), [vr]) for t, vr in zip(types, vrs)]
             return lambda: [get(one)[0] for get, one in getters]
-        raw = self._raw(f"fmi3Get{kind}")
-        if raw is None or kind not in _BUFFERED:
-            get, vr_list = getattr(s, f"get{kind}"), list(vrs)
-            return lambda: get(vr_list)
-        n, instance, count = len(vrs), c_void_p(s.component), c_size_t(len(vrs))
-        vr, buffer = (fmi3ValueReference * n)(*vrs), (_BUFFERED[kind] * n)()
+        return self._reader_of(types[0] if types else "Float64", vrs)
 
-        def read() -> list[Any]:
-            status = raw(instance, vr, count, buffer, count)
-            if status > 1:
-                raise FMICallException(f"fmi3Get{kind}", status)
-            return buffer[:]  # type: ignore[no-any-return]  # a ctypes array slice is a list
-
-        return read
-
-    def writer(self, type_name: str, vrs: Sequence[int]) -> Callable[[Sequence[Any]], None]:
+    def writer(self, type_name: str, vrs: Sequence[int]) -> Writer:
         """A function setting variables `vrs` (all of the FMI 2.0 kind `type_name`) to the values given."""
-        s, types = self._live(), self._types(vrs)
-        kind = types[0] if types else "Float64"
+        types = self._types(vrs)
         if len(set(types)) > 1:
-            setters = [(getattr(s, f"set{t}"), [vr]) for t, vr in zip(types, vrs)]
+            setters = [(getattr(self._live(), f"set{t}"), [vr]) for t, vr in zip(types, vrs)]
 
             def write_each(values: Sequence[Any]) -> None:
                 for (put, one), value in zip(setters, values):
                     put(one, [value])
 
             return write_each
-        raw = self._raw(f"fmi3Set{kind}")
-        if raw is None or kind not in _BUFFERED:
-            put, vr_list = getattr(s, f"set{kind}"), list(vrs)
-            return lambda values: put(vr_list, list(values))
-        n, instance, count = len(vrs), c_void_p(s.component), c_size_t(len(vrs))
-        vr, buffer = (fmi3ValueReference * n)(*vrs), (_BUFFERED[kind] * n)()
+        return self._writer_of(types[0] if types else "Float64", vrs)
 
-        def write(values: Sequence[Any]) -> None:
-            buffer[:] = values
-            status = raw(instance, vr, count, buffer, count)
-            if status > 1:
-                raise FMICallException(f"fmi3Set{kind}", status)
-
-        return write
-
-    def stepper(self) -> Callable[[float, float], Any]:
+    def stepper(self) -> Stepper:
         """A function doing fmi3DoStep(t, h) (noSetFMUStatePriorToCurrentPoint true); with clocks,
         the tick at its start before and Event Mode after, where the next step starts at a tick."""
         plain = self._plain_stepper()
         if not self.info.clocks:
             return plain
-        enter_event_mode, instance = self._raw("fmi3EnterEventMode"), c_void_p(self._live().component)
-        if enter_event_mode is None:
-            raise RuntimeError("fmpy's FMU3Slave lacks fmi3EnterEventMode")
+        enter_event_mode = self._bound("fmi3EnterEventMode", (c_void_p,))
+        instance = c_void_p(self._live().component)
 
         def do_step_ticked(t: float, h: float) -> None:
             if self._in_event_mode:
@@ -256,53 +236,41 @@ class Fmu3Component(Component):
             self._steps += 1
             ticking = self._ticking(self._steps)
             if ticking:
-                _check("fmi3EnterEventMode", enter_event_mode(instance))
+                check("fmi3EnterEventMode", enter_event_mode(instance))
                 self._in_event_mode = True
                 self._set_clocks(ticking)
 
         return do_step_ticked
 
-    def _plain_stepper(self) -> Callable[[float, float], Any]:
-        raw = self._raw("fmi3DoStep")
-        slave = self._live()
-        if raw is None:
-            do: Callable[[float, float], Any] = slave.doStep
-            return do
-        instance, time, step, no_prior = c_void_p(slave.component), fmi3Float64(), fmi3Float64(), fmi3Boolean(True)
+    def _plain_stepper(self) -> Stepper:
+        flag, real = POINTER(fmi3Boolean), POINTER(fmi3Float64)
+        call = self._bound("fmi3DoStep", (c_void_p, fmi3Float64, fmi3Float64, fmi3Boolean, flag, flag, flag, real))
+        instance, time, step, no_prior = (
+            c_void_p(self._live().component),
+            fmi3Float64(),
+            fmi3Float64(),
+            fmi3Boolean(True),
+        )
         event, terminate, early, last = fmi3Boolean(), fmi3Boolean(), fmi3Boolean(), fmi3Float64()
         refs = (byref(event), byref(terminate), byref(early), byref(last))
 
         def do_step(t: float, h: float) -> None:
             time.value, step.value = t, h
-            status = raw(instance, time, step, no_prior, *refs)
-            if status > 1:
-                raise FMICallException("fmi3DoStep", status)
+            check("fmi3DoStep", call(instance, time, step, no_prior, *refs))
 
         return do_step
-
-    def set_values(self, values: dict[str, Value]) -> None:
-        """Set variables by name (parameters, start values, events); not on the hot path."""
-        by_type: dict[str, tuple[list[int], list[Any]]] = {}
-        for name, value in values.items():
-            v = self.info.variables[name]
-            vrs, vals = by_type.setdefault(_CALLED_AS.get(v.fmi_type, v.fmi_type), ([], []))
-            vrs.append(v.vr)
-            vals.append(value)
-        for t, (vrs, vals) in by_type.items():
-            self._call(f"fmi3Set{t}", getattr(self._slave, f"set{t}"), vrs, vals)
-
-
-def _check(call: str, status: int) -> None:
-    """Raise as fmpy does for a status worse than Warning."""
-    if status > 1:
-        raise FMICallException(call, status)
 
 
 def _whole(x: float) -> bool:
     return abs(x - round(x)) <= 1e-9 * max(1.0, abs(x))
 
 
-def fmu_component(spec: ComponentSpec, logging_on: bool = False) -> Component:
+def fmu_component(spec: ComponentSpec, logging_on: bool = False) -> FmuComponent:
     """The live component of `spec`: an FMI 2.0 or an FMI 3.0 instance, as its FMU is."""
-    kind = Fmu3Component if spec.info.fmi_version == "3.0" else Component
-    return kind(spec, logging_on)
+    if spec.info.fmi_version == "3.0":
+        return Fmu3Component(spec, logging_on)
+    return Component(spec, logging_on)
+
+
+def _is_a_simulator(c: Fmu3Component) -> Simulator:  # for mypy: Fmu3Component keeps the Simulator protocol
+    return c

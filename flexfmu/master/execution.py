@@ -1,6 +1,6 @@
-"""An execution: the step loop. Manipulators write at step start, the algorithm moves values,
-observers read what was moved (the values of t_n), then the algorithm steps the components.
-A step that fails therefore leaves the row of its start time recorded."""
+"""An execution: the step loop. At each tick the manipulators write (at step start), then the
+algorithm moves the values of t_n, lets the observers read them, and steps the components. A step
+that fails therefore leaves the row of its start time recorded."""
 
 from __future__ import annotations
 
@@ -10,41 +10,38 @@ from . import interrupt
 from .algorithm import FixedStepAlgorithm
 from .manipulators import Manipulator
 from .observers import Observer
+from .system import Ref
 
 
 class Execution:
     def __init__(
         self,
         algorithm: FixedStepAlgorithm,
-        recorded_slots: Sequence[int],
+        recorded: Sequence[Ref],
         observers: Sequence[Observer],
         manipulators: Sequence[Manipulator],
+        start_tick: int = 0,
     ):
         self.algorithm = algorithm
         self.observers = list(observers)
         self.manipulators = list(manipulators)
-        self._slots = list(recorded_slots)
-        self.n = 0
+        self._row = algorithm.recorder(recorded)
+        self.n = start_tick
 
     @property
     def time(self) -> float:
         return self.algorithm.time_of(self.n)
 
-    def _record(self, t: float) -> None:
-        values = self.algorithm.values
-        row = [values[s] for s in self._slots]
+    def _observe(self, t: float) -> None:
+        row = self._row()
         for o in self.observers:
             o.step_complete(t, row)
 
     def step(self) -> None:
-        """One tick: manipulators write, values move, observers record t_n, due components step."""
-        t = self.time
+        """One tick: manipulators write, then the algorithm moves, lets the observers read, steps."""
         for m in self.manipulators:
-            m.step_commencing(t, self.algorithm.write)
-        due = self.algorithm.transfer(self.n)
-        if due:
-            self._record(t)
-        self.algorithm.step(self.n, due)
+            m.step_commencing(self.time, self.algorithm.write)
+        self.algorithm.do_step(self.n, self._observe)
         self.n += 1
 
     def simulate_until(self, n_end: int, progress: Callable[[float], None] | None = None) -> None:
@@ -58,5 +55,4 @@ class Execution:
                 progress(self.n / n_end)
         for m in self.manipulators:
             m.step_commencing(self.time, self.algorithm.write)
-        self.algorithm.transfer(n_end)
-        self._record(self.time)
+        self.algorithm.do_step(n_end, self._observe)

@@ -1,5 +1,5 @@
-"""An in-memory component for the master's tests: the same protocol as `Component` (the
-FMU-backed one), with a Python function for its step and no FMU behind it, as httpx's mock
+"""An in-memory component for the master's tests: a `Simulator` (simulator.py) as the FMU-backed
+components are, with a Python function for its step and no FMU behind it, as httpx's mock
 transport stands beside its real one.
 
     gain = FakeModel(inputs={"u": 0.0}, outputs={"y": 0.0}, parameters={"k": 2.0},
@@ -10,6 +10,7 @@ transport stands beside its real one.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -18,6 +19,7 @@ from typing import Any
 
 from .errors import ComponentFailure
 from .fmu_info import FmuInfo, VariableInfo
+from .simulator import Reader, Simulator, Stepper, Writer
 from .system import ComponentSpec, Value
 
 Values = dict[str, Any]  # a fake's variables by name: inputs, outputs and parameters
@@ -83,21 +85,21 @@ class FakeComponent:
     def exit_initialization(self) -> None:
         self.calls.append("exit_initialization")
 
-    def reader(self, type_name: str, vrs: Sequence[int]) -> Callable[[], list[Any]]:
+    def reader(self, type_name: str, vrs: Sequence[int]) -> Reader:
         names = [self.by_vr[vr] for vr in vrs]
         return lambda: [self.values[n] for n in names]
 
-    def writer(self, type_name: str, vrs: Sequence[int]) -> Callable[[Sequence[Any]], None]:
+    def writer(self, type_name: str, vrs: Sequence[int]) -> Writer:
         names = [self.by_vr[vr] for vr in vrs]
 
-        def write(values: Sequence[Any]) -> None:
+        def write(values: Sequence[Value]) -> None:
             self.values.update(zip(names, values))
             if self.model.output is not None:
                 self.model.output(self.values)
 
         return write
 
-    def stepper(self) -> Callable[[float, float], Any]:
+    def stepper(self) -> Stepper:
         def do_step(t: float, h: float) -> None:
             self.calls.append(f"step {t:.9g} {h:.9g}")
             if self.model.fail_at is not None and t >= self.model.fail_at - 1e-12:
@@ -111,9 +113,23 @@ class FakeComponent:
             return error
         return ComponentFailure(self.name, call, self.time, "Error", str(error))
 
-    def set_values(self, values: dict[str, Value]) -> None:
+    def read_call(self, type_name: str) -> str:
+        return f"get {type_name}"
+
+    def set_values(self, values: Mapping[str, Value]) -> None:
         self.calls.append("set " + " ".join(sorted(values)))
         self.values.update(values)
+
+    def save_state(self) -> bytes:
+        """Its variables, as JSON (data only: restoring runs no code)."""
+        return json.dumps(self.values).encode()
+
+    def restore_state(self, data: bytes, position: Mapping[str, Any]) -> None:
+        self.calls.append("restore")
+        self.values.update(json.loads(data))
+
+    def clock_position(self) -> dict[str, Any]:
+        return {}
 
     def release(self) -> None:
         self.calls.append("release")
@@ -131,3 +147,7 @@ def fakes(models: Mapping[str, FakeModel]) -> Callable[[ComponentSpec, bool], Fa
 
     factory.made = made  # type: ignore[attr-defined]
     return factory
+
+
+def _is_a_simulator(c: FakeComponent) -> Simulator:  # for mypy: FakeComponent keeps the Simulator protocol
+    return c

@@ -9,9 +9,8 @@ from __future__ import annotations
 
 import signal
 import time as clock
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -23,7 +22,8 @@ from .execution import Execution
 from .manipulators import ScenarioManipulator
 from .observers import CsvObserver, MemoryObserver, Observer
 from .result import Result
-from .system import ComponentSpec, SystemDescription
+from .simulator import Simulator, SimulatorFactory
+from .system import SystemDescription
 
 
 def recordable(system: SystemDescription) -> list[str]:
@@ -46,7 +46,7 @@ def execute(
     logging_on: bool = False,
     observers: Sequence[Observer] = (),
     keep_rows: bool = True,
-    component_factory: Callable[[ComponentSpec, bool], Any] = fmu_component,
+    component_factory: SimulatorFactory = fmu_component,
     save_state: str | Path | None = None,
     resume: str | Path | None = None,
 ) -> Result:
@@ -54,8 +54,8 @@ def execute(
     for runs whose rows go to `csv` and the `observers` only, memory stays flat however long.
     `save_state` writes the run's state at its stop time to that file; `resume` goes on from the
     state in that file to the stop time, recording from the saved time (snapshot.py).
-    `component_factory` makes each live component (an FMU instance: `Component`, or `Fmu3Component`
-    for FMI 3.0; the tests' in-memory `flexfmu.master.fake.FakeComponent` has the same protocol).
+    `component_factory` makes each live component, a `Simulator` (an FMU instance: `Component`, or
+    `Fmu3Component` for FMI 3.0; the tests' in-memory `flexfmu.master.fake.FakeComponent`).
 
     SIGINT, SIGTERM and SIGHUP stop the run at the next tick boundary (flexfmu/master/interrupt.py)
     and raise RunInterrupted with `.result`, when called in the main thread where no one else
@@ -124,7 +124,7 @@ def recorded(desc: SystemDescription, outputs: Sequence[str] | None) -> list[str
 
 def _simulate(
     desc: SystemDescription,
-    components: dict[str, Any],
+    components: Mapping[str, Simulator],
     names: list[str],
     observers: list[Observer],
     memory: MemoryObserver | None,
@@ -154,18 +154,17 @@ def _simulate(
         algorithm = FixedStepAlgorithm(desc, components)
         algorithm.initialize()
         phase("initialize")
-        slots = [algorithm.slot_of[(n.split(".", 1)[0], n.split(".", 1)[1])] for n in names]
+        recorded = [(n.split(".", 1)[0], n.split(".", 1)[1]) for n in names]
         scenario = ScenarioManipulator(desc.events)
-        execution = Execution(algorithm, slots, observers, [scenario])
-        if saved is not None:
-            _resume(saved, components, algorithm, scenario, execution)
+        start_tick = _resume(saved, components, algorithm, scenario) if saved is not None else 0
+        execution = Execution(algorithm, recorded, observers, [scenario], start_tick)
         n_end = algorithm.n_end
         if memory is not None:
             memory.reserve(n_end - execution.n + 1)  # a row per tick at most, and the final instant
         execution.simulate_until(n_end, progress)
         phase("step")
         if save_to is not None:
-            snapshot.save(save_to, desc, execution.n, execution.time, list(algorithm.values), components)
+            snapshot.save(save_to, desc, algorithm.export_state(execution.n), execution.time, components)
     except ComponentFailure as e:
         failure = e
     except KeyboardInterrupt as e:  # RunInterrupted from a signal, or Ctrl-C where no handler is ours
@@ -183,14 +182,13 @@ def _simulate(
 
 def _resume(
     saved: snapshot.Saved,
-    components: dict[str, Any],
+    components: Mapping[str, Simulator],
     algorithm: FixedStepAlgorithm,
     scenario: ScenarioManipulator,
-    execution: Execution,
-) -> None:
-    """Go on from the saved tick: the saved FMU states and moved values, the events before it applied."""
-    saved.check_values(len(algorithm.values))
+) -> int:
+    """Go on from the saved tick: the saved FMU states and moved values, the events before it
+    applied; returns the tick."""
+    tick = saved.import_into(algorithm)
     saved.restore(components)
-    algorithm.values[:] = saved.values
     scenario.skip_until(saved.time)
-    execution.n = saved.tick
+    return tick

@@ -20,11 +20,13 @@ import contextlib
 import json
 import os
 import zipfile
+from collections.abc import Mapping
 from fractions import Fraction
 from pathlib import Path
-from typing import Any
 
+from .algorithm import AlgorithmState, FixedStepAlgorithm
 from .errors import InputError, OutputFailure, Problem
+from .simulator import Simulator
 from .system import SystemDescription
 
 FORMAT = "flexfmu-state-1"
@@ -71,9 +73,11 @@ def check_savable(desc: SystemDescription, path: Path, on_grid: bool, n_end: int
 
 
 def save(
-    path: Path, desc: SystemDescription, n: int, time: float, values: list[Any], components: dict[str, Any]
+    path: Path, desc: SystemDescription, state: AlgorithmState, time: float, components: Mapping[str, Simulator]
 ) -> None:
-    """Write the state of the run at tick `n` (time `time`) to `path`, through a partial file."""
+    """Write the state of the run (the algorithm's, at time `time`, and each component's) to `path`,
+    through a partial file."""
+    n, values = state.tick, list(state.values)
     manifest = {
         "format": FORMAT,
         "system": desc.name,
@@ -165,19 +169,21 @@ class Saved:
         if not isinstance(self.values, list):
             raise bad(_MANIFEST, "its values are not a list", "save the state again")
 
-    def check_values(self, count: int) -> None:
-        """The saved values are one per output slot of this run's algorithm."""
-        if len(self.values) != count:
+    def import_into(self, algorithm: FixedStepAlgorithm) -> int:
+        """Hand the saved tick and moved values to this run's algorithm; returns the tick."""
+        try:
+            return algorithm.import_state(AlgorithmState(tick=self.tick, values=tuple(self.values)))
+        except ValueError as e:
             raise InputError(
                 Problem(
                     str(self.path),
                     _MANIFEST,
-                    f"{len(self.values)} values saved; this system moves {count}",
+                    f"its values do not fit: {e}",
                     "resume the system the state was saved from",
                 )
-            )
+            ) from None
 
-    def restore(self, components: dict[str, Any]) -> None:
+    def restore(self, components: Mapping[str, Simulator]) -> None:
         """Set each initialized component's FMU state and clock position to the saved ones."""
         for name, comp in components.items():
             comp.restore_state(self.states[name], self.entries[name])
