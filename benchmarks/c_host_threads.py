@@ -63,9 +63,9 @@ def in_master(fmu: Path, steps: int) -> float:
     """Seconds per step through flexfmu's Component (preallocated FMI buffers), best of 3."""
     from fractions import Fraction
 
+    from flexfmu.importer.fmu_info import FmuInfo
+    from flexfmu.importer.system import ComponentSpec
     from flexfmu.master.component import Component
-    from flexfmu.master.fmu_info import FmuInfo
-    from flexfmu.master.system import ComponentSpec
 
     info = FmuInfo.read(fmu)
     best = float("inf")

@@ -27,9 +27,9 @@ from typing import Any
 
 from flexfmu import build_fmus, models
 from flexfmu.api import load_system
+from flexfmu.importer.system import ComponentSpec, SystemDescription
 from flexfmu.master.algorithm import FixedStepAlgorithm
 from flexfmu.master.component3 import EVENT_MODE_CLAUSE, fmu_component
-from flexfmu.master.system import ComponentSpec, SystemDescription
 from flexfmu.packaging import builder
 
 PROJECT = Path(__file__).resolve().parent.parent

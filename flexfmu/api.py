@@ -13,10 +13,10 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
-from .master.errors import InputError
+from .importer.errors import InputError
+from .importer.system import SystemDescription
 from .master.result import Result
 from .master.run import execute
-from .master.system import SystemDescription
 from .ssp.reading import SystemDocument, read_document
 from .ssp.resolving import resolve
 from .ssp.steps import MAX_TICKS

@@ -71,7 +71,7 @@ class SignalMetric:
 
 def parse_metric(text: str) -> tuple[str, Metric]:
     """'final:arm.tip_angle' -> ('final:arm.tip_angle', SignalMetric); InputError for anything else."""
-    from .master.errors import InputError, Problem
+    from .importer.errors import InputError, Problem
 
     kind, sep, signal = text.partition(":")
     try:
@@ -135,7 +135,7 @@ def plan(
     """The runs (parameters, seed, run name) of a sweep, checked against the system before anything
     runs, and the system's description."""
     from .api import load_system
-    from .master.errors import InputError, Problem
+    from .importer.errors import InputError, Problem
 
     system = Path(system)
     if isinstance(seeds, int) and seeds < 1:
@@ -164,7 +164,7 @@ def plan(
 
 def _check_metrics(metrics: Mapping[str, Metric], outputs: Sequence[str] | None, desc: Any) -> None:
     """A metric of a signal that no run records is found now, not after every run."""
-    from .master.errors import InputError, Problem
+    from .importer.errors import InputError, Problem
     from .master.run import recordable
 
     recorded = list(outputs) if outputs else recordable(desc)
@@ -280,7 +280,7 @@ def _only_sweep_into(out: Path) -> Iterator[None]:
     """One sweep at a time writes into `out` (index.csv would lose the rows of the other)."""
     import fcntl
 
-    from .master.errors import InputError, Problem
+    from .importer.errors import InputError, Problem
 
     with open(out / ".sweep.lock", "w") as lock:
         try:
@@ -300,7 +300,7 @@ def _only_sweep_into(out: Path) -> Iterator[None]:
 def read_index(out: str | Path) -> list[dict[str, str]]:
     """The rows of OUT/index.csv (none when there is no such file); a file that is no sweep index
     (damaged, or another program's) is an InputError naming it and the fix."""
-    from .master.errors import InputError, Problem
+    from .importer.errors import InputError, Problem
 
     path = Path(out) / "index.csv"
     if not path.is_file():

@@ -14,7 +14,7 @@ from test_c_host import STEPS, reference, run_in_c
 
 from flexfmu import run_system
 from flexfmu.cli import main
-from flexfmu.master.errors import InputError
+from flexfmu.importer.errors import InputError
 from flexfmu.ssp import ssd_writer as ssd
 from flexfmu.ssp.container_export import export_fmu
 

@@ -30,6 +30,6 @@ def test_a_fake_that_breaks_the_protocol_fails_the_check(tmp_path):
     """The check can fail: the fake without one member of the protocol is no Simulator."""
     broken = tmp_path / "flexfmu_fake_broken.py"
     text = (MASTER / "fake.py").read_text().replace("def read_call(", "def read_call_renamed(")
-    broken.write_text(text.replace("from .", "from flexfmu.master."))
+    broken.write_text(text.replace("from ..", "from flexfmu.").replace("from .", "from flexfmu.master."))
     done = _strict(tmp_path, broken)
     assert done.returncode != 0 and "read_call" in done.stdout

@@ -15,9 +15,9 @@ from dcp_slaves import Slave
 
 from flexfmu import run_system
 from flexfmu.api import load_system
+from flexfmu.importer.fmu_info import FmuInfo
+from flexfmu.importer.system import ComponentSpec, ConnectionSpec, SystemDescription
 from flexfmu.master.errors import ComponentFailure
-from flexfmu.master.fmu_info import FmuInfo
-from flexfmu.master.system import ComponentSpec, ConnectionSpec, SystemDescription
 
 PROJECT = Path(__file__).resolve().parent.parent
 

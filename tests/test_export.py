@@ -13,7 +13,7 @@ from fmpy.ssp.ssd import read_ssd
 from flexfmu import run_system
 from flexfmu.api import load_system
 from flexfmu.cli import main
-from flexfmu.master.errors import InputError
+from flexfmu.importer.errors import InputError
 from flexfmu.master.observers import RealTimePacer
 from flexfmu.master.run import execute
 from flexfmu.ssp.export import export_ssp

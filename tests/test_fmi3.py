@@ -685,7 +685,7 @@ def test_a_system_with_an_fmi3_fmu_whose_clocks_we_cannot_tick_is_refused_naming
     tmp_path, project_fmus, feedthrough3, clock, why
 ):
     from flexfmu import run_system
-    from flexfmu.master.errors import InputError
+    from flexfmu.importer.errors import InputError
 
     fmu = tmp_path / "Fmi3Clocked.fmu"
     description = FEEDTHROUGH_DESCRIPTION.replace(

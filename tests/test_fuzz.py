@@ -25,7 +25,7 @@ from flexfmu.cli import common, info
 from flexfmu.cli.sweep import parse_grid
 from flexfmu.gateway import protocol
 from flexfmu.gateway.device import Device, Limits, _answer
-from flexfmu.master.errors import InputError
+from flexfmu.importer.errors import InputError
 from flexfmu.sweeps import parse_metric
 
 PROJECT = Path(__file__).resolve().parent.parent

@@ -12,7 +12,8 @@ import pytest
 from flexfmu import run_system
 from flexfmu.gateway import protocol
 from flexfmu.gateway.device import free_port, serve, spawn, stop
-from flexfmu.master.errors import ComponentFailure, InputError
+from flexfmu.importer.errors import InputError
+from flexfmu.master.errors import ComponentFailure
 from flexfmu.models import UdpGateway
 from flexfmu.ssp import ssd_writer as ssd
 

@@ -1,5 +1,5 @@
 """The house: no import circle between files of flexfmu/ (counting imports inside functions too),
-so that every module can be read, tested and imported on its own."""
+so that every module can be read, tested and imported on its own; and the rooms' layering."""
 
 from __future__ import annotations
 
@@ -76,7 +76,24 @@ def test_the_master_imports_nothing_of_ssp_or_packaging():
     for module, targets in graph.items():
         if module.startswith("flexfmu.master"):
             assert not {t for t in targets if t.startswith(("flexfmu.ssp", "flexfmu.packaging"))}, module
-    assert "flexfmu.master.system" in graph["flexfmu.ssp.resolving"]  # the other way is seen
+    assert "flexfmu.importer.system" in graph["flexfmu.master.algorithm"]  # imports are seen
+
+
+def test_ssp_and_the_master_meet_only_in_the_importer_room():
+    """flexfmu/ssp (reading and writing systems) and flexfmu/master (running them) both build on
+    flexfmu/importer (the FMU's interface, the neutral system description, bad input), as
+    libcosim's system_structure and model_description sit under both its parser and its execution.
+    Neither imports the other, and the importer room imports neither."""
+    graph = imports()
+    rooms = {"flexfmu.ssp": "flexfmu.master", "flexfmu.master": "flexfmu.ssp"}
+    for module, targets in graph.items():
+        for room, other in rooms.items():
+            if module.startswith(room + ".") or module == room:
+                assert not {t for t in targets if t.startswith(other)}, f"{module} imports {other}"
+        if module.startswith("flexfmu.importer"):
+            assert all(t.startswith("flexfmu.importer") for t in targets), module
+    assert "flexfmu.importer.system" in graph["flexfmu.ssp.resolving"]  # the shared room is seen
+    assert "flexfmu.importer.fmu_info" in graph["flexfmu.ssp.resolving"]
 
 
 def test_no_function_is_over_60_lines_without_saying_why():
@@ -92,3 +109,22 @@ def test_no_function_is_over_60_lines_without_saying_why():
                 if length > 60 and "# long:" not in header:
                     long.append(f"{path.relative_to(LIBRARY.parent)}:{node.lineno} {node.name} ({length} lines)")
     assert long == [], "functions over 60 lines: " + "; ".join(sorted(long))
+
+
+def _layout_entries() -> list[str]:
+    """The paths docs/architecture.md's Layout block names, one a line (a continuation line names none)."""
+    text = (LIBRARY.parent / "docs" / "architecture.md").read_text()
+    block = text.split("## Layout", 1)[1].split("```", 2)[1]
+    return [line.split()[0] for line in block.splitlines() if line and not line.startswith(" ")]
+
+
+def test_the_architecture_doc_names_every_room_and_only_rooms_that_exist():
+    """Every path the layout names exists, and every package of flexfmu/ and every module at its top
+    is named (a new room is documented when it is made)."""
+    named = _layout_entries()
+    root = LIBRARY.parent
+    assert [n for n in named if not (root / n).exists()] == [], "named but absent"
+    rooms = [f"flexfmu/{p.name}/" for p in LIBRARY.iterdir() if p.is_dir() and not p.name.startswith(("_", "."))]
+    modules = [f"flexfmu/{p.name}" for p in LIBRARY.glob("*.py") if p.name not in ("__init__.py", "__main__.py")]
+    assert sorted(set(rooms + modules) - set(named)) == [], "in flexfmu/ but not in docs/architecture.md's layout"
+    assert "flexfmu/importer/" in named and len(named) > 20  # the block is read

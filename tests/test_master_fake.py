@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from flexfmu.importer.system import ConnectionSpec, Event, SystemDescription
 from flexfmu.master.errors import ComponentFailure
 from flexfmu.master.fake import FakeModel, fakes
 from flexfmu.master.run import execute
-from flexfmu.master.system import ConnectionSpec, Event, SystemDescription
 
 
 def _clock() -> FakeModel:
@@ -106,7 +106,7 @@ def test_a_failing_component_stops_the_run_keeps_the_rows_and_releases_everyone(
 
 
 def test_outputs_that_are_no_outputs_are_refused_before_anything_is_instantiated():
-    from flexfmu.master.errors import InputError
+    from flexfmu.importer.errors import InputError
 
     models = {"clock": _clock()}
     factory = fakes(models)

@@ -62,7 +62,7 @@ def test_the_reference_feedthrough_spliced_into_a_connection_leaves_every_other_
 
 
 def test_the_reference_clocks_fmu_scheduled_execution_only_is_refused_with_the_reason(tmp_path):
-    from flexfmu.master.errors import InputError
+    from flexfmu.importer.errors import InputError
 
     system = ssd_writer.write(tmp_path / "clocks.ssd", [ssd_writer.component("model", FOLDER / "Clocks.fmu", "0.1")])
     with pytest.raises(InputError, match=r"it is Scheduled Execution only\): flexfmu runs co-simulation FMUs"):

@@ -407,7 +407,7 @@ def test_an_fmu_without_a_binary_for_this_platform_is_named(tmp_path, project_fm
     import zipfile
 
     from flexfmu import load_system
-    from flexfmu.master.errors import InputError
+    from flexfmu.importer.errors import InputError
     from flexfmu.ssp import ssd_writer as ssd
 
     windows_only = tmp_path / "Sensor.fmu"
@@ -433,7 +433,7 @@ def test_our_fmus_ship_only_the_binaries_that_are_tested(project_fmus):
 
 def test_an_ssp_archive_is_bounded_and_its_extraction_removed(tmp_path, project_fmus, monkeypatch):
     from flexfmu import load_system
-    from flexfmu.master.errors import InputError
+    from flexfmu.importer.errors import InputError
     from flexfmu.ssp import reading as ssp
     from flexfmu.ssp.export import export_ssp
 
@@ -477,7 +477,7 @@ def test_a_stop_time_off_a_fixed_step_fmus_grid_is_refused(tmp_path, project_fmu
     import zipfile
 
     from flexfmu import load_system, run_system
-    from flexfmu.master.errors import InputError
+    from flexfmu.importer.errors import InputError
     from flexfmu.ssp import ssd_writer as ssd
 
     r = run_system(
@@ -552,7 +552,7 @@ def test_another_grid_into_the_same_folder_keeps_the_earlier_rows(tmp_path, proj
 
 def test_two_sweeps_into_one_folder_do_not_race(tmp_path, project_fmus):
     from flexfmu import sweep
-    from flexfmu.master.errors import InputError
+    from flexfmu.importer.errors import InputError
 
     out = tmp_path / "out"
     scratch = tmp_path / "tmp"
@@ -585,7 +585,7 @@ def test_components_whose_steps_share_no_useful_step_are_refused(tmp_path, proje
     """1/60 s written as 0.0166667 beside 2 ms: their largest common step is 1e-7 s, 20 000 base steps
     per 2 ms step; the error names the steps and the fix instead of running ten million ticks a second."""
     from flexfmu import load_system
-    from flexfmu.master.errors import InputError
+    from flexfmu.importer.errors import InputError
     from flexfmu.ssp import ssd_writer as ssd
 
     path = ssd.write(

@@ -14,7 +14,7 @@ from test_fmi3 import ADAPTIVE, spliced, stepped, system_with
 
 from flexfmu import run_system
 from flexfmu.cli import main
-from flexfmu.master.errors import InputError
+from flexfmu.importer.errors import InputError
 
 SYSTEMS = Path(__file__).parent.parent / "systems"
 

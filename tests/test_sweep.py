@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from flexfmu import sweep
-from flexfmu.master.errors import InputError
+from flexfmu.importer.errors import InputError
 from flexfmu.ssp import ssd_writer as ssd
 from flexfmu.sweeps import SignalMetric, parse_metric, read_index
 

@@ -10,8 +10,8 @@ import pytest
 
 from flexfmu import load_system
 from flexfmu.cli import main
+from flexfmu.importer.errors import InputError
 from flexfmu.master import component as component_module
-from flexfmu.master.errors import InputError
 from flexfmu.ssp import ssd_writer as ssd
 
 
@@ -257,7 +257,7 @@ def test_a_default_plot_names_outputs_of_components(tmp_path, project_fmus):
     """fx:Plot names the axes of `flexfmu run --plot`; a name that is no component's output is an
     error that says how to write them, and every shipped system's axes are outputs."""
     from flexfmu import load_system
-    from flexfmu.master.errors import InputError
+    from flexfmu.importer.errors import InputError
     from flexfmu.ssp import ssd_writer as ssd
 
     path = ssd.write(

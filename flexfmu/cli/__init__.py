@@ -46,7 +46,7 @@ def _kept(stopped: Any, args: argparse.Namespace) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from ..master.errors import InputError
+    from ..importer.errors import InputError
     from ..packaging.builder import BuildError
 
     args = make_parser().parse_args(argv)

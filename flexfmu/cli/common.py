@@ -53,7 +53,7 @@ def progress_printer(stream: Any = None) -> Callable[[float], None] | None:
 
 def parse_sets(items: Sequence[str]) -> dict[str, str]:
     """--set COMPONENT.VARIABLE=VALUE items as a mapping."""
-    from ..master.errors import InputError, Problem
+    from ..importer.errors import InputError, Problem
 
     out = {}
     for item in items:

@@ -67,7 +67,7 @@ def add(sub: argparse._SubParsersAction, common: argparse.ArgumentParser) -> Non
 
 
 def command(args: argparse.Namespace) -> int:
-    from ..master.errors import InputError, Problem
+    from ..importer.errors import InputError, Problem
 
     if args.protocol == "dcp":
         return _dcp(args)
@@ -104,7 +104,7 @@ def command(args: argparse.Namespace) -> int:
 
 def _dcp(args: argparse.Namespace) -> int:
     from ..dcp.server import serve
-    from ..master.errors import InputError, Problem
+    from ..importer.errors import InputError, Problem
 
     if args.key_file:
         raise InputError(

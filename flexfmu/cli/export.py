@@ -45,8 +45,8 @@ def add(sub: argparse._SubParsersAction, common: argparse.ArgumentParser) -> Non
 
 def command(args: argparse.Namespace) -> int:
     from ..api import build_missing
+    from ..importer.errors import InputError, Problem
     from ..master import outputs
-    from ..master.errors import InputError, Problem
     from ..packaging.builder import portable_counterpart
 
     if args.ssp and args.fmi != 2:

@@ -20,7 +20,7 @@ def _find(text: str) -> Path:
     """The FMU `text` names: a file, or one of this project's FMUs by name (built when it is
     missing or stale, as `run` builds what a system names)."""
     from .. import project
-    from ..master.errors import InputError, Problem
+    from ..importer.errors import InputError, Problem
     from ..packaging import builder
 
     path = Path(text)
@@ -46,8 +46,8 @@ def _say_build(message: str) -> None:
 def command(args: argparse.Namespace) -> int:
     from lxml.etree import XMLSyntaxError
 
-    from ..master.errors import InputError, Problem
-    from ..master.fmu_info import FmuInfo
+    from ..importer.errors import InputError, Problem
+    from ..importer.fmu_info import FmuInfo
 
     path = _find(args.fmu)
     try:

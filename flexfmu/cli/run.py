@@ -113,8 +113,8 @@ def command(args: argparse.Namespace) -> int:
 def _check_output_files(args: argparse.Namespace) -> None:
     """--output, --plot and --save-state can be written, are no input of the run, and are not the
     same file: checked before the run."""
+    from ..importer.errors import InputError, Problem
     from ..master import outputs
-    from ..master.errors import InputError, Problem
 
     if args.output:
         outputs.output_file(args.output, "--output", [args.system])
@@ -141,7 +141,7 @@ def _check_output_files(args: argparse.Namespace) -> None:
 
 def _settle_bounds(items: list[str], recorded: list[str]) -> list[tuple[str, float]]:
     """--settle COMPONENT.VARIABLE=BOUND items, of recorded signals."""
-    from ..master.errors import InputError, Problem
+    from ..importer.errors import InputError, Problem
 
     settle = []
     for item in items:

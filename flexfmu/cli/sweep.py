@@ -43,7 +43,7 @@ def add(sub: argparse._SubParsersAction, common: argparse.ArgumentParser) -> Non
 
 def parse_grid(items: Sequence[str]) -> dict[str, list[str]]:
     """--grid COMPONENT.VARIABLE=V1,V2,... items as a mapping."""
-    from ..master.errors import InputError, Problem
+    from ..importer.errors import InputError, Problem
 
     grid = {}
     for item in items:

@@ -21,7 +21,7 @@ def add(sub: argparse._SubParsersAction, common: argparse.ArgumentParser) -> Non
 
 
 def command(args: argparse.Namespace) -> int:
-    from ..master import graph
+    from ..importer import graph
 
     if args.add_connectors:
         _add_connectors(args)
@@ -42,7 +42,7 @@ def command(args: argparse.Namespace) -> int:
 
 def _add_connectors(args: argparse.Namespace) -> None:
     from ..api import build_missing
-    from ..master.errors import InputError, Problem
+    from ..importer.errors import InputError, Problem
     from ..ssp.connectors import complete_file
 
     build_missing(args.system)

@@ -42,7 +42,7 @@ def _model_class(name: str) -> type[Model]:
     for cls_name in models.__all__:
         if cls_name.lower() == name.lower().replace("_", ""):
             return getattr(models, cls_name)
-    from ..master.errors import InputError, Problem
+    from ..importer.errors import InputError, Problem
 
     raise InputError(
         Problem("command line", "MODEL", f"no model {name!r}", f"give one of: {', '.join(models.__all__)}")

@@ -1,2 +1,3 @@
-"""The co-simulation master: SSP system descriptions, a multi-rate fixed-step algorithm in the
-libcosim style, observers that record and manipulators that apply scenarios."""
+"""The co-simulation master: runs a loaded system description (flexfmu.importer.system) with a
+multi-rate fixed-step algorithm in the libcosim style over Simulators, observers that record and
+manipulators that apply scenarios."""

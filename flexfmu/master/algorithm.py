@@ -21,10 +21,10 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
-from . import graph
+from ..importer import graph
+from ..importer.system import Ref, SystemDescription, Value
 from .errors import ComponentFailure
 from .simulator import Reader, Simulator, Stepper, Writer
-from .system import Ref, SystemDescription, Value
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -37,9 +37,9 @@ from fmpy.fmi2 import (
     fmi2ValueReference,
 )
 
+from ..importer.system import ComponentSpec, Value
 from .errors import ComponentFailure
 from .simulator import Reader, Simulator, Stepper, Writer
-from .system import ComponentSpec, Value
 
 log = logging.getLogger("flexfmu")
 

@@ -35,10 +35,10 @@ from fmpy.fmi3 import (
     fmi3ValueReference,
 )
 
+from ..importer.system import ComponentSpec
 from .component import Component, FmuComponent, check, unzipped
 from .errors import ComponentFailure
 from .simulator import Reader, Simulator, Stepper, Writer
-from .system import ComponentSpec
 
 # the types with a buffered fast path (ctypes arrays allocated once per reader or writer)
 _BUFFERED = {"Float64": fmi3Float64, "Int32": fmi3Int32, "Boolean": fmi3Boolean}

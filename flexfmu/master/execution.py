@@ -6,11 +6,11 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 
+from ..importer.system import Ref
 from . import interrupt
 from .algorithm import FixedStepAlgorithm
 from .manipulators import Manipulator
 from .observers import Observer
-from .system import Ref
 
 
 class Execution:

@@ -17,10 +17,10 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
+from ..importer.fmu_info import FmuInfo, VariableInfo
+from ..importer.system import ComponentSpec, Value
 from .errors import ComponentFailure
-from .fmu_info import FmuInfo, VariableInfo
 from .simulator import Reader, Simulator, Stepper, Writer
-from .system import ComponentSpec, Value
 
 Values = dict[str, Any]  # a fake's variables by name: inputs, outputs and parameters
 

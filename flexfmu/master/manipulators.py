@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 
-from .system import Event, Ref, Value
+from ..importer.system import Event, Ref, Value
 
 _EPS = 1e-9
 

@@ -11,9 +11,10 @@ from typing import IO
 
 import numpy as np
 
-from .errors import ComponentFailure, InputError, OutputFailure, Problem
+from ..importer.errors import InputError, Problem
+from ..importer.system import Value
+from .errors import ComponentFailure, OutputFailure
 from .interrupt import RunInterrupted
-from .system import Value
 
 
 class Observer:

@@ -8,7 +8,7 @@ import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 
-from .errors import InputError, Problem
+from ..importer.errors import InputError, Problem
 
 
 def _problem(path: Path, option: str, what: str, fix: str) -> InputError:

@@ -14,16 +14,17 @@ from pathlib import Path
 
 import numpy as np
 
+from ..importer.errors import InputError, Problem
+from ..importer.system import SystemDescription
 from . import interrupt, snapshot
 from .algorithm import FixedStepAlgorithm, cycle, end_tick
 from .component3 import fmu_component
-from .errors import ComponentFailure, InputError, Problem
+from .errors import ComponentFailure
 from .execution import Execution
 from .manipulators import ScenarioManipulator
 from .observers import CsvObserver, MemoryObserver, Observer
 from .result import Result
 from .simulator import Simulator, SimulatorFactory
-from .system import SystemDescription
 
 
 def recordable(system: SystemDescription) -> list[str]:

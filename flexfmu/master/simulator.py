@@ -18,9 +18,9 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Protocol
 
+from ..importer.fmu_info import FmuInfo
+from ..importer.system import ComponentSpec, Value
 from .errors import ComponentFailure
-from .fmu_info import FmuInfo
-from .system import ComponentSpec, Value
 
 Reader = Callable[[], list[Value]]  # the current values of a fixed list of variables
 Writer = Callable[[Sequence[Value]], None]  # set a fixed list of variables to the values given

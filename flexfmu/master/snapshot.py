@@ -24,10 +24,11 @@ from collections.abc import Mapping
 from fractions import Fraction
 from pathlib import Path
 
+from ..importer.errors import InputError, Problem
+from ..importer.system import SystemDescription
 from .algorithm import AlgorithmState, FixedStepAlgorithm
-from .errors import InputError, OutputFailure, Problem
+from .errors import OutputFailure
 from .simulator import Simulator
-from .system import SystemDescription
 
 FORMAT = "flexfmu-state-1"
 _MANIFEST = "state.json"

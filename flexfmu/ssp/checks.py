@@ -6,10 +6,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from ..master import graph
-from ..master.errors import InputError, Problem
-from ..master.fmu_info import FmuInfo
-from ..master.system import ComponentSpec, ConnectionSpec, Event, Ref, Value, convert
+from ..importer import graph
+from ..importer.errors import InputError, Problem
+from ..importer.fmu_info import FmuInfo
+from ..importer.system import ComponentSpec, ConnectionSpec, Event, Ref, Value, convert
 from .problems import ProblemCollector
 from .reading import Connector
 

@@ -15,8 +15,8 @@ from pathlib import Path
 
 from lxml import etree
 
-from ..master.fmu_info import VariableInfo
-from ..master.system import SystemDescription
+from ..importer.fmu_info import VariableInfo
+from ..importer.system import SystemDescription
 from .reading import NS
 from .resolving import load_system
 

@@ -26,9 +26,9 @@ from xml.sax.saxutils import quoteattr
 
 import fmpy
 
-from ..master.errors import InputError, Problem
-from ..master.fmu_info import FmuInfo, VariableInfo
-from ..master.system import Ref, SystemDescription
+from ..importer.errors import InputError, Problem
+from ..importer.fmu_info import FmuInfo, VariableInfo
+from ..importer.system import Ref, SystemDescription
 from .resolving import load_system
 
 _JSON_TYPE = {"Real": "Float64", "Integer": "Int32", "Enumeration": "Int32", "Boolean": "Boolean", "String": "String"}

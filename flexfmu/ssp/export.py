@@ -24,8 +24,8 @@ from typing import Any
 
 from lxml import etree
 
-from ..master.errors import InputError, Problem
-from ..master.system import SystemDescription
+from ..importer.errors import InputError, Problem
+from ..importer.system import SystemDescription
 from . import connectors, start_values
 from .reading import NS, annotation, resolve_source
 from .resolving import load_system

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..master.errors import InputError, Problem
+from ..importer.errors import InputError, Problem
 
 
 class ProblemCollector:

@@ -31,7 +31,7 @@ from pathlib import Path
 from lxml import etree
 
 from .. import project
-from ..master.system import ConnectionSpec, Event
+from ..importer.system import ConnectionSpec, Event
 from .problems import ProblemCollector
 from .steps import parse_step
 
@@ -159,7 +159,7 @@ def _open(path: Path, c: ProblemCollector) -> tuple[Path, etree._ElementTree]:
     except etree.XMLSyntaxError as e:
         c.add(f"line {e.lineno}", f"malformed XML: {e.msg}", "correct the XML syntax at that line")
         c.raise_if_any()
-    except OSError as e:  # lxml's error for bytes not of the file's encoding (found by tests/test_fuzz.py)
+    except OSError as e:  # lxml's error for bytes not of the file's encoding
         c.add("file", f"cannot be read as XML: {e}", "save it as UTF-8 (or in the encoding its XML declaration names)")
         c.raise_if_any()
     return path, tree
@@ -381,7 +381,7 @@ def _bindings(el: etree._Element, base: Path, c: ProblemCollector, what: str) ->
         for pset in b.findall("ssd:ParameterValues/ssv:ParameterSet", NS):
             entries += [(n, v, where(p, f"Parameter {n!r} of {what}")) for n, v, p in _parameter_set(pset)]
         for name, value, at in entries:
-            if not name:  # found by tests/test_fuzz.py: an inline Parameter without its name
+            if not name:  # an inline Parameter without its name
                 c.add(at, "the parameter has no name", "give every ssv:Parameter a name= attribute")
                 continue
             if prefix and not name.startswith(prefix):

@@ -24,8 +24,8 @@ from typing import Any
 from fmpy import platform as PLATFORM  # the binaries/<platform> folder FMUs need here
 from fmpy import platform_tuple as PLATFORM_TUPLE  # the same, for FMI 3.0
 
-from ..master.fmu_info import FmuInfo
-from ..master.system import ComponentSpec, Event, SystemDescription
+from ..importer.fmu_info import FmuInfo
+from ..importer.system import ComponentSpec, Event, SystemDescription
 from . import checks
 from .problems import ProblemCollector
 from .reading import FMU_MIME, Binding, ComponentEntry, SystemDocument, read_document

@@ -78,7 +78,7 @@ def write(
         f"</ssd:SystemStructureDescription>\n"
     )
     path.write_text(text)
-    from ..master.errors import InputError
+    from ..importer.errors import InputError
     from .connectors import complete_file
 
     try:

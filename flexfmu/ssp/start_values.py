@@ -27,7 +27,7 @@ from typing import Any
 
 from lxml import etree
 
-from ..master.system import ComponentSpec
+from ..importer.system import ComponentSpec
 from ..variables import START_VALUES_RESOURCE
 
 START_VALUES_FILE = f"resources/{START_VALUES_RESOURCE}"
