@@ -1,9 +1,8 @@
 """One BLAS thread in every FMU by default.
 
 numpy's and scipy's OpenBLAS start a thread per core. In a co-simulation each FMU's matrix work is
-small and the other core is usually busy (another FMU, a sweep's second worker): measured on this
-2-core machine, an ESPRIT update took 11-33 ms with default threads and the other core loaded, and
-1.4 ms with one. After a model's initialization (when its numerical libraries are loaded), the
+small and the other core is usually busy (another FMU, a sweep's second worker), where threads
+that wait for each other cost more than they give (docs/benchmarks.md). After a model's initialization (when its numerical libraries are loaded), the
 FMU limits every loaded BLAS to FLEXFMU_BLAS_THREADS threads (default 1; 0 leaves them as they are)
 through threadpoolctl. The limit is process-wide, so it also holds for a Python host's own numpy.
 """

@@ -21,8 +21,7 @@ still, or a push on a locked pad, schedules nothing.
 told of a catch, and identifies once per let-go. 'detected': it finds the let-go in the data, as
 ESPRIT does: until it has adapted, a Kalman filter of the locked arm runs on the measurements and
 the torque, and when a CUSUM of its innovations alarms (`OnsetDetector`), the identification starts
-`ONSET_LEAD` samples before the alarm (measured on 54 drops: 0.10-0.12 s after the release, the
-adaptation 1.40-1.42 s after it). It then also identifies a pendulum that a push sets swinging.
+`ONSET_LEAD` samples before the alarm (how early it alarms: docs/paper_a.md). It then also identifies a pendulum that a push sets swinging.
 Either way a catch (`pendulum_lock`) brings the rigid design back, and what follows is identified
 afresh.
 """

@@ -7,9 +7,8 @@ would make Γ jump at every sample (an error of c θm' Ts, a tenth of Γ at 2 ms
 θm is extrapolated with the motor rate input: θm(t) = θm + θm' (t − t_k). θt is the tip angle, Γ the coupling torque the strain gauges measure, τ_tip an external torque at the
 tip (the hit of experiment 3). The tip mass is the parameter `tip_mass` plus the input
 `added_mass` (an object grasped, > 0, or released, < 0). Angles are measured from the horizontal.
-Within a step the ODE is integrated with `substeps` classical Runge-Kutta steps (2 at Ts = 2 ms:
-against 16, experiment 1's tip angle differs by at most 4e-8 rad and Γ by 5e-5 N.m, a thousandth
-of the strain-gauge noise; the same holds for MotorServo's 2). At the start the
+Within a step the ODE is integrated with `substeps` classical Runge-Kutta steps (how many are
+enough: docs/paper_b.md). At the start the
 link rests in static equilibrium, c (θm − θt) = m g l cos θt, solved by Newton's method.
 The defaults are Table 1 of the paper (flexfmu/physics/gravity_link.py).
 """

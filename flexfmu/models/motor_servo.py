@@ -5,8 +5,8 @@ Reflected to the link side of the gear (ratio n, so motor-side inertia J_m appea
     J θm'' = sat(τ, ±torque_limit) − b θm' − Γ,   τ = kp e + ki ∫e − kd θm',   e = θm* − θm
 
 with θm* the commanded motor angle and Γ the coupling torque of the link. Integrated with
-`substeps` Runge-Kutta steps per communication step (inputs held; 2 at Ts = 2 ms keep θm within
-6e-8 rad of 16 substeps in experiment 1, 1/100000 of an encoder count). The integral state stops
+`substeps` Runge-Kutta steps per communication step (inputs held; how many are enough:
+docs/paper_b.md). The integral state stops
 growing while the torque saturates (anti-windup). In blocked mode (`blocked` true, experiment
 type 3) the motor angle is held exactly at `blocked_angle` whatever the load.
 The identifiers do not depend on this model, as in the paper.
