@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from flexfmu import load_system
+from flexfmu.api import build_and_load
 from flexfmu.master.run import execute
 from flexfmu.models import AlgebraicMassIdentifier, GravityArm, IncrementalEncoder, MotorServo, Sensor, Trajectory
 from flexfmu.reports.paper_b import convergence_time
@@ -125,7 +125,7 @@ def main() -> int:
     parser.add_argument("--stop", type=float, default=5.0, help="simulated seconds (default 5: the move and after)")
     parser.add_argument("--seeds", type=int, default=5, help="strain-gauge noise seeds for the identification time")
     args = parser.parse_args()
-    desc = load_system(EXPERIMENT1, stop_time=args.stop)
+    desc = build_and_load(EXPERIMENT1, stop_time=args.stop)
     mass = float(desc.components["arm"].parameters["tip_mass"])
     print(
         f"paper B experiment 1, {mass} kg, 0 .. {args.stop:g} s, seed 0; errors against the monolithic reference "

@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from flexfmu import build_fmus, models
-from flexfmu.api import load_system
+from flexfmu.api import build_and_load
 from flexfmu.importer.system import ComponentSpec, SystemDescription
 from flexfmu.master.algorithm import FixedStepAlgorithm
 from flexfmu.master.component3 import EVENT_MODE_CLAUSE, fmu_component
@@ -165,10 +165,12 @@ def main() -> None:
         )
     for name, (path, simulated) in CASES.items():
         system = PROJECT / path if args.fmi == 2 else copy_with_fmus(PROJECT / path, folder, builder.FMI3_OUT)
-        desc = load_system(system, stop_time=simulated)
+        desc = build_and_load(system, stop_time=simulated)
         baseline = None
         if args.baseline:
-            baseline = load_system(copy_with_fmus(PROJECT / path, folder, args.baseline.resolve()), stop_time=simulated)
+            baseline = build_and_load(
+                copy_with_fmus(PROJECT / path, folder, args.baseline.resolve()), stop_time=simulated
+            )
         fmi, plain, model, old = [], [], [], []
         for _ in range(args.repeat):  # alternated, so that the machine's drift hits all alike
             fmi.append(through_fmi(desc))

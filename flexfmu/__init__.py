@@ -10,12 +10,13 @@ from typing import Any
 
 __version__ = "0.1.0"
 
-__all__ = ["__version__", "build_fmus", "run_system", "load_system", "Result", "sweep"]
+__all__ = ["__version__", "build_fmus", "build_missing", "run_system", "load_system", "Result", "sweep"]
 
 _LAZY = {
     "build_fmus": (".packaging.builder", "build_fmus"),
     "run_system": (".api", "run_system"),
-    "load_system": (".api", "load_system"),
+    "build_missing": (".api", "build_missing"),
+    "load_system": (".ssp.resolving", "load_system"),
     "Result": (".master.result", "Result"),
     "sweep": (".sweeps", "sweep"),
 }

@@ -134,8 +134,9 @@ def plan(
 ) -> tuple[list[tuple[dict[str, Any], int | None, str]], Any]:
     """The runs (parameters, seed, run name) of a sweep, checked against the system before anything
     runs, and the system's description."""
-    from .api import load_system
+    from .api import build_and_load
     from .importer.errors import InputError, Problem
+    from .ssp import load_system
 
     system = Path(system)
     if isinstance(seeds, int) and seeds < 1:
@@ -149,9 +150,9 @@ def plan(
         )
     seed_list = list(range(seeds)) if isinstance(seeds, int) else list(seeds)
     _, combos = grid_points(grid)
-    desc = load_system(system, stop_time=stop_time, parameters=combos[0], seed=seed_list[0] if seed_list else None)
+    desc = build_and_load(system, stop_time=stop_time, parameters=combos[0], seed=seed_list[0] if seed_list else None)
     for combo in combos[1:]:  # every grid point must be valid: bad input never half-runs
-        load_system(system, stop_time=stop_time, parameters=combo, build=False)
+        load_system(system, stop_time=stop_time, parameters=combo)
     files = [system, *desc.parameter_files, *(c.source for c in desc.components.values())]
     base = _hash_files(files) + __version__ + repr(stop_time)
     runs = []

@@ -13,8 +13,7 @@ import numpy as np
 import pytest
 from dcp_slaves import Slave
 
-from flexfmu import run_system
-from flexfmu.api import load_system
+from flexfmu import load_system, run_system
 from flexfmu.importer.fmu_info import FmuInfo
 from flexfmu.importer.system import ComponentSpec, ConnectionSpec, SystemDescription
 from flexfmu.master.errors import ComponentFailure
@@ -37,18 +36,18 @@ def twin(
     u = {v: f"u_{i}" for i, v in enumerate(inputs, start=1)}
     y = {v: f"y_{i}" for i, v in enumerate(outputs, start=1)}
     gateway_spec = ComponentSpec(
-        name,
-        gateway,
-        FmuInfo.read(gateway),
-        spec.step,
-        {
+        name=name,
+        source=gateway,
+        info=FmuInfo.read(gateway),
+        step=spec.step,
+        parameters={
             "slave_description": str(dcpx),
             "input_signals": ",".join(inputs),
             "output_signals": ",".join(outputs),
             "slave_parameters": given,
             **extra,
         },
-        f"the DCP twin of {spec.where}",
+        where=f"the DCP twin of {spec.where}",
     )
 
     def rewired(c: ConnectionSpec) -> ConnectionSpec:

@@ -10,8 +10,7 @@ import numpy as np
 import pytest
 from fmpy.ssp.ssd import read_ssd
 
-from flexfmu import run_system
-from flexfmu.api import load_system
+from flexfmu import load_system, run_system
 from flexfmu.cli import main
 from flexfmu.importer.errors import InputError
 from flexfmu.master.observers import RealTimePacer

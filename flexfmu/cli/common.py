@@ -150,10 +150,10 @@ def system_arguments(p: argparse.ArgumentParser) -> None:
 
 def load(args: argparse.Namespace) -> Any:
     """The system of validate's and run's arguments, loaded (this project's FMUs it needs built)."""
-    from ..api import load_system
+    from ..api import build_and_load
     from ..ssp import MAX_TICKS
 
-    return load_system(
+    return build_and_load(
         args.system,
         stop_time=args.stop_time,
         parameters=parse_sets(args.set),

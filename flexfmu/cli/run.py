@@ -61,8 +61,9 @@ def add(sub: argparse._SubParsersAction, common: argparse.ArgumentParser) -> Non
 
 
 def command(args: argparse.Namespace) -> int:
+    from ..api import run_system
     from ..master.observers import RealTimePacer, SummaryObserver
-    from ..master.run import execute, recorded
+    from ..master.run import recorded
 
     before_load = since_process_start()
     desc = load(args)
@@ -81,7 +82,7 @@ def command(args: argparse.Namespace) -> int:
     pacers = [RealTimePacer(args.realtime)] if args.realtime is not None else []
     started = time.perf_counter()
     # rows are kept in memory only for the plot: a run written to a file stays flat in memory
-    result = execute(
+    result = run_system(
         desc,
         outputs=args.signal or None,
         csv=args.output,

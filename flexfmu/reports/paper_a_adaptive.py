@@ -145,9 +145,9 @@ RELOCK_STOP = 20.0  # s, the relock and length-change systems' stop time
 def scenario_of(system: str, *arm: str) -> dict[str, Any]:
     """The scenario table (and the `arm` parameters) that systems/paper_a/`system` binds: to run
     another system (the filter bank's) through the same experiment, the values read from the file."""
-    from ..api import load_system
+    from ..api import build_and_load
 
-    components = load_system(SYSTEMS / system).components
+    components = build_and_load(SYSTEMS / system).components
     return {
         "scenario.table": components["scenario"].parameters["table"],
         **{f"arm.{name}": components["arm"].parameters[name] for name in arm},

@@ -48,8 +48,8 @@ def load_system(
 
     `parameters` maps "component.variable" to a value for a parameter or an unconnected input;
     `seed` derives a distinct seed for every component that has a `seed` parameter.
-    Nothing is instantiated, and nothing built (flexfmu.api.load_system builds this project's
-    missing FMUs first). `check_connectors=False` accepts connections and bindings to undeclared
+    Nothing is instantiated, and nothing built (flexfmu.api.build_missing builds this project's
+    missing FMUs; flexfmu.api.build_and_load does both). `check_connectors=False` accepts connections and bindings to undeclared
     connectors (for the code that adds them, flexfmu.ssp.connectors). A run of more than
     WARN_TICKS base steps is warned of, one of more than `max_ticks` refused (None: no bound; the
     CLI's --force). `step` (the CLI's --step) is the communication step of every component that no
@@ -112,19 +112,19 @@ def resolve(
     c.raise_if_any()
     checks.algebraic_loops(r.components, doc.connections, doc.path)
     return SystemDescription(
-        doc.path,
-        doc.name,
-        doc.start_time,
-        float(stop),  # type: ignore[arg-type]  # a stop time, or a problem raised above
-        base_step or Fraction(1),
-        r.components,
-        doc.connections,
-        sorted(events, key=lambda e: e.time),
-        c.warnings,
-        doc.algorithm,
-        list(c.files),
-        plot[0],
-        plot[1],
+        path=doc.path,
+        name=doc.name,
+        start_time=doc.start_time,
+        stop_time=float(stop),  # type: ignore[arg-type]  # a stop time, or a problem raised above
+        base_step=base_step or Fraction(1),
+        components=r.components,
+        connections=doc.connections,
+        events=sorted(events, key=lambda e: e.time),
+        warnings=c.warnings,
+        algorithm=doc.algorithm,
+        parameter_files=list(c.files),
+        plot=plot[0],
+        plot_degrees=plot[1],
     )
 
 
@@ -160,6 +160,10 @@ def _stop_time(doc: SystemDocument, stop_time: float | None, c: ProblemCollector
     return stop
 
 
+class _Rejected(Exception):
+    """A component left out of the system, its problem added to the collector."""
+
+
 def _component(entry: ComponentEntry, default_step: Fraction | None, r: _Resolved, c: ProblemCollector) -> None:
     """Accept `entry` into `r` with its FMU's information, or reject it with a problem."""
     name, w = entry.name, entry.where
@@ -174,8 +178,9 @@ def _component(entry: ComponentEntry, default_step: Fraction | None, r: _Resolve
     info = _fmu(entry, c)
     if info is None:
         return
-    own_step = _component_step(entry, info, default_step, c)
-    if own_step is False:
+    try:
+        own_step = _component_step(entry, info, default_step, c)
+    except _Rejected:
         return
     if own_step is None:
         r.unstepped.append(name)
@@ -183,8 +188,10 @@ def _component(entry: ComponentEntry, default_step: Fraction | None, r: _Resolve
     r.declared[name] = checks.connectors(entry.connectors, info, c)
     c.absorb(entry.problems)
     r.bindings[name] = list(entry.bindings)
-    assert entry.source is not None and own_step is not True  # _fmu found the file; a step is a Fraction
-    r.components[name] = ComponentSpec(name, entry.source, info, own_step or Fraction(0), {}, w)
+    assert entry.source is not None  # _fmu found the file
+    r.components[name] = ComponentSpec(
+        name=name, source=entry.source, info=info, step=own_step or Fraction(0), parameters={}, where=w
+    )
 
 
 def _fmu(entry: ComponentEntry, c: ProblemCollector) -> FmuInfo | None:
@@ -229,17 +236,17 @@ def _fmu(entry: ComponentEntry, c: ProblemCollector) -> FmuInfo | None:
 
 def _component_step(
     entry: ComponentEntry, info: FmuInfo, default_step: Fraction | None, c: ProblemCollector
-) -> Fraction | None | bool:
+) -> Fraction | None:
     """The communication step of a component: its fx:Stepping, else the system's defaultStep, else
     the FMU's DefaultExperiment stepSize; None when none gives one (the system's base step is taken
-    later); False after a problem."""
+    later). _Rejected once its problem is added to `c`."""
     if entry.stepping is not None:
         text, w = entry.stepping
         try:
             return parse_step(text)
         except (ValueError, ZeroDivisionError) as e:
             c.add(w, str(e), "give a positive step such as 0.002 or 1/60")
-            return False
+            raise _Rejected from None
     if default_step is not None:
         return default_step
     if info.default_step:
@@ -262,7 +269,7 @@ def _system_bindings(bindings: list[Binding], r: _Resolved, c: ProblemCollector)
         if comp not in r.components:
             c.add(w, f"{name!r} names no component", "name parameters of system bindings 'component.variable'")
             continue
-        r.bindings[comp].append((var, value, w))
+        r.bindings[comp].append(Binding(variable=var, value=value, where=w))
 
 
 def _parameters(
@@ -403,7 +410,7 @@ def _typed_events(
             continue
         typed = checks.event_target(spec, e, e.target in connected, c)
         if typed is not None:
-            typed_events.append(Event(e.time, e.target, typed, e.where))
+            typed_events.append(Event(time=e.time, target=e.target, value=typed, where=e.where))
     return typed_events
 
 
