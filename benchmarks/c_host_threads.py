@@ -70,7 +70,9 @@ def in_master(fmu: Path, steps: int) -> float:
     info = FmuInfo.read(fmu)
     best = float("inf")
     for _ in range(3):
-        comp = Component(ComponentSpec("bench", fmu, info, Fraction(1, 500), {}, "benchmark"))
+        comp = Component(
+            ComponentSpec(name="bench", source=fmu, info=info, step=Fraction(1, 500), parameters={}, where="benchmark")
+        )
         comp.instantiate(0.0, 1e9)
         comp.exit_initialization()
         read = comp.reader("Real", [info.variables[n].vr for n in info.outputs() if info.variables[n].type == "Real"])

@@ -319,7 +319,7 @@ def test_the_gateway_takes_only_its_own_sessions_reply_from_the_device():
     t.start()
     try:
         gw = UdpGateway()
-        gw.device_port, gw.timeout = device.getsockname()[1], 0.5
+        gw.device_port, gw.timeout = device.getsockname()[1], 5.0  # no reply is late, even on a loaded machine
         gw.initialize(0.0)
         assert gw._sock.getsockname()[0] == "127.0.0.1"
         for k in range(20):

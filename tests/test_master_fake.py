@@ -41,14 +41,14 @@ def _system(
 ) -> SystemDescription:
     components = {n: m.spec(n, steps[n]) for n, m in models.items()}
     return SystemDescription(
-        Path("fake.ssd"),
-        "fake",
-        0.0,
-        stop,
-        base or min(steps.values()),
-        components,
-        [ConnectionSpec(*c) for c in connections],
-        list(events),
+        path=Path("fake.ssd"),
+        name="fake",
+        start_time=0.0,
+        stop_time=stop,
+        base_step=base or min(steps.values()),
+        components=components,
+        connections=[ConnectionSpec(**dict(zip(("source", "target", "factor", "offset"), c))) for c in connections],
+        events=list(events),
     )
 
 
@@ -81,7 +81,7 @@ def test_a_scenario_event_writes_at_step_start():
         models,
         {"clock": Fraction(1, 10), "gain": Fraction(1, 10)},
         [(("clock", "y"), ("gain", "u"))],
-        events=[Event(0.5, ("gain", "k"), 3.0)],
+        events=[Event(time=0.5, target=("gain", "k"), value=3.0)],
     )
     result = execute(desc, component_factory=fakes(models))
     k = result["gain.y"] / np.where(result["clock.y"] == 0, 1, result["clock.y"])

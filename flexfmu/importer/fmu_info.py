@@ -11,7 +11,7 @@ from typing import Any
 from fmpy import read_model_description
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class VariableInfo:
     name: str
     vr: int
@@ -24,7 +24,7 @@ class VariableInfo:
     fmi_type: str = ""  # an FMI 3.0 variable's own type: Float64, Int32, Float32, UInt8, ...
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class ClockInfo:
     """A time-based periodic input Clock of an FMI 3.0 FMU, which the master ticks in Event Mode:
     at start + shift + k * interval."""
@@ -35,7 +35,7 @@ class ClockInfo:
     shift: float
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class FmuInfo:
     """The interface of one FMU.
 
@@ -71,19 +71,19 @@ class FmuInfo:
             clocks = _clocks(md, z) if md.fmiVersion == "3.0" else ()
         step = md.defaultExperiment.stepSize if md.defaultExperiment is not None else None
         return cls(
-            path,
-            md.coSimulation.modelIdentifier,
-            md.guid,
-            variables,
-            _dependencies(md, variables),
-            float(step) if step else None,
-            bool(md.coSimulation.canGetAndSetFMUstate),
-            "resources/flexfmu_build.json" in names,
-            _units(md),
-            bool(md.coSimulation.canHandleVariableCommunicationStepSize),
-            _platforms(names, md.coSimulation.modelIdentifier),
-            md.fmiVersion,
-            clocks,
+            path=path,
+            model_identifier=md.coSimulation.modelIdentifier,
+            guid=md.guid,
+            variables=variables,
+            output_dependencies=_dependencies(md, variables),
+            default_step=float(step) if step else None,
+            can_get_set_state=bool(md.coSimulation.canGetAndSetFMUstate),
+            ours="resources/flexfmu_build.json" in names,
+            units=_units(md),
+            variable_step=bool(md.coSimulation.canHandleVariableCommunicationStepSize),
+            platforms=_platforms(names, md.coSimulation.modelIdentifier),
+            fmi_version=md.fmiVersion,
+            clocks=clocks,
         )
 
     def inputs(self) -> list[str]:
@@ -119,15 +119,15 @@ def _variables(md: Any) -> dict[str, VariableInfo]:
         start = None if v.start is None else str(v.start)
         kind = FMI3_KINDS[v.type] if three else v.type
         variables[v.name] = VariableInfo(
-            v.name,
-            v.valueReference,
-            kind,
-            v.causality,
-            v.variability,
-            start,
-            unit,
-            v.description or "",
-            v.type if three else "",
+            name=v.name,
+            vr=v.valueReference,
+            type=kind,
+            causality=v.causality,
+            variability=v.variability,
+            start=start,
+            unit=unit,
+            description=v.description or "",
+            fmi_type=v.type if three else "",
         )
     return variables
 
@@ -161,7 +161,11 @@ def _clocks(md: Any, archive: zipfile.ZipFile) -> tuple[ClockInfo, ...]:
         if variability == "constant" and not (interval and interval > 0):
             raise ValueError(f"clock {v.name!r} is constant but declares no interval > 0 (intervalDecimal)")
         shift = float(a["shiftDecimal"]) if "shiftDecimal" in a else int(a.get("shiftCounter", "0")) / resolution
-        clocks.append(ClockInfo(v.name, v.valueReference, interval if variability == "constant" else None, shift))
+        clocks.append(
+            ClockInfo(
+                name=v.name, vr=v.valueReference, interval=interval if variability == "constant" else None, shift=shift
+            )
+        )
     return tuple(clocks)
 
 

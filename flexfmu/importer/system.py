@@ -44,7 +44,7 @@ def convert(value: Any, type_name: str) -> Value:
     return str(value)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class ComponentSpec:
     name: str
     source: Path
@@ -54,7 +54,7 @@ class ComponentSpec:
     where: str  # "Component 'arm' (line 12)", for messages
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class ConnectionSpec:
     source: Ref
     target: Ref
@@ -63,7 +63,7 @@ class ConnectionSpec:
     where: str = ""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Event:
     """At `time`, write `value` to `target` (a tunable parameter or an unconnected input)."""
 
@@ -73,7 +73,7 @@ class Event:
     where: str = ""
 
 
-@dataclass
+@dataclass(kw_only=True)
 class SystemDescription:
     path: Path
     name: str

@@ -48,22 +48,36 @@ class FakeModel:
         for causality, entries in (("input", self.inputs), ("output", self.outputs), ("parameter", self.parameters)):
             for var, start in entries.items():
                 variables[var] = VariableInfo(
-                    var,
-                    len(variables),
-                    "Real",
-                    causality,
-                    "tunable" if causality == "parameter" else "continuous",
-                    str(start),
-                    self.units.get(var, ""),
-                    f"fake {causality}",
+                    name=var,
+                    vr=len(variables),
+                    type="Real",
+                    causality=causality,
+                    variability="tunable" if causality == "parameter" else "continuous",
+                    start=str(start),
+                    unit=self.units.get(var, ""),
+                    description=f"fake {causality}",
                 )
         deps: dict[str, tuple[str, ...] | None] = {out: tuple(self.feedthrough.get(out, ())) for out in self.outputs}
-        return FmuInfo(Path(f"<fake {name}>"), "Fake", f"fake-{name}", variables, deps, None, False, False)
+        return FmuInfo(
+            path=Path(f"<fake {name}>"),
+            model_identifier="Fake",
+            guid=f"fake-{name}",
+            variables=variables,
+            output_dependencies=deps,
+            default_step=None,
+            can_get_set_state=False,
+            ours=False,
+        )
 
     def spec(self, name: str, step: Fraction, parameters: Mapping[str, Value] | None = None) -> ComponentSpec:
         """The component `name` of a system, stepping every `step` s."""
         return ComponentSpec(
-            name, Path(f"<fake {name}>"), self.info(name), step, dict(parameters or {}), f"fake component {name!r}"
+            name=name,
+            source=Path(f"<fake {name}>"),
+            info=self.info(name),
+            step=step,
+            parameters=dict(parameters or {}),
+            where=f"fake component {name!r}",
         )
 
 

@@ -11,7 +11,7 @@ from ..importer.errors import InputError, Problem
 from ..importer.fmu_info import FmuInfo
 from ..importer.system import ComponentSpec, ConnectionSpec, Event, Ref, Value, convert
 from .problems import ProblemCollector
-from .reading import Connector
+from .reading import Binding, Connector
 
 
 def _names(info: FmuInfo, causality: str) -> str:
@@ -49,7 +49,7 @@ def connectors(declared: list[Connector] | None, info: FmuInfo, c: ProblemCollec
 def declared_connectors(
     components: dict[str, ComponentSpec],
     declared: dict[str, set[str] | None],
-    bindings: dict[str, list[tuple[str, str, str]]],
+    bindings: dict[str, list[Binding]],
     conns: list[ConnectionSpec],
     events: list[Event],
     file: Path,

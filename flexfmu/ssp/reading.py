@@ -27,6 +27,7 @@ import zipfile
 from dataclasses import dataclass, field
 from fractions import Fraction
 from pathlib import Path
+from typing import NamedTuple
 
 from lxml import etree
 
@@ -48,10 +49,16 @@ SSP_MAX_BYTES = 8 * 2**30  # uncompressed size of an .ssp archive's entries, in 
 SSP_MAX_ENTRIES = 20_000
 SSC_TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary")
 
-Binding = tuple[str, str, str]  # (variable with the binding's prefix removed, value text, where)
+
+class Binding(NamedTuple):
+    """One value a ParameterBinding gives."""
+
+    variable: str  # the name with the binding's prefix removed
+    value: str  # as the file gives it (typed later, against the FMU)
+    where: str  # the file and element, for messages
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Connector:
     """An ssd:Connector a component declares: its kind and, when given, its type and unit."""
 
@@ -61,7 +68,7 @@ class Connector:
     where: str
 
 
-@dataclass
+@dataclass(kw_only=True)
 class ComponentEntry:
     """An element of the system's ssd:Elements, as written: nothing of its FMU is known yet."""
 
@@ -76,7 +83,7 @@ class ComponentEntry:
     where: str
 
 
-@dataclass
+@dataclass(kw_only=True)
 class SystemDocument:
     """A system file as written, checked against the schemas; `resolving` makes it a system."""
 
@@ -119,21 +126,21 @@ def read_document(path: str | Path) -> SystemDocument:
     components = [_component(el, base, path) for el in system.findall("ssd:Elements/*", NS)]
     system_bindings = _bindings(system, base, c, "the system")
     return SystemDocument(
-        path,
-        ssd_path,
-        system.get("name") or path.stem,
-        start,
-        stop,
-        experiment,
-        base_step,
-        default_step,
-        algorithm,
-        components,
-        system_bindings,
-        _connections(system, c),
-        _events(system, c),
-        _plot(system),
-        c,
+        path=path,
+        ssd_path=ssd_path,
+        name=system.get("name") or path.stem,
+        start_time=start,
+        stop_time=stop,
+        experiment_where=experiment,
+        base_step=base_step,
+        default_step=default_step,
+        algorithm=algorithm,
+        components=components,
+        system_bindings=system_bindings,
+        connections=_connections(system, c),
+        events=_events(system, c),
+        plot=_plot(system),
+        problems=c,
     )
 
 
@@ -322,7 +329,15 @@ def _component(el: etree._Element, base: Path, file: Path) -> ComponentEntry:
     bindings = _bindings(el, base, problems, f"{name!r}") if tag == "Component" else []
     source = resolve_source(el.get("source"), base) if el.get("source") is not None else None
     return ComponentEntry(
-        name, tag, el.get("type") or FMU_MIME, source, step, _connectors(el, w), bindings, problems, w
+        name=name,
+        tag=tag,
+        type=el.get("type") or FMU_MIME,
+        source=source,
+        stepping=step,
+        connectors=_connectors(el, w),
+        bindings=bindings,
+        problems=problems,
+        where=w,
     )
 
 
@@ -335,10 +350,10 @@ def _connectors(el: etree._Element, w: str) -> list[Connector] | None:
         types = tuple((t, typed.get("unit")) for t in SSC_TYPES if (typed := conn.find(f"ssc:{t}", NS)) is not None)
         out.append(
             Connector(
-                conn.get("name"),
-                conn.get("kind"),
-                types,
-                f"{w}, Connector {conn.get('name')!r} (line {conn.sourceline})",
+                name=conn.get("name"),
+                kind=conn.get("kind"),
+                types=types,
+                where=f"{w}, Connector {conn.get('name')!r} (line {conn.sourceline})",
             )
         )
     return out
@@ -357,7 +372,7 @@ def _parameter_set(pset: etree._Element) -> list[tuple[str, str, etree._Element]
 
 
 def _bindings(el: etree._Element, base: Path, c: ProblemCollector, what: str) -> list[Binding]:
-    """(name with prefix removed, value text, where) of every binding of an element."""
+    """Every value the ParameterBindings of an element give."""
     from fmpy.ssp.ssd import read_ssv
 
     values = []
@@ -377,9 +392,14 @@ def _bindings(el: etree._Element, base: Path, c: ProblemCollector, what: str) ->
             except Exception as e:
                 c.add(w, f"parameter file {path} is not a valid SSV file: {e}", "fix the .ssv file")
                 continue
-            entries += [(p.name, p.value, f"{path}: parameter {p.name!r}") for p in pset.parameters]
+            entries += [
+                Binding(variable=p.name, value=p.value, where=f"{path}: parameter {p.name!r}") for p in pset.parameters
+            ]
         for pset in b.findall("ssd:ParameterValues/ssv:ParameterSet", NS):
-            entries += [(n, v, where(p, f"Parameter {n!r} of {what}")) for n, v, p in _parameter_set(pset)]
+            entries += [
+                Binding(variable=n, value=v, where=where(p, f"Parameter {n!r} of {what}"))
+                for n, v, p in _parameter_set(pset)
+            ]
         for name, value, at in entries:
             if not name:  # an inline Parameter without its name
                 c.add(at, "the parameter has no name", "give every ssv:Parameter a name= attribute")
@@ -387,7 +407,7 @@ def _bindings(el: etree._Element, base: Path, c: ProblemCollector, what: str) ->
             if prefix and not name.startswith(prefix):
                 c.add(at, f"name does not start with the binding's prefix {prefix!r}", "use the prefix or drop it")
                 continue
-            values.append((name[len(prefix) :], value, at))
+            values.append(Binding(variable=name[len(prefix) :], value=value, where=at))
     return values
 
 
@@ -413,7 +433,7 @@ def _connections(system: etree._Element, c: ProblemCollector) -> list[Connection
                     "give finite numbers (or leave the attribute out: factor 1, offset 0)",
                 )
                 factor, offset = 1.0, 0.0
-        connections.append(ConnectionSpec(src, dst, factor, offset, w))
+        connections.append(ConnectionSpec(source=src, target=dst, factor=factor, offset=offset, where=w))
     return connections
 
 
@@ -432,7 +452,7 @@ def _events(system: etree._Element, c: ProblemCollector) -> list[Event]:
                 w, f"time={s.get('time')!r} is not a finite number of seconds", 'give time="seconds" on every <fx:Set/>'
             )
             continue
-        events.append(Event(when, (comp, var), s.get("value"), w))
+        events.append(Event(time=when, target=(comp, var), value=s.get("value"), where=w))
     return events
 
 
