@@ -29,6 +29,8 @@ ORDINARY_PATH = "/usr/bin:/bin"
 # The variables that choose OpenBLAS's kernel (set on some machines, whose processors older builds
 # mishandle). Another kernel sums in another order, so a process started without them computes
 # other last digits: a C host whose answer is compared bit for bit with this process's gets them.
+# The project's own builds treat a compiler warning of the runtime as an error (a user's never do).
+os.environ.setdefault("FLEXFMU_WERROR", "1")
 BLAS_KERNEL = {k: os.environ[k] for k in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE") if k in os.environ}
 ORDINARY_ENV = {"PATH": ORDINARY_PATH, **BLAS_KERNEL}
 VERSION = f"python{sys.version_info.major}.{sys.version_info.minor}"

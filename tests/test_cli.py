@@ -119,3 +119,22 @@ def test_a_realtime_factor_that_is_no_number_above_0_is_refused_by_the_parser(ca
 def test_an_unknown_device_model_is_bad_input(capsys):
     assert main(["device", "no_such_model", "--port", "1"]) == 2
     assert "no model 'no_such_model'" in capsys.readouterr().err
+
+
+def test_version_is_the_package_s(capsys):
+    import flexfmu
+
+    with pytest.raises(SystemExit) as stopped:
+        main(["--version"])
+    assert stopped.value.code == 0 and capsys.readouterr().out.strip() == f"flexfmu {flexfmu.__version__}"
+
+
+def test_a_count_is_singular_for_one():
+    from flexfmu.cli.common import count
+
+    assert [count(1, "tick"), count(3, "tick"), count(0, "run"), count(2, "process", "processes")] == [
+        "1 tick",
+        "3 ticks",
+        "0 runs",
+        "2 processes",
+    ]

@@ -28,6 +28,9 @@ def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="flexfmu", description="FMI co-simulation of flexible-link arms", parents=[common]
     )
+    from .. import __version__
+
+    parser.add_argument("--version", action="version", version=f"flexfmu {__version__}")
     parser.set_defaults(log_level="warning")
     sub = parser.add_subparsers(dest="command", required=True)
     for subcommand in SUBCOMMANDS:  # every subcommand takes --log-level too

@@ -11,6 +11,13 @@ from pathlib import Path
 from typing import Any
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+def count(n: int, thing: str, things: str | None = None) -> str:
+    """'1 tick', '3 ticks': a number and its noun, singular or plural."""
+    return f"{n} {thing if n == 1 else things or thing + 's'}"
+
+
 EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE, what a shell reports for a writer whose reader left
 _IMPORTED = time.perf_counter()
 

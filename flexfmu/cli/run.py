@@ -9,7 +9,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from .common import EXIT_FAILED, EXIT_OK, load, progress_printer, since_process_start, system_arguments
+from .common import EXIT_FAILED, EXIT_OK, count, load, progress_printer, since_process_start, system_arguments
 
 
 def add(sub: argparse._SubParsersAction, common: argparse.ArgumentParser) -> None:
@@ -76,7 +76,7 @@ def command(args: argparse.Namespace) -> int:
     summary = SummaryObserver(
         [n for n, v in kinds.items() if v is not None and v.type == "Boolean"], _settle_bounds(args.settle, signals)
     )
-    print(f"running {desc.name} ({len(desc.components)} components) to t = {desc.stop_time:g} s")
+    print(f"running {desc.name} ({count(len(desc.components), 'component')}) to t = {desc.stop_time:g} s")
     if args.resume:
         print(f"resuming from {args.resume}")
     pacers = [RealTimePacer(args.realtime)] if args.realtime is not None else []
@@ -177,7 +177,7 @@ def _print_timings(desc: Any, summary: Any, result: Any, wall: float, before_loa
     overall = f" ({simulated / whole:.1f}x real time)" if whole > 0 else ""
     print(
         f"simulated {simulated:g} s in {wall:.2f} s of running{speed}, {whole:.2f} s since the command started"
-        f"{overall}; {summary.rows} rows"
+        f"{overall}; {count(summary.rows, 'row')}"
     )
     phases = {"python and flexfmu start": before_load, "load system": loading, **result.timings}
     stepping = result.timings.get("step", 0.0)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .common import EXIT_OK, load, system_arguments
+from .common import EXIT_OK, count, load, system_arguments
 
 
 def add(sub: argparse._SubParsersAction, common: argparse.ArgumentParser) -> None:
@@ -30,13 +30,15 @@ def command(args: argparse.Namespace) -> int:
         print(f"warning: {w}")
     order = graph.feedthrough_order(desc.components, desc.connections)
     print(
-        f"{desc.path}: system {desc.name!r} is valid: {len(desc.components)} components, "
-        f"{len(desc.connections)} connections, {len(desc.events)} events, "
+        f"{desc.path}: system {desc.name!r} is valid: {count(len(desc.components), 'component')}, "
+        f"{count(len(desc.connections), 'connection')}, {count(len(desc.events), 'event')}, "
         f"t = {desc.start_time:g} .. {desc.stop_time:g} s, base step {desc.base_step} s, {desc.algorithm}"
     )
     for name in order:
         spec = desc.components[name]
-        print(f"  {name:<20} {spec.info.model_identifier:<28} step {spec.step} s ({desc.decimation(name)} ticks)")
+        print(
+            f"  {name:<20} {spec.info.model_identifier:<28} step {spec.step} s ({count(desc.decimation(name), 'tick')})"
+        )
     return EXIT_OK
 
 

@@ -331,19 +331,6 @@ class ClosedLoop:
         """Index in z of the estimate: z = [plant, delay line, estimate, shaping filter, prefilter]."""
         return self.M.shape[0] - d.n_estimator - d.Af.shape[0] - d.Ar.shape[0]
 
-    def noise_torque_rms(self, d: Design, noise: np.ndarray, steps: int = 3000, seed: int = 0) -> float:
-        """RMS hub torque driven by white sensor noise of standard deviations `noise` (position,
-        orientation, hub rate), by simulation of the loop."""
-        rng = np.random.default_rng(seed)
-        ie = self._estimate_start(d)
-        z = np.zeros(self.M.shape[0])
-        u = np.empty(steps)
-        for k in range(steps):
-            u[k] = self.torque @ z
-            z = self.M @ z
-            z[ie : ie + d.n_estimator] += d.L @ (rng.normal(size=3) * noise)
-        return float(np.sqrt(np.mean(u[steps // 5 :] ** 2)))
-
     def payload_noise_rms(self, d: Design, noise: np.ndarray) -> np.ndarray:
         """Steady-state RMS payload position (m) from white noise of standard deviations `noise` on
         each measurement (position, orientation, hub rate), one sensor at a time: the noise enters the

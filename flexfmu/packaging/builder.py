@@ -329,7 +329,7 @@ def _compile_runtime(out_dir: Path, portable: bool = False, source: Path = RUNTI
         "-fPIC",
         "-O2",
         "-Wall",
-        "-Werror",
+        *(["-Werror"] if os.environ.get("FLEXFMU_WERROR") == "1" else []),  # the project's own CI and tests
         f"-I{headers}",
         f"-I{sysconfig.get_paths()['include']}",
         *defines,
