@@ -39,6 +39,24 @@ def test_ssp_export_reads_in_fmpy_and_runs_like_the_source(tmp_path, project_fmu
         np.testing.assert_array_equal(a[name], b[name])
 
 
+def test_an_archive_s_extraction_belongs_to_the_loaded_system(tmp_path, project_fmus):
+    """The folder an .ssp is extracted into lives while its system is loaded: removed when the
+    system is closed (the end of a `with`), or when no description holds it any more."""
+    import gc
+
+    out = export_ssp(PAPER_B, tmp_path / "e1.ssp")
+    with load_system(out, stop_time=0.02) as desc:
+        folder = Path(desc.extracted.name)
+        assert (folder / "SystemStructure.ssd").is_file()
+        assert execute(desc).time[-1] == pytest.approx(0.02)
+    assert not folder.exists()
+    desc = load_system(out, stop_time=0.02)
+    folder = Path(desc.extracted.name)
+    del desc
+    gc.collect()
+    assert not folder.exists()
+
+
 def test_export_of_a_bad_system_writes_nothing(tmp_path):
     bad = tmp_path / "bad.ssd"
     bad.write_text(PAPER_B.read_text().replace("GravityArm.fmu", "Nope.fmu"))

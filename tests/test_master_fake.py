@@ -126,3 +126,28 @@ def test_a_generic_sensor_output_takes_the_unit_of_what_it_measures():
     assert result.units == {"arm.torque": "N.m", "gauge.y": "N.m", "plain.y": ""}
     scaled = _system(models, dict.fromkeys(models, Fraction(1, 10)), [(("arm", "torque"), ("gauge", "u"), 2.0)])
     assert execute(scaled, component_factory=fakes(models)).units["gauge.y"] == ""  # a scaled feed: no unit claimed
+
+
+def test_a_signal_stops_the_execution_at_the_next_tick_with_every_row_and_component_kept():
+    """The signal handler tells the running execution (its stop()); the loop stops at the next tick
+    boundary, never inside a step: the step that was running when it came finishes, every component
+    is released, and RunInterrupted carries the rows up to there."""
+    import os
+    import signal
+
+    from flexfmu.master.interrupt import RunInterrupted
+
+    def step(values, t, h):
+        values.update(y=t + h)
+        if abs(t - 0.5) < 1e-9:  # the signal arrives inside this step
+            os.kill(os.getpid(), signal.SIGTERM)
+
+    models = {"clock": FakeModel(outputs={"y": 0.0}, step=step)}
+    factory = fakes(models)
+    with pytest.raises(RunInterrupted) as stopped:
+        execute(_system(models, {"clock": Fraction(1, 10)}, []), component_factory=factory)
+    assert stopped.value.signum == signal.SIGTERM and stopped.value.time == pytest.approx(0.6)
+    np.testing.assert_allclose(stopped.value.result.time, [0.0, 0.1, 0.2, 0.3, 0.4, 0.5])
+    made = factory.made["clock"]
+    assert made.calls[-2:] == ["step 0.5 0.1", "release"] and made.released
+    assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL  # the handlers are given back

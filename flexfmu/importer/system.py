@@ -88,6 +88,20 @@ class SystemDescription:
     parameter_files: list[Path] = field(default_factory=list)  # the .ssv files its bindings read
     plot: tuple[str, ...] = ()  # the axes of its default plot (fx:Plot): 'component.variable', 'a.x+b.y'
     plot_degrees: bool = False  # that plot shows angles in degrees
+    # the folder an .ssp archive was extracted into (its FMUs and files), while the system is loaded:
+    # removed by close(), at the end of a `with`, or when the last description holding it is collected
+    extracted: Any = field(default=None, repr=False, compare=False)
+
+    def close(self) -> None:
+        """Remove the system's temporary files (an archive's extraction); it cannot run after."""
+        if self.extracted is not None:
+            self.extracted.cleanup()
+
+    def __enter__(self) -> SystemDescription:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
     def decimation(self, component: str) -> int:
         """Base ticks per communication step of `component`."""

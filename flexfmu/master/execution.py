@@ -4,11 +4,12 @@ that fails therefore leaves the row of its start time recorded."""
 
 from __future__ import annotations
 
+import signal
 from collections.abc import Callable, Sequence
 
 from ..importer.system import Ref
-from . import interrupt
 from .algorithm import FixedStepAlgorithm
+from .interrupt import RunInterrupted
 from .manipulators import Manipulator
 from .observers import Observer
 
@@ -27,6 +28,7 @@ class Execution:
         self.manipulators = list(manipulators)
         self._row = algorithm.recorder(recorded)
         self.n = start_tick
+        self._stopped: signal.Signals | None = None
 
     @property
     def time(self) -> float:
@@ -44,12 +46,17 @@ class Execution:
         self.algorithm.do_step(self.n, self._observe)
         self.n += 1
 
+    def stop(self, signum: signal.Signals = signal.SIGINT) -> None:
+        """Stop at the next tick boundary, raising RunInterrupted there (a signal handler, another
+        thread). The components are never stopped half-way through a step."""
+        self._stopped = signal.Signals(signum)
+
     def simulate_until(self, n_end: int, progress: Callable[[float], None] | None = None) -> None:
         """Step to tick `n_end`, then record the final instant."""
         every = max(1, n_end // 200)
         while self.n < n_end:
-            if interrupt.pending is not None:  # a signal arrived: stop at this tick boundary
-                interrupt.check(self.time)
+            if self._stopped is not None:
+                raise RunInterrupted(self._stopped, self.time)
             self.step()
             if progress is not None and self.n % every == 0:
                 progress(self.n / n_end)

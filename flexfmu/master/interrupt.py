@@ -2,7 +2,8 @@
 
 While `handling_signals()` is active (the CLI's run and sweep; `execute` too, when it is called in
 the main thread and the handlers are Python's defaults), the first of these signals is only
-recorded: the step loop stops at the next tick boundary (`check`), every FMU is released as FMI
+recorded and told to the executions that listen (`telling`: an execution's `stop`), whose step
+loop stops at the next tick boundary; every FMU is released as FMI
 allows, every recorded row is kept, the CSV ends with '# INTERRUPTED at t=... by SIGTERM', and
 RunInterrupted is raised. FMU code is never interrupted half-way by the first signal. A second
 signal raises RunInterrupted at once, wherever the run is; rows already written stay whole.
@@ -14,13 +15,14 @@ from __future__ import annotations
 import contextlib
 import signal
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any
 
 SIGNALS = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name))
 
 pending: signal.Signals | None = None  # the first signal received while handling, until it is dealt with
 _depth = 0
+_listeners: list[Callable[[signal.Signals], None]] = []  # told of the first signal: an execution's stop()
 
 
 class RunInterrupted(KeyboardInterrupt):
@@ -41,14 +43,22 @@ def _handler(signum: int, frame: Any) -> None:
     global pending
     if pending is None:
         pending = signal.Signals(signum)
+        for stop in list(_listeners):
+            stop(pending)
         return
     raise RunInterrupted(signum)  # a second signal: stop now
 
 
-def check(time: float) -> None:
-    """Raise RunInterrupted if a signal arrived (called by the step loop at each tick boundary)."""
-    if pending is not None:
-        raise RunInterrupted(pending, time)
+@contextlib.contextmanager
+def telling(stop: Callable[[signal.Signals], None]) -> Iterator[None]:
+    """While inside, the first signal handled calls `stop(signal)` (at once, if one is pending)."""
+    _listeners.append(stop)
+    try:
+        if pending is not None:
+            stop(pending)
+        yield
+    finally:
+        _listeners.remove(stop)
 
 
 @contextlib.contextmanager

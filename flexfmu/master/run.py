@@ -162,7 +162,8 @@ def _simulate(
         n_end = algorithm.n_end
         if memory is not None:
             memory.reserve(n_end - execution.n + 1)  # a row per tick at most, and the final instant
-        execution.simulate_until(n_end, progress)
+        with interrupt.telling(execution.stop):
+            execution.simulate_until(n_end, progress)
         phase("step")
         if save_to is not None:
             snapshot.save(save_to, desc, algorithm.export_state(execution.n), execution.time, components)

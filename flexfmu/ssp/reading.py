@@ -16,7 +16,6 @@ flexfmu_annotations.xsd):
 
 from __future__ import annotations
 
-import atexit
 import copy
 import difflib
 import math
@@ -102,6 +101,7 @@ class SystemDocument:
     events: list[Event]  # values still as text
     plot: tuple[tuple[str, ...], bool, str] | None  # (signals, degrees, where) of its fx:Plot
     problems: ProblemCollector = field(repr=False, default=None)  # type: ignore[assignment]
+    extracted: tempfile.TemporaryDirectory[str] | None = field(repr=False, default=None)  # an .ssp's folder
 
 
 def where(el: etree._Element, what: str) -> str:
@@ -114,7 +114,7 @@ def read_document(path: str | Path) -> SystemDocument:
     returned document's `problems`, for the resolver to report with its own."""
     path = Path(path)
     c = ProblemCollector(path)
-    ssd_path, tree = _open(path, c)
+    ssd_path, tree, extracted = _open(path, c)
     _schema(tree, c)
     _annotation_schema(tree, c)
     c.raise_if_any()
@@ -141,11 +141,13 @@ def read_document(path: str | Path) -> SystemDocument:
         events=_events(system, c),
         plot=_plot(system),
         problems=c,
+        extracted=extracted,
     )
 
 
-def _open(path: Path, c: ProblemCollector) -> tuple[Path, etree._ElementTree]:
-    """The .ssd to read (extracting an .ssp archive into a folder removed at exit) and its parsed tree."""
+def _open(path: Path, c: ProblemCollector) -> tuple[Path, etree._ElementTree, tempfile.TemporaryDirectory[str] | None]:
+    """The .ssd to read, its parsed tree, and the folder an .ssp archive was extracted into (removed
+    when the last of the document and the system loaded from it is closed or collected)."""
     if not path.exists():
         c.add("file", "no such file", "give the path of an .ssd file or an .ssp archive")
         c.raise_if_any()
@@ -159,8 +161,10 @@ def _open(path: Path, c: ProblemCollector) -> tuple[Path, etree._ElementTree]:
             f"run 'flexfmu info {path}' to see the FMU, or put it in a system's Component",
         )
         c.raise_if_any()
+    extracted = None
     if path.suffix == ".ssp":
-        path = _extract(path, c) / "SystemStructure.ssd"
+        extracted = _extract(path, c)
+        path = Path(extracted.name) / "SystemStructure.ssd"
     try:
         tree = etree.parse(str(path))
     except etree.XMLSyntaxError as e:
@@ -169,11 +173,11 @@ def _open(path: Path, c: ProblemCollector) -> tuple[Path, etree._ElementTree]:
     except OSError as e:  # lxml's error for bytes not of the file's encoding
         c.add("file", f"cannot be read as XML: {e}", "save it as UTF-8 (or in the encoding its XML declaration names)")
         c.raise_if_any()
-    return path, tree
+    return path, tree, extracted
 
 
-def _extract(path: Path, c: ProblemCollector) -> Path:
-    """The folder (removed at exit) into which the .ssp archive at `path` is extracted."""
+def _extract(path: Path, c: ProblemCollector) -> tempfile.TemporaryDirectory[str]:
+    """The folder into which the .ssp archive at `path` is extracted (refused where it would not fit)."""
     try:
         with zipfile.ZipFile(path) as z:
             entries = z.infolist()
@@ -191,10 +195,16 @@ def _extract(path: Path, c: ProblemCollector) -> Path:
                     f"{SSP_MAX_ENTRIES} entries or {SSP_MAX_BYTES / 2**30:.0f} GiB flexfmu extracts",
                     "make sure the archive is the one meant; an .ssp holds a system and its FMUs",
                 )
+            free = shutil.disk_usage(tempfile.gettempdir()).free
+            if size > free:
+                c.add(
+                    "archive",
+                    f"{size / 2**20:.0f} MiB uncompressed, and {tempfile.gettempdir()} has {free / 2**20:.0f} MiB free",
+                    "free space there, or point TMPDIR at a folder with room",
+                )
             c.raise_if_any()
-            target = Path(tempfile.mkdtemp(prefix=f"flexfmu_{path.stem}_"))
-            atexit.register(shutil.rmtree, target, True)  # after the run, whose FMUs are loaded from it
-            z.extractall(target)
+            target = tempfile.TemporaryDirectory(prefix=f"flexfmu_{path.stem}_")
+            z.extractall(target.name)
     except zipfile.BadZipFile:
         c.add("archive", "not a zip archive", "an .ssp file is a zip archive holding SystemStructure.ssd")
         c.raise_if_any()

@@ -125,6 +125,7 @@ def resolve(
         parameter_files=list(c.files),
         plot=plot[0],
         plot_degrees=plot[1],
+        extracted=doc.extracted,
     )
 
 
