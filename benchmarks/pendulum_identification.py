@@ -23,9 +23,10 @@ from pathlib import Path
 import numpy as np
 
 from flexfmu import build_fmus, run_system
+from flexfmu.control.roots import length_of
 from flexfmu.models import EspritIdentifier, FilterBankSupervisor, Supervisor
-from flexfmu.reports.paper_a_adaptive import NOISE_FREE as QUIET
-from flexfmu.reports.paper_a_adaptive import RELEASE, SENSORS, hz_of, length_of
+from flexfmu.reports.paper_a_adaptive.cases import NOISE_FREE as QUIET
+from flexfmu.reports.paper_a_adaptive.cases import RELEASE, SENSORS, hz_of
 from flexfmu.reports.paper_a_lqg import SENSOR_NOISE as NOISE
 
 SYSTEM = Path(__file__).resolve().parent.parent / "systems" / "paper_a" / "adaptive_drop.ssd"

@@ -26,15 +26,17 @@ import time
 from pathlib import Path
 
 from flexfmu import build_fmus
-from flexfmu.reports.paper_a_adaptive import (
-    BETWEEN_HZ,
-    FILTER_BANK_OUTPUTS,
-    FREQUENCIES,
-    OUTPUTS,
-    TARGETS,
-    drop_cases,
-    length_of,
-)
+from flexfmu.control.roots import length_of
+from flexfmu.reports.paper_a_adaptive.cases import BETWEEN_HZ, FILTER_BANK_OUTPUTS, FREQUENCIES, OUTPUTS
+from flexfmu.reports.paper_a_adaptive.runs import drop_cases
+
+# issue 15's targets (paper A, Fig. 16), against which this benchmark lowers the vision noise
+TARGETS = {
+    "adaptation_delay": 1.5,
+    "frequency_error_percent": 3.0,
+    "pendulum_after_swap_deg": 5.0,
+    "payload_after_swap_mm": 2.0,
+}
 
 IDENTIFIERS = {  # name: (system, the signal whose rise is the detection, outputs)
     "ESPRIT and the supervisor": ("adaptive_drop.ssd", "esprit.detected", OUTPUTS),
