@@ -366,6 +366,27 @@ class ClosedLoop:
         return y, u
 
 
+def _measured_next(
+    plant_rows: np.ndarray, plant_b: np.ndarray, Cv: np.ndarray, hub_rate: np.ndarray, D: int, at: tuple[int, int]
+) -> tuple[np.ndarray, np.ndarray]:
+    """(Y, yb): the measurement at k+1 as Y z[k] + yb r, from the closed loop's state z[k] (vision:
+    Cv x[k + 1 - D], from the delay line at `at[1]` or the plant at `at[0]`; the hub rate: now), for
+    the current estimator's update. `plant_rows` and `plant_b` are the loop's rows of the plant."""
+    (ix, id1), size, n = at, plant_rows.shape[1], Cv.shape[1]
+    Y = np.zeros((3, size))
+    yb = np.zeros(3)
+    if D >= 2:
+        Y[0:2, id1 + 2 * (D - 2) : id1 + 2 * (D - 1)] = np.eye(2)
+    elif D == 1:
+        Y[0:2, ix : ix + n] = Cv
+    else:
+        Y[0:2] = Cv @ plant_rows
+        yb[0:2] = Cv @ plant_b
+    Y[2] = hub_rate @ plant_rows
+    yb[2] = hub_rate @ plant_b
+    return Y, yb
+
+
 def closed_loop(
     d: Design,
     plant_length: float | None,
@@ -373,7 +394,6 @@ def closed_loop(
     vision_delay_samples: int = VISION_DELAY_SAMPLES,
     arm: ArmProperties | None = None,
 ) -> ClosedLoop:
-    # long: one block matrix, assembled block by block in the order of its state; split, every part would take the indices
     """Design `d` controlling the plant with the pendulum of `plant_length` (None: locked), delays included:
     the vision measurement used at sample k was taken at k − `vision_delay_samples` (2: the 30 ms delay).
     `arm`: the plant's arm where it differs from the design model's (flexfmu/physics/flexible_arm.py)."""
@@ -411,18 +431,7 @@ def closed_loop(
             M[id1 : id1 + 2, ix : ix + n] = Cv
         else:
             M[id1 + 2 * j : id1 + 2 * j + 2, id1 + 2 * j - 2 : id1 + 2 * j] = np.eye(2)
-    # the measurement at k+1 from the state at k (vision: Cv x[k + 1 - D]), then the current estimator's update
-    Y = np.zeros((3, size))
-    yb = np.zeros(3)
-    if D >= 2:
-        Y[0:2, id1 + 2 * (D - 2) : id1 + 2 * (D - 1)] = np.eye(2)
-    elif D == 1:
-        Y[0:2, ix : ix + n] = Cv
-    else:
-        Y[0:2] = Cv @ M[ix : ix + n]
-        yb[0:2] = Cv @ b[ix : ix + n]
-    Y[2] = row["hub_rate"] @ M[ix : ix + n]
-    yb[2] = row["hub_rate"] @ b[ix : ix + n]
+    Y, yb = _measured_next(M[ix : ix + n], b[ix : ix + n], Cv, row["hub_rate"], D, (ix, id1))
     IL = np.eye(ne) - d.L @ d.Cm
     pred = np.zeros((ne, size))
     pred[:, ie : ie + ne] = d.Ad
@@ -435,13 +444,16 @@ def closed_loop(
     if nr:
         M[ir : ir + nr, ir : ir + nr] = d.Ar
         b[ir : ir + nr] = d.Br[:, 0]
-    out = np.zeros(size)
-    out[ix : ix + n] = row["payload_position"]
-    phi = None
-    if free:
-        phi = np.zeros(size)
-        phi[ix : ix + n] = row["pendulum_angle"]
+    out = _plant_row(size, row["payload_position"])
+    phi = _plant_row(size, row["pendulum_angle"]) if free else None
     return ClosedLoop(M, b, out, sel, ref, phi)
+
+
+def _plant_row(size: int, row: np.ndarray) -> np.ndarray:
+    """A row of the closed loop's state that reads the plant's `row` (the plant comes first)."""
+    z = np.zeros(size)
+    z[: row.size] = row
+    return z
 
 
 def delay_range(d: Design, plant_length: float | None, most: int = 12) -> tuple[int, int] | None:

@@ -296,15 +296,8 @@ def figure(rows: list[dict], out: Path) -> str:
     return save_figure(fig, out, "adaptive_pick_and_place.png")
 
 
-def markdown(
-    rows: list[dict],
-    table: dict[str, Any],
-    goal: list[dict[str, Any]],
-    margin: list[dict[str, Any]],
-    figures: list[str],
-    seeds: int,
-) -> str:
-    # long: the report's prose, a paragraph per f-string in the order it reads; its figures come computed
+def _tables(rows: list[dict], table: dict[str, Any], seeds: int) -> list[str]:
+    """The opening, and each case's table of tracking and residual per controller."""
     errors = [r for r in rows if "error" in r]
     md = [
         "# Adaptive vibration control of paper B's arm from the identified tip mass",
@@ -343,6 +336,12 @@ def markdown(
                 + f" | {table[f'{system}/{m}/algebraic']['design_mass']:.3f} kg |"
             )
         md.append("")
+    return md
+
+
+def _targets(goal: list[dict[str, Any]]) -> list[str]:
+    """The targets, each case against them."""
+    md: list[str] = []
     md += [
         "## Targets: algebraic-fed residual ≤ 1.2 × oracle and ≤ fixed / 3, tracking ≤ 1.2 × oracle",
         "",
@@ -354,6 +353,12 @@ def markdown(
             f"| {g['system']}, {g['mass']:.2f} kg | {g['residual_vs_oracle']:.2f} | {g['residual_vs_fixed']:.2f} | "
             f"{g['tracking_vs_oracle']:.2f} | {'yes' if g['met'] else 'no'} |"
         )
+    return md
+
+
+def _stability(margin: list[dict[str, Any]]) -> list[str]:
+    """Stability with a wrong mass."""
+    md: list[str] = []
     md += [
         "",
         "## Stability with a wrong mass (design for identified = error × true)",
@@ -367,10 +372,30 @@ def markdown(
     for m in (START_MASS, *FINAL_MASSES):
         cells = [f"{r['max_modulus']:.4f} / {r['link_damping']:.2f}" for r in margin if r["mass"] == m]
         md.append(f"| {m:.2f} kg | " + " | ".join(cells) + " |")
+    return md
+
+
+def _figures_and_failures(rows: list[dict], figures: list[str]) -> list[str]:
+    """The figures, and the runs that failed."""
+    errors = [r for r in rows if "error" in r]
+    md: list[str] = []
     md += ["", "## Figures", "", *[f"![{f}]({f})" for f in figures], ""]
     if errors:
         md += ["## Failed runs", "", *[f"- {e['case']}: {e['error']}" for e in errors], ""]
-    return "\n".join(md)
+    return md
+
+
+def markdown(
+    rows: list[dict],
+    table: dict[str, Any],
+    goal: list[dict[str, Any]],
+    margin: list[dict[str, Any]],
+    figures: list[str],
+    seeds: int,
+) -> str:
+    """report.md: its sections in the order it reads."""
+    sections = [_tables(rows, table, seeds), _targets(goal), _stability(margin), _figures_and_failures(rows, figures)]
+    return "\n".join(line for section in sections for line in section)
 
 
 def report(out: Path, seeds: int = 20, workers: int | None = None) -> Path:

@@ -310,27 +310,33 @@ def delay_table() -> dict[str, list[dict[str, Any]]]:
     return out
 
 
-def markdown(data: dict[str, Any]) -> str:
-    # long: the report's prose, a paragraph per f-string in the order it reads; its figures come computed
-    """report.md from the figures' and tables' data."""
+def _stable_range(rows: list[dict]) -> str:
+    """The plant/design frequencies, without a break through 1.0, over which the loop is stable."""
+    rows = sorted(rows, key=lambda x: x["plant_over_design"])
+    at = next(i for i, x in enumerate(rows) if abs(x["plant_over_design"] - 1.0) < 1e-9)
+    if not rows[at]["stable"]:
+        return "unstable at 1.00"
+    lo = hi = at
+    while lo > 0 and rows[lo - 1]["stable"]:
+        lo -= 1
+    while hi + 1 < len(rows) and rows[hi + 1]["stable"]:
+        hi += 1
+    return f"{rows[lo]['plant_over_design']:.2f} .. {rows[hi]['plant_over_design']:.2f}"
 
-    def stable_range(rows: list[dict]) -> str:
-        """The plant/design frequencies, without a break through 1.0, over which the loop is stable."""
-        rows = sorted(rows, key=lambda x: x["plant_over_design"])
-        at = next(i for i, x in enumerate(rows) if abs(x["plant_over_design"] - 1.0) < 1e-9)
-        if not rows[at]["stable"]:
-            return "unstable at 1.00"
-        lo = hi = at
-        while lo > 0 and rows[lo - 1]["stable"]:
-            lo -= 1
-        while hi + 1 < len(rows) and rows[hi + 1]["stable"]:
-            hi += 1
-        return f"{rows[lo]['plant_over_design']:.2f} .. {rows[hi]['plant_over_design']:.2f}"
 
-    def first_unstable(rows: list[dict]) -> str:
-        bad = [x["pendulum_hz"] for x in rows if not x["stable"]]
-        return f"{max(bad):.2f} Hz" if bad else "none down to 0.5 Hz"
+def _first_unstable(rows: list[dict]) -> str:
+    bad = [x["pendulum_hz"] for x in rows if not x["stable"]]
+    return f"{max(bad):.2f} Hz" if bad else "none down to 0.5 Hz"
 
+
+def _delay_cell(x: dict) -> str:
+    rng = x["delay_range_samples"]
+    span = "unstable" if rng is None else f"{rng[0]}-{rng[1]}" + ("+" if rng[1] >= 12 else "") + " samples"
+    return f"{x['max_real']:+.3f} 1/s, {span}"
+
+
+def _steps(data: dict[str, Any]) -> list[str]:
+    """The opening and Fig. 8: the payload's step."""
     md = [
         "# Paper A rebuilt: frequency-shaped LQG end-point control",
         "",
@@ -347,6 +353,12 @@ def markdown(data: dict[str, Any]) -> str:
             f"| {name} | {m['overshoot_percent']:.1f} % | {m['rise_time']:.2f} s | {m['final_error_mm']:.2f} mm | "
             f"{m['peak_torque']:.3f} N.m |"
         )
+    return md
+
+
+def _release_and_locus(data: dict[str, Any]) -> list[str]:
+    """Figs 9 and 10: the pendulum released, the rigid design with a free pendulum, the loci."""
+    md: list[str] = []
     md += [
         "",
         "Paper: negligible overshoot, a two-second rise time, robust to the 30 ms delay.",
@@ -377,6 +389,12 @@ def markdown(data: dict[str, Any]) -> str:
                 f"{100 * a['damping']:.2f} % | {'yes' if a['stable'] else 'no'} | {b['root_hz']:.2f} Hz | "
                 f"{100 * b['damping']:.2f} % | {'yes' if b['stable'] else 'no'} |"
             )
+    return md
+
+
+def _mismatch(data: dict[str, Any]) -> list[str]:
+    """A dynamic design on a pendulum of another frequency."""
+    md: list[str] = []
     md += [
         "",
         "(Below about 0.8 Hz the pendulum root meets the rigid-body roots and the pole picked as the "
@@ -384,10 +402,10 @@ def markdown(data: dict[str, Any]) -> str:
         "",
         f"The rigid design whose step rises in 2 s (position weight 0.15 m) leaves the pendulum root lightly "
         f"damped over 2.5 to 1.0 Hz, as the paper found, but stays stable down to a first unstable pendulum "
-        f"frequency of {first_unstable(data['locus']['default'])}: its closed-loop rigid-body roots sit near "
+        f"frequency of {_first_unstable(data['locus']['default'])}: its closed-loop rigid-body roots sit near "
         "0.5-0.75 Hz, and the pendulum root turns unstable only when its frequency comes down to them. The faster "
         "variant (position weight 0.03 m, rise 0.6 s) has its rigid roots higher and goes unstable at "
-        f"{first_unstable(data['locus']['fast'])}, near 1 Hz as in the paper. Co-simulation of the faster design "
+        f"{_first_unstable(data['locus']['fast'])}, near 1 Hz as in the paper. Co-simulation of the faster design "
         f"with a 0.9 Hz pendulum (systems/paper_a/rigid_controller_free_pendulum.ssd) diverges: amplitude "
         f"{data['divergence']['amplitude_2_7_s_deg']:.1f} deg at 2-7 s, "
         f"{data['divergence']['amplitude_25_30_s_deg']:.1f} deg at 25-30 s, growth rate "
@@ -405,8 +423,8 @@ def markdown(data: dict[str, Any]) -> str:
     for hz, rows in data["mismatch"].items():
         at = {x["plant_over_design"]: x for x in rows}
         md.append(
-            f"| {hz} Hz | {stable_range(rows)} | {100 * at[0.9]['pendulum_damping']:.1f} % | "
-            f"{100 * at[1.1]['pendulum_damping']:.1f} % | {stable_range(data['mismatch_paper_option'][hz])} |"
+            f"| {hz} Hz | {_stable_range(rows)} | {100 * at[0.9]['pendulum_damping']:.1f} % | "
+            f"{100 * at[1.1]['pendulum_damping']:.1f} % | {_stable_range(data['mismatch_paper_option'][hz])} |"
         )
     md += [
         "",
@@ -417,6 +435,12 @@ def markdown(data: dict[str, Any]) -> str:
         "dynamic design goes unstable on a pendulum 10 % higher in frequency than its own, as the paper found.",
         "",
     ]
+    return md
+
+
+def _noise(data: dict[str, Any]) -> list[str]:
+    """The sensor noise on the payload: the dynamic designs' trade-off."""
+    md: list[str] = []
     md += [
         "## The sensor noise on the payload: the dynamic designs' trade-off",
         "",
@@ -467,6 +491,12 @@ def markdown(data: dict[str, Any]) -> str:
         "0.005 N.m), on which `report paper-a-adaptive` runs them. Ours keep 0.05 N.m.",
         "",
     ]
+    return md
+
+
+def _delay(data: dict[str, Any]) -> list[str]:
+    """The 30 ms delay: in the estimator, or left to the frequency shaping."""
+    md: list[str] = []
     md += [
         "## The 30 ms delay: in the estimator, or left to the frequency shaping",
         "",
@@ -478,13 +508,8 @@ def markdown(data: dict[str, Any]) -> str:
         "|---|" + "---|" * len(DELAY_HZ),
     ]
 
-    def delay_cell(x: dict) -> str:
-        rng = x["delay_range_samples"]
-        span = "unstable" if rng is None else f"{rng[0]}-{rng[1]}" + ("+" if rng[1] >= 12 else "") + " samples"
-        return f"{x['max_real']:+.3f} 1/s, {span}"
-
     for name, rows in data["delays"].items():
-        md.append(f"| {name} | " + " | ".join(delay_cell(x) for x in rows) + " |")
+        md.append(f"| {name} | " + " | ".join(_delay_cell(x) for x in rows) + " |")
     md += [
         "",
         "With the delay in the model every design holds to at least 3 samples (50 ms). Without it the rigid "
@@ -493,7 +518,14 @@ def markdown(data: dict[str, Any]) -> str:
         "trusted the vision orientation at its 5 mrad, was unstable without the delay at 2.0 and 2.5 Hz.",
         "",
     ]
-    return "\n".join(md)
+    return md
+
+
+def markdown(data: dict[str, Any]) -> str:
+    """report.md from the figures' and tables' data."""
+
+    sections = [_steps(data), _release_and_locus(data), _mismatch(data), _noise(data), _delay(data)]
+    return "\n".join(line for section in sections for line in section)
 
 
 def report(out: Path) -> Path:
