@@ -96,19 +96,21 @@ def test_ssp_and_the_master_meet_only_in_the_importer_room():
     assert "flexfmu.importer.fmu_info" in graph["flexfmu.ssp.resolving"]
 
 
-def test_no_function_is_over_60_lines_without_saying_why():
-    """A function of more than 60 lines says why in a comment of its first line ('# long: ...')."""
-
-    long = []
+def test_no_function_over_60_lines_and_no_module_over_600():
+    """Small modules with one purpose, and functions that fit on a screen: the report prose too is
+    made one function a section."""
+    long, big = [], []
     for path in LIBRARY.rglob("*.py"):
-        lines = path.read_text().splitlines()
-        for node in ast.walk(ast.parse("\n".join(lines))):
-            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
-                length = node.end_lineno - node.lineno + 1
-                header = " ".join(lines[node.lineno - 1 : node.body[0].lineno - 1])
-                if length > 60 and "# long:" not in header:
-                    long.append(f"{path.relative_to(LIBRARY.parent)}:{node.lineno} {node.name} ({length} lines)")
+        text = path.read_text()
+        if len(text.splitlines()) > 600:
+            big.append(f"{path.relative_to(LIBRARY.parent)} ({len(text.splitlines())} lines)")
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and node.end_lineno - node.lineno + 1 > 60:
+                long.append(
+                    f"{path.relative_to(LIBRARY.parent)}:{node.lineno} {node.name} ({node.end_lineno - node.lineno + 1} lines)"
+                )
     assert long == [], "functions over 60 lines: " + "; ".join(sorted(long))
+    assert big == [], "modules over 600 lines: " + "; ".join(sorted(big))
 
 
 def _layout_entries() -> list[str]:

@@ -25,7 +25,8 @@ from pathlib import Path
 from . import description
 from .constants import OpMode, PduType, State
 from .description import LogTemplate, SlaveDescription
-from .slave import LOG_CATEGORY, LOG_ERROR, LOG_INFO, Engine
+from .logs import LOG_CATEGORY, LOG_ERROR, LOG_INFO
+from .slave import Engine
 from .unit import Unit, open_unit
 
 # a fixed namespace: a model's slave has the same uuid on every machine and every run

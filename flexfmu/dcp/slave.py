@@ -1,7 +1,5 @@
-"""A DCP 1.0 slave's protocol engine: the state machine (states.py), the configuration a master
-sends, and the stepping of what it serves (unit.py), without sockets: `receive` takes one
-datagram and returns what to send where; `tick` runs what is due by the clock (a soft real-time
-step, a heartbeat check). server.py puts it on UDP.
+"""A DCP 1.0 slave's protocol engine, without sockets (server.py puts it on UDP): the state machine
+(states.py), the configuration a master sends, and the stepping of what it serves (unit.py).
 
 The rules it keeps:
 - every request of the master is answered: RSP_ack, or RSP_nack with the error code and the
@@ -19,43 +17,26 @@ The rules it keeps:
 
 from __future__ import annotations
 
-import struct
 import time as clock
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from fractions import Fraction
 from typing import Any
 
 from . import payload, pdus
+from .configuration import Address, Configuration
 from .constants import DataType, Error, OpMode, PduType, Scope, State, TransportProtocol
 from .description import SlaveDescription
+from .logs import SlaveLog
 from .pdus import Pdu, PduError, make
 from .states import CARRY_STATE, allowed
 from .unit import Unit
 
-Address = tuple[str, int]
-# the log of flexfmu's slaves, as DCP log entries (server.describe declares them): one category,
-# its errors and its information, each a string; kept for INF_log where CFG_logging asked for them
-LOG_CATEGORY, LOG_ERROR, LOG_INFO = 1, 1, 2
-_KEPT = 64  # log entries kept for INF_log at most (the oldest go first)
 Outgoing = tuple[bytes, Address]
 
 
-@dataclass
-class Configuration:
-    """What the master configured in CONFIGURATION (cleared by CFG_clear and STC_reset)."""
-
-    resolution: Fraction | None = None
-    steps: dict[int, int] = field(default_factory=dict)  # data_id -> steps between its outputs
-    inputs: dict[int, dict[int, tuple[int, DataType]]] = field(default_factory=dict)  # data_id -> pos -> (vr, type)
-    outputs: dict[int, dict[int, int]] = field(default_factory=dict)  # data_id -> pos -> vr
-    scope: dict[int, Scope] = field(default_factory=dict)
-    target: dict[int, Address] = field(default_factory=dict)  # data_id -> where its outputs go
-    source: dict[int, int] = field(default_factory=dict)  # data_id -> the port its inputs come to
-    parameters: dict[int, Any] = field(default_factory=dict)  # vr -> value, applied at STC_configure
-
-
 class Engine:
+    """One slave's protocol engine for one master at a time: `receive` a datagram, `tick` the clock."""
+
     def __init__(
         self,
         desc: SlaveDescription,
@@ -87,52 +68,31 @@ class Engine:
         self.steps_late = 0  # SRT steps that started after their time
         self.inputs_received = 0  # DAT_input_output PDUs taken
         self.last_log = ""  # the last thing logged: what a master is told of a failure
-        self._log_level: dict[int, tuple[int, int]] = {}  # category -> (mode, least severe level logged)
-        self._entries: list[bytes] = []
+        self._journal = SlaveLog(desc.log_categories)
 
     def log(self, text: str, error: bool = False) -> None:
         self.last_log = text
         self._log(text)
-        level = 1 if error else 3
-        mode, least = self._log_level.get(LOG_CATEGORY, (0, -1))
-        if least >= level:
-            raw = text.encode()[:1000]
-            template = LOG_ERROR if error else LOG_INFO
-            if mode == 2 and self.master is not None:  # on notification: NTF_log to the master now
-                body = struct.pack("<H", len(raw)) + raw
-                self._send(
-                    make(
-                        PduType.NTF_log,
-                        sender=self.slave_id,
-                        time=int(self._wall()),
-                        template_id=template,
-                        payload=body,
-                    ),
-                    self.master,
-                )
-            else:  # on request: kept for INF_log
-                entry = struct.pack("<qBH", int(self._wall()), template, len(raw)) + raw
-                self._entries = [*self._entries[-(_KEPT - 1) :], entry]
+        now = int(self._wall())
+        to_master = self._journal.record(text, error, now, notify=self.master is not None)
+        if to_master is not None and self.master is not None:  # on notification: NTF_log now
+            template, body = to_master
+            self._send(
+                make(PduType.NTF_log, sender=self.slave_id, time=now, template_id=template, payload=body), self.master
+            )
 
     def _logging(self, pdu: Pdu, peer: Address) -> Error:
-        if pdu["log_category"] not in self.desc.log_categories:
-            return Error.INVALID_LOG_CATEGORY
-        if pdu["log_level"] > 4:
-            return Error.INVALID_LOG_LEVEL
-        if pdu["log_mode"] > 2:
-            return Error.INVALID_LOG_MODE
-        # 1: on request, 2: on notification (DCPLib's numbering), 0: none
-        self._log_level[pdu["log_category"]] = (pdu["log_mode"], pdu["log_level"] if pdu["log_mode"] else -1)
-        self._ack(pdu)
-        return Error.NONE
+        error = self._journal.configure(pdu["log_category"], pdu["log_level"], pdu["log_mode"])
+        if error == Error.NONE:
+            self._ack(pdu)
+        return error
 
     def _log_request(self, pdu: Pdu, peer: Address) -> Error:
         if pdu["log_category"] not in self.desc.log_categories:
             return Error.INVALID_LOG_CATEGORY
-        taken, self._entries = self._entries[: pdu["log_max_num"]], self._entries[pdu["log_max_num"] :]
+        taken = self._journal.take(pdu["log_max_num"])
         self._send(
-            make(PduType.RSP_log_ack, resp_seq_id=pdu["pdu_seq_id"], sender=self.slave_id, log_entries=b"".join(taken)),
-            peer,
+            make(PduType.RSP_log_ack, resp_seq_id=pdu["pdu_seq_id"], sender=self.slave_id, log_entries=taken), peer
         )
         return Error.NONE
 
@@ -239,7 +199,7 @@ class Engine:
         return Error.NONE
 
     def _forget(self) -> None:
-        self._close_unit()
+        self.close()
         self.master, self.slave_id, self.config = None, 0, Configuration()
         self._next_tick = None
 
@@ -274,7 +234,7 @@ class Engine:
     def _configure(self, pdu: Pdu, peer: Address) -> Error:
         self._ack(pdu)
         self._enter(State.CONFIGURING)
-        self._close_unit()
+        self.close()
         try:
             self.unit = self._open_unit()
             self.unit.set(self.config.parameters)
@@ -392,7 +352,7 @@ class Engine:
         if not self.desc.can("canHandleReset"):
             return Error.NOT_SUPPORTED_PDU
         self._ack(pdu)
-        self._close_unit()
+        self.close()
         self.config, self.error, self._resolved_at = Configuration(), Error.NONE, None
         self._enter(State.CONFIGURATION)
         return Error.NONE
@@ -595,20 +555,18 @@ class Engine:
         self.log(why, error=True)
         self._next_tick = None
         self._enter(State.ERROR_HANDLING)
-        self._close_unit()
+        self.close()
         self._resolved_at = self._now()
         self._enter(State.ERROR_RESOLVED)
 
-    def _close_unit(self) -> None:
+    def close(self) -> None:
+        """Close what it serves (the unit), if it is open. Never raises: a failure is logged."""
         if self.unit is not None:
             unit, self.unit = self.unit, None
             try:
                 unit.close()
             except Exception as e:
                 self.log(f"closing {unit.name} failed: {type(e).__name__}: {e}")
-
-    def close(self) -> None:
-        self._close_unit()
 
 
 _HANDLERS: dict[PduType, Callable[[Engine, Pdu, Address], Error]] = {
