@@ -6,7 +6,7 @@ import math
 from typing import Any
 
 from .cases import EXPERIMENTS, LONG_HIT, MASSES, NOISE_LEVELS, PAPER_TABLE2, PAPER_TABLE3, PAPER_TABLE4, SPANS
-from .summary import _cell, _fmt, _table, _worst, agreement, unreproduced
+from .summary import _cell, _fmt, _table, _worst, agreement, unreproduced, variants
 
 
 def _opening_and_tables(
@@ -73,6 +73,21 @@ def _agreement(summaries: dict[str, Any], main: dict[str, Any], levels: tuple[st
             )
             + " |"
         )
+    md += [
+        "",
+        "Each measured variant as a whole configuration, every cell of the table in it (default noise; the "
+        "list below takes, per cell, whichever variant reproduces it):",
+        "",
+        "| configuration | Table 2 within 2x | Table 4 within 2x |",
+        "|---|---|---|",
+        "| as shipped (4096 counts/rev, ±20 samples, 10 ms hit) | {} of {} | {} of {} |".format(
+            *agreement(main, "algebraic", PAPER_TABLE2), *agreement(main, "least_squares", PAPER_TABLE4)
+        ),
+    ]
+    table2, table4 = variants(summaries, "algebraic"), variants(summaries, "least_squares")
+    for name, summary in table4.items():
+        t2 = "{} of {}".format(*agreement(summary, "algebraic", PAPER_TABLE2)) if name in table2 else "- (the same)"
+        md.append(f"| {name} | {t2} | " + "{} of {}".format(*agreement(summary, "least_squares", PAPER_TABLE4)) + " |")
     return md
 
 

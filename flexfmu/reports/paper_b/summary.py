@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from ...physics.gravity_link import SAMPLE_TIME
 from .cases import BANDS, EXPERIMENTS, IDENTIFIERS, LONG_HIT, MASSES, PAPER_TABLE2, SPANS, within_factor_2
 
 
@@ -47,13 +48,27 @@ def _worst(s: dict[str, float]) -> float:
     return s.get("max", math.nan)
 
 
-def _cell(s: dict[str, float]) -> str:
+def _cell(s: dict[str, float], floor: float | None = None) -> str:
+    """A cell: median (interquartile range); ', floor' where the median is the earliest estimate
+    there can be (`floor`), which is no convergence time."""
     if s["n"] == 0:
         return "n/a"
     if math.isinf(s["median"]):
         return "> 5 s"
     hi = "> 5" if math.isinf(s["q75"]) else f"{s['q75']:.2f}"
-    return f"{_fmt(s['median'])} ({s['q25']:.2f}–{hi})"
+    at_floor = floor is not None and abs(s["median"] - floor) < 1e-9
+    return f"{_fmt(s['median'])} ({s['q25']:.2f}–{hi})" + (", floor" if at_floor else "")
+
+
+def floor_of(summary: dict, ident: str) -> float | None:
+    """The earliest time a least-squares estimate exists: its central differences over ±N samples
+    need 2 N samples (2 N Ts: 0.080 s at N = 20), a start-up, not a convergence; None for the
+    algebraic identifier, which estimates from its second sample."""
+    if ident == "least_squares":
+        return 2 * summary.get("span", 20) * SAMPLE_TIME
+    if ident == "filtered_least_squares":
+        return 2 * 20 * SAMPLE_TIME
+    return None
 
 
 def summarise(
@@ -102,14 +117,17 @@ def summarise(
             "time": _stats([r["reset"]["time"] for r in runs]),
             "error_percent": _stats([r["reset"]["error_percent"] for r in runs]),
         }
-    return {"convergence": table, "reset": reset}
+    return {"convergence": table, "reset": reset, "span": span}
 
 
 def _table(summary: dict, ident: str, paper: dict | None) -> list[str]:
     head = "| payload | " + " | ".join(f"type {e} {int(100 * b)} %" for e in EXPERIMENTS for b in BANDS) + " |"
     lines = [head, "|" + "---|" * (1 + len(EXPERIMENTS) * len(BANDS))]
+    floor = floor_of(summary, ident)
     for m in MASSES:
-        cells = [_cell(summary["convergence"][ident][f"{e}/{m}"][i]) for e in EXPERIMENTS for i in range(len(BANDS))]
+        cells = [
+            _cell(summary["convergence"][ident][f"{e}/{m}"][i], floor) for e in EXPERIMENTS for i in range(len(BANDS))
+        ]
         lines.append(f"| {m:.3f} kg, here | " + " | ".join(cells) + " |")
         if paper:
             lines.append(
@@ -126,6 +144,13 @@ def _table(summary: dict, ident: str, paper: dict | None) -> list[str]:
                 )
                 + " |"
             )
+    if floor is not None and any(", floor" in line for line in lines):
+        lines += [
+            "",
+            f"floor: the median is {_fmt(floor)}, the ±{round(floor / SAMPLE_TIME / 2)}-sample differences' start-up "
+            "(2 N Ts), when the first estimate exists: the estimate is in the band from its first value on, which "
+            "is no convergence time.",
+        ]
     return lines
 
 
