@@ -61,7 +61,15 @@ def started(cmd: list[str], cwd: Path, log: Path) -> subprocess.Popen:
     return proc
 
 
-def ended(proc: subprocess.Popen, log: Path) -> str:
+def ended(proc: subprocess.Popen, log: Path, written: str | None = None) -> str:
+    """The example's log once it is ended; with `written`, once that text is in the log (5 s at
+    most): the slave writes a state change after it has sent its notification, which the master may
+    take before the slave's next line is written, on a loaded machine."""
+    deadline = time.monotonic() + 5.0
+    while (
+        written is not None and written not in log.read_text() and proc.poll() is None and time.monotonic() < deadline
+    ):
+        time.sleep(0.05)
     if proc.poll() is None:
         proc.terminate()
     try:
@@ -168,7 +176,7 @@ def test_a_system_drives_dcplib_s_nrt_example_slave_through_the_whole_state_mach
     try:
         r = run_system(system)
     finally:
-        log = ended(slave, tmp_path / "slave.log")
+        log = ended(slave, tmp_path / "slave.log", written="changed to ALIVE")
     assert len(r.time) == 101
     assert (r["rig.y_1"][0], r["rig.y_2"][0]) == (1.0, 2.0)  # the slave's initialize: y[i] = i + 1
     assert np.array_equal(r["rig.y_1"][1:], r["source.signal_1"][1:] + 1.0)
