@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import inspect
 import os
-import re
 import subprocess
 import sys
 import zipfile
@@ -205,9 +203,10 @@ def host_environments(decoy_python) -> dict[str, tuple[dict[str, str], Path | No
     }
 
 
-# An integration test builds or runs real FMUs: it uses one of these fixtures, or calls one of
-# these functions (which build the project's FMUs when they are missing or stale). The others test
-# models and algorithms alone: `pytest -m "not integration"` is that inner loop.
+# An integration test builds or runs real FMUs: it uses one of these fixtures, or is marked
+# `@pytest.mark.integration` (its module's `pytestmark`). The others test models and algorithms alone:
+# `pytest -m "not integration"` is that inner loop, and a test left unmarked that builds or opens an
+# FMU fails there, saying to mark it (`_no_fmus_unless_integration`).
 REAL_FMUS = {
     "project_fmus",
     "portable_fmus",
@@ -220,25 +219,33 @@ REAL_FMUS = {
     "portable_fmi3_fmus",
     "installed",
 }
-RUNS_FMUS = re.compile(
-    r"\b(run_system|load_system|execute|export_ssp|export_fmu|build_fmus|sweep|report\w*|"
-    r"main|flexfmu)\("
-)
-
-
-def _runs_fmus(item) -> bool:
-    if REAL_FMUS & set(getattr(item, "fixturenames", ())):
-        return True
-    try:
-        return bool(RUNS_FMUS.search(inspect.getsource(item.function)))
-    except (OSError, TypeError, AttributeError):
-        return False
 
 
 def pytest_collection_modifyitems(config, items):
     for item in items:
-        if _runs_fmus(item):
+        if REAL_FMUS & set(getattr(item, "fixturenames", ())):
             item.add_marker(pytest.mark.integration)
+
+
+@pytest.fixture(autouse=True)
+def _no_fmus_unless_integration(request, monkeypatch):
+    """An unmarked test may not build an FMU nor open one: it would be slow, and need gcc."""
+    if request.node.get_closest_marker("integration") is not None:
+        return
+
+    def refused(*args, **kwargs):
+        raise AssertionError(f"{request.node.nodeid} builds or opens an FMU: mark it @pytest.mark.integration")
+
+    from flexfmu.master import component, component3
+    from flexfmu.packaging import builder
+
+    for module, name in (
+        (builder, "ensure_built"),
+        (builder, "build_fmus"),
+        (component, "unzipped"),
+        (component3, "unzipped"),
+    ):
+        monkeypatch.setattr(module, name, refused)
 
 
 DEVICE_PORT = 50600  # the UdpGateway FMU's default device_port, so generic tests run it with defaults

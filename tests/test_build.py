@@ -19,6 +19,8 @@ from fmu_driver import INTERESTING, STEP_SIZE, instance, step_and_read
 from flexfmu import models
 from flexfmu.packaging import builder
 
+pytestmark = pytest.mark.integration  # every test here builds FMUs
+
 DEFINITIONS = [d.name for d in builder.find_definitions()]
 
 

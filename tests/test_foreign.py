@@ -205,6 +205,7 @@ def _standard_only(tmp_path: Path, fmu: Path) -> Path:
     return path
 
 
+@pytest.mark.integration
 def test_a_system_that_names_no_step_runs_with_the_step_option(tmp_path, foreign_fmu, capsys):
     from flexfmu.cli import main
 

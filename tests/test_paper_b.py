@@ -78,6 +78,7 @@ def blocked_and_hit(mass: float, **extra):
     )
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("mass", MASSES)
 def test_link_frequency_at_the_horizontal_is_sqrt_c_over_m_l2(mass):
     r = blocked_and_hit(mass)
@@ -105,12 +106,14 @@ def noise_free(system: str, mass: float, stop: float = 2.0):
     )
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("mass", MASSES)
 def test_algebraic_identifier_recovers_the_mass_from_noise_free_data_by_0_3_s(mass):
     r = noise_free("experiment1.ssd", mass)
     assert convergence_time(r.time, r["algebraic.mass_estimate"], mass, 0.005) <= 0.3
 
 
+@pytest.mark.integration
 def test_least_squares_converges_with_the_quadrature_encoder_within_2x_of_table_4():
     # type 1, 1.69 kg, default sensors (4096 counts/rev): the paper's LS reaches 10 % at 2.15 s
     r = run_system(
@@ -123,6 +126,7 @@ def test_least_squares_converges_with_the_quadrature_encoder_within_2x_of_table_
     assert 2.15 / 2 <= convergence_time(r.time, r["least_squares.mass_estimate"], 1.69, 0.10) <= 2 * 2.15
 
 
+@pytest.mark.integration
 def test_least_squares_on_one_sample_differences_is_biased_to_zero_by_the_encoder():
     # q / Ts² = 383 rad/s² of spikes in θt'' at 4096 counts: the regressor noise biases LS to ~0 kg,
     # even with a noise-free strain gauge; the same data give the mass over ±20 samples
@@ -134,6 +138,7 @@ def test_least_squares_on_one_sample_differences_is_biased_to_zero_by_the_encode
     assert r.at("least_squares.mass_estimate", 2.5) == pytest.approx(1.69, rel=0.05)
 
 
+@pytest.mark.integration
 def test_type_3_as_shipped_is_identified_from_the_hit():
     """experiment3.ssd binds identify_from to the hit: nothing weighs the arm at rest before it."""
     ids = ("algebraic", "least_squares", "filtered_least_squares")
@@ -164,6 +169,7 @@ REPORTED = {
 }
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("experiment,mass", sorted(REPORTED))
 def test_table_2_and_4_numbers_hold(experiment, mass):
     times = []
@@ -201,6 +207,7 @@ def replay_convergence(r, mass: float, window: int, delta: float) -> tuple[float
     return math.inf, math.nan
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("mass", MASSES)
 def test_table_3_our_convergence_test_within_0_9_s_and_5_percent_the_papers_later(mass):
     ours, papers = [], []
@@ -221,6 +228,7 @@ def test_table_3_our_convergence_test_within_0_9_s_and_5_percent_the_papers_late
     assert t_paper > t_ours + 0.05  # the paper's test waits longer on our identifier (0.91-1.00 s)
 
 
+@pytest.mark.integration
 def test_pick_and_place_mass_step_is_tracked_within_5_percent_in_under_1_5_s():
     r = run_system(
         SYSTEMS / "pick_and_place.ssd",

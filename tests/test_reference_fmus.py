@@ -20,10 +20,13 @@ from flexfmu import run_system
 from flexfmu.ssp import ssd_writer
 
 FOLDER = Path(os.environ.get("FLEXFMU_REFERENCE_FMUS", "/nonexistent"))
-pytestmark = pytest.mark.skipif(
-    not (FOLDER / "Dahlquist.fmu").is_file(),
-    reason="set FLEXFMU_REFERENCE_FMUS to a folder of the FMI 3.0 Reference FMUs (docs/other_tools.md)",
-)
+pytestmark = [
+    pytest.mark.integration,
+    pytest.mark.skipif(
+        not (FOLDER / "Dahlquist.fmu").is_file(),
+        reason="set FLEXFMU_REFERENCE_FMUS to a folder of the FMI 3.0 Reference FMUs (docs/other_tools.md)",
+    ),
+]
 STEP = 0.01  # our master's step and fmpy's output interval
 
 CASES = {"Dahlquist": ("x",), "Stair": ("counter",), "BouncingBall": ("h", "v")}

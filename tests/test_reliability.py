@@ -658,6 +658,7 @@ def test_a_system_file_with_bytes_not_of_its_encoding_is_a_clear_error(tmp_path,
     assert f"{bad}: file: cannot be read as XML" in err and "Fix: save it as UTF-8" in err
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize(
     "change, message",
     [

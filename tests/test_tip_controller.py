@@ -82,6 +82,7 @@ def test_the_controller_tracks_the_tip_and_damps_the_link_where_the_servo_alone_
     assert abs(wrong[-1, 2] - wrong[-1, 1]) > 2e-3  # a wrong mass leaves the tip off
 
 
+@pytest.mark.integration
 def test_the_controller_adapts_to_the_grasped_mass_without_a_torque_jump():
     outputs = [
         "controller.motor_command",
@@ -113,12 +114,14 @@ def test_the_controller_adapts_to_the_grasped_mass_without_a_torque_jump():
     assert steps[0.1] < 0.5 * steps[0.0]  # measured 1.4 against 5.5 N.m per sample
 
 
+@pytest.mark.integration
 def test_the_fixed_controller_never_redesigns(tmp_path):
     fixed = variant(SYSTEMS / "adaptive_pick_and_place.ssd", "fixed", tmp_path / "fixed.ssd")
     r = run_system(fixed, seed=0, stop_time=3.0, outputs=["controller.redesigns", "controller.design_mass"])
     assert r["controller.redesigns"][-1] == 0 and np.all(r["controller.design_mass"] == pytest.approx(1.15))
 
 
+@pytest.mark.integration
 def test_adaptive_report_runs(tmp_path):
     from flexfmu.cli import main
 
