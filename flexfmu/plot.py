@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -45,10 +45,13 @@ def plot_result(
     title: str | None = None,
     degrees: bool = False,
     discrete: Sequence[str] = (),
+    events: Mapping[str, float] = {},  # noqa: B006  # read only
 ) -> Path:
     """Write a PNG of `signals` (default: every recorded signal) against time: one quantity per
     axis, in its unit (angles in degrees with `degrees`), 'a.x+b.y' for signals of one quantity
-    on one axis; the `discrete` ones (flags and counts) on low axes at the bottom."""
+    on one axis; the `discrete` ones (flags and counts) on low axes at the bottom. Each of `events`
+    (what happened, at what time: a flag first true, a signal settled) is a dashed vertical line
+    through every axis, named at the top."""
     plt = pyplot()
     groups = [g.split("+") for g in (signals or result.signals)]
     missing = [n for g in groups for n in g if n not in result.signals]
@@ -79,6 +82,7 @@ def plot_result(
         if len(group) > 1:
             ax.legend(loc="best", fontsize=7)
         ax.grid(True, alpha=0.3)
+    _mark(axes[:, 0], events)
     axes[-1, 0].set_xlabel("time (s)")
     status = "" if result.failure is None else f"  [FAILED at t={result.failure.time:.4g} s]"
     fig.suptitle((title or result.system) + status)
@@ -86,3 +90,21 @@ def plot_result(
     path.parent.mkdir(parents=True, exist_ok=True)
     save_figure(fig, path.parent, path.name, dpi=110)
     return path
+
+
+def _mark(axes: Sequence[Any], events: Mapping[str, float]) -> None:
+    """A dashed line at each event's time on every axis, its name at the top axis' upper edge."""
+    for k, (label, t) in enumerate(sorted(events.items(), key=lambda e: e[1])):
+        color = f"C{(k + 3) % 10}"
+        for ax in axes:
+            ax.axvline(t, color=color, linestyle="--", linewidth=0.9, alpha=0.8)
+        axes[0].annotate(
+            f"{label} ({t:.3g} s)",
+            (t, 1.0),
+            xycoords=("data", "axes fraction"),
+            rotation=90,
+            va="top",
+            ha="right",
+            fontsize=6,
+            color=color,
+        )

@@ -103,7 +103,7 @@ def command(args: argparse.Namespace) -> int:
         print(f"wrote {args.output}")
     if args.save_state and result.failure is None:
         print(f"wrote {args.save_state} (the state at t = {desc.stop_time:g} s)")
-    if args.plot and not _write_plot(args, desc, result, kinds):
+    if args.plot and not _write_plot(args, desc, result, kinds, _events(summary)):
         return EXIT_FAILED
     if result.failure is not None:
         print(f"FAILED: {result.failure}", file=sys.stderr)
@@ -221,7 +221,14 @@ def _print_lost_replies(desc: Any, result: Any) -> None:
             print(f"  {name}: {count} device replies lost" + (" (outputs held meanwhile)" if count else ""))
 
 
-def _write_plot(args: argparse.Namespace, desc: Any, result: Any, kinds: dict) -> bool:
+def _events(summary: Any) -> dict[str, float]:
+    """What the run printed as happening, with when: each flag first true, each signal settled."""
+    events = {f"{name} true": t for name, t in summary.first_true.items() if t is not None}
+    events.update({f"{name} within ±{bound:g}": summary.settled_from[name] for name, bound in summary.settle})
+    return {label: t for label, t in events.items() if t is not None}
+
+
+def _write_plot(args: argparse.Namespace, desc: Any, result: Any, kinds: dict, events: dict[str, float]) -> bool:
     """The run's plot: the --signal list, else the system's fx:Plot axes, else every recorded signal
     but counts. False (and why, on stderr) when the file cannot be written after the run."""
     from ..plot import plot_result
@@ -232,10 +239,10 @@ def _write_plot(args: argparse.Namespace, desc: Any, result: Any, kinds: dict) -
         or [g for g in desc.plot if all(n in result.signals for n in g.split("+"))]
         or [n for n in result.signals if not (kinds.get(n) and kinds[n].type == "Integer")]
     )
+    degrees = args.degrees or desc.plot_degrees
     try:
-        print(
-            f"wrote {plot_result(result, args.plot, shown, degrees=args.degrees or desc.plot_degrees, discrete=discrete)}"
-        )
+        written = plot_result(result, args.plot, shown, degrees=degrees, discrete=discrete, events=events)
+        print(f"wrote {written}")
     except OSError as e:  # the place was checked before the run; it can still refuse the write
         kept = f"; {args.output} keeps every row" if args.output else ""
         print(
