@@ -355,14 +355,14 @@ def _worker_signals(parent: int) -> None:
     the sweep's process, dies (`_leave_with_the_parent`)."""
     import signal
 
-    from .master.component import remove_unzipped
+    from .master.extractions import shared
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if hasattr(signal, "SIGHUP"):
         signal.signal(signal.SIGHUP, signal.SIG_IGN)
 
     def leave(signum: int, frame: Any) -> None:
-        remove_unzipped()
+        shared.close()
         os._exit(128 + signum)
 
     signal.signal(signal.SIGTERM, leave)

@@ -236,16 +236,18 @@ def _no_fmus_unless_integration(request, monkeypatch):
     def refused(*args, **kwargs):
         raise AssertionError(f"{request.node.nodeid} builds or opens an FMU: mark it @pytest.mark.integration")
 
-    from flexfmu.master import component, component3
+    from fmpy.fmi2 import FMU2Slave
+    from fmpy.fmi3 import FMU3Slave
+
     from flexfmu.packaging import builder
 
-    for module, name in (
+    for owner, name in (
         (builder, "ensure_built"),
         (builder, "build_fmus"),
-        (component, "unzipped"),
-        (component3, "unzipped"),
+        (FMU2Slave, "__init__"),
+        (FMU3Slave, "__init__"),
     ):
-        monkeypatch.setattr(module, name, refused)
+        monkeypatch.setattr(owner, name, refused)
 
 
 DEVICE_PORT = 50600  # the UdpGateway FMU's default device_port, so generic tests run it with defaults

@@ -151,3 +151,24 @@ def test_a_signal_stops_the_execution_at_the_next_tick_with_every_row_and_compon
     made = factory.made["clock"]
     assert made.calls[-2:] == ["step 0.5 0.1", "release"] and made.released
     assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL  # the handlers are given back
+
+
+def test_an_fmu_is_unzipped_once_per_version_into_a_folder_that_close_removes(tmp_path):
+    """Extractions: the same file twice is one folder; a changed file is unzipped anew; close()
+    removes them all."""
+    import os
+    import zipfile
+
+    from flexfmu.master.extractions import Extractions
+
+    fmu = tmp_path / "A.fmu"
+    with zipfile.ZipFile(fmu, "w") as z:
+        z.writestr("modelDescription.xml", "<fmiModelDescription/>")
+    own = Extractions()
+    first = own(fmu)
+    assert (first / "modelDescription.xml").is_file() and own(fmu) == first
+    os.utime(fmu, ns=(0, 10**9))  # another version of the file
+    second = own(fmu)
+    assert second != first and (second / "modelDescription.xml").is_file()
+    own.close()
+    assert not first.exists() and not second.exists()

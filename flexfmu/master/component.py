@@ -14,16 +14,12 @@ user and the failure report; OK-status (debug) messages are shown only when `log
 
 from __future__ import annotations
 
-import atexit
 import logging
-import shutil
-import tempfile
 from collections.abc import Callable, Mapping, Sequence
 from ctypes import CFUNCTYPE, POINTER, c_int, c_size_t, c_void_p
-from pathlib import Path
 from typing import Any
 
-from fmpy import calloc, extract, free
+from fmpy import calloc, free
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
@@ -39,36 +35,10 @@ from fmpy.fmi2 import (
 
 from ..importer.system import ComponentSpec, Value
 from .errors import ComponentFailure
+from .extractions import Extractions, shared
 from .simulator import Reader, Simulator, Stepper, Writer
 
 log = logging.getLogger("flexfmu")
-
-# Each FMU file is unzipped once per process and kept until the process ends: the Python code an
-# FMU runs stays imported (under its build's package name) after a run ends, and a module it
-# imports later, in another run, must still find its files.
-_UNZIPPED: dict[tuple[str, int, int], Path] = {}
-_UNZIP_ROOT: Path | None = None
-
-
-def unzipped(fmu: Path) -> Path:
-    """The process-wide extraction of `fmu` (one per file version)."""
-    global _UNZIP_ROOT
-    st = fmu.stat()
-    key = (str(fmu.resolve()), st.st_mtime_ns, st.st_size)
-    if key not in _UNZIPPED:
-        if _UNZIP_ROOT is None:
-            _UNZIP_ROOT = Path(tempfile.mkdtemp(prefix="flexfmu_fmus_"))
-            atexit.register(shutil.rmtree, _UNZIP_ROOT, True)
-        target = _UNZIP_ROOT / f"{len(_UNZIPPED)}_{fmu.stem}"
-        extract(str(fmu), str(target))
-        _UNZIPPED[key] = target
-    return _UNZIPPED[key]
-
-
-def remove_unzipped() -> None:
-    """Remove this process's FMU extractions now (at exit this happens by itself)."""
-    if _UNZIP_ROOT is not None:
-        shutil.rmtree(_UNZIP_ROOT, ignore_errors=True)
 
 
 def bind(library: Any, function: str, argtypes: Sequence[Any]) -> Callable[..., int]:
@@ -102,8 +72,9 @@ class FmuComponent:
     PREFIX = ""  # of the FMI calls named in messages: fmi2, fmi3
     _STATE_CALLS: tuple[str, str, str, str] = ("", "", "", "")  # get, serialize, deserialize, set
 
-    def __init__(self, spec: ComponentSpec, logging_on: bool = False):
+    def __init__(self, spec: ComponentSpec, logging_on: bool = False, extractions: Extractions | None = None):
         self.spec = spec
+        self._extract = extractions or shared  # where its FMU is unzipped
         self.name = spec.name
         self.info = spec.info
         self._logging_on = logging_on
@@ -303,7 +274,7 @@ class Component(FmuComponent):
         info = self.info
         self._slave = FMU2Slave(
             guid=info.guid,
-            unzipDirectory=str(unzipped(info.path)),
+            unzipDirectory=str(self._extract(info.path)),
             modelIdentifier=info.model_identifier,
             instanceName=self.name,
         )
