@@ -29,7 +29,8 @@ from flexfmu import build_fmus, models
 from flexfmu.api import build_and_load
 from flexfmu.importer.system import ComponentSpec, SystemDescription
 from flexfmu.master.algorithm import FixedStepAlgorithm
-from flexfmu.master.component3 import EVENT_MODE_CLAUSE, fmu_component
+from flexfmu.master.component3 import EVENT_MODE_CLAUSE
+from flexfmu.master.components import fmu_component
 from flexfmu.packaging import builder
 
 PROJECT = Path(__file__).resolve().parent.parent

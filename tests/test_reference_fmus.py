@@ -68,5 +68,7 @@ def test_the_reference_clocks_fmu_scheduled_execution_only_is_refused_with_the_r
     from flexfmu.importer.errors import InputError
 
     system = ssd_writer.write(tmp_path / "clocks.ssd", [ssd_writer.component("model", FOLDER / "Clocks.fmu", "0.1")])
-    with pytest.raises(InputError, match=r"it is Scheduled Execution only\): flexfmu runs co-simulation FMUs"):
+    with pytest.raises(
+        InputError, match=r"no CoSimulation or ModelExchange interface \(it is Scheduled Execution only\)"
+    ):
         run_system(system)

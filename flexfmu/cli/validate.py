@@ -36,9 +36,14 @@ def command(args: argparse.Namespace) -> int:
     )
     for name in order:
         spec = desc.components[name]
-        print(
-            f"  {name:<20} {spec.info.model_identifier:<28} step {spec.step} s ({count(desc.decimation(name), 'tick')})"
-        )
+        runs = spec.info.interface
+        if spec.solver is not None:
+            largest = f"{spec.solver.max_step:g} s" if spec.solver.max_step else "a fiftieth of the run"
+            runs += (
+                f" ({spec.solver.name}, relative tolerance {spec.solver.relative_tolerance:g}, largest step {largest})"
+            )
+        ticks = count(desc.decimation(name), "tick")
+        print(f"  {name:<20} {spec.info.model_identifier:<28} step {spec.step} s ({ticks}), {runs}")
     return EXIT_OK
 
 

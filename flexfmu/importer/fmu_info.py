@@ -54,17 +54,27 @@ class FmuInfo:
     units: dict[str, dict[str, float]] = field(default_factory=dict)  # name -> SI exponents, factor, offset
     variable_step: bool = True  # canHandleVariableCommunicationStepSize
     platforms: tuple[str, ...] = ()  # binaries/<platform>/ folders that hold the model's shared library
-    fmi_version: str = "2.0"  # "2.0", or "3.0" (co-simulation)
+    fmi_version: str = "2.0"  # "2.0", or "3.0"
     clocks: tuple[ClockInfo, ...] = ()  # FMI 3.0: its input clocks, ticked in event mode
+    interface: str = "CoSimulation"  # the one it runs as: CoSimulation, or ModelExchange where it has no other
+    states: int = 0  # Model Exchange: continuous states
+    event_indicators: int = 0  # Model Exchange: event indicators (their zero crossings are state events)
+    needs_completed_integrator_step: bool = False  # Model Exchange: after every solver step
 
     @classmethod
-    def read(cls, path: Path) -> FmuInfo:
+    def read(cls, path: Path, interface: str | None = None) -> FmuInfo:
+        """The FMU at `path`, as co-simulation where it offers it, else as Model Exchange;
+        `interface` ("ModelExchange", "CoSimulation") asks for one."""
         md = read_model_description(str(path), validate=False)
         if md.fmiVersion not in ("2.0", "3.0"):
             raise ValueError(f"FMI version {md.fmiVersion}: only FMI 2.0 and 3.0 are supported")
-        if md.coSimulation is None:
+        if md.coSimulation is None and md.modelExchange is None:
             only = " (it is Scheduled Execution only)" if getattr(md, "scheduledExecution", None) else ""
-            raise ValueError(f"the FMU has no CoSimulation interface{only}: flexfmu runs co-simulation FMUs")
+            raise ValueError(f"the FMU has no CoSimulation or ModelExchange interface{only}: flexfmu runs those")
+        me = md.coSimulation is None if interface is None else interface == "ModelExchange"
+        kind = md.modelExchange if me else md.coSimulation
+        if kind is None:
+            raise ValueError(f"the FMU has no {interface} interface")
         variables = _variables(md)
         with zipfile.ZipFile(path) as z:
             names = z.namelist()
@@ -72,18 +82,22 @@ class FmuInfo:
         step = md.defaultExperiment.stepSize if md.defaultExperiment is not None else None
         return cls(
             path=path,
-            model_identifier=md.coSimulation.modelIdentifier,
+            model_identifier=kind.modelIdentifier,
             guid=md.guid,
             variables=variables,
             output_dependencies=_dependencies(md, variables),
             default_step=float(step) if step else None,
-            can_get_set_state=bool(md.coSimulation.canGetAndSetFMUstate),
+            can_get_set_state=bool(kind.canGetAndSetFMUstate),
             ours="resources/flexfmu_build.json" in names,
             units=_units(md),
-            variable_step=bool(md.coSimulation.canHandleVariableCommunicationStepSize),
-            platforms=_platforms(names, md.coSimulation.modelIdentifier),
+            variable_step=me or bool(md.coSimulation.canHandleVariableCommunicationStepSize),
+            platforms=_platforms(names, kind.modelIdentifier),
             fmi_version=md.fmiVersion,
             clocks=clocks,
+            interface="ModelExchange" if me else "CoSimulation",
+            states=int(md.numberOfContinuousStates or 0) if me else 0,
+            event_indicators=int(md.numberOfEventIndicators or 0) if me else 0,
+            needs_completed_integrator_step=me and bool(getattr(kind, "needsCompletedIntegratorStep", False)),
         )
 
     def inputs(self) -> list[str]:

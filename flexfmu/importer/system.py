@@ -45,6 +45,16 @@ def convert(value: Any, type_name: str) -> Value:
 
 
 @dataclass(frozen=True, kw_only=True)
+class Solver:
+    """How the master integrates a Model Exchange component (fx:Solver): CVode, its relative
+    tolerance and its largest step (None: a fiftieth of the run)."""
+
+    name: str = "CVode"
+    relative_tolerance: float = 1e-5
+    max_step: float | None = None
+
+
+@dataclass(frozen=True, kw_only=True)
 class ComponentSpec:
     name: str
     source: Path
@@ -52,6 +62,7 @@ class ComponentSpec:
     step: Fraction  # communication step, s
     parameters: dict[str, Value]  # parameters and unconnected-input start values to set
     where: str  # "Component 'arm' (line 12)", for messages
+    solver: Solver | None = None  # Model Exchange: its integrator (none: co-simulation)
 
 
 @dataclass(frozen=True, kw_only=True)

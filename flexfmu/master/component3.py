@@ -35,10 +35,8 @@ from fmpy.fmi3 import (
     fmi3ValueReference,
 )
 
-from ..importer.system import ComponentSpec
-from .component import Component, FmuComponent, check
+from .component import FmuComponent, check
 from .errors import ComponentFailure
-from .extractions import Extractions
 from .simulator import Reader, Simulator, Stepper, Writer
 
 # the types with a buffered fast path (ctypes arrays allocated once per reader or writer)
@@ -264,16 +262,6 @@ class Fmu3Component(FmuComponent):
 
 def _whole(x: float) -> bool:
     return abs(x - round(x)) <= 1e-9 * max(1.0, abs(x))
-
-
-def fmu_component(
-    spec: ComponentSpec, logging_on: bool = False, extractions: Extractions | None = None
-) -> FmuComponent:
-    """The live component of `spec`: an FMI 2.0 or an FMI 3.0 instance, as its FMU is, unzipped in
-    `extractions` (the process's shared ones by default)."""
-    if spec.info.fmi_version == "3.0":
-        return Fmu3Component(spec, logging_on, extractions)
-    return Component(spec, logging_on, extractions)
 
 
 def _is_a_simulator(c: Fmu3Component) -> Simulator:  # for mypy: Fmu3Component keeps the Simulator protocol

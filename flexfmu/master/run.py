@@ -18,7 +18,7 @@ from ..importer.errors import InputError, Problem
 from ..importer.system import SystemDescription
 from . import interrupt, snapshot
 from .algorithm import FixedStepAlgorithm, cycle, end_tick
-from .component3 import fmu_component
+from .components import fmu_component
 from .errors import ComponentFailure
 from .execution import Execution
 from .manipulators import ScenarioManipulator

@@ -76,6 +76,7 @@ class ComponentEntry:
     type: str  # the MIME type
     source: Path | None  # the FMU's path, resolved against the .ssd
     stepping: tuple[str, str] | None  # (stepSize text, where) of its fx:Stepping
+    solver: tuple[dict[str, str], str] | None = None  # (attributes, where) of its fx:Solver
     connectors: list[Connector] | None  # None when it declares no ssd:Connectors
     bindings: list[Binding]
     problems: ProblemCollector  # its bindings' problems, reported when the component is usable
@@ -335,6 +336,7 @@ def _component(el: etree._Element, base: Path, file: Path) -> ComponentEntry:
         if stepping is not None and stepping.get("stepSize")
         else None
     )
+    solver = annotation(el, "Solver")
     problems = ProblemCollector(file)
     bindings = _bindings(el, base, problems, f"{name!r}") if tag == "Component" else []
     source = resolve_source(el.get("source"), base) if el.get("source") is not None else None
@@ -344,6 +346,7 @@ def _component(el: etree._Element, base: Path, file: Path) -> ComponentEntry:
         type=el.get("type") or FMU_MIME,
         source=source,
         stepping=step,
+        solver=(dict(solver.attrib), where(solver, f"Solver of {name!r}")) if solver is not None else None,
         connectors=_connectors(el, w),
         bindings=bindings,
         problems=problems,

@@ -25,7 +25,7 @@ from fmpy import platform as PLATFORM  # the binaries/<platform> folder FMUs nee
 from fmpy import platform_tuple as PLATFORM_TUPLE  # the same, for FMI 3.0
 
 from ..importer.fmu_info import FmuInfo
-from ..importer.system import ComponentSpec, Event, SystemDescription
+from ..importer.system import ComponentSpec, Event, Solver, SystemDescription
 from . import checks
 from .problems import ProblemCollector
 from .reading import FMU_MIME, Binding, ComponentEntry, SystemDocument, read_document
@@ -191,8 +191,33 @@ def _component(entry: ComponentEntry, default_step: Fraction | None, r: _Resolve
     r.bindings[name] = list(entry.bindings)
     assert entry.source is not None  # _fmu found the file
     r.components[name] = ComponentSpec(
-        name=name, source=entry.source, info=info, step=own_step or Fraction(0), parameters={}, where=w
+        name=name,
+        source=entry.source,
+        info=info,
+        step=own_step or Fraction(0),
+        parameters={},
+        where=w,
+        solver=_solver(entry, info, c),
     )
+
+
+def _solver(entry: ComponentEntry, info: FmuInfo, c: ProblemCollector) -> Solver | None:
+    """A Model Exchange component's integrator, from its fx:Solver (CVode's defaults without one)."""
+    if info.interface != "ModelExchange":
+        if entry.solver is not None and set(entry.solver[0]) - {"interface"}:
+            c.warn(entry.solver[1], "a co-simulation component integrates itself: its solver settings are not used")
+        return None
+    given, w = entry.solver if entry.solver is not None else ({}, entry.where)
+    max_step = None
+    if given.get("maxStep"):
+        try:
+            max_step = float(parse_step(given["maxStep"]))
+        except (ValueError, ZeroDivisionError) as e:
+            c.add(w, f"maxStep: {e}", "give a positive step such as 0.001")
+    tolerance = float(given.get("relativeTolerance", 1e-5))
+    if not 0 < tolerance < 1:
+        c.add(w, f"relativeTolerance {tolerance!r} is not between 0 and 1", "give one such as 1e-6")
+    return Solver(name=given.get("solver", "CVode"), relative_tolerance=tolerance, max_step=max_step)
 
 
 def _fmu(entry: ComponentEntry, c: ProblemCollector) -> FmuInfo | None:
@@ -215,13 +240,14 @@ def _fmu(entry: ComponentEntry, c: ProblemCollector) -> FmuInfo | None:
             "correct the source attribute (relative to the .ssd), or run 'flexfmu build'",
         )
         return None
+    interface = entry.solver[0].get("interface") if entry.solver is not None else None
     try:
-        info = FmuInfo.read(source)
+        info = FmuInfo.read(source, interface)
     except Exception as e:
         c.add(
             w,
-            f"{source} is not a usable FMI 2.0 or 3.0 co-simulation FMU: {e}",
-            "use an FMI 2.0 or 3.0 co-simulation FMU",
+            f"{source} is not a usable FMI 2.0 or 3.0 FMU: {e}",
+            "use an FMI 2.0 or 3.0 FMU with a co-simulation or Model Exchange interface",
         )
         return None
     platform = PLATFORM_TUPLE if info.fmi_version == "3.0" else PLATFORM  # FMI 3.0 names it x86_64-linux
