@@ -269,10 +269,11 @@ class Component(FmuComponent):
 
     PREFIX = "fmi2"
     _STATE_CALLS = ("fmi2GetFMUstate", "fmi2SerializeFMUstate", "fmi2DeSerializeFMUstate", "fmi2SetFMUstate")
+    _FMU: Any = FMU2Slave  # fmpy's class of the instance (FMU2Model for Model Exchange)
 
     def instantiate(self, start_time: float, stop_time: float) -> None:
         info = self.info
-        self._slave = FMU2Slave(
+        self._slave = self._FMU(
             guid=info.guid,
             unzipDirectory=str(self._extract(info.path)),
             modelIdentifier=info.model_identifier,

@@ -138,31 +138,11 @@ class _Integrated(FmuComponent):
 class ModelExchange2(_Integrated, Component):
     """A live FMI 2.0 Model Exchange instance."""
 
-    def instantiate(self, start_time: float, stop_time: float) -> None:
-        from fmpy import calloc, free
-        from fmpy.fmi2 import (
-            fmi2CallbackAllocateMemoryTYPE,
-            fmi2CallbackFreeMemoryTYPE,
-            fmi2CallbackFunctions,
-            fmi2CallbackLoggerTYPE,
-        )
+    _FMU = FMU2Model
 
-        info = self.info
-        self._start, self._stop, self.time = start_time, stop_time, start_time
-        self._slave = FMU2Model(
-            guid=info.guid,
-            unzipDirectory=str(self._extract(info.path)),
-            modelIdentifier=info.model_identifier,
-            instanceName=self.name,
-        )
-        cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(self._logger)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        self._callbacks = cb
-        self._call("fmi2Instantiate", self._slave.instantiate, False, cb, True)
-        self._call("fmi2SetupExperiment", self._slave.setupExperiment, None, start_time, stop_time)
-        self._call("fmi2EnterInitializationMode", self._slave.enterInitializationMode)
+    def instantiate(self, start_time: float, stop_time: float) -> None:
+        self._start, self._stop = start_time, stop_time
+        super().instantiate(start_time, stop_time)
 
     def _update_discrete_states(self) -> tuple[bool, bool, bool, float]:
         again, terminate, _, _, defined, at = self._live().newDiscreteStates()
