@@ -97,3 +97,37 @@ def test_a_state_file_that_does_not_fit_is_refused_naming_the_file_and_the_fix(t
         InputError, match=r"garbage\.state: --resume: not a state file flexfmu wrote .* Fix: give a file"
     ):
         run_system(experiment1, stop_time=1.0, resume=garbage)
+
+
+class _Writes:
+    """A pickle that, loaded by pickle.loads, would create a file."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+
+    def __reduce__(self):
+        return (open, (str(self.path), "w"))
+
+
+def test_a_state_file_whose_entry_would_run_code_is_refused_and_runs_none(tmp_path, project_fmus):
+    """Issue 44's attack: one component's entry replaced by a pickle that opens a file for writing.
+    The FMU reads a state as data only: the resume stops at that component, naming the refusal,
+    and the file is never created. An entry that inflates past the bound is refused unread."""
+    import pickle
+
+    system = SYSTEMS / "paper_b" / "experiment1.ssd"
+    state, forged, written = tmp_path / "honest.state", tmp_path / "forged.state", tmp_path / "written"
+    run_system(system, stop_time=0.1, save_state=state)
+    with zipfile.ZipFile(state) as z, zipfile.ZipFile(forged, "w") as out:
+        for item in z.infolist():
+            data = z.read(item)
+            out.writestr(item, pickle.dumps(_Writes(written)) if item.filename == "components/arm.bin" else data)
+    r = run_system(system, stop_time=0.2, resume=forged, check=False)
+    assert r.failure is not None and r.failure.component == "arm" and "names io.open" in r.failure.message
+    assert not written.exists()
+    big = tmp_path / "big.state"
+    with zipfile.ZipFile(state) as z, zipfile.ZipFile(big, "w", zipfile.ZIP_DEFLATED) as out:
+        for item in z.infolist():
+            out.writestr(item.filename, z.read(item) if item.filename != "components/arm.bin" else bytes(300 * 2**20))
+    with pytest.raises(InputError, match="components/arm.bin: inflates to more than 256 MiB"):
+        run_system(system, stop_time=0.2, resume=big)

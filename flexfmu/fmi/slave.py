@@ -28,7 +28,7 @@ from .. import __version__
 from ..model import Model, StepDiscarded
 from ..sampling import SampleClock
 from ..variables import START_VALUES_RESOURCE
-from . import blas
+from . import blas, states
 
 F = TypeVar("F", bound=Callable[..., Any])
 _FMI_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
@@ -545,7 +545,7 @@ class ModelSlave(Fmi2Slave):
 
     @_fmi_call("fmi2SetFMUstate")
     def _set_fmu_state(self, state: bytes) -> None:
-        data = pickle.loads(state)
+        data = states.loads(state)
         self.model.set_state(data["model"])
         s = data["slave"]
         self._time, self._start_time, self._stale, self._initializing = (

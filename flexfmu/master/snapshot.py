@@ -20,6 +20,7 @@ import contextlib
 import json
 import os
 import zipfile
+import zlib
 from collections.abc import Mapping
 from fractions import Fraction
 from pathlib import Path
@@ -32,6 +33,7 @@ from .simulator import Simulator
 
 FORMAT = "flexfmu-state-1"
 _MANIFEST = "state.json"
+MAX_ENTRY_BYTES = 256 * 2**20  # an entry of a state file, uncompressed: read only below this
 
 
 def check_savable(desc: SystemDescription, path: Path, on_grid: bool, n_end: int, cycle: int) -> None:
@@ -120,9 +122,16 @@ class Saved:
 
         try:
             with zipfile.ZipFile(self.path) as z:
+                oversized = [i.filename for i in z.infolist() if i.file_size > MAX_ENTRY_BYTES]
+                if oversized:
+                    raise bad(
+                        oversized[0],
+                        f"inflates to more than {MAX_ENTRY_BYTES // 2**20} MiB, more than any state flexfmu saves",
+                        "give a file written by flexfmu run --save-state",
+                    )
                 manifest = json.loads(z.read(_MANIFEST))
                 self.states = {name: z.read(f"components/{name}.bin") for name in manifest.get("components", {})}
-        except (OSError, zipfile.BadZipFile, KeyError, ValueError) as e:
+        except (OSError, zipfile.BadZipFile, KeyError, ValueError, zlib.error) as e:
             raise bad(
                 "--resume", f"not a state file flexfmu wrote ({e})", "give a file written by flexfmu run --save-state"
             ) from None
