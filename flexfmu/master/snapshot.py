@@ -21,9 +21,10 @@ import json
 import os
 import zipfile
 import zlib
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from fractions import Fraction
 from pathlib import Path
+from typing import Any
 
 from ..importer.errors import InputError, Problem
 from ..importer.system import SystemDescription
@@ -120,21 +121,7 @@ class Saved:
         def bad(element: str, problem: str, fix: str) -> InputError:
             return InputError(Problem(str(self.path), element, problem, fix))
 
-        try:
-            with zipfile.ZipFile(self.path) as z:
-                oversized = [i.filename for i in z.infolist() if i.file_size > MAX_ENTRY_BYTES]
-                if oversized:
-                    raise bad(
-                        oversized[0],
-                        f"inflates to more than {MAX_ENTRY_BYTES // 2**20} MiB, more than any state flexfmu saves",
-                        "give a file written by flexfmu run --save-state",
-                    )
-                manifest = json.loads(z.read(_MANIFEST))
-                self.states = {name: z.read(f"components/{name}.bin") for name in manifest.get("components", {})}
-        except (OSError, zipfile.BadZipFile, KeyError, ValueError, zlib.error) as e:
-            raise bad(
-                "--resume", f"not a state file flexfmu wrote ({e})", "give a file written by flexfmu run --save-state"
-            ) from None
+        manifest, self.states = self._read(bad)
         if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
             raise bad(_MANIFEST, "not a state file of this format", "save the state again with this flexfmu")
         self.tick, self.time, self.values = manifest["tick"], manifest["time"], manifest["values"]
@@ -178,6 +165,24 @@ class Saved:
             )
         if not isinstance(self.values, list):
             raise bad(_MANIFEST, "its values are not a list", "save the state again")
+
+    def _read(self, bad: Callable[[str, str, str], InputError]) -> tuple[Any, dict[str, bytes]]:
+        """(the manifest, each component's state) of the file, every entry bounded before it is read."""
+        try:
+            with zipfile.ZipFile(self.path) as z:
+                oversized = [i.filename for i in z.infolist() if i.file_size > MAX_ENTRY_BYTES]
+                if oversized:
+                    raise bad(
+                        oversized[0],
+                        f"inflates to more than {MAX_ENTRY_BYTES // 2**20} MiB, more than any state flexfmu saves",
+                        "give a file written by flexfmu run --save-state",
+                    )
+                manifest = json.loads(z.read(_MANIFEST))
+                return manifest, {name: z.read(f"components/{name}.bin") for name in manifest.get("components", {})}
+        except (OSError, zipfile.BadZipFile, KeyError, ValueError, AttributeError, zlib.error) as e:
+            raise bad(
+                "--resume", f"not a state file flexfmu wrote ({e})", "give a file written by flexfmu run --save-state"
+            ) from None
 
     def import_into(self, algorithm: FixedStepAlgorithm) -> int:
         """Hand the saved tick and moved values to this run's algorithm; returns the tick."""
