@@ -41,7 +41,9 @@ class Extractions:
     def close(self) -> None:
         """Remove every extraction now; the next call unzips afresh."""
         if self._remove is not None:
-            self._remove()
+            self._remove.detach()  # the removal is done here, whatever became of the finalizer
+        if self._root is not None:
+            shutil.rmtree(self._root, ignore_errors=True)
         self._root, self._remove = None, None
         self._done.clear()
 
