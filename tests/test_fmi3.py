@@ -702,3 +702,22 @@ def test_a_system_with_an_fmi3_fmu_whose_clocks_we_cannot_tick_is_refused_naming
     with pytest.raises(InputError) as refused:
         run_system(spliced(plain, fmu, ("strain_gauge", "measured_value"), ("algebraic", "coupling_torque")))
     assert "Component 'splice'" in str(refused.value) and why in str(refused.value)
+
+
+def test_a_system_of_fmi3_components_with_bound_values_exports_and_runs_as_itself(tmp_path, project_fmus, fmi3_fmus):
+    """Issue 44: export failed for an FMI 3.0 component with an .ssv binding ("modelDescription.xml
+    has no variables ['delay', ...]"): the copies' start values are now written into FMI 3.0
+    descriptions too, with a new instantiationToken, and the archive runs as the system does."""
+    from flexfmu import run_system
+    from flexfmu.ssp.export import export_ssp
+
+    every = {
+        SOURCE.search(line).group(1) for line in (SYSTEMS / ADAPTIVE).read_text().splitlines() if SOURCE.search(line)
+    }
+    system = system_with(tmp_path / "three", ADAPTIVE, {2: project_fmus, 3: fmi3_fmus}, every)
+    archive = export_ssp(system, tmp_path / "adaptive3.ssp")
+    direct = run_system(system, seed=1, stop_time=3.0)
+    exported = run_system(archive, seed=1, stop_time=3.0)
+    assert direct.failure is None and exported.failure is None
+    for name, values in direct.signals.items():
+        assert np.array_equal(exported[name], values), name

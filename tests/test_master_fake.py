@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from flexfmu.importer.errors import InputError
 from flexfmu.importer.system import ConnectionSpec, Event, SystemDescription
 from flexfmu.master.errors import ComponentFailure
 from flexfmu.master.fake import FakeModel, fakes
@@ -172,3 +173,27 @@ def test_an_fmu_is_unzipped_once_per_version_into_a_folder_that_close_removes(tm
     assert second != first and (second / "modelDescription.xml").is_file()
     own.close()
     assert not first.exists() and not second.exists()
+
+
+def test_a_mistyped_signal_is_answered_with_the_nearest_names():
+    models = {"clock": _clock(), "gain": _gain()}
+    desc = _system(models, {"clock": Fraction(1, 10), "gain": Fraction(1, 10)}, [(("clock", "y"), ("gain", "u"))])
+    with pytest.raises(InputError, match=r"not outputs of the system: gain\.yy\. Fix: did you mean gain\.y\?"):
+        execute(desc, outputs=["gain.yy"], component_factory=fakes(models))
+
+
+def test_a_fifo_given_as_a_system_or_as_an_fmu_is_no_regular_file(tmp_path):
+    """A FIFO would block the read forever (issue 44): refused by its kind, before any read."""
+    import os
+
+    from flexfmu import load_system
+    from flexfmu.ssp import ssd_writer
+
+    fifo = tmp_path / "fifo.ssd"
+    os.mkfifo(fifo)
+    with pytest.raises(InputError, match="is not a regular file"):
+        load_system(fifo)
+    os.mkfifo(tmp_path / "pipe.fmu")
+    system = ssd_writer.write(tmp_path / "s.ssd", [ssd_writer.component("s", tmp_path / "pipe.fmu", "0.01")])
+    with pytest.raises(InputError, match=r"pipe\.fmu is not a regular file"):
+        load_system(system)

@@ -804,3 +804,52 @@ def test_four_sweeps_into_four_folders_at_once_all_complete(tmp_path, project_fm
             index = list(csv.DictReader(f))
         assert {r["vision.delay"] for r in index} == {f"0.0{k}", f"0.0{k + 4}"} and len(index) == 4
         assert len(list((tmp_path / f"sweep{k}" / "runs").glob("*.npz"))) == 4
+
+
+def _altered(fmu: Path, out: Path, change) -> Path:
+    """A copy of `fmu` with `change(name, data) -> data` applied to each entry."""
+    import zipfile
+
+    with zipfile.ZipFile(fmu) as a, zipfile.ZipFile(out, "w") as b:
+        for item in a.infolist():
+            b.writestr(item, change(item.filename, a.read(item)))
+    return out
+
+
+@pytest.mark.parametrize(
+    "old, new, said",
+    [
+        (b' instantiationToken="', b' token="', "no instantiationToken, which instantiating it needs"),
+        (b' modelIdentifier="Sensor"', b"", "names no modelIdentifier"),
+    ],
+)
+def test_an_fmi3_description_without_its_token_or_identifier_is_refused_when_loading(
+    tmp_path, fmi3_fmus, old, new, said
+):
+    """Issue 44: the first passed validate and failed at instantiation with a NoneType error, the
+    second was said to lack a binary that is there."""
+    from flexfmu.ssp import ssd_writer
+
+    def change(name, data):
+        return data.replace(old, new, 1) if name == "modelDescription.xml" else data
+
+    fmu = _altered(fmi3_fmus["Sensor"], tmp_path / "Sensor.fmu", change)
+    system = ssd_writer.write(tmp_path / "s.ssd", [ssd_writer.component("s", fmu, "0.01")])
+    code, _, err = _cli(tmp_path, "validate", str(system))
+    assert code == 2 and said in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_a_truncated_binary_is_a_failure_naming_it_not_a_traceback(tmp_path, project_fmus, fmi3_fmus, version):
+    from flexfmu.ssp import ssd_writer
+
+    source = (project_fmus if version == 2 else fmi3_fmus)["Sensor"]
+
+    def change(name, data):
+        return data[:4096] if name.endswith("/Sensor.so") else data
+
+    fmu = _altered(source, tmp_path / "Sensor.fmu", change)
+    system = ssd_writer.write(tmp_path / "s.ssd", [ssd_writer.component("s", fmu, "0.01")], stop=0.1)
+    code, _, err = _cli(tmp_path, "run", str(system))
+    assert code == 1 and "Traceback" not in err
+    assert "loading binaries/.../Sensor.so" in err and "Sensor.so is truncated: its headers reach byte" in err

@@ -131,3 +131,36 @@ def test_a_state_file_whose_entry_would_run_code_is_refused_and_runs_none(tmp_pa
             out.writestr(item.filename, z.read(item) if item.filename != "components/arm.bin" else bytes(300 * 2**20))
     with pytest.raises(InputError, match="components/arm.bin: inflates to more than 256 MiB"):
         run_system(system, stop_time=0.2, resume=big)
+
+
+@pytest.mark.parametrize(
+    "field, value, named",
+    [
+        ("tick", -50, "state.json: time"),
+        ("tick", 10**12, "state.json: tick"),
+        ("tick", 25.5, "state.json: tick"),
+        ("tick", 10, "state.json: tick"),  # disagrees with the saved time
+        ("time", float("nan"), "state.json: time"),
+        ("time", "0.1", "state.json: time"),
+        ("values", "none", "state.json: values"),
+        ("base_step", "0", "state.json: tick"),
+    ],
+)
+def test_a_hand_edited_state_file_is_refused_naming_the_field(tmp_path, project_fmus, field, value, named):
+    """Issue 44: the manifest's own fields were not checked (a negative tick gave rows from -0.2 s,
+    a NaN time blamed --stop-time, a string gave a TypeError traceback)."""
+    import json
+
+    system = SYSTEMS / "paper_b" / "experiment1.ssd"
+    state, edited = tmp_path / "honest.state", tmp_path / "edited.state"
+    run_system(system, stop_time=0.1, save_state=state)
+    with zipfile.ZipFile(state) as z, zipfile.ZipFile(edited, "w") as out:
+        for item in z.infolist():
+            data = z.read(item)
+            if item.filename == "state.json":
+                manifest = json.loads(data)
+                manifest[field] = value
+                data = json.dumps(manifest).encode()
+            out.writestr(item, data)
+    with pytest.raises(InputError, match=named):
+        run_system(system, stop_time=0.2, resume=edited)

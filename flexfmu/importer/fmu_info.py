@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import xml.etree.ElementTree as ET
 import zipfile
 from dataclasses import dataclass, field
@@ -75,6 +76,13 @@ class FmuInfo:
         kind = md.modelExchange if me else md.coSimulation
         if kind is None:
             raise ValueError(f"the FMU has no {interface} interface")
+        token = "instantiationToken" if md.fmiVersion == "3.0" else "guid"
+        if not md.guid:
+            raise ValueError(f"its modelDescription.xml has no {token}, which instantiating it needs")
+        if not kind.modelIdentifier:
+            raise ValueError(
+                f"its <{'ModelExchange' if me else 'CoSimulation'}> names no modelIdentifier (its binary's name)"
+            )
         variables = _variables(md)
         with zipfile.ZipFile(path) as z:
             names = z.namelist()
@@ -172,9 +180,13 @@ def _clocks(md: Any, archive: zipfile.ZipFile) -> tuple[ClockInfo, ...]:
             interval = int(a["intervalCounter"]) / resolution
         else:
             interval = None
-        if variability == "constant" and not (interval and interval > 0):
-            raise ValueError(f"clock {v.name!r} is constant but declares no interval > 0 (intervalDecimal)")
+        if variability == "constant" and not (interval and math.isfinite(interval) and interval > 0):
+            raise ValueError(
+                f"clock {v.name!r} is constant but declares no finite interval > 0 (intervalDecimal {interval})"
+            )
         shift = float(a["shiftDecimal"]) if "shiftDecimal" in a else int(a.get("shiftCounter", "0")) / resolution
+        if not math.isfinite(shift):
+            raise ValueError(f"clock {v.name!r}: shift {shift} is no finite time")
         clocks.append(
             ClockInfo(
                 name=v.name, vr=v.valueReference, interval=interval if variability == "constant" else None, shift=shift

@@ -17,6 +17,7 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable, Mapping, Sequence
 from ctypes import CFUNCTYPE, POINTER, c_int, c_size_t, c_void_p
+from pathlib import Path
 from typing import Any
 
 from fmpy import calloc, free
@@ -50,6 +51,25 @@ def bind(library: Any, function: str, argtypes: Sequence[Any]) -> Callable[..., 
     except AttributeError:
         raise RuntimeError(f"its shared library has no {function}") from None
     return bound
+
+
+def elf_shortfall(path: Path) -> str:
+    """Why the ELF64 shared library at `path` is shorter than its headers say (empty: it is not,
+    or it is no ELF64 file, which the loader then refuses by itself)."""
+    import struct
+
+    data = path.read_bytes()
+    if len(data) < 64 or data[:5] != b"\x7fELF\x02":
+        return ""
+    phoff, shoff = struct.unpack_from("<QQ", data, 32)
+    phentsize, phnum, shentsize, shnum = struct.unpack_from("<HHHH", data, 54)
+    needed = max(phoff + phentsize * phnum, shoff + shentsize * shnum)
+    if phoff + phentsize * phnum <= len(data):
+        for k in range(phnum):
+            kind, _, offset, _, _, size = struct.unpack_from("<IIQQQQ", data, phoff + k * phentsize)
+            if kind == 1:  # PT_LOAD: mapped from the file
+                needed = max(needed, offset + size)
+    return f"its headers reach byte {needed}, the file has {len(data)}" if needed > len(data) else ""
 
 
 def check(function: str, status: int) -> None:
@@ -123,6 +143,26 @@ class FmuComponent:
         if self._slave is None:
             raise RuntimeError(f"{self.name}: not instantiated, or released already")
         return self._slave
+
+    def _load(self, kind: Any) -> Any:
+        """fmpy's instance object of class `kind` over the FMU's binary; a binary that does not load
+        (truncated, of another platform) is a failure naming why."""
+        info = self.info
+        folder = self._extract(info.path)
+
+        def load() -> Any:
+            for binary in folder.glob(f"binaries/*/{info.model_identifier}.so"):
+                short = elf_shortfall(binary)  # mapping a truncated library crashes the process (SIGBUS)
+                if short:
+                    raise RuntimeError(f"{binary.relative_to(folder)} is truncated: {short}")
+            return kind(
+                guid=info.guid,
+                unzipDirectory=str(folder),
+                modelIdentifier=info.model_identifier,
+                instanceName=self.name,
+            )
+
+        return self._call(f"loading binaries/.../{info.model_identifier}.so", load)
 
     def _bound(self, function: str, argtypes: Sequence[Any]) -> Callable[..., int]:
         return bind(self._live().dll, function, argtypes)
@@ -272,13 +312,7 @@ class Component(FmuComponent):
     _FMU: Any = FMU2Slave  # fmpy's class of the instance (FMU2Model for Model Exchange)
 
     def instantiate(self, start_time: float, stop_time: float) -> None:
-        info = self.info
-        self._slave = self._FMU(
-            guid=info.guid,
-            unzipDirectory=str(self._extract(info.path)),
-            modelIdentifier=info.model_identifier,
-            instanceName=self.name,
-        )
+        self._slave = self._load(self._FMU)
         cb = fmi2CallbackFunctions()
         cb.logger = fmi2CallbackLoggerTYPE(self._logger)
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)

@@ -21,6 +21,7 @@ in C (runtime3.c: entering and leaving Event Mode calls no Python)."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping, Sequence
 from ctypes import POINTER, byref, c_size_t, c_void_p
 from typing import Any
@@ -58,12 +59,7 @@ class Fmu3Component(FmuComponent):
 
     def instantiate(self, start_time: float, stop_time: float) -> None:
         info = self.info
-        self._slave = FMU3Slave(
-            guid=info.guid,
-            unzipDirectory=str(self._extract(info.path)),
-            modelIdentifier=info.model_identifier,
-            instanceName=self.name,
-        )
+        self._slave = self._load(FMU3Slave)
         self.time = start_time
         slave: Any = self._slave
         event_mode = bool(info.clocks)
@@ -91,7 +87,8 @@ class Fmu3Component(FmuComponent):
                 self._call("fmi3GetIntervalDecimal", self._live().getIntervalDecimal, vr, intervals, qualifiers)
                 interval = intervals[0] if qualifiers[0] != 0 else None  # 0: fmi3IntervalNotYetKnown
             every, first = (interval or 0.0) / step, clock.shift / step
-            if not (interval and interval > 0 and _whole(every) and _whole(first)):
+            finite = math.isfinite(every) and math.isfinite(first)
+            if not (interval and interval > 0 and finite and _whole(every) and _whole(first)):
                 raise ComponentFailure(
                     self.name,
                     "fmi3GetIntervalDecimal",

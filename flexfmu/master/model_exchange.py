@@ -156,14 +156,8 @@ class ModelExchange3(_Integrated, Fmu3Component):
     """A live FMI 3.0 Model Exchange instance."""
 
     def instantiate(self, start_time: float, stop_time: float) -> None:
-        info = self.info
         self._start, self._stop, self.time = start_time, stop_time, start_time
-        self._slave = FMU3Model(
-            guid=info.guid,
-            unzipDirectory=str(self._extract(info.path)),
-            modelIdentifier=info.model_identifier,
-            instanceName=self.name,
-        )
+        self._slave = self._load(FMU3Model)
         self._call("fmi3InstantiateModelExchange", self._slave.instantiate, False, True, self._logger3)
         self._call("fmi3EnterInitializationMode", self._slave.enterInitializationMode, None, start_time, stop_time)
 

@@ -7,6 +7,7 @@ in `Result.failure`.
 
 from __future__ import annotations
 
+import difflib
 import signal
 import time as clock
 from collections.abc import Callable, Mapping, Sequence
@@ -112,14 +113,9 @@ def recorded(desc: SystemDescription, outputs: Sequence[str] | None) -> list[str
     names = list(outputs) if outputs else available
     unknown = [n for n in names if n not in available]
     if unknown:
-        raise InputError(
-            Problem(
-                str(desc.path),
-                "outputs",
-                f"not outputs of the system: {', '.join(unknown)}",
-                f"record some of: {', '.join(available)}",
-            )
-        )
+        near = sorted({m for n in unknown for m in difflib.get_close_matches(n, available, n=3, cutoff=0.6)})
+        fix = f"did you mean {', '.join(near)}?" if near else f"record some of: {', '.join(available)}"
+        raise InputError(Problem(str(desc.path), "outputs", f"not outputs of the system: {', '.join(unknown)}", fix))
     return names
 
 

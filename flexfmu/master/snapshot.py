@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import os
 import zipfile
 import zlib
@@ -112,6 +113,34 @@ def save(
         raise OutputFailure(path, time, e.strerror or str(e)) from None
 
 
+def _check_fields(manifest: dict[str, Any], bad: Callable[[str, str, str], InputError]) -> None:
+    """The manifest's fields, each of its type, and its tick at its time: a hand-edited or damaged
+    file is refused naming the field, before anything is restored."""
+    fix = "give a file written by flexfmu run --save-state, unedited"
+    kinds = {"tick": int, "time": float, "start_time": float, "base_step": str, "system": str, "values": list}
+    for key, kind in {**kinds, "components": dict}.items():
+        value = manifest.get(key)
+        number = kind is float and isinstance(value, int) and not isinstance(value, bool)
+        if not (isinstance(value, kind) and not isinstance(value, bool) or number):
+            raise bad(f"{_MANIFEST}: {key}", f"{value!r} is no {kind.__name__}", fix)
+    if not all(isinstance(e, dict) for e in manifest["components"].values()):
+        raise bad(f"{_MANIFEST}: components", "an entry is no object", fix)
+    if not all(math.isfinite(manifest[k]) for k in ("time", "start_time")) or manifest["tick"] < 0:
+        raise bad(f"{_MANIFEST}: time", f"tick {manifest['tick']} at t = {manifest['time']} s", fix)
+    try:
+        step = Fraction(manifest["base_step"])
+    except (ValueError, ZeroDivisionError):
+        raise bad(f"{_MANIFEST}: base_step", f"{manifest['base_step']!r} is no step", fix) from None
+    at = manifest["start_time"] + float(manifest["tick"] * step)
+    if step <= 0 or not math.isclose(at, manifest["time"], rel_tol=1e-9, abs_tol=1e-9):
+        raise bad(
+            f"{_MANIFEST}: tick",
+            f"tick {manifest['tick']} of {step} s from {manifest['start_time']} s is t = {at:g} s, "
+            f"and the file says {manifest['time']} s",
+            fix,
+        )
+
+
 class Saved:
     """A state file read and checked against the system it resumes."""
 
@@ -124,6 +153,7 @@ class Saved:
         manifest, self.states = self._read(bad)
         if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
             raise bad(_MANIFEST, "not a state file of this format", "save the state again with this flexfmu")
+        _check_fields(manifest, bad)
         self.tick, self.time, self.values = manifest["tick"], manifest["time"], manifest["values"]
         self.entries = {name: entry for name, entry in manifest["components"].items()}
         if manifest["system"] != desc.name or set(self.entries) != set(desc.components):

@@ -155,6 +155,13 @@ def _open(path: Path, c: ProblemCollector) -> tuple[Path, etree._ElementTree, te
     if path.is_dir():
         c.add("file", "is a directory", "give the path of an .ssd file or an .ssp archive")
         c.raise_if_any()
+    if not path.is_file():  # a FIFO would block the read, a device never end it
+        c.add(
+            "file",
+            "is not a regular file (a FIFO, device or socket)",
+            "give the path of an .ssd file or an .ssp archive",
+        )
+        c.raise_if_any()
     if path.suffix == ".fmu":
         c.add(
             "file",

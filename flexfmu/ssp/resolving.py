@@ -233,6 +233,9 @@ def _fmu(entry: ComponentEntry, c: ProblemCollector) -> FmuInfo | None:
     if entry.type != FMU_MIME:
         c.add(w, f"type {entry.type!r} is not an FMU", f"use type {FMU_MIME!r}")
         return None
+    if source is not None and source.exists() and not source.is_file():
+        c.add(w, f"{source} is not a regular file (a folder, FIFO, device or socket)", "give the path of an .fmu file")
+        return None
     if source is None or not source.is_file():
         c.add(
             w,

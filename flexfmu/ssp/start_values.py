@@ -42,21 +42,39 @@ def _xml_value(value: Any) -> str:
     return str(value)
 
 
+def token_of(root: Any) -> str:
+    """The attribute that names the FMU's build: guid (FMI 2.0), instantiationToken (FMI 3.0)."""
+    return "instantiationToken" if root.get("fmiVersion", "").startswith("3") else "guid"
+
+
+def _set_start(variable: Any, value: Any) -> None:
+    """FMI 2.0: the start of the ScalarVariable's type element; FMI 3.0: of the variable itself (a
+    String's as its <Start value=.../>)."""
+    if variable.tag == "ScalarVariable":
+        next(iter(variable)).set("start", _xml_value(value))  # Real, Integer, Boolean, String or Enumeration
+    elif variable.tag == "String":
+        start = variable.find("Start")
+        (start if start is not None else etree.SubElement(variable, "Start")).set("value", _xml_value(value))
+    else:
+        variable.set("start", _xml_value(value))
+
+
 def with_start_values(xml: bytes, values: dict[str, Any]) -> bytes:
-    """modelDescription.xml with `values` as the start values of those variables, and a new GUID."""
+    """modelDescription.xml (FMI 2.0 or 3.0) with `values` as the start values of those variables,
+    and a new guid or instantiationToken derived from the old one and the values."""
     root = etree.fromstring(xml)
+    token = token_of(root)
+    variables = root.find("ModelVariables")
     found = set()
-    for sv in root.iterfind("ModelVariables/ScalarVariable"):
-        name = sv.get("name")
-        if name in values:
-            type_element = next(iter(sv))  # Real, Integer, Boolean, String or Enumeration
-            type_element.set("start", _xml_value(values[name]))
-            found.add(name)
+    for v in variables if variables is not None else ():
+        if isinstance(v.tag, str) and v.get("name") in values:
+            _set_start(v, values[v.get("name")])
+            found.add(v.get("name"))
     missing = set(values) - found
     if missing:
         raise ValueError(f"modelDescription.xml has no variables {sorted(missing)}")
     fingerprint = json.dumps(sorted((k, _xml_value(v)) for k, v in values.items()))
-    root.set("guid", f"{{{uuid.uuid5(uuid.UUID(root.get('guid').strip('{}')), fingerprint)}}}")
+    root.set(token, f"{{{uuid.uuid5(uuid.UUID(root.get(token).strip('{}')), fingerprint)}}}")
     return bytes(etree.tostring(root, xml_declaration=True, encoding="UTF-8"))
 
 
@@ -66,7 +84,9 @@ def write_copy(source: Path, values: dict[str, Any], out: Path) -> Path:
     out.parent.mkdir(parents=True, exist_ok=True)
     with zipfile.ZipFile(source) as src, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as dst:
         description = with_start_values(src.read("modelDescription.xml"), values)
-        guid = etree.fromstring(description).get("guid")
+        root = etree.fromstring(description)
+        token = token_of(root)
+        guid = root.get(token)
         for item in src.infolist():
             if item.filename == START_VALUES_FILE:
                 continue
@@ -74,7 +94,7 @@ def write_copy(source: Path, values: dict[str, Any], out: Path) -> Path:
             if item.filename == "modelDescription.xml":
                 data = description
             elif item.filename == BUILD_RECORD:
-                data = json.dumps({**json.loads(data), "guid": guid}, indent=2).encode()
+                data = json.dumps({**json.loads(data), token: guid}, indent=2).encode()
             dst.writestr(item, data)
         dst.writestr(START_VALUES_FILE, json.dumps(values, indent=1, sort_keys=True))
     return out
