@@ -28,10 +28,10 @@ A slave that stops answering, refuses a request, or goes to an error state fails
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Any
 
+from ..gateway.link import check_link, chosen_signals
 from ..model import Model, StepDiscarded
 from ..variables import Variable
 from . import description
@@ -86,10 +86,7 @@ class DcpGateway(Model):
     def initialize(self, start_time: float) -> None:
         if self.mode not in ("NRT", "SRT"):
             raise ValueError(f"parameter 'mode' = {self.mode!r}: give 'NRT' or 'SRT'")
-        if self.policy not in ("hold", "discard"):
-            raise ValueError(f"parameter 'policy' = {self.policy!r}: give 'hold' or 'discard'")
-        if not (math.isfinite(self.timeout) and self.timeout > 0):
-            raise ValueError(f"parameter 'timeout' = {self.timeout!r} s: must be > 0")
+        check_link(self.policy, self.timeout)
         if not self.slave_description:
             raise ValueError("parameter 'slave_description' is empty: give the slave's .dcpx file")
         path = Path(self.slave_description)
@@ -131,9 +128,7 @@ class DcpGateway(Model):
             raise RuntimeError(str(e)) from None
 
     def _signals(self, desc: description.SlaveDescription, path: Path, name: str, causality: str) -> list:
-        chosen = [x.strip() for x in getattr(self, name).split(",") if x.strip()]
-        if len(chosen) > N:
-            raise ValueError(f"parameter {name!r} = {getattr(self, name)!r}: at most {N} signals")
+        chosen = chosen_signals(self, name, N)
         known = [v.name for v in desc.variables if v.causality == causality]
         out = []
         for signal in chosen:

@@ -28,6 +28,7 @@ from typing import Any
 from ..model import Model, StepDiscarded
 from ..variables import Variable
 from . import protocol
+from .link import check_link, chosen_signals
 
 N = 4
 GATEWAY_KEY_VARIABLE = "FLEXFMU_GATEWAY_KEY"
@@ -76,13 +77,9 @@ class UdpGateway(Model):
     )
 
     def initialize(self, start_time: float) -> None:
-        if self.policy not in ("hold", "discard"):
-            raise ValueError(f"parameter 'policy' = {self.policy!r}: give 'hold' or 'discard'")
-        if not self.timeout > 0:
-            raise ValueError(f"parameter 'timeout' = {self.timeout!r} s: must be > 0")
+        check_link(self.policy, self.timeout)
         for name in ("input_signals", "output_signals"):
-            if len([x for x in getattr(self, name).split(",") if x.strip()]) > N:
-                raise ValueError(f"parameter {name!r} = {getattr(self, name)!r}: at most {N} signals")
+            chosen_signals(self, name, N)
         self._key = protocol.load_key(self.key_file, GATEWAY_KEY_VARIABLE)
         if getattr(self, "_sock", None) is None:
             self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
