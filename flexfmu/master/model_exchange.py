@@ -14,7 +14,7 @@ A communication step from t over h runs the standard's Continuous-Time Mode, fro
 - at a time, state or step event: Event Mode, the discrete states updated until the FMU needs no
   further update (event iteration), Continuous-Time Mode again, and the solver restarted there.
 The inputs are held over the step, as for co-simulation components; the solver restarts at a step
-whose inputs were set anew, where the right-hand side may jump.
+whose inputs changed, where the right-hand side may jump.
 """
 
 from __future__ import annotations
@@ -95,10 +95,13 @@ class _Integrated(FmuComponent):
 
     def writer(self, type_name: str, vrs: Sequence[int]) -> Writer:
         write = super().writer(type_name, vrs)
+        last: list[Any] = []
 
         def write_and_note(values: Sequence[Any]) -> None:
             write(values)
-            self._inputs_set = True
+            if list(values) != last:  # the right-hand side changed: the solver starts afresh
+                last[:] = values
+                self._inputs_set = True
 
         return write_and_note
 
