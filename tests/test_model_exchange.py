@@ -26,7 +26,13 @@ CASES = {  # FMU: (stop time, communication step); Stair asks to end the simulat
     "Dahlquist": (10.0, 0.01),
     "VanDerPol": (20.0, 0.01),
     "Stair": (10.0, 0.1),
+    "Feedthrough": (2.0, 0.01),  # no states: every output its input's start value, at every row
+    "Roberts": (10.0, 0.01),  # stiff (rate constants 0.04 to 3e7), FMI 3.0 only; from 0, not its 1e-5
 }
+FMI3_ONLY = {"Roberts"}  # and StateSpace, whose outputs are arrays: our master records scalars only
+RUNS = [
+    (version, name) for name in sorted(CASES) for version in ("2.0", "3.0") if version == "3.0" or name not in FMI3_ONLY
+]
 TOLERANCE = 1e-6  # the solver's relative tolerance, ours and fmpy's
 AGREE = 1e-9  # our rows against fmpy's
 
@@ -64,8 +70,7 @@ def _system(tmp_path: Path, fmu: Path, stop: float, step: float, solver: str | N
 ME = f'<fx:Solver interface="ModelExchange" relativeTolerance="{TOLERANCE}"/>'
 
 
-@pytest.mark.parametrize("version", ["2.0", "3.0"])
-@pytest.mark.parametrize("name", sorted(CASES))
+@pytest.mark.parametrize("version, name", RUNS)
 def test_a_reference_fmu_as_model_exchange_gives_fmpy_s_model_exchange_result(tmp_path, version, name):
     stop, step = CASES[name]
     fmu = _fmu(version, name)
@@ -76,6 +81,7 @@ def test_a_reference_fmu_as_model_exchange_gives_fmpy_s_model_exchange_result(tm
         str(fmu),
         fmi_type="ModelExchange",
         solver="CVode",
+        start_time=0.0,
         stop_time=stop,
         output_interval=step,
         relative_tolerance=TOLERANCE,

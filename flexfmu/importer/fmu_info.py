@@ -83,6 +83,8 @@ class FmuInfo:
             raise ValueError(
                 f"its <{'ModelExchange' if me else 'CoSimulation'}> names no modelIdentifier (its binary's name)"
             )
+        if me:
+            _check_derivatives(md)
         variables = _variables(md)
         with zipfile.ZipFile(path) as z:
             names = z.namelist()
@@ -135,8 +137,8 @@ def _variables(md: Any) -> dict[str, VariableInfo]:
     variables = {}
     three = md.fmiVersion == "3.0"
     for v in md.modelVariables:
-        if three and (v.causality == "independent" or v.type not in FMI3_KINDS):
-            continue  # time, clocks and binaries
+        if three and (v.causality == "independent" or v.type not in FMI3_KINDS or v.dimensions):
+            continue  # time, clocks, binaries and arrays: not connected, set or recorded
         unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None) or ""
         start = None if v.start is None else str(v.start)
         kind = FMI3_KINDS[v.type] if three else v.type
@@ -193,6 +195,26 @@ def _clocks(md: Any, archive: zipfile.ZipFile) -> tuple[ClockInfo, ...]:
             )
         )
     return tuple(clocks)
+
+
+def _check_derivatives(md: Any) -> None:
+    """ValueError unless the derivatives that ModelStructure lists are those its variables declare
+    (the `derivative` attribute): the continuous states a Model Exchange FMU is integrated over."""
+    listed = [u.variable for u in md.derivatives]
+    where = "ModelStructure's ContinuousStateDerivative" if md.fmiVersion == "3.0" else "ModelStructure's Derivatives"
+    for v in listed:
+        if getattr(v, "derivative", None) is None:
+            raise ValueError(
+                f"{where} lists {v.name!r}, which declares no state it is the derivative of (no derivative "
+                'attribute): give it derivative="..." or remove it from the list'
+            )
+    names = {v.name for v in listed}
+    for v in md.modelVariables:
+        if getattr(v, "derivative", None) is not None and v.name not in names:
+            raise ValueError(
+                f"{v.name!r} is declared the derivative of {v.derivative.name!r}, and {where} does not list it: "
+                "a Model Exchange FMU's states are the derivatives listed there"
+            )
 
 
 def _dependencies(md: Any, variables: dict[str, VariableInfo]) -> dict[str, tuple[str, ...] | None]:

@@ -127,9 +127,10 @@ class _Integrated(FmuComponent):
                 if terminate:
                     raise RuntimeError("the FMU asked to end the simulation (terminateSimulation)")
             if time_event or state_event or step_event:
-                slave.enterEventMode()
-                self._settle()
-                slave.enterContinuousTimeMode()
+                self.time = time  # where a failure of the event's calls is said to be
+                self._call(f"{self.PREFIX}EnterEventMode", slave.enterEventMode)
+                self._call("event iteration", self._settle)
+                self._call(f"{self.PREFIX}EnterContinuousTimeMode", slave.enterContinuousTimeMode)
                 solver.reset(time)
         self.time = end
 
