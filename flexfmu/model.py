@@ -48,6 +48,10 @@ class Model:
     # Whether get_state/set_state can save it (its FMU's canGetAndSetFMUstate): not where what it
     # stands for keeps a state the model cannot reach (a DCP slave: DCP 1.0 has no PDU for it).
     can_save_state: ClassVar[bool] = True
+    # A model whose motion is an ODE names here the Real variables that are its continuous states x,
+    # and gives dx/dt in `derivatives`: its FMU then offers Model Exchange too (the importer
+    # integrates x between communication points; `step` stays the co-simulation's own integrator).
+    continuous_states: ClassVar[tuple[str, ...]] = ()
 
     if TYPE_CHECKING:  # the interface variables are attributes set from `variables`, for the type checker too
 
@@ -57,7 +61,7 @@ class Model:
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
-        check_interface(cls.__name__, cls.variables)
+        check_interface(cls.__name__, cls.variables, cls.continuous_states)
 
     def __init__(self) -> None:
         for v in self.variables:
@@ -72,6 +76,12 @@ class Model:
     def step(self, time: float, step_size: float) -> None:
         """Advance from `time` to `time + step_size` with the inputs held."""
         raise NotImplementedError
+
+    def derivatives(self, time: float, inputs_time: float) -> Sequence[float]:
+        """dx/dt of the continuous states (in `continuous_states`' order) at `time`, the inputs set
+        at `inputs_time` and held since, as over a step from `inputs_time` (a model that
+        extrapolates an input within a step does so here too); outputs need not be current."""
+        raise NotImplementedError(f"{type(self).__name__} declares no continuous states")
 
     def terminate(self) -> None:
         """The end of a run: release what the model holds outside itself (a session with a device)."""

@@ -82,8 +82,9 @@ class Variable:
         return "continuous" if self.type_name == "Real" else "discrete"
 
 
-def check_interface(model_name: str, variables: tuple[Variable, ...]) -> None:
-    """Raise ValueError when names repeat or an output depends on something that is not an input."""
+def check_interface(model_name: str, variables: tuple[Variable, ...], states: tuple[str, ...] = ()) -> None:
+    """Raise ValueError when names repeat, an output depends on something that is not an input, or a
+    continuous state is not a Real output or local variable."""
     names = [v.name for v in variables]
     repeated = sorted({n for n in names if names.count(n) > 1})
     if repeated:
@@ -93,3 +94,7 @@ def check_interface(model_name: str, variables: tuple[Variable, ...]) -> None:
         unknown = [d for d in v.depends_on if d not in inputs]
         if unknown:
             raise ValueError(f"{model_name}.{v.name} depends on {unknown}, which are not inputs")
+    kinds = {v.name: (v.type_name, v.causality) for v in variables}
+    for name in states:
+        if kinds.get(name, ("", ""))[0] != "Real" or kinds[name][1] not in ("output", "local"):
+            raise ValueError(f"{model_name}: continuous state {name!r} is not a declared Real output or local variable")

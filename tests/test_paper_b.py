@@ -63,6 +63,74 @@ def test_arm_integration_matches_a_fine_reference():
     assert np.ptp(ref) > 0.3
 
 
+def test_the_arm_s_model_exchange_equations_are_its_step_s():
+    """derivatives(t, inputs_time), integrated by scipy over a step from the time the inputs were
+    set, ends where the arm's own step does (θm extrapolated with its rate in both), to 1e-6 rad."""
+    arm = GravityArm()
+    arm.tip_mass, arm.motor_angle, arm.motor_rate = 1.69, math.radians(60), 0.0
+    arm.initialize(0.0)
+    arm.motor_rate = 2.0  # the motor starts to turn at t = 0.1 s, where the inputs are set
+    x0 = (arm.tip_angle, arm.tip_rate)
+
+    def rhs(t, y):
+        arm.tip_angle, arm.tip_rate = y
+        return arm.derivatives(t, 0.1)
+
+    ode = solve_ivp(rhs, (0.1, 0.11), x0, rtol=1e-12, atol=1e-13).y[:, -1]
+    arm.tip_angle, arm.tip_rate = x0
+    arm.substeps = 40
+    arm.step(0.1, 0.01)
+    assert arm.tip_rate > 0.1  # the link has started to follow
+    assert np.allclose(ode, (arm.tip_angle, arm.tip_rate), rtol=0, atol=1e-6)
+    arm.tip_mass = -2.0
+    with pytest.raises(ValueError, match=r"tip mass -2.0 kg \(tip_mass \+ added_mass\) must be > 0"):
+        arm.derivatives(0.11, 0.1)
+
+
+def test_a_continuous_state_must_be_a_real_output_or_local():
+    from flexfmu.model import Model
+    from flexfmu.variables import Variable
+
+    with pytest.raises(ValueError, match=r"Bad: continuous state 'mass' is not a declared Real output or local"):
+
+        class Bad(Model):
+            variables = (Variable("mass", "parameter", 1.0, "kg", "a parameter"),)
+            continuous_states = ("mass",)
+
+
+def test_a_model_with_continuous_states_is_described_with_model_exchange():
+    """The modelDescription the build writes for the arm: ModelExchange beside CoSimulation, der(x)
+    declared as the derivatives of the states, in their units, and listed in ModelStructure."""
+    import xml.etree.ElementTree as ET
+
+    from flexfmu.packaging import model_description
+
+    names = [v.name for v in GravityArm.variables] + ["der(tip_angle)", "der(tip_rate)"]
+    skeleton = (
+        '<fmiModelDescription fmiVersion="2.0" modelName="GravityArm" guid="{0}"><CoSimulation '
+        'modelIdentifier="GravityArm" canGetAndSetFMUstate="true"/><ModelVariables>'
+        + "".join(
+            f'<ScalarVariable name="{n}" valueReference="{k}"><Real/></ScalarVariable>' for k, n in enumerate(names)
+        )
+        + "</ModelVariables></fmiModelDescription>"
+    ).encode()
+    root = ET.fromstring(
+        model_description.complete(skeleton, GravityArm.variables, "arm", states=GravityArm.continuous_states)
+    )
+    me = root.find("ModelExchange")
+    assert me is not None and me.get("modelIdentifier") == "GravityArm" and me.get("canGetAndSetFMUstate") == "true"
+    assert root.get("numberOfEventIndicators") == "0"
+    index = {sv.get("name"): str(k) for k, sv in enumerate(root.iter("ScalarVariable"), start=1)}
+    reals = {sv.get("name"): sv.find("Real") for sv in root.iter("ScalarVariable")}
+    assert reals["der(tip_angle)"].get("derivative") == index["tip_angle"]
+    assert reals["der(tip_rate)"].get("derivative") == index["tip_rate"]
+    assert (reals["der(tip_angle)"].get("unit"), reals["der(tip_rate)"].get("unit")) == ("rad/s", "rad/s2")
+    listed = [u.get("index") for u in root.find("ModelStructure/Derivatives")]
+    assert listed == [index["der(tip_angle)"], index["der(tip_rate)"]]
+    initial = [int(u.get("index")) for u in root.find("ModelStructure/InitialUnknowns")]
+    assert initial == sorted(initial) and set(listed) <= {str(i) for i in initial}
+
+
 def blocked_and_hit(mass: float, **extra):
     return run_system(
         SYSTEMS / "experiment3.ssd",

@@ -74,7 +74,10 @@ def test_a_resource_location_that_is_not_a_uri_and_model_exchange_are_refused(pr
         ]
         component, messages = instantiate_raw(slave, md.guid, Path(plain_path).as_uri(), fmu_type=0)
         assert component is None
-        assert messages == ["4 logStatusFatal: this FMU is for co-simulation only: no Model Exchange"]
+        assert messages == [
+            "3 logStatusError: instance: instantiation failed: Sensor declares no continuous states: this FMU is for "
+            "co-simulation only (no Model Exchange)"
+        ]
         slave.freeLibrary()
 
 

@@ -42,6 +42,10 @@ FIGURES = {  # what each row of the page measures, from the run's CSV
     "paper_a/adaptive_drop.ssd": (_adaptation, ["supervisor.adapted"]),
     "paper_a/adaptive_drop_filter_bank.ssd": (_adaptation, ["supervisor.adapted"]),
     "paper_b/experiment1.ssd": (_algebraic_5_percent(0.0), ["algebraic.mass_estimate", "arm.actual_tip_mass"]),
+    "paper_b/experiment1_model_exchange.ssd": (
+        _algebraic_5_percent(0.0),
+        ["algebraic.mass_estimate", "arm.actual_tip_mass"],
+    ),
     "paper_b/experiment3.ssd": (_algebraic_5_percent(HIT), ["algebraic.mass_estimate", "arm.actual_tip_mass"]),
 }
 

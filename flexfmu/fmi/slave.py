@@ -141,6 +141,7 @@ class ModelSlave(Fmi2Slave):
         self._apply_start_values(cls)
         self._time = 0.0
         self._start_time = 0.0
+        self._inputs_time = 0.0  # when the inputs were last set (Model Exchange: held since)
         self._stale = True  # outputs do not yet reflect the latest inputs or time
         self._initializing = False
         self._has_feedthrough = any(v.depends_on for v in cls.variables)
@@ -156,6 +157,14 @@ class ModelSlave(Fmi2Slave):
         self.calls = CALLS_FMI2  # the FMI calls' names in messages (fmi/fmi3.py: CALLS_FMI3)
         for v in cls.variables:
             self.register_variable(self._fmi_variable(v), nested=False)
+        # Model Exchange's derivative variables der(x), one per continuous state, after the model's
+        self._derivatives = tuple(f"der({name})" for name in cls.continuous_states)
+        for name in self._derivatives:
+            self.register_variable(
+                Real(name, causality=Fmi2Causality.local, variability=Fmi2Variability.continuous,
+                     getter=lambda name=name: self._derivative(name)),
+                nested=False,
+            )  # fmt: skip
         # vr -> (name, is output) per FMI type, and per list of value references the importer asks
         # for, what to read: fmi2Get/fmi2Set run on every step, and pythonfmu's own versions look
         # up and type-check each variable, and refresh once per output, on every call
@@ -194,6 +203,7 @@ class ModelSlave(Fmi2Slave):
         def setter(value: Any, name: str = v.name) -> None:
             setattr(model, name, convert(value))
             self._stale = True
+            self._inputs_time = self._time
 
         start = v.start if v.causality != "output" else None
         return _FMI_TYPES[v.type_name](
@@ -223,10 +233,13 @@ class ModelSlave(Fmi2Slave):
             return list
         read = operator.attrgetter(*(name for name, _ in entries))
         single, outputs, convert = len(entries) == 1, any(o for _, o in entries), _CONVERT[kind]
+        derivatives = any(name in self._derivatives for name, _ in entries)
 
         def read_now() -> list[Any]:
             if outputs and self._stale:
                 self._refresh()
+            if derivatives:
+                self._store_derivatives()
             got = read(self._view() if outputs else self.model)
             return [convert(got)] if single else [convert(x) for x in got]
 
@@ -257,10 +270,20 @@ class ModelSlave(Fmi2Slave):
             for name, value in zip(names, values):
                 setattr(model, name, convert(value))
             self._stale = True
+            self._inputs_time = self._time
 
         if len(self._writes) < 1000:
             self._writes[key] = write_now
         return write_now
+
+    def _store_derivatives(self) -> None:
+        """The model's derivatives now, kept as its attributes der(x), which the readers read."""
+        for name, value in zip(self._derivatives, self.model.derivatives(self._time, self._inputs_time)):
+            setattr(self.model, name, float(value))
+
+    def _derivative(self, name: str) -> float:
+        self._store_derivatives()
+        return float(getattr(self.model, name))
 
     def _view(self) -> Any:
         return self.model if self._held is None else _Held(self.model, self._held)

@@ -11,6 +11,9 @@ Within a step the ODE is integrated with `substeps` classical Runge-Kutta steps 
 enough: docs/paper_b.md). At the start the
 link rests in static equilibrium, c (θm − θt) = m g l cos θt, solved by Newton's method.
 The defaults are Table 1 of the paper (flexfmu/physics/gravity_link.py).
+
+Its continuous states are (θt, θt'): its FMU offers Model Exchange too, where the importer
+integrates them, and θm is extrapolated in the same way from the time it was set.
 """
 
 from __future__ import annotations
@@ -58,6 +61,8 @@ class GravityArm(Model):
         ),
     )
 
+    continuous_states = ("tip_angle", "tip_rate")
+
     def mass(self) -> float:
         return self.tip_mass + self.added_mass
 
@@ -93,6 +98,13 @@ class GravityArm(Model):
         gamma = self.stiffness * (self.motor_angle + self.motor_rate * s - theta)
         acc = (gamma + self.tip_torque - self.damping * rate - m * self.gravity * l * math.cos(theta)) / (m * l * l)
         return rate, acc
+
+    def derivatives(self, time: float, inputs_time: float) -> tuple[float, float]:
+        """(θt', θt''): Model Exchange's right-hand side, θm extrapolated from when it was set, as
+        within a step."""
+        if not self.mass() > 0:
+            raise ValueError(f"tip mass {self.mass()!r} kg (tip_mass + added_mass) must be > 0")
+        return self._derivatives(time - inputs_time, (self.tip_angle, self.tip_rate))
 
     def update_outputs(self, time: float) -> None:
         self.coupling_torque = self.stiffness * (self.motor_angle - self.tip_angle)

@@ -480,7 +480,12 @@ def _rewrite(
                 data = written = fmi3_description
             elif item.filename == "modelDescription.xml":
                 data = written = model_description.complete(
-                    data, model_class.variables, description, model_class.default_stop_time, model_class.fixed_step
+                    data,
+                    model_class.variables,
+                    description,
+                    model_class.default_stop_time,
+                    model_class.fixed_step,
+                    model_class.continuous_states,
                 )
             elif item.filename.startswith("binaries/") and not item.filename.startswith("binaries/linux64/"):
                 continue  # pythonfmu's stock binaries for other platforms: without our runtime, untested

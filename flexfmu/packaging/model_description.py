@@ -1,7 +1,9 @@
 """Complete pythonfmu's modelDescription.xml from a model's declarations.
 
 pythonfmu 0.7.0 writes no units, no InitialUnknowns and no output dependencies. This module adds
-UnitDefinitions and units, and writes ModelStructure from what each output really depends on.
+UnitDefinitions and units, and writes ModelStructure from what each output really depends on. A
+model with continuous states gets Model Exchange beside co-simulation: the ModelExchange element,
+its derivative variables der(x) declared as such, and ModelStructure's Derivatives.
 """
 
 from __future__ import annotations
@@ -31,13 +33,15 @@ def complete(
     description: str,
     stop_time: float = 1.0,
     step_size: float | None = None,
+    states: tuple[str, ...] = (),
 ) -> bytes:
     """Return `xml` with units, descriptions, a DefaultExperiment (0 to `stop_time`, with the
     `step_size` of a sampled model: its sample period), canHandleVariableCommunicationStepSize
     true (every model takes any step; a sampled one acts at its own sample instants inside it),
-    and a correct ModelStructure."""
+    and a correct ModelStructure; with continuous `states`, Model Exchange too."""
     root = ET.fromstring(xml)
-    _child(root, "CoSimulation").set("canHandleVariableCommunicationStepSize", "true")
+    co_simulation = _child(root, "CoSimulation")
+    co_simulation.set("canHandleVariableCommunicationStepSize", "true")
     for element in root.iter():  # drop pythonfmu's indentation; it is pretty-printed anew below
         element.text = element.text.strip() or None if element.text else None
         element.tail = None
@@ -48,15 +52,26 @@ def complete(
     missing = set(declared) - set(index)
     if missing:
         raise ValueError(f"modelDescription lacks declared variables {sorted(missing)}")
+    derivatives = {f"der({x})": x for x in states}
     for sv in scalars:
-        v = declared[sv.get("name", "")]
+        name = sv.get("name", "")
+        if name in derivatives:
+            x = declared[derivatives[name]]
+            sv.set("description", f"Derivative of {x.name}")
+            _child(sv, "Real").set("derivative", str(index[x.name]))
+            if _per_second(x.unit):
+                _child(sv, "Real").set("unit", _per_second(x.unit))
+            continue
+        v = declared[name]
         sv.set("description", v.description)
         if v.unit and v.type_name == "Real":
             _child(sv, "Real").set("unit", v.unit)
+    if states:
+        _model_exchange(root, co_simulation)
 
-    _replace(root, "UnitDefinitions", _unit_definitions(variables))
+    _replace(root, "UnitDefinitions", _unit_definitions(variables, states))
     _replace(root, "DefaultExperiment", _default_experiment(stop_time, step_size))
-    _replace(root, "ModelStructure", _model_structure(variables, index))
+    _replace(root, "ModelStructure", _model_structure(variables, index, states))
     children = sorted(list(root), key=lambda e: _ORDER.index(e.tag) if e.tag in _ORDER else len(_ORDER))
     for c in list(root):
         root.remove(c)
@@ -82,8 +97,30 @@ def _replace(root: ET.Element, tag: str, element: ET.Element | None) -> None:
         root.append(element)
 
 
-def _unit_definitions(variables: tuple[Variable, ...]) -> ET.Element | None:
-    used = sorted({v.unit for v in variables if v.unit and v.type_name == "Real"})
+def _model_exchange(root: ET.Element, co_simulation: ET.Element) -> None:
+    """The ModelExchange element, with the co-simulation's identifier and state capabilities, and
+    no event indicators (a flexfmu model has none)."""
+    kept = ("modelIdentifier", "canGetAndSetFMUstate", "canSerializeFMUstate", "canNotUseMemoryManagementFunctions")
+    attrib = {k: co_simulation.get(k, "") for k in kept if co_simulation.get(k) is not None}
+    attrib["completedIntegratorStepNotNeeded"] = "true"
+    root.append(ET.Element("ModelExchange", attrib))
+    root.set("numberOfEventIndicators", "0")
+
+
+def _per_second(unit: str) -> str:
+    """The declared unit of a quantity in `unit` per second ("" when flexfmu declares none)."""
+    if not unit:
+        return ""
+    exponents = dict(UNITS[unit])
+    exponents["s"] = exponents.get("s", 0) - 1
+    wanted = {k: e for k, e in exponents.items() if e}
+    return next((name for name, e in UNITS.items() if name and e == wanted), "")
+
+
+def _unit_definitions(variables: tuple[Variable, ...], states: tuple[str, ...] = ()) -> ET.Element | None:
+    names = {v.unit for v in variables if v.unit and v.type_name == "Real"}
+    names |= {_per_second(v.unit) for v in variables if v.name in states and _per_second(v.unit)}
+    used = sorted(names)
     if not used:
         return None
     units = ET.Element("UnitDefinitions")
@@ -100,19 +137,30 @@ def _default_experiment(stop_time: float, step_size: float | None) -> ET.Element
     return experiment
 
 
-def _model_structure(variables: tuple[Variable, ...], index: dict[str, int]) -> ET.Element:
-    """Outputs and InitialUnknowns, with each output's direct dependencies."""
+def _model_structure(
+    variables: tuple[Variable, ...], index: dict[str, int], states: tuple[str, ...] = ()
+) -> ET.Element:
+    """Outputs (each with the inputs it depends on directly), the derivatives of the continuous
+    `states` (dependencies undeclared: on every known) and InitialUnknowns."""
     structure = ET.Element("ModelStructure")
+    initial = []
     outputs = [v for v in variables if v.causality == "output"]
     if outputs:
         out_el = ET.SubElement(structure, "Outputs")
-        init_el = ET.Element("InitialUnknowns")
         for v in outputs:
             deps = " ".join(str(i) for i in sorted(index[d] for d in v.depends_on))
             attrib = {"index": str(index[v.name]), "dependencies": deps}
             if deps:
                 attrib["dependenciesKind"] = " ".join("dependent" for _ in v.depends_on)
             ET.SubElement(out_el, "Unknown", attrib)
+            initial.append(attrib)
+    if states:
+        der_el = ET.SubElement(structure, "Derivatives")
+        for x in states:
+            ET.SubElement(der_el, "Unknown", {"index": str(index[f"der({x})"])})
+            initial.append({"index": str(index[f"der({x})"])})
+    if initial:
+        init_el = ET.SubElement(structure, "InitialUnknowns")
+        for attrib in sorted(initial, key=lambda a: int(a["index"])):
             ET.SubElement(init_el, "Unknown", attrib)
-        structure.append(init_el)
     return structure

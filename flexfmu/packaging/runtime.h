@@ -84,7 +84,7 @@ static PyObj *boot = NULL; /* the globals of BOOT's module (in sys.modules): its
 static const char *BOOT =
     "import importlib, json, os, sys\n"
     "last_token = [None, None]\n"
-    "def instantiate(resources, identifier, instance_name, visible, token, event_mode_used, fmi):\n"
+    "def instantiate(resources, identifier, instance_name, visible, token, event_mode_used, fmi, model_exchange):\n"
     "    if fmi == 2:\n"
     "        from urllib.parse import unquote\n"
     "        if not resources.startswith('file:'):\n"
@@ -111,6 +111,9 @@ static const char *BOOT =
     "    if fmi == 3:\n"
     "        return importlib.import_module(package + '.fmi.fmi3').Instance(\n"
     "            slave_class, instance_name, resources, visible, event_mode_used)\n"
+    "    if model_exchange:\n"
+    "        return importlib.import_module(package + '.fmi.continuous').ModelExchangeInstance(\n"
+    "            slave_class, instance_name, resources, visible)\n"
     "    return importlib.import_module(package + '.fmi.instance').Instance(slave_class, instance_name, resources, visible)\n";
 
 static void load(void) {
@@ -456,13 +459,15 @@ static void free_instance(Instance *c) {
     free(c);
 }
 
-/* Make the Python Instance of `c` (ready() was true); 1, or 0 with the reason logged and `c` freed. */
-static int make_instance(Instance *c, const char *resources, int visible, const char *token, int event_mode_used) {
+/* Make the Python Instance of `c` (ready() was true), of Model Exchange where `model_exchange` (FMI 2.0;
+ * the model must declare continuous states); 1, or 0 with the reason logged and `c` freed. */
+static int make_instance(Instance *c, const char *resources, int visible, const char *token, int event_mode_used,
+                         int model_exchange) {
     char identifier[512];
     own_identifier(identifier, sizeof identifier);
     GIL_BEGIN;
     PyObj *make = py.dict_get(boot, "instantiate"); /* borrowed */
-    PyObj *args = py.tuple_new(7);
+    PyObj *args = py.tuple_new(8);
     if (args) {
         py.tuple_set(args, 0, py.str_from(resources));
         py.tuple_set(args, 1, py.str_from(identifier));
@@ -471,6 +476,7 @@ static int make_instance(Instance *c, const char *resources, int visible, const 
         py.tuple_set(args, 4, py.str_from(token ? token : ""));
         py.tuple_set(args, 5, py.bool_from(event_mode_used));
         py.tuple_set(args, 6, py.long_from(FLEXFMU_FMI));
+        py.tuple_set(args, 7, py.bool_from(model_exchange));
     }
     c->instance = (make && args) ? py.call(make, args, NULL) : NULL;
     if (args) py.decref(args);

@@ -8,9 +8,10 @@
  * when logging is on. A call during which the model logged an error returns at least fmi2Error,
  * and the instance stays whole: the importer may free it, or restore a saved state.
  *
- * Every function of fmi2Functions.h is here. Model Exchange, directional and input/output
- * derivatives and asynchronous steps are not supported: they return fmi2Error with a logged
- * message (fmi2Instantiate of a Model Exchange instance: NULL).
+ * Every function of fmi2Functions.h is here. Model Exchange is there for a model that declares
+ * continuous states (flexfmu/fmi/continuous.py; fmi2Instantiate of a Model Exchange instance of any
+ * other: NULL, with the reason). Directional and input/output derivatives and asynchronous steps
+ * are not supported: they return fmi2Error with a logged message.
  */
 #define _GNU_SOURCE
 #include "fmi2Functions.h"
@@ -69,7 +70,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               fmi2Boolean visible, fmi2Boolean loggingOn) {
     fmi2CallbackFunctions none = {0};
     const fmi2CallbackFunctions *callbacks = functions ? functions : &none;
-    const char *why = fmuType != fmi2CoSimulation ? "this FMU is for co-simulation only: no Model Exchange"
+    const char *why = fmuType != fmi2CoSimulation && fmuType != fmi2ModelExchange ? "fmuType is neither fmi2ModelExchange nor fmi2CoSimulation"
                       : fmuResourceLocation == NULL ? "this FMU needs its resources: fmuResourceLocation is NULL"
                       : !ready() ? (load_error[0] ? load_error : RUNTIME_NAME ": no Python")
                                  : NULL;
@@ -80,7 +81,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     Instance *c = new_instance(instanceName, loggingOn);
     if (c == NULL) return NULL;
     c->callbacks = *callbacks;
-    return make_instance(c, fmuResourceLocation, visible, fmuGUID, 0) ? c : NULL;
+    return make_instance(c, fmuResourceLocation, visible, fmuGUID, 0, fmuType == fmi2ModelExchange) ? c : NULL;
 }
 
 void fmi2FreeInstance(fmi2Component c) {
@@ -221,6 +222,121 @@ fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Int
 fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) {
     (void)s, (void)value;
     return c == NULL ? fmi2Error : fmi2Discard;
+}
+
+/* ---- Model Exchange -------------------------------------------------------------------------- */
+/* The Instance's `method` returning a list of `n` floats, stored in out[] (n == 0: nothing to do). */
+static fmi2Status reals_out(fmi2Component c, const char *method, fmi2Real out[], size_t n) {
+    Instance *i = (Instance *)c;
+    if (i == NULL || (n > 0 && out == NULL)) return fmi2Error;
+    if (n == 0) return fmi2OK;
+    GIL_BEGIN;
+    PyObj *got = NULL;
+    int status = call(i, method, py.tuple_new(0), &got);
+    if (got && py.list_size(got) == (ssize_t)n) {
+        for (size_t k = 0; k < n; k++)
+            if (store_double(py.list_get(got, (ssize_t)k), out, k)) {
+                status = unstorable(i, method, (uint32_t)k);
+                break;
+            }
+    } else if (got) {
+        char message[512];
+        snprintf(message, sizeof message, "%s: %s: the FMU has %zd values, the call asked for %zu", i->name, method,
+                 py.list_size(got), n);
+        say(i, STATUS_ERROR, "logStatusError", message);
+        status = STATUS_ERROR;
+    }
+    if (got) py.decref(got);
+    GIL_END;
+    return (fmi2Status)status;
+}
+
+/* The Instance's `method` returning a list: its first `n` items read as booleans into flags[], and
+ * where `last` is given, item n as a float into *last. */
+static int flags_out(Instance *i, const char *method, int flags[], size_t n, double *last) {
+    PyObj *got = NULL;
+    int status = call(i, method, py.tuple_new(0), &got);
+    if (got && py.list_size(got) >= (ssize_t)n + (last != NULL)) {
+        for (size_t k = 0; k < n; k++) flags[k] = py.is_true(py.list_get(got, (ssize_t)k)) == 1;
+        if (last) *last = py.float_as(py.list_get(got, (ssize_t)n));
+    } else if (status < STATUS_ERROR) {
+        status = python_failed(i, method);
+    }
+    if (got) py.decref(got);
+    return status;
+}
+
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) {
+    Instance *i = (Instance *)c;
+    if (i == NULL) return fmi2Error;
+    GIL_BEGIN;
+    int status = call(i, "set_time", args1(py.float_from(time)), NULL);
+    GIL_END;
+    return (fmi2Status)status;
+}
+
+fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) {
+    Instance *i = (Instance *)c;
+    if (i == NULL || (nx > 0 && x == NULL)) return fmi2Error;
+    GIL_BEGIN;
+    PyObj *list = py.list_new((ssize_t)nx);
+    for (size_t k = 0; list && k < nx; k++) py.list_set(list, (ssize_t)k, py.float_from(x[k]));
+    int status = list ? call(i, "set_continuous_states", args1(list), NULL) : python_failed(i, "set_continuous_states");
+    GIL_END;
+    return (fmi2Status)status;
+}
+
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
+    return reals_out(c, "get_continuous_states", x, nx);
+}
+
+fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx) {
+    return reals_out(c, "get_derivatives", derivatives, nx);
+}
+
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx) {
+    return reals_out(c, "get_nominals", x_nominal, nx);
+}
+
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni) {
+    return reals_out(c, "get_event_indicators", eventIndicators, ni);
+}
+
+fmi2Status fmi2EnterEventMode(fmi2Component c) { return (fmi2Status)call_simple((Instance *)c, "enter_event_mode"); }
+
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) {
+    return (fmi2Status)call_simple((Instance *)c, "enter_continuous_time_mode");
+}
+
+fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info) {
+    Instance *i = (Instance *)c;
+    if (i == NULL || info == NULL) return fmi2Error;
+    int f[5] = {0};
+    double next = 0.0;
+    GIL_BEGIN;
+    int status = flags_out(i, "new_discrete_states", f, 5, &next);
+    GIL_END;
+    info->newDiscreteStatesNeeded = f[0];
+    info->terminateSimulation = f[1];
+    info->nominalsOfContinuousStatesChanged = f[2];
+    info->valuesOfContinuousStatesChanged = f[3];
+    info->nextEventTimeDefined = f[4];
+    info->nextEventTime = next;
+    return (fmi2Status)status;
+}
+
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation) {
+    (void)noSetFMUStatePriorToCurrentPoint;
+    Instance *i = (Instance *)c;
+    if (i == NULL || enterEventMode == NULL || terminateSimulation == NULL) return fmi2Error;
+    int f[2] = {0};
+    GIL_BEGIN;
+    int status = flags_out(i, "completed_integrator_step", f, 2, NULL);
+    GIL_END;
+    *enterEventMode = f[0];
+    *terminateSimulation = f[1];
+    return (fmi2Status)status;
 }
 
 /* ---- what this FMU does not do ----------------------------------------------------------------- */

@@ -123,7 +123,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     c->category_on[0] = loggingOn ? 1 : 0; /* logInfo with debug logging; the status categories always */
     for (int i = 1; i < N_CATEGORIES; i++) c->category_on[i] = 1;
     c->event_mode_used = eventModeUsed ? 1 : 0;
-    return make_instance(c, resourcePath, visible, instantiationToken, eventModeUsed) ? c : NULL;
+    return make_instance(c, resourcePath, visible, instantiationToken, eventModeUsed, 0) ? c : NULL;
 }
 
 void fmi3FreeInstance(fmi3Instance instance) {
