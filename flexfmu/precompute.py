@@ -9,8 +9,8 @@ stored returns the stored value without computing, or importing what the computa
 computed as before. Either way the value is then kept for the rest of the process, so that a sweep
 worker or a system of several instances computes it once.
 
-Values are pickled: numpy arrays, plain Python values, and instances of this package's classes.
-The stored file is read with an unpickler that admits nothing else.
+Values are numpy arrays, plain Python values and instances of this package's classes, stored in
+the data-only format of flexfmu/states.py: reading the file runs nothing it names.
 """
 
 from __future__ import annotations
@@ -18,26 +18,19 @@ from __future__ import annotations
 import functools
 import inspect
 import os
-import pickle
 from collections.abc import Callable
 from typing import Any, TypeVar
 
-PRECOMPUTED_FILE = "precomputed.pickle"
+from . import states
+
+PRECOMPUTED_FILE = "precomputed.state"
 _PACKAGE = __name__.rpartition(".")[0]  # 'flexfmu', or 'flexfmu_<key>' inside an FMU
 _HERE = os.path.dirname(os.path.abspath(__file__))
-_ALLOWED_ROOTS = (_PACKAGE, "numpy", "builtins", "collections", "copyreg")
 
 _stored: dict[str, Any] | None = None
 _recorded: dict[str, Any] | None = None
 
 F = TypeVar("F", bound=Callable[..., Any])
-
-
-class _Unpickler(pickle.Unpickler):
-    def find_class(self, module: str, name: str) -> Any:
-        if module.split(".", 1)[0] not in _ALLOWED_ROOTS:
-            raise pickle.UnpicklingError(f"{PRECOMPUTED_FILE}: refuses {module}.{name}")
-        return super().find_class(module, name)
 
 
 def _stored_values() -> dict[str, Any]:
@@ -46,7 +39,7 @@ def _stored_values() -> dict[str, Any]:
         path = os.path.join(_HERE, PRECOMPUTED_FILE)
         try:
             with open(path, "rb") as f:
-                _stored = _Unpickler(f).load()
+                _stored = states.loads(f.read())
         except FileNotFoundError:
             _stored = {}
     return _stored
@@ -87,5 +80,5 @@ def write_recorded(path: str) -> int:
     """Write what was recorded to `path` (a PRECOMPUTED_FILE); returns how many values."""
     values = _recorded or {}
     with open(path, "wb") as f:
-        pickle.dump(values, f, protocol=pickle.HIGHEST_PROTOCOL)
+        f.write(states.dumps(values))
     return len(values)

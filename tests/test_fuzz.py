@@ -1,6 +1,7 @@
 """Property-based fuzzing (hypothesis) of every reader of outside input: system files (.ssd), parameter
-files (.ssv), .ssp archives, an FMU's modelDescription.xml, the FXG2 datagrams on both sides, and the
-command line's --set, --grid, --metric and --step strings. The inputs are mostly structured
+files (.ssv), .ssp archives, an FMU's modelDescription.xml (FMI 2.0 and 3.0), a saved state's bytes
+(flexfmu/states.py), the FXG2 datagrams on both sides, and the command line's --set, --grid,
+--metric and --step strings. The inputs are mostly structured
 mutations, a valid document with one thing wrong (an attribute's value, an element dropped,
 doubled or renamed, a byte changed, the end cut off), besides random bytes. Whatever comes in, a
 reader returns or raises the project's own error, never anything else.
@@ -195,6 +196,110 @@ def test_the_model_description_fuzzed_is_one_info_reads(tmp_path, capsys):
     with zipfile.ZipFile(fmu, "w") as z:
         z.writestr("modelDescription.xml", _model_description())
     assert info.command(argparse.Namespace(fmu=str(fmu))) == 0 and "measured_value" in capsys.readouterr().out
+
+
+def _model_description3() -> bytes:
+    """An FMI 3.0 modelDescription.xml as `flexfmu build --fmi 3` writes it: a sampled model's, with
+    its clock (the TipController's, whose interval is its sample_time parameter)."""
+    from flexfmu.models.tip_controller import TipController
+    from flexfmu.packaging import model_description3
+
+    token = model_description3.instantiation_token("0" * 12)
+    return model_description3.model_description(TipController, "TipController", "A controller", token, event_mode=True)
+
+
+@given(mutations=MUTATIONS)
+def test_a_mutated_fmi3_model_description_is_read_or_an_input_error(tmp_path_factory, mutations, capsys):
+    fmu = tmp_path_factory.mktemp("md3") / "TipController.fmu"
+    with zipfile.ZipFile(fmu, "w") as z:
+        z.writestr("modelDescription.xml", mutated(_model_description3(), mutations))
+        z.writestr("binaries/x86_64-linux/TipController.so", b"\x7fELF")
+    try:
+        info.command(argparse.Namespace(fmu=str(fmu)))
+    except InputError:
+        pass
+
+
+def test_the_fmi3_model_description_fuzzed_is_one_info_reads(tmp_path, capsys):
+    fmu = tmp_path / "TipController.fmu"
+    with zipfile.ZipFile(fmu, "w") as z:
+        z.writestr("modelDescription.xml", _model_description3())
+    assert info.command(argparse.Namespace(fmu=str(fmu))) == 0 and "sample_clock" in capsys.readouterr().out
+
+
+def _state() -> bytes:
+    """A state as an FMU saves one: a sampled model's (numbers, arrays, a random generator, this
+    package's objects) and the slave's (its sample clock)."""
+    import numpy as np
+
+    from flexfmu import states
+    from flexfmu.models import Sensor
+    from flexfmu.sampling import SampleClock
+
+    sensor = Sensor()
+    sensor.noise_std, sensor.delay = 0.01, 0.004
+    sensor.initialize(0.0)
+    sensor.step(0.0, 0.002)
+    slave = {"time": 0.002, "clock": SampleClock(0.0, 0.002), "held": None, "table": np.arange(6.0).reshape(2, 3)}
+    return states.dumps({"model": sensor.get_state(), "slave": slave})
+
+
+JSON_VALUES = st.recursive(
+    st.one_of(st.none(), st.booleans(), st.integers(), st.floats(allow_nan=False), TEXTS),
+    lambda inner: st.one_of(st.lists(inner, max_size=3), st.dictionaries(TEXTS, inner, max_size=3)),
+    max_leaves=8,
+)
+
+
+def _replace_node(tree, i: int, value):
+    """`tree` (decoded JSON) with its i-th node, in walking order, replaced by `value`."""
+    nodes = []
+
+    def walk(node, parent, key):
+        nodes.append((parent, key))
+        children = node.items() if isinstance(node, dict) else enumerate(node) if isinstance(node, list) else ()
+        for k, child in list(children):
+            walk(child, node, k)
+
+    walk(tree, None, None)
+    parent, key = nodes[i % len(nodes)]
+    if parent is None:
+        return value
+    parent[key] = value
+    return tree
+
+
+@given(mutations=st.lists(st.tuples(st.sampled_from(["node", "cut", "byte"]), st.integers(0, 10**6), JSON_VALUES),
+                          min_size=1, max_size=3))  # fmt: skip
+def test_a_mutated_state_is_read_or_refused(mutations):
+    """Whatever the bytes, a state is read, or refused (RefusedState), never anything else."""
+    import json
+
+    from flexfmu import states
+
+    data = _state()
+    for operation, i, value in mutations:
+        body = data[len(states.MAGIC) :]
+        if operation == "node":
+            try:
+                data = states.MAGIC + json.dumps(_replace_node(json.loads(body), i, value)).encode()
+            except ValueError:
+                pass  # an earlier byte broke the JSON: it stays broken
+        elif operation == "cut":
+            data = data[: i % max(len(data), 1)]
+        else:
+            k = i % max(len(data), 1)
+            data = data[:k] + bytes([(i // 7) % 256]) + data[k + 1 :]
+    try:
+        states.loads(data)
+    except states.RefusedState:
+        pass
+
+
+def test_the_state_fuzzed_reads_back():
+    from flexfmu import states
+
+    assert states.dumps(states.loads(_state())) == _state()
 
 
 KEY = b"k" * 32

@@ -134,15 +134,12 @@ def test_scenario_missing_table_file_names_it(tmp_path):
 
 
 @pytest.mark.integration  # every model initialized: its designs take 15 s
-def test_a_saved_state_is_read_as_data_only(tmp_path):
-    """The FMU's state bytes (fmi2SetFMUstate, a state file's entries) go through
-    flexfmu.fmi.states.loads: every model's own state reads back; a pickle that names a function
-    to call (here one that would open a file for writing) is refused before anything runs."""
+def test_every_model_s_state_reads_back_as_data():
+    """The FMU's state bytes (fmi2SetFMUstate, a state file's entries) are flexfmu.states' format:
+    every model's own state, initialized and stepped, goes through it and back to the same bytes."""
     import contextlib
-    import pickle
 
-    from flexfmu import models
-    from flexfmu.fmi import states
+    from flexfmu import models, states
 
     for name in models.__all__:
         if name in ("DcpGateway", "UdpGateway"):  # they need a device or slave to initialize
@@ -151,23 +148,6 @@ def test_a_saved_state_is_read_as_data_only(tmp_path):
         m.initialize(0.0)
         with contextlib.suppress(ValueError):  # a sampled model steps at its own period only
             m.step(0.0, 0.002)
-        state = m.get_state()
-        assert states.loads(pickle.dumps({"model": state}, protocol=4))["model"].keys() == state.keys(), name
-
-    target = tmp_path / "written_by_the_state"
-    with pytest.raises(states.RefusedState, match=r"names io\.open"):
-        states.loads(_reduce_to(open, str(target), "w"))
-    assert not target.exists()
-    with pytest.raises(states.RefusedState, match="builtins.eval"):
-        states.loads(_reduce_to(eval, "1"))
-
-
-def _reduce_to(function, *args):
-    """A pickle that calls `function(*args)` when loaded."""
-    import pickle
-
-    class Calls:
-        def __reduce__(self):
-            return (function, args)
-
-    return pickle.dumps(Calls())
+        data = states.dumps({"model": m.get_state()})
+        back = states.loads(data)["model"]
+        assert back.keys() == m.get_state().keys() and states.dumps({"model": back}) == data, name

@@ -111,8 +111,9 @@ class _Writes:
 
 def test_a_state_file_whose_entry_would_run_code_is_refused_and_runs_none(tmp_path, project_fmus):
     """Issue 44's attack: one component's entry replaced by a pickle that opens a file for writing.
-    The FMU reads a state as data only: the resume stops at that component, naming the refusal,
-    and the file is never created. An entry that inflates past the bound is refused unread."""
+    The FMU reads a state as data only (flexfmu/states.py): the resume stops at that
+    component, naming the refusal, and the file is never created; a class name forged into the
+    data is refused too. An entry that inflates past the bound is refused unread."""
     import pickle
 
     system = SYSTEMS / "paper_b" / "experiment1.ssd"
@@ -123,8 +124,16 @@ def test_a_state_file_whose_entry_would_run_code_is_refused_and_runs_none(tmp_pa
             data = z.read(item)
             out.writestr(item, pickle.dumps(_Writes(written)) if item.filename == "components/arm.bin" else data)
     r = run_system(system, stop_time=0.2, resume=forged, check=False)
-    assert r.failure is not None and r.failure.component == "arm" and "names io.open" in r.failure.message
+    assert r.failure is not None and r.failure.component == "arm" and "the state is a pickle" in r.failure.message
     assert not written.exists()
+    with zipfile.ZipFile(state) as z, zipfile.ZipFile(forged, "w") as out:  # a class name forged into the data
+        for item in z.infolist():
+            data = z.read(item)
+            if item.filename == "components/arm.bin":
+                data = data.replace(b'"dict"', b'"object":"cli.run:command","state":{"dict":[]},"x"', 1)
+            out.writestr(item, data)
+    r = run_system(system, stop_time=0.2, resume=forged, check=False)
+    assert r.failure is not None and r.failure.component == "arm" and "no class of" in r.failure.message
     big = tmp_path / "big.state"
     with zipfile.ZipFile(state) as z, zipfile.ZipFile(big, "w", zipfile.ZIP_DEFLATED) as out:
         for item in z.infolist():

@@ -134,13 +134,15 @@ def test_a_parameter_the_build_did_not_store_is_computed_at_start_up(project_fmu
     assert at_5["rows"] != at_10["rows"]  # a different filter, not the stored one
 
 
-def test_the_stored_table_is_read_with_a_restricted_unpickler(tmp_path):
+def test_the_stored_table_is_data_and_a_pickle_in_its_place_is_refused(tmp_path):
     import pickle
 
+    from flexfmu import states
+
     evil = tmp_path / precompute.PRECOMPUTED_FILE
-    evil.write_bytes(pickle.dumps({"x": shutil.rmtree}))  # any callable outside numpy and flexfmu
-    with evil.open("rb") as f, pytest.raises(pickle.UnpicklingError, match="refuses shutil.rmtree"):
-        precompute._Unpickler(f).load()
+    evil.write_bytes(pickle.dumps({"x": shutil.rmtree}))  # a callable: it would be called by pickle.loads
+    with pytest.raises(states.RefusedState, match="the state is a pickle"):
+        states.loads(evil.read_bytes())
 
 
 def test_a_precomputed_function_computes_once_per_process_and_argument_set():

@@ -16,7 +16,6 @@ import functools
 import json
 import operator
 import os
-import pickle
 import traceback
 from collections.abc import Callable, Sequence
 from typing import Any, ClassVar, TypeVar
@@ -24,11 +23,11 @@ from typing import Any, ClassVar, TypeVar
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
-from .. import __version__
+from .. import __version__, states
 from ..model import Model, StepDiscarded
 from ..sampling import SampleClock
 from ..variables import START_VALUES_RESOURCE
-from . import blas, states
+from . import blas
 
 F = TypeVar("F", bound=Callable[..., Any])
 _FMI_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
@@ -564,7 +563,7 @@ class ModelSlave(Fmi2Slave):
             "held": self._held,
             "warned_held": self._warned_held,
         }
-        return pickle.dumps({"model": self.model.get_state(), "slave": slave}, protocol=4)
+        return states.dumps({"model": self.model.get_state(), "slave": slave})
 
     @_fmi_call("fmi2SetFMUstate")
     def _set_fmu_state(self, state: bytes) -> None:

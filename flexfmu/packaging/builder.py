@@ -60,7 +60,7 @@ RUNTIME3 = RUNTIME2.with_name("runtime3.c")  # the FMI 3.0 binary: fmi3Functions
 RUNTIME = {2: RUNTIME2, 3: RUNTIME3}
 FMI_VERSIONS = (2, 3)
 RUNTIME_HEADERS = (RUNTIME2.with_name("runtime.h"), RUNTIME2.with_name("python_host.h"))  # both include them
-BUILD_FORMAT = 5  # bump when the pipeline changes what it writes
+BUILD_FORMAT = 6  # bump when the pipeline changes what it writes
 RUNTIME_PARTS = (
     "__init__.py",
     "variables.py",
@@ -68,6 +68,7 @@ RUNTIME_PARTS = (
     "sampling.py",
     "integrate.py",
     "precompute.py",
+    "states.py",
     "models",
     "control",
     "physics",

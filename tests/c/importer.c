@@ -6,6 +6,8 @@
    @thread=1 (anywhere among the settings) makes every FMI call from a second thread, not the main one.
    @pair=1 runs two instances of the FMU at once, each on a thread of its own, and prints the first's
    rows after a line "# instance 0", then the second's after "# instance 1".
+   @load=FILE: after initialization, the bytes of FILE are deserialized (fmi2DeSerializeFMUstate) and
+   set (fmi2SetFMUstate); a refusal exits 9.
    Prints "time,output..." after initialization and after every step; log messages go to stderr. */
 #include <dlfcn.h>
 #include <pthread.h>
@@ -20,6 +22,18 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
     va_list args; va_start(args, message);
     fprintf(stderr, "[%s][%d][%s] ", name, (int)status, category);
     vfprintf(stderr, message, args); fputc('\n', stderr); va_end(args);
+}
+
+/* The bytes of `path` (malloc'd, *size set), or NULL. */
+static char *read_file(const char *path, size_t *size) {
+    FILE *f = fopen(path, "rb");
+    if (!f) return NULL;
+    fseek(f, 0, SEEK_END); long n = ftell(f); fseek(f, 0, SEEK_SET);
+    char *data = n >= 0 ? malloc((size_t)n + 1) : NULL;
+    if (data && fread(data, 1, (size_t)n, f) != (size_t)n) { free(data); data = NULL; }
+    fclose(f);
+    *size = (size_t)(n < 0 ? 0 : n);
+    return data;
 }
 
 #define LOAD(T, name) T name = (T)dlsym(lib, #name); if (!name) { fprintf(stderr, "missing %s\n", #name); return 3; }
@@ -57,9 +71,11 @@ static int run(int argc, char **argv, FILE *out_file) {
     if (fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) > fmi2Warning) return 5;
     if (fmi2EnterInitializationMode(c) > fmi2Warning) return 5;
     int state_at = -1;
+    const char *load_from = NULL;
     for (int i = 7; i < argc; i++) {
         char *eq = strchr(argv[i], '='); if (!eq) return 2;
         if (strncmp(argv[i], "@state=", 7) == 0) { state_at = atoi(eq + 1); continue; }
+        if (strncmp(argv[i], "@load=", 6) == 0) { load_from = eq + 1; continue; }
         if (strncmp(argv[i], "@thread=", 8) == 0 || strncmp(argv[i], "@pair=", 6) == 0) continue;
         if (argv[i][0] == 's') {
             fmi2ValueReference vr = (fmi2ValueReference)atoi(argv[i] + 1);
@@ -72,6 +88,15 @@ static int run(int argc, char **argv, FILE *out_file) {
         }
     }
     if (fmi2ExitInitializationMode(c) > fmi2Warning) return 5;
+    if (load_from) {
+        size_t size = 0; char *bytes = read_file(load_from, &size); fmi2FMUstate s = NULL;
+        if (!bytes) { fprintf(stderr, "cannot read %s\n", load_from); return 2; }
+        int refused = fmi2DeSerializeFMUstate(c, (const fmi2Byte *)bytes, size, &s) > fmi2Warning
+                      || fmi2SetFMUstate(c, s) > fmi2Warning;
+        free(bytes);
+        if (s) fmi2FreeFMUstate(c, &s);
+        if (refused) { fmi2FreeInstance(c); return 9; }
+    }
     fmi2Real y[64];
     fmi2Byte *saved = NULL; size_t saved_size = 0;
     for (int k = 0; k <= n; k++) {

@@ -4,6 +4,8 @@
    except @state=K: after step K the state is taken (fmi3GetFMUState), serialized into a byte array
    and the state freed; after the last step it is deserialized, set, and steps K+1.. are run and
    printed again. @thread=1 makes every FMI call from a second thread, not the main one.
+   @load=FILE: after initialization, the bytes of FILE are deserialized (fmi3DeserializeFMUState)
+   and set (fmi3SetFMUState); a refusal exits 9.
    @clock=VR:EVERY instantiates with event mode and ticks the input clock VR at the start of every
    EVERY-th step (Event Mode, fmi3SetClock, fmi3UpdateDiscreteStates, fmi3EnterStepMode); the
    outputs are printed after the tick; EVERY -1: event mode, and the clock never ticked.
@@ -43,6 +45,18 @@ static int changed(const fmi3Float64 *before, const fmi3Float64 *after, size_t n
     for (size_t j = 0; j < n; j++)
         if (before[j] != after[j]) return (int)j;
     return -1;
+}
+
+/* The bytes of `path` (malloc'd, *size set), or NULL. */
+static char *read_file(const char *path, size_t *size) {
+    FILE *f = fopen(path, "rb");
+    if (!f) return NULL;
+    fseek(f, 0, SEEK_END); long n = ftell(f); fseek(f, 0, SEEK_SET);
+    char *data = n >= 0 ? malloc((size_t)n + 1) : NULL;
+    if (data && fread(data, 1, (size_t)n, f) != (size_t)n) { free(data); data = NULL; }
+    fclose(f);
+    *size = (size_t)(n < 0 ? 0 : n);
+    return data;
 }
 
 #define LOAD(name) name##TYPE *name = (name##TYPE *)dlsym(lib, #name); if (!name) { fprintf(stderr, "missing %s\n", #name); return 3; }
@@ -115,9 +129,11 @@ static int run(int argc, char **argv) {
     for (char *tok = strtok_r(argv[6], ",", &rest); tok && nout < 64; tok = strtok_r(NULL, ",", &rest)) out[nout++] = (fmi3ValueReference)atoi(tok);
     if (fmi3EnterInitializationMode(c, fmi3False, 0.0, 0.0, fmi3False, 0.0) > fmi3Warning) return 5;
     int state_at = -1;
+    const char *load_from = NULL;
     for (int i = 7; i < argc; i++) {
         char *eq = strchr(argv[i], '='); if (!eq) return 2;
         if (strncmp(argv[i], "@state=", 7) == 0) { state_at = atoi(eq + 1); continue; }
+        if (strncmp(argv[i], "@load=", 6) == 0) { load_from = eq + 1; continue; }
         if (argv[i][0] == '@') continue; /* the importer's own options, read above */
         if (argv[i][0] == 's') {
             fmi3ValueReference vr = (fmi3ValueReference)atoi(argv[i] + 1);
@@ -130,6 +146,15 @@ static int run(int argc, char **argv) {
         }
     }
     if (fmi3ExitInitializationMode(c) > fmi3Warning) return 5;
+    if (load_from) { /* @load=FILE: the bytes of FILE deserialized and set; a refusal exits 9 */
+        size_t size = 0; char *bytes = read_file(load_from, &size); fmi3FMUState s = NULL;
+        if (!bytes) { fprintf(stderr, "cannot read %s\n", load_from); return 2; }
+        int refused = fmi3DeserializeFMUState(c, (const fmi3Byte *)bytes, size, &s) > fmi3Warning
+                      || fmi3SetFMUState(c, s) > fmi3Warning;
+        free(bytes);
+        if (s) fmi3FreeFMUState(c, &s);
+        if (refused) { fmi3FreeInstance(c); return 9; }
+    }
     if (every < 0 && fmi3EnterStepMode(c) > fmi3Warning) return 11; /* initialization ended in Event Mode */
     fmi3Float64 y[64], held[64], now[64];
     fmi3Byte *saved = NULL; size_t saved_size = 0;
