@@ -54,6 +54,22 @@ def shipped_system(name: str) -> Path | None:
     return found if found.is_file() else None
 
 
+def nearest_shipped_systems(name: str) -> list[str]:
+    """The shipped systems whose names are nearest `name`, as `run` takes them ('paper_b/experiment1.ssd')."""
+    import difflib
+
+    names = sorted(str(p.relative_to(SYSTEMS)) for p in SYSTEMS.rglob("*.ssd"))
+    given = str(Path(*Path(name).parts[1:])) if Path(name).parts[:1] == ("systems",) else name
+    by_path = difflib.get_close_matches(given, names, n=3, cutoff=0.6)
+    by_file = [
+        n
+        for n in names
+        if n.rsplit("/", 1)[-1]
+        in difflib.get_close_matches(Path(name).name, [Path(m).name for m in names], n=3, cutoff=0.6)
+    ]
+    return list(dict.fromkeys(by_path + by_file))[:3]
+
+
 def built_fmu(name: str) -> Path | None:
     """The build of this project's FMU `name` ('Sensor', 'Sensor.fmu', or a path under 'build/'
     such as 'build/fmus/Sensor.fmu') in BUILD, if it is there: the FMI 2.0 build first, then the

@@ -138,3 +138,23 @@ def test_a_count_is_singular_for_one():
         "0 runs",
         "2 processes",
     ]
+
+
+def test_a_missing_system_names_the_shipped_systems_nearest_it(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # an empty folder: the name is no file here
+    assert main(["validate", "paper_b/experimnt1.ssd"]) == 2
+    said = capsys.readouterr().err
+    assert "paper_b/experimnt1.ssd: file: no such file" in said and "a shipped system: paper_b/experiment1.ssd" in said
+    assert main(["validate", "zzz.ssd"]) == 2
+    assert "(the shipped systems are in " in capsys.readouterr().err
+
+
+@pytest.mark.integration
+def test_a_parameter_the_model_refuses_at_initialization_is_named_there(project_fmus, capsys):
+    """The arm raises in its initialize, which runs at the master's first read in Initialization
+    Mode: the failure says both, not a bare fmi2GetReal."""
+    system = Path(__file__).parent.parent / "systems" / "paper_b" / "experiment1.ssd"
+    assert main(["run", str(system), "--set", "arm.tip_mass=-3", "--stop-time", "0.1"]) == 1
+    said = capsys.readouterr().err
+    assert "component 'arm' failed in fmi2GetReal (in initialization mode) at t=0 s" in said
+    assert "ValueError in initialize at t=0 s: tip mass -3.0 kg (tip_mass + added_mass) must be > 0" in said

@@ -572,8 +572,9 @@ def test_an_fmi3_component_that_fails_stops_the_run_with_its_message(tmp_path, p
     system = system_with(tmp_path, "paper_b/experiment1.ssd", {2: project_fmus, 3: fmi3_fmus}, {"Sensor"})
     result = run_system(system, parameters={"strain_gauge.sample_period": -1.0}, stop_time=0.1, check=False)
     assert result.failure is not None and result.failure.component == "strain_gauge"
-    # its initialization fails where the FMI 2.0 build's does: the master's first read of its output
-    assert result.failure.call == "fmi3GetFloat64" and result.failure.status == "Error"
+    # its initialization fails where the FMI 2.0 build's does: the master's first read of its output,
+    # in Initialization Mode, where the model's initialize runs
+    assert result.failure.call == "fmi3GetFloat64 (in initialization mode)" and result.failure.status == "Error"
     assert "parameter 'sample_period' = -1.0: must be finite and >= 0" in result.failure.message
 
 

@@ -284,9 +284,9 @@ def _cases(tmp: Path) -> dict[str, tuple[list[str], str]]:
     a_file.write_text("")
     return {
         "--output a directory": (["run", system, "--output", str(tmp)], "--output: is a directory"),
-        "--output a full disk": (
+        "--output a device": (
             ["run", system, "--output", "/dev/full"],
-            "/dev/full: --output: cannot be written: No space left on device",
+            "/dev/full: --output: is not a regular file (a FIFO, a device or a socket)",
         ),
         "--output the system file": (["run", system, "--output", system], "writing would destroy it"),
         "--output = --plot": (
@@ -314,7 +314,7 @@ def _cases(tmp: Path) -> dict[str, tuple[list[str], str]]:
 
 CASE_NAMES = [
     "--output a directory",
-    "--output a full disk",
+    "--output a device",
     "--output the system file",
     "--output = --plot",
     "--plot no image",
@@ -853,3 +853,38 @@ def test_a_truncated_binary_is_a_failure_naming_it_not_a_traceback(tmp_path, pro
     code, _, err = _cli(tmp_path, "run", str(system))
     assert code == 1 and "Traceback" not in err
     assert "loading binaries/.../Sensor.so" in err and "Sensor.so is truncated: its headers reach byte" in err
+
+
+@pytest.mark.parametrize("entry", ["/tmp/flexfmu_written_by_an_fmu", "../../flexfmu_written_by_an_fmu"])
+def test_an_fmu_with_an_entry_outside_its_folder_is_refused_at_load(tmp_path, project_fmus, entry):
+    """Issue 44: an absolute-path entry was a bare Exception traceback, after "running ..."."""
+    import shutil
+    import zipfile
+
+    from flexfmu.ssp import ssd_writer
+
+    fmu = Path(shutil.copy(project_fmus["Sensor"], tmp_path / "Sensor.fmu"))
+    with zipfile.ZipFile(fmu, "a") as z:
+        z.writestr(zipfile.ZipInfo(entry), b"written")
+    system = ssd_writer.write(tmp_path / "s.ssd", [ssd_writer.component("s", fmu, "0.01")])
+    code, out, err = _cli(tmp_path, "run", str(system), "--stop-time", "0.1")
+    assert code == 2 and f"its archive holds an entry {entry!r}, which would be unpacked outside" in err
+    assert "running" not in out and "Traceback" not in err
+    assert (
+        not Path("/tmp/flexfmu_written_by_an_fmu").exists()
+        and not (tmp_path.parent / "flexfmu_written_by_an_fmu").exists()
+    )
+
+
+def test_an_output_that_is_a_fifo_or_a_device_is_refused_before_any_work(tmp_path):
+    """Issue 44: --output to a FIFO blocked the run opening it (a signal could not end it)."""
+    from flexfmu.importer.errors import InputError
+    from flexfmu.master.outputs import output_file
+
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    for path, option in ((fifo, "--output"), (Path("/dev/null"), "--save-state")):
+        with pytest.raises(
+            InputError, match=rf"{path}: {option}: is not a regular file \(a FIFO, a device or a socket\)"
+        ):
+            output_file(path, option)

@@ -88,6 +88,7 @@ class FmuInfo:
         variables = _variables(md)
         with zipfile.ZipFile(path) as z:
             names = z.namelist()
+            _check_entries(names)
             clocks = _clocks(md, z) if md.fmiVersion == "3.0" else ()
         step = md.defaultExperiment.stepSize if md.defaultExperiment is not None else None
         return cls(
@@ -195,6 +196,17 @@ def _clocks(md: Any, archive: zipfile.ZipFile) -> tuple[ClockInfo, ...]:
             )
         )
     return tuple(clocks)
+
+
+def _check_entries(names: list[str]) -> None:
+    """ValueError for an archive entry that would be written outside the FMU's folder."""
+    for name in names:
+        parts = name.replace("\\", "/").split("/")
+        if name.startswith(("/", "\\")) or ".." in parts or (len(name) > 1 and name[1] == ":"):
+            raise ValueError(
+                f"its archive holds an entry {name!r}, which would be unpacked outside the FMU's folder: "
+                "an FMU's files lie inside it; rebuild the FMU, or ask its maker for one without that entry"
+            )
 
 
 def _check_derivatives(md: Any) -> None:

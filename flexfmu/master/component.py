@@ -102,6 +102,7 @@ class FmuComponent:
         self._worst = 0  # worst status returned so far
         self._messages: list[str] = []
         self.time = 0.0
+        self._initialized = False  # Initialization Mode left: a failure before is said to be in it
 
     # -- logging -------------------------------------------------------------------------------------
     def _logger(self, env: Any, instance: bytes, status: int, category: bytes, message: bytes) -> None:
@@ -172,6 +173,7 @@ class FmuComponent:
 
     def exit_initialization(self) -> None:
         self._call(f"{self.PREFIX}ExitInitializationMode", self._live().exitInitializationMode)
+        self._initialized = True
 
     def reader(self, type_name: str, vrs: Sequence[int]) -> Reader:
         raise NotImplementedError
@@ -267,7 +269,8 @@ class FmuComponent:
         if isinstance(error, FMICallException):
             self._worst = max(self._worst, error.status)
             status = _STATUS[error.status] if 0 <= error.status < len(_STATUS) else str(error.status)
-            return ComponentFailure(self.name, error.function, self.time, status, self.last_message())
+            call = error.function if self._initialized else f"{error.function} (in initialization mode)"
+            return ComponentFailure(self.name, call, self.time, status, self.last_message())
         self._worst = max(self._worst, 3)
         return ComponentFailure(self.name, call, self.time, "Error", f"{error}; {self.last_message()}")
 

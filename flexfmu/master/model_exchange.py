@@ -76,6 +76,7 @@ class _Integrated(FmuComponent):
         self._call(f"{self.PREFIX}ExitInitializationMode", slave.exitInitializationMode)
         self._call("event iteration", self._settle)
         self._call(f"{self.PREFIX}EnterContinuousTimeMode", slave.enterContinuousTimeMode)
+        self._initialized = True
         info, given = self.info, self.spec.solver or Solver()
         self._solver = CVodeSolver(
             nx=info.states,

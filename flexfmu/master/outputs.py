@@ -16,11 +16,16 @@ def _problem(path: Path, option: str, what: str, fix: str) -> InputError:
 
 
 def output_file(path: str | Path, option: str, inputs: Iterable[str | Path] = (), example: str = "results.csv") -> Path:
-    """`path` as a file to write: not a directory, not one of the `inputs` (which it would
-    overwrite), in a folder that exists (it is created) and is writable."""
+    """`path` as a file to write: not a directory, FIFO, device or socket, not one of the `inputs`
+    (which it would overwrite), in a folder that exists (it is created) and is writable."""
     path = Path(path)
     if path.is_dir():
         raise _problem(path, option, "is a directory", f"give a file name, such as {path / example}")
+    if path.exists() and not path.is_file():  # a FIFO would block the run before its start, a device take anything
+        raise _problem(
+            path, option, "is not a regular file (a FIFO, a device or a socket)",
+            f"give a file's path, such as {example}: what is written may be cut back after a failure",
+        )  # fmt: skip
     for source in inputs:
         if Path(source).exists() and path.exists() and os.path.samefile(path, source):
             raise _problem(path, option, f"is the input {source}: writing would destroy it", "give another file name")

@@ -150,7 +150,11 @@ def _open(path: Path, c: ProblemCollector) -> tuple[Path, etree._ElementTree, te
     """The .ssd to read, its parsed tree, and the folder an .ssp archive was extracted into (removed
     when the last of the document and the system loaded from it is closed or collected)."""
     if not path.exists():
-        c.add("file", "no such file", "give the path of an .ssd file or an .ssp archive")
+        near = project.nearest_shipped_systems(str(path))
+        shipped = (
+            f"; or a shipped system: {', '.join(near)}" if near else f" (the shipped systems are in {project.SYSTEMS})"
+        )
+        c.add("file", "no such file", f"give the path of an .ssd file or an .ssp archive{shipped}")
         c.raise_if_any()
     if path.is_dir():
         c.add("file", "is a directory", "give the path of an .ssd file or an .ssp archive")
