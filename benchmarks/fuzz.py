@@ -27,7 +27,7 @@ def main() -> int:
     wall = time.perf_counter() - started
     test = None
     for line in done.stdout.splitlines():
-        header = re.match(r"tests/test_fuzz\.py::(\w+):", line.strip())
+        header = re.match(r"tests/test_fuzz\.py::([\w\[\]-]+):", line.strip())
         if header:
             test = header.group(1)
         counts = re.search(r"(\d+) passing, (\d+) failing, and (\d+) invalid test cases", line)

@@ -180,24 +180,6 @@ def _model_description() -> bytes:
     return _MODEL_DESCRIPTION
 
 
-@given(mutations=MUTATIONS)
-def test_a_mutated_model_description_is_read_or_an_input_error(tmp_path_factory, mutations, capsys):
-    fmu = tmp_path_factory.mktemp("md") / "Sensor.fmu"
-    with zipfile.ZipFile(fmu, "w") as z:
-        z.writestr("modelDescription.xml", mutated(_model_description(), mutations))
-    try:
-        info.command(argparse.Namespace(fmu=str(fmu)))
-    except InputError:
-        pass
-
-
-def test_the_model_description_fuzzed_is_one_info_reads(tmp_path, capsys):
-    fmu = tmp_path / "Sensor.fmu"
-    with zipfile.ZipFile(fmu, "w") as z:
-        z.writestr("modelDescription.xml", _model_description())
-    assert info.command(argparse.Namespace(fmu=str(fmu))) == 0 and "measured_value" in capsys.readouterr().out
-
-
 def _model_description3() -> bytes:
     """An FMI 3.0 modelDescription.xml as `flexfmu build --fmi 3` writes it: a sampled model's, with
     its clock (the TipController's, whose interval is its sample_time parameter)."""
@@ -208,23 +190,36 @@ def _model_description3() -> bytes:
     return model_description3.model_description(TipController, "TipController", "A controller", token, event_mode=True)
 
 
-@given(mutations=MUTATIONS)
-def test_a_mutated_fmi3_model_description_is_read_or_an_input_error(tmp_path_factory, mutations, capsys):
-    fmu = tmp_path_factory.mktemp("md3") / "TipController.fmu"
+DESCRIPTIONS = {  # version: (the description, its model, a name `info` prints, a binary's path)
+    "fmi2": (_model_description, "Sensor", "measured_value", None),
+    "fmi3": (_model_description3, "TipController", "sample_clock", "binaries/x86_64-linux/TipController.so"),
+}
+
+
+def _fmu_of(folder: Path, version: str, description: bytes) -> Path:
+    _, model, _, binary = DESCRIPTIONS[version]
+    fmu = folder / f"{model}.fmu"
     with zipfile.ZipFile(fmu, "w") as z:
-        z.writestr("modelDescription.xml", mutated(_model_description3(), mutations))
-        z.writestr("binaries/x86_64-linux/TipController.so", b"\x7fELF")
+        z.writestr("modelDescription.xml", description)
+        if binary:
+            z.writestr(binary, b"\x7fELF")
+    return fmu
+
+
+@pytest.mark.parametrize("version", sorted(DESCRIPTIONS))
+@given(mutations=MUTATIONS)
+def test_a_mutated_model_description_is_read_or_an_input_error(tmp_path_factory, mutations, capsys, version):
+    fmu = _fmu_of(tmp_path_factory.mktemp("md"), version, mutated(DESCRIPTIONS[version][0](), mutations))
     try:
         info.command(argparse.Namespace(fmu=str(fmu)))
     except InputError:
         pass
 
 
-def test_the_fmi3_model_description_fuzzed_is_one_info_reads(tmp_path, capsys):
-    fmu = tmp_path / "TipController.fmu"
-    with zipfile.ZipFile(fmu, "w") as z:
-        z.writestr("modelDescription.xml", _model_description3())
-    assert info.command(argparse.Namespace(fmu=str(fmu))) == 0 and "sample_clock" in capsys.readouterr().out
+@pytest.mark.parametrize("version", sorted(DESCRIPTIONS))
+def test_the_model_description_fuzzed_is_one_info_reads(tmp_path, capsys, version):
+    fmu = _fmu_of(tmp_path, version, DESCRIPTIONS[version][0]())
+    assert info.command(argparse.Namespace(fmu=str(fmu))) == 0 and DESCRIPTIONS[version][2] in capsys.readouterr().out
 
 
 def _state() -> bytes:

@@ -16,24 +16,13 @@
 #include <stdlib.h>
 #include <string.h>
 #include "fmi2Functions.h"
+#include "read_file.h"
 
 static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
                    fmi2String category, fmi2String message, ...) {
     va_list args; va_start(args, message);
     fprintf(stderr, "[%s][%d][%s] ", name, (int)status, category);
     vfprintf(stderr, message, args); fputc('\n', stderr); va_end(args);
-}
-
-/* The bytes of `path` (malloc'd, *size set), or NULL. */
-static char *read_file(const char *path, size_t *size) {
-    FILE *f = fopen(path, "rb");
-    if (!f) return NULL;
-    fseek(f, 0, SEEK_END); long n = ftell(f); fseek(f, 0, SEEK_SET);
-    char *data = n >= 0 ? malloc((size_t)n + 1) : NULL;
-    if (data && fread(data, 1, (size_t)n, f) != (size_t)n) { free(data); data = NULL; }
-    fclose(f);
-    *size = (size_t)(n < 0 ? 0 : n);
-    return data;
 }
 
 #define LOAD(T, name) T name = (T)dlsym(lib, #name); if (!name) { fprintf(stderr, "missing %s\n", #name); return 3; }

@@ -21,6 +21,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include "fmi3Functions.h"
+#include "read_file.h"
 
 static char categories[4096]; /* ",a,b," of @categories=a,b */
 static int check_categories = 0, wrong_categories = 0, messages = 0;
@@ -45,18 +46,6 @@ static int changed(const fmi3Float64 *before, const fmi3Float64 *after, size_t n
     for (size_t j = 0; j < n; j++)
         if (before[j] != after[j]) return (int)j;
     return -1;
-}
-
-/* The bytes of `path` (malloc'd, *size set), or NULL. */
-static char *read_file(const char *path, size_t *size) {
-    FILE *f = fopen(path, "rb");
-    if (!f) return NULL;
-    fseek(f, 0, SEEK_END); long n = ftell(f); fseek(f, 0, SEEK_SET);
-    char *data = n >= 0 ? malloc((size_t)n + 1) : NULL;
-    if (data && fread(data, 1, (size_t)n, f) != (size_t)n) { free(data); data = NULL; }
-    fclose(f);
-    *size = (size_t)(n < 0 ? 0 : n);
-    return data;
 }
 
 #define LOAD(name) name##TYPE *name = (name##TYPE *)dlsym(lib, #name); if (!name) { fprintf(stderr, "missing %s\n", #name); return 3; }
