@@ -28,6 +28,7 @@ CASES = {  # FMU: (stop time, communication step); Stair asks to end the simulat
     "Stair": (10.0, 0.1),
     "Feedthrough": (2.0, 0.01),  # no states: every output its input's start value, at every row
     "Roberts": (10.0, 0.01),  # stiff (rate constants 0.04 to 3e7), FMI 3.0 only; from 0, not its 1e-5
+    "Resource": (1.0, 0.1),  # its output read from the file in its resources folder
 }
 FMI3_ONLY = {"Roberts"}  # and StateSpace, whose outputs are arrays: our master records scalars only
 RUNS = [
@@ -121,3 +122,13 @@ def test_an_fmu_with_both_interfaces_runs_as_co_simulation_unless_the_system_ask
     assert main(["validate", str(asked)]) == 0
     said = capsys.readouterr().out
     assert "ModelExchange (CVode, relative tolerance 1e-06, largest step a fiftieth of the run)" in said
+
+
+def test_state_space_whose_states_and_outputs_are_arrays_runs_as_model_exchange(tmp_path):
+    """StateSpace (FMI 3.0): its arrays are neither connected nor recorded, its states integrated by
+    CVode all the same; the run reaches its stop time with fmpy's rows."""
+    fmu = _fmu("3.0", "StateSpace")
+    ours = execute(load_system(_system(tmp_path, fmu, 10.0, 0.01, ME)), check=False)
+    theirs = simulate_fmu(str(fmu), fmi_type="ModelExchange", solver="CVode", stop_time=10.0, output_interval=0.01,
+                          relative_tolerance=TOLERANCE, record_events=False)  # fmt: skip
+    assert ours.failure is None and len(ours.time) == len(theirs) and ours.time[-1] == pytest.approx(10.0)
