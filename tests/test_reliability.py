@@ -888,3 +888,36 @@ def test_an_output_that_is_a_fifo_or_a_device_is_refused_before_any_work(tmp_pat
             InputError, match=rf"{path}: {option}: is not a regular file \(a FIFO, a device or a socket\)"
         ):
             output_file(path, option)
+
+
+@pytest.mark.parametrize(
+    "args, said",
+    [
+        (["export", "{system}", "--fmu", "{ssv}"], "{ssv}: --fmu: is the input {ssv}: writing would destroy it"),
+        (["export", "{system}", "--ssp", "{fmu}"], "{fmu}: --ssp: is the input {fmu}: writing would destroy it"),
+        (["run", "{system}", "--stop-time", "0.1", "--output", "{ssv}"], "--output: is the input {ssv}"),
+        (["run", "{system}", "--stop-time", "0.1", "--save-state", "{fmu}"], "--save-state: is the input {fmu}"),
+        (["run", "{system}", "--stop-time", "0.1", "--plot", "{ssv}.png", "--output", "{ssv}.png"],
+         "--plot: is also given as --output: one would overwrite the other"),
+    ],
+    ids=["export over a parameter file", "export over an FMU", "output over a parameter file",
+         "state over an FMU", "two outputs one file"],
+)  # fmt: skip
+def test_no_output_is_written_over_an_input_of_the_run(tmp_path, project_fmus, args, said):
+    """Issue 44: `export --fmu` over the system's encoder.ssv replaced it with the FMU, exit 0; every
+    output is now checked against every file the run reads: the system, its .ssv files, its FMUs."""
+    import hashlib
+    import shutil
+
+    folder = tmp_path / "paper_b"
+    shutil.copytree(EXPERIMENT1.parent, folder)
+    fmu = Path(shutil.copy(project_fmus["Sensor"], tmp_path / "Sensor.fmu"))
+    system = folder / "experiment1.ssd"
+    text = system.read_text().replace('source="../../build/fmus/', f'source="{project_fmus["Sensor"].parent}/')
+    system.write_text(text.replace(f'source="{project_fmus["Sensor"]}"', f'source="{fmu}"'))
+    ssv = folder / "encoder.ssv"
+    before = {p: hashlib.sha256(p.read_bytes()).hexdigest() for p in (ssv, fmu, system)}
+    values = {"system": str(system), "ssv": str(ssv), "fmu": str(fmu)}
+    code, _, err = _cli(tmp_path, *(a.format(**values) for a in args))
+    assert code == 2 and said.format(**values) in err, err
+    assert {p: hashlib.sha256(p.read_bytes()).hexdigest() for p in before} == before

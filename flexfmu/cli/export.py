@@ -48,19 +48,22 @@ def command(args: argparse.Namespace) -> int:
     from ..importer.errors import InputError, Problem
     from ..master import outputs
     from ..packaging.builder import portable_counterpart
+    from ..ssp.resolving import load_system
 
     if args.ssp and args.fmi != 2:
         raise InputError(
             Problem("command line", f"--fmi {args.fmi}", "applies to --fmu only", "leave it out with --ssp")
         )
 
+    build_missing(args.system)
+    with load_system(args.system) as desc:  # what it reads, which the export must not overwrite
+        inputs = desc.inputs()
     outputs.output_file(
         args.ssp or args.fmu,
         "--ssp" if args.ssp else "--fmu",
-        [args.system],
+        [args.system, *inputs],
         "system.ssp" if args.ssp else "system.fmu",
     )
-    build_missing(args.system)
     fmu_for = portable_counterpart if args.portable else None
     if args.ssp:
         from ..ssp.export import export_ssp

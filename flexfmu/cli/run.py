@@ -70,7 +70,7 @@ def command(args: argparse.Namespace) -> int:
     for w in desc.warnings:
         logging.getLogger("flexfmu").warning(w)
     loading = since_process_start() - before_load
-    _check_output_files(args)
+    _check_output_files(args, desc.inputs())
     signals = recorded(desc, args.signal)
     kinds = {n: desc.components[n.split(".", 1)[0]].info.variables.get(n.split(".", 1)[1]) for n in signals}
     summary = SummaryObserver(
@@ -111,20 +111,21 @@ def command(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _check_output_files(args: argparse.Namespace) -> None:
-    """--output, --plot and --save-state can be written, are no input of the run, and are not the
-    same file: checked before the run."""
+def _check_output_files(args: argparse.Namespace, inputs: tuple[Path, ...]) -> None:
+    """--output, --plot and --save-state can be written, are none of the run's `inputs` (the system
+    file, its parameter files, its FMUs, a state resumed from), and are not the same file: checked
+    before the run."""
     from ..importer.errors import InputError, Problem
     from ..master import outputs
 
     if args.output:
-        outputs.output_file(args.output, "--output", [args.system])
+        outputs.output_file(args.output, "--output", [*inputs, *([args.resume] if args.resume else [])])
     if args.save_state:
         outputs.output_file(
-            args.save_state, "--save-state", [args.system, *([args.resume] if args.resume else [])], "run.state"
+            args.save_state, "--save-state", [*inputs, *([args.resume] if args.resume else [])], "run.state"
         )
     if args.plot:
-        outputs.output_file(args.plot, "--plot", [args.system], "plot.png")
+        outputs.output_file(args.plot, "--plot", [*inputs, *([args.resume] if args.resume else [])], "plot.png")
         from ..plot import image_formats
 
         formats = image_formats()

@@ -103,6 +103,11 @@ class SystemDescription:
     # removed by close(), at the end of a `with`, or when the last description holding it is collected
     extracted: Any = field(default=None, repr=False, compare=False)
 
+    def inputs(self) -> tuple[Path, ...]:
+        """Every file a run of it reads: the system file, its parameter files and its FMUs (which
+        no output of a run or an export may overwrite)."""
+        return (self.path, *self.parameter_files, *(c.source for c in self.components.values()))
+
     def close(self) -> None:
         """Remove the system's temporary files (an archive's extraction); it cannot run after."""
         if self.extracted is not None:
