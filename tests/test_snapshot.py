@@ -142,6 +142,22 @@ def test_a_state_file_whose_entry_would_run_code_is_refused_and_runs_none(tmp_pa
         run_system(system, stop_time=0.2, resume=big)
 
 
+def test_the_attack_through_an_fmi3_component_creates_nothing(tmp_path, project_fmus, fmi3_fmus):
+    """The same pickle in the entry of an FMI 3.0 arm (fmi3DeserializeFMUState): refused, nothing created."""
+    import pickle
+
+    system = system_with(tmp_path, "paper_b/experiment1.ssd", {2: project_fmus, 3: fmi3_fmus}, {"GravityArm"})
+    state, forged, written = tmp_path / "honest.state", tmp_path / "forged.state", tmp_path / "written"
+    run_system(system, stop_time=0.1, save_state=state)
+    with zipfile.ZipFile(state) as z, zipfile.ZipFile(forged, "w") as out:
+        for item in z.infolist():
+            data = z.read(item)
+            out.writestr(item, pickle.dumps(_Writes(written)) if item.filename == "components/arm.bin" else data)
+    r = run_system(system, stop_time=0.2, resume=forged, check=False)
+    assert r.failure is not None and r.failure.component == "arm" and "the state is a pickle" in r.failure.message
+    assert r.failure.call.startswith("fmi3") and not written.exists()
+
+
 @pytest.mark.parametrize(
     "field, value, named",
     [
