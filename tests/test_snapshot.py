@@ -109,6 +109,15 @@ class _Writes:
         return (open, (str(self.path), "w"))
 
 
+def _forge(state: Path, forged: Path, change) -> Path:
+    """A copy of the state file `state` whose arm entry is `change(its bytes)`."""
+    with zipfile.ZipFile(state) as z, zipfile.ZipFile(forged, "w") as out:
+        for item in z.infolist():
+            data = z.read(item)
+            out.writestr(item, change(data) if item.filename == "components/arm.bin" else data)
+    return forged
+
+
 def test_a_state_file_whose_entry_would_run_code_is_refused_and_runs_none(tmp_path, project_fmus):
     """Issue 44's attack: one component's entry replaced by a pickle that opens a file for writing.
     The FMU reads a state as data only (flexfmu/states.py): the resume stops at that
@@ -119,19 +128,12 @@ def test_a_state_file_whose_entry_would_run_code_is_refused_and_runs_none(tmp_pa
     system = SYSTEMS / "paper_b" / "experiment1.ssd"
     state, forged, written = tmp_path / "honest.state", tmp_path / "forged.state", tmp_path / "written"
     run_system(system, stop_time=0.1, save_state=state)
-    with zipfile.ZipFile(state) as z, zipfile.ZipFile(forged, "w") as out:
-        for item in z.infolist():
-            data = z.read(item)
-            out.writestr(item, pickle.dumps(_Writes(written)) if item.filename == "components/arm.bin" else data)
+    _forge(state, forged, lambda data: pickle.dumps(_Writes(written)))
     r = run_system(system, stop_time=0.2, resume=forged, check=False)
     assert r.failure is not None and r.failure.component == "arm" and "the state is a pickle" in r.failure.message
     assert not written.exists()
-    with zipfile.ZipFile(state) as z, zipfile.ZipFile(forged, "w") as out:  # a class name forged into the data
-        for item in z.infolist():
-            data = z.read(item)
-            if item.filename == "components/arm.bin":
-                data = data.replace(b'"dict"', b'"object":"cli.run:command","state":{"dict":[]},"x"', 1)
-            out.writestr(item, data)
+    forged_class = b'"object":"cli.run:command","state":{"dict":[]},"x"'  # a class name forged into the data
+    _forge(state, forged, lambda data: data.replace(b'"dict"', forged_class, 1))
     r = run_system(system, stop_time=0.2, resume=forged, check=False)
     assert r.failure is not None and r.failure.component == "arm" and "no class of" in r.failure.message
     big = tmp_path / "big.state"
@@ -149,10 +151,7 @@ def test_the_attack_through_an_fmi3_component_creates_nothing(tmp_path, project_
     system = system_with(tmp_path, "paper_b/experiment1.ssd", {2: project_fmus, 3: fmi3_fmus}, {"GravityArm"})
     state, forged, written = tmp_path / "honest.state", tmp_path / "forged.state", tmp_path / "written"
     run_system(system, stop_time=0.1, save_state=state)
-    with zipfile.ZipFile(state) as z, zipfile.ZipFile(forged, "w") as out:
-        for item in z.infolist():
-            data = z.read(item)
-            out.writestr(item, pickle.dumps(_Writes(written)) if item.filename == "components/arm.bin" else data)
+    _forge(state, forged, lambda data: pickle.dumps(_Writes(written)))
     r = run_system(system, stop_time=0.2, resume=forged, check=False)
     assert r.failure is not None and r.failure.component == "arm" and "the state is a pickle" in r.failure.message
     assert r.failure.call.startswith("fmi3") and not written.exists()
