@@ -28,6 +28,7 @@ import numpy as np
 
 from .. import project
 from ..plot import pyplot, save_figure
+from .paper_b.markdown import figures_and_failures
 
 if TYPE_CHECKING:
     from ..sweeps import Metric
@@ -377,12 +378,7 @@ def _stability(margin: list[dict[str, Any]]) -> list[str]:
 
 def _figures_and_failures(rows: list[dict], figures: list[str]) -> list[str]:
     """The figures, and the runs that failed."""
-    errors = [r for r in rows if "error" in r]
-    md: list[str] = []
-    md += ["", "## Figures", "", *[f"![{f}]({f})" for f in figures], ""]
-    if errors:
-        md += ["## Failed runs", "", *[f"- {e['case']}: {e['error']}" for e in errors], ""]
-    return md
+    return figures_and_failures(figures, [r for r in rows if "error" in r])
 
 
 def markdown(

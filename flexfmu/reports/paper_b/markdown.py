@@ -268,7 +268,12 @@ def _targets_and_figures(goal: list[dict[str, Any]], figures: list[str], errors:
             f"| type {g['experiment']}, {g['mass']:.3f} kg | {_fmt(g['alg_5pct'])} | {_fmt(g['paper_5pct'])} | "
             f"{'yes' if g['alg_5pct_met'] else 'no'} | {ratio} | {'yes' if g['speedup_met'] else 'no'} |"
         )
-    md += ["", "## Figures", "", *[f"![{f}]({f})" for f in figures], ""]
+    return md + figures_and_failures(figures, errors)
+
+
+def figures_and_failures(figures: list[str], errors: list[dict]) -> list[str]:
+    """A report's closing sections: its figures, and the runs that failed (`case`, `error`)."""
+    md = ["", "## Figures", "", *[f"![{f}]({f})" for f in figures], ""]
     if errors:
         md += ["## Failed runs", "", *[f"- {e['case']}: {e['error']}" for e in errors], ""]
     return md
