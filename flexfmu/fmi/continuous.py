@@ -11,36 +11,22 @@ status Error, naming the instance, the FMI call and the time, and the call retur
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Callable, Sequence
 from typing import Any, TypeVar
 
 from .instance import Instance
-from .slave import ModelSlave
+from .slave import ModelSlave, fmi_call
 
 F = TypeVar("F", bound=Callable[..., Any])
 
 
-def _guarded(call: str, fallback: Callable[[ModelExchangeInstance], Any]) -> Callable[[F], F]:
-    """An exception below FMI call `call` is logged with status Error and the call returns
-    `fallback(instance)`: the runtime returns the worst status logged."""
-
-    def wrap(method: F) -> F:
-        @functools.wraps(method)
-        def guarded(self: ModelExchangeInstance, *args: Any) -> Any:
-            try:
-                return method(self, *args)
-            except Exception as exc:
-                self.slave._report(exc, call, self.slave._time)
-                return fallback(self)
-
-        return guarded  # type: ignore[return-value]
-
-    return wrap
-
-
 def _zeros(instance: ModelExchangeInstance) -> list[float]:
     return [0.0] * len(instance.states)
+
+
+def _guarded(call: str, fallback: Callable[..., Any]) -> Callable[[F], F]:
+    """The slave's guard (slave.fmi_call) over a method of the Instance."""
+    return fmi_call(call, fallback, slave_of=lambda instance: instance.slave)
 
 
 class ModelExchangeInstance(Instance):
@@ -68,7 +54,7 @@ class ModelExchangeInstance(Instance):
         self.slave._time = float(time)
         self.slave._stale = True
 
-    @_guarded("fmi2SetContinuousStates", lambda self: None)
+    @_guarded("fmi2SetContinuousStates", lambda instance, values: None)
     def set_continuous_states(self, values: Sequence[float]) -> None:
         if len(values) != len(self.states):
             raise ValueError(f"{len(values)} states given, the FMU has {len(self.states)}: {', '.join(self.states)}")

@@ -76,21 +76,27 @@ class _Held:
 _EMPTY = {"Real": 0.0, "Integer": 0, "Boolean": False, "String": ""}
 
 
-def _fmi_call(name: str, fallback: Callable[..., Any] = lambda *args: None) -> Callable[[F], F]:
-    """An exception below an FMI call is logged with status Error, naming the instance, the call,
-    the time and the line (the runtime then returns Error), and the call returns `fallback(*args)`:
-    the instance stays whole, and the message says where the model failed."""
+def fmi_call(
+    name: str,
+    fallback: Callable[..., Any] = lambda owner, *args: None,
+    slave_of: Callable[[Any], ModelSlave] = lambda owner: owner,
+) -> Callable[[F], F]:
+    """An exception below an FMI call is logged with status Error by the slave (`slave_of` the
+    method's owner: the slave itself, or an Instance over it), naming the instance, the call, the
+    time and the line (the runtime then returns Error), and the call returns
+    `fallback(owner, *args)`: the instance stays whole, and the message says where the model failed."""
 
     def wrap(method: F) -> F:
         @functools.wraps(method)
-        def guarded(self: ModelSlave, *args: Any) -> Any:
+        def guarded(owner: Any, *args: Any) -> Any:
             try:
-                return method(self, *args)
+                return method(owner, *args)
             except _Reported:
-                return fallback(*args)
+                return fallback(owner, *args)
             except Exception as exc:
-                self._report(exc, name, self._time)
-                return fallback(*args)
+                slave = slave_of(owner)
+                slave._report(exc, name, slave._time)
+                return fallback(owner, *args)
 
         return guarded  # type: ignore[return-value]
 
@@ -116,8 +122,8 @@ CALLS_FMI3 = {
 }
 
 
-def _zeros(kind: str) -> Callable[[list[int]], list[Any]]:
-    return lambda vrs, *rest: [_EMPTY[kind]] * len(vrs)
+def _zeros(kind: str) -> Callable[..., list[Any]]:
+    return lambda owner, vrs, *rest: [_EMPTY[kind]] * len(vrs)
 
 
 class ModelSlave(Fmi2Slave):
@@ -335,35 +341,35 @@ class ModelSlave(Fmi2Slave):
         if not isinstance(exc, _Reported):
             self._report(exc, call, self._time)
 
-    @_fmi_call("fmi2GetReal", _zeros("Real"))
+    @fmi_call("fmi2GetReal", _zeros("Real"))
     def get_real(self, vrs: list[int]) -> list[float]:
         return self._get("Real", vrs)
 
-    @_fmi_call("fmi2GetInteger", _zeros("Integer"))
+    @fmi_call("fmi2GetInteger", _zeros("Integer"))
     def get_integer(self, vrs: list[int]) -> list[int]:
         return self._get("Integer", vrs)
 
-    @_fmi_call("fmi2GetBoolean", _zeros("Boolean"))
+    @fmi_call("fmi2GetBoolean", _zeros("Boolean"))
     def get_boolean(self, vrs: list[int]) -> list[bool]:
         return self._get("Boolean", vrs)
 
-    @_fmi_call("fmi2GetString", _zeros("String"))
+    @fmi_call("fmi2GetString", _zeros("String"))
     def get_string(self, vrs: list[int]) -> list[str]:
         return self._get("String", vrs)
 
-    @_fmi_call("fmi2SetReal")
+    @fmi_call("fmi2SetReal")
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         self._set("Real", vrs, values)
 
-    @_fmi_call("fmi2SetInteger")
+    @fmi_call("fmi2SetInteger")
     def set_integer(self, vrs: list[int], values: list[int]) -> None:
         self._set("Integer", vrs, values)
 
-    @_fmi_call("fmi2SetBoolean")
+    @fmi_call("fmi2SetBoolean")
     def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
         self._set("Boolean", vrs, values)
 
-    @_fmi_call("fmi2SetString")
+    @fmi_call("fmi2SetString")
     def set_string(self, vrs: list[int], values: list[str]) -> None:
         self._set("String", vrs, values)
 
@@ -377,7 +383,7 @@ class ModelSlave(Fmi2Slave):
         self._initializing = True
         self._stale = True
 
-    @_fmi_call("fmi2ExitInitializationMode")
+    @fmi_call("fmi2ExitInitializationMode")
     def exit_initialization_mode(self) -> None:
         self._run("initialize", self.model.initialize, self._start_time)
         if type(self).model_class.sampled:
@@ -386,7 +392,7 @@ class ModelSlave(Fmi2Slave):
         self._initializing = False
         self._stale = False
 
-    @_fmi_call("fmi2Terminate")
+    @fmi_call("fmi2Terminate")
     def terminate(self) -> None:
         self.model.terminate()
         self._pass_warnings()
@@ -552,7 +558,7 @@ class ModelSlave(Fmi2Slave):
         )
 
     # -- complete state ----------------------------------------------------------------------------
-    @_fmi_call("fmi2GetFMUstate", lambda: b"")
+    @fmi_call("fmi2GetFMUstate", lambda owner: b"")
     def _get_fmu_state(self) -> bytes:
         slave = {
             "time": self._time,
@@ -565,7 +571,7 @@ class ModelSlave(Fmi2Slave):
         }
         return states.dumps({"model": self.model.get_state(), "slave": slave})
 
-    @_fmi_call("fmi2SetFMUstate")
+    @fmi_call("fmi2SetFMUstate")
     def _set_fmu_state(self, state: bytes) -> None:
         data = states.loads(state)
         self.model.set_state(data["model"])
